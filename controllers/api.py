@@ -1,0 +1,102 @@
+"""The one door between the plant and flight software: typed messages and the controller protocol.
+
+Frames: ``pci`` is planet-centred inertial (z along the spin axis, axes fixed at t = 0); ``body`` is the
+vehicle frame (origin at the centre of mass, x along the thrust axis). Quaternions are scalar-first
+(w, x, y, z) and rotate body components into pci components. SI units throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class JetInfo:
+    """One side jet: where it sits and which way it pushes the vehicle (body frame)."""
+
+    name: str
+    position_body_m: tuple[float, float, float]
+    direction_body: tuple[float, float, float]  # unit vector of the force on the vehicle
+
+
+@dataclass(frozen=True)
+class PlanetInfo:
+    name: str
+    mu_m3ps2: float  # gravitational parameter [m^3/s^2]
+    radius_m: float  # reference (surface) radius [m]
+    rotation_radps: float  # spin rate about pci z [rad/s]
+
+
+@dataclass(frozen=True)
+class VehicleInfo:
+    """What flight software may know about the vehicle and the world before the run starts."""
+
+    name: str
+    mass0_kg: float
+    inertia0_body_kgm2: tuple[float, float, float]  # principal moments of the model [kg m^2]
+    main_thrust_N: float  # at full throttle
+    main_exhaust_velocity_mps: float
+    jet_thrust0_N: float  # initial side-jet thrust (blowdown decays it)
+    jet_blowdown_time_s: float
+    jet_exhaust_velocity_mps: float
+    jets: tuple[JetInfo, ...]
+    gimbal_limit_rad: float
+    pads_body_m: tuple[tuple[float, float, float], ...]  # footpad contact points
+    planet: PlanetInfo
+
+    def jet_torque_axes(self) -> np.ndarray:
+        """(n_jets, 3) torque per newton of each jet about the centre of mass [m]."""
+        return np.array([np.cross(j.position_body_m, j.direction_body) for j in self.jets])
+
+
+@dataclass(frozen=True)
+class SensorPacket:
+    """What the sensors report at one control tick (ideal sensors unless the scenario adds noise)."""
+
+    t_s: float
+    r_pci_m: np.ndarray  # (3,)
+    v_pci_mps: np.ndarray  # (3,)
+    q_pci_wxyz: np.ndarray  # (4,)
+    omega_body_radps: np.ndarray  # (3,) angular velocity w.r.t. pci, body components
+    mass_kg: float
+    pad_contact: tuple[bool, ...]  # footpad touch sensors
+
+
+@dataclass(frozen=True)
+class ActuatorCommand:
+    """What flight software asks of the actuators for the coming control period.
+
+    ``jet_on_time_s[i]``: jet i opens at the start of the period and closes after this many seconds
+    (0: stays shut; >= period: open for the whole period). The plant realises it to the physics step.
+    """
+
+    main_throttle: float = 0.0  # 0..1 of main_thrust_N
+    gimbal_rad: tuple[float, float] = (0.0, 0.0)  # rotation about body y, then body z
+    jet_on_time_s: tuple[float, ...] = ()  # per jet; empty means all shut
+    telemetry: Mapping[str, float] = field(default_factory=dict)  # free-form, recorded, never used
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A controller plugin. It is constructed with its scenario parameters (a dict of TOML values)."""
+
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None: ...
+
+    def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand: ...
+
+
+class NoneController:
+    """Built-in ``none``: every engine off, always."""
+
+    def __init__(self, **params: Any) -> None:
+        if params:
+            raise ValueError(f"controller 'none' takes no parameters, got {sorted(params)}")
+
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        pass
+
+    def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
+        return ActuatorCommand()

@@ -1,0 +1,86 @@
+"""An example controller plugin, written only against the public door `controllers.api`.
+
+Vertical descent with attitude hold: the main engine is throttled to follow a sink-rate profile,
+the thrust axis is held on the local vertical (tipped a little to null the horizontal velocity
+relative to the ground), and the side jets are fired by pulse-width modulation.
+
+Run it:  mjlander run hover50   (the scenario names this file as its controller)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+
+
+def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate v by the unit quaternion q (body -> pci)."""
+    w, x, y, z = q_wxyz
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+class HoverDescent:
+    def __init__(self, descent_rate_mps: float = 1.5, touchdown_rate_mps: float = 0.5,
+                 flare_altitude_m: float = 10.0, max_tilt_deg: float = 5.0,
+                 natural_frequency_radps: float = 2.0, min_on_time_s: float = 0.01):
+        self.descent_rate = descent_rate_mps
+        self.touchdown_rate = touchdown_rate_mps
+        self.flare_altitude = flare_altitude_m
+        self.max_tilt = np.radians(max_tilt_deg)
+        self.wn = natural_frequency_radps
+        self.min_on_time = min_on_time_s
+
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        self.vehicle = vehicle
+        self.period = control_period_s
+        self.inertia = np.array(vehicle.inertia0_body_kgm2)
+        self.torque_axes = vehicle.jet_torque_axes()  # (n_jets, 3) [m]
+        self.pad_depth = -min(p[0] for p in vehicle.pads_body_m)  # pad centres below the CoM [m]
+        self.spin = np.array([0.0, 0.0, vehicle.planet.rotation_radps])
+
+    def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
+        r = np.linalg.norm(s.r_pci_m)
+        up = s.r_pci_m / r
+        v_rel = s.v_pci_mps - np.cross(self.spin, s.r_pci_m)
+        v_up = v_rel @ up
+        v_hor = v_rel - v_up * up
+        height = r - self.vehicle.planet.radius_m - self.pad_depth  # pad centres above the ground
+        sink = self.descent_rate if height > self.flare_altitude else max(
+            self.touchdown_rate, self.descent_rate * height / self.flare_altitude)
+        g = self.vehicle.planet.mu_m3ps2 / r**2
+        a_up = g + 1.0 * (-sink - v_up)
+        a_hor = -0.5 * v_hor
+        limit = np.tan(self.max_tilt) * a_up
+        if np.linalg.norm(a_hor) > limit:
+            a_hor *= limit / np.linalg.norm(a_hor)
+        a_cmd = a_up * up + a_hor
+        thrust_dir = a_cmd / np.linalg.norm(a_cmd)
+        x_body = _rotate(s.q_pci_wxyz, np.array([1.0, 0.0, 0.0]))
+        throttle = s.mass_kg * (a_cmd @ x_body) / self.vehicle.main_thrust_N
+        return ActuatorCommand(main_throttle=float(np.clip(throttle, 0.0, 1.0)),
+                               jet_on_time_s=self._pwm(t_s, self._torque(s, x_body, thrust_dir)))
+
+    def _torque(self, s: SensorPacket, x_body: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """PD on the thrust-axis pointing error, critically damped at wn [N m, body axes]."""
+        q_conj = s.q_pci_wxyz * np.array([1.0, -1.0, -1.0, -1.0])
+        err_body = _rotate(q_conj, np.cross(x_body, target))
+        omega_ref = _rotate(q_conj, self.spin)
+        return self.inertia * (self.wn**2 * err_body - 2.0 * self.wn * (s.omega_body_radps - omega_ref))
+
+    def _pwm(self, t_s: float, torque: np.ndarray) -> tuple[float, ...]:
+        """Per axis: the jets whose torque has the wanted sign fire for |T| / T_max of the period."""
+        thrust = self.vehicle.jet_thrust0_N * np.exp(-t_s / self.vehicle.jet_blowdown_time_s)
+        on = np.zeros(len(self.torque_axes))
+        for axis in range(3):
+            jets = np.flatnonzero(np.sign(self.torque_axes[:, axis]) == np.sign(torque[axis])
+                                  ) if torque[axis] != 0.0 else []
+            jets = [j for j in jets if np.argmax(np.abs(self.torque_axes[j])) == axis]
+            t_max = thrust * sum(abs(self.torque_axes[j, axis]) for j in jets)
+            if not jets or t_max <= 0.0:
+                continue
+            t_on = min(1.0, abs(torque[axis]) / t_max) * self.period
+            if t_on >= self.min_on_time:
+                on[jets] = t_on
+        return tuple(on)

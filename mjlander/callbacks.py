@@ -1,0 +1,380 @@
+"""Environment forces and engine models evaluated inside MuJoCo, at every integrator stage.
+
+MuJoCo's ``mjcb_*`` callbacks are global to the process, so this module owns one context block and
+one set of compiled C callbacks (numba ``cfunc``), and installs them with `installed()`, a context
+manager that restores whatever was there before. No Python runs per physics step.
+
+Per stage, in MuJoCo's order:
+
+* ``mjcb_passive`` (in ``mj_fwdVelocity``), writing ``xfrc_applied`` of every lander body, which
+  ``mj_fwdAcceleration`` of the same stage adds (so all of it is stage-evaluated):
+  - mass and inertia from the propellant state (homogeneous depletion, Pontani 2023 Sec. 2.2);
+  - gravity of the spherical-harmonic field at the lander's centre of mass (world = planet-fixed);
+  - the rotating-frame terms: -m (2 W x v + W x (W x r)) on each body, and on the root body the
+    torque that turns MuJoCo's Euler equations in relative rates w_r into the inertial ones,
+    J w' + w x J w = tau with w = w_r + W (see `_apply_frame_terms`);
+  - the ``-J'w`` torque of Eq. (11), w the inertial rate.
+* ``mjcb_act_gain`` (in ``mj_fwdActuation``): thrust of the main engine [N] and of each side jet:
+  blowdown F0 exp(-(t - t0)/t_car) (Sec. 2) plus the piecewise-linear torque noise of Eq. (60).
+* ``mjcb_act_dyn``: d(propellant used)/dt = sum of thrust / exhaust velocity (Eq. 1).
+
+Two deliberate approximations, both measured in tests/test_plant_physics.py:
+* gravity is evaluated once, at the lander subtree's centre of mass, and applied to each lander
+  body as m_b g: the centre-of-mass motion is exact to second order in (body size / radius); the
+  gravity-gradient torque (< 1e-3 N m here) is left out.
+* the mass written by a stage's passive callback takes effect in the next stage's mass matrix
+  (MuJoCo builds M before passive forces): a lag of one stage, a relative mass error ~ mdot dt / m.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import threading
+from typing import Iterator
+
+import mujoco
+import numpy as np
+from numba import carray, cfunc, njit, types
+from numba.extending import intrinsic
+
+from .gravity import sh_acceleration_bf
+
+# ---- the context block: integer slots (addresses, indices) and float slots (parameters) ----------
+N_I = 256
+N_F = 64
+MAX_BODIES = 16
+MAX_ACT = 64
+
+# integer slots
+I_TIME, I_XIPOS, I_XFRC, I_QPOS, I_QVEL, I_ACT, I_CTRL, I_XMAT = range(8)
+I_BMASS, I_BINERTIA, I_BSUBMASS, I_SUBCOM = 8, 9, 10, 11
+I_GC, I_GS, I_GDEG, I_GORD, I_GSTRIDE = 12, 13, 14, 15, 16
+I_XPOS, I_ROOT, I_ROOT_DOF, I_PROP_ACT = 17, 18, 19, 20
+I_MAIN_ACT, I_NOISE, I_NOISE_N, I_NOISE_CH = 21, 22, 23, 24
+I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT = 25, 26, 27, 28, 29
+I_BODIES = 32  # .. 32 + MAX_BODIES
+I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 main engine, 10 + k side jet on noise channel k
+I_ACTADR = 64 + MAX_ACT  # act address of each actuator
+
+# float slots
+F_MU, F_RREF, F_MAIN_MASS0, F_I0X, F_I0Y, F_I0Z, F_PROP_CAP = range(7)
+F_MAIN_THRUST, F_C_MAIN, F_JET_F0, F_JET_T0, F_T_CAR, F_C_JET = 7, 8, 9, 10, 11, 12
+F_NOISE_DT, F_NOISE_FRAC, F_NOISE_T0, F_SPIN = 13, 14, 15, 16
+
+FLAG_JDOT, FLAG_NOISE = 2, 4
+
+_CTX_I = np.zeros(N_I, np.int64)
+_CTX_F = np.zeros(N_F, np.float64)
+_SCRATCH = np.zeros(8, np.float64)
+_ADDR_I = _CTX_I.ctypes.data
+_ADDR_F = _CTX_F.ctypes.data
+_CTX_I[I_SCRATCH] = _SCRATCH.ctypes.data
+
+
+@intrinsic
+def _f64_ptr(typingctx, addr):
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _i64_ptr(typingctx, addr):
+    sig = types.CPointer(types.int64)(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
+
+    return sig, codegen
+
+
+@njit(inline="always")
+def _ctx():
+    return carray(_i64_ptr(_ADDR_I), N_I), carray(_f64_ptr(_ADDR_F), N_F)
+
+
+@njit(inline="always")
+def _view(ci, slot, n):
+    return carray(_f64_ptr(ci[slot]), n)
+
+
+@njit
+def _propellant_used(ci):
+    return _view(ci, I_ACT, ci[I_ACTADR + ci[I_PROP_ACT]] + 1)[ci[I_ACTADR + ci[I_PROP_ACT]]]
+
+
+@njit
+def _noise(ci, cf, channel, t):
+    """Eq. (60): samples r_n,j every F_NOISE_DT, linearly interpolated; fraction of F0."""
+    n = ci[I_NOISE_N]
+    if n < 2:
+        return 0.0
+    buf = carray(_f64_ptr(ci[I_NOISE]), (ci[I_NOISE_CH], n))
+    s = (t - cf[F_NOISE_T0]) / cf[F_NOISE_DT]
+    if s <= 0.0:
+        return buf[channel, 0]
+    k = int(s)
+    if k >= n - 1:
+        return buf[channel, n - 1]
+    w = s - k
+    return (1.0 - w) * buf[channel, k] + w * buf[channel, k + 1]
+
+
+@njit
+def _gain(ci, cf, actuator_id):
+    """Thrust [N] at full command of actuator ``actuator_id`` (0 once the propellant is gone)."""
+    role = ci[I_ROLE + actuator_id]
+    if _propellant_used(ci) >= cf[F_PROP_CAP]:
+        return 0.0
+    if role == 1:
+        return cf[F_MAIN_THRUST]
+    if role >= 10:
+        t = _view(ci, I_TIME, 1)[0]
+        f = cf[F_JET_F0] * np.exp(-(t - cf[F_JET_T0]) / cf[F_T_CAR])  # Sec. 2 blowdown
+        if ci[I_FLAGS] & FLAG_NOISE:
+            ctrl = _view(ci, I_CTRL, actuator_id + 1)
+            if ctrl[actuator_id] > 0.0:  # Eq. (60): no noise on a jet commanded off
+                f += cf[F_JET_F0] * cf[F_NOISE_FRAC] * _noise(ci, cf, role - 10, t)
+        return f
+    return 0.0
+
+
+@njit
+def _mass_flow(ci, cf):
+    """Propellant mass flow [kg/s]: thrust / exhaust velocity summed over engines (Eq. 1)."""
+    flow = 0.0
+    for a in range(ci[I_NACTROLE]):
+        role = ci[I_ROLE + a]
+        if role == 0:
+            continue
+        adr = ci[I_ACTADR + a]
+        act = _view(ci, I_ACT, adr + 1)[adr]
+        c = cf[F_C_MAIN] if role == 1 else cf[F_C_JET]
+        flow += _gain(ci, cf, a) * act / c
+    return flow
+
+
+@njit
+def _update_mass(ci, cf):
+    """Homogeneous depletion: root-body mass and inertia follow the propellant used."""
+    root = ci[I_ROOT]
+    bmass = _view(ci, I_BMASS, root + 1)
+    binertia = _view(ci, I_BINERTIA, 3 * root + 3)
+    bsub = _view(ci, I_BSUBMASS, root + 1)
+    used = min(_propellant_used(ci), cf[F_PROP_CAP])
+    m_new = cf[F_MAIN_MASS0] - used
+    delta = m_new - bmass[root]
+    bmass[root] = m_new
+    scale = m_new / cf[F_MAIN_MASS0]
+    binertia[3 * root + 0] = cf[F_I0X] * scale
+    binertia[3 * root + 1] = cf[F_I0Y] * scale
+    binertia[3 * root + 2] = cf[F_I0Z] * scale
+    bsub[root] += delta
+    bsub[0] += delta
+
+
+@njit
+def _apply_gravity(ci, cf):
+    """Spherical-harmonic gravity at the lander's centre of mass, as m_b g on every lander body.
+
+    Sets (=) the force part of xfrc_applied for the lander bodies; later terms add (+=) to it."""
+    nb = ci[I_NBODY]
+    root = ci[I_ROOT]
+    subcom = _view(ci, I_SUBCOM, 3 * root + 3)
+    stride = ci[I_GSTRIDE]
+    cnm = carray(_f64_ptr(ci[I_GC]), (stride, stride))
+    snm = carray(_f64_ptr(ci[I_GS]), (stride, stride))
+    out = _view(ci, I_SCRATCH, 3)
+    sh_acceleration_bf(subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2],
+                       cf[F_MU], cf[F_RREF], cnm, snm, ci[I_GDEG], ci[I_GORD], out)
+    nbody_total = ci[I_BODIES + nb - 1] + 1
+    bmass = _view(ci, I_BMASS, nbody_total)
+    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+    for k in range(nb):
+        b = ci[I_BODIES + k]
+        for i in range(3):
+            xfrc[6 * b + i] = bmass[b] * out[i]
+            xfrc[6 * b + 3 + i] = 0.0
+
+
+@njit(inline="always")
+def _cross(ax, ay, az, bx, by, bz):
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@njit
+def _root_rates_world(ci):
+    """Root body's angular velocity relative to the world (planet-fixed) frame, world components."""
+    root, dof = ci[I_ROOT], ci[I_ROOT_DOF]
+    w = _view(ci, I_QVEL, dof + 6)
+    xmat = _view(ci, I_XMAT, 9 * root + 9)
+    r = 9 * root
+    wb0, wb1, wb2 = w[dof + 3], w[dof + 4], w[dof + 5]
+    return (xmat[r] * wb0 + xmat[r + 1] * wb1 + xmat[r + 2] * wb2,
+            xmat[r + 3] * wb0 + xmat[r + 4] * wb1 + xmat[r + 5] * wb2,
+            xmat[r + 6] * wb0 + xmat[r + 7] * wb1 + xmat[r + 8] * wb2)
+
+
+@njit
+def _inertia_world_times(ci, root, vx, vy, vz):
+    """J v for the root body's inertia (principal frame ximat), world components."""
+    ximat = _view(ci, I_XIMAT, 9 * root + 9)
+    binertia = _view(ci, I_BINERTIA, 3 * root + 3)
+    r = 9 * root
+    out0 = 0.0
+    out1 = 0.0
+    out2 = 0.0
+    for k in range(3):  # sum over principal axes e_k (column k of ximat)
+        ex, ey, ez = ximat[r + k], ximat[r + 3 + k], ximat[r + 6 + k]
+        c = binertia[3 * root + k] * (ex * vx + ey * vy + ez * vz)
+        out0 += c * ex
+        out1 += c * ey
+        out2 += c * ez
+    return out0, out1, out2
+
+
+@njit
+def _apply_frame_terms(ci, cf):
+    """Rotating-frame (planet-fixed world) terms, spin W along world z.
+
+    Each lander body: F = -m (2 W x v + W x (W x p)), v and p its CoM velocity and position.
+    Root body: MuJoCo integrates J w_r' + w_r x J w_r = tau in the relative rate w_r; the inertial
+    equations J w' + w x J w = tau with w = w_r + W and w' = w_r' + w_r x W (world components,
+    W constant) need the extra torque
+        -w_r x J W - W x J w_r - W x J W + J (w_r x W).
+    """
+    spin = cf[F_SPIN]
+    nb = ci[I_NBODY]
+    root, dof = ci[I_ROOT], ci[I_ROOT_DOF]
+    nbody_total = ci[I_BODIES + nb - 1] + 1
+    xipos = _view(ci, I_XIPOS, 3 * nbody_total)
+    xpos = _view(ci, I_XPOS, 3 * nbody_total)
+    bmass = _view(ci, I_BMASS, nbody_total)
+    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+    qvel = _view(ci, I_QVEL, dof + 6)
+    wx, wy, wz = _root_rates_world(ci)
+    for k in range(nb):
+        b = ci[I_BODIES + k]
+        px, py, pz = xipos[3 * b], xipos[3 * b + 1], xipos[3 * b + 2]
+        ox, oy, oz = _cross(wx, wy, wz, px - xpos[3 * root], py - xpos[3 * root + 1],
+                            pz - xpos[3 * root + 2])
+        vx, vy = qvel[dof] + ox, qvel[dof + 1] + oy
+        # 2 W x v + W x (W x p) with W = (0, 0, spin)
+        ax = -2.0 * spin * vy - spin * spin * px
+        ay = 2.0 * spin * vx - spin * spin * py
+        xfrc[6 * b] -= bmass[b] * ax
+        xfrc[6 * b + 1] -= bmass[b] * ay
+    jwx, jwy, jwz = _inertia_world_times(ci, root, 0.0, 0.0, spin)
+    jrx, jry, jrz = _inertia_world_times(ci, root, wx, wy, wz)
+    t1 = _cross(wx, wy, wz, jwx, jwy, jwz)
+    t2 = _cross(0.0, 0.0, spin, jrx, jry, jrz)
+    t3 = _cross(0.0, 0.0, spin, jwx, jwy, jwz)
+    cx, cy, cz = _cross(wx, wy, wz, 0.0, 0.0, spin)
+    t4 = _inertia_world_times(ci, root, cx, cy, cz)
+    for i in range(3):
+        xfrc[6 * root + 3 + i] += -t1[i] - t2[i] - t3[i] + t4[i]
+
+
+@njit
+def _apply_jdot_torque(ci, cf):
+    """-J'w of Pontani Eq. (11), J' = J mdot / m (homogeneous depletion), w the inertial rate."""
+    root = ci[I_ROOT]
+    bmass = _view(ci, I_BMASS, root + 1)
+    rate = -_mass_flow(ci, cf) / bmass[root]  # dm/dt / m [1/s], <= 0
+    wx, wy, wz = _root_rates_world(ci)
+    jx, jy, jz = _inertia_world_times(ci, root, wx, wy, wz + cf[F_SPIN])
+    xfrc = _view(ci, I_XFRC, 6 * root + 6)
+    xfrc[6 * root + 3] -= rate * jx
+    xfrc[6 * root + 4] -= rate * jy
+    xfrc[6 * root + 5] -= rate * jz
+
+
+@cfunc(types.void(types.voidptr, types.voidptr), cache=False)
+def _passive(m, d):
+    ci, cf = _ctx()
+    _update_mass(ci, cf)
+    _apply_gravity(ci, cf)
+    if cf[F_SPIN] != 0.0:
+        _apply_frame_terms(ci, cf)
+    if ci[I_FLAGS] & FLAG_JDOT:
+        _apply_jdot_torque(ci, cf)
+
+
+@cfunc(types.float64(types.voidptr, types.voidptr, types.int32), cache=False)
+def _act_gain(m, d, actuator_id):
+    ci, cf = _ctx()
+    return _gain(ci, cf, actuator_id)
+
+
+@cfunc(types.float64(types.voidptr, types.voidptr, types.int32), cache=False)
+def _act_dyn(m, d, actuator_id):
+    ci, cf = _ctx()
+    if actuator_id == ci[I_PROP_ACT]:
+        return _mass_flow(ci, cf)
+    return 0.0
+
+
+# ---- installing ----------------------------------------------------------------------------------
+_LOCK = threading.Lock()
+_owner: object | None = None
+_TIME_OFFSET: int | None = None
+
+
+def _time_offset(data: mujoco.MjData) -> int:
+    """Byte offset of ``mjData.time`` in the struct, found by two sentinel writes (version-proof)."""
+    global _TIME_OFFSET
+    if _TIME_OFFSET is None:
+        saved = data.time
+        size = 1 << 20
+        offsets = []
+        for sentinel in (-7.123456789e30, 3.3219876e-29):
+            data.time = sentinel
+            raw = ctypes.string_at(data._address, size)
+            offsets.append(raw.find(np.float64(sentinel).tobytes()))
+        data.time = saved
+        if offsets[0] < 0 or offsets[0] != offsets[1] or offsets[0] % 8:
+            raise RuntimeError("cannot locate mjData.time for the compiled callbacks")
+        _TIME_OFFSET = offsets[0]
+    return _TIME_OFFSET
+
+
+def context_arrays() -> tuple[np.ndarray, np.ndarray]:
+    """The integer and float context blocks the callbacks read (for `mjlander.physics`)."""
+    return _CTX_I, _CTX_F
+
+
+def time_address(data: mujoco.MjData) -> int:
+    return data._address + _time_offset(data)
+
+
+@contextlib.contextmanager
+def installed(owner: object) -> Iterator[None]:
+    """Install the compiled callbacks for ``owner`` (whose context is already written); restore after.
+
+    Only one owner at a time per process: the callbacks and their context are process-global.
+    """
+    global _owner
+    with _LOCK:
+        if _owner is not None and _owner is not owner:
+            raise RuntimeError("another mjlander Physics has the MuJoCo callbacks installed")
+        nested = _owner is owner
+        _owner = owner
+    if nested:
+        yield
+        return
+    saved = (mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_gain(), mujoco.get_mjcb_act_dyn())
+    mujoco.set_mjcb_passive(_passive.ctypes)
+    mujoco.set_mjcb_act_gain(_act_gain.ctypes)
+    mujoco.set_mjcb_act_dyn(_act_dyn.ctypes)
+    try:
+        yield
+    finally:
+        mujoco.set_mjcb_passive(saved[0])
+        mujoco.set_mjcb_act_gain(saved[1])
+        mujoco.set_mjcb_act_dyn(saved[2])
+        with _LOCK:
+            _owner = None

@@ -1,0 +1,552 @@
+"""Spherical-harmonic gravity fields, evaluated in the body-fixed frame.
+
+The gravitational potential [m^2/s^2] (positive convention, acceleration = +grad U) is
+
+    U(r, phi, lam) = mu/r * [1 + sum_{n=2}^{N} (R/r)^n sum_{m=0}^{min(n, M)}
+                     Pbar_nm(sin phi) (Cbar_nm cos(m lam) + Sbar_nm sin(m lam))]
+
+with ``R`` the reference radius [m], ``phi`` the body-fixed latitude, ``lam`` the
+longitude, and ``Pbar_nm`` the fully normalized associated Legendre functions of
+geodesy (4-pi normalization, no Condon-Shortley phase):
+
+    Pbar_nm = sqrt((2 - delta_m0) (2n + 1) (n - m)! / (n + m)!) P_nm.
+
+Degree 1 is absent (the body-fixed origin is the centre of mass). The kernels use
+the Cartesian Cunningham recursion (Montenbruck & Gill, "Satellite Orbits",
+Springer 2000, Sects. 3.2.4-3.2.5), written here for normalized terms, so they are
+free of the polar singularity of the spherical-coordinate gradient.
+
+Everything is in SI units: positions [m], mu [m^3/s^2], accelerations [m/s^2].
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from decimal import Decimal, InvalidOperation
+from math import sqrt
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from mjlander.paths import asset_path
+
+__all__ = [
+    "SphericalHarmonicGravity",
+    "sh_acceleration_bf",
+    "sh_potential_bf",
+]
+
+_KERNEL = {"cache": False, "nogil": True, "fastmath": False}
+
+MAX_DEGREE = 500
+"""Highest degree the kernels support (size of the square-root tables below)."""
+
+# sqrt(i) and 1/sqrt(i) for i = 0 .. 2 MAX_DEGREE + 3, frozen into the compiled
+# kernels: every recursion factor is a product of these, so the kernels do no
+# division or square root per term (1/sqrt(0) is stored as 0 and never used).
+_SQRT = np.sqrt(np.arange(2 * MAX_DEGREE + 4, dtype=np.float64))
+_INV_SQRT = np.concatenate(([0.0], 1.0 / _SQRT[1:]))
+_SQRT_HALF = sqrt(0.5)
+_SQRT_2 = sqrt(2.0)
+_SQRT_3 = sqrt(3.0)
+
+
+# ---------------------------------------------------------------------------
+# Kernels
+#
+# Normalized Cunningham functions, with Vbar_nm + i Wbar_nm
+#     = (R/r)^(n+1) Pbar_nm(sin phi) exp(i m lam),
+# obey (the factors are the unnormalized M&G ones times N_nm / N_n'm'):
+#   sectoral:  Vbar_mm + i Wbar_mm = s_m (x + i y) R/r^2 (Vbar + i Wbar)_{m-1,m-1},
+#              s_1 = sqrt(3),  s_m = sqrt((2m + 1) / (2m))  for m >= 2;
+#   vertical:  Vbar_nm = a_nm z R/r^2 Vbar_{n-1,m} - b_nm R^2/r^2 Vbar_{n-2,m},
+#              a_nm = sqrt((2n + 1)(2n - 1) / ((n - m)(n + m))),
+#              b_nm = sqrt((2n + 1)(n + m - 1)(n - m - 1) / ((2n - 3)(n + m)(n - m)));
+#   start:     Vbar_00 = R/r, Wbar_00 = 0.
+# The kernels walk one order-column j at a time with scalar state only, so they
+# allocate nothing and can be called from a numba cfunc.
+# ---------------------------------------------------------------------------
+
+
+@njit(**_KERNEL)
+def _sectoral_step(j, xq, yq, v, w):
+    """(Vbar, Wbar)_{jj} from (Vbar, Wbar)_{j-1,j-1}; xq, yq = x R/r^2, y R/r^2 [-]."""
+    s = _SQRT_3 if j == 1 else _SQRT[2 * j + 1] * _INV_SQRT[2 * j]
+    return s * (xq * v - yq * w), s * (xq * w + yq * v)
+
+
+@njit(**_KERNEL)
+def _vertical_a(k, j):
+    """Recursion factor a_kj of the vertical step to degree k > j, order j."""
+    return _SQRT[2 * k + 1] * _SQRT[2 * k - 1] * _INV_SQRT[k - j] * _INV_SQRT[k + j]
+
+
+@njit(**_KERNEL)
+def _vertical_b(k, j):
+    """Recursion factor b_kj of the vertical step to degree k >= j + 2, order j."""
+    return (
+        _SQRT[2 * k + 1] * _SQRT[k + j - 1] * _SQRT[k - j - 1]
+        * _INV_SQRT[2 * k - 3] * _INV_SQRT[k + j] * _INV_SQRT[k - j]
+    )
+
+
+# Acceleration (M&G Sect. 3.2.5) in normalized form: the unnormalized factors times
+# N_nm / N_{n+1,m'}, with g = sqrt((2n + 1) / (2n + 3)). In units of mu/R^2,
+#   a_x = sum -f0 C_n0 Vbar_{n+1,1}
+#         + sum_{m>0} -f+ (C Vbar + S Wbar)_{n+1,m+1} + f- (C Vbar + S Wbar)_{n+1,m-1}
+#   a_y = sum -f0 C_n0 Wbar_{n+1,1}
+#         + sum_{m>0} -f+ (C Wbar - S Vbar)_{n+1,m+1} - f- (C Wbar - S Vbar)_{n+1,m-1}
+#   a_z = sum_{m>=0} -fz (C Vbar + S Wbar)_{n+1,m}
+# Column j of the degree-(n+1) functions thus feeds the coefficients (n, j - 1),
+# (n, j) and (n, j + 1).
+
+
+@njit(**_KERNEL)
+def _g(n):
+    """sqrt((2n + 1) / (2n + 3))."""
+    return _SQRT[2 * n + 1] * _INV_SQRT[2 * n + 3]
+
+
+@njit(**_KERNEL)
+def _f_raise(n, m):
+    """f0 (m = 0) or f+ (m > 0): weight of (Vbar, Wbar)_{n+1,m+1} for coefficient (n, m)."""
+    if m == 0:
+        return _SQRT_HALF * _g(n) * _SQRT[n + 1] * _SQRT[n + 2]
+    return 0.5 * _g(n) * _SQRT[n + m + 1] * _SQRT[n + m + 2]
+
+
+@njit(**_KERNEL)
+def _f_z(n, m):
+    """fz: weight of (Vbar, Wbar)_{n+1,m} for coefficient (n, m)."""
+    return _g(n) * _SQRT[n + m + 1] * _SQRT[n - m + 1]
+
+
+@njit(**_KERNEL)
+def _f_lower(n, m):
+    """f- (m >= 1): weight of (Vbar, Wbar)_{n+1,m-1} for coefficient (n, m)."""
+    f = 0.5 * _g(n) * _SQRT[n - m + 1] * _SQRT[n - m + 2]
+    return f * _SQRT_2 if m == 1 else f
+
+
+@njit(**_KERNEL)
+def _column_step(k, j, zq, rq, v, v_prev):
+    """Vbar_kj from Vbar_{k-1,j} (v) and Vbar_{k-2,j} (v_prev), for k > j; also for Wbar."""
+    if k == j + 1:
+        return _vertical_a(k, j) * zq * v
+    return _vertical_a(k, j) * zq * v - _vertical_b(k, j) * rq * v_prev
+
+
+@njit(**_KERNEL)
+def sh_acceleration_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
+    """Body-fixed gravitational acceleration of a spherical-harmonic field.
+
+    Point mass plus harmonics of degree 2..``degree`` and order
+    0..min(n, ``order``); degree-0/1 coefficients in the arrays are ignored.
+
+    Args:
+        x, y, z: body-fixed position [m]; must not be the origin.
+        mu: gravitational parameter [m^3/s^2].
+        r_ref: reference radius of the coefficients [m].
+        c_nm, s_nm: fully normalized coefficients [-], 2-D float64, indexed
+            [n, m], covering at least degree ``degree``.
+        degree, order: truncation, 0 <= order <= degree <= MAX_DEGREE
+            (degree < 2: point mass only); not checked here.
+        out: float64 array of length 3, overwritten with the acceleration [m/s^2].
+    """
+    r2 = x * x + y * y + z * z
+    r = sqrt(r2)
+    q = r_ref / r2
+    xq = x * q
+    yq = y * q
+    zq = z * q
+    rq = r_ref * q
+    m_max = min(order, degree)
+    ax = 0.0
+    ay = 0.0
+    az = 0.0
+    v_jj = r_ref / r
+    w_jj = 0.0
+    for j in range(m_max + 2):
+        if j > 0:
+            v_jj, w_jj = _sectoral_step(j, xq, yq, v_jj, w_jj)
+        v_prev = 0.0
+        w_prev = 0.0
+        v = v_jj
+        w = w_jj
+        for k in range(j, degree + 2):
+            if k > j:
+                v, v_prev = _column_step(k, j, zq, rq, v, v_prev), v
+                w, w_prev = _column_step(k, j, zq, rq, w, w_prev), w
+            n = k - 1
+            if n < 2:
+                continue
+            if j >= 1:  # coefficient (n, j - 1)
+                f = _f_raise(n, j - 1)
+                c = c_nm[n, j - 1]
+                s = s_nm[n, j - 1]
+                ax -= f * (c * v + s * w)
+                ay -= f * (c * w - s * v)
+            if j <= n and j <= order:  # coefficient (n, j)
+                f = _f_z(n, j)
+                az -= f * (c_nm[n, j] * v + s_nm[n, j] * w)
+            if j + 1 <= n and j + 1 <= order:  # coefficient (n, j + 1)
+                f = _f_lower(n, j + 1)
+                c = c_nm[n, j + 1]
+                s = s_nm[n, j + 1]
+                ax += f * (c * v + s * w)
+                ay -= f * (c * w - s * v)
+    central = -mu / (r2 * r)
+    scale = mu / (r_ref * r_ref)
+    out[0] = central * x + scale * ax
+    out[1] = central * y + scale * ay
+    out[2] = central * z + scale * az
+
+
+@njit(**_KERNEL)
+def sh_potential_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order):
+    """Gravitational potential U [m^2/s^2] (acceleration = +grad U) at a body-fixed point.
+
+    Same field, arguments and truncation as :func:`sh_acceleration_bf`.
+    """
+    r2 = x * x + y * y + z * z
+    r = sqrt(r2)
+    q = r_ref / r2
+    xq = x * q
+    yq = y * q
+    zq = z * q
+    rq = r_ref * q
+    total = 0.0
+    v_jj = r_ref / r
+    w_jj = 0.0
+    for j in range(min(order, degree) + 1):
+        if j > 0:
+            v_jj, w_jj = _sectoral_step(j, xq, yq, v_jj, w_jj)
+        v_prev = 0.0
+        w_prev = 0.0
+        v = v_jj
+        w = w_jj
+        for k in range(j, degree + 1):
+            if k > j:
+                v, v_prev = _column_step(k, j, zq, rq, v, v_prev), v
+                w, w_prev = _column_step(k, j, zq, rq, w, w_prev), w
+            if k >= 2:
+                total += c_nm[k, j] * v + s_nm[k, j] * w
+    return mu / r + mu / r_ref * total
+
+
+@njit(**_KERNEL)
+def _acceleration_rows(pos, mu, r_ref, c_nm, s_nm, degree, order, out):
+    """Row-wise :func:`sh_acceleration_bf` for positions pos (N, 3) [m] into out (N, 3)."""
+    for i in range(pos.shape[0]):
+        sh_acceleration_bf(
+            pos[i, 0], pos[i, 1], pos[i, 2], mu, r_ref, c_nm, s_nm, degree, order, out[i]
+        )
+
+
+@njit(**_KERNEL)
+def _potential_rows(pos, mu, r_ref, c_nm, s_nm, degree, order, out):
+    """Row-wise :func:`sh_potential_bf` for positions pos (N, 3) [m] into out (N,)."""
+    for i in range(pos.shape[0]):
+        out[i] = sh_potential_bf(
+            pos[i, 0], pos[i, 1], pos[i, 2], mu, r_ref, c_nm, s_nm, degree, order
+        )
+
+
+# ---------------------------------------------------------------------------
+# Field object and file readers
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SphericalHarmonicGravity:
+    """A truncated spherical-harmonic gravity field (immutable).
+
+    Attributes:
+        mu: gravitational parameter [m^3/s^2].
+        r_ref: reference radius of the coefficients [m].
+        degree: highest degree kept, n <= degree.
+        order: highest order kept, m <= min(n, order).
+        c_nm, s_nm: fully normalized coefficients [-], read-only float64 arrays
+            of shape (degree + 1, degree + 1) indexed [n, m]; terms outside the
+            truncation, of degree 1 and S_n0 are zero; c_nm[0, 0] = 1 (the point
+            mass, which the kernels compute directly).
+        source: where the coefficients came from (file name or "zonal").
+    """
+
+    mu: float
+    r_ref: float
+    degree: int
+    order: int
+    c_nm: np.ndarray
+    s_nm: np.ndarray
+    source: str
+
+    def __post_init__(self):
+        _check_truncation(self.degree, self.order, self.source)
+        if not (self.mu > 0.0 and self.r_ref > 0.0):
+            raise ValueError(f"{self.source}: mu and r_ref must be positive")
+        for name, kind in (("mu", float), ("r_ref", float), ("degree", int), ("order", int)):
+            object.__setattr__(self, name, kind(getattr(self, name)))
+        shape = (self.degree + 1, self.degree + 1)
+        for name in ("c_nm", "s_nm"):
+            arr = np.array(getattr(self, name), dtype=np.float64, order="C")
+            if arr.shape != shape:
+                raise ValueError(f"{self.source}: {name} has shape {arr.shape}, expected {shape}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    # -- constructors -------------------------------------------------------
+
+    @classmethod
+    def from_cof(cls, path_or_name: str | Path, degree: int, order: int) -> SphericalHarmonicGravity:
+        """Read a GMAT ``.cof`` file (fully normalized, SI header).
+
+        ``path_or_name`` is a path, or a bare name such as ``"LP165P"`` that
+        resolves to ``assets/gravity/LP165P.cof``.
+        """
+        path = _resolve(path_or_name, ".cof")
+        _check_truncation(degree, order, path)
+        mu, r_ref, coeffs = _read_cof(path, degree, order)
+        return cls(mu, r_ref, degree, order, *coeffs, source=path.name)
+
+    @classmethod
+    def from_shadr_txt(
+        cls, path_or_name: str | Path, degree: int, order: int
+    ) -> SphericalHarmonicGravity:
+        """Read a comma-separated SHADR-style text file as distributed with pykep.
+
+        Header ``R [km], GM [km^3/s^2], nmax, mmax``; then rows ``n, m, C, S``
+        (fully normalized). A bare name such as ``"jgmro_120d"`` resolves to
+        ``assets/gravity/jgmro_120d.txt``.
+        """
+        path = _resolve(path_or_name, ".txt")
+        _check_truncation(degree, order, path)
+        mu, r_ref, coeffs = _read_shadr_txt(path, degree, order)
+        return cls(mu, r_ref, degree, order, *coeffs, source=path.name)
+
+    @classmethod
+    def zonal(
+        cls,
+        mu: float,
+        r_ref: float,
+        j_unnormalized: Mapping[int, float] | Sequence[float],
+    ) -> SphericalHarmonicGravity:
+        """Zonal field from unnormalized J_l [-] (Cbar_l0 = -J_l / sqrt(2l + 1)).
+
+        ``j_unnormalized`` is a mapping {l: J_l} with l >= 2, or a sequence
+        (J_2, J_3, ..., J_N).
+        """
+        if isinstance(j_unnormalized, Mapping):
+            terms = {int(l): float(j) for l, j in j_unnormalized.items()}
+        else:
+            terms = {l: float(j) for l, j in enumerate(j_unnormalized, start=2)}
+        if any(l < 2 for l in terms):
+            raise ValueError(f"zonal: degrees must be >= 2, got {sorted(terms)}")
+        degree = max(terms, default=0)
+        c_nm, s_nm = _empty_coefficients(degree)
+        for l, j in terms.items():
+            c_nm[l, 0] = -j / sqrt(2.0 * l + 1.0)
+        return cls(float(mu), float(r_ref), degree, 0, c_nm, s_nm, source="zonal")
+
+    def zonal_only(self) -> SphericalHarmonicGravity:
+        """Copy with every m > 0 term removed (same degree, order 0)."""
+        c_nm, s_nm = _empty_coefficients(self.degree)
+        c_nm[:, 0] = self.c_nm[:, 0]
+        return SphericalHarmonicGravity(
+            self.mu, self.r_ref, self.degree, 0, c_nm, s_nm, source=f"{self.source} (zonal only)"
+        )
+
+    # -- evaluation ---------------------------------------------------------
+
+    def acceleration(self, r_m) -> np.ndarray:
+        """Acceleration [m/s^2] at body-fixed positions r_m [m], shape (3,) or (N, 3)."""
+        pos = _as_positions(r_m, self.source)
+        out = np.empty_like(pos)
+        _acceleration_rows(pos, *self._kernel_args(), out)
+        return out.reshape(np.shape(r_m))
+
+    def potential(self, r_m) -> np.ndarray | float:
+        """Potential U [m^2/s^2] (acceleration = +grad U) at positions of shape (3,) or (N, 3) [m]."""
+        pos = _as_positions(r_m, self.source)
+        out = np.empty(pos.shape[0])
+        _potential_rows(pos, *self._kernel_args(), out)
+        return float(out[0]) if np.ndim(r_m) == 1 else out
+
+    def _kernel_args(self):
+        return self.mu, self.r_ref, self.c_nm, self.s_nm, self.degree, self.order
+
+
+def _as_positions(r_m, source) -> np.ndarray:
+    """Positions as a C-contiguous (N, 3) float64 array [m], none at the origin."""
+    pos = np.asarray(r_m, dtype=np.float64)
+    if pos.ndim not in (1, 2) or pos.shape[-1] != 3:
+        raise ValueError(f"{source}: positions must have shape (3,) or (N, 3), got {pos.shape}")
+    pos = np.ascontiguousarray(pos.reshape(-1, 3))
+    if not np.all(np.any(pos != 0.0, axis=1)):
+        raise ValueError(f"{source}: the field is singular at the origin")
+    return pos
+
+
+def _check_truncation(degree, order, source) -> None:
+    """Raise ValueError unless 0 <= order <= degree <= MAX_DEGREE (integers)."""
+    if not (isinstance(degree, (int, np.integer)) and isinstance(order, (int, np.integer))):
+        raise ValueError(f"{source}: degree and order must be integers")
+    if not 0 <= order <= degree <= MAX_DEGREE:
+        raise ValueError(
+            f"{source}: need 0 <= order <= degree <= {MAX_DEGREE}, got degree {degree}, order {order}"
+        )
+
+
+def _resolve(path_or_name, suffix) -> Path:
+    """Path of an existing coefficient file; bare names resolve to assets/gravity/<name><suffix>."""
+    path = Path(path_or_name)
+    if path.parent == Path(".") and not path.suffix:
+        path = asset_path("gravity", path.name + suffix)
+    if not path.is_file():
+        raise ValueError(f"{path}: gravity file not found")
+    return path
+
+
+def _empty_coefficients(degree):
+    """Zeroed (C, S) arrays of shape (degree + 1, degree + 1) with C_00 = 1."""
+    c_nm = np.zeros((degree + 1, degree + 1))
+    s_nm = np.zeros((degree + 1, degree + 1))
+    c_nm[0, 0] = 1.0
+    return c_nm, s_nm
+
+
+class _CoefficientTable:
+    """Collects (n, m, C, S) records of a file into truncated arrays, checking them."""
+
+    def __init__(self, path, file_degree, file_order, degree, order):
+        if degree > file_degree:
+            raise ValueError(f"{path}: degree {degree} exceeds the file's maximum degree {file_degree}")
+        if order > file_order:
+            raise ValueError(f"{path}: order {order} exceeds the file's maximum order {file_order}")
+        self.path = path
+        self.file_degree = file_degree
+        self.file_order = file_order
+        self.degree = degree
+        self.order = order
+        self.c_nm, self.s_nm = _empty_coefficients(degree)
+        self.seen = np.zeros((degree + 1, degree + 1), dtype=bool)
+
+    def add(self, n, m, c, s, line_no):
+        """Store one record (normalized C, S [-]) read from line ``line_no``."""
+        if not (0 <= m <= n <= self.file_degree and m <= self.file_order):
+            raise ValueError(f"{self.path}:{line_no}: (n, m) = ({n}, {m}) outside the file's range")
+        if n == 1 and (c != 0.0 or s != 0.0):
+            raise ValueError(f"{self.path}:{line_no}: nonzero degree-1 term; the origin must be the centre of mass")
+        if 2 <= n <= self.degree and m <= self.order:
+            self.c_nm[n, m] = c
+            self.s_nm[n, m] = s if m > 0 else 0.0
+            self.seen[n, m] = True
+
+    def arrays(self):
+        """(C, S) arrays, after checking every kept degree-2+ term was present."""
+        n_idx, m_idx = np.nonzero(np.tril(~self.seen[:, : self.order + 1]))
+        missing = [(n, m) for n, m in zip(n_idx, m_idx) if n >= 2]
+        if missing:
+            raise ValueError(f"{self.path}: missing coefficient (n, m) = {missing[0]}")
+        return self.c_nm, self.s_nm
+
+
+_FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eEdD][+-]?\d+)?")
+
+
+def _to_float(text, where) -> float:
+    """Parse one Fortran-style real (D or E exponent)."""
+    text = text.strip()
+    if not _FLOAT_RE.fullmatch(text):
+        raise ValueError(f"{where}: cannot read a number from {text!r}")
+    return float(text.replace("D", "E").replace("d", "e"))
+
+
+def _to_int(text, where) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise ValueError(f"{where}: cannot read an integer from {text.strip()!r}") from None
+
+
+def _read_cof(path, degree, order):
+    """(mu [m^3/s^2], R [m], (C, S)) from a GMAT .cof file.
+
+    Layout (GMAT GravityFileUtil): comment lines start with 'C'; ``POTFIELD``
+    with nmax in columns 8-10, mmax in 11-13, then free-format "flag GM R
+    normalization"; ``RECOEF`` with n in 8-10, m in 11-13, C in 14-37 and S in
+    38-58 (the two reals may touch, hence the fixed columns); ``END``.
+    """
+    table = None
+    mu = r_ref = 0.0
+    with open(path, encoding="ascii", errors="replace") as lines:
+        for line_no, line in enumerate(lines, start=1):
+            line = line.rstrip("\r\n")
+            where = f"{path}:{line_no}"
+            key = line[:8].strip()
+            if line.startswith("C") or not line.strip():
+                continue
+            if key == "END":
+                break
+            if key == "POTFIELD":
+                if table is not None:
+                    raise ValueError(f"{where}: second POTFIELD record")
+                mu, r_ref, nmax, mmax = _cof_header(line, where)
+                table = _CoefficientTable(path, nmax, mmax, degree, order)
+            elif key == "RECOEF":
+                if table is None:
+                    raise ValueError(f"{where}: RECOEF before the POTFIELD record")
+                n, m = _to_int(line[8:11], where), _to_int(line[11:14], where)
+                s_text = line[38:59]
+                s = _to_float(s_text, where) if s_text.strip() else 0.0
+                table.add(n, m, _to_float(line[14:38], where), s, line_no)
+            else:
+                raise ValueError(f"{where}: unknown record {key!r}")
+    if table is None:
+        raise ValueError(f"{path}: no POTFIELD record")
+    return mu, r_ref, table.arrays()
+
+
+def _cof_header(line, where):
+    """(mu [m^3/s^2], R [m], nmax, mmax) from a POTFIELD line."""
+    fields = line[14:].split()
+    if len(fields) < 3:
+        raise ValueError(f"{where}: POTFIELD needs 'flag GM R'")
+    mu, r_ref = _to_float(fields[1], where), _to_float(fields[2], where)
+    if not (mu > 0.0 and r_ref > 0.0):
+        raise ValueError(f"{where}: GM and R must be positive")
+    return mu, r_ref, _to_int(line[8:11], where), _to_int(line[11:14], where)
+
+
+def _km_power(text, power, where) -> float:
+    """Decimal text in km^power converted exactly to SI, rounded once to float."""
+    try:
+        return float(Decimal(text.strip()).scaleb(3 * power))
+    except InvalidOperation:
+        raise ValueError(f"{where}: cannot read a number from {text.strip()!r}") from None
+
+
+def _read_shadr_txt(path, degree, order):
+    """(mu [m^3/s^2], R [m], (C, S)) from a comma-separated SHADR-style text file."""
+    with open(path, encoding="ascii", errors="replace") as lines:
+        header = next(lines, "").split(",")
+        where = f"{path}:1"
+        if len(header) != 4:
+            raise ValueError(f"{where}: header must be 'R_km,GM_km3s2,nmax,mmax'")
+        r_ref, mu = _km_power(header[0], 1, where), _km_power(header[1], 3, where)
+        table = _CoefficientTable(path, _to_int(header[2], where), _to_int(header[3], where), degree, order)
+        for line_no, line in enumerate(lines, start=2):
+            if not line.strip():
+                continue
+            where = f"{path}:{line_no}"
+            fields = line.split(",")
+            if len(fields) != 4:
+                raise ValueError(f"{where}: expected 'n,m,C,S', got {line.strip()!r}")
+            n, m = _to_int(fields[0], where), _to_int(fields[1], where)
+            table.add(n, m, _to_float(fields[2], where), _to_float(fields[3], where), line_no)
+    if not (mu > 0.0 and r_ref > 0.0):
+        raise ValueError(f"{path}:1: GM and R must be positive")
+    return mu, r_ref, table.arrays()

@@ -1,0 +1,25 @@
+"""Where mjlander's data files live: ``assets/`` in a checkout, ``mjlander/_assets`` in a wheel."""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+_CHECKOUT_ASSETS = Path(__file__).resolve().parent.parent / "assets"
+
+
+def assets_root() -> Path:
+    """The folder holding MJCF models, scenarios and gravity fields."""
+    if _CHECKOUT_ASSETS.is_dir():
+        return _CHECKOUT_ASSETS
+    return Path(str(importlib.resources.files("mjlander._assets")))
+
+
+def asset_path(*parts: str) -> Path:
+    """Path of a file under the assets folder, e.g. ``asset_path("gravity", "LP165P.cof")``."""
+    return assets_root().joinpath(*parts)
+
+
+def project_root() -> Path:
+    """The checkout's top folder (parent of ``assets/``); examples and user plugins resolve from it."""
+    return assets_root().parent

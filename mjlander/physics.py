@@ -1,0 +1,364 @@
+"""The plant: owns MjModel/MjData for one vehicle over one planet, with named readouts.
+
+MuJoCo's world frame is the planet-fixed frame ``pcpf``: the ground is static geometry and contact
+velocities are relative to the surface. The rotating-frame terms, gravity, engine thrust laws and
+mass depletion run in `mjlander.callbacks` at every integrator stage, so the motion equals the
+inertial-frame equations. States cross this module's boundary in ``pci`` (inertial) terms; nobody
+outside it slices qpos/qvel.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from typing import Iterator
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from controllers.api import JetInfo, PlanetInfo, VehicleInfo
+
+from . import callbacks as cb
+from .gravity import SphericalHarmonicGravity
+from .paths import asset_path
+from .planets import PLANETS, Planet, enu_basis, latlon
+from .scenario import Scenario
+
+INTEGRATORS = {
+    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+}
+
+
+@dataclass(frozen=True)
+class State:
+    """Rigid-body state of the lander (its root body; origin at the vehicle's centre of mass)."""
+
+    t_s: float
+    r_pci_m: np.ndarray
+    v_pci_mps: np.ndarray
+    q_pci_wxyz: np.ndarray
+    omega_body_radps: np.ndarray
+    mass_kg: float
+
+    def as_dict(self) -> dict:
+        return {
+            "t_s": self.t_s,
+            "r_pci_m": self.r_pci_m.tolist(),
+            "v_pci_mps": self.v_pci_mps.tolist(),
+            "q_pci_wxyz": self.q_pci_wxyz.tolist(),
+            "omega_body_radps": self.omega_body_radps.tolist(),
+            "mass_kg": self.mass_kg,
+        }
+
+
+class Physics:
+    """One MuJoCo model and data for a scenario's vehicle and planet."""
+
+    def __init__(self, scenario: Scenario, gravity: SphericalHarmonicGravity | None = None):
+        self.scenario = scenario
+        self.planet: Planet = PLANETS[scenario.environment.planet]
+        env = scenario.environment
+        self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
+        scene = asset_path(scenario.vehicle.model, f"scene_{self.planet.name}.xml")
+        self.model = mujoco.MjModel.from_xml_path(str(scene))
+        self.data = mujoco.MjData(self.model)
+        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order)
+        self._find_names()
+        self._configure(scenario)
+        self._mass0 = float(self.model.body_mass[self.root])
+        self._inertia0 = self.model.body_inertia[self.root].copy()
+        self._noise = np.zeros((3, 0))
+        self._c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
+        self._s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
+
+    # ---- construction ----------------------------------------------------------------------
+    def _find_names(self) -> None:
+        m = self.model
+        self.root = m.body("lander").id
+        self.lander_bodies = [b for b in range(m.nbody) if m.body_rootid[b] == self.root]
+        self.root_qpos = int(m.jnt_qposadr[m.body_jntadr[self.root]])
+        self.root_dof = int(m.jnt_dofadr[m.body_jntadr[self.root]])
+        self.surface_geom = m.geom("surface").id
+        self.act_main = m.actuator("main_engine").id
+        self.act_gimbal = [m.actuator("gimbal_y").id, m.actuator("gimbal_z").id]
+        self.act_prop = m.actuator("propellant").id
+        self.jet_names = sorted(m.actuator(i).name for i in range(m.nu)
+                                if m.actuator(i).name.startswith("jet_"))
+        self.act_jets = [m.actuator(n).id for n in self.jet_names]
+        self.pad_names = sorted(m.site(i).name for i in range(m.nsite)
+                                if m.site(i).name.startswith("pad_"))
+        self.pad_sites = [m.site(n).id for n in self.pad_names]
+        self.pad_geoms = [m.geom(n).id for n in self.pad_names]
+        self.pad_touch_adr = [int(m.sensor_adr[m.sensor(f"{n}_touch").id]) for n in self.pad_names]
+        self.jet_sites = [m.site(n).id for n in self.jet_names]
+
+    def _configure(self, sc: Scenario) -> None:
+        m = self.model
+        m.opt.timestep = sc.sim.timestep_s
+        m.opt.integrator = INTEGRATORS[sc.sim.integrator]
+        veh = sc.vehicle
+        m.actuator_dynprm[self.act_main, 0] = veh.main_engine.time_constant_s
+        for a in self.act_jets:
+            m.actuator_dynprm[a, 0] = veh.jets.valve_time_constant_s
+        lim = veh.main_engine.gimbal_limit_rad
+        for a in self.act_gimbal:
+            m.actuator_ctrlrange[a] = (-lim, lim)
+
+    def vehicle_info(self) -> VehicleInfo:
+        """Static description handed to flight software at reset (from the model, not the paper)."""
+        m, veh = self.model, self.scenario.vehicle
+        jets = []
+        for name, s in zip(self.jet_names, self.jet_sites):
+            rot = m.site_quat[s]
+            direction = Rotation.from_quat(rot, scalar_first=True).apply([0.0, 0.0, 1.0])
+            pos = m.site_pos[s] - m.body_ipos[self.root]
+            jets.append(JetInfo(name, tuple(pos.tolist()), tuple(np.round(direction, 12).tolist())))
+        pads = tuple(tuple((m.geom_pos[g] - m.body_ipos[self.root]).tolist()) for g in self.pad_geoms)
+        planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
+        return VehicleInfo(
+            name=veh.model, mass0_kg=float(m.body_subtreemass[self.root]),
+            inertia0_body_kgm2=tuple(self.composite_inertia_body().tolist()),
+            main_thrust_N=veh.main_engine.thrust_N,
+            main_exhaust_velocity_mps=veh.main_engine.exhaust_velocity_mps,
+            jet_thrust0_N=veh.jets.thrust0_N, jet_blowdown_time_s=veh.jets.blowdown_time_s,
+            jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=tuple(jets),
+            gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet)
+
+    # ---- callbacks -------------------------------------------------------------------------
+    def set_jet_noise(self, samples: np.ndarray) -> None:
+        """Noise samples r_n,j / F0 per torque axis, shape (3, n), one every noise_sample_s from t=0."""
+        self._noise = np.ascontiguousarray(samples, dtype=np.float64)
+
+    def _write_context(self) -> None:
+        m, d, sc = self.model, self.data, self.scenario
+        ci, cf = cb.context_arrays()
+        ci[:cb.I_SCRATCH] = 0
+        ci[cb.I_SCRATCH + 1:] = 0
+        ci[cb.I_TIME] = cb.time_address(d)
+        ci[cb.I_XIPOS] = d.xipos.ctypes.data
+        ci[cb.I_XFRC] = d.xfrc_applied.ctypes.data
+        ci[cb.I_QPOS] = d.qpos.ctypes.data
+        ci[cb.I_QVEL] = d.qvel.ctypes.data
+        ci[cb.I_ACT] = d.act.ctypes.data
+        ci[cb.I_CTRL] = d.ctrl.ctypes.data
+        ci[cb.I_XMAT] = d.xmat.ctypes.data
+        ci[cb.I_SUBCOM] = d.subtree_com.ctypes.data
+        ci[cb.I_BMASS] = m.body_mass.ctypes.data
+        ci[cb.I_BINERTIA] = m.body_inertia.ctypes.data
+        ci[cb.I_BSUBMASS] = m.body_subtreemass.ctypes.data
+        ci[cb.I_GC] = self._c_nm.ctypes.data
+        ci[cb.I_GS] = self._s_nm.ctypes.data
+        ci[cb.I_GDEG] = self.gravity.degree
+        ci[cb.I_GORD] = self.gravity.order
+        ci[cb.I_GSTRIDE] = self._c_nm.shape[0]
+        ci[cb.I_XPOS] = d.xpos.ctypes.data
+        ci[cb.I_XIMAT] = d.ximat.ctypes.data
+        ci[cb.I_ROOT] = self.root
+        ci[cb.I_ROOT_DOF] = self.root_dof
+        ci[cb.I_PROP_ACT] = self.act_prop
+        ci[cb.I_MAIN_ACT] = self.act_main
+        ci[cb.I_NOISE] = self._noise.ctypes.data
+        ci[cb.I_NOISE_N] = self._noise.shape[1]
+        ci[cb.I_NOISE_CH] = self._noise.shape[0]
+        veh = sc.vehicle
+        flags = cb.FLAG_JDOT if veh.jdot_torque else 0
+        flags |= cb.FLAG_NOISE if (veh.jets.noise and self._noise.shape[1] > 1) else 0
+        ci[cb.I_FLAGS] = flags
+        if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
+            raise ValueError("model too large for the callback context")
+        ci[cb.I_NBODY] = len(self.lander_bodies)
+        ci[cb.I_BODIES:cb.I_BODIES + len(self.lander_bodies)] = self.lander_bodies
+        ci[cb.I_NACTROLE] = m.nu
+        roles = np.zeros(m.nu, np.int64)
+        roles[self.act_main] = 1
+        for a, ch in zip(self.act_jets, self.jet_noise_channels()):
+            roles[a] = 10 + ch
+        ci[cb.I_ROLE:cb.I_ROLE + m.nu] = roles
+        ci[cb.I_ACTADR:cb.I_ACTADR + m.nu] = m.actuator_actadr
+        cf[:] = 0.0
+        cf[cb.F_MU] = self.gravity.mu
+        cf[cb.F_RREF] = self.gravity.r_ref
+        cf[cb.F_MAIN_MASS0] = self._mass0
+        cf[cb.F_I0X:cb.F_I0Z + 1] = self._inertia0
+        cf[cb.F_PROP_CAP] = veh.propellant_kg
+        cf[cb.F_MAIN_THRUST] = veh.main_engine.thrust_N
+        cf[cb.F_C_MAIN] = veh.main_engine.exhaust_velocity_mps
+        cf[cb.F_JET_F0] = veh.jets.thrust0_N
+        cf[cb.F_JET_T0] = 0.0
+        cf[cb.F_T_CAR] = veh.jets.blowdown_time_s
+        cf[cb.F_C_JET] = veh.jets.exhaust_velocity_mps
+        cf[cb.F_NOISE_DT] = veh.jets.noise_sample_s
+        cf[cb.F_NOISE_FRAC] = veh.jets.noise_fraction
+        cf[cb.F_NOISE_T0] = 0.0
+        cf[cb.F_SPIN] = self.rotation_radps
+
+    def jet_noise_channels(self) -> list[int]:
+        """Torque axis (0, 1, 2 = body x, y, z) of each jet: one noise sequence per jet set."""
+        info = self.vehicle_info()
+        return [int(np.argmax(np.abs(t))) for t in info.jet_torque_axes()]
+
+    @contextlib.contextmanager
+    def callbacks(self) -> Iterator["Physics"]:
+        """Install the environment/engine callbacks for this model while the block runs."""
+        self._write_context()
+        with cb.installed(self):
+            yield self
+
+    # ---- state (pci at the boundary, pcpf inside) ----------------------------------------------
+    def pcpf_to_pci(self, t_s: float | None = None) -> np.ndarray:
+        """Rotation matrix taking planet-fixed components to pci at time t (default: now)."""
+        angle = self.rotation_radps * (self.data.time if t_s is None else t_s)
+        c, s = np.cos(angle), np.sin(angle)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def set_state(self, r_pci_m, v_pci_mps, q_pci_wxyz, omega_body_radps, t_s: float = 0.0) -> None:
+        """Place the lander; omega_body_radps is its rate w.r.t. pci in body components."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        m.body_mass[self.root] = self._mass0
+        m.body_inertia[self.root] = self._inertia0
+        m.body_subtreemass[self.root] = sum(self.model.body_mass[b] for b in self.lander_bodies)
+        d.time = t_s
+        to_pcpf = self.pcpf_to_pci(t_s).T
+        spin = np.array([0.0, 0.0, self.rotation_radps])
+        r_f = to_pcpf @ np.asarray(r_pci_m, float)
+        rot_f = Rotation.from_matrix(to_pcpf) * Rotation.from_quat(q_pci_wxyz, scalar_first=True)
+        qa, da = self.root_qpos, self.root_dof
+        # the freejoint carries the root body's frame, whose origin is the vehicle CoM (body_ipos ~ 0)
+        d.qpos[qa:qa + 3] = r_f
+        d.qpos[qa + 3:qa + 7] = rot_f.as_quat(scalar_first=True)
+        d.qvel[da:da + 3] = to_pcpf @ np.asarray(v_pci_mps, float) - np.cross(spin, r_f)
+        d.qvel[da + 3:da + 6] = np.asarray(omega_body_radps, float) - rot_f.inv().apply(spin)
+        mujoco.mj_forward(m, d)
+
+    def state(self) -> State:
+        """The lander's state in pci terms (rates w.r.t. pci in body components)."""
+        d, qa, da = self.data, self.root_qpos, self.root_dof
+        to_pci = self.pcpf_to_pci()
+        spin = np.array([0.0, 0.0, self.rotation_radps])
+        r_f, v_f = d.qpos[qa:qa + 3], d.qvel[da:da + 3]
+        rot_f = Rotation.from_quat(d.qpos[qa + 3:qa + 7], scalar_first=True)
+        q_pci = (Rotation.from_matrix(to_pci) * rot_f).as_quat(scalar_first=True)
+        if q_pci[0] < 0.0:
+            q_pci = -q_pci  # one sign convention: scalar part >= 0
+        omega = d.qvel[da + 3:da + 6] + rot_f.inv().apply(spin)
+        return State(float(d.time), to_pci @ r_f, to_pci @ (v_f + np.cross(spin, r_f)),
+                     q_pci, omega.copy(), self.mass())
+
+    def mass(self) -> float:
+        """Current vehicle mass [kg] from the propellant state."""
+        used = min(float(self.data.act[self.model.actuator_actadr[self.act_prop]]),
+                   self.scenario.vehicle.propellant_kg)
+        return float(sum(self.model.body_mass[b] for b in self.lander_bodies if b != self.root)
+                     + self._mass0 - used)
+
+    def propellant_used(self) -> float:
+        return float(self.data.act[self.model.actuator_actadr[self.act_prop]])
+
+    def composite_inertia_body(self) -> np.ndarray:
+        """Principal-axis-frame diagonal of the lander's inertia about its CoM, body axes [kg m^2]."""
+        m, d = self.model, self.data
+        com = d.subtree_com[self.root]
+        rot_root = d.xmat[self.root].reshape(3, 3)
+        total = np.zeros((3, 3))
+        for b in self.lander_bodies:
+            rb = d.ximat[b].reshape(3, 3)
+            inertia_w = rb @ np.diag(m.body_inertia[b]) @ rb.T
+            off = d.xipos[b] - com
+            total += inertia_w + m.body_mass[b] * (off @ off * np.eye(3) - np.outer(off, off))
+        return np.diag(rot_root.T @ total @ rot_root).copy()
+
+    # ---- named readouts (planet-fixed frame) --------------------------------------------------
+    def position_pcpf(self) -> np.ndarray:
+        return self.data.qpos[self.root_qpos:self.root_qpos + 3].copy()
+
+    def velocity_pcpf(self) -> np.ndarray:
+        """Velocity of the vehicle CoM relative to the surface, planet-fixed components [m/s]."""
+        return self.data.qvel[self.root_dof:self.root_dof + 3].copy()
+
+    def altitude(self) -> float:
+        """Height of the vehicle CoM above the reference sphere [m]."""
+        return float(np.linalg.norm(self.position_pcpf()) - self.planet.radius_m)
+
+    @staticmethod
+    def velocity_enu(r_pcpf_m: np.ndarray, v_pcpf_mps: np.ndarray) -> np.ndarray:
+        """(east, north, up) components of a surface-relative velocity at r [m/s]."""
+        return enu_basis(r_pcpf_m) @ v_pcpf_mps
+
+    @staticmethod
+    def latlon_deg(r_pcpf_m: np.ndarray) -> tuple[float, float]:
+        lat, lon = latlon(r_pcpf_m)
+        return float(np.degrees(lat)), float(np.degrees(lon))
+
+    def tilt_deg(self) -> float:
+        """Angle between the body x (thrust) axis and the local vertical [deg]."""
+        d = self.data
+        x_body = d.xmat[self.root].reshape(3, 3)[:, 0]
+        up = d.xpos[self.root] / np.linalg.norm(d.xpos[self.root])
+        return float(np.degrees(np.arccos(np.clip(x_body @ up, -1.0, 1.0))))
+
+    def pad_positions(self) -> np.ndarray:
+        """(n_pads, 3) pad contact-sphere centres, planet-fixed [m]."""
+        return self.data.geom_xpos[self.pad_geoms].copy()
+
+    def pad_velocities(self) -> np.ndarray:
+        """(n_pads, 3) pad-centre velocities relative to the surface, planet-fixed [m/s]."""
+        out = np.zeros((len(self.pad_geoms), 3))
+        vel = np.zeros(6)
+        for i, g in enumerate(self.pad_geoms):
+            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_GEOM, g, vel, 0)
+            out[i] = vel[3:]
+        return out
+
+    def pad_touch_forces(self) -> np.ndarray:
+        """Normal contact force seen by each pad's touch sensor [N]."""
+        return self.data.sensordata[self.pad_touch_adr].copy()
+
+    def pad_clearance(self) -> float:
+        """Lowest pad's height above the surface sphere (bottom of the pad sphere) [m]."""
+        r = np.linalg.norm(self.pad_positions(), axis=1)
+        return float(r.min() - self.model.geom_size[self.pad_geoms[0], 0] - self.planet.radius_m)
+
+    def hull_contact(self) -> bool:
+        """True if any lander geom other than a pad touches the ground."""
+        d = self.data
+        pads = set(self.pad_geoms)
+        for i in range(d.ncon):
+            g1, g2 = d.contact.geom1[i], d.contact.geom2[i]
+            other = g2 if g1 == self.surface_geom else g1 if g2 == self.surface_geom else -1
+            if other >= 0 and other not in pads:
+                return True
+        return False
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warnings raised so far (name -> count), empty if none."""
+        out = {}
+        for name, w in mujoco.mjtWarning.__members__.items():
+            if name != "mjNWARNING" and self.data.warning[int(w)].number:
+                out[name] = int(self.data.warning[int(w)].number)
+        return out
+
+
+def load_gravity(name: str, degree: int, order: int) -> SphericalHarmonicGravity:
+    """A named field from assets/gravity: LP165P (.cof) or jgmro_120d (SHADR text)."""
+    if asset_path("gravity", f"{name}.cof").is_file():
+        return SphericalHarmonicGravity.from_cof(name, degree, order)
+    return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
+
+
+def attitude_from_euler_eq59(psi: float, theta: float, phi: float) -> np.ndarray:
+    """Pontani Eq. (59): B^T = R1(phi) R2(theta) R3(psi) N^T -> q_pci (wxyz), body->pci [rad in]."""
+    return Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat(scalar_first=True)
+
+
+def attitude_local_vertical(r_pci_m: np.ndarray, tilt_rad: float = 0.0) -> np.ndarray:
+    """Body x along the local up (tilted by tilt_rad toward local north), body y east (wxyz)."""
+    e, n, u = enu_basis(np.asarray(r_pci_m, float))
+    x = np.cos(tilt_rad) * u + np.sin(tilt_rad) * n
+    y = e
+    z = np.cross(x, y)
+    return Rotation.from_matrix(np.column_stack([x, y, z])).as_quat(scalar_first=True)

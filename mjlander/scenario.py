@@ -1,0 +1,289 @@
+"""Scenarios: TOML files -> frozen, validated dataclasses.
+
+A scenario names a vehicle (``assets/<model>/vehicle.toml``, whose keys it may override under
+``[vehicle]``), an environment, an initial state, a controller with its parameters, step sizes and
+stop conditions. Every number in a scenario file cites its source or says ``# assumption``.
+
+Bad input raises `ScenarioError` with one line naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .paths import asset_path
+
+
+class ScenarioError(ValueError):
+    """A scenario file is missing, malformed, or has a bad key or value."""
+
+
+def _f(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False, default: Any = None):
+    """A float field with an allowed range (checked on load)."""
+    meta = {"range": (lo, hi, lo_open)}
+    if default is None:
+        return field(metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class MainEngine:
+    thrust_N: float = _f(0.0, lo_open=True)
+    exhaust_velocity_mps: float = _f(0.0, lo_open=True)
+    time_constant_s: float = _f(0.0, 1.0, lo_open=True)
+    gimbal_limit_rad: float = _f(0.0, 0.5)
+
+
+@dataclass(frozen=True)
+class Jets:
+    thrust0_N: float = _f(0.0)
+    blowdown_time_s: float = _f(0.0, lo_open=True)
+    valve_time_constant_s: float = _f(0.0, 1.0, lo_open=True)
+    exhaust_velocity_mps: float = _f(0.0, lo_open=True)
+    noise_fraction: float = _f(0.0, 1.0)
+    noise_sample_s: float = _f(0.0, 1.0, lo_open=True)
+    noise: bool = True
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    model: str
+    propellant_kg: float = _f(0.0)
+    jdot_torque: bool = True
+    main_engine: MainEngine = None  # type: ignore[assignment]
+    jets: Jets = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class Environment:
+    planet: str
+    gravity_model: str
+    degree: int = 30
+    order: int = 0
+    rotation: bool = True
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """``orbit_periapsis``: at periapsis of an equatorial orbit on pci x, prograde, attitude from
+    Pontani Eq. (59) angles. ``surface_relative``: at a latitude/longitude/altitude with a velocity
+    relative to the ground, thrust axis tilted from the local vertical."""
+
+    kind: str
+    periapsis_altitude_m: float = _f(0.0, default=0.0)
+    apoapsis_altitude_m: float = _f(0.0, default=0.0)
+    euler_psi_theta_phi_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    latitude_deg: float = _f(-90.0, 90.0, default=0.0)
+    longitude_deg: float = _f(-180.0, 360.0, default=0.0)
+    altitude_m: float = _f(-10.0, default=0.0)
+    velocity_enu_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tilt_deg: float = _f(0.0, 180.0, default=0.0)
+    omega_body_degps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str
+    params: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Sim:
+    timestep_s: float = _f(1e-6, 0.1)
+    control_period_s: float = _f(1e-6, 10.0)
+    duration_s: float = _f(0.0, 1e6, lo_open=True)
+    integrator: str = "Euler"
+    settle_time_s: float = _f(0.0, 60.0, default=3.0)
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    max_vertical_speed_mps: float = _f(0.0, default=1.0)
+    max_horizontal_speed_mps: float = _f(0.0, default=1.0)
+    max_tilt_deg: float = _f(0.0, 90.0, default=10.0)
+    crash_vertical_speed_mps: float = _f(0.0, default=5.0)
+    tipped_tilt_deg: float = _f(0.0, 180.0, default=45.0)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    vehicle: Vehicle
+    environment: Environment
+    initial_state: InitialState
+    controller: ControllerSpec
+    sim: Sim
+    touchdown: Touchdown
+    source: str = ""  # file the scenario came from
+
+    def with_overrides(self, **changes: Any) -> "Scenario":
+        return dataclasses.replace(self, **changes)
+
+
+INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+INITIAL_KINDS = ("orbit_periapsis", "surface_relative")
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario name (``hover50``) resolves to ``assets/scenarios/hover50.toml``; else a path."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    return asset_path("scenarios", f"{name_or_path}.toml")
+
+
+def load(name_or_path: str | Path) -> Scenario:
+    path = scenario_path(name_or_path)
+    data = _read_toml(path)
+    where = str(path)
+    _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
+                       "touchdown"}, "", where)
+    head = data.get("scenario", {})
+    _check_keys(head, {"name", "description"}, "scenario", where)
+    vehicle_table = dict(data.get("vehicle", {}))
+    model = vehicle_table.get("model")
+    if not isinstance(model, str):
+        raise ScenarioError(f"{where}: vehicle.model: required string (e.g. 'peregrine')")
+    vehicle_file = asset_path(model, "vehicle.toml")
+    if not vehicle_file.is_file():
+        raise ScenarioError(f"{where}: vehicle.model: no vehicle '{model}' ({vehicle_file} missing)")
+    merged = _deep_merge(_read_toml(vehicle_file).get("vehicle", {}), vehicle_table)
+    controller = data.get("controller", {})
+    _check_keys(controller, {"name", "params"}, "controller", where)
+    if not isinstance(controller.get("name"), str):
+        raise ScenarioError(f"{where}: controller.name: required string")
+    if not isinstance(controller.get("params", {}), dict):
+        raise ScenarioError(f"{where}: controller.params: expected a table")
+    sc = Scenario(
+        name=_typed(head.get("name", path.stem), str, "scenario.name", where),
+        description=_typed(head.get("description", ""), str, "scenario.description", where),
+        vehicle=_build(Vehicle, merged, "vehicle", where),
+        environment=_build(Environment, data.get("environment", {}), "environment", where),
+        initial_state=_build(InitialState, data.get("initial_state", {}), "initial_state", where),
+        controller=ControllerSpec(controller["name"], dict(controller.get("params", {}))),
+        sim=_build(Sim, data.get("sim", {}), "sim", where),
+        touchdown=_build(Touchdown, data.get("touchdown", {}), "touchdown", where),
+        source=where,
+    )
+    validate(sc, where)
+    return sc
+
+
+def validate(sc: Scenario, where: str) -> None:
+    """Cross-field checks that a single key's type and range cannot express."""
+    if sc.sim.integrator not in INTEGRATORS:
+        raise ScenarioError(f"{where}: sim.integrator: '{sc.sim.integrator}' not one of {INTEGRATORS}")
+    ratio = sc.sim.control_period_s / sc.sim.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ScenarioError(
+            f"{where}: sim.control_period_s: {sc.sim.control_period_s} is not an integer multiple "
+            f"of sim.timestep_s {sc.sim.timestep_s}")
+    if sc.initial_state.kind not in INITIAL_KINDS:
+        raise ScenarioError(f"{where}: initial_state.kind: '{sc.initial_state.kind}' not one of "
+                            f"{INITIAL_KINDS}")
+    if sc.initial_state.kind == "orbit_periapsis":
+        if sc.initial_state.apoapsis_altitude_m < sc.initial_state.periapsis_altitude_m:
+            raise ScenarioError(f"{where}: initial_state.apoapsis_altitude_m: below the periapsis")
+    from .planets import PLANETS  # local: planets is cheap, keeps this module's imports minimal
+
+    if sc.environment.planet not in PLANETS:
+        raise ScenarioError(f"{where}: environment.planet: '{sc.environment.planet}' not one of "
+                            f"{sorted(PLANETS)}")
+    env = sc.environment
+    if env.degree < 0 or env.order < 0 or env.order > env.degree:
+        raise ScenarioError(f"{where}: environment.order: need 0 <= order <= degree, got "
+                            f"degree {env.degree}, order {env.order}")
+    scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
+    if not scene.is_file():
+        raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")
+
+
+# ---- generic, type-driven table -> dataclass ---------------------------------------------------
+
+def _read_toml(path: Path) -> dict:
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _check_keys(table: dict, allowed: set[str], prefix: str, where: str) -> None:
+    for key in table:
+        if key not in allowed:
+            name = f"{prefix}.{key}" if prefix else key
+            raise ScenarioError(f"{where}: {name}: unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _typed(value: Any, typ: Any, name: str, where: str) -> Any:
+    origin = typing.get_origin(typ)
+    if origin is tuple:
+        args = typing.get_args(typ)
+        if not isinstance(value, list) or len(value) != len(args):
+            raise ScenarioError(f"{where}: {name}: expected a list of {len(args)} numbers, got {value!r}")
+        return tuple(_typed(v, a, f"{name}[{i}]", where) for i, (v, a) in enumerate(zip(value, args)))
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(f"{where}: {name}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ScenarioError(f"{where}: {name}: must be finite, got {value!r}")
+        return float(value)
+    if typ is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"{where}: {name}: expected an integer, got {value!r}")
+        return value
+    if typ is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(f"{where}: {name}: expected true or false, got {value!r}")
+        return value
+    if typ is str:
+        if not isinstance(value, str):
+            raise ScenarioError(f"{where}: {name}: expected a string, got {value!r}")
+        return value
+    if typ is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: {name}: expected a table")
+        return dict(value)
+    raise TypeError(f"unsupported field type {typ}")
+
+
+def _build(cls: type, table: Any, prefix: str, where: str) -> Any:
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: {prefix}: expected a table")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    _check_keys(table, set(fields), prefix, where)
+    kwargs = {}
+    for name, f in fields.items():
+        full = f"{prefix}.{name}"
+        typ = hints[name]
+        if dataclasses.is_dataclass(typ):
+            kwargs[name] = _build(typ, table.get(name, {}), full, where)
+            continue
+        if name not in table:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ScenarioError(f"{where}: {full}: required key missing")
+            continue
+        value = _typed(table[name], typ, full, where)
+        lo, hi, lo_open = f.metadata.get("range", (-math.inf, math.inf, False))
+        if typ is float and (value < lo or value > hi or (lo_open and value == lo)):
+            bracket = "(" if lo_open else "["
+            raise ScenarioError(f"{where}: {full}: {value} outside {bracket}{lo}, {hi}]")
+        kwargs[name] = value
+    return cls(**kwargs)

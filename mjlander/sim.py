@@ -1,0 +1,187 @@
+"""The loop: physics steps, control ticks, touchdown monitoring, and the JSON run report.
+
+Between control ticks MuJoCo is stepped in whole chunks (``mj_step(m, d, n)``) cut only at jet
+switching edges, so no Python runs per physics step in flight. Near the ground (pad clearance under
+`FINE_CLEARANCE_M` or within three control periods at the current sink rate) the loop steps one at a
+time and reads the pad sensors after every step.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from controllers.api import ActuatorCommand, Controller
+
+from . import __version__, actuators, initial, sensors
+from .physics import Physics
+from .plugins import make_controller
+from .scenario import Scenario
+from .touchdown import TouchdownMonitor, terms_from, verdict
+
+SCHEMA = "mjlander.run/1"
+FINE_CLEARANCE_M = 1.0
+
+
+@dataclass
+class RunResult:
+    report: dict
+    physics: Physics
+
+
+class Simulation:
+    """One run of a scenario with one controller and one seed."""
+
+    def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
+                 controller_name: str | None = None):
+        self.scenario = scenario
+        self.seed = int(seed)
+        spec = scenario.controller
+        self.controller_name = controller_name or spec.name
+        if controller is None:
+            params = spec.params if controller_name in (None, spec.name) else {}
+            controller = make_controller(self.controller_name, params, Path(scenario.source).parent)
+        self.controller = controller
+        self.physics = Physics(scenario)
+        dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
+        self.steps_per_period = int(round(cp / dt))
+        seq = np.random.SeedSequence(self.seed)
+        self._noise_rng, self._controller_seed = np.random.default_rng(seq.spawn(1)[0]), int(
+            seq.generate_state(1)[0])
+
+    def run(self) -> RunResult:
+        sc, ph = self.scenario, self.physics
+        wall0 = time.perf_counter()
+        init = initial.build(sc.initial_state, ph.planet, ph.gravity.mu, ph.rotation_radps)
+        ph.set_jet_noise(actuators.jet_noise_samples(
+            self._noise_rng, sc.sim.duration_s + sc.sim.settle_time_s + 1.0, sc.vehicle.jets.noise_sample_s))
+        monitor = TouchdownMonitor(ph.pad_names)
+        outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
+        with ph.callbacks():
+            ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+            initial_state = ph.state().as_dict()
+            try:
+                self.controller.reset(ph.vehicle_info(), sc.sim.control_period_s, self._controller_seed)
+                touched = self._fly(monitor)
+                if touched:
+                    final_tilt = self._settle(monitor)
+                    outcome, reason = verdict(
+                        terms_from(monitor.snapshot, final_tilt, monitor.hull_contact), sc.touchdown)
+            except (actuators.CommandError, SimulationDiverged) as exc:
+                outcome, reason = "error", str(exc)
+            except Exception as exc:  # a controller plugin's bug ends the run, not the program
+                outcome, reason = "error", f"{type(exc).__name__}: {exc}"
+            final_state = ph.state().as_dict()
+        report = {
+            "schema": SCHEMA, "scenario": sc.name, "controller": self.controller_name,
+            "seed": self.seed, "outcome": outcome, "reason": reason,
+            "sim_time_s": float(ph.data.time), "wall_time_s": time.perf_counter() - wall0,
+            "initial_state": initial_state, "final_state": final_state,
+            "touchdown": self._touchdown_report(monitor),
+            "propellant_used_kg": ph.propellant_used(),
+            "mujoco_warnings": ph.warnings(),
+            "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
+            "settings": {"timestep_s": sc.sim.timestep_s, "integrator": sc.sim.integrator,
+                         "control_period_s": sc.sim.control_period_s,
+                         "gravity": f"{ph.gravity.source} degree {ph.gravity.degree} order {ph.gravity.order}"},
+        }
+        return RunResult(report, ph)
+
+    # ---- phases -----------------------------------------------------------------------------
+    def _fly(self, monitor: TouchdownMonitor) -> bool:
+        """Control ticks until touchdown (True) or the duration runs out (False)."""
+        ph, sc = self.physics, self.scenario
+        n_ticks = int(math.floor(sc.sim.duration_s / sc.sim.control_period_s + 1e-9))
+        for _ in range(n_ticks):
+            cmd = self.controller.step(float(ph.data.time), sensors.read(ph))
+            if not isinstance(cmd, ActuatorCommand):
+                raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
+                                             "not ActuatorCommand")
+            edges = actuators.apply_command(ph, cmd, self.steps_per_period)
+            if self._advance_period(edges, monitor):
+                return True
+        return False
+
+    def _advance_period(self, edges: list[actuators.Edge], monitor: TouchdownMonitor) -> bool:
+        ph = self.physics
+        done = 0
+        for k in sorted({e.step for e in edges}) + [self.steps_per_period]:
+            if self._advance(k - done, monitor):
+                return True
+            done = k
+            for e in edges:
+                if e.step == k:
+                    ph.data.ctrl[e.actuator] = e.value
+        return False
+
+    def _advance(self, n: int, monitor: TouchdownMonitor) -> bool:
+        """Step n physics steps; one at a time near the ground. True at touchdown."""
+        ph = self.physics
+        m, d = ph.model, ph.data
+        while n > 0:
+            if self._near_ground():
+                mujoco.mj_step(m, d)
+                mujoco.mj_forward(m, d)  # sensors and velocities at the new state and time
+                n -= 1
+                self._check_finite()
+                if monitor.update(ph):
+                    actuators.cut_engines(ph)
+                    return True
+            else:
+                mujoco.mj_step(m, d, n)
+                n = 0
+                self._check_finite()
+        return False
+
+    def _near_ground(self) -> bool:
+        ph = self.physics
+        clearance = ph.pad_clearance()
+        speed = float(np.linalg.norm(ph.velocity_pcpf()))
+        return clearance < FINE_CLEARANCE_M + 3.0 * speed * self.scenario.sim.control_period_s
+
+    def _settle(self, monitor: TouchdownMonitor) -> float:
+        """Engines off for settle_time_s, pads still monitored; return the tilt at the end [deg]."""
+        ph = self.physics
+        m, d = ph.model, ph.data
+        for _ in range(int(round(self.scenario.sim.settle_time_s / m.opt.timestep))):
+            mujoco.mj_step(m, d)
+            mujoco.mj_forward(m, d)
+            self._check_finite()
+            monitor.update(ph)
+        return ph.tilt_deg()
+
+    def _check_finite(self) -> None:
+        d = self.physics.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise SimulationDiverged(f"state not finite at t = {d.time:.3f} s")
+        bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
+        if bad:
+            raise SimulationDiverged(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
+
+    def _touchdown_report(self, monitor: TouchdownMonitor) -> dict | None:
+        if monitor.snapshot is None:
+            return None
+        out = dict(monitor.snapshot)
+        out["pads"] = [{"name": p.name, "first_contact_t_s": p.first_contact_t_s,
+                        "velocity_surface_mps": p.velocity_surface_mps,
+                        "peak_normal_force_N": p.peak_normal_force_N} for p in monitor.pads]
+        out["hull_contact"] = monitor.hull_contact
+        return out
+
+
+class SimulationDiverged(RuntimeError):
+    """The state left the finite numbers, or MuJoCo flagged bad accelerations."""
+
+
+def run(scenario: Scenario, seed: int = 0, controller_name: str | None = None,
+        duration_s: float | None = None) -> dict:
+    """Run a scenario once and return the JSON-ready report."""
+    if duration_s is not None:
+        scenario = scenario.with_overrides(sim=dataclasses.replace(scenario.sim, duration_s=duration_s))
+    return Simulation(scenario, seed=seed, controller_name=controller_name).run().report
