@@ -24,7 +24,7 @@ def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
 class HoverDescent:
     def __init__(self, descent_rate_mps: float = 1.5, touchdown_rate_mps: float = 0.5,
                  flare_altitude_m: float = 10.0, max_tilt_deg: float = 5.0,
-                 natural_frequency_radps: float = 2.0, min_on_time_s: float = 0.01):
+                 natural_frequency_radps: float = 2.0, min_on_time_s: float = 0.005):
         self.descent_rate = descent_rate_mps
         self.touchdown_rate = touchdown_rate_mps
         self.flare_altitude = flare_altitude_m

@@ -39,8 +39,11 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
     if on_times.shape != (n_jets,) or not np.all(np.isfinite(on_times)) or np.any(on_times < 0):
         raise CommandError(f"jet_on_time_s must be {n_jets} non-negative times, got {cmd.jet_on_time_s!r}")
     d.ctrl[physics.act_main] = throttle
-    lim = physics.scenario.vehicle.main_engine.gimbal_limit_rad
-    d.ctrl[physics.act_gimbal] = np.clip(gimbal, -lim, lim)
+    if physics.act_gimbal:
+        lim = physics.scenario.vehicle.main_engine.gimbal_limit_rad
+        d.ctrl[physics.act_gimbal] = np.clip(gimbal, -lim, lim)
+    elif np.any(gimbal != 0.0):
+        raise CommandError(f"gimbal_rad {cmd.gimbal_rad!r} asked of a fixed main engine")
     dt = physics.model.opt.timestep
     steps_on = np.minimum(np.rint(on_times / dt).astype(int), steps_per_period)
     edges = []

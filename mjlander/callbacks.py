@@ -47,12 +47,12 @@ MAX_BODIES = 16
 MAX_ACT = 64
 
 # integer slots
-I_TIME, I_XIPOS, I_XFRC, I_QPOS, I_QVEL, I_ACT, I_CTRL, I_XMAT = range(8)
+I_TIME, I_XIPOS, I_XFRC, I_ACT, I_CTRL = 0, 1, 2, 5, 6
 I_BMASS, I_BINERTIA, I_BSUBMASS, I_SUBCOM = 8, 9, 10, 11
 I_GC, I_GS, I_GDEG, I_GORD, I_GSTRIDE = 12, 13, 14, 15, 16
-I_XPOS, I_ROOT, I_ROOT_DOF, I_PROP_ACT = 17, 18, 19, 20
-I_MAIN_ACT, I_NOISE, I_NOISE_N, I_NOISE_CH = 21, 22, 23, 24
-I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT = 25, 26, 27, 28, 29
+I_ROOT, I_PROP_ACT = 18, 20
+I_NOISE, I_NOISE_N, I_NOISE_CH = 22, 23, 24
+I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT, I_CVEL = 25, 26, 27, 28, 29, 30
 I_BODIES = 32  # .. 32 + MAX_BODIES
 I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 main engine, 10 + k side jet on noise channel k
 I_ACTADR = 64 + MAX_ACT  # act address of each actuator
@@ -207,30 +207,25 @@ def _cross(ax, ay, az, bx, by, bz):
 
 
 @njit
-def _root_rates_world(ci):
-    """Root body's angular velocity relative to the world (planet-fixed) frame, world components."""
-    root, dof = ci[I_ROOT], ci[I_ROOT_DOF]
-    w = _view(ci, I_QVEL, dof + 6)
-    xmat = _view(ci, I_XMAT, 9 * root + 9)
-    r = 9 * root
-    wb0, wb1, wb2 = w[dof + 3], w[dof + 4], w[dof + 5]
-    return (xmat[r] * wb0 + xmat[r + 1] * wb1 + xmat[r + 2] * wb2,
-            xmat[r + 3] * wb0 + xmat[r + 4] * wb1 + xmat[r + 5] * wb2,
-            xmat[r + 6] * wb0 + xmat[r + 7] * wb1 + xmat[r + 8] * wb2)
+def _rates_world(ci, b):
+    """Body b's angular velocity relative to the world (planet-fixed) frame, world components
+    (the angular half of MuJoCo's com-based velocity cvel, computed before passive forces)."""
+    cvel = _view(ci, I_CVEL, 6 * b + 6)
+    return cvel[6 * b], cvel[6 * b + 1], cvel[6 * b + 2]
 
 
 @njit
-def _inertia_world_times(ci, root, vx, vy, vz):
-    """J v for the root body's inertia (principal frame ximat), world components."""
-    ximat = _view(ci, I_XIMAT, 9 * root + 9)
-    binertia = _view(ci, I_BINERTIA, 3 * root + 3)
-    r = 9 * root
+def _inertia_world_times(ci, b, vx, vy, vz):
+    """J_b v for body b's inertia about its CoM (principal frame ximat), world components."""
+    ximat = _view(ci, I_XIMAT, 9 * b + 9)
+    binertia = _view(ci, I_BINERTIA, 3 * b + 3)
+    r = 9 * b
     out0 = 0.0
     out1 = 0.0
     out2 = 0.0
     for k in range(3):  # sum over principal axes e_k (column k of ximat)
         ex, ey, ez = ximat[r + k], ximat[r + 3 + k], ximat[r + 6 + k]
-        c = binertia[3 * root + k] * (ex * vx + ey * vy + ez * vz)
+        c = binertia[3 * b + k] * (ex * vx + ey * vy + ez * vz)
         out0 += c * ex
         out1 += c * ey
         out2 += c * ez
@@ -239,44 +234,41 @@ def _inertia_world_times(ci, root, vx, vy, vz):
 
 @njit
 def _apply_frame_terms(ci, cf):
-    """Rotating-frame (planet-fixed world) terms, spin W along world z.
+    """Rotating-frame (planet-fixed world) terms, spin W along world z, on every lander body b.
 
-    Each lander body: F = -m (2 W x v + W x (W x p)), v and p its CoM velocity and position.
-    Root body: MuJoCo integrates J w_r' + w_r x J w_r = tau in the relative rate w_r; the inertial
-    equations J w' + w x J w = tau with w = w_r + W and w' = w_r' + w_r x W (world components,
-    W constant) need the extra torque
-        -w_r x J W - W x J w_r - W x J W + J (w_r x W).
+    Force at the CoM: F = -m (2 W x v + W x (W x p)), v and p the CoM's velocity and position.
+    Torque: MuJoCo integrates each body's Euler equations in its relative rate w_r; the inertial
+    ones, J w' + w x J w = tau with w = w_r + W and w' = w_r' + w_r x W (world components, W
+    constant), need the extra torque  -w_r x J W - W x J w_r - W x J W + J (w_r x W).
     """
     spin = cf[F_SPIN]
     nb = ci[I_NBODY]
-    root, dof = ci[I_ROOT], ci[I_ROOT_DOF]
+    root = ci[I_ROOT]
     nbody_total = ci[I_BODIES + nb - 1] + 1
     xipos = _view(ci, I_XIPOS, 3 * nbody_total)
-    xpos = _view(ci, I_XPOS, 3 * nbody_total)
+    subcom = _view(ci, I_SUBCOM, 3 * nbody_total)
+    cvel = _view(ci, I_CVEL, 6 * nbody_total)
     bmass = _view(ci, I_BMASS, nbody_total)
     xfrc = _view(ci, I_XFRC, 6 * nbody_total)
-    qvel = _view(ci, I_QVEL, dof + 6)
-    wx, wy, wz = _root_rates_world(ci)
     for k in range(nb):
         b = ci[I_BODIES + k]
+        wx, wy, wz = _rates_world(ci, b)
         px, py, pz = xipos[3 * b], xipos[3 * b + 1], xipos[3 * b + 2]
-        ox, oy, oz = _cross(wx, wy, wz, px - xpos[3 * root], py - xpos[3 * root + 1],
-                            pz - xpos[3 * root + 2])
-        vx, vy = qvel[dof] + ox, qvel[dof + 1] + oy
+        ox, oy, oz = _cross(wx, wy, wz, px - subcom[3 * root], py - subcom[3 * root + 1],
+                            pz - subcom[3 * root + 2])
+        vx, vy = cvel[6 * b + 3] + ox, cvel[6 * b + 4] + oy
         # 2 W x v + W x (W x p) with W = (0, 0, spin)
-        ax = -2.0 * spin * vy - spin * spin * px
-        ay = 2.0 * spin * vx - spin * spin * py
-        xfrc[6 * b] -= bmass[b] * ax
-        xfrc[6 * b + 1] -= bmass[b] * ay
-    jwx, jwy, jwz = _inertia_world_times(ci, root, 0.0, 0.0, spin)
-    jrx, jry, jrz = _inertia_world_times(ci, root, wx, wy, wz)
-    t1 = _cross(wx, wy, wz, jwx, jwy, jwz)
-    t2 = _cross(0.0, 0.0, spin, jrx, jry, jrz)
-    t3 = _cross(0.0, 0.0, spin, jwx, jwy, jwz)
-    cx, cy, cz = _cross(wx, wy, wz, 0.0, 0.0, spin)
-    t4 = _inertia_world_times(ci, root, cx, cy, cz)
-    for i in range(3):
-        xfrc[6 * root + 3 + i] += -t1[i] - t2[i] - t3[i] + t4[i]
+        xfrc[6 * b] -= bmass[b] * (-2.0 * spin * vy - spin * spin * px)
+        xfrc[6 * b + 1] -= bmass[b] * (2.0 * spin * vx - spin * spin * py)
+        jwx, jwy, jwz = _inertia_world_times(ci, b, 0.0, 0.0, spin)
+        jrx, jry, jrz = _inertia_world_times(ci, b, wx, wy, wz)
+        t1 = _cross(wx, wy, wz, jwx, jwy, jwz)
+        t2 = _cross(0.0, 0.0, spin, jrx, jry, jrz)
+        t3 = _cross(0.0, 0.0, spin, jwx, jwy, jwz)
+        cx, cy, cz = _cross(wx, wy, wz, 0.0, 0.0, spin)
+        t4 = _inertia_world_times(ci, b, cx, cy, cz)
+        for i in range(3):
+            xfrc[6 * b + 3 + i] += -t1[i] - t2[i] - t3[i] + t4[i]
 
 
 @njit
@@ -285,7 +277,7 @@ def _apply_jdot_torque(ci, cf):
     root = ci[I_ROOT]
     bmass = _view(ci, I_BMASS, root + 1)
     rate = -_mass_flow(ci, cf) / bmass[root]  # dm/dt / m [1/s], <= 0
-    wx, wy, wz = _root_rates_world(ci)
+    wx, wy, wz = _rates_world(ci, root)
     jx, jy, jz = _inertia_world_times(ci, root, wx, wy, wz + cf[F_SPIN])
     xfrc = _view(ci, I_XFRC, 6 * root + 6)
     xfrc[6 * root + 3] -= rate * jx

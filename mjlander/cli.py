@@ -6,6 +6,7 @@ Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``erro
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -13,7 +14,7 @@ import tempfile
 from pathlib import Path
 
 from .plugins import PluginError
-from .scenario import ScenarioError
+from .scenario import ScenarioError, Sim
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,8 +32,13 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        if args.duration is not None and not args.duration > 0:
-            raise ScenarioError(f"--duration: must be > 0, got {args.duration}")
+        if args.duration is not None:
+            field = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"]
+            lo, hi, _ = field.metadata["range"]  # the range sim.duration_s has in a scenario file
+            if not lo < args.duration <= hi:  # also rejects nan and inf
+                raise ScenarioError(f"--duration: must be in ({lo}, {hi}] s, got {args.duration}")
+        if args.seed < 0:
+            raise ScenarioError(f"--seed: must be >= 0, got {args.seed}")
         return _run(args)
     except (ScenarioError, PluginError) as exc:
         print(f"mjlander: error: {exc}", file=sys.stderr)

@@ -286,8 +286,8 @@ class SphericalHarmonicGravity:
 
     def __post_init__(self):
         _check_truncation(self.degree, self.order, self.source)
-        if not (self.mu > 0.0 and self.r_ref > 0.0):
-            raise ValueError(f"{self.source}: mu and r_ref must be positive")
+        if not (self.mu >= 0.0 and self.r_ref > 0.0):  # mu = 0: no gravity (free-space cases)
+            raise ValueError(f"{self.source}: need mu >= 0 and r_ref > 0")
         for name, kind in (("mu", float), ("r_ref", float), ("degree", int), ("order", int)):
             object.__setattr__(self, name, kind(getattr(self, name)))
         shape = (self.degree + 1, self.degree + 1)
@@ -301,7 +301,9 @@ class SphericalHarmonicGravity:
     # -- constructors -------------------------------------------------------
 
     @classmethod
-    def from_cof(cls, path_or_name: str | Path, degree: int, order: int) -> SphericalHarmonicGravity:
+    def from_cof(
+        cls, path_or_name: str | Path, degree: int, order: int
+    ) -> SphericalHarmonicGravity:
         """Read a GMAT ``.cof`` file (fully normalized, SI header).
 
         ``path_or_name`` is a path, or a bare name such as ``"LP165P"`` that
@@ -369,7 +371,7 @@ class SphericalHarmonicGravity:
         return out.reshape(np.shape(r_m))
 
     def potential(self, r_m) -> np.ndarray | float:
-        """Potential U [m^2/s^2] (acceleration = +grad U) at positions of shape (3,) or (N, 3) [m]."""
+        """Potential U [m^2/s^2] (acceleration = +grad U) at positions r_m [m], (3,) or (N, 3)."""
         pos = _as_positions(r_m, self.source)
         out = np.empty(pos.shape[0])
         _potential_rows(pos, *self._kernel_args(), out)
@@ -396,7 +398,8 @@ def _check_truncation(degree, order, source) -> None:
         raise ValueError(f"{source}: degree and order must be integers")
     if not 0 <= order <= degree <= MAX_DEGREE:
         raise ValueError(
-            f"{source}: need 0 <= order <= degree <= {MAX_DEGREE}, got degree {degree}, order {order}"
+            f"{source}: need 0 <= order <= degree <= {MAX_DEGREE},"
+            f" got degree {degree}, order {order}"
         )
 
 
@@ -423,9 +426,9 @@ class _CoefficientTable:
 
     def __init__(self, path, file_degree, file_order, degree, order):
         if degree > file_degree:
-            raise ValueError(f"{path}: degree {degree} exceeds the file's maximum degree {file_degree}")
+            raise ValueError(f"{path}: degree {degree} exceeds the file's maximum {file_degree}")
         if order > file_order:
-            raise ValueError(f"{path}: order {order} exceeds the file's maximum order {file_order}")
+            raise ValueError(f"{path}: order {order} exceeds the file's maximum {file_order}")
         self.path = path
         self.file_degree = file_degree
         self.file_order = file_order
@@ -439,7 +442,9 @@ class _CoefficientTable:
         if not (0 <= m <= n <= self.file_degree and m <= self.file_order):
             raise ValueError(f"{self.path}:{line_no}: (n, m) = ({n}, {m}) outside the file's range")
         if n == 1 and (c != 0.0 or s != 0.0):
-            raise ValueError(f"{self.path}:{line_no}: nonzero degree-1 term; the origin must be the centre of mass")
+            raise ValueError(
+                f"{self.path}:{line_no}: nonzero degree-1 term (origin not the centre of mass)"
+            )
         if 2 <= n <= self.degree and m <= self.order:
             self.c_nm[n, m] = c
             self.s_nm[n, m] = s if m > 0 else 0.0
@@ -537,7 +542,8 @@ def _read_shadr_txt(path, degree, order):
         if len(header) != 4:
             raise ValueError(f"{where}: header must be 'R_km,GM_km3s2,nmax,mmax'")
         r_ref, mu = _km_power(header[0], 1, where), _km_power(header[1], 3, where)
-        table = _CoefficientTable(path, _to_int(header[2], where), _to_int(header[3], where), degree, order)
+        nmax, mmax = _to_int(header[2], where), _to_int(header[3], where)
+        table = _CoefficientTable(path, nmax, mmax, degree, order)
         for line_no, line in enumerate(lines, start=2):
             if not line.strip():
                 continue

@@ -63,10 +63,10 @@ class Physics:
         self.planet: Planet = PLANETS[scenario.environment.planet]
         env = scenario.environment
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
-        scene = asset_path(scenario.vehicle.model, f"scene_{self.planet.name}.xml")
-        self.model = mujoco.MjModel.from_xml_path(str(scene))
+        self.model = load_model(scenario.vehicle.model, self.planet.name,
+                                gimbal=scenario.vehicle.main_engine.gimbal)
         self.data = mujoco.MjData(self.model)
-        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order)
+        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order, self.planet)
         self._find_names()
         self._configure(scenario)
         self._mass0 = float(self.model.body_mass[self.root])
@@ -84,7 +84,7 @@ class Physics:
         self.root_dof = int(m.jnt_dofadr[m.body_jntadr[self.root]])
         self.surface_geom = m.geom("surface").id
         self.act_main = m.actuator("main_engine").id
-        self.act_gimbal = [m.actuator("gimbal_y").id, m.actuator("gimbal_z").id]
+        self.act_gimbal = [m.actuator(n).id for n in GIMBAL_JOINTS if _has(m, "actuator", n)]
         self.act_prop = m.actuator("propellant").id
         self.jet_names = sorted(m.actuator(i).name for i in range(m.nu)
                                 if m.actuator(i).name.startswith("jet_"))
@@ -101,9 +101,13 @@ class Physics:
         m.opt.timestep = sc.sim.timestep_s
         m.opt.integrator = INTEGRATORS[sc.sim.integrator]
         veh = sc.vehicle
-        m.actuator_dynprm[self.act_main, 0] = veh.main_engine.time_constant_s
-        for a in self.act_jets:
-            m.actuator_dynprm[a, 0] = veh.jets.valve_time_constant_s
+        # First-order lags: 'filterexact' integrates them exactly under Euler, but is only first
+        # order under RK4, where 'filter' (integrated by RK4 itself) is the accurate choice.
+        dyn = mujoco.mjtDyn.mjDYN_FILTER if sc.sim.integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
+        for a, tau in [(self.act_main, veh.main_engine.time_constant_s)] + [
+                (a, veh.jets.valve_time_constant_s) for a in self.act_jets]:
+            m.actuator_dyntype[a] = dyn
+            m.actuator_dynprm[a, 0] = tau
         lim = veh.main_engine.gimbal_limit_rad
         for a in self.act_gimbal:
             m.actuator_ctrlrange[a] = (-lim, lim)
@@ -141,11 +145,8 @@ class Physics:
         ci[cb.I_TIME] = cb.time_address(d)
         ci[cb.I_XIPOS] = d.xipos.ctypes.data
         ci[cb.I_XFRC] = d.xfrc_applied.ctypes.data
-        ci[cb.I_QPOS] = d.qpos.ctypes.data
-        ci[cb.I_QVEL] = d.qvel.ctypes.data
         ci[cb.I_ACT] = d.act.ctypes.data
         ci[cb.I_CTRL] = d.ctrl.ctypes.data
-        ci[cb.I_XMAT] = d.xmat.ctypes.data
         ci[cb.I_SUBCOM] = d.subtree_com.ctypes.data
         ci[cb.I_BMASS] = m.body_mass.ctypes.data
         ci[cb.I_BINERTIA] = m.body_inertia.ctypes.data
@@ -155,12 +156,10 @@ class Physics:
         ci[cb.I_GDEG] = self.gravity.degree
         ci[cb.I_GORD] = self.gravity.order
         ci[cb.I_GSTRIDE] = self._c_nm.shape[0]
-        ci[cb.I_XPOS] = d.xpos.ctypes.data
         ci[cb.I_XIMAT] = d.ximat.ctypes.data
+        ci[cb.I_CVEL] = d.cvel.ctypes.data
         ci[cb.I_ROOT] = self.root
-        ci[cb.I_ROOT_DOF] = self.root_dof
         ci[cb.I_PROP_ACT] = self.act_prop
-        ci[cb.I_MAIN_ACT] = self.act_main
         ci[cb.I_NOISE] = self._noise.ctypes.data
         ci[cb.I_NOISE_N] = self._noise.shape[1]
         ci[cb.I_NOISE_CH] = self._noise.shape[0]
@@ -343,8 +342,38 @@ class Physics:
         return out
 
 
-def load_gravity(name: str, degree: int, order: int) -> SphericalHarmonicGravity:
-    """A named field from assets/gravity: LP165P (.cof) or jgmro_120d (SHADR text)."""
+GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
+
+
+def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:
+    return mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name) >= 0
+
+
+def load_model(vehicle: str, planet: str, gimbal: bool = True) -> mujoco.MjModel:
+    """Compile ``assets/<vehicle>/scene_<planet>.xml``; without ``gimbal`` the engine's hinges and
+    their servos are removed, so the engine is rigidly part of the vehicle."""
+    spec = mujoco.MjSpec.from_file(str(asset_path(vehicle, f"scene_{planet}.xml")))
+    if not gimbal:
+        removed = 0
+        for name in GIMBAL_JOINTS:
+            joint = spec.joint(name)
+            if joint is not None:
+                removed += 1
+                spec.delete(joint)
+            actuator = spec.actuator(name)
+            if actuator is not None:
+                spec.delete(actuator)
+        for key in spec.keys:  # each hinge held one qpos entry at the end of the keyframe
+            qpos = list(key.qpos)
+            key.qpos = qpos[:len(qpos) - removed]
+    return spec.compile()
+
+
+def load_gravity(name: str, degree: int, order: int, planet: Planet) -> SphericalHarmonicGravity:
+    """A named field from assets/gravity: LP165P (.cof) or jgmro_120d (SHADR text); ``none`` is
+    no gravity at all (mu = 0: free-space verification cases)."""
+    if name == "none":
+        return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
     if asset_path("gravity", f"{name}.cof").is_file():
         return SphericalHarmonicGravity.from_cof(name, degree, order)
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)

@@ -41,7 +41,7 @@ def make_controller(spec: str, params: dict[str, Any], base_dir: Path | None = N
     cls = controller_class(spec, base_dir)
     try:
         return cls(**params)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:  # unexpected keyword / a value the controller rejects
         raise PluginError(f"controller '{spec}': bad parameters: {exc}") from None
 
 

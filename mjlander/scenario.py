@@ -38,6 +38,7 @@ class MainEngine:
     exhaust_velocity_mps: float = _f(0.0, lo_open=True)
     time_constant_s: float = _f(0.0, 1.0, lo_open=True)
     gimbal_limit_rad: float = _f(0.0, 0.5)
+    gimbal: bool = True  # False: the gimbal hinges are removed at load, the engine is fixed
 
 
 @dataclass(frozen=True)
@@ -145,6 +146,9 @@ def load(name_or_path: str | Path) -> Scenario:
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
                        "touchdown"}, "", where)
+    for section, table in data.items():
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
     head = data.get("scenario", {})
     _check_keys(head, {"name", "description"}, "scenario", where)
     vehicle_table = dict(data.get("vehicle", {}))

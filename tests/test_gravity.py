@@ -130,7 +130,8 @@ def test_j2_field_matches_closed_form(r):
     # that floor dominates far out (r6: |a_J2| / |a| = 6e-5).
     pm = _point_mass(field.mu, r)
     floor = 4 * np.finfo(float).eps * np.linalg.norm(expected)
-    assert np.linalg.norm((got - pm) - (expected - pm)) <= 1e-12 * np.linalg.norm(expected - pm) + floor
+    harmonic_err = np.linalg.norm((got - pm) - (expected - pm))
+    assert harmonic_err <= 1e-12 * np.linalg.norm(expected - pm) + floor
 
 
 def _zonal_acceleration(mu, r_ref, j_by_degree, r):
@@ -199,7 +200,8 @@ class _MpmathField:
                     (p, mpmath.mpf(c.numerator) / c.denominator)
                     for p, c in _legendre_derivative_coefficients(n, m).items()
                 ]
-                self.terms[n, m] = (norm, poly, mpmath.mpf(field.c_nm[n, m]), mpmath.mpf(field.s_nm[n, m]))
+                c, s = mpmath.mpf(field.c_nm[n, m]), mpmath.mpf(field.s_nm[n, m])
+                self.terms[n, m] = (norm, poly, c, s)
 
     def potential(self, x, y, z):
         r = mpmath.sqrt(x * x + y * y + z * z)
@@ -209,14 +211,14 @@ class _MpmathField:
         total = mpmath.mpf(0)
         for (n, m), (norm, poly, c, s) in self.terms.items():
             p_nm = norm * cos_phi**m * mpmath.fsum(a * t**p for p, a in poly)
-            total += (self.r_ref / r) ** n * p_nm * (c * mpmath.cos(m * lam) + s * mpmath.sin(m * lam))
+            trig = c * mpmath.cos(m * lam) + s * mpmath.sin(m * lam)
+            total += (self.r_ref / r) ** n * p_nm * trig
         return self.mu / r * (1 + total)
 
     def acceleration(self, r):
         point = [mpmath.mpf(v) for v in r]
-        return np.array(
-            [float(mpmath.diff(self.potential, point, axis)) for axis in ((1, 0, 0), (0, 1, 0), (0, 0, 1))]
-        )
+        axes = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
+        return np.array([float(mpmath.diff(self.potential, point, axis)) for axis in axes])
 
 
 MPMATH_POINTS = [
@@ -256,7 +258,8 @@ def test_degree30_order30_potential_matches_mpmath(lp30, mp_reference):
         got = lp30.potential(r)
         point_mass = lp30.mu / np.linalg.norm(r)
         assert abs(got - expected) <= 1e-14 * abs(expected)
-        assert abs((got - point_mass) - (expected - point_mass)) <= 1e-10 * abs(expected - point_mass)
+        harmonic_err = abs((got - point_mass) - (expected - point_mass))
+        assert harmonic_err <= 1e-10 * abs(expected - point_mass)
 
 
 def test_mars_degree120_acceleration_is_gradient_of_potential():
@@ -299,10 +302,12 @@ def test_zonal_only_drops_tesserals_and_matches_order_zero_kernel(lp30):
 
 def test_zonal_constructor_from_j_matches_file(lp30):
     table = _lunar_zonals_csv()
-    field = SphericalHarmonicGravity.zonal(LP165P_GM, LP165P_R, {l: j for l, (_, j) in table.items()})
+    j_by_degree = {l: j for l, (_, j) in table.items()}
+    field = SphericalHarmonicGravity.zonal(LP165P_GM, LP165P_R, j_by_degree)
     assert (field.degree, field.order) == (30, 0)
     np.testing.assert_allclose(field.c_nm[2:, 0], lp30.c_nm[2:, 0], rtol=1e-15, atol=0.0)
-    as_list = SphericalHarmonicGravity.zonal(LP165P_GM, LP165P_R, [table[l][1] for l in range(2, 31)])
+    j_list = [j_by_degree[l] for l in range(2, 31)]
+    as_list = SphericalHarmonicGravity.zonal(LP165P_GM, LP165P_R, j_list)
     np.testing.assert_array_equal(as_list.c_nm, field.c_nm)
 
 
@@ -322,7 +327,8 @@ def test_kernel_is_callable_from_cfunc(lp30):
         pos = carray(pos_p, 3)
         c_nm = carray(c_p, (degree + 1, degree + 1))
         s_nm = carray(s_p, (degree + 1, degree + 1))
-        sh_acceleration_bf(pos[0], pos[1], pos[2], mu, r_ref, c_nm, s_nm, degree, degree, carray(out_p, 3))
+        out = carray(out_p, 3)
+        sh_acceleration_bf(pos[0], pos[1], pos[2], mu, r_ref, c_nm, s_nm, degree, degree, out)
 
     r = _position(1.8e6, -30.0, 60.0)
     out = np.zeros(3)

@@ -44,8 +44,10 @@
     <body name="lander" pos="0 0 0.95" quat="0.7071068 0 -0.7071068 0" childclass="peregrine">
       <freejoint name="root"/>
       <!-- 1283 kg in all (Table 2 lists m0 = 1283 kg); the gimballed engine carries 2 kg of it.
-           Principal moments: see README.md (the paper's set violates the triangle inequality). -->
-      <inertial pos="0.000898 0 0" mass="1281" diaginertia="1600 818.3 818.3"/>
+           Principal moments: see README.md (the paper's set violates the triangle inequality).
+           pos x = (0.5 kg x 0.50 m + 1.5 kg x 0.60 m) / 1281 kg, to full precision, so that the
+           whole vehicle's CoM is the body origin. -->
+      <inertial pos="0.0008977361436377829 0 0" mass="1281" diaginertia="1600 818.3 818.3"/>
 
       <!-- cylinder 2 m diameter x 2 m high (Sec. 2); its bottom 0.55 m below the CoM -->
       <geom name="hull" type="cylinder" size="1 1" pos="0.45 0 0" zaxis="1 0 0" class="visual"
@@ -138,8 +140,8 @@
     <general name="jet_11" site="jet_11" class="jet"/>
     <general name="jet_12" site="jet_12" class="jet"/>
     <!-- propellant consumed [kg]: activation integrated from the mass-flow callback (no force: gear 0) -->
-    <general name="propellant" joint="gimbal_y" gear="0" dyntype="user" gaintype="fixed" gainprm="0"
-             ctrlrange="0 1"/>
+    <general name="propellant" site="engine" gear="0 0 0 0 0 0" dyntype="user" gaintype="fixed"
+             gainprm="0" ctrlrange="0 1"/>
   </actuator>
 
   <sensor>
