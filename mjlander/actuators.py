@@ -62,8 +62,23 @@ def cut_engines(physics) -> None:
     d.ctrl[physics.act_jets] = 0.0
 
 
-def jet_noise_samples(rng: np.random.Generator, duration_s: float, sample_s: float,
-                      channels: int = 3) -> np.ndarray:
-    """Eq. (60) samples r_n,j / (F0 noise_fraction): uniform on [-1, 1], one per sample_s from t=0."""
-    n = int(np.ceil(duration_s / sample_s)) + 2
-    return rng.uniform(-1.0, 1.0, size=(channels, n))
+class JetNoise:
+    """Eq. (60) samples r_n,j / (F0 noise_fraction), uniform on [-1, 1], one every ``sample_s``,
+    one sequence per jet set. Drawn window by window (a control period and two samples), so a
+    long flight needs no long buffer; the window slides forward at each control tick."""
+
+    def __init__(self, rng: np.random.Generator, sample_s: float, window_s: float, channels: int = 3):
+        self.rng, self.sample_s = rng, sample_s
+        self.t0_s = 0.0  # time of samples[:, 0]
+        self.samples = rng.uniform(-1.0, 1.0, size=(channels, int(np.ceil(window_s / sample_s)) + 2))
+
+    def slide_to(self, t_s: float) -> None:
+        """Move the window so that it starts at the last sample at or before t_s."""
+        k = int(np.floor((t_s - self.t0_s) / self.sample_s + 1e-9))
+        if k <= 0:
+            return
+        n = self.samples.shape[1]
+        keep = max(n - k, 0)
+        self.samples[:, :keep] = self.samples[:, n - keep:]
+        self.samples[:, keep:] = self.rng.uniform(-1.0, 1.0, size=(self.samples.shape[0], n - keep))
+        self.t0_s += k * self.sample_s

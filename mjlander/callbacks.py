@@ -1,7 +1,7 @@
 """Environment forces and engine models evaluated inside MuJoCo, at every integrator stage.
 
 MuJoCo's ``mjcb_*`` callbacks are global to the process, so this module owns one context block and
-one set of compiled C callbacks (numba ``cfunc``), and installs them with `installed()`, a context
+one compiled C callback (a numba ``cfunc``), and installs them with `installed()`, a context
 manager that restores whatever was there before. No Python runs per physics step.
 
 Per stage, in MuJoCo's order:
@@ -14,9 +14,11 @@ Per stage, in MuJoCo's order:
     torque that turns MuJoCo's Euler equations in relative rates w_r into the inertial ones,
     J w' + w x J w = tau with w = w_r + W (see `_apply_frame_terms`);
   - the ``-J'w`` torque of Eq. (11), w the inertial rate.
-* ``mjcb_act_gain`` (in ``mj_fwdActuation``): thrust of the main engine [N] and of each side jet:
-  blowdown F0 exp(-(t - t0)/t_car) (Sec. 2) plus the piecewise-linear torque noise of Eq. (60).
-* ``mjcb_act_dyn``: d(propellant used)/dt = sum of thrust / exhaust velocity (Eq. 1).
+  It first evaluates the engines: thrust of the main engine [N] and of each side jet, blowdown
+  F0 exp(-(t - t0)/t_car) (Sec. 2) plus the piecewise-linear torque noise of Eq. (60), written
+  to ``actuator_gainprm``, and the mass flow d(propellant used)/dt = sum of thrust / exhaust
+  velocity (Eq. 1), written to the ``ctrl`` of the propellant integrator. ``mj_fwdActuation``
+  of the same stage, which runs after the passive forces, uses both.
 
 Two deliberate approximations, both measured in tests/test_plant_physics.py:
 * gravity is evaluated once, at the lander subtree's centre of mass, and applied to each lander
@@ -53,6 +55,8 @@ I_GC, I_GS, I_GDEG, I_GORD, I_GSTRIDE = 12, 13, 14, 15, 16
 I_ROOT, I_PROP_ACT = 18, 20
 I_NOISE, I_NOISE_N, I_NOISE_CH = 22, 23, 24
 I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT, I_CVEL = 25, 26, 27, 28, 29, 30
+I_GAINPRM, I_NACT = 31, 3
+GAINPRM_STRIDE = mujoco.mjNGAIN
 I_BODIES = 32  # .. 32 + MAX_BODIES
 I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 main engine, 10 + k side jet on noise channel k
 I_ACTADR = 64 + MAX_ACT  # act address of each actuator
@@ -125,37 +129,36 @@ def _noise(ci, cf, channel, t):
 
 
 @njit
-def _gain(ci, cf, actuator_id):
-    """Thrust [N] at full command of actuator ``actuator_id`` (0 once the propellant is gone)."""
-    role = ci[I_ROLE + actuator_id]
-    if _propellant_used(ci) >= cf[F_PROP_CAP]:
-        return 0.0
-    if role == 1:
-        return cf[F_MAIN_THRUST]
-    if role >= 10:
-        t = _view(ci, I_TIME, 1)[0]
-        f = cf[F_JET_F0] * np.exp(-(t - cf[F_JET_T0]) / cf[F_T_CAR])  # Sec. 2 blowdown
-        if ci[I_FLAGS] & FLAG_NOISE:
-            ctrl = _view(ci, I_CTRL, actuator_id + 1)
-            if ctrl[actuator_id] > 0.0:  # Eq. (60): no noise on a jet commanded off
-                f += cf[F_JET_F0] * cf[F_NOISE_FRAC] * _noise(ci, cf, role - 10, t)
-        return f
-    return 0.0
-
-
-@njit
-def _mass_flow(ci, cf):
-    """Propellant mass flow [kg/s]: thrust / exhaust velocity summed over engines (Eq. 1)."""
+def _engine_stage(ci, cf):
+    """Thrust [N] at full command of every engine -> actuator_gainprm[:, 0], and the propellant
+    mass flow [kg/s] (Eq. 1) -> ctrl of the propellant integrator."""
+    nu = ci[I_NACTROLE]
+    gainprm = _view(ci, I_GAINPRM, nu * GAINPRM_STRIDE)
+    act = _view(ci, I_ACT, ci[I_NACT])
+    ctrl = _view(ci, I_CTRL, nu)
+    empty = _propellant_used(ci) >= cf[F_PROP_CAP]
+    t = _view(ci, I_TIME, 1)[0]
+    jet = cf[F_JET_F0] * np.exp(-(t - cf[F_JET_T0]) / cf[F_T_CAR])  # Sec. 2 blowdown
+    noise_on = (ci[I_FLAGS] & FLAG_NOISE) != 0
     flow = 0.0
-    for a in range(ci[I_NACTROLE]):
+    for a in range(nu):
         role = ci[I_ROLE + a]
         if role == 0:
             continue
-        adr = ci[I_ACTADR + a]
-        act = _view(ci, I_ACT, adr + 1)[adr]
-        c = cf[F_C_MAIN] if role == 1 else cf[F_C_JET]
-        flow += _gain(ci, cf, a) * act / c
-    return flow
+        g = 0.0
+        if empty:
+            g = 0.0
+        elif role == 1:
+            g = cf[F_MAIN_THRUST]
+            flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
+        else:
+            g = jet
+            if noise_on and ctrl[a] > 0.0:  # Eq. (60): no noise on a jet commanded off
+                g += cf[F_JET_F0] * cf[F_NOISE_FRAC] * _noise(ci, cf, role - 10, t)
+            flow += g * act[ci[I_ACTADR + a]] / cf[F_C_JET]
+        gainprm[a * GAINPRM_STRIDE] = g
+    ctrl[ci[I_PROP_ACT]] = flow
+    _view(ci, I_SCRATCH, 8)[3] = flow
 
 
 @njit
@@ -276,7 +279,7 @@ def _apply_jdot_torque(ci, cf):
     """-J'w of Pontani Eq. (11), J' = J mdot / m (homogeneous depletion), w the inertial rate."""
     root = ci[I_ROOT]
     bmass = _view(ci, I_BMASS, root + 1)
-    rate = -_mass_flow(ci, cf) / bmass[root]  # dm/dt / m [1/s], <= 0
+    rate = -_view(ci, I_SCRATCH, 8)[3] / bmass[root]  # dm/dt / m [1/s], <= 0
     wx, wy, wz = _rates_world(ci, root)
     jx, jy, jz = _inertia_world_times(ci, root, wx, wy, wz + cf[F_SPIN])
     xfrc = _view(ci, I_XFRC, 6 * root + 6)
@@ -288,26 +291,13 @@ def _apply_jdot_torque(ci, cf):
 @cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
+    _engine_stage(ci, cf)
     _update_mass(ci, cf)
     _apply_gravity(ci, cf)
     if cf[F_SPIN] != 0.0:
         _apply_frame_terms(ci, cf)
     if ci[I_FLAGS] & FLAG_JDOT:
         _apply_jdot_torque(ci, cf)
-
-
-@cfunc(types.float64(types.voidptr, types.voidptr, types.int32), cache=False)
-def _act_gain(m, d, actuator_id):
-    ci, cf = _ctx()
-    return _gain(ci, cf, actuator_id)
-
-
-@cfunc(types.float64(types.voidptr, types.voidptr, types.int32), cache=False)
-def _act_dyn(m, d, actuator_id):
-    ci, cf = _ctx()
-    if actuator_id == ci[I_PROP_ACT]:
-        return _mass_flow(ci, cf)
-    return 0.0
 
 
 # ---- installing ----------------------------------------------------------------------------------
@@ -334,6 +324,11 @@ def _time_offset(data: mujoco.MjData) -> int:
     return _TIME_OFFSET
 
 
+def owner() -> object | None:
+    """Whoever has the callbacks installed now (None if nobody)."""
+    return _owner
+
+
 def context_arrays() -> tuple[np.ndarray, np.ndarray]:
     """The integer and float context blocks the callbacks read (for `mjlander.physics`)."""
     return _CTX_I, _CTX_F
@@ -358,15 +353,11 @@ def installed(owner: object) -> Iterator[None]:
     if nested:
         yield
         return
-    saved = (mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_gain(), mujoco.get_mjcb_act_dyn())
+    saved = mujoco.get_mjcb_passive()
     mujoco.set_mjcb_passive(_passive.ctypes)
-    mujoco.set_mjcb_act_gain(_act_gain.ctypes)
-    mujoco.set_mjcb_act_dyn(_act_dyn.ctypes)
     try:
         yield
     finally:
-        mujoco.set_mjcb_passive(saved[0])
-        mujoco.set_mjcb_act_gain(saved[1])
-        mujoco.set_mjcb_act_dyn(saved[2])
+        mujoco.set_mjcb_passive(saved)
         with _LOCK:
             _owner = None

@@ -70,8 +70,10 @@ class Physics:
         self._find_names()
         self._configure(scenario)
         self._mass0 = float(self.model.body_mass[self.root])
+        self._mass_fixed = float(sum(self.model.body_mass[b] for b in self.lander_bodies
+                                     if b != self.root))
         self._inertia0 = self.model.body_inertia[self.root].copy()
-        self._noise = np.zeros((3, 0))
+        self._noise, self._noise_t0 = np.zeros((3, 0)), 0.0
         self._c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
         self._s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
 
@@ -86,6 +88,7 @@ class Physics:
         self.act_main = m.actuator("main_engine").id
         self.act_gimbal = [m.actuator(n).id for n in GIMBAL_JOINTS if _has(m, "actuator", n)]
         self.act_prop = m.actuator("propellant").id
+        self._prop_adr = int(m.actuator_actadr[self.act_prop])
         self.jet_names = sorted(m.actuator(i).name for i in range(m.nu)
                                 if m.actuator(i).name.startswith("jet_"))
         self.act_jets = [m.actuator(n).id for n in self.jet_names]
@@ -93,6 +96,9 @@ class Physics:
                                 if m.site(i).name.startswith("pad_"))
         self.pad_sites = [m.site(n).id for n in self.pad_names]
         self.pad_geoms = [m.geom(n).id for n in self.pad_names]
+        # deepest pad point below the CoM, an upper bound on how far the pads reach [m]
+        self.pad_depth_m = float(max(np.linalg.norm(m.geom_pos[g] - m.body_ipos[self.root])
+                                     + m.geom_size[g, 0] for g in self.pad_geoms))
         self.pad_touch_adr = [int(m.sensor_adr[m.sensor(f"{n}_touch").id]) for n in self.pad_names]
         self.jet_sites = [m.site(n).id for n in self.jet_names]
 
@@ -133,22 +139,34 @@ class Physics:
             gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet)
 
     # ---- callbacks -------------------------------------------------------------------------
-    def set_jet_noise(self, samples: np.ndarray) -> None:
-        """Noise samples r_n,j / F0 per torque axis, shape (3, n), one every noise_sample_s from t=0."""
-        self._noise = np.ascontiguousarray(samples, dtype=np.float64)
+    def set_jet_noise(self, samples: np.ndarray, t0_s: float = 0.0) -> None:
+        """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
+        noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
+        while the callbacks are installed, a call with the same array just moves t0_s."""
+        if samples.dtype != np.float64 or not samples.flags.c_contiguous:
+            raise ValueError("jet noise samples must be a C-contiguous float64 array")
+        self._noise, self._noise_t0 = samples, float(t0_s)
+        if cb.owner() is self:
+            ci, cf = cb.context_arrays()
+            ci[cb.I_NOISE], ci[cb.I_NOISE_N] = samples.ctypes.data, samples.shape[1]
+            ci[cb.I_NOISE_CH] = samples.shape[0]
+            cf[cb.F_NOISE_T0] = self._noise_t0
 
     def _write_context(self) -> None:
         m, d, sc = self.model, self.data, self.scenario
         ci, cf = cb.context_arrays()
-        ci[:cb.I_SCRATCH] = 0
-        ci[cb.I_SCRATCH + 1:] = 0
+        scratch = ci[cb.I_SCRATCH]  # module-owned buffer
+        ci[:] = 0
+        ci[cb.I_SCRATCH] = scratch
         ci[cb.I_TIME] = cb.time_address(d)
         ci[cb.I_XIPOS] = d.xipos.ctypes.data
         ci[cb.I_XFRC] = d.xfrc_applied.ctypes.data
         ci[cb.I_ACT] = d.act.ctypes.data
+        ci[cb.I_NACT] = m.na
         ci[cb.I_CTRL] = d.ctrl.ctypes.data
         ci[cb.I_SUBCOM] = d.subtree_com.ctypes.data
         ci[cb.I_BMASS] = m.body_mass.ctypes.data
+        ci[cb.I_GAINPRM] = m.actuator_gainprm.ctypes.data
         ci[cb.I_BINERTIA] = m.body_inertia.ctypes.data
         ci[cb.I_BSUBMASS] = m.body_subtreemass.ctypes.data
         ci[cb.I_GC] = self._c_nm.ctypes.data
@@ -192,7 +210,7 @@ class Physics:
         cf[cb.F_C_JET] = veh.jets.exhaust_velocity_mps
         cf[cb.F_NOISE_DT] = veh.jets.noise_sample_s
         cf[cb.F_NOISE_FRAC] = veh.jets.noise_fraction
-        cf[cb.F_NOISE_T0] = 0.0
+        cf[cb.F_NOISE_T0] = self._noise_t0
         cf[cb.F_SPIN] = self.rotation_radps
 
     def jet_noise_channels(self) -> list[int]:
@@ -237,26 +255,31 @@ class Physics:
     def state(self) -> State:
         """The lander's state in pci terms (rates w.r.t. pci in body components)."""
         d, qa, da = self.data, self.root_qpos, self.root_dof
-        to_pci = self.pcpf_to_pci()
+        angle = self.rotation_radps * d.time
+        c, s = np.cos(angle), np.sin(angle)
+        r_f, v_f, q_f = d.qpos[qa:qa + 3], d.qvel[da:da + 3], d.qpos[qa + 3:qa + 7]
         spin = np.array([0.0, 0.0, self.rotation_radps])
-        r_f, v_f = d.qpos[qa:qa + 3], d.qvel[da:da + 3]
-        rot_f = Rotation.from_quat(d.qpos[qa + 3:qa + 7], scalar_first=True)
-        q_pci = (Rotation.from_matrix(to_pci) * rot_f).as_quat(scalar_first=True)
+        v_in_f = v_f + np.cross(spin, r_f)
+        q_pci = np.empty(4)
+        mujoco.mju_mulQuat(q_pci, np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]), q_f)
         if q_pci[0] < 0.0:
             q_pci = -q_pci  # one sign convention: scalar part >= 0
-        omega = d.qvel[da + 3:da + 6] + rot_f.inv().apply(spin)
-        return State(float(d.time), to_pci @ r_f, to_pci @ (v_f + np.cross(spin, r_f)),
-                     q_pci, omega.copy(), self.mass())
+        q_inv = np.empty(4)
+        mujoco.mju_negQuat(q_inv, q_f)
+        spin_body = np.empty(3)
+        mujoco.mju_rotVecQuat(spin_body, spin, q_inv)
+        return State(float(d.time),
+                     np.array([c * r_f[0] - s * r_f[1], s * r_f[0] + c * r_f[1], r_f[2]]),
+                     np.array([c * v_in_f[0] - s * v_in_f[1], s * v_in_f[0] + c * v_in_f[1], v_in_f[2]]),
+                     q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass())
 
     def mass(self) -> float:
         """Current vehicle mass [kg] from the propellant state."""
-        used = min(float(self.data.act[self.model.actuator_actadr[self.act_prop]]),
-                   self.scenario.vehicle.propellant_kg)
-        return float(sum(self.model.body_mass[b] for b in self.lander_bodies if b != self.root)
-                     + self._mass0 - used)
+        return self._mass_fixed + self._mass0 - min(self.propellant_used(),
+                                                    self.scenario.vehicle.propellant_kg)
 
     def propellant_used(self) -> float:
-        return float(self.data.act[self.model.actuator_actadr[self.act_prop]])
+        return float(self.data.act[self._prop_adr])
 
     def composite_inertia_body(self) -> np.ndarray:
         """Principal-axis-frame diagonal of the lander's inertia about its CoM, body axes [kg m^2]."""
@@ -366,7 +389,14 @@ def load_model(vehicle: str, planet: str, gimbal: bool = True) -> mujoco.MjModel
         for key in spec.keys:  # each hinge held one qpos entry at the end of the keyframe
             qpos = list(key.qpos)
             key.qpos = qpos[:len(qpos) - removed]
-    return spec.compile()
+        spec.compiler.fusestatic = True  # the now jointless engine bodies merge into the lander
+    model = spec.compile()
+    # MuJoCo takes the mass matrix of "simple" bodies (CoM at the frame origin, principal axes
+    # along the frame) from constants computed at compile time (dof_M0); the lander's mass and
+    # inertia change during the flight, so its rows must come from the current body_mass.
+    model.body_simple[:] = 0
+    model.dof_simplenum[:] = 0
+    return model
 
 
 def load_gravity(name: str, degree: int, order: int, planet: Planet) -> SphericalHarmonicGravity:

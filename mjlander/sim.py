@@ -59,8 +59,9 @@ class Simulation:
         sc, ph = self.scenario, self.physics
         wall0 = time.perf_counter()
         init = initial.build(sc.initial_state, ph.planet, ph.gravity.mu, ph.rotation_radps)
-        ph.set_jet_noise(actuators.jet_noise_samples(
-            self._noise_rng, sc.sim.duration_s + sc.sim.settle_time_s + 1.0, sc.vehicle.jets.noise_sample_s))
+        self.noise = actuators.JetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s,
+                                        sc.sim.control_period_s)
+        ph.set_jet_noise(self.noise.samples)
         monitor = TouchdownMonitor(ph.pad_names)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
         with ph.callbacks():
@@ -99,20 +100,25 @@ class Simulation:
         ph, sc = self.physics, self.scenario
         n_ticks = int(math.floor(sc.sim.duration_s / sc.sim.control_period_s + 1e-9))
         for _ in range(n_ticks):
-            cmd = self.controller.step(float(ph.data.time), sensors.read(ph))
+            t = float(ph.data.time)
+            self.noise.slide_to(t)
+            ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
+            cmd = self.controller.step(t, sensors.read(ph))
             if not isinstance(cmd, ActuatorCommand):
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
             edges = actuators.apply_command(ph, cmd, self.steps_per_period)
-            if self._advance_period(edges, monitor):
+            if self._advance_period(edges, monitor, fine=self._near_ground()):
                 return True
+            self._check_finite()
         return False
 
-    def _advance_period(self, edges: list[actuators.Edge], monitor: TouchdownMonitor) -> bool:
+    def _advance_period(self, edges: list[actuators.Edge], monitor: TouchdownMonitor,
+                        fine: bool) -> bool:
         ph = self.physics
         done = 0
         for k in sorted({e.step for e in edges}) + [self.steps_per_period]:
-            if self._advance(k - done, monitor):
+            if self._advance(k - done, monitor, fine):
                 return True
             done = k
             for e in edges:
@@ -120,30 +126,29 @@ class Simulation:
                     ph.data.ctrl[e.actuator] = e.value
         return False
 
-    def _advance(self, n: int, monitor: TouchdownMonitor) -> bool:
-        """Step n physics steps; one at a time near the ground. True at touchdown."""
+    def _advance(self, n: int, monitor: TouchdownMonitor, fine: bool) -> bool:
+        """Step n physics steps: in one call, or near the ground one at a time reading the pads.
+        True at touchdown."""
         ph = self.physics
         m, d = ph.model, ph.data
-        while n > 0:
-            if self._near_ground():
-                mujoco.mj_step(m, d)
-                mujoco.mj_forward(m, d)  # sensors and velocities at the new state and time
-                n -= 1
-                self._check_finite()
-                if monitor.update(ph):
-                    actuators.cut_engines(ph)
-                    return True
-            else:
-                mujoco.mj_step(m, d, n)
-                n = 0
-                self._check_finite()
+        if not fine:
+            mujoco.mj_step(m, d, n)
+            return False
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+            mujoco.mj_forward(m, d)  # sensors and velocities at the new state and time
+            self._check_finite()
+            if monitor.update(ph):
+                actuators.cut_engines(ph)
+                return True
         return False
 
     def _near_ground(self) -> bool:
+        """Could a pad reach the ground within three control periods at the current speed?"""
         ph = self.physics
-        clearance = ph.pad_clearance()
         speed = float(np.linalg.norm(ph.velocity_pcpf()))
-        return clearance < FINE_CLEARANCE_M + 3.0 * speed * self.scenario.sim.control_period_s
+        margin = FINE_CLEARANCE_M + 3.0 * speed * self.scenario.sim.control_period_s
+        return ph.altitude() - ph.pad_depth_m < margin and ph.pad_clearance() < margin
 
     def _settle(self, monitor: TouchdownMonitor) -> float:
         """Engines off for settle_time_s, pads still monitored; return the tilt at the end [deg]."""
@@ -158,7 +163,7 @@ class Simulation:
 
     def _check_finite(self) -> None:
         d = self.physics.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):
             raise SimulationDiverged(f"state not finite at t = {d.time:.3f} s")
         bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
         if bad:

@@ -11,7 +11,6 @@ import subprocess
 import sys
 import textwrap
 import uuid
-from pathlib import Path
 
 import mujoco
 import pytest

@@ -15,7 +15,6 @@ import re
 import subprocess
 import sys
 import tomllib
-from pathlib import Path
 
 import pytest
 
@@ -158,14 +157,6 @@ def rename(section: str, old: str, new: str):
 
 def setting(section: str, key: str, value: str | None):
     return lambda text: set_key(text, section, key, value)
-
-
-def both(*edits):
-    def edit(text):
-        for e in edits:
-            text = e(text)
-        return text
-    return edit
 
 
 # (id, edit of the droptest text, substrings the error line must contain)

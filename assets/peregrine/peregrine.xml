@@ -29,9 +29,11 @@
         <site type="sphere" size="0.17" group="4" rgba="0 1 0 0.2"/>
       </default>
       <!-- side jets: on/off valve (ctrl 0/1) with first-order lag 3.6 ms (Pontani 2023, Sec. 6);
-           gain (thrust [N]) supplied by the simulator's actuator-gain callback: blowdown and noise -->
+           gain = thrust [N]: 200 N here (Table 2); in the simulator the gain follows the blowdown
+           and the noise of Eq. (60), rewritten at every integrator stage -->
       <default class="jet">
-        <general gaintype="user" dyntype="filter" dynprm="0.0036" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
+        <general gaintype="fixed" gainprm="200" dyntype="filter" dynprm="0.0036" ctrlrange="0 1"
+                 gear="0 0 1 0 0 0"/>
       </default>
       <default class="gimbal">
         <joint type="hinge" range="-0.2 0.2" damping="0" armature="0.01"/>
@@ -122,9 +124,9 @@
   </worldbody>
 
   <actuator>
-    <!-- main engine: throttle 0..1 (ctrl), thrust [N] = gain x filtered throttle; gain from the callback -->
-    <general name="main_engine" site="engine" class="peregrine" gaintype="user" dyntype="filter"
-             dynprm="0.01" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
+    <!-- main engine: throttle 0..1 (ctrl), thrust [N] = gain x filtered throttle, 4730 N (Sec. 2) -->
+    <general name="main_engine" site="engine" class="peregrine" gaintype="fixed" gainprm="4730"
+             dyntype="filter" dynprm="0.01" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
     <position name="gimbal_y" joint="gimbal_y" class="gimbal"/>
     <position name="gimbal_z" joint="gimbal_z" class="gimbal"/>
     <general name="jet_01" site="jet_01" class="jet"/>
@@ -139,9 +141,10 @@
     <general name="jet_10" site="jet_10" class="jet"/>
     <general name="jet_11" site="jet_11" class="jet"/>
     <general name="jet_12" site="jet_12" class="jet"/>
-    <!-- propellant consumed [kg]: activation integrated from the mass-flow callback (no force: gear 0) -->
-    <general name="propellant" site="engine" gear="0 0 0 0 0 0" dyntype="user" gaintype="fixed"
-             gainprm="0" ctrlrange="0 1"/>
+    <!-- propellant consumed [kg]: an integrator whose input (ctrl) the simulator sets to the mass
+         flow [kg/s] at every integrator stage; no force (gear 0) -->
+    <general name="propellant" site="engine" gear="0 0 0 0 0 0" dyntype="integrator" gaintype="fixed"
+             gainprm="0" ctrllimited="false"/>
   </actuator>
 
   <sensor>
