@@ -7,6 +7,7 @@ control period, so the loop can step MuJoCo in whole chunks between edges.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,31 +27,35 @@ class Edge:
 
 
 def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[Edge]:
-    """Set ctrl for the start of the period; return the jets' closing edges, sorted by step."""
+    """Set ctrl for the start of the period; return the jets' closing edges, sorted by step.
+
+    Runs once per control tick, so it sticks to Python floats (numpy costs more on 12 numbers)."""
     d = physics.data
     n_jets = len(physics.act_jets)
     throttle = float(cmd.main_throttle)
-    gimbal = np.asarray(cmd.gimbal_rad, dtype=float)
-    on_times = np.asarray(cmd.jet_on_time_s, dtype=float) if len(cmd.jet_on_time_s) else np.zeros(n_jets)
-    if not np.isfinite(throttle) or not 0.0 <= throttle <= 1.0:
+    if not 0.0 <= throttle <= 1.0:  # also rejects NaN
         raise CommandError(f"main_throttle {throttle} outside [0, 1]")
-    if gimbal.shape != (2,) or not np.all(np.isfinite(gimbal)):
+    gimbal = tuple(float(a) for a in cmd.gimbal_rad)
+    if len(gimbal) != 2 or not all(math.isfinite(a) for a in gimbal):
         raise CommandError(f"gimbal_rad must be two finite angles, got {cmd.gimbal_rad!r}")
-    if on_times.shape != (n_jets,) or not np.all(np.isfinite(on_times)) or np.any(on_times < 0):
+    on_times = [float(t) for t in cmd.jet_on_time_s] if len(cmd.jet_on_time_s) else [0.0] * n_jets
+    if len(on_times) != n_jets or not all(0.0 <= t < math.inf for t in on_times):
         raise CommandError(f"jet_on_time_s must be {n_jets} non-negative times, got {cmd.jet_on_time_s!r}")
     d.ctrl[physics.act_main] = throttle
     if physics.act_gimbal:
         lim = physics.scenario.vehicle.main_engine.gimbal_limit_rad
-        d.ctrl[physics.act_gimbal] = np.clip(gimbal, -lim, lim)
-    elif np.any(gimbal != 0.0):
+        for act, angle in zip(physics.act_gimbal, gimbal):
+            d.ctrl[act] = min(max(angle, -lim), lim)
+    elif gimbal != (0.0, 0.0):
         raise CommandError(f"gimbal_rad {cmd.gimbal_rad!r} asked of a fixed main engine")
     dt = physics.model.opt.timestep
-    steps_on = np.minimum(np.rint(on_times / dt).astype(int), steps_per_period)
     edges = []
-    for act, k in zip(physics.act_jets, steps_on):
-        d.ctrl[act] = 1.0 if k > 0 else 0.0
+    ctrl = d.ctrl
+    for act, t_on in zip(physics.act_jets, on_times):
+        k = min(round(t_on / dt), steps_per_period)
+        ctrl[act] = 1.0 if k > 0 else 0.0
         if 0 < k < steps_per_period:
-            edges.append(Edge(int(k), act, 0.0))
+            edges.append(Edge(k, act, 0.0))
     edges.sort(key=lambda e: e.step)
     return edges
 

@@ -40,7 +40,7 @@ import numpy as np
 from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
-from .gravity import sh_acceleration_bf
+from .gravity import sh_acceleration_bf, zonal_acceleration_bf
 
 # ---- the context block: integer slots (addresses, indices) and float slots (parameters) ----------
 N_I = 256
@@ -55,7 +55,7 @@ I_GC, I_GS, I_GDEG, I_GORD, I_GSTRIDE = 12, 13, 14, 15, 16
 I_ROOT, I_PROP_ACT = 18, 20
 I_NOISE, I_NOISE_N, I_NOISE_CH = 22, 23, 24
 I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT, I_CVEL = 25, 26, 27, 28, 29, 30
-I_GAINPRM, I_NACT = 31, 3
+I_GAINPRM, I_NACT, I_GJ = 31, 3, 4
 GAINPRM_STRIDE = mujoco.mjNGAIN
 I_BODIES = 32  # .. 32 + MAX_BODIES
 I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 main engine, 10 + k side jet on noise channel k
@@ -192,8 +192,11 @@ def _apply_gravity(ci, cf):
     cnm = carray(_f64_ptr(ci[I_GC]), (stride, stride))
     snm = carray(_f64_ptr(ci[I_GS]), (stride, stride))
     out = _view(ci, I_SCRATCH, 3)
-    sh_acceleration_bf(subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2],
-                       cf[F_MU], cf[F_RREF], cnm, snm, ci[I_GDEG], ci[I_GORD], out)
+    x, y, z = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
+    if ci[I_GORD] == 0:
+        zonal_acceleration_bf(x, y, z, cf[F_MU], cf[F_RREF], _view(ci, I_GJ, stride), ci[I_GDEG], out)
+    else:
+        sh_acceleration_bf(x, y, z, cf[F_MU], cf[F_RREF], cnm, snm, ci[I_GDEG], ci[I_GORD], out)
     nbody_total = ci[I_BODIES + nb - 1] + 1
     bmass = _view(ci, I_BMASS, nbody_total)
     xfrc = _view(ci, I_XFRC, 6 * nbody_total)

@@ -34,6 +34,7 @@ from numba import njit
 from mjlander.paths import asset_path
 
 __all__ = [
+    "zonal_acceleration_bf",
     "SphericalHarmonicGravity",
     "sh_acceleration_bf",
     "sh_potential_bf",
@@ -206,6 +207,43 @@ def sh_acceleration_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
 
 
 @njit(**_KERNEL)
+def zonal_acceleration_bf(x, y, z, mu, r_ref, j_n, degree, out):
+    """Body-fixed acceleration of a zonal field: point mass plus J_2..J_degree.
+
+    The fast path for order 0 (about a tenth of `sh_acceleration_bf`'s cost in the step loop).
+    With s = R/r, u = z/r and U = mu/r [1 - sum J_n s^n P_n(u)]:
+        a_xy = mu (x, y) / r^3 [-1 + sum J_n s^n ((n + 1) P_n + u P_n')]
+        a_z  = -mu z / r^3 + mu / r^2 sum J_n s^n ((n + 1) u P_n - (1 - u^2) P_n')
+    Legendre: n P_n = (2n - 1) u P_{n-1} - (n - 1) P_{n-2};  P_n' = P_{n-2}' + (2n - 1) P_{n-1}
+    (no division by 1 - u^2: regular at the poles).
+
+    Args:
+        j_n: unnormalized J_n [-] indexed by degree (entries 0 and 1 ignored).
+        out: float64 array of length 3, overwritten [m/s^2].
+    """
+    r2 = x * x + y * y + z * z
+    r = sqrt(r2)
+    u = z / r
+    s = r_ref / r
+    p_prev, p = 1.0, u  # P_0, P_1
+    dp_prev, dp = 0.0, 1.0  # P_0', P_1'
+    sn = s
+    sum_xy = 0.0
+    sum_z = 0.0
+    for n in range(2, degree + 1):
+        p_prev, p = p, ((2 * n - 1) * u * p - (n - 1) * p_prev) / n
+        dp_prev, dp = dp, dp_prev + (2 * n - 1) * p_prev
+        sn *= s
+        jn = j_n[n] * sn
+        sum_xy += jn * ((n + 1) * p + u * dp)
+        sum_z += jn * ((n + 1) * u * p - (1.0 - u * u) * dp)
+    k = mu / (r2 * r)
+    out[0] = k * x * (sum_xy - 1.0)
+    out[1] = k * y * (sum_xy - 1.0)
+    out[2] = -k * z + mu / r2 * sum_z
+
+
+@njit(**_KERNEL)
 def sh_potential_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order):
     """Gravitational potential U [m^2/s^2] (acceleration = +grad U) at a body-fixed point.
 
@@ -352,6 +390,11 @@ class SphericalHarmonicGravity:
         for l, j in terms.items():
             c_nm[l, 0] = -j / sqrt(2.0 * l + 1.0)
         return cls(float(mu), float(r_ref), degree, 0, c_nm, s_nm, source="zonal")
+
+    def j_unnormalized(self) -> np.ndarray:
+        """J_n = -C_n0 sqrt(2n + 1) for n = 0..degree (the input of `zonal_acceleration_bf`)."""
+        n = np.arange(self.degree + 1)
+        return np.ascontiguousarray(-self.c_nm[:, 0] * np.sqrt(2 * n + 1))
 
     def zonal_only(self) -> SphericalHarmonicGravity:
         """Copy with every m > 0 term removed (same degree, order 0)."""

@@ -10,6 +10,7 @@ outside it slices qpos/qvel.
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -76,6 +77,7 @@ class Physics:
         self._noise, self._noise_t0 = np.zeros((3, 0)), 0.0
         self._c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
         self._s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
+        self._j_n = self.gravity.j_unnormalized()
 
     # ---- construction ----------------------------------------------------------------------
     def _find_names(self) -> None:
@@ -85,6 +87,8 @@ class Physics:
         self.root_qpos = int(m.jnt_qposadr[m.body_jntadr[self.root]])
         self.root_dof = int(m.jnt_dofadr[m.body_jntadr[self.root]])
         self.surface_geom = m.geom("surface").id
+        self._surface_bits = (int(m.geom_contype[self.surface_geom]),
+                              int(m.geom_conaffinity[self.surface_geom]))
         self.act_main = m.actuator("main_engine").id
         self.act_gimbal = [m.actuator(n).id for n in GIMBAL_JOINTS if _has(m, "actuator", n)]
         self.act_prop = m.actuator("propellant").id
@@ -171,6 +175,7 @@ class Physics:
         ci[cb.I_BSUBMASS] = m.body_subtreemass.ctypes.data
         ci[cb.I_GC] = self._c_nm.ctypes.data
         ci[cb.I_GS] = self._s_nm.ctypes.data
+        ci[cb.I_GJ] = self._j_n.ctypes.data
         ci[cb.I_GDEG] = self.gravity.degree
         ci[cb.I_GORD] = self.gravity.order
         ci[cb.I_GSTRIDE] = self._c_nm.shape[0]
@@ -253,24 +258,27 @@ class Physics:
         mujoco.mj_forward(m, d)
 
     def state(self) -> State:
-        """The lander's state in pci terms (rates w.r.t. pci in body components)."""
+        """The lander's state in pci terms (rates w.r.t. pci in body components).
+
+        Runs at every control tick: plain float arithmetic and MuJoCo's quaternion routines."""
         d, qa, da = self.data, self.root_qpos, self.root_dof
-        angle = self.rotation_radps * d.time
-        c, s = np.cos(angle), np.sin(angle)
-        r_f, v_f, q_f = d.qpos[qa:qa + 3], d.qvel[da:da + 3], d.qpos[qa + 3:qa + 7]
-        spin = np.array([0.0, 0.0, self.rotation_radps])
-        v_in_f = v_f + np.cross(spin, r_f)
+        w = self.rotation_radps
+        angle = w * d.time
+        c, s = math.cos(angle), math.sin(angle)
+        x, y, z = d.qpos[qa:qa + 3]
+        vx, vy, vz = d.qvel[da:da + 3]
+        vx, vy = vx - w * y, vy + w * x  # + W x r: inertial velocity, planet-fixed components
+        q_f = d.qpos[qa + 3:qa + 7]
         q_pci = np.empty(4)
-        mujoco.mju_mulQuat(q_pci, np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)]), q_f)
+        mujoco.mju_mulQuat(q_pci, np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]), q_f)
         if q_pci[0] < 0.0:
             q_pci = -q_pci  # one sign convention: scalar part >= 0
         q_inv = np.empty(4)
         mujoco.mju_negQuat(q_inv, q_f)
         spin_body = np.empty(3)
-        mujoco.mju_rotVecQuat(spin_body, spin, q_inv)
-        return State(float(d.time),
-                     np.array([c * r_f[0] - s * r_f[1], s * r_f[0] + c * r_f[1], r_f[2]]),
-                     np.array([c * v_in_f[0] - s * v_in_f[1], s * v_in_f[0] + c * v_in_f[1], v_in_f[2]]),
+        mujoco.mju_rotVecQuat(spin_body, np.array([0.0, 0.0, w]), q_inv)
+        return State(float(d.time), np.array([c * x - s * y, s * x + c * y, z]),
+                     np.array([c * vx - s * vy, s * vx + c * vy, vz]),
                      q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass())
 
     def mass(self) -> float:
@@ -304,7 +312,13 @@ class Physics:
 
     def altitude(self) -> float:
         """Height of the vehicle CoM above the reference sphere [m]."""
-        return float(np.linalg.norm(self.position_pcpf()) - self.planet.radius_m)
+        x, y, z = self.data.qpos[self.root_qpos:self.root_qpos + 3]
+        return math.sqrt(x * x + y * y + z * z) - self.planet.radius_m
+
+    def speed(self) -> float:
+        """Speed of the vehicle CoM relative to the surface [m/s]."""
+        x, y, z = self.data.qvel[self.root_dof:self.root_dof + 3]
+        return math.sqrt(x * x + y * y + z * z)
 
     @staticmethod
     def velocity_enu(r_pcpf_m: np.ndarray, v_pcpf_mps: np.ndarray) -> np.ndarray:
@@ -335,6 +349,14 @@ class Physics:
             mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_GEOM, g, vel, 0)
             out[i] = vel[3:]
         return out
+
+    def set_ground_contact(self, enabled: bool) -> None:
+        """Switch collision detection against the planet surface on or off. Far from the ground
+        it finds nothing but still costs ~1.3 us a step (the planet sphere's bounding box holds
+        the whole flight), so the loop switches it on only when the ground is within reach."""
+        contype, conaffinity = self._surface_bits if enabled else (0, 0)
+        self.model.geom_contype[self.surface_geom] = contype
+        self.model.geom_conaffinity[self.surface_geom] = conaffinity
 
     def pad_touch_forces(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""

@@ -1,9 +1,10 @@
 """The loop: physics steps, control ticks, touchdown monitoring, and the JSON run report.
 
 Between control ticks MuJoCo is stepped in whole chunks (``mj_step(m, d, n)``) cut only at jet
-switching edges, so no Python runs per physics step in flight. Near the ground (pad clearance under
-`FINE_CLEARANCE_M` or within three control periods at the current sink rate) the loop steps one at a
-time and reads the pad sensors after every step.
+switching edges, so no Python runs per physics step in flight. Near the ground (a pad could come
+within `FINE_CLEARANCE_M` of it in three control periods at the current speed) the loop steps one
+at a time and reads the pad sensors after every step; collision detection against the ground is
+switched on within `GROUND_CONTACT_MARGIN_M` by the same test.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from .scenario import Scenario
 from .touchdown import TouchdownMonitor, terms_from, verdict
 
 SCHEMA = "mjlander.run/1"
-FINE_CLEARANCE_M = 1.0
+FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
+GROUND_CONTACT_MARGIN_M = 100.0  # [m] collision detection against the ground below this
 
 
 @dataclass
@@ -108,7 +110,8 @@ class Simulation:
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
             edges = actuators.apply_command(ph, cmd, self.steps_per_period)
-            if self._advance_period(edges, monitor, fine=self._near_ground()):
+            ph.set_ground_contact(self._near_ground(GROUND_CONTACT_MARGIN_M))
+            if self._advance_period(edges, monitor, fine=self._near_ground(FINE_CLEARANCE_M)):
                 return True
             self._check_finite()
         return False
@@ -143,17 +146,18 @@ class Simulation:
                 return True
         return False
 
-    def _near_ground(self) -> bool:
-        """Could a pad reach the ground within three control periods at the current speed?"""
+    def _near_ground(self, clearance_m: float) -> bool:
+        """Could a pad come within clearance_m of the ground in three control periods at the
+        current speed?"""
         ph = self.physics
-        speed = float(np.linalg.norm(ph.velocity_pcpf()))
-        margin = FINE_CLEARANCE_M + 3.0 * speed * self.scenario.sim.control_period_s
+        margin = clearance_m + 3.0 * ph.speed() * self.scenario.sim.control_period_s
         return ph.altitude() - ph.pad_depth_m < margin and ph.pad_clearance() < margin
 
     def _settle(self, monitor: TouchdownMonitor) -> float:
         """Engines off for settle_time_s, pads still monitored; return the tilt at the end [deg]."""
         ph = self.physics
         m, d = ph.model, ph.data
+        ph.set_ground_contact(True)
         for _ in range(int(round(self.scenario.sim.settle_time_s / m.opt.timestep))):
             mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)
@@ -163,7 +167,7 @@ class Simulation:
 
     def _check_finite(self) -> None:
         d = self.physics.data
-        if not math.isfinite(float(d.qpos.sum() + d.qvel.sum())):
+        if not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
             raise SimulationDiverged(f"state not finite at t = {d.time:.3f} s")
         bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
         if bad:

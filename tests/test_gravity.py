@@ -405,3 +405,26 @@ def test_malformed_shadr_row_names_file_and_line(tmp_path):
 def test_bad_positions_raise(lp30, r):
     with pytest.raises(ValueError, match="LP165P.cof"):
         lp30.acceleration(r)
+
+
+# ---- the zonal fast path used in the step loop ---------------------------------------------------
+
+def test_zonal_fast_path_matches_the_general_kernel():
+    """The general kernel is checked against mpmath above; the fast path must equal it."""
+    from mjlander.gravity import zonal_acceleration_bf
+
+    field = SphericalHarmonicGravity.from_cof("LP165P", 30, 0)
+    rng = np.random.default_rng(11)
+    n_pts = 200
+    direction = rng.normal(size=(n_pts, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    direction[:3] = [[0, 0, 1], [0, 0, -1], [1, 0, 0]]  # both poles and the equator
+    pos = direction * rng.uniform(1.7385e6, 1.9e6, size=(n_pts, 1))
+    j_n = field.j_unnormalized()
+    general = field.acceleration(pos)
+    out = np.empty(3)
+    worst = 0.0
+    for p, a in zip(pos, general):
+        zonal_acceleration_bf(p[0], p[1], p[2], field.mu, field.r_ref, j_n, field.degree, out)
+        worst = max(worst, np.linalg.norm(out - a) / np.linalg.norm(a))
+    assert worst < 1e-14
