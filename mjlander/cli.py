@@ -47,12 +47,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from . import scenario as scenario_mod
+
+    sc = scenario_mod.load(args.scenario)  # before importing the simulator: bad input fails fast
     from .sim import Simulation
 
-    sc = scenario_mod.load(args.scenario)
     if args.duration is not None:
-        import dataclasses
-
         sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=args.duration))
     if args.json is not None and not args.json.parent.exists():
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,7 @@ outside it slices qpos/qvel.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 from dataclasses import dataclass
 from typing import Iterator
@@ -421,9 +422,11 @@ def load_model(vehicle: str, planet: str, gimbal: bool = True) -> mujoco.MjModel
     return model
 
 
+@functools.lru_cache(maxsize=8)
 def load_gravity(name: str, degree: int, order: int, planet: Planet) -> SphericalHarmonicGravity:
     """A named field from assets/gravity: LP165P (.cof) or jgmro_120d (SHADR text); ``none`` is
-    no gravity at all (mu = 0: free-space verification cases)."""
+    no gravity at all (mu = 0: free-space verification cases). Cached: fields are immutable, and
+    parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
     if name == "none":
         return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
     if asset_path("gravity", f"{name}.cof").is_file():

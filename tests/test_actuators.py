@@ -1,0 +1,54 @@
+"""Commands to controls (validation, switching edges) and the sliding jet-noise window."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.api import ActuatorCommand
+from mjlander import scenario
+from mjlander.actuators import CommandError, JetNoise, apply_command
+from mjlander.physics import Physics
+
+
+@pytest.fixture(scope="module")
+def physics():
+    return Physics(scenario.load("droptest"))
+
+
+@pytest.mark.parametrize("cmd, word", [
+    (ActuatorCommand(main_throttle=math.nan), "main_throttle"),
+    (ActuatorCommand(main_throttle=-0.1), "main_throttle"),
+    (ActuatorCommand(jet_on_time_s=(0.01,) * 11), "jet_on_time_s"),
+    (ActuatorCommand(jet_on_time_s=(0.01,) * 11 + (math.nan,)), "jet_on_time_s"),
+    (ActuatorCommand(jet_on_time_s=(math.nan,) + (0.01,) * 11), "jet_on_time_s"),
+    (ActuatorCommand(jet_on_time_s=(0.01,) * 11 + (-1e-3,)), "jet_on_time_s"),
+    (ActuatorCommand(jet_on_time_s=(0.01,) * 11 + (math.inf,)), "jet_on_time_s"),
+    (ActuatorCommand(gimbal_rad=(0.01, 0.0)), "fixed main engine"),
+    (ActuatorCommand(gimbal_rad=(0.0,)), "gimbal_rad"),
+])
+def test_bad_commands_are_refused(physics, cmd, word):
+    with pytest.raises(CommandError, match=word):
+        apply_command(physics, cmd, 50)
+
+
+def test_jet_on_times_become_open_now_and_closing_edges_in_steps(physics):
+    on = (0.0, 0.0205, 0.05, 0.2, 0.0004, 0.0006) + (0.0,) * 6
+    edges = apply_command(physics, ActuatorCommand(main_throttle=0.5, jet_on_time_s=on), 50)
+    ctrl = physics.data.ctrl[physics.act_jets]
+    assert ctrl.tolist() == [0.0, 1.0, 1.0, 1.0, 0.0, 1.0] + [0.0] * 6  # 0.4 ms rounds to 0 steps
+    assert [(e.step, e.actuator) for e in edges] == [(1, physics.act_jets[5]), (20, physics.act_jets[1])]
+    assert physics.data.ctrl[physics.act_main] == 0.5
+
+
+def test_noise_window_slides_without_changing_past_samples():
+    noise = JetNoise(np.random.default_rng(1), 0.001, 0.05)
+    first = noise.samples.copy()
+    noise.slide_to(0.0203)  # starts at the sample of t = 20 ms
+    assert noise.t0_s == pytest.approx(0.020)
+    np.testing.assert_array_equal(noise.samples[:, :first.shape[1] - 20], first[:, 20:])
+    assert np.all(np.abs(noise.samples) <= 1.0)
+    noise.slide_to(10.0)  # a jump longer than the window: all new samples
+    assert noise.t0_s == pytest.approx(10.0)
