@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.resources
 from pathlib import Path
 
 _CHECKOUT_ASSETS = Path(__file__).resolve().parent.parent / "assets"
+_INSTALLED_ASSETS = Path(__file__).resolve().parent / "_assets"  # pyproject maps assets/ here
 
 
 def assets_root() -> Path:
     """The folder holding MJCF models, scenarios and gravity fields."""
-    if _CHECKOUT_ASSETS.is_dir():
-        return _CHECKOUT_ASSETS
-    return Path(str(importlib.resources.files("mjlander._assets")))
+    return _CHECKOUT_ASSETS if _CHECKOUT_ASSETS.is_dir() else _INSTALLED_ASSETS
 
 
 def asset_path(*parts: str) -> Path:

@@ -148,7 +148,8 @@ class Physics:
         """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
         noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
         while the callbacks are installed, a call with the same array just moves t0_s."""
-        if samples.dtype != np.float64 or not samples.flags.c_contiguous:
+        if samples is not self._noise and (samples.dtype != np.float64
+                                           or not samples.flags.c_contiguous):
             raise ValueError("jet noise samples must be a C-contiguous float64 array")
         self._noise, self._noise_t0 = samples, float(t0_s)
         if cb.owner() is self:
@@ -261,23 +262,22 @@ class Physics:
     def state(self) -> State:
         """The lander's state in pci terms (rates w.r.t. pci in body components).
 
-        Runs at every control tick: plain float arithmetic and MuJoCo's quaternion routines."""
+        Runs at every control tick, so it is written in plain float arithmetic."""
         d, qa, da = self.data, self.root_qpos, self.root_dof
         w = self.rotation_radps
         angle = w * d.time
         c, s = math.cos(angle), math.sin(angle)
-        x, y, z = d.qpos[qa:qa + 3]
-        vx, vy, vz = d.qvel[da:da + 3]
+        x, y, z = d.qpos[qa:qa + 3].tolist()
+        vx, vy, vz = d.qvel[da:da + 3].tolist()
         vx, vy = vx - w * y, vy + w * x  # + W x r: inertial velocity, planet-fixed components
-        q_f = d.qpos[qa + 3:qa + 7]
-        q_pci = np.empty(4)
-        mujoco.mju_mulQuat(q_pci, np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)]), q_f)
+        q0, q1, q2, q3 = d.qpos[qa + 3:qa + 7].tolist()
+        ch, sh = math.cos(0.5 * angle), math.sin(0.5 * angle)
+        q_pci = np.array([ch * q0 - sh * q3, ch * q1 - sh * q2, ch * q2 + sh * q1, ch * q3 + sh * q0])
         if q_pci[0] < 0.0:
             q_pci = -q_pci  # one sign convention: scalar part >= 0
-        q_inv = np.empty(4)
-        mujoco.mju_negQuat(q_inv, q_f)
-        spin_body = np.empty(3)
-        mujoco.mju_rotVecQuat(spin_body, np.array([0.0, 0.0, w]), q_inv)
+        # W in body axes: W times the world z axis in body components (third row of R_body->world)
+        spin_body = np.array([2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1),
+                              1.0 - 2.0 * (q1 * q1 + q2 * q2)]) * w
         return State(float(d.time), np.array([c * x - s * y, s * x + c * y, z]),
                      np.array([c * vx - s * vy, s * vx + c * vy, vz]),
                      q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass())
