@@ -14,11 +14,12 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import mujoco
 import numpy as np
 
-from controllers.api import ActuatorCommand, Controller
+from controllers.api import ActuatorCommand, Controller, SensorPacket
 
 from . import __version__, actuators, initial, sensors
 from .physics import Physics
@@ -37,12 +38,34 @@ class RunResult:
     physics: Physics
 
 
+class Listener:
+    """Hooks a recorder or monitor can take (override what you need). A listener is a sink: it
+    reads the physics and the messages, never changes them, so a run with or without listeners
+    ends in the same state."""
+
+    def on_start(self, sim: "Simulation") -> None:
+        """After the initial state is set (``sim.physics``, ``sim.vehicle`` are ready)."""
+
+    def on_tick(self, t_s: float, sensors: SensorPacket, command: ActuatorCommand) -> None:
+        """At each control tick, once the command is applied."""
+
+    def on_step(self, t_s: float) -> None:
+        """After each physics step near the ground and while settling (stepped one at a time)."""
+
+    def on_event(self, t_s: float, name: str, text: str) -> None:
+        """``touchdown`` and ``verdict`` (the run's outcome)."""
+
+    def on_finish(self, report: dict) -> None:
+        """With the final report."""
+
+
 class Simulation:
     """One run of a scenario with one controller and one seed."""
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
-                 controller_name: str | None = None):
+                 controller_name: str | None = None, listeners: Sequence[Listener] = ()):
         self.scenario = scenario
+        self.listeners = tuple(listeners)
         self.seed = int(seed)
         spec = scenario.controller
         self.controller_name = controller_name or spec.name
@@ -69,10 +92,14 @@ class Simulation:
         with ph.callbacks():
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
             initial_state = ph.state().as_dict()
+            self.vehicle = ph.vehicle_info()
             try:
-                self.controller.reset(ph.vehicle_info(), sc.sim.control_period_s, self._controller_seed)
+                for listener in self.listeners:
+                    listener.on_start(self)
+                self.controller.reset(self.vehicle, sc.sim.control_period_s, self._controller_seed)
                 touched = self._fly(monitor)
                 if touched:
+                    self._event("touchdown", f"first pad contact at t = {ph.data.time:.3f} s")
                     final_tilt = self._settle(monitor)
                     outcome, reason = verdict(
                         terms_from(monitor.snapshot, final_tilt, monitor.hull_contact), sc.touchdown)
@@ -81,6 +108,7 @@ class Simulation:
             except Exception as exc:  # a controller plugin's bug ends the run, not the program
                 outcome, reason = "error", f"{type(exc).__name__}: {exc}"
             final_state = ph.state().as_dict()
+        self._event("verdict", f"{outcome}: {reason}")
         report = {
             "schema": SCHEMA, "scenario": sc.name, "controller": self.controller_name,
             "seed": self.seed, "outcome": outcome, "reason": reason,
@@ -94,7 +122,13 @@ class Simulation:
                          "control_period_s": sc.sim.control_period_s,
                          "gravity": f"{ph.gravity.source} degree {ph.gravity.degree} order {ph.gravity.order}"},
         }
+        for listener in self.listeners:
+            listener.on_finish(report)
         return RunResult(report, ph)
+
+    def _event(self, name: str, text: str) -> None:
+        for listener in self.listeners:
+            listener.on_event(float(self.physics.data.time), name, text)
 
     # ---- phases -----------------------------------------------------------------------------
     def _fly(self, monitor: TouchdownMonitor) -> bool:
@@ -105,11 +139,14 @@ class Simulation:
             t = float(ph.data.time)
             self.noise.slide_to(t)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
-            cmd = self.controller.step(t, sensors.read(ph))
+            packet = sensors.read(ph)
+            cmd = self.controller.step(t, packet)
             if not isinstance(cmd, ActuatorCommand):
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
             edges = actuators.apply_command(ph, cmd, self.steps_per_period)
+            for listener in self.listeners:
+                listener.on_tick(t, packet, cmd)
             ph.set_ground_contact(self._near_ground(GROUND_CONTACT_MARGIN_M))
             if self._advance_period(edges, monitor, fine=self._near_ground(FINE_CLEARANCE_M)):
                 return True
@@ -141,6 +178,8 @@ class Simulation:
             mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)  # sensors and velocities at the new state and time
             self._check_finite()
+            for listener in self.listeners:
+                listener.on_step(float(d.time))
             if monitor.update(ph):
                 actuators.cut_engines(ph)
                 return True
@@ -162,6 +201,8 @@ class Simulation:
             mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)
             self._check_finite()
+            for listener in self.listeners:
+                listener.on_step(float(d.time))
             monitor.update(ph)
         return ph.tilt_deg()
 
