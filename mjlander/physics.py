@@ -101,11 +101,26 @@ class Physics:
                                 if m.site(i).name.startswith("pad_"))
         self.pad_sites = [m.site(n).id for n in self.pad_names]
         self.pad_geoms = [m.geom(n).id for n in self.pad_names]
-        # deepest pad point below the CoM, an upper bound on how far the pads reach [m]
-        self.pad_depth_m = float(max(np.linalg.norm(m.geom_pos[g] - m.body_ipos[self.root])
-                                     + m.geom_size[g, 0] for g in self.pad_geoms))
         self.pad_touch_adr = [int(m.sensor_adr[m.sensor(f"{n}_touch").id]) for n in self.pad_names]
         self.jet_sites = [m.site(n).id for n in self.jet_names]
+        self.struts = [m.joint(f"strut_{n.split('_')[1]}") for n in self.pad_names
+                       if _has(m, "joint", f"strut_{n.split('_')[1]}")]
+        self._strut_qpos = [int(j.qposadr[0]) for j in self.struts]
+        self._reference_geometry()
+
+    def _reference_geometry(self) -> None:
+        """Pad and jet positions in the root body frame (origin = vehicle CoM), struts extended."""
+        m = self.model
+        scratch = mujoco.MjData(m)
+        scratch.qpos[:] = m.qpos0
+        scratch.qpos[self.root_qpos:self.root_qpos + 7] = [0, 0, 0, 1, 0, 0, 0]
+        mujoco.mj_kinematics(m, scratch)
+        self.pad_points_body = scratch.geom_xpos[self.pad_geoms].copy()
+        self.jet_points_body = scratch.site_xpos[self.jet_sites].copy()
+        self.jet_axes_body = scratch.site_xmat[self.jet_sites].reshape(-1, 3, 3)[:, :, 2].copy()
+        radius = m.geom_size[self.pad_geoms, 0]
+        # deepest pad point below the CoM, an upper bound on how far the pads reach [m]
+        self.pad_depth_m = float(np.max(np.linalg.norm(self.pad_points_body, axis=1) + radius))
 
     def _configure(self, sc: Scenario) -> None:
         m = self.model
@@ -126,13 +141,9 @@ class Physics:
     def vehicle_info(self) -> VehicleInfo:
         """Static description handed to flight software at reset (from the model, not the paper)."""
         m, veh = self.model, self.scenario.vehicle
-        jets = []
-        for name, s in zip(self.jet_names, self.jet_sites):
-            rot = m.site_quat[s]
-            direction = Rotation.from_quat(rot, scalar_first=True).apply([0.0, 0.0, 1.0])
-            pos = m.site_pos[s] - m.body_ipos[self.root]
-            jets.append(JetInfo(name, tuple(pos.tolist()), tuple(np.round(direction, 12).tolist())))
-        pads = tuple(tuple((m.geom_pos[g] - m.body_ipos[self.root]).tolist()) for g in self.pad_geoms)
+        jets = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
+                     for name, pos, axis in zip(self.jet_names, self.jet_points_body, self.jet_axes_body))
+        pads = tuple(tuple(p.tolist()) for p in self.pad_points_body)
         planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
         return VehicleInfo(
             name=veh.model, mass0_kg=float(m.body_subtreemass[self.root]),
@@ -140,8 +151,24 @@ class Physics:
             main_thrust_N=veh.main_engine.thrust_N,
             main_exhaust_velocity_mps=veh.main_engine.exhaust_velocity_mps,
             jet_thrust0_N=veh.jets.thrust0_N, jet_blowdown_time_s=veh.jets.blowdown_time_s,
-            jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=tuple(jets),
+            jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=jets,
             gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet)
+
+    def strut_limit_m(self) -> float:
+        """End stop of the struts' compression [m] (0 for rigid legs)."""
+        return float(max((j.range[1] for j in self.struts), default=0.0))
+
+    def com_position(self) -> np.ndarray:
+        """Centre of mass of the whole vehicle, planet-fixed [m]."""
+        return self.data.subtree_com[self.root].copy()
+
+    def ground_normal(self, point_pcpf_m: np.ndarray) -> np.ndarray:
+        """Upward unit normal of the ground under a point (the local vertical on the sphere)."""
+        return point_pcpf_m / np.linalg.norm(point_pcpf_m)
+
+    def strut_strokes(self) -> np.ndarray:
+        """Compression of each landing-gear strut [m] (positive: the foot pushed up)."""
+        return self.data.qpos[self._strut_qpos].copy()
 
     # ---- callbacks -------------------------------------------------------------------------
     def set_jet_noise(self, samples: np.ndarray, t0_s: float = 0.0) -> None:

@@ -25,7 +25,8 @@ from . import __version__, actuators, initial, sensors
 from .physics import Physics
 from .plugins import make_controller
 from .scenario import Scenario
-from .touchdown import TouchdownMonitor, terms_from, verdict
+from . import touchdown
+from .touchdown import TouchdownMonitor
 
 SCHEMA = "mjlander.run/1"
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
@@ -89,6 +90,7 @@ class Simulation:
         ph.set_jet_noise(self.noise.samples)
         monitor = TouchdownMonitor(ph.pad_names)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
+        term_values = None
         with ph.callbacks():
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
             initial_state = ph.state().as_dict()
@@ -100,9 +102,9 @@ class Simulation:
                 touched = self._fly(monitor)
                 if touched:
                     self._event("touchdown", f"first pad contact at t = {ph.data.time:.3f} s")
-                    final_tilt = self._settle(monitor)
-                    outcome, reason = verdict(
-                        terms_from(monitor.snapshot, final_tilt, monitor.hull_contact), sc.touchdown)
+                    self._settle(monitor)
+                    term_values = touchdown.terms(monitor, ph)
+                    outcome, reason = touchdown.verdict(term_values, sc.touchdown)
             except (actuators.CommandError, SimulationDiverged) as exc:
                 outcome, reason = "error", str(exc)
             except Exception as exc:  # a controller plugin's bug ends the run, not the program
@@ -114,7 +116,7 @@ class Simulation:
             "seed": self.seed, "outcome": outcome, "reason": reason,
             "sim_time_s": float(ph.data.time), "wall_time_s": time.perf_counter() - wall0,
             "initial_state": initial_state, "final_state": final_state,
-            "touchdown": self._touchdown_report(monitor),
+            "touchdown": touchdown.report(monitor, term_values, sc.touchdown),
             "propellant_used_kg": ph.propellant_used(),
             "mujoco_warnings": ph.warnings(),
             "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
@@ -192,8 +194,8 @@ class Simulation:
         margin = clearance_m + 3.0 * ph.speed() * self.scenario.sim.control_period_s
         return ph.altitude() - ph.pad_depth_m < margin and ph.pad_clearance() < margin
 
-    def _settle(self, monitor: TouchdownMonitor) -> float:
-        """Engines off for settle_time_s, pads still monitored; return the tilt at the end [deg]."""
+    def _settle(self, monitor: TouchdownMonitor) -> None:
+        """Engines off for settle_time_s, the pads still monitored."""
         ph = self.physics
         m, d = ph.model, ph.data
         ph.set_ground_contact(True)
@@ -204,7 +206,6 @@ class Simulation:
             for listener in self.listeners:
                 listener.on_step(float(d.time))
             monitor.update(ph)
-        return ph.tilt_deg()
 
     def _check_finite(self) -> None:
         d = self.physics.data
@@ -213,16 +214,6 @@ class Simulation:
         bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
         if bad:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
-
-    def _touchdown_report(self, monitor: TouchdownMonitor) -> dict | None:
-        if monitor.snapshot is None:
-            return None
-        out = dict(monitor.snapshot)
-        out["pads"] = [{"name": p.name, "first_contact_t_s": p.first_contact_t_s,
-                        "velocity_surface_mps": p.velocity_surface_mps,
-                        "peak_normal_force_N": p.peak_normal_force_N} for p in monitor.pads]
-        out["hull_contact"] = monitor.hull_contact
-        return out
 
 
 class SimulationDiverged(RuntimeError):

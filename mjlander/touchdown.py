@@ -1,17 +1,22 @@
-"""Touchdown from the footpads' touch sensors: per-pad first contact, vehicle snapshot, verdict.
+"""Touchdown from the footpads' touch sensors: per-pad records, vehicle terms, verdict.
 
 Touchdown is the first pad contact. Each pad's velocity is that of the pad at its own first contact,
-as seen by its touch sensor; the run settles a few seconds with the engines off, then the verdict is
-drawn from the terms against the scenario's thresholds (`verdict`).
+as its touch sensor sees it; the run then settles with the engines off while the monitor keeps the
+peak normal force, the impulse and the strut stroke of every pad. `assess` turns the records into the
+terms of the verdict and the verdict itself, against the scenario's thresholds.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .scenario import Touchdown as Thresholds
+
+OUTCOMES = ("landed", "hard_landing", "tipped_over", "crashed")
+STROKE_MARGIN_M = 1e-3  # a strut within this of its end stop has bottomed out
 
 
 @dataclass
@@ -20,6 +25,8 @@ class PadRecord:
     first_contact_t_s: float | None = None
     velocity_surface_mps: dict | None = None  # vertical, east, north
     peak_normal_force_N: float = 0.0
+    impulse_Ns: float = 0.0
+    max_stroke_m: float = 0.0
 
 
 @dataclass
@@ -41,6 +48,8 @@ class TouchdownMonitor:
     def update(self, physics) -> bool:
         """Read the sensors at the current state; return True at the step of touchdown."""
         forces = physics.pad_touch_forces()
+        strokes = physics.strut_strokes()
+        dt = physics.model.opt.timestep
         self.hull_contact |= physics.hull_contact()
         new = [i for i, f in enumerate(forces) if f > 0.0 and self.pads[i].first_contact_t_s is None]
         t = float(physics.data.time)
@@ -52,8 +61,11 @@ class TouchdownMonitor:
                 self.pads[i].first_contact_t_s = t
                 self.pads[i].velocity_surface_mps = {"vertical": float(u), "east": float(e),
                                                      "north": float(n)}
-        for i, f in enumerate(forces):
-            self.pads[i].peak_normal_force_N = max(self.pads[i].peak_normal_force_N, float(f))
+        for i, pad in enumerate(self.pads):
+            pad.peak_normal_force_N = max(pad.peak_normal_force_N, float(forces[i]))
+            pad.impulse_Ns += float(forces[i]) * dt
+            if len(strokes):
+                pad.max_stroke_m = max(pad.max_stroke_m, float(strokes[i]))
         first = self.snapshot is None and (bool(new) or self.hull_contact)
         if first:
             self.snapshot = vehicle_snapshot(physics)
@@ -79,39 +91,101 @@ def vehicle_snapshot(physics) -> dict:
     }
 
 
-def verdict(terms: dict, thresholds: Thresholds) -> tuple[str, str]:
-    """Outcome and reason from the touchdown terms.
-
-    ``terms``: vertical_speed_mps (>= 0, downward), horizontal_speed_mps, tilt_deg (at touchdown),
-    final_tilt_deg (after settling), hull_contact (bool).
-    """
-    v, h = terms["vertical_speed_mps"], terms["horizontal_speed_mps"]
-    if terms["hull_contact"]:
-        return "crashed", "the hull touched the ground"
-    if v > thresholds.crash_vertical_speed_mps:
-        return "crashed", f"vertical speed {v:.2f} m/s > {thresholds.crash_vertical_speed_mps} m/s"
-    if terms["final_tilt_deg"] > thresholds.tipped_tilt_deg:
-        return "tipped_over", (f"tilt after settling {terms['final_tilt_deg']:.1f} deg > "
-                               f"{thresholds.tipped_tilt_deg} deg")
-    reasons = []
-    if v > thresholds.max_vertical_speed_mps:
-        reasons.append(f"vertical speed {v:.2f} m/s > {thresholds.max_vertical_speed_mps} m/s")
-    if h > thresholds.max_horizontal_speed_mps:
-        reasons.append(f"horizontal speed {h:.2f} m/s > {thresholds.max_horizontal_speed_mps} m/s")
-    if terms["tilt_deg"] > thresholds.max_tilt_deg:
-        reasons.append(f"tilt {terms['tilt_deg']:.1f} deg > {thresholds.max_tilt_deg} deg")
-    if reasons:
-        return "hard_landing", "; ".join(reasons)
-    return "landed", (f"vertical {v:.2f} m/s, horizontal {h:.2f} m/s, tilt {terms['tilt_deg']:.1f} deg "
-                      "within limits")
+def support_margin(physics) -> float | None:
+    """Signed distance [m] from the CoM's ground projection to the edge of the polygon spanned by
+    the pads in contact (positive inside); None with fewer than three pads in contact."""
+    touching = physics.pad_touch_forces() > 0.0
+    if touching.sum() < 3:
+        return None
+    pads = physics.pad_positions()[touching]
+    com = physics.com_position()
+    normal = physics.ground_normal(com)
+    # project onto the plane through the contact points, normal to the local ground normal
+    basis = np.linalg.svd(np.eye(3) - np.outer(normal, normal))[0][:, :2]
+    pts, c = pads @ basis, com @ basis
+    hull = _convex_hull(pts)
+    margins = []
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        edge = b - a
+        inward = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)  # hull is counter-clockwise
+        margins.append(float((c - a) @ inward))
+    return min(margins)
 
 
-def terms_from(snapshot: dict, final_tilt_deg: float, hull_contact: bool) -> dict:
-    vel = snapshot["com_velocity_surface_mps"]
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull of 2-D points (monotone chain)."""
+    pts = sorted(map(tuple, points))
+
+    def half(seq):
+        out: list = []
+        for p in seq:
+            while len(out) >= 2 and np.cross(np.subtract(out[-1], out[-2]), np.subtract(p, out[-2])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def terms(monitor: TouchdownMonitor, physics) -> dict:
+    """Everything the verdict reads, at touchdown and after settling."""
+    snap = monitor.snapshot
+    vel = snap["com_velocity_surface_mps"]
+    pad_down = [-p.velocity_surface_mps["vertical"] for p in monitor.pads if p.velocity_surface_mps]
+    strokes = [p.max_stroke_m for p in monitor.pads]
     return {
         "vertical_speed_mps": max(0.0, -vel["vertical"]),
         "horizontal_speed_mps": vel["horizontal"],
-        "tilt_deg": snapshot["tilt_deg"],
-        "final_tilt_deg": final_tilt_deg,
-        "hull_contact": hull_contact,
+        "tilt_deg": snap["tilt_deg"],
+        "angular_rate_degps": float(np.linalg.norm(snap["omega_body_degps"])),
+        "max_pad_vertical_speed_mps": max(pad_down) if pad_down else 0.0,
+        "max_stroke_m": max(strokes) if strokes else 0.0,
+        "stroke_limit_m": physics.strut_limit_m(),
+        "final_tilt_deg": physics.tilt_deg(),
+        "support_margin_m": support_margin(physics),
+        "hull_contact": monitor.hull_contact,
     }
+
+
+def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
+    """Outcome and reason from the terms, in order: crashed, tipped_over, hard_landing, landed."""
+    if t["hull_contact"]:
+        return "crashed", "the hull touched the ground"
+    if t["vertical_speed_mps"] > limits.crash_vertical_speed_mps:
+        return "crashed", (f"vertical speed {t['vertical_speed_mps']:.2f} m/s > "
+                           f"{limits.crash_vertical_speed_mps} m/s")
+    if t["final_tilt_deg"] > limits.tipped_tilt_deg:
+        return "tipped_over", (f"tilt after settling {t['final_tilt_deg']:.1f} deg > "
+                               f"{limits.tipped_tilt_deg} deg")
+    if t["support_margin_m"] is None or t["support_margin_m"] < 0.0:
+        return "tipped_over", ("the centre of mass is outside the pads' support polygon"
+                               if t["support_margin_m"] is not None
+                               else "fewer than three pads on the ground after settling")
+    reasons = []
+    if t["vertical_speed_mps"] > limits.max_vertical_speed_mps:
+        reasons.append(f"vertical speed {t['vertical_speed_mps']:.2f} m/s > "
+                       f"{limits.max_vertical_speed_mps} m/s")
+    if t["horizontal_speed_mps"] > limits.max_horizontal_speed_mps:
+        reasons.append(f"horizontal speed {t['horizontal_speed_mps']:.2f} m/s > "
+                       f"{limits.max_horizontal_speed_mps} m/s")
+    if t["tilt_deg"] > limits.max_tilt_deg:
+        reasons.append(f"tilt {t['tilt_deg']:.1f} deg > {limits.max_tilt_deg} deg")
+    if t["stroke_limit_m"] > 0.0 and t["max_stroke_m"] >= t["stroke_limit_m"] - STROKE_MARGIN_M:
+        reasons.append(f"a strut bottomed out ({t['max_stroke_m']:.3f} m of {t['stroke_limit_m']:.3f} m)")
+    if reasons:
+        return "hard_landing", "; ".join(reasons)
+    return "landed", (f"vertical {t['vertical_speed_mps']:.2f} m/s, horizontal "
+                      f"{t['horizontal_speed_mps']:.2f} m/s, tilt {t['tilt_deg']:.1f} deg within limits")
+
+
+def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Thresholds) -> dict | None:
+    """The report's ``touchdown`` entry: the snapshot, per-pad records, terms and thresholds."""
+    if monitor.snapshot is None:
+        return None
+    out = dict(monitor.snapshot)
+    out["pads"] = [dataclasses.asdict(p) for p in monitor.pads]
+    out["hull_contact"] = monitor.hull_contact
+    out["terms"] = term_values
+    out["thresholds"] = dataclasses.asdict(limits)
+    return out

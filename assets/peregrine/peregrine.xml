@@ -35,6 +35,11 @@
         <general gaintype="fixed" gainprm="200" dyntype="filter" dynprm="0.0036" ctrlrange="0 1"
                  gear="0 0 1 0 0 0"/>
       </default>
+      <!-- landing-gear strut: stroke 0.3 m, spring 60 kN/m, damper 5 kN s/m (assumptions, README) -->
+      <default class="strut">
+        <joint type="slide" axis="1 0 0" range="-0.05 0.3" stiffness="60000" damping="5000"
+               armature="0"/>
+      </default>
       <default class="gimbal">
         <joint type="hinge" range="-0.2 0.2" damping="0" armature="0.01"/>
         <position kp="400" kv="20" ctrlrange="-0.2 0.2"/>
@@ -45,11 +50,11 @@
   <worldbody>
     <body name="lander" pos="0 0 0.95" quat="0.7071068 0 -0.7071068 0" childclass="peregrine">
       <freejoint name="root"/>
-      <!-- 1283 kg in all (Table 2 lists m0 = 1283 kg); the gimballed engine carries 2 kg of it.
-           Principal moments: see README.md (the paper's set violates the triangle inequality).
-           pos x = (0.5 kg x 0.50 m + 1.5 kg x 0.60 m) / 1281 kg, to full precision, so that the
-           whole vehicle's CoM is the body origin. -->
-      <inertial pos="0.0008977361436377829 0 0" mass="1281" diaginertia="1600 818.3 818.3"/>
+      <!-- 1283 kg in all (Sec. 2: m0 = 1283 kg): hull 1261 kg, gimballed engine 2 kg, four
+           footpads 5 kg each. The hull's CoM offset and moments are chosen (to full precision)
+           so that the whole vehicle's CoM is the body origin and its principal moments are
+           (1600, 819, 819) kg m^2; see README.md (the paper's set violates the triangle inequality). -->
+      <inertial pos="0.01360031720856463 0 0" mass="1261" diaginertia="1554.7866204 782.5800647598732 782.5800647598732"/>
 
       <!-- cylinder 2 m diameter x 2 m high (Sec. 2); its bottom 0.55 m below the CoM -->
       <geom name="hull" type="cylinder" size="1 1" pos="0.45 0 0" zaxis="1 0 0" class="visual"
@@ -74,20 +79,37 @@
       <geom name="hull_hi_6" class="hull" size="0.1" pos="1.35 -0.0000 -0.9000"/>
       <geom name="hull_hi_7" class="hull" size="0.1" pos="1.35 0.6364 -0.6364"/>
 
-      <!-- four legs to footpads; pad centres 0.80 m below the CoM, pad radius 0.15 m:
-           the CoM rests 0.95 m above flat ground (Sec. 6, final CoM altitude 0.95 m) -->
+      <!-- four legs to footpads; pad centres 0.80 m below the CoM, pad radius 0.15 m: with the
+           struts extended the CoM is 0.95 m above flat ground (Sec. 6, final CoM altitude 0.95 m).
+           Each foot slides on a strut along body x (compression > 0), spring-damper, see README. -->
       <geom name="leg_1" class="visual" type="capsule" size="0.04" fromto="-0.45 0.60 0.60 -0.80 1.0607 1.0607"/>
       <geom name="leg_2" class="visual" type="capsule" size="0.04" fromto="-0.45 -0.60 0.60 -0.80 -1.0607 1.0607"/>
       <geom name="leg_3" class="visual" type="capsule" size="0.04" fromto="-0.45 -0.60 -0.60 -0.80 -1.0607 -1.0607"/>
       <geom name="leg_4" class="visual" type="capsule" size="0.04" fromto="-0.45 0.60 -0.60 -0.80 1.0607 -1.0607"/>
-      <geom name="pad_1" class="pad" pos="-0.80 1.0607 1.0607"/>
-      <geom name="pad_2" class="pad" pos="-0.80 -1.0607 1.0607"/>
-      <geom name="pad_3" class="pad" pos="-0.80 -1.0607 -1.0607"/>
-      <geom name="pad_4" class="pad" pos="-0.80 1.0607 -1.0607"/>
-      <site name="pad_1" class="pad_site" pos="-0.80 1.0607 1.0607"/>
-      <site name="pad_2" class="pad_site" pos="-0.80 -1.0607 1.0607"/>
-      <site name="pad_3" class="pad_site" pos="-0.80 -1.0607 -1.0607"/>
-      <site name="pad_4" class="pad_site" pos="-0.80 1.0607 -1.0607"/>
+      <body name="foot_1" pos="-0.8 1.0607 1.0607">
+        <joint name="strut_1" class="strut"/>
+        <inertial pos="0 0 0" mass="5" diaginertia="0.045 0.045 0.045"/>
+        <geom name="pad_1" class="pad"/>
+        <site name="pad_1" class="pad_site"/>
+      </body>
+      <body name="foot_2" pos="-0.8 -1.0607 1.0607">
+        <joint name="strut_2" class="strut"/>
+        <inertial pos="0 0 0" mass="5" diaginertia="0.045 0.045 0.045"/>
+        <geom name="pad_2" class="pad"/>
+        <site name="pad_2" class="pad_site"/>
+      </body>
+      <body name="foot_3" pos="-0.8 -1.0607 -1.0607">
+        <joint name="strut_3" class="strut"/>
+        <inertial pos="0 0 0" mass="5" diaginertia="0.045 0.045 0.045"/>
+        <geom name="pad_3" class="pad"/>
+        <site name="pad_3" class="pad_site"/>
+      </body>
+      <body name="foot_4" pos="-0.8 1.0607 -1.0607">
+        <joint name="strut_4" class="strut"/>
+        <inertial pos="0 0 0" mass="5" diaginertia="0.045 0.045 0.045"/>
+        <geom name="pad_4" class="pad"/>
+        <site name="pad_4" class="pad_site"/>
+      </body>
 
       <!-- 12 side jets on the hull rim at the CoM station, torque arm b_i = 1 m (Table 2).
            Site z axis = direction of the force on the vehicle.
@@ -155,6 +177,6 @@
   </sensor>
 
   <keyframe>
-    <key name="home" qpos="0 0 0.95 0.7071068 0 -0.7071068 0 0 0"/>
+    <key name="home" qpos="0 0 0.95 0.7071068 0 -0.7071068 0 0 0 0 0 0 0"/>
   </keyframe>
 </mujoco>
