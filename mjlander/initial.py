@@ -46,6 +46,6 @@ def _surface_relative(spec: InitialState, planet: Planet, rotation_radps: float,
                       spec.altitude_m)
     spin = np.array([0.0, 0.0, rotation_radps])
     v = enu_basis(r).T @ np.asarray(spec.velocity_enu_mps) + np.cross(spin, r)
-    q = attitude_local_vertical(r, np.radians(spec.tilt_deg))
+    q = attitude_local_vertical(r, np.radians(spec.tilt_deg), np.radians(spec.tilt_azimuth_deg))
     spin_body = Rotation.from_quat(q, scalar_first=True).inv().apply(spin)
     return Initial(r, v, q, omega_body + spin_body)

@@ -25,7 +25,9 @@ from . import callbacks as cb
 from .gravity import SphericalHarmonicGravity
 from .paths import asset_path
 from .planets import PLANETS, Planet, enu_basis, latlon
-from .scenario import Scenario
+from . import terrain as terrain_mod
+from .scenario import Scenario, Terrain
+from .terrain import Ground
 
 INTEGRATORS = {
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -65,8 +67,10 @@ class Physics:
         self.planet: Planet = PLANETS[scenario.environment.planet]
         env = scenario.environment
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
-        self.model = load_model(scenario.vehicle.model, self.planet.name,
-                                gimbal=scenario.vehicle.main_engine.gimbal)
+        self.model, self.ground = load_model(scenario.vehicle.model, self.planet,
+                                             gimbal=scenario.vehicle.main_engine.gimbal,
+                                             rigid_gear=scenario.vehicle.landing_gear == "rigid",
+                                             terrain=scenario.terrain, site=_site(scenario))
         self.data = mujoco.MjData(self.model)
         self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order, self.planet)
         self._find_names()
@@ -87,9 +91,9 @@ class Physics:
         self.lander_bodies = [b for b in range(m.nbody) if m.body_rootid[b] == self.root]
         self.root_qpos = int(m.jnt_qposadr[m.body_jntadr[self.root]])
         self.root_dof = int(m.jnt_dofadr[m.body_jntadr[self.root]])
-        self.surface_geom = m.geom("surface").id
-        self._surface_bits = (int(m.geom_contype[self.surface_geom]),
-                              int(m.geom_conaffinity[self.surface_geom]))
+        self.ground_geoms = [m.geom(n).id for n in self.ground.geoms]
+        self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
+                             for g in self.ground_geoms]
         self.act_main = m.actuator("main_engine").id
         self.act_gimbal = [m.actuator(n).id for n in GIMBAL_JOINTS if _has(m, "actuator", n)]
         self.act_prop = m.actuator("propellant").id
@@ -163,7 +167,9 @@ class Physics:
         return self.data.subtree_com[self.root].copy()
 
     def ground_normal(self, point_pcpf_m: np.ndarray) -> np.ndarray:
-        """Upward unit normal of the ground under a point (the local vertical on the sphere)."""
+        """Upward unit normal of the ground under a point: the slope's, else the local vertical."""
+        if self.ground.normal_pcpf is not None:
+            return self.ground.normal_pcpf
         return point_pcpf_m / np.linalg.norm(point_pcpf_m)
 
     def strut_strokes(self) -> np.ndarray:
@@ -382,26 +388,27 @@ class Physics:
         """Switch collision detection against the planet surface on or off. Far from the ground
         it finds nothing but still costs ~1.3 us a step (the planet sphere's bounding box holds
         the whole flight), so the loop switches it on only when the ground is within reach."""
-        contype, conaffinity = self._surface_bits if enabled else (0, 0)
-        self.model.geom_contype[self.surface_geom] = contype
-        self.model.geom_conaffinity[self.surface_geom] = conaffinity
+        for g, bits in zip(self.ground_geoms, self._ground_bits):
+            self.model.geom_contype[g], self.model.geom_conaffinity[g] = bits if enabled else (0, 0)
 
     def pad_touch_forces(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""
         return self.data.sensordata[self.pad_touch_adr].copy()
 
     def pad_clearance(self) -> float:
-        """Lowest pad's height above the surface sphere (bottom of the pad sphere) [m]."""
+        """Lowest pad's height above the highest ground point (bottom of the pad sphere) [m]:
+        a lower bound of the true clearance."""
         r = np.linalg.norm(self.pad_positions(), axis=1)
-        return float(r.min() - self.model.geom_size[self.pad_geoms[0], 0] - self.planet.radius_m)
+        return float(r.min() - self.model.geom_size[self.pad_geoms[0], 0] - self.planet.radius_m
+                     - self.ground.top_m)
 
     def hull_contact(self) -> bool:
         """True if any lander geom other than a pad touches the ground."""
         d = self.data
-        pads = set(self.pad_geoms)
+        pads, ground = set(self.pad_geoms), set(self.ground_geoms)
         for i in range(d.ncon):
-            g1, g2 = d.contact.geom1[i], d.contact.geom2[i]
-            other = g2 if g1 == self.surface_geom else g1 if g2 == self.surface_geom else -1
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            other = g2 if g1 in ground else g1 if g2 in ground else -1
             if other >= 0 and other not in pads:
                 return True
         return False
@@ -422,31 +429,39 @@ def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:
     return mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name) >= 0
 
 
-def load_model(vehicle: str, planet: str, gimbal: bool = True) -> mujoco.MjModel:
-    """Compile ``assets/<vehicle>/scene_<planet>.xml``; without ``gimbal`` the engine's hinges and
-    their servos are removed, so the engine is rigidly part of the vehicle."""
-    spec = mujoco.MjSpec.from_file(str(asset_path(vehicle, f"scene_{planet}.xml")))
-    if not gimbal:
-        removed = 0
-        for name in GIMBAL_JOINTS:
-            joint = spec.joint(name)
-            if joint is not None:
-                removed += 1
-                spec.delete(joint)
-            actuator = spec.actuator(name)
-            if actuator is not None:
-                spec.delete(actuator)
-        for key in spec.keys:  # each hinge held one qpos entry at the end of the keyframe
-            qpos = list(key.qpos)
-            key.qpos = qpos[:len(qpos) - removed]
-        spec.compiler.fusestatic = True  # the now jointless engine bodies merge into the lander
+def _site(sc: Scenario) -> tuple[float, float]:
+    """Latitude and longitude [rad] of the initial state's site (0, 0 for orbital starts)."""
+    if sc.initial_state.kind != "surface_relative":
+        return 0.0, 0.0
+    return np.radians(sc.initial_state.latitude_deg), np.radians(sc.initial_state.longitude_deg)
+
+
+def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bool = False,
+               terrain: Terrain | None = None,
+               site: tuple[float, float] = (0.0, 0.0)) -> tuple[mujoco.MjModel, Ground]:
+    """Compile ``assets/<vehicle>/scene_<planet>.xml`` with the terrain patch at the site. Without
+    ``gimbal`` the engine's hinges and servos are removed; with ``rigid_gear`` the struts are; the
+    then jointless bodies fuse into the lander."""
+    spec = mujoco.MjSpec.from_file(str(asset_path(vehicle, f"scene_{planet.name}.xml")))
+    ground = terrain_mod.build(spec, terrain or Terrain(), planet, *site)
+    removed = [n for n in GIMBAL_JOINTS if not gimbal] + [
+        j.name for j in spec.joints if rigid_gear and j.name.startswith("strut_")]
+    for name in removed:
+        spec.delete(spec.joint(name))
+        if spec.actuator(name) is not None:
+            spec.delete(spec.actuator(name))
+    if removed:
+        n_left = sum(1 for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE)
+        for key in spec.keys:  # keyframes: the free joint's pose, the remaining joints at zero
+            key.qpos = list(key.qpos)[:7] + [0.0] * n_left
+        spec.compiler.fusestatic = True
     model = spec.compile()
     # MuJoCo takes the mass matrix of "simple" bodies (CoM at the frame origin, principal axes
     # along the frame) from constants computed at compile time (dof_M0); the lander's mass and
     # inertia change during the flight, so its rows must come from the current body_mass.
     model.body_simple[:] = 0
     model.dof_simplenum[:] = 0
-    return model
+    return model, ground
 
 
 @functools.lru_cache(maxsize=8)
@@ -466,10 +481,13 @@ def attitude_from_euler_eq59(psi: float, theta: float, phi: float) -> np.ndarray
     return Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat(scalar_first=True)
 
 
-def attitude_local_vertical(r_pci_m: np.ndarray, tilt_rad: float = 0.0) -> np.ndarray:
-    """Body x along the local up (tilted by tilt_rad toward local north), body y east (wxyz)."""
+def attitude_local_vertical(r_pci_m: np.ndarray, tilt_rad: float = 0.0,
+                            azimuth_rad: float = 0.0) -> np.ndarray:
+    """Body x along the local up tilted by tilt_rad toward the azimuth (from north, toward east);
+    body y horizontal, normal to the tilt plane (east for azimuth 0, when body z points north)."""
     e, n, u = enu_basis(np.asarray(r_pci_m, float))
-    x = np.cos(tilt_rad) * u + np.sin(tilt_rad) * n
-    y = e
+    toward = np.cos(azimuth_rad) * n + np.sin(azimuth_rad) * e
+    x = np.cos(tilt_rad) * u + np.sin(tilt_rad) * toward
+    y = np.cos(azimuth_rad) * e - np.sin(azimuth_rad) * n  # horizontal, normal to the tilt plane
     z = np.cross(x, y)
     return Rotation.from_matrix(np.column_stack([x, y, z])).as_quat(scalar_first=True)

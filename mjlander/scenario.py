@@ -57,6 +57,7 @@ class Vehicle:
     model: str
     propellant_kg: float = _f(0.0)
     jdot_torque: bool = True
+    landing_gear: str = "compliant"  # compliant: sprung, damped struts; rigid: struts removed
     main_engine: MainEngine = None  # type: ignore[assignment]
     jets: Jets = None  # type: ignore[assignment]
 
@@ -85,6 +86,7 @@ class InitialState:
     altitude_m: float = _f(-10.0, default=0.0)
     velocity_enu_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     tilt_deg: float = _f(0.0, 180.0, default=0.0)
+    tilt_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # direction of the tilt, from north
     omega_body_degps: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
@@ -101,6 +103,24 @@ class Sim:
     duration_s: float = _f(0.0, 1e6, lo_open=True)
     integrator: str = "Euler"
     settle_time_s: float = _f(0.0, 60.0, default=3.0)
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """The ground at the site of a ``surface_relative`` initial state (see `mjlander.terrain`)."""
+
+    kind: str = "flat"  # flat | slope | heightfield
+    size_m: float = _f(1.0, 1000.0, default=40.0)  # side of the square patch
+    friction: float = _f(0.0, 10.0, default=0.6)
+    slope_deg: float = _f(0.0, 80.0, default=0.0)
+    downhill_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # from north, toward east
+    seed: int = 0
+    resolution: int = 201  # heightfield samples per side
+    crater_count: int = 6
+    crater_max_radius_m: float = _f(0.0, 100.0, default=4.0)
+    crater_depth_ratio: float = _f(0.0, 1.0, default=0.15)  # depth / diameter
+    rock_count: int = 20
+    rock_max_height_m: float = _f(0.0, 5.0, default=0.4)
 
 
 @dataclass(frozen=True)
@@ -122,6 +142,7 @@ class Scenario:
     controller: ControllerSpec
     sim: Sim
     touchdown: Touchdown
+    terrain: Terrain = Terrain()
     source: str = ""  # file the scenario came from
 
     def with_overrides(self, **changes: Any) -> "Scenario":
@@ -130,6 +151,7 @@ class Scenario:
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 INITIAL_KINDS = ("orbit_periapsis", "surface_relative")
+TERRAINS = ("flat", "slope", "heightfield")
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
@@ -145,7 +167,7 @@ def load(name_or_path: str | Path) -> Scenario:
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
-                       "touchdown"}, "", where)
+                       "touchdown", "terrain"}, "", where)
     for section, table in data.items():
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
@@ -174,6 +196,7 @@ def load(name_or_path: str | Path) -> Scenario:
         controller=ControllerSpec(controller["name"], dict(controller.get("params", {}))),
         sim=_build(Sim, data.get("sim", {}), "sim", where),
         touchdown=_build(Touchdown, data.get("touchdown", {}), "touchdown", where),
+        terrain=_build(Terrain, data.get("terrain", {}), "terrain", where),
         source=where,
     )
     validate(sc, where)
@@ -204,6 +227,17 @@ def validate(sc: Scenario, where: str) -> None:
     if env.degree < 0 or env.order < 0 or env.order > env.degree:
         raise ScenarioError(f"{where}: environment.order: need 0 <= order <= degree, got "
                             f"degree {env.degree}, order {env.order}")
+    if sc.vehicle.landing_gear not in ("compliant", "rigid"):
+        raise ScenarioError(f"{where}: vehicle.landing_gear: '{sc.vehicle.landing_gear}' not one of "
+                            "('compliant', 'rigid')")
+    ter = sc.terrain
+    if ter.kind not in TERRAINS:
+        raise ScenarioError(f"{where}: terrain.kind: '{ter.kind}' not one of {TERRAINS}")
+    if ter.kind != "flat" and sc.initial_state.kind != "surface_relative":
+        raise ScenarioError(f"{where}: terrain.kind: a '{ter.kind}' patch needs a surface_relative "
+                            "initial state (the patch is laid at its site)")
+    if not 3 <= ter.resolution <= 2001 or ter.crater_count < 0 or ter.rock_count < 0:
+        raise ScenarioError(f"{where}: terrain.resolution: need 3..2001 samples and counts >= 0")
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")

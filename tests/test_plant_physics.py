@@ -104,9 +104,10 @@ def test_377s_lunar_coast_matches_dop853(setting, limit_m):
 # ---- torque-free tumble ----------------------------------------------------------------------------
 
 def _tumble(setting, duration_s=100.0):
+    """A rigid body (struts removed: sprung feet would exchange and dissipate energy)."""
     sc = _scenario("pontani2023", setting,
                    initial_state={"omega_body_degps": (20.0, 40.0, -30.0)},
-                   vehicle={"jets": {"noise": False}},
+                   vehicle={"jets": {"noise": False}, "landing_gear": "rigid"},
                    sim={"duration_s": duration_s, "control_period_s": 0.2})
     result = Simulation(sc).run()
     ph = result.physics
