@@ -158,6 +158,19 @@ class Physics:
             jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=jets,
             gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet)
 
+    def pad_ground_gaps(self) -> np.ndarray:
+        """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray
+        from the pad centre; inf where the ray misses)."""
+        groups = np.zeros(6, np.uint8)
+        groups[terrain_mod.GROUND_GROUP] = 1
+        hit = np.array([-1], np.int32)
+        out = np.empty(len(self.pad_geoms))
+        for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions())):
+            dist = mujoco.mj_ray(self.model, self.data, p, -self.ground_normal(p), groups, 1,
+                                 self.model.geom_bodyid[g], hit)
+            out[i] = dist - self.model.geom_size[g, 0] if dist >= 0 else np.inf
+        return out
+
     def strut_limit_m(self) -> float:
         """End stop of the struts' compression [m] (0 for rigid legs)."""
         return float(max((j.range[1] for j in self.struts), default=0.0))
@@ -412,6 +425,45 @@ class Physics:
             if other >= 0 and other not in pads:
                 return True
         return False
+
+    # ---- readouts for recorders (read-only; see mjlander.recording) ---------------------------
+    def pose_pcpf(self) -> tuple[np.ndarray, np.ndarray]:
+        """Root-body origin [m] and attitude (w, x, y, z; body -> planet-fixed), from qpos."""
+        q, a = self.data.qpos, self.root_qpos
+        return q[a:a + 3].copy(), q[a + 3:a + 7].copy()
+
+    def engine_forces(self) -> tuple[float, np.ndarray]:
+        """Main-engine thrust and each jet's thrust (``jet_names`` order) [N]: MuJoCo's
+        actuator_force (from the last step's forward pass) times the gear's length."""
+        m, f = self.model, self.data.actuator_force
+        acts = [self.act_main] + self.act_jets
+        out = f[acts] * np.linalg.norm(m.actuator_gear[acts, :3], axis=1)
+        return float(out[0]), out[1:]
+
+    def jet_open_thrusts(self) -> np.ndarray:
+        """Thrust [N] each jet gives while open (blowdown, and Eq. 60 noise on a jet commanded
+        on), as the engine callback last wrote it to actuator_gainprm."""
+        m = self.model
+        return m.actuator_gainprm[self.act_jets, 0] * np.linalg.norm(
+            m.actuator_gear[self.act_jets, :3], axis=1)
+
+    def ground_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+        """Contacts between the lander and the ground now: (lander geom id, point [m], unit normal
+        of the force on the lander, normal force [N]), planet-fixed."""
+        m, d = self.model, self.data
+        ground = set(getattr(self, "ground_geoms", ()))
+        out, force = [], np.zeros(6)
+        for i in range(d.ncon):
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            if (g1 in ground) == (g2 in ground):
+                continue
+            mujoco.mj_contactForce(m, d, i, force)
+            normal = d.contact.frame[i, :3].copy()  # from geom1 to geom2: pushes geom2
+            lander_geom = g2 if g1 in ground else g1
+            if lander_geom == g1:
+                normal = -normal
+            out.append((lander_geom, d.contact.pos[i].copy(), normal, float(force[0])))
+        return out
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far (name -> count), empty if none."""

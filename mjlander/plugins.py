@@ -10,10 +10,11 @@ from pathlib import Path
 from typing import Any
 
 from controllers.api import Controller, NoneController
+from controllers.pontani2023 import Pontani2023
 
 from .paths import project_root
 
-BUILTINS: dict[str, type] = {"none": NoneController}
+BUILTINS: dict[str, type] = {"none": NoneController, "pontani2023": Pontani2023}
 ENTRY_POINT_GROUP = "mjlander.controllers"
 
 

@@ -144,6 +144,8 @@ class Scenario:
     touchdown: Touchdown
     terrain: Terrain = Terrain()
     source: str = ""  # file the scenario came from
+    reference: str = ""  # [scenario] reference: published results beside which `mjlander report` sets ours
+    dispersions: tuple["Dispersion", ...] = ()  # [dispersions]: what a Monte Carlo campaign draws
 
     def with_overrides(self, **changes: Any) -> "Scenario":
         return dataclasses.replace(self, **changes)
@@ -167,12 +169,12 @@ def load(name_or_path: str | Path) -> Scenario:
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
-                       "touchdown", "terrain"}, "", where)
+                       "touchdown", "terrain", "dispersions"}, "", where)
     for section, table in data.items():
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
     head = data.get("scenario", {})
-    _check_keys(head, {"name", "description"}, "scenario", where)
+    _check_keys(head, {"name", "description", "reference"}, "scenario", where)
     vehicle_table = dict(data.get("vehicle", {}))
     model = vehicle_table.get("model")
     if not isinstance(model, str):
@@ -189,6 +191,7 @@ def load(name_or_path: str | Path) -> Scenario:
         raise ScenarioError(f"{where}: controller.params: expected a table")
     sc = Scenario(
         name=_typed(head.get("name", path.stem), str, "scenario.name", where),
+        reference=_typed(head.get("reference", ""), str, "scenario.reference", where),
         description=_typed(head.get("description", ""), str, "scenario.description", where),
         vehicle=_build(Vehicle, merged, "vehicle", where),
         environment=_build(Environment, data.get("environment", {}), "environment", where),
@@ -199,6 +202,10 @@ def load(name_or_path: str | Path) -> Scenario:
         terrain=_build(Terrain, data.get("terrain", {}), "terrain", where),
         source=where,
     )
+    sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
+    ref = reference_path(sc)
+    if ref is not None and not ref.is_file():
+        raise ScenarioError(f"{where}: scenario.reference: no reference table {ref}")
     validate(sc, where)
     return sc
 
@@ -325,3 +332,257 @@ def _build(cls: type, table: Any, prefix: str, where: str) -> Any:
             raise ScenarioError(f"{where}: {full}: {value} outside {bracket}{lo}, {hi}]")
         kwargs[name] = value
     return cls(**kwargs)
+
+
+# ---- [dispersions]: what a Monte Carlo campaign draws (sampled by mjlander.campaign) ----------
+
+DISPERSION_KINDS = ("normal", "uniform", "sphere")
+_DISPERSION_KEYS = {"normal": ({"sigma"}, {"mean", "low", "high"}),
+                    "uniform": ({"low", "high"}, set()),
+                    "sphere": ({"sigma"}, {"mean", "low", "high"})}
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """One dispersed parameter of a campaign (a leaf table of ``[dispersions]``).
+
+    ``path`` names, by its place in the scenario, a number (``initial_state.altitude_m``,
+    ``vehicle.jets.thrust0_N``), one element of a list (``initial_state.euler_psi_theta_phi_deg[0]``),
+    a whole list (``initial_state.omega_body_degps``: each element drawn alike and independently;
+    ``sphere``: drawn as one 3-vector), or a number under ``controller.params``. Every kind draws an
+    *offset* that is added to the scenario's own (nominal) value:
+
+    * ``normal``: ``mean`` (default 0) + ``sigma`` N(0, 1), truncated to [``low``, ``high``] when
+      either bound is given;
+    * ``uniform``: uniform on [``low``, ``high``];
+    * ``sphere``: a direction uniform on the unit sphere times a magnitude normal(``mean``,
+      ``sigma``) truncated to [``low``, ``high``]; a negative magnitude points the other way
+      (Pontani 2023 Sec. 6: velocity error of 50 m/s in a random direction).
+    """
+
+    path: str
+    kind: str
+    sigma: float = 0.0
+    mean: float = 0.0
+    low: float = -math.inf
+    high: float = math.inf
+    size: int = 1  # components drawn: 1 for a number, n for a whole list of n
+
+
+def parse_dispersions(table: Any, sc: "Scenario", where: str) -> tuple[Dispersion, ...]:
+    """``[dispersions]`` -> validated `Dispersion`s, in file order; errors name the key, e.g.
+    ``dispersions.initial_state.altitude_m.sigma``. Leaf tables carry ``kind``; the keys above
+    a leaf spell its path (quoted keys may hold dots and ``[i]``)."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: dispersions: expected a table")
+    out: list[Dispersion] = []
+    _walk_dispersions(table, [], sc, where, out)
+    claimed: dict[tuple[str, int | None], str] = {}
+    for d in out:
+        for part in _components(d):
+            if part in claimed:
+                raise ScenarioError(f"{where}: dispersions.{d.path}: overlaps dispersions."
+                                    f"{claimed[part]} (each number is dispersed once)")
+            claimed[part] = d.path
+    return tuple(out)
+
+
+def _walk_dispersions(table: dict, keys: list[str], sc: "Scenario", where: str,
+                      out: list[Dispersion]) -> None:
+    name = ".".join(["dispersions", *keys])
+    hint = " | ".join(f"'{k}'" for k in DISPERSION_KINDS)
+    if keys and ("kind" in table or any(not isinstance(v, dict) for v in table.values())):
+        if "kind" not in table:
+            raise ScenarioError(f"{where}: {name}.kind: required key missing ({hint})")
+        out.append(_dispersion(table, ".".join(keys), name, sc, where))
+        return
+    if keys and not table:
+        raise ScenarioError(f"{where}: {name}: empty table (a dispersion needs kind = {hint})")
+    for key, value in table.items():
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where}: {name}.{key}: expected a table naming a scenario "
+                                f"parameter, e.g. [dispersions.initial_state.altitude_m]")
+        _walk_dispersions(value, [*keys, key], sc, where, out)
+
+
+def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Dispersion:
+    kind = _typed(t["kind"], str, f"{name}.kind", where)
+    if kind not in DISPERSION_KINDS:
+        raise ScenarioError(f"{where}: {name}.kind: '{kind}' not one of {DISPERSION_KINDS}")
+    required, optional = _DISPERSION_KEYS[kind]
+    _check_keys(t, {"kind"} | required | optional, name, where)
+    for key in sorted(required):
+        if key not in t:
+            raise ScenarioError(f"{where}: {name}.{key}: required key missing for kind = '{kind}'")
+    v = {k: _typed(t[k], float, f"{name}.{k}", where) for k in t if k != "kind"}
+    sigma, mean = v.get("sigma", 0.0), v.get("mean", 0.0)
+    low, high = v.get("low", -math.inf), v.get("high", math.inf)
+    if sigma < 0.0:
+        raise ScenarioError(f"{where}: {name}.sigma: must be >= 0, got {sigma}")
+    if kind == "uniform" and low > high:
+        raise ScenarioError(f"{where}: {name}.high: {high} below low {low}")
+    if kind != "uniform":
+        if low >= high:
+            raise ScenarioError(f"{where}: {name}.high: {high} not above low {low}")
+        if sigma == 0.0:
+            ok = low <= mean <= high
+        else:
+            cdf = lambda x: 0.5 * math.erfc(-(x - mean) / (sigma * math.sqrt(2.0)))  # noqa: E731
+            ok = cdf(high) - cdf(low) > 1e-12
+        if not ok:
+            raise ScenarioError(f"{where}: {name}.low: truncation [{low}, {high}] holds no "
+                                f"probability of normal(mean {mean}, sigma {sigma})")
+    try:
+        value, typ, _ = locate(sc, path)
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: {name}: {exc}") from None
+    if _is_number(value, typ):
+        size = 1
+    elif isinstance(value, (tuple, list)) and value and all(
+            _is_number(x, a) for x, a in zip(value, _element_types(typ, len(value)))):
+        size = len(value)
+    else:
+        raise ScenarioError(f"{where}: {name}: '{path}' is {value!r}, not a real number or list of "
+                            "numbers (see `mjlander mc SCENARIO --paths`)")
+    if kind == "sphere" and size != 3:
+        raise ScenarioError(f"{where}: {name}.kind: 'sphere' needs a 3-vector, '{path}' has "
+                            f"{size} component(s)")
+    return Dispersion(path, kind, sigma, mean, low, high, size)
+
+
+def _components(d: Dispersion) -> list[tuple[str, int | None]]:
+    base, idx = d.path, None
+    if d.path.endswith("]"):
+        base, _, num = d.path[:-1].rpartition("[")
+        idx = int(num)
+    if idx is not None or d.size == 1:
+        return [(base, idx)]
+    return [(base, i) for i in range(d.size)] + [(base, None)]
+
+
+def _is_number(value: Any, typ: Any) -> bool:
+    """A real-valued parameter: a float field, or a number in a free table (controller.params)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return typ is float or (typ is None and isinstance(value, (int, float)))
+
+
+def _element_types(typ: Any, n: int) -> list[Any]:
+    if typing.get_origin(typ) is tuple:
+        args = typing.get_args(typ)
+        return list(args[:-1]) * n if len(args) == 2 and args[1] is Ellipsis else list(args)
+    return [None] * n
+
+
+def _segments(path: str) -> list[tuple[str, int | None]]:
+    segs = []
+    for part in path.split("."):
+        key, idx = part, None
+        if part.endswith("]") and "[" in part:
+            key, _, num = part[:-1].partition("[")
+            if not num.isdigit():
+                raise ValueError(f"bad index in '{part}'")
+            idx = int(num)
+        if not key.isidentifier():
+            raise ValueError(f"bad path segment '{part}' in '{path}'")
+        segs.append((key, idx))
+    return segs
+
+
+def locate(obj: Any, path: str) -> tuple[Any, Any, Any]:
+    """The value at ``path`` in a scenario, its type hint (None inside free tables) and its
+    dataclass field (None inside free tables or lists). ValueError for a path that is not there."""
+    typ: Any = None
+    fld: Any = None
+    for key, idx in _segments(path):
+        if dataclasses.is_dataclass(obj):
+            fields = {f.name: f for f in dataclasses.fields(obj)}
+            if key not in fields or key in ("dispersions", "source"):
+                names = ", ".join(n for n in fields if n not in ("dispersions", "source"))
+                raise ValueError(f"no '{key}' in {type(obj).__name__} (has: {names})")
+            fld, typ = fields[key], typing.get_type_hints(type(obj))[key]
+            obj = getattr(obj, key)
+        elif isinstance(obj, dict):
+            if key not in obj:
+                raise ValueError(f"no '{key}' in the table (has: {', '.join(obj) or 'nothing'})")
+            fld, typ, obj = None, None, obj[key]
+        else:
+            raise ValueError(f"'{key}': the path goes on past a {type(obj).__name__}")
+        if idx is not None:
+            if not isinstance(obj, (tuple, list)):
+                raise ValueError(f"'{key}[{idx}]': '{key}' is not a list")
+            if idx >= len(obj):
+                raise ValueError(f"'{key}[{idx}]': index out of range (length {len(obj)})")
+            typ, fld, obj = _element_types(typ, len(obj))[idx], None, obj[idx]
+    return obj, typ, fld
+
+
+def set_path(obj: Any, path: str, value: Any) -> Any:
+    """A copy of ``obj`` with ``value`` at ``path`` (``dataclasses.replace`` all the way down)."""
+    return _set(obj, _segments(path), value)
+
+
+def _set(obj: Any, segs: list[tuple[str, int | None]], value: Any) -> Any:
+    (key, idx), rest = segs[0], segs[1:]
+    cur = obj[key] if isinstance(obj, dict) else getattr(obj, key)
+    if idx is not None:
+        items = list(cur)
+        items[idx] = _set(items[idx], rest, value) if rest else value
+        new = tuple(items) if isinstance(cur, tuple) else items
+    else:
+        new = _set(cur, rest, value) if rest else value
+    if isinstance(obj, dict):
+        return {**obj, key: new}
+    return dataclasses.replace(obj, **{key: new})
+
+
+def apply_values(sc: "Scenario", values: dict[str, Any]) -> "Scenario":
+    """The scenario with each path set to its value (a number, or a tuple for a whole list), each
+    value checked against its key's allowed range and the whole re-validated. ScenarioError names
+    the path."""
+    where = f"{sc.source} (dispersed)"
+    for path, value in values.items():
+        sc = set_path(sc, path, value)
+        _, _, fld = locate(sc, path)
+        lo, hi, lo_open = (fld.metadata.get("range", (-math.inf, math.inf, False))
+                           if fld is not None else (-math.inf, math.inf, False))
+        for x in (value if isinstance(value, tuple) else (value,)):
+            if not math.isfinite(x) or x < lo or x > hi or (lo_open and x == lo):
+                bracket = "(" if lo_open else "["
+                raise ScenarioError(f"{where}: {path}: drawn value {x} outside {bracket}{lo}, {hi}]")
+    validate(sc, where)
+    return sc
+
+
+def dispersible_paths(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    """Every path a ``[dispersions]`` table may name, with its nominal value."""
+    out: list[tuple[str, Any]] = []
+    if dataclasses.is_dataclass(obj):
+        hints = typing.get_type_hints(type(obj))
+        items = [(f.name, getattr(obj, f.name), hints[f.name]) for f in dataclasses.fields(obj)
+                 if f.name not in ("dispersions", "source")]
+    elif isinstance(obj, dict):
+        items = [(k, v, None) for k, v in obj.items()]
+    else:
+        return out
+    for name, value, typ in items:
+        path = f"{prefix}.{name}" if prefix else name
+        if _is_number(value, typ):
+            out.append((path, value))
+        elif isinstance(value, (tuple, list)) and value and all(
+                _is_number(x, a) for x, a in zip(value, _element_types(typ, len(value)))):
+            out.append((path, tuple(value)))
+        elif dataclasses.is_dataclass(value) or isinstance(value, dict):
+            out.extend(dispersible_paths(value, path))
+    return out
+
+
+def reference_path(sc: "Scenario") -> Path | None:
+    """The reference table ``[scenario] reference`` names: ``NAME`` is
+    ``assets/references/NAME.toml``; a ``.toml`` path is relative to the scenario file."""
+    if not sc.reference:
+        return None
+    p = Path(sc.reference)
+    if p.suffix == ".toml":
+        return p if p.is_absolute() else Path(sc.source).parent / p
+    return asset_path("references", f"{sc.reference}.toml")

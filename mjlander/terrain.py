@@ -17,6 +17,7 @@ from .planets import Planet, enu_basis, surface_point
 from .scenario import Terrain
 
 SLAB_HALF_THICKNESS_M = 1.0
+GROUND_GROUP = 0  # geom group of the collision ground (what `Physics.pad_ground_gaps` rays hit)
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ def build(spec: mujoco.MjSpec, cfg: Terrain, planet: Planet, lat_rad: float, lon
     east, north, up = enu_basis(site)
     surface = spec.geom("surface")
     surface.contype, surface.conaffinity = 0, 0
+    surface.group = 2  # out of the ground group (0) that pad rays see
     half = 0.5 * cfg.size_m
     if cfg.kind == "slope":
         az, tilt = np.radians(cfg.downhill_azimuth_deg), np.radians(cfg.slope_deg)

@@ -17,6 +17,7 @@ from .scenario import Touchdown as Thresholds
 
 OUTCOMES = ("landed", "hard_landing", "tipped_over", "crashed")
 STROKE_MARGIN_M = 1e-3  # a strut within this of its end stop has bottomed out
+ON_GROUND_GAP_M = 0.05  # a pad this close to the ground counts in the support polygon
 
 
 @dataclass
@@ -93,8 +94,9 @@ def vehicle_snapshot(physics) -> dict:
 
 def support_margin(physics) -> float | None:
     """Signed distance [m] from the CoM's ground projection to the edge of the polygon spanned by
-    the pads in contact (positive inside); None with fewer than three pads in contact."""
-    touching = physics.pad_touch_forces() > 0.0
+    the pads on the ground (touching, or within `ON_GROUND_GAP_M`: a vehicle rocking on two pads
+    is still supported by the other two), positive inside; None with fewer than three such pads."""
+    touching = (physics.pad_touch_forces() > 0.0) | (physics.pad_ground_gaps() < ON_GROUND_GAP_M)
     if touching.sum() < 3:
         return None
     pads = physics.pad_positions()[touching]
@@ -152,9 +154,9 @@ def terms(monitor: TouchdownMonitor, physics) -> dict:
 
 
 def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
-    """Outcome and reason from the terms, in order: crashed, tipped_over, hard_landing, landed."""
-    if t["hull_contact"]:
-        return "crashed", "the hull touched the ground"
+    """Outcome and reason from the terms, first match wins: crashed (impact speed), tipped_over,
+    crashed (hull on the ground while upright), hard_landing, landed. A vehicle that tips over
+    always ends on its hull, so the hull test comes after the tip-over tests."""
     if t["vertical_speed_mps"] > limits.crash_vertical_speed_mps:
         return "crashed", (f"vertical speed {t['vertical_speed_mps']:.2f} m/s > "
                            f"{limits.crash_vertical_speed_mps} m/s")
@@ -165,6 +167,8 @@ def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
         return "tipped_over", ("the centre of mass is outside the pads' support polygon"
                                if t["support_margin_m"] is not None
                                else "fewer than three pads on the ground after settling")
+    if t["hull_contact"]:
+        return "crashed", "the hull touched the ground"
     reasons = []
     if t["vertical_speed_mps"] > limits.max_vertical_speed_mps:
         reasons.append(f"vertical speed {t['vertical_speed_mps']:.2f} m/s > "
@@ -192,3 +196,19 @@ def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Threshol
     out["terms"] = term_values
     out["thresholds"] = dataclasses.asdict(limits)
     return out
+
+
+def static_tipover_angle_deg(physics, downhill_body: np.ndarray) -> float:
+    """Slope angle [deg] at which the vehicle, standing on a plane with its x axis along the plane's
+    normal, tips over toward ``downhill_body`` (a body-frame direction normal to x): the weight's
+    line leaves the support polygon when tan(angle) = d / h, with h the CoM height above the pads'
+    contact plane and d the reach of the pad contact points toward downhill. From the model at rest
+    (struts extended)."""
+    u = np.asarray(downhill_body, float)
+    u = u - u[0] * np.array([1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    radius = physics.model.geom_size[physics.pad_geoms, 0]
+    contacts = physics.pad_points_body - np.outer(radius, [1.0, 0.0, 0.0])
+    height = -float(contacts[:, 0].min())
+    reach = float(np.max(contacts @ u))
+    return float(np.degrees(np.arctan2(reach, height)))

@@ -1,0 +1,270 @@
+"""The Pontani, Celani & Carletta (2023) stack as an mjlander controller plugin.
+
+Phase 1 (Sec. 3): locally-flat near-optimal guidance every ``guidance_period_phase1_s``, main engine
+on, reduced-attitude control (Sec. 5) pulse-width modulated at ``duty_cycle_phase1_s``. It ends
+``t_go`` after the first solve with t_go <= Delta t_S (Sec. 3.4), at the hover point of Eq. (18).
+Phase 2 (Sec. 4): predictive bang-off-bang guidance every ``guidance_period_phase2_s`` (main engine
+and side-jet allocation), attitude control toward the local vertical at ``duty_cycle_phase2_s``.
+
+The plant's control period must divide every guidance period and duty cycle: they are counted in
+ticks. A duty cycle spanning several ticks is realised by commanding, at each tick, the part of each
+jet's on-time that is left. Flight software only: numpy, scipy and controllers.api.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+
+from . import attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
+
+PAPER_INERTIA0_KGM2 = (1827.0, 819.0, 819.0)  # Pontani 2023 Sec. 2 (not physical: see the README)
+
+
+def _rotation_body_to_pci(q_wxyz: np.ndarray) -> np.ndarray:
+    """R_N<-B from the scalar-first unit quaternion that rotates body components into pci."""
+    w, x, y, z = (float(c) for c in q_wxyz)
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ])
+
+
+class Pontani2023:
+    """Two-phase explicit guidance, reduced-attitude control and PWM side jets (Pontani 2023)."""
+
+    VARIANTS = ("as_printed",)
+
+    def __init__(self, *, guidance_period_phase1_s: float = 1.0, guidance_period_phase2_s: float = 0.1,
+                 duty_cycle_phase1_s: float = 0.2, duty_cycle_phase2_s: float = 0.05,
+                 min_on_time_s: float = 0.02, torque_arm_m: float = 1.0,
+                 hover_altitude_m: float = 50.0, theta1_guess_initial_deg: float = 180.0,
+                 theta1_guess_final_deg: float = 120.0, natural_frequency_radps: float = 2.0,
+                 damping_ratio: float = 1.0, inertia0_body_kgm2=PAPER_INERTIA0_KGM2,
+                 mass0_kg: float = 1283.0, r11_lower: float = 0.9, r11_upper: float = 0.999,
+                 v_r_threshold_mps: float = -1.0, v_hor_max_mps: float = 0.1,
+                 touchdown_com_height_m: float = 0.95, solver_xtol: float = 1e-10,
+                 solver_residual_tol: float = 1e-6, variant: str = "as_printed"):
+        if variant not in self.VARIANTS:
+            raise ValueError(f"variant must be one of {self.VARIANTS}, got {variant!r}")
+        if not 0.0 < min_on_time_s <= min(duty_cycle_phase1_s, duty_cycle_phase2_s):
+            raise ValueError("min_on_time_s must be positive and not longer than a duty cycle")
+        if not r11_lower < r11_upper <= 1.0:
+            raise ValueError("need r11_lower < r11_upper <= 1")
+        inertia = tuple(float(v) for v in inertia0_body_kgm2)
+        if len(inertia) != 3 or min(inertia) <= 0.0:
+            raise ValueError("inertia0_body_kgm2 must be three positive principal moments")
+        self.p = dict(guidance_period_phase1_s=guidance_period_phase1_s,
+                      guidance_period_phase2_s=guidance_period_phase2_s,
+                      duty_cycle_phase1_s=duty_cycle_phase1_s, duty_cycle_phase2_s=duty_cycle_phase2_s)
+        self.min_on_time = float(min_on_time_s)
+        self.torque_arm = float(torque_arm_m)
+        self.hover_altitude = float(hover_altitude_m)
+        self.theta1_guess = (math.radians(theta1_guess_initial_deg), math.radians(theta1_guess_final_deg))
+        self.c1, self.c2 = attitude.gains(natural_frequency_radps, damping_ratio)  # Eq. (57)
+        self.J0 = np.diag(inertia)
+        self.mass0 = float(mass0_kg)
+        self.r11_L, self.r11_U = float(r11_lower), float(r11_upper)
+        self.v_r_th, self.v_hor_max = float(v_r_threshold_mps), float(v_hor_max_mps)
+        self.touchdown_com_height = float(touchdown_com_height_m)
+        self.solver_xtol, self.solver_residual_tol = float(solver_xtol), float(solver_residual_tol)
+        self.variant = variant
+
+    # ---- set-up ------------------------------------------------------------------------------
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        self.vehicle = vehicle
+        self.period = float(control_period_s)
+        self.ticks = {}
+        for name, value in self.p.items():
+            n = value / self.period
+            if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
+                raise ValueError(f"{name} = {value} s is not a whole number of control periods "
+                                 f"({self.period} s)")
+            self.ticks[name] = int(round(n))
+        axes = vehicle.jet_torque_axes()
+        self.n_jets = len(axes)
+        self.torque_pairs = pwm.torque_pairs(axes)
+        self.force_pairs = pwm.force_pairs(np.array([j.direction_body for j in vehicle.jets]), axes)
+        planet = vehicle.planet
+        self.mu, self.R, self.w_M = planet.mu_m3ps2, planet.radius_m, planet.rotation_radps
+        self.thrust, self.c_main = vehicle.main_thrust_N, vehicle.main_exhaust_velocity_mps
+        # state
+        self.phase = 1
+        self.tick = 0
+        self.phase2_tick0 = None
+        self.solution: g1.Solution | None = None
+        self.phase1_end_s: float | None = None
+        self.solver_calls = self.solver_failures = 0
+        self.pulse_end = np.zeros(self.n_jets)  # absolute closing time of each jet's pulse [s]
+        self.pulse_start = 0.0
+        self.main_on = True
+        self.last_on = np.zeros(self.n_jets)
+        self.decision: g2.Decision | None = None
+        self.hor_need = np.zeros((3,))  # phase-2 horizontal correction: jet time left per axis [s]
+        self.hor_dir = np.zeros((3,), int)
+        self.t_go = math.nan
+        self.aux: dict = {}
+        self.iota_c = None
+        self.gnc_time_total = 0.0
+        self.gnc_calls = 0
+
+    # ---- the tick ------------------------------------------------------------------------------
+    def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
+        wall0 = time.perf_counter()
+        R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
+        iota = R_NB[:, 0]
+        if self.phase == 1:
+            if self.tick % self.ticks["guidance_period_phase1_s"] == 0 and self.phase1_end_s is None:
+                self._guidance_phase1(t_s, s)
+            if self.phase1_end_s is not None and t_s >= self.phase1_end_s - 0.5 * self.period:
+                self.phase, self.phase2_tick0 = 2, self.tick
+        if self.phase == 1:
+            self.main_on = True
+            if self.tick % self.ticks["duty_cycle_phase1_s"] == 0:
+                R_CN, w_C, wd_C = g1.commanded_attitude(self.solution, t_s)
+                self._start_pulse(t_s, s, R_NB, R_CN, w_C, wd_C, self.p["duty_cycle_phase1_s"], 1.0)
+            on = np.clip(self.pulse_end - t_s, 0.0, None)
+        else:
+            k2 = self.tick - self.phase2_tick0
+            if k2 % self.ticks["guidance_period_phase2_s"] == 0:
+                self._guidance_phase2(s, iota)
+            on = self._phase2_jets(t_s, s, R_NB)
+        self.last_on = on
+        self.tick += 1
+        dt = time.perf_counter() - wall0
+        self.gnc_time_total += dt
+        self.gnc_calls += 1
+        tel = {"phase": float(self.phase), "t_go_s": float(self.t_go),
+               "solver_calls": float(self.solver_calls), "solver_failures": float(self.solver_failures),
+               "misalignment_deg": math.degrees(math.acos(max(-1.0, min(1.0, float(iota @ self.iota_c)))))
+               if self.iota_c is not None else math.nan,
+               "gnc_time_s": dt}
+        tel.update(self.aux)
+        return ActuatorCommand(main_throttle=1.0 if self.main_on else 0.0, gimbal_rad=(0.0, 0.0),
+                               jet_on_time_s=tuple(float(x) for x in on), telemetry=tel)
+
+    # ---- phase 1 -------------------------------------------------------------------------------
+    def _guidance_phase1(self, t_s: float, s: SensorPacket) -> None:
+        """Sec. 3.4 steps (1)-(4); a failed solve keeps the last good solution (counted)."""
+        dt = self.p["guidance_period_phase1_s"]
+        fs = g1.project(s.r_pci_m, s.v_pci_mps)                                  # Eqs. (12)-(15)
+        x0 = fs.vector
+        r_k = math.sqrt(fs.x_m ** 2 + fs.z_m ** 2)
+        g = self.mu / r_k ** 2                                                   # Sec. 3.2
+        a_T = g1.mean_thrust_acceleration(self.thrust / s.mass_kg, self.c_main, dt)  # Eq. (35)
+        x_f, vy_f = self.R + self.hover_altitude, self.w_M * self.R              # Eq. (18)
+        guess = g1.initial_guess(fs.vy_mps, vy_f, a_T, *self.theta1_guess)      # Eq. (34)
+        self.solver_calls += 1
+        p, ok, nfev = g1.solve(x0, a_T, g, x_f, vy_f, guess, self.solver_xtol)  # Eq. (33)
+        res = None
+        if ok:
+            res = g1.residuals(p, x0, a_T, g, x_f, vy_f)
+            scale = np.array([a_T * p[0] ** 2] * 2 + [a_T * p[0]] * 3)
+            ok = bool(np.all(np.abs(res) / scale < self.solver_residual_tol))
+        if ok:
+            self.solution = g1.Solution(t_s, float(p[0]), tuple(float(v) for v in p[1:]), fs.xi_rad,
+                                        res, nfev)
+        else:
+            self.solver_failures += 1
+            if self.solution is None:  # nothing to fall back on yet: fly the guess
+                self.solution = g1.Solution(t_s, float(guess[0]), tuple(float(v) for v in guess[1:]),
+                                            fs.xi_rad, np.full(5, np.nan), nfev)
+        self.t_go = self.solution.t_go_s - (t_s - self.solution.t_k_s)
+        if self.t_go <= dt:  # Sec. 3.4: the last guidance interval
+            self.phase1_end_s = t_s + self.t_go
+        self.aux = {"solver_ok": float(ok), "solver_nfev": float(nfev)}
+
+    # ---- attitude + PWM --------------------------------------------------------------------------
+    def _inertia(self, s: SensorPacket) -> tuple[np.ndarray, np.ndarray]:
+        """J(t) = J0 m / m0 and J_dot (homogeneous depletion, Sec. 2.2), the mass flow estimated from
+        the commands of the last period (Eq. 1)."""
+        F = pwm.jet_thrust(s.t_s, self.vehicle.jet_thrust0_N, self.vehicle.jet_blowdown_time_s)
+        m_dot = -(self.thrust / self.c_main if self.main_on else 0.0) - F * float(
+            np.sum(np.minimum(self.last_on, self.period))) / self.period / self.vehicle.jet_exhaust_velocity_mps
+        return self.J0 * (s.mass_kg / self.mass0), self.J0 * (m_dot / self.mass0)
+
+    def _start_pulse(self, t_s: float, s: SensorPacket, R_NB: np.ndarray, R_CN: np.ndarray,
+                     w_C: np.ndarray, wd_C: np.ndarray, dc: float, allowance_s: float | None = None
+                     ) -> np.ndarray:
+        """Eq. (47) torque and Eq. (58) on-times over a duty cycle dc. ``allowance_s``: the part of
+        this duty cycle given to attitude maneuvering in phase-2 case (6c); a pulse cut by it below
+        t_ON,min is dropped (the minimum on-time of Table 2 is a technological constraint)."""
+        J, J_dot = self._inertia(s)
+        R_BC = R_NB.T @ R_CN.T                                                   # Eq. (40)
+        torque, terms = attitude.control_torque(np.asarray(s.omega_body_radps, float), J, J_dot,
+                                                R_BC, w_C, wd_C, self.c1, self.c2)  # Eq. (47)
+        F = pwm.jet_thrust(t_s, self.vehicle.jet_thrust0_N, self.vehicle.jet_blowdown_time_s)
+        t_max = 2.0 * self.torque_arm * F                                        # Sec. 5.4
+        on, _ = pwm.jet_on_times(torque, self.torque_pairs, t_max, dc, self.min_on_time,
+                                 self.n_jets)                                    # Eq. (58)
+        if allowance_s is not None and allowance_s < dc:
+            on = np.minimum(on, allowance_s)
+            on[on < self.min_on_time] = 0.0
+        self.pulse_end = t_s + on
+        self.iota_c = R_CN[0]
+        self.aux.update({"torque_x_Nm": float(torque[0]), "torque_y_Nm": float(torque[1]),
+                         "torque_z_Nm": float(torque[2]), "lyapunov_V": terms["V"]})
+        return on
+
+    # ---- phase 2 -------------------------------------------------------------------------------
+    def _guidance_phase2(self, s: SensorPacket, iota: np.ndarray) -> None:
+        d = g2.decide(np.asarray(s.r_pci_m, float), np.asarray(s.v_pci_mps, float), iota, self.main_on,
+                      s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=self.w_M,
+                      thrust_N=self.thrust, touchdown_com_height_m=self.touchdown_com_height,
+                      dt_s=self.p["guidance_period_phase2_s"], v_r_th=self.v_r_th, r11_L=self.r11_L,
+                      r11_U=self.r11_U, v_hor_max=self.v_hor_max)
+        self.decision = d
+        self.phase2_t_k = s.t_s
+        self.main_on = d.main_on
+        self.hor_need[:] = 0.0
+        if d.case in (g2.CASE_HORIZONTAL, g2.CASE_SPLIT):
+            # side jets in pairs pushing against the horizontal velocity along body y and z
+            # (assumption: each axis fires until its component would be nulled, m |v| / (2 F))
+            R_BN = _rotation_body_to_pci(s.q_pci_wxyz).T
+            v_b = R_BN @ d.v_hor_pci_mps
+            F = pwm.jet_thrust(s.t_s, self.vehicle.jet_thrust0_N, self.vehicle.jet_blowdown_time_s)
+            for axis in (1, 2):
+                sign = -1 if v_b[axis] > 0.0 else 1
+                if (axis, sign) in self.force_pairs:
+                    self.hor_need[axis] = s.mass_kg * abs(float(v_b[axis])) / (2.0 * F)
+                    self.hor_dir[axis] = sign
+        self.t_go = math.nan
+        self.aux = {"r11": d.r11, "eta_M_mps": d.eta_M, "v_r_f_expected_mps": d.v_r_f_expected_mps,
+                    "jet_case": float(d.case), "main_rule": float(d.rule),
+                    "v_hor_mps": float(np.linalg.norm(d.v_hor_pci_mps))}
+
+    def _phase2_jets(self, t_s: float, s: SensorPacket, R_NB: np.ndarray) -> np.ndarray:
+        """Step (6) realised over the sampling interval [t_k, t_k + dt]: attitude maneuvering in
+        its first ``attitude_fraction`` (PWM at the phase-2 duty cycle), horizontal-velocity pairs
+        in the rest. Jets open at the start of each control period, so within one period the two
+        shares are realised as on-times that add per jet (the same impulse as firing them one after
+        the other)."""
+        d = self.decision
+        dc = self.p["duty_cycle_phase2_s"]
+        k2 = self.tick - self.phase2_tick0
+        on = np.clip(self.pulse_end - t_s, 0.0, None)
+        if k2 % self.ticks["duty_cycle_phase2_s"] == 0:
+            t_k, dt_g = self.phase2_t_k, self.p["guidance_period_phase2_s"]
+            split = t_k + d.attitude_fraction * dt_g  # end of the attitude share
+            att = max(0.0, min(t_s + dc, split) - t_s)
+            hor = max(0.0, min(t_s + dc, t_k + dt_g) - max(t_s, split))
+            R_CN, w_C, wd_C = g1.commanded_frame(d.iota_c_pci)  # held direction: omega_C = 0
+            on = self._start_pulse(t_s, s, R_NB, R_CN, w_C, wd_C, dc, att) if att > 0.0 \
+                else np.zeros(self.n_jets)
+            for axis in (1, 2):
+                t_h = min(hor, self.hor_need[axis])
+                if t_h > 0.0:
+                    self.hor_need[axis] -= t_h
+                    for j in self.force_pairs[(axis, int(self.hor_dir[axis]))]:
+                        on[j] = min(on[j] + t_h, dc)
+            self.pulse_end = t_s + on
+        return on
+
+    # ---- for the run report -------------------------------------------------------------------------
+    def gnc_time_per_call_s(self) -> float:
+        return self.gnc_time_total / max(self.gnc_calls, 1)

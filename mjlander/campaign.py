@@ -1,0 +1,620 @@
+"""Monte Carlo campaigns: dispersions drawn per run, runs in worker processes or on Ray, results
+appended as they finish, resumable after a kill, any run replayable alone.
+
+A campaign is a folder::
+
+    DIR/campaign.json        what was asked: scenario (path and content hash), seed, n, duration
+    DIR/runs.csv             one row per finished run, appended at once (see `ROW_LEADING`)
+    DIR/runs/run_00042.json  each run's full report (the `mjlander.run/1` report plus "campaign")
+    DIR/summary.json         counts per outcome, mean/std/min/max of every terminal quantity
+
+Seeds. Run ``k`` of a campaign with seed ``S`` takes ``SeedSequence(S, spawn_key=(k,))`` (the
+``k``-th child of ``SeedSequence(S).spawn``); its two children seed the dispersion draws and the
+simulation (jet noise, controller seed). A run therefore depends only on (scenario, S, k): not on
+the worker, the backend, the number of runs or the order they finish in.
+
+Columns of runs.csv: ``run, seed, outcome, reason, wall_time_s, sim_time_s``, then each dispersed
+value by its scenario path (``initial_state.altitude_m``, ``initial_state.omega_body_degps[1]``:
+the value the run used, nominal plus offset), then the report's terminal quantities by their JSON
+path (``touchdown.com_velocity_surface_mps.vertical``, ``touchdown.pads.pad_1.velocity_surface_mps.
+east``, ``final_state.mass_kg``, derived ``final_state.altitude_m``), then ``worker`` (pid) and
+``rss_mib`` (the worker's resident memory after the run). A column first seen after the header was
+written (the first touchdown after runs that had none) extends the header (the file is rewritten
+atomically).
+
+Crash safety. The parent alone writes. A run's JSON is written atomically (temporary file +
+rename), then its row is appended in one write and fsynced; runs.csv is the record of what is
+done. A kill at any point leaves at most a partial last line, which the next ``--resume`` cuts
+off; the runs without a row are run again (rewriting their JSON), so none is lost or duplicated.
+A run that raises is a row with outcome ``error`` and the reason; a worker process that dies
+(segfault, OOM kill) is restarted and the runs it held retried one at a time in a fresh process;
+a run that kills its worker again is an ``error`` row.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import json
+import math
+import multiprocessing as mp
+import os
+import signal
+import sys
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+from . import scenario as scenario_mod
+from .scenario import Scenario, ScenarioError
+
+SCHEMA = "mjlander.campaign/1"
+SUMMARY_SCHEMA = "mjlander.campaign-summary/1"
+ROW_LEADING = ("run", "seed", "outcome", "reason", "wall_time_s", "sim_time_s")
+ROW_TRAILING = ("worker", "rss_mib")
+NOT_QUANTITIES = {"run", "seed", "outcome", "reason", "worker"}  # not averaged in summary.json
+
+
+class CampaignError(ValueError):
+    """Bad campaign input: a folder that holds another campaign, a resume that does not match."""
+
+
+class CampaignInterrupted(RuntimeError):
+    """SIGINT: the runs finished so far are recorded; ``--resume`` finishes the rest."""
+
+
+# ---- one run -----------------------------------------------------------------------------------
+
+def run_seeds(campaign_seed: int, k: int) -> tuple[Any, int]:
+    """(numpy Generator for run k's dispersion draws, run k's simulation seed)."""
+    import numpy as np
+
+    draws, sim = np.random.SeedSequence(campaign_seed, spawn_key=(k,)).spawn(2)
+    return np.random.default_rng(draws), int(sim.generate_state(1, np.uint32)[0])
+
+
+def draw(sc: Scenario, rng: Any) -> dict[str, float | tuple[float, ...]]:
+    """Each dispersed path's value for one run (nominal + offset), in ``[dispersions]`` order."""
+    import numpy as np
+    from scipy.special import ndtr, ndtri
+
+    def truncnorm(mean: float, sigma: float, low: float, high: float) -> float:
+        u = rng.random() + 2.0 ** -54  # in (0, 1): ndtri never sees 0
+        if sigma == 0.0:
+            return mean
+        a, b = ndtr((low - mean) / sigma), ndtr((high - mean) / sigma)
+        return float(min(max(mean + sigma * ndtri(a + u * (b - a)), low), high))
+
+    values: dict[str, float | tuple[float, ...]] = {}
+    for d in sc.dispersions:
+        nominal, _, _ = scenario_mod.locate(sc, d.path)
+        if d.kind == "sphere":
+            u = rng.standard_normal(3)
+            u /= np.linalg.norm(u)
+            offset = (truncnorm(d.mean, d.sigma, d.low, d.high) * u).tolist()
+        elif d.kind == "normal":
+            offset = [truncnorm(d.mean, d.sigma, d.low, d.high) for _ in range(d.size)]
+        else:
+            offset = [d.low + (d.high - d.low) * rng.random() for _ in range(d.size)]
+        if d.size == 1:
+            values[d.path] = float(nominal) + offset[0]
+        else:
+            values[d.path] = tuple(float(x) + o for x, o in zip(nominal, offset))
+    return values
+
+
+def run_one(sc: Scenario, campaign_seed: int, k: int) -> tuple[dict, dict]:
+    """Run k of a campaign over ``sc``: (its report, its runs.csv row). Whatever goes wrong in the
+    run (a drawn value out of range, a plugin that fails to load, a controller that raises) is an
+    ``error`` report, never an exception."""
+    rng, sim_seed = run_seeds(campaign_seed, k)
+    values = draw(sc, rng)
+    wall0 = time.perf_counter()
+    try:
+        run_sc = scenario_mod.apply_values(sc, values)
+        from .sim import Simulation
+
+        report = Simulation(run_sc, seed=sim_seed).run().report
+    except Exception as exc:  # one run's failure is a result, not the campaign's end
+        report = error_report(sc, sim_seed, f"{type(exc).__name__}: {exc}",
+                              time.perf_counter() - wall0)
+    report["campaign"] = {"run": k, "campaign_seed": campaign_seed,
+                          "values": {p: list(v) if isinstance(v, tuple) else v
+                                     for p, v in values.items()}}
+    return report, make_row(sc, k, values, report)
+
+
+def error_report(sc: Scenario, seed: int, reason: str, wall_s: float = 0.0) -> dict:
+    """A report for a run that did not get to fly (same keys as the plant's where they apply)."""
+    return {"schema": "mjlander.run/1", "scenario": sc.name, "controller": sc.controller.name,
+            "seed": seed, "outcome": "error", "reason": reason, "sim_time_s": None,
+            "wall_time_s": wall_s, "initial_state": None, "final_state": None, "touchdown": None,
+            "propellant_used_kg": None}
+
+
+def make_row(sc: Scenario, k: int, values: dict, report: dict) -> dict:
+    row: dict[str, Any] = {"run": k, "seed": report["seed"], "outcome": report["outcome"],
+                           "reason": " ".join(str(report["reason"]).split()),
+                           "wall_time_s": report["wall_time_s"], "sim_time_s": report["sim_time_s"]}
+    for path, v in values.items():
+        if isinstance(v, tuple):
+            row.update({f"{path}[{i}]": x for i, x in enumerate(v)})
+        else:
+            row[path] = v
+    row["propellant_used_kg"] = report.get("propellant_used_kg")
+    fs = report.get("final_state")
+    if fs:
+        from .planets import PLANETS
+
+        row["final_state.altitude_m"] = math.hypot(*fs["r_pci_m"]) - PLANETS[
+            sc.environment.planet].radius_m
+        _flatten("final_state", {k_: v for k_, v in fs.items() if k_ != "t_s"}, row)
+    td = report.get("touchdown")
+    if td:
+        _flatten("touchdown", {k_: v for k_, v in td.items() if k_ != "thresholds"}, row)
+    return row
+
+
+def _flatten(prefix: str, value: Any, out: dict) -> None:
+    """JSON -> columns by path; lists of named tables (the pads) by name, other lists by index."""
+    if isinstance(value, dict):
+        for key, v in value.items():
+            _flatten(f"{prefix}.{key}", v, out)
+    elif isinstance(value, list):
+        if value and all(isinstance(x, dict) and "name" in x for x in value):
+            for x in value:
+                _flatten(f"{prefix}.{x['name']}", {k: v for k, v in x.items() if k != "name"}, out)
+        else:
+            for i, x in enumerate(value):
+                _flatten(f"{prefix}[{i}]", x, out)
+    else:
+        out[prefix] = value
+
+
+# ---- the campaign folder -------------------------------------------------------------------------
+
+def scenario_hash(sc: Scenario) -> str:
+    """Content hash of a loaded scenario (the vehicle file's values included; not its file path)."""
+    return hashlib.sha256(repr(dataclasses.replace(sc, source="")).encode()).hexdigest()[:16]
+
+
+def load_config(out: Path) -> dict:
+    path = Path(out) / "campaign.json"
+    if not path.is_file():
+        raise CampaignError(f"{out}: no campaign here (campaign.json missing)")
+    try:
+        config = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise CampaignError(f"{path}: not valid JSON: {exc}") from None
+    if config.get("schema") != SCHEMA:
+        raise CampaignError(f"{path}: schema {config.get('schema')!r}, expected {SCHEMA!r}")
+    return config
+
+
+def campaign_scenario(config: dict, name_or_path: str | Path | None = None) -> Scenario:
+    """The scenario a campaign runs (from its recorded path, or the one given), checked against
+    the campaign's content hash and with its duration override applied."""
+    sc = scenario_mod.load(name_or_path if name_or_path is not None else config["scenario"])
+    if scenario_hash(sc) != config["scenario_hash"]:
+        raise CampaignError(f"--campaign: scenario {sc.source} differs from the one campaign "
+                            f"{config['scenario']} ran (content hash {scenario_hash(sc)} != "
+                            f"{config['scenario_hash']})")
+    if config.get("duration_s") is not None:
+        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=config["duration_s"]))
+    return sc
+
+
+def replay(config: dict, k: int, name_or_path: str | Path | None = None) -> dict:
+    """Run k of a campaign again, in this process: the same report, wall time aside."""
+    if not 0 <= k < config["n"]:
+        raise CampaignError(f"--run: {k} not in 0..{config['n'] - 1}")
+    return run_one(campaign_scenario(config, name_or_path), config["seed"], k)[0]
+
+
+def run_json_path(out: Path, k: int) -> Path:
+    return Path(out) / "runs" / f"run_{k:05d}.json"
+
+
+class RunStore:
+    """runs.csv and runs/: the parent's append-only record of finished runs."""
+
+    def __init__(self, out: Path):
+        self.out = Path(out)
+        self.csv = self.out / "runs.csv"
+        (self.out / "runs").mkdir(parents=True, exist_ok=True)
+        self.header: list[str] = []
+        self.rows: dict[int, dict] = {}
+        if self.csv.exists():
+            self._load()
+
+    def _load(self) -> None:
+        raw = self.csv.read_bytes()
+        keep = raw[: raw.rfind(b"\n") + 1]
+        if len(keep) != len(raw):  # a row cut by a kill mid-write: drop it, it is run again
+            with open(self.csv, "r+b") as fh:
+                fh.truncate(len(keep))
+        reader = csv.DictReader(io.StringIO(keep.decode()))
+        self.header = list(reader.fieldnames or [])
+        for rec in reader:
+            if None in rec or any(v is None for v in rec.values()):
+                continue  # malformed (cannot happen with one-line rows; skipped to be safe)
+            k = int(rec["run"])
+            self.rows.setdefault(k, {c: _parse(v) for c, v in rec.items()})
+
+    @property
+    def done(self) -> set[int]:
+        return set(self.rows)
+
+    def add(self, k: int, report: dict, row: dict) -> bool:
+        """Record one finished run; False (and nothing written) if it is recorded already."""
+        if k in self.rows:
+            return False
+        write_atomic(run_json_path(self.out, k), json.dumps(report, indent=2))
+        new = [c for c in row if c not in self.header]
+        if new or not self.csv.exists():
+            self.header += new
+            text = _csv_lines([self.header] + [[_fmt(r.get(c)) for c in self.header]
+                                               for r in self._ordered()] +
+                              [[_fmt(row.get(c)) for c in self.header]])
+            write_atomic(self.csv, text, newline=False)
+        else:
+            line = _csv_lines([[_fmt(row.get(c)) for c in self.header]])
+            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND)
+            try:
+                os.write(fd, line.encode())
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        self.rows[k] = {c: row.get(c) for c in self.header}
+        return True
+
+    def _ordered(self) -> list[dict]:
+        return [self.rows[k] for k in self.rows]
+
+
+def _csv_lines(rows: list[list[str]]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v)  # round-trips exactly
+    return str(v)
+
+
+def _parse(s: str) -> Any:
+    if s == "":
+        return None
+    if s in ("True", "False"):
+        return s == "True"
+    try:
+        return int(s)
+    except ValueError:
+        pass
+    try:
+        return float(s)
+    except ValueError:
+        return s
+
+
+def write_atomic(path: Path, text: str, newline: bool = True) -> None:
+    """Write to a temporary file beside ``path`` and rename: never a half-written file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text + ("\n" if newline else ""))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def summarize(config: dict, rows: list[dict]) -> dict:
+    """summary.json: counts per outcome and mean/std (sample)/min/max of each numeric column."""
+    outcomes: dict[str, int] = {}
+    for r in rows:
+        outcomes[r["outcome"]] = outcomes.get(r["outcome"], 0) + 1
+    stats = {}
+    columns = list(dict.fromkeys(c for r in rows for c in r))
+    for c in columns:
+        if c in NOT_QUANTITIES:
+            continue
+        xs = [float(r[c]) for r in rows if isinstance(r.get(c), (int, float))
+              and not isinstance(r.get(c), bool) and math.isfinite(r[c])]
+        if xs:
+            stats[c] = _stats(xs)
+    return {"schema": SUMMARY_SCHEMA, "scenario": config["scenario_name"], "seed": config["seed"],
+            "n": config["n"], "runs": len(rows), "complete": len(rows) >= config["n"],
+            "outcomes": dict(sorted(outcomes.items())), "quantities": stats}
+
+
+def _stats(xs: list[float]) -> dict:
+    n = len(xs)
+    mean = math.fsum(xs) / n
+    var = math.fsum((x - mean) ** 2 for x in xs) / (n - 1) if n > 1 else 0.0
+    return {"n": n, "mean": mean, "std": math.sqrt(var), "min": min(xs), "max": max(xs)}
+
+
+# ---- workers -------------------------------------------------------------------------------------
+
+_STARTED = None  # in a local worker: where it announces the run it starts
+_SCENARIOS: dict[tuple, Scenario] = {}  # in a worker: the campaign's scenario, loaded once
+
+
+def _init_worker(started) -> None:
+    global _STARTED
+    _STARTED = started
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
+
+
+def _rss_mib() -> float:
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+    except OSError:
+        import resource
+
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def task(spec: dict, k: int) -> tuple[int, dict, dict]:
+    """Run k in a worker: MuJoCo state is built here, from the scenario path, never shipped."""
+    if _STARTED is not None:
+        _STARTED.put(k)
+    key = (spec["scenario"], spec["scenario_hash"], spec.get("duration_s"))
+    try:
+        if key not in _SCENARIOS:
+            _SCENARIOS[key] = campaign_scenario(spec)
+        report, row = run_one(_SCENARIOS[key], spec["seed"], k)
+    except Exception as exc:  # the scenario file changed or vanished under the campaign
+        report, row = failed(spec, k, f"{type(exc).__name__}: {exc}")
+    row["worker"], row["rss_mib"] = os.getpid(), round(_rss_mib(), 1)
+    return k, report, row
+
+
+def failed(spec: dict, k: int, reason: str) -> tuple[dict, dict]:
+    """An ``error`` result for run k made without running it (its worker died, say)."""
+    seed = run_seeds(spec["seed"], k)[1]
+    report = {"schema": "mjlander.run/1", "scenario": spec["scenario_name"], "controller": None,
+              "seed": seed, "outcome": "error", "reason": reason, "sim_time_s": None,
+              "wall_time_s": 0.0, "final_state": None, "touchdown": None,
+              "campaign": {"run": k, "campaign_seed": spec["seed"], "values": None}}
+    row = {"run": k, "seed": seed, "outcome": "error", "reason": " ".join(reason.split()),
+           "wall_time_s": 0.0, "sim_time_s": None}
+    return report, row
+
+
+Result = tuple[int, dict, dict]
+
+
+def local_results(spec: dict, todo: list[int], workers: int,
+                  fn: Callable[[dict, int], Result] = task) -> Iterator[Result]:
+    """Results as they finish, from ``workers`` spawned processes. When a worker dies, the runs
+    it and its siblings held are retried one at a time, each alone in a fresh process."""
+    ctx = mp.get_context("spawn")
+    remaining = list(todo)
+    while remaining:
+        done, suspects = yield from _pool_pass(ctx, spec, remaining, workers, fn)
+        if not done and not suspects:
+            raise RuntimeError("worker processes die before running anything (see stderr)")
+        for k in suspects:
+            _, again = yield from _pool_pass(ctx, spec, [k], 1, fn)
+            if again:
+                yield (k, *failed(spec, k, "worker process died while running this run (twice, "
+                                           "the second time alone)"))
+        remaining = [k for k in remaining if k not in done and k not in suspects]
+
+
+def _pool_pass(ctx, spec: dict, ks: list[int], workers: int, fn):
+    started = ctx.SimpleQueue()
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(ks)), mp_context=ctx,
+                               initializer=_init_worker, initargs=(started,))
+    done: set[int] = set()
+    broken, clean = False, False
+    try:
+        futures = {pool.submit(fn, spec, k): k for k in ks}
+        for fut in as_completed(futures):
+            k = futures[fut]
+            try:
+                result = fut.result()
+            except BrokenProcessPool:
+                broken = True
+                continue
+            except Exception as exc:  # e.g. a result that would not pickle
+                result = (k, *failed(spec, k, f"{type(exc).__name__}: {exc}"))
+            done.add(k)
+            yield result
+        clean = not broken
+    finally:
+        pool.shutdown(wait=clean, cancel_futures=True)
+        if not clean:  # interrupted or broken: stop the workers now, not after their run
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                if proc.is_alive():
+                    proc.terminate()
+    began = set()
+    while not started.empty():
+        began.add(started.get())
+    return done, [k for k in ks if k in began and k not in done]
+
+
+def ray_results(spec: dict, todo: list[int], workers: int,
+                address: str | None = None) -> Iterator[Result]:
+    """Results as they finish, from Ray tasks (one CPU each). Uses the Ray instance this process
+    has already started, else ``ray.init(address)`` (a cluster) or a local instance of ``workers``
+    CPUs, shut down again at the end."""
+    try:
+        import ray
+    except ImportError:
+        raise CampaignError("--backend ray: ray is not installed "
+                            "(pip install 'mjlander[ray]')") from None
+    own = not ray.is_initialized()
+    if own:
+        kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": "ERROR",
+                                  "include_dashboard": False}
+        if address:
+            ray.init(address=address, **kwargs)
+        else:
+            ray.init(num_cpus=workers, **kwargs)
+    remote = ray.remote(num_cpus=1, max_retries=1)(task)
+    refs = {remote.remote(spec, k): k for k in todo}
+    try:
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for ref in ready:
+                k = refs.pop(ref)
+                try:
+                    yield ray.get(ref)
+                except Exception as exc:  # the task's worker died twice, or Ray lost it
+                    yield (k, *failed(spec, k, f"{type(exc).__name__}: {exc}"))
+    finally:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        if own:
+            ray.shutdown()
+
+
+# ---- progress --------------------------------------------------------------------------------------
+
+class Progress:
+    """One status line on stderr: runs done, outcomes so far, rate and ETA (redrawn in place on a
+    terminal; elsewhere a line per tenth of the campaign)."""
+
+    def __init__(self, name: str, total: int, outcomes: dict[str, int], stream=None,
+                 enabled: bool = True):
+        self.name, self.total, self.outcomes = name, total, dict(outcomes)
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.start_done = sum(self.outcomes.values())
+        self.t0 = time.perf_counter()
+        self._last_decile = -1
+
+    def update(self, outcome: str | None = None) -> None:
+        if outcome is not None:
+            self.outcomes[outcome] = self.outcomes.get(outcome, 0) + 1
+        if not self.enabled:
+            return
+        done = sum(self.outcomes.values())
+        decile = done * 10 // max(self.total, 1)
+        if not self.tty and decile == self._last_decile and done < self.total:
+            return
+        self._last_decile = decile
+        new, dt = done - self.start_done, time.perf_counter() - self.t0
+        rate = new / dt if dt > 0 and new else 0.0
+        eta = _clock((self.total - done) / rate) if rate else "--:--"
+        counts = ", ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
+        line = (f"mc {self.name}: {done}/{self.total} runs [{counts or 'none yet'}] "
+                f"{rate * 60:.1f} runs/min, ETA {eta}")
+        self.stream.write(("\r" + line + "\x1b[K") if self.tty else line + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _clock(s: float) -> str:
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+# ---- the campaign ---------------------------------------------------------------------------------
+
+def default_out(sc: Scenario, seed: int) -> Path:
+    return Path("out") / "mc" / f"{sc.name}_s{seed}"
+
+
+def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | None = None,
+                 workers: int | None = None, backend: str = "local",
+                 ray_address: str | None = None, resume: bool = False,
+                 duration_s: float | None = None, progress: bool = True,
+                 stream=None) -> dict:
+    """Run (or, with ``resume``, finish) a campaign of ``n`` runs; returns summary.json's content.
+
+    Raises ScenarioError / CampaignError on bad input (before any run), CampaignInterrupted on
+    SIGINT (the finished runs are recorded)."""
+    if n < 1:
+        raise CampaignError(f"-n: need at least 1 run, got {n}")
+    if seed < 0:
+        raise CampaignError(f"--seed: must be >= 0, got {seed}")
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise CampaignError(f"--workers: need at least 1, got {workers}")
+    if backend not in ("local", "ray"):
+        raise CampaignError(f"--backend: '{backend}' not one of ('local', 'ray')")
+    sc = scenario_mod.load(scenario)
+    out = Path(out) if out is not None else default_out(sc, seed)
+    spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
+            "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),
+            "duration_s": duration_s,
+            "dispersions": [dataclasses.asdict(d) for d in sc.dispersions]}
+    if (out / "campaign.json").exists():
+        if not resume:
+            raise CampaignError(f"--out: {out} holds a campaign already (--resume to finish it, "
+                                "or choose another folder)")
+        old = load_config(out)
+        for key in ("scenario_hash", "seed", "duration_s"):
+            if old.get(key) != spec[key]:
+                raise CampaignError(f"--resume: {key} {spec[key]!r} differs from the campaign's "
+                                    f"{old.get(key)!r} in {out}")
+        spec["created"] = old.get("created")
+    elif resume:
+        raise CampaignError(f"--resume: no campaign in {out} (campaign.json missing)")
+    else:
+        spec["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    from . import __version__
+
+    spec["versions"] = {"mjlander": __version__, "python": sys.version.split()[0]}
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "campaign.json", json.dumps(spec, indent=2))
+    store = RunStore(out)
+    todo = [k for k in range(n) if k not in store.done]
+    outcomes: dict[str, int] = {}
+    for k in store.done:
+        if k < n:
+            o = store.rows[k]["outcome"]
+            outcomes[o] = outcomes.get(o, 0) + 1
+    bar = Progress(sc.name, n, outcomes, stream=stream, enabled=progress)
+    if todo:
+        bar.update()
+    results = (local_results(spec, todo, workers) if backend == "local"
+               else ray_results(spec, todo, workers, ray_address))
+    try:
+        for k, report, row in results:
+            if store.add(k, report, row):
+                bar.update(row["outcome"])
+    except KeyboardInterrupt:
+        results.close()
+        bar.close()
+        raise CampaignInterrupted(f"interrupted: {len(store.done)} of {n} runs recorded in {out}; "
+                                  "finish with --resume") from None
+    bar.close()
+    summary = summarize(spec, [store.rows[k] for k in sorted(store.rows) if k < n])
+    summary["out"] = str(out)
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2))
+    return summary
+
+
+def read_rows(out: str | Path) -> list[dict]:
+    """runs.csv as parsed rows, by run index."""
+    store = RunStore(out)
+    return [store.rows[k] for k in sorted(store.rows)]
+
+
+__all__ = ["CampaignError", "CampaignInterrupted", "RunStore", "draw", "load_config",
+           "local_results", "ray_results", "read_rows", "replay", "run_campaign", "run_one",
+           "run_seeds", "scenario_hash", "summarize", "ScenarioError"]

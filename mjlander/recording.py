@@ -1,0 +1,602 @@
+"""Runs recorded to Rerun: a `Listener` sink that writes an ``.rrd`` file or streams to a viewer.
+
+What a recording holds (one timeline, ``sim_time``, the simulated time; Rerun's own ``log_time``
+is switched off):
+
+* Static, logged once: the lander's meshes, built with trimesh from the compiled MuJoCo model's
+  own geom types, sizes and poses (so they follow any change to the MJCF), each MuJoCo body an
+  entity whose transform is its pose in its parent body; the planet as a sphere at planet scale
+  and the ground near the landing site (the terrain patch of the model, or a patch of the sphere).
+* At the logging rate (``rate_hz`` of simulated time, default 20 Hz; in flight a sample can only
+  fall on a control tick, so the effective rate is at most the control rate): the lander's pose
+  and the poses of its jointed bodies (struts, gimbal); the trajectory, one segment per sample,
+  which the blueprint shows from the start up to the time cursor; the main engine's thrust and
+  each jet's force as arrows along the exhaust; scalars (altitude, vertical and horizontal speed
+  relative to the surface, tilt, body rates, mass, thrust, throttle, jet duty cycles, pad forces,
+  strut strokes) and every numeric ``ActuatorCommand.telemetry`` value under ``telemetry/``.
+* While the lander touches the ground (``contact_rate_hz``, default 200 Hz): contact points and
+  normal forces as arrows, the pads' touch forces and the struts' strokes.
+* Text events: the start, changes of any telemetry value whose key names a phase, touchdown,
+  each pad's first contact, the verdict.
+
+Frames: ``world`` is the site frame, east-north-up on the reference sphere under the lander's
+initial position (so poses near the ground stay small numbers in Rerun's 32-bit floats);
+``world/planet`` is the planet-fixed frame (MuJoCo's world); ``world/lander`` the root body and
+``world/lander/<body>/...`` its children; ``.../geoms/<geom>`` and ``.../jets/<site>`` the geoms'
+and sites' frames. Series are buffered and sent with ``send_columns`` every ``flush_every``
+samples and at the end, so a live viewer updates in steps.
+
+Arrows show force along the exhaust (opposite to the force on the vehicle): main engine 1 m per
+1000 N, jets 1 m per 200 N, contacts 1 m per 5000 N (see `ARROW_M_PER_N`). A jet's arrow is its
+mean force over the control period that starts at the sample (open-valve thrust x commanded
+on-time fraction): sampling the instantaneous valve state at the tick would miss every pulse.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from .sim import Listener
+
+if TYPE_CHECKING:
+    from controllers.api import ActuatorCommand, SensorPacket
+
+    from .sim import Simulation
+
+APPLICATION_ID = "mjlander"
+TIMELINE = "sim_time"
+DEFAULT_RATE_HZ = 20.0
+DEFAULT_CONTACT_RATE_HZ = 200.0
+DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
+ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 5000.0}
+PATCH_SIZE_M = 40.0  # side of the patch of the reference sphere drawn at the site and touchdown
+PLANET_SUBDIVISIONS = 5  # icosphere of the planet: 20480 faces
+
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+_COLORS = {"main": (255, 210, 90), "jet": (255, 120, 0), "contact": (0, 200, 255),
+           "trajectory": (90, 170, 255), "nozzle": (255, 140, 0)}
+
+
+def to_rerun_quat(q_wxyz: Any) -> np.ndarray:
+    """MuJoCo's scalar-first (w, x, y, z) quaternion(s), shape (..., 4) -> Rerun's (x, y, z, w).
+    The one place where the two conventions meet."""
+    q = np.asarray(q_wxyz, dtype=float)
+    return q[..., [1, 2, 3, 0]]
+
+
+# ---- meshes from the compiled model ---------------------------------------------------------------
+def geom_mesh(model: mujoco.MjModel, g: int):
+    """A trimesh of geom g in its own frame, from the compiled model's type and size (None for
+    planes and types without a mesh)."""
+    import trimesh
+
+    t, size = int(model.geom_type[g]), model.geom_size[g]
+    G = mujoco.mjtGeom
+    if t == G.mjGEOM_SPHERE:
+        return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
+    if t == G.mjGEOM_ELLIPSOID:
+        mesh = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+        mesh.apply_scale(size[:3])
+        return mesh
+    if t == G.mjGEOM_CAPSULE:
+        return trimesh.creation.capsule(height=2.0 * size[1], radius=size[0], count=[16, 16])
+    if t == G.mjGEOM_CYLINDER:
+        return _flat(trimesh.creation.cylinder(radius=size[0], height=2.0 * size[1], sections=48))
+    if t == G.mjGEOM_BOX:
+        return _flat(trimesh.creation.box(extents=2.0 * size[:3]))
+    if t == G.mjGEOM_MESH:
+        k = int(model.geom_dataid[g])
+        v0, nv = int(model.mesh_vertadr[k]), int(model.mesh_vertnum[k])
+        f0, nf = int(model.mesh_faceadr[k]), int(model.mesh_facenum[k])
+        return _flat(trimesh.Trimesh(model.mesh_vert[v0:v0 + nv].copy(),
+                                     model.mesh_face[f0:f0 + nf].copy(), process=False))
+    if t == G.mjGEOM_HFIELD:
+        return _hfield_mesh(model, int(model.geom_dataid[g]))
+    return None
+
+
+def _flat(mesh):
+    """Unshared vertices, so that edges render sharp (one normal per face)."""
+    mesh = mesh.copy()
+    mesh.unmerge_vertices()
+    return mesh
+
+
+def _hfield_mesh(model: mujoco.MjModel, k: int):
+    import trimesh
+
+    nrow, ncol = int(model.hfield_nrow[k]), int(model.hfield_ncol[k])
+    rx, ry, top, _ = model.hfield_size[k]
+    adr = int(model.hfield_adr[k])
+    z = model.hfield_data[adr:adr + nrow * ncol].reshape(nrow, ncol) * top
+    x, y = np.meshgrid(np.linspace(-rx, rx, ncol), np.linspace(-ry, ry, nrow))
+    verts = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    i = np.arange(nrow * ncol).reshape(nrow, ncol)
+    a, b, c, d = i[:-1, :-1].ravel(), i[:-1, 1:].ravel(), i[1:, 1:].ravel(), i[1:, :-1].ravel()
+    faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return trimesh.Trimesh(verts, faces, process=False)
+
+
+@functools.lru_cache(maxsize=4)
+def _unit_sphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    import trimesh
+
+    mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    return mesh.vertices.copy(), mesh.faces.copy(), mesh.vertex_normals.copy()
+
+
+def _mesh3d(mesh, rgba) -> rr.Mesh3D:
+    return rr.Mesh3D(vertex_positions=mesh.vertices, triangle_indices=mesh.faces,
+                     vertex_normals=mesh.vertex_normals, albedo_factor=_rgba8(rgba))
+
+
+def _rgba8(rgba) -> list[int]:
+    return [int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgba]
+
+
+def site_basis(r_m: np.ndarray) -> np.ndarray:
+    """Rows: east, north, up at r (planet-fixed); on the spin axis east is taken along +y."""
+    up = r_m / np.linalg.norm(r_m)
+    east = np.cross([0.0, 0.0, 1.0], up)
+    if np.linalg.norm(east) < 1e-9:
+        east = np.array([0.0, 1.0, 0.0])
+    east /= np.linalg.norm(east)
+    return np.array([east, np.cross(up, east), up])
+
+
+def _mat2quat(mat: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=float).ravel())
+    return q
+
+
+def _mulquat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mulQuat(q, a, b)
+    return q
+
+
+def blueprint() -> rrb.Blueprint:
+    """3-D view (collision geoms hidden, the trajectory up to the cursor), event log, key plots."""
+    grow = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
+        TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))
+    view3d = rrb.Spatial3DView(
+        name="lander", origin="/world", contents=["+ /world/**", "- /world/**/collision/**"],
+        overrides={"/world/trajectory": grow},
+        eye_controls=rrb.EyeControls3D(tracking_entity="/world/lander", eye_up=[0.0, 0.0, 1.0]))
+    plots = [rrb.TimeSeriesView(name=name, origin=f"/plots/{name}") for name in
+             ("altitude_m", "speed_mps", "tilt_deg", "rate_degps", "thrust_N", "jet_duty",
+              "pad_force_N", "strut_stroke_m", "mass_kg", "throttle")]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(view3d, rrb.TextLogView(name="events", origin="/events"), row_shares=[3, 1]),
+            rrb.Tabs(rrb.Grid(*plots[:4]), rrb.Grid(*plots[4:8]), rrb.Grid(*plots[8:]),
+                     rrb.TimeSeriesView(name="telemetry", origin="/telemetry")),
+            column_shares=[3, 2]),
+        rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="expanded"))
+
+
+class RerunRecorder(Listener):
+    """A run's recording. Give it a file (``path``), a viewer to stream to (``connect``: a
+    ``rerun+http://host:port/proxy`` URL), both, or a ready ``stream``; pass it to
+    ``Simulation(listeners=[...])``. One recorder records one run."""
+
+    def __init__(self, path: str | Path | None = None, *, connect: str | None = None,
+                 stream: rr.RecordingStream | None = None, application_id: str = APPLICATION_ID,
+                 recording_id: str | None = None, recording_name: str | None = None,
+                 rate_hz: float = DEFAULT_RATE_HZ, contact_rate_hz: float = DEFAULT_CONTACT_RATE_HZ,
+                 flush_every: int = 200):
+        for name, value in (("rate_hz", rate_hz), ("contact_rate_hz", contact_rate_hz)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a positive number, got {value}")
+        self.rate_hz, self.contact_rate_hz = float(rate_hz), float(contact_rate_hz)
+        self.flush_every = max(1, int(flush_every))
+        self.path = Path(path) if path is not None else None
+        self.recording_name = recording_name
+        self._owned = stream is None
+        if stream is None:
+            stream = rr.RecordingStream(application_id, recording_id=recording_id)
+            stream.set_log_time_enabled(False)  # one timeline: simulated time
+            sinks = ([rr.FileSink(str(self.path))] if self.path is not None else []) + (
+                [rr.GrpcSink(connect)] if connect is not None else [])
+            if not sinks:
+                raise ValueError("RerunRecorder needs a path, a viewer to connect to, or a stream")
+            stream.set_sinks(*sinks, default_blueprint=blueprint())
+        self.rec = stream
+        self._closed = False
+        self.samples = 0  # pose samples logged
+
+    # ---- the Listener hooks ----------------------------------------------------------------------
+    def on_start(self, sim: "Simulation") -> None:
+        self.sim, self.ph = sim, sim.physics
+        ph, m = self.ph, self.ph.model
+        self.period_s = sim.scenario.sim.control_period_s
+        r0, _ = ph.pose_pcpf()
+        self.radius_m = float(ph.planet.radius_m)
+        self.R = site_basis(r0)  # planet-fixed -> site components
+        self.origin = self.radius_m * self.R[2]
+        self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
+        self._next_t = 0.0
+        self._next_contact_t = 0.0
+        self._in_contact = False
+        self._engines_cut = False
+        self._last_t = -math.inf
+        self._last_p = None
+        self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
+        self._throttle = 0.0
+        self._telemetry: dict = {}
+        self._phases: dict = {}
+        name = self.recording_name or f"{sim.scenario.name} seed {sim.seed}"
+        self.rec.send_recording_name(name)
+        self._log_static()
+        self._reset_buffers()
+        self._event(0.0, "start", f"{sim.scenario.name} | controller {sim.controller_name} | "
+                    f"seed {sim.seed} | logging {self.rate_hz:g} Hz", "INFO")
+        self._sample(float(ph.data.time))
+        self._advance_due(float(ph.data.time))
+
+    def on_tick(self, t_s: float, sensors: "SensorPacket", command: "ActuatorCommand") -> None:
+        on = command.jet_on_time_s
+        if len(on):
+            self._on_fraction = np.minimum(np.asarray(on, dtype=float) / self.period_s, 1.0)
+        else:
+            self._on_fraction = self._no_jets
+        self._throttle = float(command.main_throttle)
+        telemetry = command.telemetry
+        if telemetry:
+            self._telemetry = telemetry
+            for key, value in telemetry.items():
+                if "phase" in key.lower() and self._phases.get(key) != value:
+                    old = self._phases.get(key)
+                    self._phases[key] = value
+                    text = f"{key} = {value}" if old is None else f"{key}: {old} -> {value}"
+                    self._event(t_s, "phase", text, "INFO")
+        if t_s >= self._next_t - 1e-9:
+            self._sample(t_s)
+            self._advance_due(t_s)
+
+    def on_step(self, t_s: float) -> None:
+        if t_s >= self._next_t - 1e-9:
+            self._sample(t_s)
+            self._advance_due(t_s)
+        if t_s >= self._next_contact_t - 1e-9:
+            self._sample_contacts(t_s)
+            self._next_contact_t = (math.floor(t_s * self.contact_rate_hz + 1e-6) + 1) / self.contact_rate_hz
+
+    def on_event(self, t_s: float, name: str, text: str) -> None:
+        if name == "touchdown":
+            self._engines_cut = True  # the loop cuts every engine at touchdown
+            self._sample(t_s)
+            self._sample_contacts(t_s)
+            self._log_patch("world/ground/touchdown_patch", self.ph.pose_pcpf()[0])
+            self._event(t_s, name, text, "WARN")
+        elif name == "verdict":
+            outcome = text.split(":", 1)[0]
+            level = {"landed": "INFO", "timeout": "WARN", "hard_landing": "WARN"}.get(outcome, "ERROR")
+            self._event(t_s, name, text, level)
+        else:
+            self._event(t_s, name, text, "INFO")
+
+    def on_finish(self, report: dict) -> None:
+        t = float(report.get("sim_time_s", self.ph.data.time))
+        self._sample(t)
+        td = report.get("touchdown") or {}
+        for pad in td.get("pads", []) or []:
+            t_pad = pad.get("first_contact_t_s")
+            if t_pad is not None:
+                v = (pad.get("velocity_surface_mps") or {}).get("vertical", float("nan"))
+                peak = pad.get("peak_normal_force_N", float("nan"))
+                self._event(t_pad, "pad_contact", f"{pad.get('name')}: first contact, vertical "
+                            f"{v:+.3f} m/s, peak {peak:.0f} N", "INFO")
+        self.close()
+
+    def close(self) -> None:
+        """Send what is buffered and finish the recording (the file gets its footer)."""
+        if self._closed:
+            return
+        self._closed = True
+        if hasattr(self, "ph"):
+            self._flush()
+        self.rec.flush()
+        if self._owned:
+            self.rec.disconnect()
+
+    def __enter__(self) -> "RerunRecorder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ---- static geometry ------------------------------------------------------------------------
+    def _log_static(self) -> None:
+        ph, m, rec = self.ph, self.ph.model, self.rec
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("world/planet", rr.Transform3D(translation=-(self.R @ self.origin),
+                                               quaternion=to_rerun_quat(self.q_site)), static=True)
+        ground = set(getattr(ph, "ground_geoms", ()))
+        sphere_ground = False
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] != 0:
+                continue
+            name = m.geom(g).name or f"geom_{g}"
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and m.geom_size[g, 0] > 1e5:
+                verts, faces, normals = _unit_sphere(PLANET_SUBDIVISIONS)  # the planet itself
+                rec.log(f"world/planet/{name}", rr.Transform3D(
+                    translation=m.geom_pos[g], quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
+                rec.log(f"world/planet/{name}", rr.Mesh3D(
+                    vertex_positions=verts * m.geom_size[g, 0], triangle_indices=faces,
+                    vertex_normals=normals, albedo_factor=_rgba8(m.geom_rgba[g])), static=True)
+                sphere_ground |= g in ground or not ground
+                continue
+            mesh = geom_mesh(m, g)
+            if mesh is None:
+                continue
+            # a ground patch near the site: its pose in the site frame, in float64 here
+            pos = self.R @ (m.geom_pos[g] - self.origin)
+            quat = _mulquat(self.q_site, m.geom_quat[g])
+            rec.log(f"world/ground/{name}", rr.Transform3D(translation=pos,
+                                                          quaternion=to_rerun_quat(quat)), static=True)
+            rec.log(f"world/ground/{name}", _mesh3d(mesh, m.geom_rgba[g]), static=True)
+        self._sphere_ground = sphere_ground
+        r0, _ = ph.pose_pcpf()
+        if sphere_ground and ph.altitude() < 5000.0:
+            self._log_patch("world/ground/site_patch", r0)
+        # the lander: one entity per body, its pose in its parent
+        self.body_path = {}
+        root = ph.root
+        self.moving, self._parent = [], {}
+        for b in ph.lander_bodies:  # parents come before children in MuJoCo's body order
+            name = m.body(b).name or f"body_{b}"
+            path = "world/lander" if b == root else f"{self.body_path[int(m.body_parentid[b])]}/{name}"
+            self.body_path[b] = path
+            if b == root:
+                continue
+            if m.body_jntnum[b] > 0:
+                self.moving.append(b)
+                self._parent[b] = int(m.body_parentid[b])
+            else:
+                rec.log(path, rr.Transform3D(translation=m.body_pos[b],
+                                             quaternion=to_rerun_quat(m.body_quat[b])), static=True)
+        pads = set(ph.pad_geoms)
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            if b not in self.body_path:
+                continue
+            mesh = geom_mesh(m, g)
+            if mesh is None:
+                continue
+            visual = (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0) or g in pads
+            path = f"{self.body_path[b]}/{'geoms' if visual else 'collision'}/{m.geom(g).name or f'geom_{g}'}"
+            rec.log(path, rr.Transform3D(translation=m.geom_pos[g],
+                                         quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
+            rec.log(path, _mesh3d(mesh, m.geom_rgba[g]), static=True)
+        # engines: a frame per thrust site (z axis: the force on the vehicle)
+        import trimesh
+
+        self.jet_paths = []
+        for name, s in zip(ph.jet_names, ph.jet_sites):
+            path = f"{self.body_path[int(m.site_bodyid[s])]}/jets/{name}"
+            self.jet_paths.append(path)
+            rec.log(path, rr.Transform3D(translation=m.site_pos[s],
+                                         quaternion=to_rerun_quat(m.site_quat[s])), static=True)
+            radius, half = m.site_size[s, 0], m.site_size[s, 1]
+            nozzle = _flat(trimesh.creation.cylinder(radius=radius, height=2.0 * half, sections=12))
+            rec.log(f"{path}/nozzle", _mesh3d(nozzle, np.array(_COLORS["nozzle"] + (255,)) / 255.0),
+                    static=True)
+        s = int(m.actuator_trnid[ph.act_main, 0])
+        self.main_path = f"{self.body_path[int(m.site_bodyid[s])]}/main_engine"
+        rec.log(self.main_path, rr.Transform3D(translation=m.site_pos[s],
+                                               quaternion=to_rerun_quat(m.site_quat[s])), static=True)
+        self._style()
+        # names of multi-series plots
+        rec.log("plots/speed_mps", rr.SeriesLines(names=["vertical", "horizontal"]), static=True)
+        rec.log("plots/rate_degps", rr.SeriesLines(names=["x", "y", "z"]), static=True)
+        rec.log("plots/thrust_N", rr.SeriesLines(names=["main", "jets (sum)"]), static=True)
+        rec.log("plots/jet_duty", rr.SeriesLines(names=list(ph.jet_names)), static=True)
+        rec.log("plots/pad_force_N", rr.SeriesLines(names=list(ph.pad_names)), static=True)
+        if getattr(ph, "struts", None):
+            rec.log("plots/strut_stroke_m", rr.SeriesLines(names=[j.name for j in ph.struts]),
+                    static=True)
+
+    def _style(self) -> None:
+        """Static components shared by every row of the time-varying entities."""
+        rec = self.rec
+        rec.log("world/trajectory", rr.LineStrips3D.from_fields(
+            radii=rr.Radius.ui_points(2.0), colors=_COLORS["trajectory"]), static=True)
+        for path, kind, radius in [(self.main_path, "main", 0.06)] + [
+                (p, "jet", 0.025) for p in self.jet_paths]:
+            rec.log(path, rr.Arrows3D.from_fields(origins=[0.0, 0.0, 0.0], radii=radius,
+                                                  colors=_COLORS[kind]), static=True)
+        rec.log("world/contacts/forces", rr.Arrows3D.from_fields(radii=0.03, colors=_COLORS["contact"]),
+                static=True)
+        rec.log("world/contacts/points", rr.Points3D.from_fields(radii=0.05, colors=_COLORS["contact"]),
+                static=True)
+
+    def _log_patch(self, path: str, r_pcpf: np.ndarray) -> None:
+        """A checkered square of the reference sphere, PATCH_SIZE_M across, under r (static)."""
+        if not getattr(self, "_sphere_ground", False):
+            return
+        basis = site_basis(r_pcpf)
+        n, half = 20, 0.5 * PATCH_SIZE_M
+        edges = np.linspace(-half, half, n + 1)
+        i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+        corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+        quads = np.stack([np.stack([edges[i + a], edges[j + b]], axis=-1) for a, b in corners],
+                         axis=2).reshape(-1, 4, 2)  # (cells, 4, east/north)
+        local = quads[..., 0, None] * basis[0] + quads[..., 1, None] * basis[1] + self.radius_m * basis[2]
+        on_sphere = local / np.linalg.norm(local, axis=-1, keepdims=True) * self.radius_m
+        verts = (on_sphere.reshape(-1, 3) - self.origin) @ self.R.T
+        cells = np.arange(n * n)
+        faces = np.concatenate([np.column_stack([4 * cells, 4 * cells + 1, 4 * cells + 2]),
+                                np.column_stack([4 * cells, 4 * cells + 2, 4 * cells + 3])])
+        shade = np.where(((i + j) % 2).ravel() == 0, 150, 120).astype(np.uint8)
+        colors = np.repeat(np.column_stack([shade, shade, shade, np.full(n * n, 255, np.uint8)]),
+                           4, axis=0)
+        normals = np.repeat(basis[2:3] @ self.R.T, len(verts), axis=0)
+        self.rec.log(path, rr.Mesh3D(vertex_positions=verts, triangle_indices=faces,
+                                     vertex_normals=normals, vertex_colors=colors), static=True)
+
+    # ---- samples --------------------------------------------------------------------------------
+    def _reset_buffers(self) -> None:
+        self._b: dict[str, list] = {k: [] for k in (
+            "t", "p", "q", "seg", "main", "jets", "duty", "throttle", "alt", "speed", "tilt", "rate",
+            "mass")}
+        self._b_moving: list[list] = [[] for _ in self.moving]
+        self._b_gear: dict[str, list] = {"t": [], "force": [], "stroke": []}
+        self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
+        self._b_tele: dict[str, tuple[list, list]] = {}
+
+    def _advance_due(self, t_s: float) -> None:
+        self._next_t = (math.floor(t_s * self.rate_hz + 1e-6) + 1) / self.rate_hz
+
+    def _sample(self, t: float) -> None:
+        if t <= self._last_t:
+            return
+        self._last_t = t
+        ph, d, b = self.ph, self.ph.data, self._b
+        r, q = ph.pose_pcpf()
+        p = self.R @ (r - self.origin)
+        b["t"].append(t)
+        b["p"].append(p)
+        b["q"].append(_mulquat(self.q_site, q))
+        b["seg"].append((p if self._last_p is None else self._last_p, p))
+        self._last_p = p
+        for buf, body in zip(self._b_moving, self.moving):
+            parent = self._parent[body]
+            rp = d.xmat[parent].reshape(3, 3)
+            qp = d.xquat[parent] * _CONJ
+            buf.append((rp.T @ (d.xpos[body] - d.xpos[parent]), _mulquat(qp, d.xquat[body])))
+        main, _ = ph.engine_forces()
+        duty = self._no_jets if self._engines_cut else self._on_fraction
+        b["main"].append(main)
+        b["jets"].append(ph.jet_open_thrusts() * duty)
+        b["duty"].append(duty)
+        b["throttle"].append(0.0 if self._engines_cut else self._throttle)
+        st = ph.state()
+        v = ph.velocity_pcpf()
+        v_up = float(v @ r) / math.sqrt(float(r @ r))
+        b["alt"].append(ph.altitude())
+        b["speed"].append((v_up, math.sqrt(max(float(v @ v) - v_up * v_up, 0.0))))
+        b["tilt"].append(ph.tilt_deg())
+        b["rate"].append(st.omega_body_radps)
+        b["mass"].append(st.mass_kg)
+        for key, value in self._telemetry.items():
+            if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
+                ts, vs = self._b_tele.setdefault(key, ([], []))
+                ts.append(t)
+                vs.append(float(value))
+        self._gear_row(t)
+        self.samples += 1
+        if len(b["t"]) >= self.flush_every:
+            self._flush()
+
+    def _gear_row(self, t: float) -> None:
+        g = self._b_gear
+        if g["t"] and t <= g["t"][-1]:
+            return
+        g["t"].append(t)
+        g["force"].append(self.ph.pad_touch_forces())
+        if getattr(self.ph, "struts", None):
+            g["stroke"].append(self.ph.strut_strokes())
+
+    def _sample_contacts(self, t: float) -> None:
+        contacts = self.ph.ground_contacts()
+        if not contacts and not self._in_contact:
+            return
+        self._in_contact = bool(contacts)
+        c = self._b_contact
+        if c["t"] and t <= c["t"][-1]:
+            return
+        c["t"].append(t)
+        c["n"].append(len(contacts))
+        scale = ARROW_M_PER_N["contact"]
+        for _, pos, normal, force in contacts:
+            c["pos"].append(self.R @ (pos - self.origin))
+            c["vec"].append(self.R @ normal * force * scale)
+        self._gear_row(t)
+
+    # ---- sending --------------------------------------------------------------------------------
+    def _flush(self) -> None:
+        rec, b = self.rec, self._b
+        if b["t"]:
+            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
+            rec.send_columns("world/lander", idx, rr.Transform3D.columns(
+                translation=np.asarray(b["p"]), quaternion=to_rerun_quat(np.asarray(b["q"]))))
+            for buf, body in zip(self._b_moving, self.moving):
+                rec.send_columns(self.body_path[body], idx, rr.Transform3D.columns(
+                    translation=np.asarray([x[0] for x in buf]),
+                    quaternion=to_rerun_quat(np.asarray([x[1] for x in buf]))))
+            rec.send_columns("world/trajectory", idx,
+                             rr.LineStrips3D.columns(strips=np.asarray(b["seg"])))
+            self._send_arrows(self.main_path, idx, np.asarray(b["main"]) * ARROW_M_PER_N["main"])
+            jets = np.asarray(b["jets"])
+            for j, path in enumerate(self.jet_paths):
+                self._send_arrows(path, idx, jets[:, j] * ARROW_M_PER_N["jet"])
+            scalars = {
+                "altitude_m": np.asarray(b["alt"]), "speed_mps": np.asarray(b["speed"]),
+                "tilt_deg": np.asarray(b["tilt"]), "rate_degps": np.degrees(np.asarray(b["rate"])),
+                "thrust_N": np.column_stack([b["main"], jets.sum(axis=1)]),
+                "jet_duty": np.asarray(b["duty"]), "mass_kg": np.asarray(b["mass"]),
+                "throttle": np.asarray(b["throttle"])}
+            for name, values in scalars.items():
+                rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
+        for key, (ts, vs) in self._b_tele.items():
+            if ts:
+                rec.send_columns(f"telemetry/{rr.escape_entity_path_part(key)}",
+                                 [rr.TimeColumn(TIMELINE, duration=np.asarray(ts))],
+                                 rr.Scalars.columns(scalars=np.asarray(vs)))
+        g = self._b_gear
+        if g["t"]:
+            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(g["t"]))]
+            rec.send_columns("plots/pad_force_N", idx, rr.Scalars.columns(scalars=np.asarray(g["force"])))
+            if g["stroke"]:
+                rec.send_columns("plots/strut_stroke_m", idx,
+                                 rr.Scalars.columns(scalars=np.asarray(g["stroke"])))
+        c = self._b_contact
+        if c["t"]:
+            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(c["t"]))]
+            lengths = np.asarray(c["n"])
+            pos = np.asarray(c["pos"]).reshape(-1, 3)
+            vec = np.asarray(c["vec"]).reshape(-1, 3)
+            rec.send_columns("world/contacts/points", idx,
+                             rr.Points3D.columns(positions=pos).partition(lengths))
+            rec.send_columns("world/contacts/forces", idx,
+                             rr.Arrows3D.columns(origins=pos, vectors=vec).partition(lengths))
+        self._reset_buffers()
+
+    def _send_arrows(self, path: str, idx: list, length_m: np.ndarray) -> None:
+        """One arrow per row along the site's -z (the exhaust), none while the engine is off;
+        origin, colour and radius are the entity's static components (see `_style`)."""
+        on = length_m > 1e-6
+        vectors = np.zeros((int(on.sum()), 3))
+        vectors[:, 2] = -length_m[on]
+        self.rec.send_columns(path, idx, rr.Arrows3D.columns(vectors=vectors).partition(
+            on.astype(np.int32)))
+
+    def _event(self, t_s: float, name: str, text: str, level: str) -> None:
+        self.rec.set_time(TIMELINE, duration=t_s)
+        self.rec.log("events", rr.TextLog(f"[{name}] {text}", level=level))
+
+
+def for_run(path_or_dir: str | Path, run_index: int, application_id: str = APPLICATION_ID,
+            **options: Any) -> RerunRecorder:
+    """The recorder of run ``run_index`` of a campaign: ``DIR/run_00042.rrd`` (or the ``.rrd``
+    path itself), under the campaign's shared application id, one recording per run, named
+    ``run 00042``. ``options`` go to `RerunRecorder` (rate_hz, contact_rate_hz, ...)."""
+    target = Path(path_or_dir)
+    if target.suffix != ".rrd":
+        target.mkdir(parents=True, exist_ok=True)
+        target = target / f"run_{int(run_index):05d}.rrd"
+    else:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    options.setdefault("recording_name", f"run {int(run_index):05d}")
+    return RerunRecorder(target, application_id=application_id, **options)

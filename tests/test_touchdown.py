@@ -1,0 +1,150 @@
+"""Touchdown assessment: verdict against its terms, landing gear, terrain, tip-over."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from mjlander import scenario as scenario_mod
+from mjlander.physics import Physics
+from mjlander.sim import Simulation
+from mjlander.terrain import heightmap
+from mjlander.touchdown import OUTCOMES, static_tipover_angle_deg, verdict
+
+
+def _with(sc, **tables):
+    return sc.with_overrides(**{k: dataclasses.replace(getattr(sc, k), **v) for k, v in tables.items()})
+
+
+# ---- the verdict is a function of the terms ------------------------------------------------------
+
+def test_verdict_is_consistent_with_its_terms_over_random_term_sets():
+    rng = np.random.default_rng(5)
+    limits = scenario_mod.load("droptest").touchdown
+    seen = set()
+    for _ in range(5000):
+        t = {
+            "vertical_speed_mps": rng.uniform(0, 8), "horizontal_speed_mps": rng.uniform(0, 2),
+            "tilt_deg": rng.uniform(0, 20), "angular_rate_degps": rng.uniform(0, 30),
+            "max_pad_vertical_speed_mps": rng.uniform(0, 8), "max_stroke_m": rng.uniform(0, 0.3),
+            "stroke_limit_m": 0.3, "final_tilt_deg": rng.choice([rng.uniform(0, 10), rng.uniform(0, 90)]),
+            "support_margin_m": rng.choice([None, rng.uniform(-0.5, 1.0)]),
+            "hull_contact": bool(rng.random() < 0.1),
+        }
+        outcome, reason = verdict(t, limits)
+        seen.add(outcome)
+        assert outcome in OUTCOMES and reason
+        impact = t["vertical_speed_mps"] > limits.crash_vertical_speed_mps
+        tipped = (t["final_tilt_deg"] > limits.tipped_tilt_deg or t["support_margin_m"] is None
+                  or t["support_margin_m"] < 0)
+        hard = (t["vertical_speed_mps"] > limits.max_vertical_speed_mps
+                or t["horizontal_speed_mps"] > limits.max_horizontal_speed_mps
+                or t["tilt_deg"] > limits.max_tilt_deg or t["max_stroke_m"] >= 0.3 - 1e-3)
+        expected = ("crashed" if impact else "tipped_over" if tipped else
+                    "crashed" if t["hull_contact"] else "hard_landing" if hard else "landed")
+        assert outcome == expected, (t, outcome, reason)
+    assert seen == set(OUTCOMES)
+
+
+def test_report_carries_terms_and_thresholds():
+    rep = Simulation(scenario_mod.load("droptest")).run().report
+    td = rep["touchdown"]
+    assert td["thresholds"] == dataclasses.asdict(scenario_mod.load("droptest").touchdown)
+    assert verdict(td["terms"], scenario_mod.load("droptest").touchdown)[0] == rep["outcome"]
+    for pad in td["pads"]:
+        assert {"first_contact_t_s", "velocity_surface_mps", "peak_normal_force_N", "impulse_Ns",
+                "max_stroke_m"} <= set(pad)
+
+
+# ---- landing gear --------------------------------------------------------------------------------
+
+def _drop(speed_mps: float, **tables):
+    """Release the lander so that the pads meet flat ground at speed_mps (free fall from rest)."""
+    sc = scenario_mod.load("droptest")
+    g = 1.6232  # local lunar gravity at the equator [m/s^2] (point mass + J2..J30), for the height only
+    height = speed_mps**2 / (2 * g)
+    sc = _with(sc, initial_state={"altitude_m": 0.95 + height}, **tables)
+    return Simulation(sc).run()
+
+
+def test_two_mps_vertical_drop_is_absorbed_within_the_stroke_without_hull_contact():
+    result = _drop(2.0)
+    td = result.report["touchdown"]
+    strokes = [p["max_stroke_m"] for p in td["pads"]]
+    print(f"2 m/s drop: pad speeds {[-p['velocity_surface_mps']['vertical'] for p in td['pads']]}, "
+          f"max strokes {strokes}, peak forces {[p['peak_normal_force_N'] for p in td['pads']]}")
+    assert abs(td["terms"]["max_pad_vertical_speed_mps"] - 2.0) < 0.02
+    assert not td["hull_contact"]
+    assert 0.02 < max(strokes) < td["terms"]["stroke_limit_m"] - 0.05  # used, with margin left
+    assert result.report["outcome"] == "hard_landing"  # 2 m/s > Pontani's 1 m/s limit, not a crash
+
+
+def test_pad_impulses_balance_the_momentum_of_the_drop():
+    result = _drop(2.0)
+    rep, ph = result.report, result.physics
+    td = rep["touchdown"]
+    mass = rep["final_state"]["mass_kg"]
+    g = np.linalg.norm(ph.gravity.acceleration(ph.position_pcpf()))
+    contact_time = rep["sim_time_s"] - min(p["first_contact_t_s"] for p in td["pads"])
+    v_end = np.linalg.norm(ph.velocity_pcpf())
+    expected = mass * (2.0 - v_end) + mass * g * contact_time  # stop the fall, then carry the weight
+    total = sum(p["impulse_Ns"] for p in td["pads"])
+    assert abs(total - expected) / expected < 0.01
+
+
+def test_rigid_gear_lands_on_the_pads_too():
+    rep = _drop(1.0, vehicle={"landing_gear": "rigid"}).report
+    assert rep["touchdown"]["terms"]["max_stroke_m"] == 0.0
+    assert rep["outcome"] in ("landed", "hard_landing")
+
+
+# ---- terrain -------------------------------------------------------------------------------------
+
+def _on_slope(slope_deg: float, settle_s: float = 6.0):
+    """Released 2 cm above a slope with the body x along the slope normal, at rest."""
+    sc = scenario_mod.load("droptest")
+    gap = 0.02
+    sc = _with(sc, terrain={"kind": "slope", "slope_deg": slope_deg, "downhill_azimuth_deg": 0.0,
+                            "friction": 1.5},  # assumption: footpads dug into regolith: no sliding
+               initial_state={"altitude_m": (0.95 + gap) / np.cos(np.radians(slope_deg)),
+                              "tilt_deg": slope_deg, "tilt_azimuth_deg": 0.0},
+               sim={"settle_time_s": settle_s})
+    return Simulation(sc).run()
+
+
+def test_static_tipover_angle_from_the_model():
+    ph = Physics(scenario_mod.load("droptest"))
+    # tilted toward north, body z points downhill along the slope: the two north pads form the edge
+    edge = static_tipover_angle_deg(ph, [0.0, 0.0, 1.0])
+    corner = static_tipover_angle_deg(ph, [0.0, 1.0, 1.0])
+    assert edge == pytest.approx(np.degrees(np.arctan2(1.0607, 0.95)), abs=1e-6)
+    assert corner > edge
+
+
+@pytest.mark.parametrize("margin_deg, tips", [(-8.0, False), (8.0, True)], ids=["gentler", "steeper"])
+def test_slope_steeper_than_the_static_tipover_angle_tips_and_gentler_stands(margin_deg, tips):
+    ph = Physics(scenario_mod.load("droptest"))
+    critical = static_tipover_angle_deg(ph, [0.0, 0.0, 1.0])
+    result = _on_slope(critical + margin_deg)
+    rep = result.report
+    print(f"slope {critical + margin_deg:.1f} deg (critical {critical:.1f}): {rep['outcome']}, "
+          f"final tilt {rep['touchdown']['terms']['final_tilt_deg']:.1f} deg")
+    assert (rep["outcome"] == "tipped_over") is tips
+    if not tips:  # standing on the slope: the body axis stays along the slope normal
+        assert rep["touchdown"]["terms"]["final_tilt_deg"] == pytest.approx(critical + margin_deg, abs=2.0)
+
+
+def test_heightfield_is_seeded_and_landed_on():
+    cfg = scenario_mod.load("droptest_rough").terrain
+    a, b = heightmap(cfg, 51), heightmap(cfg, 51)
+    c = heightmap(dataclasses.replace(cfg, seed=cfg.seed + 1), 51)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert a[25, 25] == 0.0 and a.min() < -0.1 and a.max() > 0.05  # craters and rocks
+    result = Simulation(scenario_mod.load("droptest_rough")).run()
+    td = result.report["touchdown"]
+    assert all(p["first_contact_t_s"] is not None for p in td["pads"])
+    assert len({round(p["first_contact_t_s"], 3) for p in td["pads"]}) > 1  # uneven ground
+    assert result.report["mujoco_warnings"] == {}
