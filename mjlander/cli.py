@@ -1,6 +1,13 @@
 """``mjlander run SCENARIO [--seed N] [--controller NAME] [--duration S] [--json FILE]``
 
 Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``error``, 2 bad input.
+
+``mjlander run SCENARIO --campaign DIR --run K [--json FILE]`` replays run K of a campaign.
+``mjlander mc SCENARIO -n N [--seed S] [--workers W] [--backend local|ray] [--ray-address ADDR]
+[--out DIR] [--resume] [--duration S]``: a Monte Carlo campaign (`mjlander.campaign`); exit 0 when
+all N runs are recorded, 2 bad input, 130 interrupted (finish with ``--resume``).
+``mjlander mc SCENARIO --paths`` lists the parameters a ``[dispersions]`` table may name.
+``mjlander report DIR [--reference NAME|FILE] [--no-plots]`` writes DIR/report.md (`mjlander.report`).
 """
 
 from __future__ import annotations
@@ -22,27 +29,126 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run one scenario headless and write its JSON report")
     run.add_argument("scenario", help="scenario name (assets/scenarios/NAME.toml) or path to a .toml")
-    run.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    run.add_argument("--seed", type=int, help="random seed (default 0)")
     run.add_argument("--controller", help="controller: built-in name, entry point, or module:Class")
     run.add_argument("--duration", type=float, help="stop after this many simulated seconds")
     run.add_argument("--json", type=Path, help="write the run report here (default: print only)")
+    run.add_argument("--campaign", type=Path, metavar="DIR",
+                     help="replay a run of the campaign in DIR (with --run)")
+    run.add_argument("--run", type=int, metavar="K", help="the campaign run to replay")
+    mc = sub.add_parser("mc", help="Monte Carlo campaign over the scenario's [dispersions]")
+    mc.add_argument("scenario", help="scenario name or path to a .toml")
+    mc.add_argument("-n", "--runs", type=int, help="number of runs")
+    mc.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
+    mc.add_argument("--workers", type=int, help="worker processes / Ray CPUs (default: all cores)")
+    mc.add_argument("--backend", choices=("local", "ray"), default="local")
+    mc.add_argument("--ray-address", help="an existing Ray cluster (default: a local instance)")
+    mc.add_argument("--out", type=Path, help="campaign folder (default out/mc/NAME_sSEED)")
+    mc.add_argument("--resume", action="store_true", help="finish the campaign in --out")
+    mc.add_argument("--duration", type=float, help="stop each run after this many simulated s")
+    mc.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    mc.add_argument("--paths", action="store_true",
+                    help="list the dispersible parameters and the scenario's dispersions, and exit")
+    rep = sub.add_parser("report", help="write DIR/report.md for a campaign")
+    rep.add_argument("dir", type=Path, help="campaign folder")
+    rep.add_argument("--reference", help="reference table: name (assets/references/NAME.toml) or "
+                                         "path (default: the scenario's [scenario] reference)")
+    rep.add_argument("--no-plots", action="store_true", help="no PNG plots even with matplotlib")
+    gold = sub.add_parser("golden", help="compare the golden terminal states (tests/golden)")
+    gold.add_argument("--update", action="store_true", help="regenerate the golden files")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    from .campaign import CampaignError, CampaignInterrupted
+
     try:
+        if args.command == "golden":
+            return _golden(args)
+        if args.command == "report":
+            from .report import write_report
+
+            print(f"report: {write_report(args.dir, args.reference, plots=not args.no_plots)}")
+            return 0
         if args.duration is not None:
             field = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"]
             lo, hi, _ = field.metadata["range"]  # the range sim.duration_s has in a scenario file
             if not lo < args.duration <= hi:  # also rejects nan and inf
                 raise ScenarioError(f"--duration: must be in ({lo}, {hi}] s, got {args.duration}")
-        if args.seed < 0:
+        if args.seed is not None and args.seed < 0:
             raise ScenarioError(f"--seed: must be >= 0, got {args.seed}")
+        if args.command == "mc":
+            return _mc(args)
+        if args.campaign is not None or args.run is not None:
+            return _replay(args)
+        args.seed = 0 if args.seed is None else args.seed
         return _run(args)
-    except (ScenarioError, PluginError) as exc:
+    except (ScenarioError, PluginError, CampaignError) as exc:
         print(f"mjlander: error: {exc}", file=sys.stderr)
         return 2
+    except CampaignInterrupted as exc:
+        print(f"\nmjlander: {exc}", file=sys.stderr)
+        return 130
+
+
+def _mc(args: argparse.Namespace) -> int:
+    from . import campaign
+    from . import scenario as scenario_mod
+
+    if args.paths:
+        sc = scenario_mod.load(args.scenario)
+        print(f"{sc.name}: dispersible parameters (path = nominal)")
+        for path, value in scenario_mod.dispersible_paths(sc):
+            print(f"  {path} = {value}")
+        print("dispersions:" if sc.dispersions else "dispersions: none ([dispersions] table)")
+        for d in sc.dispersions:
+            print(f"  {d.path}: {d.kind} sigma {d.sigma} mean {d.mean} low {d.low} high {d.high}")
+        return 0
+    if args.runs is None:
+        raise campaign.CampaignError("-n: required (the number of runs)")
+    s = campaign.run_campaign(args.scenario, args.runs, seed=args.seed, out=args.out,
+                              workers=args.workers, backend=args.backend,
+                              ray_address=args.ray_address, resume=args.resume,
+                              duration_s=args.duration, progress=not args.quiet)
+    counts = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
+    print(f"{s['scenario']}: {s['runs']} runs ({counts}) in {s['out']}")
+    return 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from . import campaign
+
+    if args.campaign is None or args.run is None:
+        raise campaign.CampaignError("--campaign and --run: give both to replay a campaign run")
+    for flag, value in (("--seed", args.seed), ("--controller", args.controller),
+                        ("--duration", args.duration)):
+        if value is not None:
+            raise campaign.CampaignError(f"{flag}: not with --campaign (the campaign fixes it)")
+    report = campaign.replay(campaign.load_config(args.campaign), args.run, args.scenario)
+    print(summary(report) if report.get("final_state") else
+          f"{report['scenario']} | seed {report['seed']}\noutcome: error ({report['reason']})")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        _write_atomic(args.json, json.dumps(report, indent=2))
+        print(f"report: {args.json}")
+    return 1 if report["outcome"] == "error" else 0
+
+
+def _golden(args: argparse.Namespace) -> int:
+    from . import golden
+
+    if args.update:
+        for path in golden.update():
+            print(f"wrote {path}")
+        return 0
+    failed = 0
+    for scenario, seed, rows in golden.check():
+        print(f"{scenario} seed {seed}: {'ok' if not rows else f'{len(rows)} mismatches'}")
+        if rows:
+            failed += 1
+            print(golden.table(rows))
+    return 1 if failed else 0
 
 
 def _run(args: argparse.Namespace) -> int:

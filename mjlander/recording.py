@@ -24,7 +24,7 @@ initial position (so poses near the ground stay small numbers in Rerun's 32-bit 
 ``world/planet`` is the planet-fixed frame (MuJoCo's world); ``world/lander`` the root body and
 ``world/lander/<body>/...`` its children; ``.../geoms/<geom>`` and ``.../jets/<site>`` the geoms'
 and sites' frames. Series are buffered and sent with ``send_columns`` every ``flush_every``
-samples and at the end, so a live viewer updates in steps.
+samples, every ``flush_wall_s`` of wall time, and at the end, so a live viewer updates in steps.
 
 Arrows show force along the exhaust (opposite to the force on the vehicle): main engine 1 m per
 1000 N, jets 1 m per 200 N, contacts 1 m per 5000 N (see `ARROW_M_PER_N`). A jet's arrow is its
@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -60,7 +61,7 @@ ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 5000
 PATCH_SIZE_M = 40.0  # side of the patch of the reference sphere drawn at the site and touchdown
 PLANET_SUBDIVISIONS = 5  # icosphere of the planet: 20480 faces
 
-_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])  # conjugate
 _COLORS = {"main": (255, 210, 90), "jet": (255, 120, 0), "contact": (0, 200, 255),
            "trajectory": (90, 170, 255), "nozzle": (255, 140, 0)}
 
@@ -73,26 +74,19 @@ def to_rerun_quat(q_wxyz: Any) -> np.ndarray:
 
 
 # ---- meshes from the compiled model ---------------------------------------------------------------
-def geom_mesh(model: mujoco.MjModel, g: int):
-    """A trimesh of geom g in its own frame, from the compiled model's type and size (None for
-    planes and types without a mesh)."""
-    import trimesh
+Mesh = tuple  # (vertices (n, 3), triangles (m, 3), vertex normals (n, 3)), in the geom's frame
 
+
+def geom_mesh(model: mujoco.MjModel, g: int, detail: int = 2) -> Mesh | None:
+    """Geom g as a triangle mesh in its own frame, built with trimesh from the compiled model's
+    type and size (None for planes and other types without a surface to draw)."""
     t, size = int(model.geom_type[g]), model.geom_size[g]
     G = mujoco.mjtGeom
-    if t == G.mjGEOM_SPHERE:
-        return trimesh.creation.icosphere(subdivisions=2, radius=size[0])
-    if t == G.mjGEOM_ELLIPSOID:
-        mesh = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
-        mesh.apply_scale(size[:3])
-        return mesh
-    if t == G.mjGEOM_CAPSULE:
-        return trimesh.creation.capsule(height=2.0 * size[1], radius=size[0], count=[16, 16])
-    if t == G.mjGEOM_CYLINDER:
-        return _flat(trimesh.creation.cylinder(radius=size[0], height=2.0 * size[1], sections=48))
-    if t == G.mjGEOM_BOX:
-        return _flat(trimesh.creation.box(extents=2.0 * size[:3]))
+    if t in (G.mjGEOM_SPHERE, G.mjGEOM_CAPSULE, G.mjGEOM_CYLINDER, G.mjGEOM_BOX, G.mjGEOM_ELLIPSOID):
+        return _primitive(t, tuple(float(x) for x in size), detail)
     if t == G.mjGEOM_MESH:
+        import trimesh
+
         k = int(model.geom_dataid[g])
         v0, nv = int(model.mesh_vertadr[k]), int(model.mesh_vertnum[k])
         f0, nf = int(model.mesh_faceadr[k]), int(model.mesh_facenum[k])
@@ -103,39 +97,66 @@ def geom_mesh(model: mujoco.MjModel, g: int):
     return None
 
 
-def _flat(mesh):
-    """Unshared vertices, so that edges render sharp (one normal per face)."""
-    mesh = mesh.copy()
-    mesh.unmerge_vertices()
-    return mesh
-
-
-def _hfield_mesh(model: mujoco.MjModel, k: int):
+@functools.lru_cache(maxsize=256)
+def _primitive(t: int, size: tuple, detail: int) -> Mesh:
     import trimesh
 
+    G = mujoco.mjtGeom
+    if t in (G.mjGEOM_SPHERE, G.mjGEOM_ELLIPSOID):
+        v, f, n = _unit_sphere(detail)
+        scale = np.array(size[:3] if t == G.mjGEOM_ELLIPSOID else (size[0],) * 3)
+        normals = n / scale
+        return v * scale, f, normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    if t == G.mjGEOM_CAPSULE:
+        mesh = trimesh.creation.capsule(height=2.0 * size[1], radius=size[0], count=[16, 16])
+        v = np.asarray(mesh.vertices)
+        axis = v.copy()  # normal: from the nearest point of the axis segment
+        axis[:, :2] = 0.0
+        axis[:, 2] = np.clip(v[:, 2], -size[1], size[1])
+        normals = v - axis
+        return v, np.asarray(mesh.faces), normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    if t == G.mjGEOM_CYLINDER:
+        return _flat(trimesh.creation.cylinder(radius=size[0], height=2.0 * size[1], sections=48))
+    return _flat(trimesh.creation.box(extents=2.0 * np.array(size[:3])))
+
+
+def _flat(mesh) -> Mesh:
+    """Unshared vertices, one normal per face, so that edges render sharp."""
+    faces = np.asarray(mesh.faces)
+    verts = np.asarray(mesh.vertices)[faces].reshape(-1, 3)
+    normals = np.repeat(np.asarray(mesh.face_normals), 3, axis=0)
+    return verts, np.arange(len(verts)).reshape(-1, 3), normals
+
+
+def _hfield_mesh(model: mujoco.MjModel, k: int) -> Mesh:
     nrow, ncol = int(model.hfield_nrow[k]), int(model.hfield_ncol[k])
     rx, ry, top, _ = model.hfield_size[k]
     adr = int(model.hfield_adr[k])
-    z = model.hfield_data[adr:adr + nrow * ncol].reshape(nrow, ncol) * top
-    x, y = np.meshgrid(np.linspace(-rx, rx, ncol), np.linspace(-ry, ry, nrow))
+    z = model.hfield_data[adr:adr + nrow * ncol].reshape(nrow, ncol) * top  # rows along y
+    xs, ys = np.linspace(-rx, rx, ncol), np.linspace(-ry, ry, nrow)
+    x, y = np.meshgrid(xs, ys)
     verts = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    dz_dy, dz_dx = np.gradient(z, ys, xs)
+    normals = np.column_stack([-dz_dx.ravel(), -dz_dy.ravel(), np.ones(z.size)])
     i = np.arange(nrow * ncol).reshape(nrow, ncol)
     a, b, c, d = i[:-1, :-1].ravel(), i[:-1, 1:].ravel(), i[1:, 1:].ravel(), i[1:, :-1].ravel()
     faces = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    return trimesh.Trimesh(verts, faces, process=False)
+    return verts, faces, normals / np.linalg.norm(normals, axis=1, keepdims=True)
 
 
 @functools.lru_cache(maxsize=4)
-def _unit_sphere(subdivisions: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _unit_sphere(subdivisions: int) -> Mesh:
     import trimesh
 
     mesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
-    return mesh.vertices.copy(), mesh.faces.copy(), mesh.vertex_normals.copy()
+    v = np.asarray(mesh.vertices)
+    return v, np.asarray(mesh.faces), v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
 def _mesh3d(mesh, rgba) -> rr.Mesh3D:
-    return rr.Mesh3D(vertex_positions=mesh.vertices, triangle_indices=mesh.faces,
-                     vertex_normals=mesh.vertex_normals, albedo_factor=_rgba8(rgba))
+    verts, faces, normals = mesh
+    return rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, vertex_normals=normals,
+                     albedo_factor=_rgba8(rgba))
 
 
 def _rgba8(rgba) -> list[int]:
@@ -158,10 +179,21 @@ def _mat2quat(mat: np.ndarray) -> np.ndarray:
     return q
 
 
-def _mulquat(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    q = np.empty(4)
-    mujoco.mju_mulQuat(q, a, b)
-    return q
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (w, x, y, z) quaternions, broadcast over leading axes."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
+                    axis=-1)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """v rotated by the unit (w, x, y, z) quaternion(s) q, broadcast over leading axes."""
+    q, v = np.asarray(q, float), np.asarray(v, float)
+    u, w = q[..., 1:], q[..., :1]
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
 def blueprint() -> rrb.Blueprint:
@@ -194,12 +226,14 @@ class RerunRecorder(Listener):
                  stream: rr.RecordingStream | None = None, application_id: str = APPLICATION_ID,
                  recording_id: str | None = None, recording_name: str | None = None,
                  rate_hz: float = DEFAULT_RATE_HZ, contact_rate_hz: float = DEFAULT_CONTACT_RATE_HZ,
-                 flush_every: int = 200):
+                 flush_every: int = 1000, flush_wall_s: float = 2.0):
         for name, value in (("rate_hz", rate_hz), ("contact_rate_hz", contact_rate_hz)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive number, got {value}")
         self.rate_hz, self.contact_rate_hz = float(rate_hz), float(contact_rate_hz)
         self.flush_every = max(1, int(flush_every))
+        self.flush_wall_s = float(flush_wall_s)
+        self._flush_wall = time.perf_counter()
         self.path = Path(path) if path is not None else None
         self.recording_name = recording_name
         self._owned = stream is None
@@ -342,7 +376,7 @@ class RerunRecorder(Listener):
                 continue
             # a ground patch near the site: its pose in the site frame, in float64 here
             pos = self.R @ (m.geom_pos[g] - self.origin)
-            quat = _mulquat(self.q_site, m.geom_quat[g])
+            quat = quat_mul(self.q_site, m.geom_quat[g])
             rec.log(f"world/ground/{name}", rr.Transform3D(translation=pos,
                                                           quaternion=to_rerun_quat(quat)), static=True)
             rec.log(f"world/ground/{name}", _mesh3d(mesh, m.geom_rgba[g]), static=True)
@@ -353,7 +387,7 @@ class RerunRecorder(Listener):
         # the lander: one entity per body, its pose in its parent
         self.body_path = {}
         root = ph.root
-        self.moving, self._parent = [], {}
+        self.moving = []
         for b in ph.lander_bodies:  # parents come before children in MuJoCo's body order
             name = m.body(b).name or f"body_{b}"
             path = "world/lander" if b == root else f"{self.body_path[int(m.body_parentid[b])]}/{name}"
@@ -362,26 +396,25 @@ class RerunRecorder(Listener):
                 continue
             if m.body_jntnum[b] > 0:
                 self.moving.append(b)
-                self._parent[b] = int(m.body_parentid[b])
             else:
                 rec.log(path, rr.Transform3D(translation=m.body_pos[b],
                                              quaternion=to_rerun_quat(m.body_quat[b])), static=True)
+        # rows of xpos/xquat sampled: the jointed bodies, then their parents
+        self._pose_rows = np.array(self.moving + [int(m.body_parentid[b]) for b in self.moving], int)
         pads = set(ph.pad_geoms)
         for g in range(m.ngeom):
             b = int(m.geom_bodyid[g])
             if b not in self.body_path:
                 continue
-            mesh = geom_mesh(m, g)
+            visual = (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0) or g in pads
+            mesh = geom_mesh(m, g, detail=2 if visual else 1)
             if mesh is None:
                 continue
-            visual = (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0) or g in pads
             path = f"{self.body_path[b]}/{'geoms' if visual else 'collision'}/{m.geom(g).name or f'geom_{g}'}"
             rec.log(path, rr.Transform3D(translation=m.geom_pos[g],
                                          quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
             rec.log(path, _mesh3d(mesh, m.geom_rgba[g]), static=True)
         # engines: a frame per thrust site (z axis: the force on the vehicle)
-        import trimesh
-
         self.jet_paths = []
         for name, s in zip(ph.jet_names, ph.jet_sites):
             path = f"{self.body_path[int(m.site_bodyid[s])]}/jets/{name}"
@@ -389,7 +422,7 @@ class RerunRecorder(Listener):
             rec.log(path, rr.Transform3D(translation=m.site_pos[s],
                                          quaternion=to_rerun_quat(m.site_quat[s])), static=True)
             radius, half = m.site_size[s, 0], m.site_size[s, 1]
-            nozzle = _flat(trimesh.creation.cylinder(radius=radius, height=2.0 * half, sections=12))
+            nozzle = _primitive(int(mujoco.mjtGeom.mjGEOM_CYLINDER), (float(radius), float(half), 0.0), 2)
             rec.log(f"{path}/nozzle", _mesh3d(nozzle, np.array(_COLORS["nozzle"] + (255,)) / 255.0),
                     static=True)
         s = int(m.actuator_trnid[ph.act_main, 0])
@@ -445,12 +478,11 @@ class RerunRecorder(Listener):
         self.rec.log(path, rr.Mesh3D(vertex_positions=verts, triangle_indices=faces,
                                      vertex_normals=normals, vertex_colors=colors), static=True)
 
-    # ---- samples --------------------------------------------------------------------------------
+    # ---- samples (raw readouts here; frames and conversions in bulk at flush) -------------------
     def _reset_buffers(self) -> None:
         self._b: dict[str, list] = {k: [] for k in (
-            "t", "p", "q", "seg", "main", "jets", "duty", "throttle", "alt", "speed", "tilt", "rate",
-            "mass")}
-        self._b_moving: list[list] = [[] for _ in self.moving]
+            "t", "r", "q", "xpos", "xquat", "main", "jets", "duty", "throttle", "alt", "v", "tilt",
+            "rate", "mass")}
         self._b_gear: dict[str, list] = {"t": [], "force": [], "stroke": []}
         self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
         self._b_tele: dict[str, tuple[list, list]] = {}
@@ -464,17 +496,12 @@ class RerunRecorder(Listener):
         self._last_t = t
         ph, d, b = self.ph, self.ph.data, self._b
         r, q = ph.pose_pcpf()
-        p = self.R @ (r - self.origin)
         b["t"].append(t)
-        b["p"].append(p)
-        b["q"].append(_mulquat(self.q_site, q))
-        b["seg"].append((p if self._last_p is None else self._last_p, p))
-        self._last_p = p
-        for buf, body in zip(self._b_moving, self.moving):
-            parent = self._parent[body]
-            rp = d.xmat[parent].reshape(3, 3)
-            qp = d.xquat[parent] * _CONJ
-            buf.append((rp.T @ (d.xpos[body] - d.xpos[parent]), _mulquat(qp, d.xquat[body])))
+        b["r"].append(r)
+        b["q"].append(q)
+        if self.moving:
+            b["xpos"].append(d.xpos[self._pose_rows])
+            b["xquat"].append(d.xquat[self._pose_rows])
         main, _ = ph.engine_forces()
         duty = self._no_jets if self._engines_cut else self._on_fraction
         b["main"].append(main)
@@ -482,10 +509,8 @@ class RerunRecorder(Listener):
         b["duty"].append(duty)
         b["throttle"].append(0.0 if self._engines_cut else self._throttle)
         st = ph.state()
-        v = ph.velocity_pcpf()
-        v_up = float(v @ r) / math.sqrt(float(r @ r))
         b["alt"].append(ph.altitude())
-        b["speed"].append((v_up, math.sqrt(max(float(v @ v) - v_up * v_up, 0.0))))
+        b["v"].append(ph.velocity_pcpf())
         b["tilt"].append(ph.tilt_deg())
         b["rate"].append(st.omega_body_radps)
         b["mass"].append(st.mass_kg)
@@ -496,7 +521,8 @@ class RerunRecorder(Listener):
                 vs.append(float(value))
         self._gear_row(t)
         self.samples += 1
-        if len(b["t"]) >= self.flush_every:
+        if len(b["t"]) >= self.flush_every or (
+                time.perf_counter() - self._flush_wall > self.flush_wall_s):
             self._flush()
 
     def _gear_row(self, t: float) -> None:
@@ -526,23 +552,39 @@ class RerunRecorder(Listener):
 
     # ---- sending --------------------------------------------------------------------------------
     def _flush(self) -> None:
+        self._flush_wall = time.perf_counter()
         rec, b = self.rec, self._b
         if b["t"]:
             idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
+            r = np.asarray(b["r"])
+            p = (r - self.origin) @ self.R.T  # site frame
+            q = quat_mul(self.q_site, np.asarray(b["q"]))
             rec.send_columns("world/lander", idx, rr.Transform3D.columns(
-                translation=np.asarray(b["p"]), quaternion=to_rerun_quat(np.asarray(b["q"]))))
-            for buf, body in zip(self._b_moving, self.moving):
-                rec.send_columns(self.body_path[body], idx, rr.Transform3D.columns(
-                    translation=np.asarray([x[0] for x in buf]),
-                    quaternion=to_rerun_quat(np.asarray([x[1] for x in buf]))))
-            rec.send_columns("world/trajectory", idx,
-                             rr.LineStrips3D.columns(strips=np.asarray(b["seg"])))
+                translation=p, quaternion=to_rerun_quat(q)))
+            if self.moving:
+                xpos, xquat = np.asarray(b["xpos"]), np.asarray(b["xquat"])  # (n, 2k, .)
+                k = len(self.moving)
+                child_p, parent_p = xpos[:, :k], xpos[:, k:]
+                child_q, parent_q = xquat[:, :k], xquat[:, k:]
+                rel_q = quat_mul(parent_q * _CONJ, child_q)
+                rel_p = quat_rotate(parent_q * _CONJ, child_p - parent_p)
+                for i, body in enumerate(self.moving):
+                    rec.send_columns(self.body_path[body], idx, rr.Transform3D.columns(
+                        translation=rel_p[:, i], quaternion=to_rerun_quat(rel_q[:, i])))
+            prev = p[:1] if self._last_p is None else self._last_p[None]
+            rec.send_columns("world/trajectory", idx, rr.LineStrips3D.columns(
+                strips=np.stack([np.concatenate([prev, p[:-1]]), p], axis=1)))
+            self._last_p = p[-1]
             self._send_arrows(self.main_path, idx, np.asarray(b["main"]) * ARROW_M_PER_N["main"])
             jets = np.asarray(b["jets"])
             for j, path in enumerate(self.jet_paths):
                 self._send_arrows(path, idx, jets[:, j] * ARROW_M_PER_N["jet"])
+            v = np.asarray(b["v"])
+            up = r / np.linalg.norm(r, axis=1, keepdims=True)
+            v_up = np.einsum("ij,ij->i", v, up)
+            v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
             scalars = {
-                "altitude_m": np.asarray(b["alt"]), "speed_mps": np.asarray(b["speed"]),
+                "altitude_m": np.asarray(b["alt"]), "speed_mps": np.column_stack([v_up, v_hor]),
                 "tilt_deg": np.asarray(b["tilt"]), "rate_degps": np.degrees(np.asarray(b["rate"])),
                 "thrust_N": np.column_stack([b["main"], jets.sum(axis=1)]),
                 "jet_duty": np.asarray(b["duty"]), "mass_kg": np.asarray(b["mass"]),

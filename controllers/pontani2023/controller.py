@@ -38,7 +38,11 @@ def _rotation_body_to_pci(q_wxyz: np.ndarray) -> np.ndarray:
 class Pontani2023:
     """Two-phase explicit guidance, reduced-attitude control and PWM side jets (Pontani 2023)."""
 
-    VARIANTS = ("as_printed",)
+    # "as_printed": Sections 3-5 as printed (with the resolutions documented in the modules).
+    # "reachable_v_hor": step (6) weighs only the part of the horizontal velocity that the side-jet
+    # pairs can push against (see guidance_phase2.decide and the report): with the plant's jet
+    # layout there is no pair along body z.
+    VARIANTS = ("as_printed", "reachable_v_hor")
 
     def __init__(self, *, guidance_period_phase1_s: float = 1.0, guidance_period_phase2_s: float = 0.1,
                  duty_cycle_phase1_s: float = 0.2, duty_cycle_phase2_s: float = 0.05,
@@ -213,11 +217,17 @@ class Pontani2023:
 
     # ---- phase 2 -------------------------------------------------------------------------------
     def _guidance_phase2(self, s: SensorPacket, iota: np.ndarray) -> None:
+        correctable = None
+        if self.variant == "reachable_v_hor":
+            R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
+            correctable = np.array([R_NB[:, a] for a in (1, 2)
+                                    if (a, 1) in self.force_pairs and (a, -1) in self.force_pairs])
+            correctable = correctable.reshape(-1, 3)
         d = g2.decide(np.asarray(s.r_pci_m, float), np.asarray(s.v_pci_mps, float), iota, self.main_on,
                       s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=self.w_M,
                       thrust_N=self.thrust, touchdown_com_height_m=self.touchdown_com_height,
                       dt_s=self.p["guidance_period_phase2_s"], v_r_th=self.v_r_th, r11_L=self.r11_L,
-                      r11_U=self.r11_U, v_hor_max=self.v_hor_max)
+                      r11_U=self.r11_U, v_hor_max=self.v_hor_max, correctable_pci=correctable)
         self.decision = d
         self.phase2_t_k = s.t_s
         self.main_on = d.main_on

@@ -1,0 +1,329 @@
+"""``mjlander report DIR``: a campaign's statistics as Markdown (DIR/report.md), beside a paper's
+table where the scenario names one, with PNG plots when matplotlib is installed (extra ``plots``).
+
+Reference tables are TOML files (``assets/references/NAME.toml``, named by ``[scenario] reference``
+or ``--reference``)::
+
+    [reference]
+    title = "Pontani, Celani & Carletta (2023), Tables 3-4"
+    runs = 100                                   # the paper's number of runs
+
+    [[tables]]                                   # a list layout: one row per quantity
+    title = "Table 3: ..."
+    [[tables.rows]]
+    label = "t_f (s)"
+    column = "touchdown.t_s"                     # a runs.csv column
+    scale = 1.0                                  # optional: ours x scale is in the paper's unit
+    mean = 377.0
+    std = 3.8
+
+    [[tables]]                                   # a grid layout: a row per quantity, a column each
+    title = "Table 4: ..."
+    columns = ["Pad 1", "Pad 2"]
+    [[tables.rows]]
+    label = "v_r,f (m/s)"
+    column = ["touchdown.pads.pad_1.velocity_surface_mps.vertical", "..."]
+    mean = [-0.52, -0.53]
+    std = [0.20, 0.20]
+
+Ours are the mean and the sample standard deviation over the runs that have the column (a
+touchdown quantity: the runs that touched down); the deviation is (ours - paper) / paper std.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from . import campaign
+from . import scenario as scenario_mod
+from .paths import asset_path
+
+PLOTTED = (("touchdown.com_velocity_surface_mps.vertical", "touchdown vertical velocity [m/s]"),
+           ("touchdown.com_velocity_surface_mps.east", "touchdown east velocity [m/s]"),
+           ("touchdown.com_velocity_surface_mps.north", "touchdown north velocity [m/s]"),
+           ("touchdown.com_velocity_surface_mps.horizontal", "touchdown horizontal speed [m/s]"),
+           ("touchdown.tilt_deg", "tilt at touchdown [deg]"),
+           ("touchdown.mass_kg", "mass at touchdown [kg]"))
+
+
+class ReportError(campaign.CampaignError):
+    """A reference table that is missing or malformed."""
+
+
+def reference_file(name_or_path: str, scenario_source: str | None = None) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml":
+        if not p.is_absolute() and not p.exists() and scenario_source:
+            p = Path(scenario_source).parent / p
+        return p
+    return asset_path("references", f"{name_or_path}.toml")
+
+
+def load_reference(path: Path) -> dict:
+    """A reference table file, checked: errors name the file and the key."""
+    if not path.is_file():
+        raise ReportError(f"--reference: no reference table {path}")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ReportError(f"{path}: TOML syntax error: {exc}") from None
+    head = data.get("reference")
+    if not isinstance(head, dict) or not isinstance(head.get("title"), str):
+        raise ReportError(f"{path}: reference.title: required string")
+    tables = data.get("tables")
+    if not isinstance(tables, list) or not tables:
+        raise ReportError(f"{path}: tables: required, a list of [[tables]]")
+    for i, t in enumerate(tables):
+        where = f"{path}: tables[{i}]"
+        cols = t.get("columns")
+        if not isinstance(t.get("title"), str):
+            raise ReportError(f"{where}.title: required string")
+        if cols is not None and (not isinstance(cols, list) or not cols):
+            raise ReportError(f"{where}.columns: expected a list of column titles")
+        rows = t.get("rows")
+        if not isinstance(rows, list) or not rows:
+            raise ReportError(f"{where}.rows: required, a list of [[tables.rows]]")
+        for j, r in enumerate(rows):
+            w = f"{where}.rows[{j}]"
+            if not isinstance(r.get("label"), str):
+                raise ReportError(f"{w}.label: required string")
+            width = None if cols is None else len(cols)
+            for key, kind in (("column", str), ("mean", (int, float)), ("std", (int, float))):
+                v = r.get(key)
+                if width is None:
+                    ok = isinstance(v, kind) and not isinstance(v, bool)
+                else:
+                    ok = isinstance(v, list) and len(v) == width and all(
+                        isinstance(x, kind) and not isinstance(x, bool) for x in v)
+                if not ok:
+                    what = "a number" if key != "column" else "a runs.csv column name"
+                    raise ReportError(f"{w}.{key}: expected {what}" +
+                                      ("" if width is None else f" for each of {width} columns"))
+            if not isinstance(r.get("scale", 1.0), (int, float)):
+                raise ReportError(f"{w}.scale: expected a number")
+    return data
+
+
+def _num(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _column(rows: list[dict], name: str, scale: float = 1.0) -> list[float]:
+    return [float(r[name]) * scale for r in rows if _num(r.get(name))]
+
+
+def _g(x: float | None) -> str:
+    if x is None:
+        return "—"
+    if x == 0:
+        return "0"
+    return f"{x:.3g}" if abs(x) < 1e-2 or abs(x) >= 1e5 else f"{x:.4g}"
+
+
+def _z(ours: dict | None, mean: float, std: float) -> str:
+    if ours is None or not std:
+        return "—"
+    z = (ours["mean"] - mean) / std
+    return f"**{z:+.2f}**" if abs(z) > 1.0 else f"{z:+.2f}"
+
+
+def _ms(s: dict | None) -> str:
+    return "—" if s is None else f"{_g(s['mean'])} ± {_g(s['std'])}"
+
+
+def _stat(rows: list[dict], name: str, scale: float = 1.0) -> dict | None:
+    xs = _column(rows, name, scale)
+    return campaign._stats(xs) if xs else None
+
+
+def _reference_md(ref: dict, rows: list[dict], path: Path) -> list[str]:
+    head = ref["reference"]
+    out = [f"## Beside {head['title']}", ""]
+    if "runs" in head:
+        out.append(f"The paper: {head['runs']} runs. Ours: the runs that have the quantity (n). "
+                   "Δ: (ours − paper) / paper σ, bold beyond 1σ; σ ratio: ours σ / paper σ.")
+    if head.get("note"):
+        out += ["", head["note"].strip()]
+    out.append(f"Reference data: `{path}`.")
+    for t in ref["tables"]:
+        out += ["", f"### {t['title']}", ""]
+        cols = t.get("columns")
+        if cols is None:
+            out += ["| quantity | ours mean | ours σ | paper mean | paper σ | Δ (paper σ) | σ ratio "
+                    "| n |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
+            for r in t["rows"]:
+                s = _stat(rows, r["column"], r.get("scale", 1.0))
+                ratio = _g(s["std"] / r["std"]) if s and r["std"] else "—"
+                out.append(f"| {r['label']} | {_g(s and s['mean'])} | {_g(s and s['std'])} | "
+                           f"{_g(r['mean'])} | {_g(r['std'])} | {_z(s, r['mean'], r['std'])} | "
+                           f"{ratio} | {s['n'] if s else 0} |")
+        else:
+            out += ["| quantity | | " + " | ".join(cols) + " |",
+                    "|---|---|" + "---:|" * len(cols)]
+            for r in t["rows"]:
+                stats = [_stat(rows, c, r.get("scale", 1.0)) for c in r["column"]]
+                out.append(f"| {r['label']} | ours | " + " | ".join(_ms(s) for s in stats) + " |")
+                out.append("| | paper | " + " | ".join(
+                    f"{_g(m)} ± {_g(sd)}" for m, sd in zip(r["mean"], r["std"])) + " |")
+                out.append("| | Δ (paper σ) | " + " | ".join(
+                    _z(s, m, sd) for s, m, sd in zip(stats, r["mean"], r["std"])) + " |")
+        notes = [f"{r['label']}: {r['note']}" for r in t["rows"] if r.get("note")]
+        if notes:
+            out += [""] + [f"* {n}" for n in notes]
+    return out
+
+
+def write_report(out: str | Path, reference: str | None = None, plots: bool = True) -> Path:
+    """Write DIR/report.md (and DIR/plots/*.png with matplotlib); return the report's path."""
+    out = Path(out)
+    config = campaign.load_config(out)
+    rows = [r for r in campaign.read_rows(out) if r["run"] < config["n"]]
+    try:
+        sc = scenario_mod.load(config["scenario"])
+    except scenario_mod.ScenarioError:
+        sc = None  # moved or changed since: the report still stands on the recorded results
+    ref_path = None
+    if reference:
+        ref_path = reference_file(reference, sc.source if sc else None)
+    elif sc is not None:
+        ref_path = scenario_mod.reference_path(sc)
+    ref = load_reference(ref_path) if ref_path is not None else None
+
+    cmd = f"mjlander mc {config['scenario']} -n {config['n']} --seed {config['seed']}"
+    if config.get("duration_s") is not None:
+        cmd += f" --duration {config['duration_s']}"
+    md = [f"# Monte Carlo campaign: {config['scenario_name']}", ""]
+    if sc is not None and sc.description:
+        md += [sc.description, ""]
+    md += [f"Made by `{cmd} --out {out}`, then `mjlander report {out}`.", "",
+           f"{len(rows)} of {config['n']} runs recorded"
+           f"{'' if len(rows) >= config['n'] else ' (incomplete: finish with --resume)'}; "
+           f"campaign seed {config['seed']}; scenario content hash `{config['scenario_hash']}`; "
+           f"mjlander {config.get('versions', {}).get('mjlander', '?')}; started "
+           f"{config.get('created', '?')}.", "", "## Outcomes", "", "| outcome | runs | share |",
+           "|---|---:|---:|"]
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+    for k, v in sorted(counts.items(), key=lambda kv: -kv[1]):
+        md.append(f"| {k} | {v} | {100.0 * v / max(len(rows), 1):.0f} % |")
+
+    disp = config.get("dispersions") or []
+    md += ["", "## Dispersions", ""]
+    if not disp:
+        md.append("None: the runs differ by their seeds only (jet noise, controller seed).")
+    else:
+        md += ["Offsets added to the scenario's nominal values; drawn: the values the runs used.",
+               "", "| parameter | kind | σ | mean | low | high | drawn mean | drawn σ |",
+               "|---|---|---:|---:|---:|---:|---:|---:|"]
+        for d in disp:
+            names = [d["path"]] if d["size"] == 1 else [f"{d['path']}[{i}]" for i in range(d["size"])]
+            for name in names:
+                s = _stat(rows, name)
+                lo = "—" if d["low"] == -math.inf else _g(d["low"])
+                hi = "—" if d["high"] == math.inf else _g(d["high"])
+                sig = "—" if d["kind"] == "uniform" else _g(d["sigma"])
+                mean = "—" if d["kind"] == "uniform" else _g(d["mean"])
+                md.append(f"| `{name}` | {d['kind']} | {sig} | {mean} | {lo} | {hi} | "
+                          f"{_g(s and s['mean'])} | {_g(s and s['std'])} |")
+
+    if ref is not None:
+        md += [""] + _reference_md(ref, rows, ref_path)
+
+    md += ["", "## Terminal quantities", "", "Over the runs that have each quantity.", "",
+           "| quantity | n | mean | σ | min | max |", "|---|---:|---:|---:|---:|---:|"]
+    drawn = {d["path"] for d in disp}
+    for name in dict.fromkeys(c for r in rows for c in r):
+        base = name.split("[")[0]
+        if name in campaign.NOT_QUANTITIES or base in drawn or name == "rss_mib":
+            continue
+        s = _stat(rows, name)
+        if s is not None:
+            md.append(f"| `{name}` | {s['n']} | {_g(s['mean'])} | {_g(s['std'])} | "
+                      f"{_g(s['min'])} | {_g(s['max'])} |")
+
+    errors = [r for r in rows if r["outcome"] == "error"]
+    if errors:
+        md += ["", "## Runs that ended in error", ""]
+        md += [f"* run {r['run']} (seed {r['seed']}): {r['reason']}" for r in errors[:50]]
+        if len(errors) > 50:
+            md.append(f"* ... and {len(errors) - 50} more (runs.csv)")
+
+    if plots:
+        pngs = _plots(out, rows, sc)
+        md += ["", "## Plots", ""]
+        if pngs is None:
+            md.append("matplotlib is not installed (`pip install 'mjlander[plots]'`): no plots.")
+        else:
+            md += [f"![{p.stem}](plots/{p.name})" for p in pngs]
+    path = out / "report.md"
+    campaign.write_atomic(path, "\n".join(md))
+    return path
+
+
+def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    folder = out / "plots"
+    folder.mkdir(exist_ok=True)
+    made = []
+    for column, label in PLOTTED:
+        xs = _column(rows, column)
+        if not xs:
+            continue
+        fig, ax = plt.subplots(figsize=(5, 3.2))
+        ax.hist(xs, bins=max(5, min(30, len(xs) // 3)))
+        ax.set_xlabel(label)
+        ax.set_ylabel("runs")
+        fig.tight_layout()
+        p = folder / f"hist_{column.split('.')[-1] if 'velocity' in column else column.split('.')[1]}.png"
+        fig.savefig(p, dpi=100)
+        plt.close(fig)
+        made.append(p)
+    landed = [r for r in rows if _num(r.get("touchdown.latitude_deg"))
+              and _num(r.get("touchdown.longitude_deg"))]
+    if landed and sc is not None:
+        from .planets import PLANETS
+
+        radius = PLANETS[sc.environment.planet].radius_m
+        lat0 = sum(r["touchdown.latitude_deg"] for r in landed) / len(landed)
+        lon0 = sum(r["touchdown.longitude_deg"] for r in landed) / len(landed)
+        east = [math.radians(r["touchdown.longitude_deg"] - lon0) * radius *
+                math.cos(math.radians(lat0)) for r in landed]
+        north = [math.radians(r["touchdown.latitude_deg"] - lat0) * radius for r in landed]
+        fig, ax = plt.subplots(figsize=(4.5, 4.5))
+        ax.scatter(east, north, s=12)
+        ax.set_xlabel("east of the mean touchdown point [m]")
+        ax.set_ylabel("north [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        fig.tight_layout()
+        p = folder / "scatter_landing.png"
+        fig.savefig(p, dpi=100)
+        plt.close(fig)
+        made.append(p)
+    vv = [(r["touchdown.com_velocity_surface_mps.horizontal"],
+           r["touchdown.com_velocity_surface_mps.vertical"], r["outcome"]) for r in rows
+          if _num(r.get("touchdown.com_velocity_surface_mps.horizontal"))
+          and _num(r.get("touchdown.com_velocity_surface_mps.vertical"))]
+    if vv:
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        for outcome in sorted({o for _, _, o in vv}):
+            pts = [(h, v) for h, v, o in vv if o == outcome]
+            ax.scatter([h for h, _ in pts], [v for _, v in pts], s=12, label=outcome)
+        ax.set_xlabel("horizontal speed at touchdown [m/s]")
+        ax.set_ylabel("vertical velocity [m/s]")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        p = folder / "scatter_velocity.png"
+        fig.savefig(p, dpi=100)
+        plt.close(fig)
+        made.append(p)
+    return made

@@ -1,0 +1,56 @@
+"""Regression on terminal states: every golden case agrees with its file within the per-quantity
+tolerances (regenerate only with `mjlander golden --update`), and runs are deterministic, in one
+process and across processes, bit for bit."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mjlander import golden
+from mjlander.sim import Simulation
+from mjlander import scenario as scenario_mod
+
+CASES = [(s, seed) for s, seeds in golden.CASES for seed in seeds]
+
+
+@pytest.mark.parametrize("scenario, seed", CASES, ids=[f"{s}-seed{k}" for s, k in CASES])
+def test_terminal_state_matches_golden(scenario, seed):
+    path = golden.path_for(scenario, seed)
+    assert path.is_file(), f"no golden file {path}: run `mjlander golden --update`"
+    doc = json.loads(path.read_text())
+    assert doc["schema"] == golden.SCHEMA and {"commit", "mujoco", "date", "settings"} <= set(doc["provenance"])
+    rows = golden.compare(doc["quantities"], golden.run_case(scenario, seed))
+    assert not rows, "\n" + golden.table(rows)
+
+
+def test_compare_reports_a_changed_quantity():
+    report = golden.run_case("droptest", 0)
+    q = golden.quantities(report)
+    q["touchdown.com_velocity.vertical"] += 1e-3
+    q["outcome"] = "landed"
+    rows = golden.compare(q, report)
+    names = [r[0] for r in rows]
+    assert names == ["outcome", "touchdown.com_velocity.vertical"]
+    assert "touchdown.com_velocity.vertical" in golden.table(rows)
+
+
+_CHILD = """
+import json, sys
+from mjlander import scenario, sim
+rep = sim.Simulation(scenario.load("hover50"), seed=3).run().report
+print(json.dumps({k: v for k, v in rep.items() if k != "wall_time_s"}))
+"""
+
+
+def test_runs_are_bit_identical_in_one_process_and_across_processes():
+    sc = scenario_mod.load("hover50")
+    here = [{k: v for k, v in Simulation(sc, seed=3).run().report.items() if k != "wall_time_s"}
+            for _ in range(2)]
+    there = [json.loads(subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True,
+                                       check=True).stdout) for _ in range(2)]
+    assert here[0] == here[1]
+    assert json.loads(json.dumps(here[0])) == there[0] == there[1]  # floats round-trip exactly
