@@ -28,14 +28,18 @@ def build(spec: InitialState, planet: Planet, mu: float, rotation_radps: float) 
 
 
 def _periapsis(spec: InitialState, planet: Planet, mu: float, omega_body: np.ndarray) -> Initial:
-    """Periapsis on pci x of an orbit in the equatorial plane, moving toward +y (Pontani Sec. 2.1)."""
+    """Periapsis on pci x of an orbit in the equatorial plane, moving toward +y (Pontani Sec. 2.1),
+    then the errors of Pontani Sec. 6: radius + radius_offset_m at declination declination_deg (right
+    ascension 0), velocity + velocity_offset_pci_mps (the nominal periapsis velocity otherwise)."""
     r_p = planet.radius_m + spec.periapsis_altitude_m
     r_a = planet.radius_m + spec.apoapsis_altitude_m
     a = 0.5 * (r_p + r_a)
     v_p = np.sqrt(mu * (2.0 / r_p - 1.0 / a))  # vis-viva
     psi, theta, phi = np.radians(spec.euler_psi_theta_phi_deg)
-    return Initial(np.array([r_p, 0.0, 0.0]), np.array([0.0, v_p, 0.0]),
-                   attitude_from_euler_eq59(psi, theta, phi), omega_body)
+    decl = np.radians(spec.declination_deg)
+    r = (r_p + spec.radius_offset_m) * np.array([np.cos(decl), 0.0, np.sin(decl)])
+    v = np.array([0.0, v_p, 0.0]) + np.asarray(spec.velocity_offset_pci_mps, float)
+    return Initial(r, v, attitude_from_euler_eq59(psi, theta, phi), omega_body)
 
 
 def _surface_relative(spec: InitialState, planet: Planet, rotation_radps: float,

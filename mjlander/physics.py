@@ -435,34 +435,42 @@ class Physics:
     def engine_forces(self) -> tuple[float, np.ndarray]:
         """Main-engine thrust and each jet's thrust (``jet_names`` order) [N]: MuJoCo's
         actuator_force (from the last step's forward pass) times the gear's length."""
-        m, f = self.model, self.data.actuator_force
-        acts = [self.act_main] + self.act_jets
-        out = f[acts] * np.linalg.norm(m.actuator_gear[acts, :3], axis=1)
+        acts, gear = self._thrust_gear
+        out = self.data.actuator_force[acts] * gear
         return float(out[0]), out[1:]
 
     def jet_open_thrusts(self) -> np.ndarray:
         """Thrust [N] each jet gives while open (blowdown, and Eq. 60 noise on a jet commanded
         on), as the engine callback last wrote it to actuator_gainprm."""
-        m = self.model
-        return m.actuator_gainprm[self.act_jets, 0] * np.linalg.norm(
-            m.actuator_gear[self.act_jets, :3], axis=1)
+        acts, gear = self._thrust_gear
+        return self.model.actuator_gainprm[acts[1:], 0] * gear[1:]
+
+    @functools.cached_property
+    def _thrust_gear(self) -> tuple[np.ndarray, np.ndarray]:
+        """Main engine then jets: actuator ids and the length of each one's force gear."""
+        acts = np.array([self.act_main] + self.act_jets)
+        return acts, np.linalg.norm(self.model.actuator_gear[acts, :3], axis=1)
 
     def ground_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
         """Contacts between the lander and the ground now: (lander geom id, point [m], unit normal
         of the force on the lander, normal force [N]), planet-fixed."""
         m, d = self.model, self.data
+        n = d.ncon
+        if n == 0:
+            return []
         ground = set(getattr(self, "ground_geoms", ()))
+        con = d.contact
+        geom1, geom2, frame, pos = con.geom1[:n], con.geom2[:n], con.frame[:n], con.pos[:n]
         out, force = [], np.zeros(6)
-        for i in range(d.ncon):
-            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+        for i in range(n):
+            g1, g2 = int(geom1[i]), int(geom2[i])
             if (g1 in ground) == (g2 in ground):
                 continue
             mujoco.mj_contactForce(m, d, i, force)
-            normal = d.contact.frame[i, :3].copy()  # from geom1 to geom2: pushes geom2
-            lander_geom = g2 if g1 in ground else g1
-            if lander_geom == g1:
-                normal = -normal
-            out.append((lander_geom, d.contact.pos[i].copy(), normal, float(force[0])))
+            # the frame's normal points from geom1 to geom2: the force pushes geom2 along it
+            sign = 1.0 if g1 in ground else -1.0
+            out.append((g2 if g1 in ground else g1, pos[i].copy(), sign * frame[i, :3],
+                        float(force[0])))
         return out
 
     def warnings(self) -> dict[str, int]:

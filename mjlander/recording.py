@@ -14,7 +14,7 @@ is switched off):
   each jet's force as arrows along the exhaust; scalars (altitude, vertical and horizontal speed
   relative to the surface, tilt, body rates, mass, thrust, throttle, jet duty cycles, pad forces,
   strut strokes) and every numeric ``ActuatorCommand.telemetry`` value under ``telemetry/``.
-* While the lander touches the ground (``contact_rate_hz``, default 200 Hz): contact points and
+* While the lander touches the ground (``contact_rate_hz``, default 100 Hz): contact points and
   normal forces as arrows, the pads' touch forces and the struts' strokes.
 * Text events: the start, changes of any telemetry value whose key names a phase, touchdown,
   each pad's first contact, the verdict.
@@ -27,7 +27,7 @@ and sites' frames. Series are buffered and sent with ``send_columns`` every ``fl
 samples, every ``flush_wall_s`` of wall time, and at the end, so a live viewer updates in steps.
 
 Arrows show force along the exhaust (opposite to the force on the vehicle): main engine 1 m per
-1000 N, jets 1 m per 200 N, contacts 1 m per 5000 N (see `ARROW_M_PER_N`). A jet's arrow is its
+1000 N, jets 1 m per 200 N, contacts 1 m per 2000 N (see `ARROW_M_PER_N`). A jet's arrow is its
 mean force over the control period that starts at the sample (open-valve thrust x commanded
 on-time fraction): sampling the instantaneous valve state at the tick would miss every pulse.
 """
@@ -55,9 +55,9 @@ if TYPE_CHECKING:
 APPLICATION_ID = "mjlander"
 TIMELINE = "sim_time"
 DEFAULT_RATE_HZ = 20.0
-DEFAULT_CONTACT_RATE_HZ = 200.0
+DEFAULT_CONTACT_RATE_HZ = 100.0
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
-ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 5000.0}
+ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
 PATCH_SIZE_M = 40.0  # side of the patch of the reference sphere drawn at the site and touchdown
 PLANET_SUBDIVISIONS = 5  # icosphere of the planet: 20480 faces
 
@@ -189,6 +189,13 @@ def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                     axis=-1)
 
 
+def tilt_deg(q_wxyz: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Angle between the body x (thrust) axis and the local vertical [deg], as
+    `Physics.tilt_deg`, for (n, 4) attitudes (body -> planet-fixed) and (n, 3) unit up vectors."""
+    x_axis = quat_rotate(q_wxyz, np.array([1.0, 0.0, 0.0]))
+    return np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", x_axis, up), -1.0, 1.0)))
+
+
 def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """v rotated by the unit (w, x, y, z) quaternion(s) q, broadcast over leading axes."""
     q, v = np.asarray(q, float), np.asarray(v, float)
@@ -295,7 +302,7 @@ class RerunRecorder(Listener):
                     text = f"{key} = {value}" if old is None else f"{key}: {old} -> {value}"
                     self._event(t_s, "phase", text, "INFO")
         if t_s >= self._next_t - 1e-9:
-            self._sample(t_s)
+            self._sample(t_s, sensors)
             self._advance_due(t_s)
 
     def on_step(self, t_s: float) -> None:
@@ -481,8 +488,7 @@ class RerunRecorder(Listener):
     # ---- samples (raw readouts here; frames and conversions in bulk at flush) -------------------
     def _reset_buffers(self) -> None:
         self._b: dict[str, list] = {k: [] for k in (
-            "t", "r", "q", "xpos", "xquat", "main", "jets", "duty", "throttle", "alt", "v", "tilt",
-            "rate", "mass")}
+            "t", "r", "q", "xpos", "xquat", "main", "jets", "duty", "throttle", "v", "rate", "mass")}
         self._b_gear: dict[str, list] = {"t": [], "force": [], "stroke": []}
         self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
         self._b_tele: dict[str, tuple[list, list]] = {}
@@ -490,7 +496,7 @@ class RerunRecorder(Listener):
     def _advance_due(self, t_s: float) -> None:
         self._next_t = (math.floor(t_s * self.rate_hz + 1e-6) + 1) / self.rate_hz
 
-    def _sample(self, t: float) -> None:
+    def _sample(self, t: float, sensors: "SensorPacket | None" = None) -> None:
         if t <= self._last_t:
             return
         self._last_t = t
@@ -508,10 +514,8 @@ class RerunRecorder(Listener):
         b["jets"].append(ph.jet_open_thrusts() * duty)
         b["duty"].append(duty)
         b["throttle"].append(0.0 if self._engines_cut else self._throttle)
-        st = ph.state()
-        b["alt"].append(ph.altitude())
+        st = sensors if sensors is not None else ph.state()  # the tick's packet is the state now
         b["v"].append(ph.velocity_pcpf())
-        b["tilt"].append(ph.tilt_deg())
         b["rate"].append(st.omega_body_radps)
         b["mass"].append(st.mass_kg)
         for key, value in self._telemetry.items():
@@ -544,10 +548,9 @@ class RerunRecorder(Listener):
             return
         c["t"].append(t)
         c["n"].append(len(contacts))
-        scale = ARROW_M_PER_N["contact"]
         for _, pos, normal, force in contacts:
-            c["pos"].append(self.R @ (pos - self.origin))
-            c["vec"].append(self.R @ normal * force * scale)
+            c["pos"].append(pos)
+            c["vec"].append(normal * force)
         self._gear_row(t)
 
     # ---- sending --------------------------------------------------------------------------------
@@ -580,12 +583,13 @@ class RerunRecorder(Listener):
             for j, path in enumerate(self.jet_paths):
                 self._send_arrows(path, idx, jets[:, j] * ARROW_M_PER_N["jet"])
             v = np.asarray(b["v"])
-            up = r / np.linalg.norm(r, axis=1, keepdims=True)
+            radius = np.linalg.norm(r, axis=1)
+            up = r / radius[:, None]
             v_up = np.einsum("ij,ij->i", v, up)
             v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
             scalars = {
-                "altitude_m": np.asarray(b["alt"]), "speed_mps": np.column_stack([v_up, v_hor]),
-                "tilt_deg": np.asarray(b["tilt"]), "rate_degps": np.degrees(np.asarray(b["rate"])),
+                "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
+                "tilt_deg": tilt_deg(np.asarray(b["q"]), up), "rate_degps": np.degrees(np.asarray(b["rate"])),
                 "thrust_N": np.column_stack([b["main"], jets.sum(axis=1)]),
                 "jet_duty": np.asarray(b["duty"]), "mass_kg": np.asarray(b["mass"]),
                 "throttle": np.asarray(b["throttle"])}
@@ -607,8 +611,8 @@ class RerunRecorder(Listener):
         if c["t"]:
             idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(c["t"]))]
             lengths = np.asarray(c["n"])
-            pos = np.asarray(c["pos"]).reshape(-1, 3)
-            vec = np.asarray(c["vec"]).reshape(-1, 3)
+            pos = (np.asarray(c["pos"]).reshape(-1, 3) - self.origin) @ self.R.T
+            vec = np.asarray(c["vec"]).reshape(-1, 3) @ self.R.T * ARROW_M_PER_N["contact"]
             rec.send_columns("world/contacts/points", idx,
                              rr.Points3D.columns(positions=pos).partition(lengths))
             rec.send_columns("world/contacts/forces", idx,

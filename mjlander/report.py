@@ -284,7 +284,8 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
         ax.set_xlabel(label)
         ax.set_ylabel("runs")
         fig.tight_layout()
-        p = folder / f"hist_{column.split('.')[-1] if 'velocity' in column else column.split('.')[1]}.png"
+        stem = column.replace("touchdown.", "").replace("com_velocity_surface_mps.", "velocity_")
+        p = folder / f"hist_{stem}.png"
         fig.savefig(p, dpi=100)
         plt.close(fig)
         made.append(p)

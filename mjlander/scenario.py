@@ -88,6 +88,10 @@ class InitialState:
     tilt_deg: float = _f(0.0, 180.0, default=0.0)
     tilt_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # direction of the tilt, from north
     omega_body_degps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # orbit_periapsis only: errors on the periapsis state (Pontani 2023 Sec. 6 dispersions)
+    radius_offset_m: float = _f(-1e5, 1e5, default=0.0)  # added to the periapsis radius
+    declination_deg: float = _f(-90.0, 90.0, default=0.0)  # position turned from pci x toward pci z
+    velocity_offset_pci_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # added to v_periapsis
 
 
 @dataclass(frozen=True)
