@@ -21,11 +21,10 @@ import numpy as np
 
 from controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, initial, sensors
+from . import __version__, actuators, initial, sensors, touchdown
 from .physics import Physics
 from .plugins import make_controller
 from .scenario import Scenario
-from . import touchdown
 from .touchdown import TouchdownMonitor
 
 SCHEMA = "mjlander.run/1"
