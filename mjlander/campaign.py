@@ -44,6 +44,7 @@ import os
 import signal
 import sys
 import tempfile
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -358,6 +359,15 @@ def _init_worker(started) -> None:
     global _STARTED
     _STARTED = started
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
+    parent = os.getppid()
+
+    def orphaned() -> None:  # the parent was killed (SIGKILL, OOM): do not linger
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=orphaned, name="mjlander-orphan-watch", daemon=True).start()
 
 
 def _rss_mib() -> float:
@@ -439,11 +449,14 @@ def _pool_pass(ctx, spec: dict, ks: list[int], workers: int, fn):
             yield result
         clean = not broken
     finally:
+        procs = list((getattr(pool, "_processes", None) or {}).values())  # gone after shutdown
         pool.shutdown(wait=clean, cancel_futures=True)
         if not clean:  # interrupted or broken: stop the workers now, not after their run
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            for proc in procs:
                 if proc.is_alive():
                     proc.terminate()
+            for proc in procs:
+                proc.join(5.0)
     began = set()
     while not started.empty():
         began.add(started.get())
@@ -551,9 +564,9 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
         raise CampaignError(f"-n: need at least 1 run, got {n}")
     if seed < 0:
         raise CampaignError(f"--seed: must be >= 0, got {seed}")
-    workers = workers or os.cpu_count() or 1
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise CampaignError(f"--workers: need at least 1, got {workers}")
+    workers = workers or os.cpu_count() or 1
     if backend not in ("local", "ray"):
         raise CampaignError(f"--backend: '{backend}' not one of ('local', 'ray')")
     sc = scenario_mod.load(scenario)

@@ -1,4 +1,5 @@
 """``mjlander run SCENARIO [--seed N] [--controller NAME] [--duration S] [--json FILE]``
+``[--rerun FILE.rrd] [--rerun-connect [ADDR]] [--rerun-rate HZ]`` (a Rerun recording, `mjlander.recording`)
 
 Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``error``, 2 bad input.
 
@@ -36,6 +37,11 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--campaign", type=Path, metavar="DIR",
                      help="replay a run of the campaign in DIR (with --run)")
     run.add_argument("--run", type=int, metavar="K", help="the campaign run to replay")
+    run.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="record the run to Rerun")
+    run.add_argument("--rerun-connect", nargs="?", metavar="ADDR", const="rerun+http://127.0.0.1:9876/proxy",
+                     help="stream the run to a running Rerun viewer (default %(const)s)")
+    run.add_argument("--rerun-rate", type=float, metavar="HZ",
+                     help="poses and plots per simulated second in the recording (default 20)")
     mc = sub.add_parser("mc", help="Monte Carlo campaign over the scenario's [dispersions]")
     mc.add_argument("scenario", help="scenario name or path to a .toml")
     mc.add_argument("-n", "--runs", type=int, help="number of runs")
@@ -122,7 +128,8 @@ def _replay(args: argparse.Namespace) -> int:
     if args.campaign is None or args.run is None:
         raise campaign.CampaignError("--campaign and --run: give both to replay a campaign run")
     for flag, value in (("--seed", args.seed), ("--controller", args.controller),
-                        ("--duration", args.duration)):
+                        ("--duration", args.duration), ("--rerun", args.rerun),
+                        ("--rerun-connect", args.rerun_connect), ("--rerun-rate", args.rerun_rate)):
         if value is not None:
             raise campaign.CampaignError(f"{flag}: not with --campaign (the campaign fixes it)")
     report = campaign.replay(campaign.load_config(args.campaign), args.run, args.scenario)
@@ -161,12 +168,38 @@ def _run(args: argparse.Namespace) -> int:
         sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=args.duration))
     if args.json is not None and not args.json.parent.exists():
         args.json.parent.mkdir(parents=True, exist_ok=True)
-    report = Simulation(sc, seed=args.seed, controller_name=args.controller).run().report
+    listeners = _recorders(args)
+    try:
+        report = Simulation(sc, seed=args.seed, controller_name=args.controller,
+                            listeners=listeners).run().report
+    finally:
+        for listener in listeners:
+            listener.close()
     print(summary(report))
+    if (line := paper_line(sc, report)) is not None:
+        print(line)
     if args.json is not None:
         _write_atomic(args.json, json.dumps(report, indent=2))
         print(f"report: {args.json}")
+    if args.rerun is not None:
+        print(f"recording: {args.rerun}")
     return 1 if report["outcome"] == "error" else 0
+
+
+def _recorders(args: argparse.Namespace) -> list:
+    """The Rerun recorder asked for by --rerun / --rerun-connect / --rerun-rate (or none)."""
+    if args.rerun is None and args.rerun_connect is None:
+        if args.rerun_rate is not None:
+            raise ScenarioError("--rerun-rate: give --rerun FILE.rrd or --rerun-connect too")
+        return []
+    rate = 20.0 if args.rerun_rate is None else args.rerun_rate
+    if not 0.0 < rate < float("inf"):
+        raise ScenarioError(f"--rerun-rate: must be a positive number of Hz, got {rate}")
+    from .recording import RerunRecorder
+
+    if args.rerun is not None:
+        args.rerun.parent.mkdir(parents=True, exist_ok=True)
+    return [RerunRecorder(args.rerun, connect=args.rerun_connect, rate_hz=rate)]
 
 
 def summary(report: dict) -> str:
@@ -186,6 +219,28 @@ def summary(report: dict) -> str:
                              f"{pad['velocity_surface_mps']['vertical']:+.3f} m/s, peak "
                              f"{pad['peak_normal_force_N']:.0f} N")
     return "\n".join(lines)
+
+
+PAPER_LINE_COLUMNS = ("touchdown.t_s", "touchdown.mass_kg")  # time of flight, final mass
+
+
+def paper_line(sc, report: dict) -> str | None:
+    """Time of flight and final mass beside the published values, for a scenario whose
+    ``[scenario] reference`` table has rows for them (pontani2023: Table 3, 377.0 s, 647.8 kg)."""
+    import tomllib
+
+    from .scenario import reference_path
+
+    ref, td = reference_path(sc), report.get("touchdown")
+    if ref is None or td is None:
+        return None
+    rows = [r for t in tomllib.loads(ref.read_text()).get("tables", []) for r in t.get("rows", [])
+            if r.get("column") in PAPER_LINE_COLUMNS]
+    if not rows:
+        return None
+    parts = [f"{r['label']} {td[r['column'].split('.', 1)[1]]:.1f} (paper {r['mean']} +/- {r['std']})"
+             for r in rows]
+    return f"beside {ref.stem}'s reference: " + ", ".join(parts)
 
 
 def _write_atomic(path: Path, text: str) -> None:

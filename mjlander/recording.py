@@ -37,6 +37,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -57,7 +58,9 @@ TIMELINE = "sim_time"
 DEFAULT_RATE_HZ = 20.0
 DEFAULT_CONTACT_RATE_HZ = 100.0
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
+FLUSH_TIMEOUT_S = 5.0  # the longest the end of a run waits for a viewer to take the data
 ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
+ARROW_MIN_N = 1.0  # engine arrows below this force are not drawn
 PATCH_SIZE_M = 40.0  # side of the patch of the reference sphere drawn at the site and touchdown
 PLANET_SUBDIVISIONS = 5  # icosphere of the planet: 20480 faces
 
@@ -224,6 +227,21 @@ def blueprint() -> rrb.Blueprint:
         rrb.TimePanel(state="expanded"))
 
 
+class Schedule:
+    """Samples on the grid k / rate_hz of simulated time: `due` is true at the first time at or
+    past each grid point (within ``tolerance_s``), once per grid interval."""
+
+    def __init__(self, rate_hz: float, tolerance_s: float):
+        self.rate_hz, self.tolerance_s = rate_hz, tolerance_s
+        self.next_s = -math.inf
+
+    def due(self, t_s: float) -> bool:
+        if t_s < self.next_s - self.tolerance_s:
+            return False
+        self.next_s = (math.floor((t_s + self.tolerance_s) * self.rate_hz) + 1) / self.rate_hz
+        return True
+
+
 class RerunRecorder(Listener):
     """A run's recording. Give it a file (``path``), a viewer to stream to (``connect``: a
     ``rerun+http://host:port/proxy`` URL), both, or a ready ``stream``; pass it to
@@ -233,13 +251,14 @@ class RerunRecorder(Listener):
                  stream: rr.RecordingStream | None = None, application_id: str = APPLICATION_ID,
                  recording_id: str | None = None, recording_name: str | None = None,
                  rate_hz: float = DEFAULT_RATE_HZ, contact_rate_hz: float = DEFAULT_CONTACT_RATE_HZ,
-                 flush_every: int = 1000, flush_wall_s: float = 2.0):
+                 flush_every: int = 1000, flush_wall_s: float = 2.0, collision_geoms: bool = False):
         for name, value in (("rate_hz", rate_hz), ("contact_rate_hz", contact_rate_hz)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a positive number, got {value}")
         self.rate_hz, self.contact_rate_hz = float(rate_hz), float(contact_rate_hz)
         self.flush_every = max(1, int(flush_every))
         self.flush_wall_s = float(flush_wall_s)
+        self.collision_geoms = bool(collision_geoms)
         self._flush_wall = time.perf_counter()
         self.path = Path(path) if path is not None else None
         self.recording_name = recording_name
@@ -266,12 +285,15 @@ class RerunRecorder(Listener):
         self.R = site_basis(r0)  # planet-fixed -> site components
         self.origin = self.radius_m * self.R[2]
         self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
-        self._next_t = 0.0
-        self._next_contact_t = 0.0
+        # half a physics step: the clock, a sum of steps, drifts from the exact grid
+        tolerance = 0.5 * float(ph.model.opt.timestep)
+        self._poses = Schedule(self.rate_hz, tolerance)
+        self._contacts = Schedule(self.contact_rate_hz, tolerance)
         self._in_contact = False
         self._engines_cut = False
         self._last_t = -math.inf
         self._last_p = None
+        self._last_key: dict[str, np.ndarray] = {}
         self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
         self._throttle = 0.0
         self._telemetry: dict = {}
@@ -282,8 +304,8 @@ class RerunRecorder(Listener):
         self._reset_buffers()
         self._event(0.0, "start", f"{sim.scenario.name} | controller {sim.controller_name} | "
                     f"seed {sim.seed} | logging {self.rate_hz:g} Hz", "INFO")
+        self._poses.due(float(ph.data.time))
         self._sample(float(ph.data.time))
-        self._advance_due(float(ph.data.time))
 
     def on_tick(self, t_s: float, sensors: "SensorPacket", command: "ActuatorCommand") -> None:
         on = command.jet_on_time_s
@@ -301,17 +323,14 @@ class RerunRecorder(Listener):
                     self._phases[key] = value
                     text = f"{key} = {value}" if old is None else f"{key}: {old} -> {value}"
                     self._event(t_s, "phase", text, "INFO")
-        if t_s >= self._next_t - 1e-9:
+        if self._poses.due(t_s):
             self._sample(t_s, sensors)
-            self._advance_due(t_s)
 
     def on_step(self, t_s: float) -> None:
-        if t_s >= self._next_t - 1e-9:
+        if self._poses.due(t_s):
             self._sample(t_s)
-            self._advance_due(t_s)
-        if t_s >= self._next_contact_t - 1e-9:
+        if self._contacts.due(t_s):
             self._sample_contacts(t_s)
-            self._next_contact_t = (math.floor(t_s * self.contact_rate_hz + 1e-6) + 1) / self.contact_rate_hz
 
     def on_event(self, t_s: float, name: str, text: str) -> None:
         if name == "touchdown":
@@ -347,7 +366,10 @@ class RerunRecorder(Listener):
         self._closed = True
         if hasattr(self, "ph"):
             self._flush()
-        self.rec.flush()
+        try:  # a viewer that is not there must not hang the program (a file sink never fails)
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as exc:
+            warnings.warn(f"Rerun recording not delivered: {exc}", RuntimeWarning, stacklevel=2)
         if self._owned:
             self.rec.disconnect()
 
@@ -414,6 +436,8 @@ class RerunRecorder(Listener):
             if b not in self.body_path:
                 continue
             visual = (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0) or g in pads
+            if not (visual or self.collision_geoms):
+                continue
             mesh = geom_mesh(m, g, detail=2 if visual else 1)
             if mesh is None:
                 continue
@@ -487,45 +511,33 @@ class RerunRecorder(Listener):
 
     # ---- samples (raw readouts here; frames and conversions in bulk at flush) -------------------
     def _reset_buffers(self) -> None:
-        self._b: dict[str, list] = {k: [] for k in (
-            "t", "r", "q", "xpos", "xquat", "main", "jets", "duty", "throttle", "v", "rate", "mass")}
+        self._rows: list[tuple] = []  # one tuple of raw readouts per pose sample, see _sample
         self._b_gear: dict[str, list] = {"t": [], "force": [], "stroke": []}
         self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
         self._b_tele: dict[str, tuple[list, list]] = {}
-
-    def _advance_due(self, t_s: float) -> None:
-        self._next_t = (math.floor(t_s * self.rate_hz + 1e-6) + 1) / self.rate_hz
 
     def _sample(self, t: float, sensors: "SensorPacket | None" = None) -> None:
         if t <= self._last_t:
             return
         self._last_t = t
-        ph, d, b = self.ph, self.ph.data, self._b
-        r, q = ph.pose_pcpf()
-        b["t"].append(t)
-        b["r"].append(r)
-        b["q"].append(q)
-        if self.moving:
-            b["xpos"].append(d.xpos[self._pose_rows])
-            b["xquat"].append(d.xquat[self._pose_rows])
-        main, _ = ph.engine_forces()
-        duty = self._no_jets if self._engines_cut else self._on_fraction
-        b["main"].append(main)
-        b["jets"].append(ph.jet_open_thrusts() * duty)
-        b["duty"].append(duty)
-        b["throttle"].append(0.0 if self._engines_cut else self._throttle)
+        ph, d = self.ph, self.ph.data
         st = sensors if sensors is not None else ph.state()  # the tick's packet is the state now
-        b["v"].append(ph.velocity_pcpf())
-        b["rate"].append(st.omega_body_radps)
-        b["mass"].append(st.mass_kg)
-        for key, value in self._telemetry.items():
-            if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
-                ts, vs = self._b_tele.setdefault(key, ([], []))
-                ts.append(t)
-                vs.append(float(value))
-        self._gear_row(t)
+        r, q = ph.pose_pcpf()
+        cut = self._engines_cut
+        self._rows.append((
+            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0],
+            ph.jet_open_thrusts(), self._no_jets if cut else self._on_fraction,
+            0.0 if cut else self._throttle, ph.velocity_pcpf(), st.omega_body_radps, st.mass_kg))
+        if sensors is not None:  # a control tick: the command's telemetry
+            for key, value in self._telemetry.items():
+                if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
+                    ts, vs = self._b_tele.setdefault(key, ([], []))
+                    ts.append(t)
+                    vs.append(float(value))
+        if sensors is None or self.samples == 0:  # near the ground, or the start: the gear
+            self._gear_row(t)
         self.samples += 1
-        if len(b["t"]) >= self.flush_every or (
+        if len(self._rows) >= self.flush_every or (
                 time.perf_counter() - self._flush_wall > self.flush_wall_s):
             self._flush()
 
@@ -556,43 +568,42 @@ class RerunRecorder(Listener):
     # ---- sending --------------------------------------------------------------------------------
     def _flush(self) -> None:
         self._flush_wall = time.perf_counter()
-        rec, b = self.rec, self._b
-        if b["t"]:
-            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
-            r = np.asarray(b["r"])
+        rec = self.rec
+        if self._rows:
+            (t, r, q, xpos, xquat, main, jet_open, duty, throttle, v, rate, mass) = (
+                np.asarray(col) for col in zip(*self._rows))
+            idx = [rr.TimeColumn(TIMELINE, duration=t)]
             p = (r - self.origin) @ self.R.T  # site frame
-            q = quat_mul(self.q_site, np.asarray(b["q"]))
             rec.send_columns("world/lander", idx, rr.Transform3D.columns(
-                translation=p, quaternion=to_rerun_quat(q)))
-            if self.moving:
-                xpos, xquat = np.asarray(b["xpos"]), np.asarray(b["xquat"])  # (n, 2k, .)
+                translation=p, quaternion=to_rerun_quat(quat_mul(self.q_site, q))))
+            if self.moving:  # (n, 2k, .): the jointed bodies, then their parents
                 k = len(self.moving)
-                child_p, parent_p = xpos[:, :k], xpos[:, k:]
-                child_q, parent_q = xquat[:, :k], xquat[:, k:]
-                rel_q = quat_mul(parent_q * _CONJ, child_q)
-                rel_p = quat_rotate(parent_q * _CONJ, child_p - parent_p)
+                inv_parent = xquat[:, k:] * _CONJ
+                rel_q = quat_mul(inv_parent, xquat[:, :k])
+                rel_p = quat_rotate(inv_parent, xpos[:, :k] - xpos[:, k:])
                 for i, body in enumerate(self.moving):
-                    rec.send_columns(self.body_path[body], idx, rr.Transform3D.columns(
-                        translation=rel_p[:, i], quaternion=to_rerun_quat(rel_q[:, i])))
+                    path = self.body_path[body]
+                    keep = self._changed(path, np.column_stack([rel_p[:, i] / 1e-4, rel_q[:, i] / 1e-5]))
+                    rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=t[keep])],
+                                     rr.Transform3D.columns(translation=rel_p[keep, i],
+                                                            quaternion=to_rerun_quat(rel_q[keep, i])))
             prev = p[:1] if self._last_p is None else self._last_p[None]
             rec.send_columns("world/trajectory", idx, rr.LineStrips3D.columns(
                 strips=np.stack([np.concatenate([prev, p[:-1]]), p], axis=1)))
             self._last_p = p[-1]
-            self._send_arrows(self.main_path, idx, np.asarray(b["main"]) * ARROW_M_PER_N["main"])
-            jets = np.asarray(b["jets"])
+            jets = jet_open * duty  # mean force over the control period
+            self._send_arrows(self.main_path, t, main, "main")
             for j, path in enumerate(self.jet_paths):
-                self._send_arrows(path, idx, jets[:, j] * ARROW_M_PER_N["jet"])
-            v = np.asarray(b["v"])
+                self._send_arrows(path, t, jets[:, j], "jet")
             radius = np.linalg.norm(r, axis=1)
             up = r / radius[:, None]
             v_up = np.einsum("ij,ij->i", v, up)
             v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
             scalars = {
                 "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
-                "tilt_deg": tilt_deg(np.asarray(b["q"]), up), "rate_degps": np.degrees(np.asarray(b["rate"])),
-                "thrust_N": np.column_stack([b["main"], jets.sum(axis=1)]),
-                "jet_duty": np.asarray(b["duty"]), "mass_kg": np.asarray(b["mass"]),
-                "throttle": np.asarray(b["throttle"])}
+                "tilt_deg": tilt_deg(q, up), "rate_degps": np.degrees(rate),
+                "thrust_N": np.column_stack([main, jets.sum(axis=1)]), "jet_duty": duty,
+                "mass_kg": mass, "throttle": throttle}
             for name, values in scalars.items():
                 rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
         for key, (ts, vs) in self._b_tele.items():
@@ -619,14 +630,25 @@ class RerunRecorder(Listener):
                              rr.Arrows3D.columns(origins=pos, vectors=vec).partition(lengths))
         self._reset_buffers()
 
-    def _send_arrows(self, path: str, idx: list, length_m: np.ndarray) -> None:
-        """One arrow per row along the site's -z (the exhaust), none while the engine is off;
-        origin, colour and radius are the entity's static components (see `_style`)."""
-        on = length_m > 1e-6
+    def _changed(self, path: str, scaled: np.ndarray) -> np.ndarray:
+        """Rows whose value, rounded to the unit of ``scaled``, differs from the row before (the
+        last one sent for the first): a value held between rows stays as the latest-at value."""
+        key = np.rint(scaled).astype(np.int64).reshape(len(scaled), -1)
+        prev = self._last_key.get(path)
+        before = np.concatenate([key[:1] + 1 if prev is None else prev[None], key[:-1]])
+        self._last_key[path] = key[-1]
+        return np.any(key != before, axis=1)
+
+    def _send_arrows(self, path: str, t: np.ndarray, force_N: np.ndarray, kind: str) -> None:
+        """An arrow along the site's -z (the exhaust) when the force changes by 1 N, none while
+        it is below ARROW_MIN_N (off, or dying away); origin, colour, radius: static (`_style`)."""
+        on = force_N > ARROW_MIN_N
+        keep = self._changed(path, np.where(on, force_N, -1.0))
+        on, force_N = on[keep], force_N[keep]
         vectors = np.zeros((int(on.sum()), 3))
-        vectors[:, 2] = -length_m[on]
-        self.rec.send_columns(path, idx, rr.Arrows3D.columns(vectors=vectors).partition(
-            on.astype(np.int32)))
+        vectors[:, 2] = -force_N[on] * ARROW_M_PER_N[kind]
+        self.rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=t[keep])],
+                              rr.Arrows3D.columns(vectors=vectors).partition(on.astype(np.int32)))
 
     def _event(self, t_s: float, name: str, text: str, level: str) -> None:
         self.rec.set_time(TIMELINE, duration=t_s)

@@ -504,7 +504,7 @@ def locate(obj: Any, path: str) -> tuple[Any, Any, Any]:
             if key not in fields or key in ("dispersions", "source"):
                 names = ", ".join(n for n in fields if n not in ("dispersions", "source"))
                 raise ValueError(f"no '{key}' in {type(obj).__name__} (has: {names})")
-            fld, typ = fields[key], typing.get_type_hints(type(obj))[key]
+            fld, typ = fields[key], _hints(type(obj))[key]
             obj = getattr(obj, key)
         elif isinstance(obj, dict):
             if key not in obj:
@@ -519,6 +519,15 @@ def locate(obj: Any, path: str) -> tuple[Any, Any, Any]:
                 raise ValueError(f"'{key}[{idx}]': index out of range (length {len(obj)})")
             typ, fld, obj = _element_types(typ, len(obj))[idx], None, obj[idx]
     return obj, typ, fld
+
+
+_HINTS: dict[type, dict] = {}
+
+
+def _hints(cls: type) -> dict:
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
 
 
 def set_path(obj: Any, path: str, value: Any) -> Any:
@@ -562,7 +571,7 @@ def dispersible_paths(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
     """Every path a ``[dispersions]`` table may name, with its nominal value."""
     out: list[tuple[str, Any]] = []
     if dataclasses.is_dataclass(obj):
-        hints = typing.get_type_hints(type(obj))
+        hints = _hints(type(obj))
         items = [(f.name, getattr(obj, f.name), hints[f.name]) for f in dataclasses.fields(obj)
                  if f.name not in ("dispersions", "source")]
     elif isinstance(obj, dict):

@@ -26,8 +26,10 @@ HIGH_FIDELITY = ("RK4", 0.001)
 
 
 def _scenario(name: str, integrator=DEFAULT, **tables) -> scenario_mod.Scenario:
-    """A stock scenario with some tables' fields replaced: _scenario("x", sim={"duration_s": 5})."""
+    """A stock scenario flown by the 'none' controller (the plant alone), with some tables' fields
+    replaced: _scenario("x", sim={"duration_s": 5})."""
     sc = scenario_mod.load(name)
+    sc = sc.with_overrides(controller=scenario_mod.ControllerSpec("none"))
     changes = {}
     for table, fields in dict(tables, sim={"integrator": integrator[0], "timestep_s": integrator[1],
                                            **tables.get("sim", {})}).items():

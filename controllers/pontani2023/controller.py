@@ -38,11 +38,7 @@ def _rotation_body_to_pci(q_wxyz: np.ndarray) -> np.ndarray:
 class Pontani2023:
     """Two-phase explicit guidance, reduced-attitude control and PWM side jets (Pontani 2023)."""
 
-    # "as_printed": Sections 3-5 as printed (with the resolutions documented in the modules).
-    # "reachable_v_hor": step (6) weighs only the part of the horizontal velocity that the side-jet
-    # pairs can push against (see guidance_phase2.decide and the report): with the plant's jet
-    # layout there is no pair along body z.
-    VARIANTS = ("as_printed", "reachable_v_hor")
+    HORIZONTAL_AXES = ("all", "jet_pairs")
 
     def __init__(self, *, guidance_period_phase1_s: float = 1.0, guidance_period_phase2_s: float = 0.1,
                  duty_cycle_phase1_s: float = 0.2, duty_cycle_phase2_s: float = 0.05,
@@ -53,9 +49,14 @@ class Pontani2023:
                  mass0_kg: float = 1283.0, r11_lower: float = 0.9, r11_upper: float = 0.999,
                  v_r_threshold_mps: float = -1.0, v_hor_max_mps: float = 0.1,
                  touchdown_com_height_m: float = 0.95, solver_xtol: float = 1e-10,
-                 solver_residual_tol: float = 1e-6, variant: str = "as_printed"):
-        if variant not in self.VARIANTS:
-            raise ValueError(f"variant must be one of {self.VARIANTS}, got {variant!r}")
+                 solver_residual_tol: float = 1e-6, final_interval_tgo_s: float | None = None,
+                 horizontal_velocity_axes: str = "all", pwm_impulse_carry: bool = False,
+                 main_engine_lag_s: float = 0.0):
+        if horizontal_velocity_axes not in self.HORIZONTAL_AXES:
+            raise ValueError(f"horizontal_velocity_axes must be one of {self.HORIZONTAL_AXES}, got "
+                             f"{horizontal_velocity_axes!r}")
+        if main_engine_lag_s < 0.0:
+            raise ValueError("main_engine_lag_s must be >= 0")
         if not 0.0 < min_on_time_s <= min(duty_cycle_phase1_s, duty_cycle_phase2_s):
             raise ValueError("min_on_time_s must be positive and not longer than a duty cycle")
         if not r11_lower < r11_upper <= 1.0:
@@ -77,7 +78,13 @@ class Pontani2023:
         self.v_r_th, self.v_hor_max = float(v_r_threshold_mps), float(v_hor_max_mps)
         self.touchdown_com_height = float(touchdown_com_height_m)
         self.solver_xtol, self.solver_residual_tol = float(solver_xtol), float(solver_residual_tol)
-        self.variant = variant
+        self.horizontal_axes = horizontal_velocity_axes
+        self.main_engine_lag = float(main_engine_lag_s)
+        # Sec. 3.4: the last guidance interval starts at the first solve with t_go <= Delta t_S; a
+        # larger value (variant) stops re-solving earlier and flies the last solution to its end
+        self.final_interval_tgo = (float(guidance_period_phase1_s) if final_interval_tgo_s is None
+                                   else float(final_interval_tgo_s))
+        self.pwm_impulse_carry = bool(pwm_impulse_carry)
 
     # ---- set-up ------------------------------------------------------------------------------
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
@@ -105,7 +112,7 @@ class Pontani2023:
         self.phase1_end_s: float | None = None
         self.solver_calls = self.solver_failures = 0
         self.pulse_end = np.zeros(self.n_jets)  # absolute closing time of each jet's pulse [s]
-        self.pulse_start = 0.0
+        self.pwm_carry = np.zeros(3)  # variant pwm_impulse_carry: unrealised impulse per axis [N m s]
         self.main_on = True
         self.last_on = np.zeros(self.n_jets)
         self.decision: g2.Decision | None = None
@@ -120,6 +127,7 @@ class Pontani2023:
     # ---- the tick ------------------------------------------------------------------------------
     def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
         wall0 = time.perf_counter()
+        solves = self.solver_calls
         R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
         iota = R_NB[:, 0]
         if self.phase == 1:
@@ -147,7 +155,7 @@ class Pontani2023:
                "solver_calls": float(self.solver_calls), "solver_failures": float(self.solver_failures),
                "misalignment_deg": math.degrees(math.acos(max(-1.0, min(1.0, float(iota @ self.iota_c)))))
                if self.iota_c is not None else math.nan,
-               "gnc_time_s": dt}
+               "gnc_time_s": dt, "guidance_solve": float(self.solver_calls > solves)}
         tel.update(self.aux)
         return ActuatorCommand(main_throttle=1.0 if self.main_on else 0.0, gimbal_rad=(0.0, 0.0),
                                jet_on_time_s=tuple(float(x) for x in on), telemetry=tel)
@@ -179,7 +187,7 @@ class Pontani2023:
                 self.solution = g1.Solution(t_s, float(guess[0]), tuple(float(v) for v in guess[1:]),
                                             fs.xi_rad, np.full(5, np.nan), nfev)
         self.t_go = self.solution.t_go_s - (t_s - self.solution.t_k_s)
-        if self.t_go <= dt:  # Sec. 3.4: the last guidance interval
+        if self.t_go <= self.final_interval_tgo:  # Sec. 3.4: the last guidance interval
             self.phase1_end_s = t_s + self.t_go
         self.aux = {"solver_ok": float(ok), "solver_nfev": float(nfev)}
 
@@ -204,8 +212,12 @@ class Pontani2023:
                                                 R_BC, w_C, wd_C, self.c1, self.c2)  # Eq. (47)
         F = pwm.jet_thrust(t_s, self.vehicle.jet_thrust0_N, self.vehicle.jet_blowdown_time_s)
         t_max = 2.0 * self.torque_arm * F                                        # Sec. 5.4
-        on, _ = pwm.jet_on_times(torque, self.torque_pairs, t_max, dc, self.min_on_time,
-                                 self.n_jets)                                    # Eq. (58)
+        if self.pwm_impulse_carry:
+            on, _, self.pwm_carry = pwm.jet_on_times_carry(
+                torque, self.pwm_carry, self.torque_pairs, t_max, dc, self.min_on_time, self.n_jets)
+        else:
+            on, _ = pwm.jet_on_times(torque, self.torque_pairs, t_max, dc, self.min_on_time,
+                                     self.n_jets)                                # Eq. (58)
         if allowance_s is not None and allowance_s < dc:
             on = np.minimum(on, allowance_s)
             on[on < self.min_on_time] = 0.0
@@ -218,7 +230,7 @@ class Pontani2023:
     # ---- phase 2 -------------------------------------------------------------------------------
     def _guidance_phase2(self, s: SensorPacket, iota: np.ndarray) -> None:
         correctable = None
-        if self.variant == "reachable_v_hor":
+        if self.horizontal_axes == "jet_pairs":
             R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
             correctable = np.array([R_NB[:, a] for a in (1, 2)
                                     if (a, 1) in self.force_pairs and (a, -1) in self.force_pairs])
@@ -226,7 +238,8 @@ class Pontani2023:
         d = g2.decide(np.asarray(s.r_pci_m, float), np.asarray(s.v_pci_mps, float), iota, self.main_on,
                       s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=self.w_M,
                       thrust_N=self.thrust, touchdown_com_height_m=self.touchdown_com_height,
-                      dt_s=self.p["guidance_period_phase2_s"], v_r_th=self.v_r_th, r11_L=self.r11_L,
+                      dt_s=self.p["guidance_period_phase2_s"], lag_s=self.main_engine_lag,
+                      v_r_th=self.v_r_th, r11_L=self.r11_L,
                       r11_U=self.r11_U, v_hor_max=self.v_hor_max, correctable_pci=correctable)
         self.decision = d
         self.phase2_t_k = s.t_s

@@ -21,12 +21,16 @@ RULE_7A, RULE_7B, RULE_7C, RULE_7D = 1, 2, 3, 4
 
 
 def predicted_touchdown_velocity(h_m: float, v_r_mps: float, g_mps2: float, thrust_acc_mps2: float,
-                                 dt_s: float) -> tuple[float, float]:
+                                 dt_s: float, lag_s: float = 0.0) -> tuple[float, float]:
     """Steps (1)-(2): v_r,k+1^(E) after dt of unpowered vertical flight, then v_r,f^(E) at
     touchdown with the thrust on and vertical from t_k+1; +inf if the altitude starts increasing
-    before touchdown. A touchdown already inside [t_k, t_k+1] gives the coasting speed at h = 0."""
-    v1 = v_r_mps - g_mps2 * dt_s                                   # step (1)
-    h1 = h_m + v_r_mps * dt_s - 0.5 * g_mps2 * dt_s * dt_s
+    before touchdown. A touchdown already inside [t_k, t_k+1] gives the coasting speed at h = 0.
+
+    ``lag_s`` (deviation, 0 as printed): a first-order thrust build-up of time constant lag_s loses
+    the impulse of lag_s at full thrust, so the thrust is taken to act from t_k+1 + lag_s."""
+    dt = dt_s + lag_s
+    v1 = v_r_mps - g_mps2 * dt                                     # step (1)
+    h1 = h_m + v_r_mps * dt - 0.5 * g_mps2 * dt * dt
     if h1 <= 0.0:
         return v1, -math.sqrt(max(v_r_mps * v_r_mps + 2.0 * g_mps2 * h_m, 0.0))
     a = thrust_acc_mps2 - g_mps2  # net upward acceleration with the thrust on, step (2)
@@ -95,13 +99,13 @@ class Decision:
 
 def decide(r_pci_m: np.ndarray, v_pci_mps: np.ndarray, iota_pci: np.ndarray, prev_on: bool,
            mass_kg: float, *, mu: float, radius_m: float, rotation_radps: float, thrust_N: float,
-           touchdown_com_height_m: float, dt_s: float, v_r_th: float, r11_L: float, r11_U: float,
+           touchdown_com_height_m: float, dt_s: float, lag_s: float = 0.0, v_r_th: float,
+           r11_L: float, r11_U: float,
            v_hor_max: float, correctable_pci: np.ndarray | None = None) -> Decision:
     """Steps (1)-(7) at t_k.
 
-    ``correctable_pci``: variant ``reachable_v_hor`` only: rows are the unit directions (pci) along
-    which side-jet pairs can push; step (6) then weighs the part of v_hor along them (as printed:
-    None, the whole v_hor)."""
+    ``correctable_pci`` (deviation, None as printed): rows are the unit directions (pci) along which
+    side-jet pairs can push; step (6) then weighs only the part of v_hor along them."""
     r = float(np.linalg.norm(r_pci_m))
     r_hat = r_pci_m / r
     t_hat = np.array([-r_hat[1], r_hat[0], 0.0])
@@ -109,7 +113,7 @@ def decide(r_pci_m: np.ndarray, v_pci_mps: np.ndarray, iota_pci: np.ndarray, pre
     v_r = float(v_pci_mps @ r_hat)
     g = mu / (r * r)
     h = r - radius_m - touchdown_com_height_m
-    _, v_f = predicted_touchdown_velocity(h, v_r, g, thrust_N / mass_kg, dt_s)   # steps (1)-(2)
+    _, v_f = predicted_touchdown_velocity(h, v_r, g, thrust_N / mass_kg, dt_s, lag_s)  # (1)-(2)
     r11 = float(iota_pci @ r_hat)                                                # step (3)
     v_rel = v_pci_mps - rotation_radps * radius_m * t_hat
     eta = float(iota_pci @ v_rel)                                                # step (4)

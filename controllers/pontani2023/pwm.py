@@ -74,3 +74,25 @@ def jet_on_times(torque_Nm: np.ndarray, pairs: dict, t_max_Nm: float, duty_cycle
             t_axis[i] = t_on
             on[list(pairs[(i, 1 if torque_Nm[i] > 0.0 else -1)])] = t_on
     return on, t_axis
+
+
+def jet_on_times_carry(torque_Nm: np.ndarray, carry_Nms: np.ndarray, pairs: dict, t_max_Nm: float,
+                       duty_cycle_s: float, min_on_time_s: float, n_jets: int
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Variant ``impulse_carry`` (not in the paper): Eq. (58) applied to the commanded impulse of
+    this duty cycle plus the part of earlier ones that Eq. (58) did not realise (below T_min, or cut
+    at T_max), so that torques under T_min are delivered on average instead of dropped. The carry
+    is bounded by one duty cycle at T_max. Returns (per-jet on-times, per-axis t_ON, new carry)."""
+    on = np.zeros(n_jets)
+    t_axis = np.zeros(3)
+    new_carry = np.zeros(3)
+    bound = t_max_Nm * duty_cycle_s
+    for i in range(3):
+        wanted = float(torque_Nm[i]) * duty_cycle_s + float(carry_Nms[i])  # [N m s]
+        t_on = on_time(wanted / duty_cycle_s, t_max_Nm, duty_cycle_s, min_on_time_s)
+        sign = 1 if wanted > 0.0 else -1
+        if t_on > 0.0:
+            t_axis[i] = t_on
+            on[list(pairs[(i, sign)])] = t_on
+        new_carry[i] = min(max(wanted - sign * t_max_Nm * t_on, -bound), bound)
+    return on, t_axis, new_carry
