@@ -101,17 +101,17 @@ def _ctx():
     return carray(_i64_ptr(_ADDR_I), N_I), carray(_f64_ptr(_ADDR_F), N_F)
 
 
-@njit(inline="always")
+@njit(inline="always", cache=True)
 def _view(ci, slot, n):
     return carray(_f64_ptr(ci[slot]), n)
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _propellant_used(ci):
     return _view(ci, I_ACT, ci[I_ACTADR + ci[I_PROP_ACT]] + 1)[ci[I_ACTADR + ci[I_PROP_ACT]]]
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _noise(ci, cf, channel, t):
     """Eq. (60): samples r_n,j every F_NOISE_DT, linearly interpolated; fraction of F0."""
     n = ci[I_NOISE_N]
@@ -128,7 +128,7 @@ def _noise(ci, cf, channel, t):
     return (1.0 - w) * buf[channel, k] + w * buf[channel, k + 1]
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _engine_stage(ci, cf):
     """Thrust [N] at full command of every engine -> actuator_gainprm[:, 0], and the propellant
     mass flow [kg/s] (Eq. 1) -> ctrl of the propellant integrator."""
@@ -161,7 +161,7 @@ def _engine_stage(ci, cf):
     _view(ci, I_SCRATCH, 8)[3] = flow
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _update_mass(ci, cf):
     """Homogeneous depletion: root-body mass and inertia follow the propellant used."""
     root = ci[I_ROOT]
@@ -180,7 +180,7 @@ def _update_mass(ci, cf):
     bsub[0] += delta
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _apply_gravity(ci, cf):
     """Spherical-harmonic gravity at the lander's centre of mass, as m_b g on every lander body.
 
@@ -207,12 +207,12 @@ def _apply_gravity(ci, cf):
             xfrc[6 * b + 3 + i] = 0.0
 
 
-@njit(inline="always")
+@njit(inline="always", cache=True)
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _rates_world(ci, b):
     """Body b's angular velocity relative to the world (planet-fixed) frame, world components
     (the angular half of MuJoCo's com-based velocity cvel, computed before passive forces)."""
@@ -220,7 +220,7 @@ def _rates_world(ci, b):
     return cvel[6 * b], cvel[6 * b + 1], cvel[6 * b + 2]
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _inertia_world_times(ci, b, vx, vy, vz):
     """J_b v for body b's inertia about its CoM (principal frame ximat), world components."""
     ximat = _view(ci, I_XIMAT, 9 * b + 9)
@@ -238,7 +238,7 @@ def _inertia_world_times(ci, b, vx, vy, vz):
     return out0, out1, out2
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _apply_frame_terms(ci, cf):
     """Rotating-frame (planet-fixed world) terms, spin W along world z, on every lander body b.
 
@@ -277,7 +277,7 @@ def _apply_frame_terms(ci, cf):
             xfrc[6 * b + 3 + i] += -t1[i] - t2[i] - t3[i] + t4[i]
 
 
-@njit
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _apply_jdot_torque(ci, cf):
     """-J'w of Pontani Eq. (11), J' = J mdot / m (homogeneous depletion), w the inertial rate."""
     root = ci[I_ROOT]

@@ -38,7 +38,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="replay a run of the campaign in DIR (with --run)")
     run.add_argument("--run", type=int, metavar="K", help="the campaign run to replay")
     run.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="record the run to Rerun")
-    run.add_argument("--rerun-connect", nargs="?", metavar="ADDR", const="rerun+http://127.0.0.1:9876/proxy",
+    run.add_argument("--rerun-connect", nargs="?", metavar="ADDR",
+                     const="rerun+http://127.0.0.1:9876/proxy",
                      help="stream the run to a running Rerun viewer (default %(const)s)")
     run.add_argument("--rerun-rate", type=float, metavar="HZ",
                      help="poses and plots per simulated second in the recording (default 20)")

@@ -40,7 +40,7 @@ __all__ = [
     "sh_potential_bf",
 ]
 
-_KERNEL = {"cache": False, "nogil": True, "fastmath": False}
+_KERNEL = {"cache": True, "nogil": True, "fastmath": False}  # pure functions: safe to cache
 
 MAX_DEGREE = 500
 """Highest degree the kernels support (size of the square-root tables below)."""

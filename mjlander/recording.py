@@ -23,8 +23,11 @@ Frames: ``world`` is the site frame, east-north-up on the reference sphere under
 initial position (so poses near the ground stay small numbers in Rerun's 32-bit floats);
 ``world/planet`` is the planet-fixed frame (MuJoCo's world); ``world/lander`` the root body and
 ``world/lander/<body>/...`` its children; ``.../geoms/<geom>`` and ``.../jets/<site>`` the geoms'
-and sites' frames. Series are buffered and sent with ``send_columns`` every ``flush_every``
-samples, every ``flush_wall_s`` of wall time, and at the end, so a live viewer updates in steps.
+and sites' frames (collision geoms, hidden in the blueprint, only with ``collision_geoms=True``,
+under ``.../collision/``). Series are buffered and sent with ``send_columns`` every
+``flush_every`` samples, every ``flush_wall_s`` of wall time, and at the end, so a live viewer
+updates in steps. The poses of jointed bodies and the engine arrows are sent only when they change
+(0.1 mm, 1 N): the viewer shows the latest value at the cursor, so a held value needs no rows.
 
 Arrows show force along the exhaust (opposite to the force on the vehicle): main engine 1 m per
 1000 N, jets 1 m per 200 N, contacts 1 m per 2000 N (see `ARROW_M_PER_N`). A jet's arrow is its
@@ -278,7 +281,7 @@ class RerunRecorder(Listener):
     # ---- the Listener hooks ----------------------------------------------------------------------
     def on_start(self, sim: "Simulation") -> None:
         self.sim, self.ph = sim, sim.physics
-        ph, m = self.ph, self.ph.model
+        ph = self.ph
         self.period_s = sim.scenario.sim.control_period_s
         r0, _ = ph.pose_pcpf()
         self.radius_m = float(ph.planet.radius_m)
@@ -584,6 +587,8 @@ class RerunRecorder(Listener):
                 for i, body in enumerate(self.moving):
                     path = self.body_path[body]
                     keep = self._changed(path, np.column_stack([rel_p[:, i] / 1e-4, rel_q[:, i] / 1e-5]))
+                    if not keep.any():
+                        continue
                     rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=t[keep])],
                                      rr.Transform3D.columns(translation=rel_p[keep, i],
                                                             quaternion=to_rerun_quat(rel_q[keep, i])))
@@ -644,6 +649,8 @@ class RerunRecorder(Listener):
         it is below ARROW_MIN_N (off, or dying away); origin, colour, radius: static (`_style`)."""
         on = force_N > ARROW_MIN_N
         keep = self._changed(path, np.where(on, force_N, -1.0))
+        if not keep.any():
+            return
         on, force_N = on[keep], force_N[keep]
         vectors = np.zeros((int(on.sum()), 3))
         vectors[:, 2] = -force_N[on] * ARROW_M_PER_N[kind]

@@ -320,10 +320,11 @@ def _start_and_stop(cmd: list[str], out: Path, rows_at_least: int, sig: int) -> 
 def test_resume_after_sigkill_and_sigint_runs_each_missing_run_once(tmp_path):
     path = tmp_path / "hover50_mc.toml"
     path.write_text(HOVER50 + '\n[dispersions.initial_state.altitude_m]\nkind = "normal"\nsigma = 2.0\n')
-    out, n = tmp_path / "killed", 12
+    out, n = tmp_path / "killed", 10
     cmd = [sys.executable, "-m", "mjlander.cli", "mc", str(path), "-n", str(n), "--seed", "5",
-           "--out", str(out), "--duration", "30", "--quiet", "--workers"]
-    assert _start_and_stop(cmd + ["2"], out, 2, signal.SIGKILL) == -signal.SIGKILL  # the parent
+           "--out", str(out), "--duration", "20", "--quiet", "--workers", "1"]
+    # one worker: a run in flight and one queued at the kill (2 workers: see the `local` fixture)
+    assert _start_and_stop(cmd, out, 2, signal.SIGKILL) == -signal.SIGKILL  # the parent alone
     killed = _rows(out)
     assert 2 <= len(killed) < n, "the kill should land mid-campaign"
     workers = {int(r["worker"]) for r in killed}
@@ -332,12 +333,12 @@ def test_resume_after_sigkill_and_sigint_runs_each_missing_run_once(tmp_path):
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers), "orphaned workers should exit"
     with open(out / "runs.csv", "ab") as fh:  # as if killed in the middle of writing a row
-        fh.write(b"11,123,landed,half a ro")
-    assert _start_and_stop(cmd + ["1", "--resume"], out, len(killed) + 2, signal.SIGINT) == 130
+        fh.write(b"9,123,landed,half a ro")
+    assert _start_and_stop(cmd + ["--resume"], out, len(killed) + 2, signal.SIGINT) == 130
     interrupted = _rows(out)
     assert len(killed) + 2 <= len(interrupted) < n
     summary = campaign.run_campaign(path, n, seed=5, out=out, workers=1, resume=True,
-                                    duration_s=30.0, progress=False)
+                                    duration_s=20.0, progress=False)
     after = _rows(out)
     assert sorted(int(r["run"]) for r in after) == list(range(n))  # none lost, none duplicated
     assert after[:len(interrupted)] == interrupted  # rows written before are untouched

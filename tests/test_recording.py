@@ -16,6 +16,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -324,15 +325,16 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.skipif(shutil.which("rerun") is None and not (Path(rr.__file__).parents[3] / "bin" / "rerun").exists()
-                    and not Path(__import__("sys").executable).with_name("rerun").exists(),
-                    reason="no rerun executable")
+def _rerun_exe() -> str | None:
+    beside = Path(sys.executable).with_name("rerun")  # the venv's, from rerun-sdk
+    return str(beside) if beside.exists() else shutil.which("rerun")
+
+
+@pytest.mark.skipif(_rerun_exe() is None, reason="no rerun executable")
 @pytest.mark.filterwarnings("ignore:RRD file has no footer")
 def test_streams_to_a_running_viewer(tmp_path):
-    import sys
-
-    exe = Path(sys.executable).with_name("rerun")
-    exe = str(exe) if exe.exists() else shutil.which("rerun")
+    """--rerun-connect: a headless `rerun --save` server stands in for the viewer."""
+    exe = _rerun_exe()
     port, saved = _free_port(), tmp_path / "streamed.rrd"
     server = subprocess.Popen([exe, "--port", str(port), "--save", str(saved)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

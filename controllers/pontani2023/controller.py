@@ -9,6 +9,19 @@ and side-jet allocation), attitude control toward the local vertical at ``duty_c
 The plant's control period must divide every guidance period and duty cycle: they are counted in
 ticks. A duty cycle spanning several ticks is realised by commanding, at each tick, the part of each
 jet's on-time that is left. Flight software only: numpy, scipy and controllers.api.
+
+Defaults are the paper as printed. Four parameters are documented deviations that the mjlander plant
+needs (evidence: reports/pontani2023_mc.md, "The law as printed"):
+
+* D1 ``horizontal_velocity_axes = "jet_pairs"``: step (6) weighs only the part of the horizontal
+  velocity along body axes that have a side-jet translation pair (the plant has none along body z);
+* D2 ``final_interval_tgo_s``: the last guidance interval starts at t_go <= this (as printed: Delta t_S);
+* D3 ``pwm_impulse_carry``: Eq. (58) on the commanded impulse plus what earlier duty cycles did not
+  deliver (removes the T_min dead band, ~5 deg of misalignment in phase 2);
+* D4 ``main_engine_lag_s``: phase-2 step (2) lets the thrust act from t_k+1 + the engine's build-up.
+
+The attitude law uses ``inertia0_body_kgm2`` (default: the paper's 1827, 819, 819 kg m^2) scaled by
+m / ``mass0_kg``, not the plant's inertia.
 """
 
 from __future__ import annotations
@@ -81,7 +94,7 @@ class Pontani2023:
         self.horizontal_axes = horizontal_velocity_axes
         self.main_engine_lag = float(main_engine_lag_s)
         # Sec. 3.4: the last guidance interval starts at the first solve with t_go <= Delta t_S; a
-        # larger value (variant) stops re-solving earlier and flies the last solution to its end
+        # larger value (deviation D2) stops re-solving earlier and flies the last solution to its end
         self.final_interval_tgo = (float(guidance_period_phase1_s) if final_interval_tgo_s is None
                                    else float(final_interval_tgo_s))
         self.pwm_impulse_carry = bool(pwm_impulse_carry)
@@ -112,7 +125,7 @@ class Pontani2023:
         self.phase1_end_s: float | None = None
         self.solver_calls = self.solver_failures = 0
         self.pulse_end = np.zeros(self.n_jets)  # absolute closing time of each jet's pulse [s]
-        self.pwm_carry = np.zeros(3)  # variant pwm_impulse_carry: unrealised impulse per axis [N m s]
+        self.pwm_carry = np.zeros(3)  # D3: unrealised impulse per axis [N m s]
         self.main_on = True
         self.last_on = np.zeros(self.n_jets)
         self.decision: g2.Decision | None = None
