@@ -17,33 +17,15 @@ class Planet:
     mu_m3ps2: float  # gravitational parameter [m^3/s^2]
     radius_m: float  # reference radius of the gravity field, used as the surface [m]
     rotation_radps: float  # sidereal spin rate about pci z [rad/s]
-    gravity_file: str  # asset name of the default field
-    scene: str  # planet MJCF under assets/planets/
-
-    def spin_angle(self, t_s: float) -> float:
-        """Rotation of pcpf relative to pci at time t [rad]."""
-        return self.rotation_radps * t_s
-
-    def pci_to_pcpf(self, t_s: float) -> np.ndarray:
-        """Rotation matrix taking pci components to planet-fixed components at time t."""
-        return _rot_z(-self.spin_angle(t_s))
-
-    def surface_velocity_pci(self, r_pci_m: np.ndarray) -> np.ndarray:
-        """Inertial velocity [m/s] of the planet-fixed point at r (omega x r)."""
-        return np.cross([0.0, 0.0, self.rotation_radps], r_pci_m)
-
-
-def _rot_z(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    gravity_file: str  # asset name of the default field (assets/gravity/)
 
 
 # Moon: GM and reference radius from the LP165P header (assets/gravity/LP165P.cof);
 # spin 2.6617e-6 rad/s (sidereal, 27.32 d), as the plant issue states.
-MOON = Planet("moon", 4.902801056e12, 1.738e6, 2.6617e-6, "LP165P", "moon.xml")
+MOON = Planet("moon", 4.902801056e12, 1.738e6, 2.6617e-6, "LP165P")
 # Mars: GM and radius from JGMRO_120D (assets/gravity/jgmro_120d.txt, mars_constants.txt);
 # spin 7.088218e-5 rad/s (sidereal day 24.6229 h, NSSDC Mars fact sheet).
-MARS = Planet("mars", 4.28283758157561e13, 3.396e6, 7.088218e-5, "jgmro_120d", "mars.xml")
+MARS = Planet("mars", 4.28283758157561e13, 3.396e6, 7.088218e-5, "jgmro_120d")
 
 PLANETS = {p.name: p for p in (MOON, MARS)}
 
