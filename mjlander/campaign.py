@@ -109,10 +109,13 @@ def draw(sc: Scenario, rng: Any) -> dict[str, float | tuple[float, ...]]:
     return values
 
 
-def run_one(sc: Scenario, campaign_seed: int, k: int) -> tuple[dict, dict]:
+def run_one(sc: Scenario, campaign_seed: int, k: int,
+            rerun_dir: str | None = None) -> tuple[dict, dict]:
     """Run k of a campaign over ``sc``: (its report, its runs.csv row). Whatever goes wrong in the
     run (a drawn value out of range, a plugin that fails to load, a controller that raises) is an
-    ``error`` report, never an exception."""
+    ``error`` report, never an exception. With ``rerun_dir`` the run is recorded to
+    ``rerun_dir/run_0000k.rrd`` under the campaign's shared application id (a sink: the run's
+    results do not change)."""
     rng, sim_seed = run_seeds(campaign_seed, k)
     values = draw(sc, rng)
     wall0 = time.perf_counter()
@@ -120,7 +123,12 @@ def run_one(sc: Scenario, campaign_seed: int, k: int) -> tuple[dict, dict]:
         run_sc = scenario_mod.apply_values(sc, values)
         from .sim import Simulation
 
-        report = Simulation(run_sc, seed=sim_seed).run().report
+        listeners = []
+        if rerun_dir is not None:
+            from .recording import for_run
+
+            listeners.append(for_run(rerun_dir, k))
+        report = Simulation(run_sc, seed=sim_seed, listeners=listeners).run().report
     except Exception as exc:  # one run's failure is a result, not the campaign's end
         report = error_report(sc, sim_seed, f"{type(exc).__name__}: {exc}",
                               time.perf_counter() - wall0)
@@ -388,7 +396,10 @@ def task(spec: dict, k: int) -> tuple[int, dict, dict]:
     try:
         if key not in _SCENARIOS:
             _SCENARIOS[key] = campaign_scenario(spec)
-        report, row = run_one(_SCENARIOS[key], spec["seed"], k)
+        record = spec.get("rerun_dir") is not None and (
+            spec.get("rerun_runs") is None or k in spec["rerun_runs"])
+        report, row = run_one(_SCENARIOS[key], spec["seed"], k,
+                              spec["rerun_dir"] if record else None)
     except Exception as exc:  # the scenario file changed or vanished under the campaign
         report, row = failed(spec, k, f"{type(exc).__name__}: {exc}")
     row["worker"], row["rss_mib"] = os.getpid(), round(_rss_mib(), 1)
@@ -555,7 +566,8 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
                  workers: int | None = None, backend: str = "local",
                  ray_address: str | None = None, resume: bool = False,
                  duration_s: float | None = None, progress: bool = True,
-                 stream=None) -> dict:
+                 stream=None, rerun_dir: str | Path | None = None,
+                 rerun_runs: list[int] | None = None) -> dict:
     """Run (or, with ``resume``, finish) a campaign of ``n`` runs; returns summary.json's content.
 
     Raises ScenarioError / CampaignError on bad input (before any run), CampaignInterrupted on
@@ -574,7 +586,11 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
             "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),
             "duration_s": duration_s,
-            "dispersions": [dataclasses.asdict(d) for d in sc.dispersions]}
+            "dispersions": [dataclasses.asdict(d) for d in sc.dispersions],
+            "rerun_dir": str(Path(rerun_dir).resolve()) if rerun_dir is not None else None,
+            "rerun_runs": sorted(set(rerun_runs)) if rerun_runs is not None else None}
+    if rerun_runs is not None and rerun_dir is None:
+        raise CampaignError("--rerun-runs: give --rerun DIR too")
     if (out / "campaign.json").exists():
         if not resume:
             raise CampaignError(f"--out: {out} holds a campaign already (--resume to finish it, "

@@ -54,6 +54,10 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--resume", action="store_true", help="finish the campaign in --out")
     mc.add_argument("--duration", type=float, help="stop each run after this many simulated s")
     mc.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    mc.add_argument("--rerun", type=Path, metavar="DIR",
+                    help="record runs to DIR/run_NNNNN.rrd (one application id: they overlay)")
+    mc.add_argument("--rerun-runs", type=lambda v: [int(x) for x in v.split(",")], metavar="K,K,..",
+                    help="record only these run indices (default: all, with --rerun)")
     mc.add_argument("--paths", action="store_true",
                     help="list the dispersible parameters and the scenario's dispersions, and exit")
     rep = sub.add_parser("report", help="write DIR/report.md for a campaign")
@@ -117,7 +121,8 @@ def _mc(args: argparse.Namespace) -> int:
     s = campaign.run_campaign(args.scenario, args.runs, seed=args.seed, out=args.out,
                               workers=args.workers, backend=args.backend,
                               ray_address=args.ray_address, resume=args.resume,
-                              duration_s=args.duration, progress=not args.quiet)
+                              duration_s=args.duration, progress=not args.quiet,
+                              rerun_dir=args.rerun, rerun_runs=args.rerun_runs)
     counts = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
     print(f"{s['scenario']}: {s['runs']} runs ({counts}) in {s['out']}")
     return 0

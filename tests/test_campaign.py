@@ -414,3 +414,22 @@ def test_report_sets_ours_beside_the_reference(local, capsys):
         assert (out / "plots" / "hist_velocity_vertical.png").stat().st_size > 0
     assert cli.main(["report", str(out), "--reference", "nosuch"]) == 2
     assert "--reference: no reference table" in capsys.readouterr().err
+
+
+def test_mc_rerun_records_the_chosen_runs_and_changes_nothing(tmp_path, capsys):
+    import rerun as rr
+
+    path = _droptest_variant(tmp_path / "sc")
+    plain, recorded, rrd = tmp_path / "plain", tmp_path / "recorded", tmp_path / "rrd"
+    base = ["mc", str(path), "-n", "3", "--workers", "1", "--duration", "1.0", "--quiet"]
+    assert cli.main(base + ["--out", str(plain)]) == 0
+    assert cli.main(base + ["--out", str(recorded), "--rerun", str(rrd), "--rerun-runs", "0,2"]) == 0
+    assert sorted(p.name for p in rrd.iterdir()) == ["run_00000.rrd", "run_00002.rrd"]
+    ids = {rr.chunk.RrdReader(p).recordings()[0].application_id for p in rrd.iterdir()}
+    assert len(ids) == 1  # one application: the runs overlay in one viewer
+    for k in range(3):  # recording is a sink: the same reports either way
+        a = json.loads(campaign.run_json_path(plain, k).read_text())
+        b = json.loads(campaign.run_json_path(recorded, k).read_text())
+        assert _strip(a) == _strip(b)
+    assert cli.main(base + ["--out", str(tmp_path / "x"), "--rerun-runs", "1"]) == 2
+    assert "--rerun-runs" in capsys.readouterr().err
