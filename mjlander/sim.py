@@ -23,7 +23,7 @@ from controllers.api import ActuatorCommand, Controller, SensorPacket
 
 from . import __version__, actuators, initial, sensors, touchdown
 from .physics import Physics
-from .plugins import make_controller
+from .plugins import PluginError, make_controller
 from .scenario import Scenario
 from .touchdown import TouchdownMonitor
 
@@ -71,7 +71,13 @@ class Simulation:
         self.controller_name = controller_name or spec.name
         if controller is None:
             params = spec.params if controller_name in (None, spec.name) else {}
-            controller = make_controller(self.controller_name, params, Path(scenario.source).parent)
+            try:
+                controller = make_controller(self.controller_name, params,
+                                             Path(scenario.source).parent)
+            except PluginError as exc:
+                where = "--controller" if controller_name not in (None, spec.name) else (
+                    f"{scenario.source}: controller.name")
+                raise PluginError(f"{where}: {exc}") from None
         self.controller = controller
         self.physics = Physics(scenario)
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
