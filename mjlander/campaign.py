@@ -43,7 +43,6 @@ import multiprocessing as mp
 import os
 import signal
 import sys
-import tempfile
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -52,6 +51,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from . import scenario as scenario_mod
+from .fileio import write_atomic
 from .scenario import Scenario, ScenarioError
 
 SCHEMA = "mjlander.campaign/1"
@@ -313,22 +313,6 @@ def _parse(s: str) -> Any:
         return float(s)
     except ValueError:
         return s
-
-
-def write_atomic(path: Path, text: str, newline: bool = True) -> None:
-    """Write to a temporary file beside ``path`` and rename: never a half-written file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text + ("\n" if newline else ""))
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def summarize(config: dict, rows: list[dict]) -> dict:

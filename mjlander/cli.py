@@ -18,9 +18,9 @@ import dataclasses
 import json
 import os
 import sys
-import tempfile
 from pathlib import Path
 
+from .fileio import write_atomic
 from .plugins import PluginError
 from .scenario import ScenarioError, Sim
 
@@ -101,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     except CampaignInterrupted as exc:
         print(f"\nmjlander: {exc}", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # stdout closed early (| head): the work is done, say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _mc(args: argparse.Namespace) -> int:
@@ -143,7 +146,7 @@ def _replay(args: argparse.Namespace) -> int:
           f"{report['scenario']} | seed {report['seed']}\noutcome: error ({report['reason']})")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        _write_atomic(args.json, json.dumps(report, indent=2))
+        write_atomic(args.json, json.dumps(report, indent=2))
         print(f"report: {args.json}")
     return 1 if report["outcome"] == "error" else 0
 
@@ -181,11 +184,12 @@ def _run(args: argparse.Namespace) -> int:
     finally:
         for listener in listeners:
             listener.close()
+    if args.json is not None:  # before printing: a closed stdout must not lose the report
+        write_atomic(args.json, json.dumps(report, indent=2))
     print(summary(report))
     if (line := paper_line(sc, report)) is not None:
         print(line)
     if args.json is not None:
-        _write_atomic(args.json, json.dumps(report, indent=2))
         print(f"report: {args.json}")
     if args.rerun is not None:
         print(f"recording: {args.rerun}")
@@ -247,18 +251,6 @@ def paper_line(sc, report: dict) -> str | None:
     parts = [f"{r['label']} {td[r['column'].split('.', 1)[1]]:.1f} (paper {r['mean']} +/- {r['std']})"
              for r in rows]
     return f"beside {ref.stem}'s reference: " + ", ".join(parts)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write to a temporary file beside ``path`` and rename: nothing half-written on failure."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text + "\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 if __name__ == "__main__":

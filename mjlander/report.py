@@ -39,6 +39,7 @@ from typing import Any
 
 from . import campaign
 from . import scenario as scenario_mod
+from .fileio import write_atomic
 from .paths import asset_path
 
 PLOTTED = (("touchdown.com_velocity_surface_mps.vertical", "touchdown vertical velocity [m/s]"),
@@ -260,7 +261,7 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
         else:
             md += [f"![{p.stem}](plots/{p.name})" for p in pngs]
     path = out / "report.md"
-    campaign.write_atomic(path, "\n".join(md))
+    write_atomic(path, "\n".join(md))
     return path
 
 
