@@ -15,7 +15,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class JetInfo:
-    """One side jet: where it sits and which way it pushes the vehicle (body frame)."""
+    """One thruster (a side jet or a throttled engine): where it sits and which way it pushes the
+    vehicle (body frame)."""
 
     name: str
     position_body_m: tuple[float, float, float]
@@ -37,7 +38,7 @@ class VehicleInfo:
     name: str
     mass0_kg: float
     inertia0_body_kgm2: tuple[float, float, float]  # principal moments of the model [kg m^2]
-    main_thrust_N: float  # at full throttle
+    main_thrust_N: float  # at full throttle (of each throttled engine)
     main_exhaust_velocity_mps: float
     jet_thrust0_N: float  # initial side-jet thrust (blowdown decays it)
     jet_blowdown_time_s: float
@@ -46,6 +47,10 @@ class VehicleInfo:
     gimbal_limit_rad: float
     pads_body_m: tuple[tuple[float, float, float], ...]  # footpad contact points
     planet: PlanetInfo
+    # throttled engines in `ActuatorCommand.engine_throttle` order: ``main_engine`` if the vehicle
+    # has one, then ``engine_1``, ``engine_2``, ... (each main_thrust_N at full throttle)
+    engines: tuple[JetInfo, ...] = ()
+    despin_torque_Nm: float = 0.0  # despin assembly's torque about body x at full command (0: none)
 
     def jet_torque_axes(self) -> np.ndarray:
         """(n_jets, 3) torque per newton of each jet about the centre of mass [m]."""
@@ -74,6 +79,10 @@ class ActuatorCommand:
     """
 
     main_throttle: float = 0.0  # 0..1 of main_thrust_N
+    # 0..1 per throttled engine, in VehicleInfo.engines order (empty: main_throttle drives
+    # main_engine and any other engine is off; given, main_throttle must be 0)
+    engine_throttle: tuple[float, ...] = ()
+    despin: float = 0.0  # -1..1 of VehicleInfo.despin_torque_Nm, torque about body x
     gimbal_rad: tuple[float, float] = (0.0, 0.0)  # rotation about body y, then body z
     jet_on_time_s: tuple[float, ...] = ()  # per jet; empty means all shut
     telemetry: Mapping[str, float] = field(default_factory=dict)  # free-form, recorded, never used

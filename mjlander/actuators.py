@@ -41,7 +41,19 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
     on_times = [float(t) for t in cmd.jet_on_time_s] if len(cmd.jet_on_time_s) else [0.0] * n_jets
     if len(on_times) != n_jets or not (math.isfinite(sum(on_times)) and min(on_times) >= 0.0):
         raise CommandError(f"jet_on_time_s must be {n_jets} non-negative times, got {cmd.jet_on_time_s!r}")
-    d.ctrl[physics.act_main] = throttle
+    if cmd.engine_throttle:
+        _set_engine_throttles(physics, cmd, throttle)
+    else:
+        for act in physics.act_engines[1:]:
+            d.ctrl[act] = 0.0
+        d.ctrl[physics.act_main] = throttle
+    if physics.act_despin is not None:
+        despin = float(cmd.despin)
+        if not -1.0 <= despin <= 1.0:
+            raise CommandError(f"despin {cmd.despin!r} outside [-1, 1]")
+        d.ctrl[physics.act_despin] = despin
+    elif cmd.despin != 0.0:
+        raise CommandError(f"despin {cmd.despin!r} asked of a vehicle without a despin assembly")
     if physics.act_gimbal:
         lim = physics.scenario.vehicle.main_engine.gimbal_limit_rad
         for act, angle in zip(physics.act_gimbal, gimbal):
@@ -60,11 +72,31 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
     return edges
 
 
+def _set_engine_throttles(physics, cmd: ActuatorCommand, main_throttle: float) -> None:
+    throttles = [float(x) for x in cmd.engine_throttle]
+    n = len(physics.act_engines)
+    if len(throttles) != n or not all(0.0 <= x <= 1.0 for x in throttles):  # rejects NaN too
+        raise CommandError(f"engine_throttle must be {n} values in [0, 1] ({', '.join(physics.engine_names)}), "
+                           f"got {cmd.engine_throttle!r}")
+    if main_throttle != 0.0:
+        raise CommandError("give main_throttle or engine_throttle, not both")
+    physics.data.ctrl[physics.act_engines] = throttles
+
+
 def cut_engines(physics) -> None:
-    """Close every jet and shut the main engine (after touchdown)."""
+    """Close every jet and shut the throttled engines and the despin assembly (after touchdown)."""
     d = physics.data
-    d.ctrl[physics.act_main] = 0.0
+    d.ctrl[physics.act_engines] = 0.0
     d.ctrl[physics.act_jets] = 0.0
+    if physics.act_despin is not None:
+        d.ctrl[physics.act_despin] = 0.0
+
+
+def engine_noise_samples(rng: np.random.Generator, n_engines: int, sample_s: float,
+                         duration_s: float) -> np.ndarray:
+    """Unit Gaussian thrust noise of each throttled engine, one sample every ``sample_s`` from
+    t = 0 past ``duration_s`` (white at the sample rate, linearly interpolated by the plant)."""
+    return rng.standard_normal((n_engines, int(np.ceil(duration_s / sample_s)) + 2))
 
 
 class JetNoise:

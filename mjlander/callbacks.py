@@ -13,7 +13,8 @@ Per stage, in MuJoCo's order:
   - the rotating-frame terms: -m (2 W x v + W x (W x r)) on each body, and on the root body the
     torque that turns MuJoCo's Euler equations in relative rates w_r into the inertial ones,
     J w' + w x J w = tau with w = w_r + W (see `_apply_frame_terms`);
-  - the ``-J'w`` torque of Eq. (11), w the inertial rate.
+  - the ``-J'w`` torque of Eq. (11), w the inertial rate;
+  - with FLAG_AERO, drag in an exponential atmosphere with wind and gusts (`_apply_aero`).
   It first evaluates the engines: thrust of the main engine [N] and of each side jet, blowdown
   F0 exp(-(t - t0)/t_car) (Sec. 2) plus the piecewise-linear torque noise of Eq. (60), written
   to ``actuator_gainprm``, and the mass flow d(propellant used)/dt = sum of thrust / exhaust
@@ -58,7 +59,8 @@ I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT, I_CVEL = 25, 26, 27, 28, 29, 3
 I_GAINPRM, I_NACT, I_GJ = 31, 3, 4
 GAINPRM_STRIDE = mujoco.mjNGAIN
 I_BODIES = 32  # .. 32 + MAX_BODIES
-I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 main engine, 10 + k side jet on noise channel k
+I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 throttled engine, 2 + k throttled engine on engine-noise
+# channel k (k < 8), 10 + k side jet on noise channel k
 I_ACTADR = 64 + MAX_ACT  # act address of each actuator
 
 # float slots
@@ -67,6 +69,17 @@ F_MAIN_THRUST, F_C_MAIN, F_JET_F0, F_JET_T0, F_T_CAR, F_C_JET = 7, 8, 9, 10, 11,
 F_NOISE_DT, F_NOISE_FRAC, F_NOISE_T0, F_SPIN = 13, 14, 15, 16
 
 FLAG_JDOT, FLAG_NOISE = 2, 4
+
+# -- aerodynamics and engine thrust noise: int slots 208..255, float slots 30..63, FLAG_AERO --
+I_GUST, I_GUST_N = 208, 209  # wind-gust samples (3, n), planet-fixed components [m/s]
+I_ENG_NOISE, I_ENG_NOISE_N, I_ENG_NOISE_CH = 210, 211, 212  # engine noise samples (ch, n) [-]
+I_XPOS, I_XMAT = 213, 214  # body frame origins and orientations (for the centre of pressure)
+F_RHO0, F_HSCALE, F_CDA, F_CP = 30, 31, 32, 33  # F_CP .. F_CP + 2: centre of pressure, body [m]
+F_WIND = 36  # .. 38: steady wind, planet-fixed [m/s]
+F_GUST_DT, F_GUST_T0, F_SURFACE_R = 39, 40, 41
+F_ENG_NOISE_DT, F_ENG_NOISE_T0, F_ENG_NOISE_FRAC = 42, 43, 44
+FLAG_AERO = 16
+ROLE_NOISY_ENGINE = 2  # roles 2 .. 9: a throttled engine whose thrust noise is channel role - 2
 
 _CTX_I = np.zeros(N_I, np.int64)
 _CTX_F = np.zeros(N_F, np.float64)
@@ -114,11 +127,18 @@ def _propellant_used(ci):
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _noise(ci, cf, channel, t):
     """Eq. (60): samples r_n,j every F_NOISE_DT, linearly interpolated; fraction of F0."""
-    n = ci[I_NOISE_N]
+    return _interpolate(ci[I_NOISE], ci[I_NOISE_CH], ci[I_NOISE_N], cf[F_NOISE_DT],
+                        cf[F_NOISE_T0], channel, t)
+
+
+@njit(cache=True)
+def _interpolate(address, n_channels, n, dt, t0, channel, t):
+    """Channel ``channel`` of an (n_channels, n) sample array (one sample every dt from t0) at
+    time t, linearly interpolated and held at both ends; 0 without samples."""
     if n < 2:
         return 0.0
-    buf = carray(_f64_ptr(ci[I_NOISE]), (ci[I_NOISE_CH], n))
-    s = (t - cf[F_NOISE_T0]) / cf[F_NOISE_DT]
+    buf = carray(_f64_ptr(address), (n_channels, n))
+    s = (t - t0) / dt
     if s <= 0.0:
         return buf[channel, 0]
     k = int(s)
@@ -150,6 +170,11 @@ def _engine_stage(ci, cf):
             g = 0.0
         elif role == 1:
             g = cf[F_MAIN_THRUST]
+            flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
+        elif role < 10:  # a throttled engine with thrust noise
+            g = cf[F_MAIN_THRUST] * (1.0 + cf[F_ENG_NOISE_FRAC] * _interpolate(
+                ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N], cf[F_ENG_NOISE_DT],
+                cf[F_ENG_NOISE_T0], role - ROLE_NOISY_ENGINE, t))
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
         else:
             g = jet
@@ -291,6 +316,52 @@ def _apply_jdot_torque(ci, cf):
     xfrc[6 * root + 5] -= rate * jz
 
 
+@njit(inline="always", cache=True)
+def _arm_world(xpos, xipos, xmat, b, px, py, pz):
+    """World components of the vector from body b's CoM to its body-frame point (px, py, pz)."""
+    r = 9 * b
+    return (xpos[3 * b] - xipos[3 * b] + xmat[r] * px + xmat[r + 1] * py + xmat[r + 2] * pz,
+            xpos[3 * b + 1] - xipos[3 * b + 1] + xmat[r + 3] * px + xmat[r + 4] * py
+            + xmat[r + 5] * pz,
+            xpos[3 * b + 2] - xipos[3 * b + 2] + xmat[r + 6] * px + xmat[r + 7] * py
+            + xmat[r + 8] * pz)
+
+
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
+def _apply_aero(ci, cf):
+    """Drag -1/2 rho C_D A |v_air| v_air on the lander's root body, applied at the centre of
+    pressure: rho of the exponential atmosphere at the CoM's height above the surface sphere,
+    v_air the CoM velocity relative to the ground minus the wind (steady + interpolated gust)."""
+    nb = ci[I_NBODY]
+    root = ci[I_ROOT]
+    nbody_total = ci[I_BODIES + nb - 1] + 1
+    subcom = _view(ci, I_SUBCOM, 3 * nbody_total)
+    cvel = _view(ci, I_CVEL, 6 * nbody_total)
+    xpos = _view(ci, I_XPOS, 3 * nbody_total)
+    xipos = _view(ci, I_XIPOS, 3 * nbody_total)
+    xmat = _view(ci, I_XMAT, 9 * nbody_total)
+    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+    t = _view(ci, I_TIME, 1)[0]
+    x, y, z = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
+    h = np.sqrt(x * x + y * y + z * z) - cf[F_SURFACE_R]
+    rho = cf[F_RHO0] * np.exp(-h / cf[F_HSCALE])
+    v0, v1, v2 = cvel[6 * root + 3], cvel[6 * root + 4], cvel[6 * root + 5]
+    n = ci[I_GUST_N]
+    v0 -= cf[F_WIND] + _interpolate(ci[I_GUST], 3, n, cf[F_GUST_DT], cf[F_GUST_T0], 0, t)
+    v1 -= cf[F_WIND + 1] + _interpolate(ci[I_GUST], 3, n, cf[F_GUST_DT], cf[F_GUST_T0], 1, t)
+    v2 -= cf[F_WIND + 2] + _interpolate(ci[I_GUST], 3, n, cf[F_GUST_DT], cf[F_GUST_T0], 2, t)
+    k = -0.5 * rho * cf[F_CDA] * np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    f0, f1, f2 = k * v0, k * v1, k * v2
+    a0, a1, a2 = _arm_world(xpos, xipos, xmat, root, cf[F_CP], cf[F_CP + 1], cf[F_CP + 2])
+    t0, t1, t2 = _cross(a0, a1, a2, f0, f1, f2)
+    xfrc[6 * root] += f0
+    xfrc[6 * root + 1] += f1
+    xfrc[6 * root + 2] += f2
+    xfrc[6 * root + 3] += t0
+    xfrc[6 * root + 4] += t1
+    xfrc[6 * root + 5] += t2
+
+
 @cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
@@ -301,6 +372,8 @@ def _passive(m, d):
         _apply_frame_terms(ci, cf)
     if ci[I_FLAGS] & FLAG_JDOT:
         _apply_jdot_torque(ci, cf)
+    if ci[I_FLAGS] & FLAG_AERO:
+        _apply_aero(ci, cf)
 
 
 # ---- installing ----------------------------------------------------------------------------------

@@ -10,8 +10,10 @@ outside it slices qpos/qvel.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import math
+import re
 from dataclasses import dataclass
 from typing import Iterator
 
@@ -80,6 +82,8 @@ class Physics:
                                      if b != self.root))
         self._inertia0 = self.model.body_inertia[self.root].copy()
         self._noise, self._noise_t0 = np.zeros((3, 0)), 0.0
+        self._gust = np.zeros((3, 0))  # wind-gust samples, planet-fixed [m/s] (set_disturbances)
+        self._engine_noise = np.zeros((len(self.act_engines), 0))
         self._c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
         self._s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
         self._j_n = self.gravity.j_unnormalized()
@@ -94,7 +98,15 @@ class Physics:
         self.ground_geoms = [m.geom(n).id for n in self.ground.geoms]
         self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
                              for g in self.ground_geoms]
-        self.act_main = m.actuator("main_engine").id
+        self.engine_names = (["main_engine"] if _has(m, "actuator", "main_engine") else []) + sorted(
+            (m.actuator(i).name for i in range(m.nu) if re.fullmatch(r"engine_\d+", m.actuator(i).name)),
+            key=lambda n: int(n.split("_")[1]))
+        if not self.engine_names:
+            raise ValueError(f"vehicle '{self.scenario.vehicle.model}': no actuator 'main_engine' "
+                             "or 'engine_N'")
+        self.act_engines = [m.actuator(n).id for n in self.engine_names]
+        self.act_main = self.act_engines[0]
+        self.act_despin = m.actuator("despin").id if _has(m, "actuator", "despin") else None
         self.act_gimbal = [m.actuator(n).id for n in GIMBAL_JOINTS if _has(m, "actuator", n)]
         self.act_prop = m.actuator("propellant").id
         self._prop_adr = int(m.actuator_actadr[self.act_prop])
@@ -122,6 +134,9 @@ class Physics:
         self.pad_points_body = scratch.geom_xpos[self.pad_geoms].copy()
         self.jet_points_body = scratch.site_xpos[self.jet_sites].copy()
         self.jet_axes_body = scratch.site_xmat[self.jet_sites].reshape(-1, 3, 3)[:, :, 2].copy()
+        engine_sites = [int(m.actuator_trnid[a, 0]) for a in self.act_engines]
+        self.engine_points_body = scratch.site_xpos[engine_sites].copy()
+        self.engine_axes_body = scratch.site_xmat[engine_sites].reshape(-1, 3, 3)[:, :, 2].copy()
         radius = m.geom_size[self.pad_geoms, 0]
         # deepest pad point below the CoM, an upper bound on how far the pads reach [m]
         self.pad_depth_m = float(np.max(np.linalg.norm(self.pad_points_body, axis=1) + radius))
@@ -134,10 +149,17 @@ class Physics:
         # First-order lags: 'filterexact' integrates them exactly under Euler, but is only first
         # order under RK4, where 'filter' (integrated by RK4 itself) is the accurate choice.
         dyn = mujoco.mjtDyn.mjDYN_FILTER if sc.sim.integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
-        for a, tau in [(self.act_main, veh.main_engine.time_constant_s)] + [
+        for a, tau in [(a, veh.main_engine.time_constant_s) for a in self.act_engines] + [
                 (a, veh.jets.valve_time_constant_s) for a in self.act_jets]:
             m.actuator_dyntype[a] = dyn
             m.actuator_dynprm[a, 0] = tau
+        if self.act_despin is not None:  # torque about body x [N m] = gain x filtered command
+            m.actuator_dyntype[self.act_despin] = dyn
+            m.actuator_dynprm[self.act_despin, 0] = veh.despin.time_constant_s
+            m.actuator_gainprm[self.act_despin, 0] = veh.despin.torque_Nm
+        elif veh.despin.torque_Nm > 0.0:
+            raise ValueError(f"vehicle '{veh.model}': vehicle.despin.torque_Nm given, but the model "
+                             "has no actuator 'despin'")
         lim = veh.main_engine.gimbal_limit_rad
         for a in self.act_gimbal:
             m.actuator_ctrlrange[a] = (-lim, lim)
@@ -148,6 +170,9 @@ class Physics:
         jets = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
                      for name, pos, axis in zip(self.jet_names, self.jet_points_body, self.jet_axes_body))
         pads = tuple(tuple(p.tolist()) for p in self.pad_points_body)
+        engines = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
+                        for name, pos, axis in zip(self.engine_names, self.engine_points_body,
+                                                   self.engine_axes_body))
         planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
         return VehicleInfo(
             name=veh.model, mass0_kg=float(m.body_subtreemass[self.root]),
@@ -156,7 +181,9 @@ class Physics:
             main_exhaust_velocity_mps=veh.main_engine.exhaust_velocity_mps,
             jet_thrust0_N=veh.jets.thrust0_N, jet_blowdown_time_s=veh.jets.blowdown_time_s,
             jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=jets,
-            gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet)
+            gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet,
+            engines=engines,
+            despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0)
 
     def pad_ground_gaps(self) -> np.ndarray:
         """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray
@@ -204,6 +231,56 @@ class Physics:
             ci[cb.I_NOISE_CH] = samples.shape[0]
             cf[cb.F_NOISE_T0] = self._noise_t0
 
+    def set_disturbances(self, gust_pcpf_mps: np.ndarray, engine_noise: np.ndarray) -> None:
+        """Seeded samples for the whole run, from t = 0: wind gusts (3, n) in planet-fixed
+        components [m/s], one every ``environment.atmosphere.gust_sample_s``, and unit thrust noise
+        (n_engines, n') of the throttled engines, one every ``main_engine.noise_sample_s``; both
+        linearly interpolated. Set before `callbacks` (the arrays are used in place)."""
+        for name, arr, rows in (("gust", gust_pcpf_mps, 3), ("engine noise", engine_noise,
+                                                              len(self.act_engines))):
+            if arr.dtype != np.float64 or not arr.flags.c_contiguous or arr.shape[0] != rows:
+                raise ValueError(f"{name} samples must be a C-contiguous float64 array of {rows} rows")
+        self._gust, self._engine_noise = gust_pcpf_mps, engine_noise
+
+    def site_enu_basis(self) -> np.ndarray:
+        """Rows east, north, up at the initial state's site (planet-fixed components)."""
+        lat, lon = _site(self.scenario)
+        return enu_basis(np.array([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)]))
+
+    def wind_pcpf(self) -> np.ndarray:
+        """Steady wind of the atmosphere at the initial site, planet-fixed components [m/s]."""
+        return self.site_enu_basis().T @ np.asarray(self.scenario.environment.atmosphere.wind_enu_mps)
+
+    def _write_aero_context(self, ci: np.ndarray, cf: np.ndarray) -> int:
+        """Slots of the drag model and the engine noise; returns the flag bits they switch on."""
+        d, sc = self.data, self.scenario
+        atm, aero, eng = sc.environment.atmosphere, sc.vehicle.aero, sc.vehicle.main_engine
+        ci[cb.I_ENG_NOISE] = self._engine_noise.ctypes.data
+        ci[cb.I_ENG_NOISE_N] = self._engine_noise.shape[1]
+        ci[cb.I_ENG_NOISE_CH] = self._engine_noise.shape[0]
+        cf[cb.F_ENG_NOISE_DT] = eng.noise_sample_s
+        cf[cb.F_ENG_NOISE_FRAC] = eng.noise_fraction
+        if eng.noise_fraction > 0.0 and self._engine_noise.shape[1] > 1:
+            if len(self.act_engines) > 8:
+                raise ValueError("engine thrust noise supports at most 8 throttled engines")
+            for k, a in enumerate(self.act_engines):
+                ci[cb.I_ROLE + a] = cb.ROLE_NOISY_ENGINE + k
+        cda = aero.drag_coefficient * aero.reference_area_m2
+        if atm.model == "none" or cda == 0.0:
+            return 0
+        ci[cb.I_GUST] = self._gust.ctypes.data
+        ci[cb.I_GUST_N] = self._gust.shape[1]
+        ci[cb.I_XPOS] = d.xpos.ctypes.data
+        ci[cb.I_XMAT] = d.xmat.ctypes.data
+        cf[cb.F_RHO0] = atm.density0_kgpm3
+        cf[cb.F_HSCALE] = atm.scale_height_m
+        cf[cb.F_CDA] = cda
+        cf[cb.F_CP:cb.F_CP + 3] = aero.center_of_pressure_body_m
+        cf[cb.F_WIND:cb.F_WIND + 3] = self.wind_pcpf()
+        cf[cb.F_GUST_DT] = atm.gust_sample_s
+        cf[cb.F_SURFACE_R] = self.planet.radius_m
+        return cb.FLAG_AERO
+
     def _write_context(self) -> None:
         m, d, sc = self.model, self.data, self.scenario
         ci, cf = cb.context_arrays()
@@ -244,7 +321,7 @@ class Physics:
         ci[cb.I_BODIES:cb.I_BODIES + len(self.lander_bodies)] = self.lander_bodies
         ci[cb.I_NACTROLE] = m.nu
         roles = np.zeros(m.nu, np.int64)
-        roles[self.act_main] = 1
+        roles[self.act_engines] = 1
         for a, ch in zip(self.act_jets, self.jet_noise_channels()):
             roles[a] = 10 + ch
         ci[cb.I_ROLE:cb.I_ROLE + m.nu] = roles
@@ -265,6 +342,7 @@ class Physics:
         cf[cb.F_NOISE_FRAC] = veh.jets.noise_fraction
         cf[cb.F_NOISE_T0] = self._noise_t0
         cf[cb.F_SPIN] = self.rotation_radps
+        ci[cb.I_FLAGS] |= self._write_aero_context(ci, cf)
 
     def jet_noise_channels(self) -> list[int]:
         """Torque axis (0, 1, 2 = body x, y, z) of each jet: one noise sequence per jet set."""
@@ -526,14 +604,42 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
 
 @functools.lru_cache(maxsize=8)
 def load_gravity(name: str, degree: int, order: int, planet: Planet) -> SphericalHarmonicGravity:
-    """A named field from assets/gravity: LP165P (.cof) or jgmro_120d (SHADR text); ``none`` is
+    """A named field from assets/gravity: LP165P (.cof), jgmro_120d (SHADR text), or a zonal field
+    J_2..J_degree from a constants file (``mars_constants``: `zonal_from_constants`); ``none`` is
     no gravity at all (mu = 0: free-space verification cases). Cached: fields are immutable, and
     parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
     if name == "none":
         return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
+    if name.endswith("_constants"):
+        return zonal_from_constants(name, degree)
     if asset_path("gravity", f"{name}.cof").is_file():
         return SphericalHarmonicGravity.from_cof(name, degree, order)
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
+
+
+_CONSTANT_LINE = re.compile(r"^\s*(GM|R_ref|J(\d+))_\w+\s*=\s*([-+0-9.eE]+)")
+
+
+def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
+    """Zonal field J_2..J_degree from ``assets/gravity/<name>.txt``, lines ``GM_<body> = ...``
+    [m^3/s^2], ``R_ref_<body> = ...`` [m], ``J<n>_<body> = ...`` (unnormalized)."""
+    path = asset_path("gravity", f"{name}.txt")
+    values: dict[str, float] = {}
+    zonals: dict[int, float] = {}
+    for line in path.read_text().splitlines():
+        m = _CONSTANT_LINE.match(line)
+        if m:
+            if m[2]:
+                zonals[int(m[2])] = float(m[3])
+            else:
+                values[m[1]] = float(m[3])
+    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals] + [
+        k for k in ("GM", "R_ref") if k not in values]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)} (degree {degree} asked)")
+    field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
+                                           {n: zonals[n] for n in range(2, degree + 1)})
+    return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")
 
 
 def attitude_from_euler_eq59(psi: float, theta: float, phi: float) -> np.ndarray:

@@ -39,6 +39,28 @@ class MainEngine:
     time_constant_s: float = _f(0.0, 1.0, lo_open=True)
     gimbal_limit_rad: float = _f(0.0, 0.5)
     gimbal: bool = True  # False: the gimbal hinges are removed at load, the engine is fixed
+    # thrust noise of every throttled engine: thrust x (1 + noise_fraction n(t)), n a seeded unit
+    # Gaussian sampled every noise_sample_s, linearly interpolated (0: no noise)
+    noise_fraction: float = _f(0.0, 0.5, default=0.0)
+    noise_sample_s: float = _f(0.0, 1.0, lo_open=True, default=0.01)
+
+
+@dataclass(frozen=True)
+class Despin:
+    """A torque actuator ``despin`` about the body x (thrust) axis, if the vehicle has one."""
+
+    torque_Nm: float = _f(0.0, default=0.0)  # at full command
+    time_constant_s: float = _f(0.0, 1.0, lo_open=True, default=0.05)
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Drag on the vehicle in an atmosphere: F = -1/2 rho C_D A |v_air| v_air at the centre of
+    pressure (body frame, from the CoM), v_air the CoM velocity relative to the moving air."""
+
+    drag_coefficient: float = _f(0.0, 10.0, default=0.0)
+    reference_area_m2: float = _f(0.0, default=0.0)
+    center_of_pressure_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -60,6 +82,22 @@ class Vehicle:
     landing_gear: str = "compliant"  # compliant: sprung, damped struts; rigid: struts removed
     main_engine: MainEngine = None  # type: ignore[assignment]
     jets: Jets = None  # type: ignore[assignment]
+    despin: Despin = Despin()
+    aero: Aero = Aero()
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    """``none`` (the Moon), or ``exponential``: rho = density0 exp(-h / scale_height), h above the
+    surface sphere; steady wind plus a first-order Gauss-Markov gust per ENU axis (`mjlander.atmosphere`)."""
+
+    model: str = "none"
+    density0_kgpm3: float = _f(0.0, default=0.0)
+    scale_height_m: float = _f(1.0, default=1e4)
+    wind_enu_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # steady, at the initial site
+    gust_sigma_mps: float = _f(0.0, default=0.0)  # standard deviation per axis
+    gust_time_constant_s: float = _f(0.0, lo_open=True, default=1.0)
+    gust_sample_s: float = _f(0.0, 10.0, lo_open=True, default=0.05)
 
 
 @dataclass(frozen=True)
@@ -69,6 +107,7 @@ class Environment:
     degree: int = 30
     order: int = 0
     rotation: bool = True
+    atmosphere: Atmosphere = Atmosphere()
 
 
 @dataclass(frozen=True)
@@ -158,6 +197,7 @@ class Scenario:
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 INITIAL_KINDS = ("orbit_periapsis", "surface_relative")
 TERRAINS = ("flat", "slope", "heightfield")
+ATMOSPHERES = ("none", "exponential")
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
@@ -238,6 +278,9 @@ def validate(sc: Scenario, where: str) -> None:
     if env.degree < 0 or env.order < 0 or env.order > env.degree:
         raise ScenarioError(f"{where}: environment.order: need 0 <= order <= degree, got "
                             f"degree {env.degree}, order {env.order}")
+    if env.atmosphere.model not in ATMOSPHERES:
+        raise ScenarioError(f"{where}: environment.atmosphere.model: '{env.atmosphere.model}' not "
+                            f"one of {ATMOSPHERES}")
     if sc.vehicle.landing_gear not in ("compliant", "rigid"):
         raise ScenarioError(f"{where}: vehicle.landing_gear: '{sc.vehicle.landing_gear}' not one of "
                             "('compliant', 'rigid')")

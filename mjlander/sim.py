@@ -21,7 +21,7 @@ import numpy as np
 
 from controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, initial, sensors, touchdown
+from . import __version__, actuators, atmosphere, initial, sensors, touchdown
 from .physics import Physics
 from .plugins import PluginError, make_controller
 from .scenario import Scenario
@@ -85,6 +85,8 @@ class Simulation:
         seq = np.random.SeedSequence(self.seed)
         self._noise_rng, self._controller_seed = np.random.default_rng(seq.spawn(1)[0]), int(
             seq.generate_state(1)[0])
+        self._disturbance_rng = np.random.default_rng(seq.spawn(1)[0])  # gusts, engine noise
+        self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
 
     def run(self) -> RunResult:
         sc, ph = self.scenario, self.physics
@@ -93,6 +95,7 @@ class Simulation:
         self.noise = actuators.JetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s,
                                         sc.sim.control_period_s)
         ph.set_jet_noise(self.noise.samples)
+        self._draw_disturbances()
         monitor = TouchdownMonitor(ph.pad_names)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
         term_values = None
@@ -122,6 +125,7 @@ class Simulation:
             "sim_time_s": float(ph.data.time), "wall_time_s": time.perf_counter() - wall0,
             "initial_state": initial_state, "final_state": final_state,
             "touchdown": touchdown.report(monitor, term_values, sc.touchdown),
+            "engine_cutoff": self.cutoff,
             "propellant_used_kg": ph.propellant_used(),
             "mujoco_warnings": ph.warnings(),
             "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
@@ -152,6 +156,7 @@ class Simulation:
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
             edges = actuators.apply_command(ph, cmd, self.steps_per_period)
+            self._watch_cutoff(cmd)
             for listener in self.listeners:
                 listener.on_tick(t, packet, cmd)
             ph.set_ground_contact(self._near_ground(GROUND_CONTACT_MARGIN_M))
@@ -159,6 +164,34 @@ class Simulation:
                 return True
             self._check_finite()
         return False
+
+    def _watch_cutoff(self, cmd: ActuatorCommand) -> None:
+        """Keep the vehicle's state at the tick every engine was commanded off after thrusting
+        (the last such tick: an engine that comes back on forgets it)."""
+        thrusting = cmd.main_throttle > 0.0 or any(x > 0.0 for x in cmd.engine_throttle)
+        if thrusting:
+            self._thrusted, self.cutoff = True, None
+        elif getattr(self, "_thrusted", False) and self.cutoff is None and not any(
+                t > 0.0 for t in cmd.jet_on_time_s):
+            ph = self.physics
+            self.cutoff = {**touchdown.vehicle_snapshot(ph), "altitude_m": ph.altitude(),
+                           "pad_clearance_m": ph.pad_clearance()}
+
+    def _draw_disturbances(self) -> None:
+        """Seeded wind gusts and engine thrust noise for the whole run, where the scenario has them
+        (drawn from their own stream: the jet noise and the controller seed do not change)."""
+        sc, ph = self.scenario, self.physics
+        atm, eng = sc.environment.atmosphere, sc.vehicle.main_engine
+        horizon = sc.sim.duration_s + sc.sim.control_period_s
+        gust = np.zeros((3, 0))
+        if atm.model != "none" and atm.gust_sigma_mps > 0.0:
+            enu = atmosphere.gust_samples_enu(self._disturbance_rng, atm, horizon)
+            gust = np.ascontiguousarray(ph.site_enu_basis().T @ enu)
+        noise = np.zeros((len(ph.act_engines), 0))
+        if eng.noise_fraction > 0.0:
+            noise = actuators.engine_noise_samples(self._disturbance_rng, len(ph.act_engines),
+                                                   eng.noise_sample_s, horizon)
+        ph.set_disturbances(gust, noise)
 
     def _advance_period(self, edges: list[actuators.Edge], monitor: TouchdownMonitor,
                         fine: bool) -> bool:
