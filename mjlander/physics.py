@@ -582,7 +582,7 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
     then jointless bodies fuse into the lander."""
     spec = mujoco.MjSpec.from_file(str(asset_path(vehicle, f"scene_{planet.name}.xml")))
     ground = terrain_mod.build(spec, terrain or Terrain(), planet, *site)
-    removed = [n for n in GIMBAL_JOINTS if not gimbal] + [
+    removed = [n for n in GIMBAL_JOINTS if not gimbal and spec.joint(n) is not None] + [
         j.name for j in spec.joints if rigid_gear and j.name.startswith("strut_")]
     for name in removed:
         spec.delete(spec.joint(name))
