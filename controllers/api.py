@@ -54,13 +54,14 @@ class VehicleInfo:
 
 @dataclass(frozen=True)
 class SensorPacket:
-    """What the sensors report at one control tick (ideal sensors unless the scenario adds noise)."""
+    """What the sensors report at one control tick: the true state unless the scenario's
+    ``[sensors]`` model adds errors (`mjlander.sensors`)."""
 
     t_s: float
     r_pci_m: np.ndarray  # (3,)
     v_pci_mps: np.ndarray  # (3,)
     q_pci_wxyz: np.ndarray  # (4,)
-    omega_body_radps: np.ndarray  # (3,) angular velocity w.r.t. pci, body components
+    omega_body_radps: np.ndarray  # (3,) angular velocity w.r.t. pci, body; NaN without a rate gyro
     mass_kg: float
     pad_contact: tuple[bool, ...]  # footpad touch sensors
 

@@ -524,7 +524,7 @@ class RerunRecorder(Listener):
             return
         self._last_t = t
         ph, d = self.ph, self.ph.data
-        st = sensors if sensors is not None else ph.state()  # the tick's packet is the state now
+        st = ph.state()  # the truth: a packet may carry sensor noise
         r, q = ph.pose_pcpf()
         cut = self._engines_cut
         self._rows.append((

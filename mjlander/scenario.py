@@ -128,6 +128,22 @@ class Terrain:
 
 
 @dataclass(frozen=True)
+class Sensors:
+    """What flight software is told (see `mjlander.sensors`): ``ideal`` is the true state;
+    ``gaussian`` adds white noise each tick and a constant per-run attitude error; other names are
+    models registered with `mjlander.sensors.register`, configured by ``params``."""
+
+    model: str = "ideal"
+    angular_rate: bool = True  # False: no rate gyro, omega_body_radps is reported as NaN
+    position_sigma_m: float = _f(0.0, default=0.0)  # gaussian: per pci axis, each tick
+    velocity_sigma_mps: float = _f(0.0, default=0.0)  # gaussian: per pci axis, each tick
+    attitude_sigma_rad: float = _f(0.0, 1.0, default=0.0)  # gaussian: small rotation per body axis
+    rate_sigma_radps: float = _f(0.0, default=0.0)  # gaussian: per body axis, each tick
+    attitude_error_rad: float = _f(0.0, 1.0, default=0.0)  # gaussian: constant, random axis
+    params: dict = field(default_factory=dict)  # a registered model's own parameters
+
+
+@dataclass(frozen=True)
 class Touchdown:
     max_vertical_speed_mps: float = _f(0.0, default=1.0)
     max_horizontal_speed_mps: float = _f(0.0, default=1.0)
@@ -147,6 +163,7 @@ class Scenario:
     sim: Sim
     touchdown: Touchdown
     terrain: Terrain = Terrain()
+    sensors: Sensors = Sensors()
     source: str = ""  # file the scenario came from
     reference: str = ""  # [scenario] reference: published results beside which `mjlander report` sets ours
     dispersions: tuple["Dispersion", ...] = ()  # [dispersions]: what a Monte Carlo campaign draws
@@ -173,7 +190,7 @@ def load(name_or_path: str | Path) -> Scenario:
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
-                       "touchdown", "terrain", "dispersions"}, "", where)
+                       "touchdown", "terrain", "sensors", "dispersions"}, "", where)
     for section, table in data.items():
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
@@ -204,6 +221,7 @@ def load(name_or_path: str | Path) -> Scenario:
         sim=_build(Sim, data.get("sim", {}), "sim", where),
         touchdown=_build(Touchdown, data.get("touchdown", {}), "touchdown", where),
         terrain=_build(Terrain, data.get("terrain", {}), "terrain", where),
+        sensors=_build(Sensors, data.get("sensors", {}), "sensors", where),
         source=where,
     )
     sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
@@ -249,6 +267,10 @@ def validate(sc: Scenario, where: str) -> None:
                             "initial state (the patch is laid at its site)")
     if not 3 <= ter.resolution <= 2001 or ter.crater_count < 0 or ter.rock_count < 0:
         raise ScenarioError(f"{where}: terrain.resolution: need 3..2001 samples and counts >= 0")
+    from .sensors import MODELS  # local: sensors imports the flight-software API
+
+    if sc.sensors.model not in MODELS:
+        raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of {sorted(MODELS)}")
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")

@@ -1,14 +1,83 @@
-"""Sensor packets for flight software. Ideal for now: the true state at the control tick."""
+"""Sensor models: what flight software is told at a control tick.
+
+A scenario's ``[sensors]`` table (`mjlander.scenario.Sensors`) names the model. Built in:
+
+* ``ideal``: the true state at the tick;
+* ``gaussian``: the true state plus white Gaussian noise drawn each tick (position and velocity
+  per pci axis, attitude as a small rotation per body axis, rate per body axis) and a constant
+  attitude error drawn once per run (a rotation of ``attitude_error_rad`` about an axis uniform on
+  the sphere): a navigation solution's error, not a sensor's.
+
+``angular_rate = false`` reports the rate as NaN (no rate gyro on board) in every model. Each run's
+noise comes from its own generator (`mjlander.sim` derives it from the run seed), so a seed fixes
+the noise. Models for a paper's own error description register with `register(name, factory)`;
+a factory takes ``(spec, rng)`` and returns an object with ``read(physics) -> SensorPacket``.
+"""
 
 from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
 
 from controllers.api import SensorPacket
 
 
-def read(physics) -> SensorPacket:
-    st = physics.state()
-    return SensorPacket(
-        t_s=st.t_s, r_pci_m=st.r_pci_m, v_pci_mps=st.v_pci_mps, q_pci_wxyz=st.q_pci_wxyz,
-        omega_body_radps=st.omega_body_radps, mass_kg=st.mass_kg,
-        pad_contact=tuple(bool(f > 0.0) for f in physics.pad_touch_forces()),
-    )
+class IdealSensors:
+    """The true state (the rate NaN without a rate gyro)."""
+
+    def __init__(self, spec, rng: np.random.Generator):
+        self.spec = spec
+        self.rng = rng
+
+    def read(self, physics) -> SensorPacket:
+        st = physics.state()
+        return self.packet(physics, st.t_s, st.r_pci_m, st.v_pci_mps, st.q_pci_wxyz,
+                           st.omega_body_radps, st.mass_kg)
+
+    def packet(self, physics, t_s, r_pci_m, v_pci_mps, q_pci_wxyz, omega_body_radps,
+               mass_kg) -> SensorPacket:
+        """A packet from (possibly corrupted) readings, the rate withheld without a rate gyro."""
+        if not self.spec.angular_rate:
+            omega_body_radps = np.full(3, np.nan)
+        return SensorPacket(
+            t_s=t_s, r_pci_m=r_pci_m, v_pci_mps=v_pci_mps, q_pci_wxyz=q_pci_wxyz,
+            omega_body_radps=omega_body_radps, mass_kg=mass_kg,
+            pad_contact=tuple(bool(f > 0.0) for f in physics.pad_touch_forces()),
+        )
+
+
+class GaussianSensors(IdealSensors):
+    """White noise on every channel plus a constant per-run attitude error."""
+
+    def __init__(self, spec, rng: np.random.Generator):
+        super().__init__(spec, rng)
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        self.attitude_error = Rotation.from_rotvec(spec.attitude_error_rad * axis)
+
+    def read(self, physics) -> SensorPacket:
+        s, rng = self.spec, self.rng
+        st = physics.state()
+        noise = rng.normal(size=(4, 3))  # one draw per channel per tick, used or not
+        r = st.r_pci_m + s.position_sigma_m * noise[0]
+        v = st.v_pci_mps + s.velocity_sigma_mps * noise[1]
+        # body-frame error: q_measured = q_true * dq (dq rotates measured-body into true-body)
+        dq = self.attitude_error * Rotation.from_rotvec(s.attitude_sigma_rad * noise[2])
+        q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True) * dq).as_quat(scalar_first=True)
+        w = st.omega_body_radps + s.rate_sigma_radps * noise[3]
+        return self.packet(physics, st.t_s, r, v, q, w, st.mass_kg)
+
+
+MODELS: dict[str, Callable] = {"ideal": IdealSensors, "gaussian": GaussianSensors}
+
+
+def register(name: str, factory: Callable) -> None:
+    """Make ``[sensors] model = name`` build ``factory(spec, rng)``."""
+    MODELS[name] = factory
+
+
+def make(spec, rng: np.random.Generator):
+    """The scenario's sensor model, with its own generator."""
+    return MODELS[spec.model](spec, rng)

@@ -85,6 +85,7 @@ class Simulation:
         seq = np.random.SeedSequence(self.seed)
         self._noise_rng, self._controller_seed = np.random.default_rng(seq.spawn(1)[0]), int(
             seq.generate_state(1)[0])
+        self.sensors = sensors.make(scenario.sensors, np.random.default_rng(seq.spawn(1)[0]))
 
     def run(self) -> RunResult:
         sc, ph = self.scenario, self.physics
@@ -146,7 +147,7 @@ class Simulation:
             t = float(ph.data.time)
             self.noise.slide_to(t)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
-            packet = sensors.read(ph)
+            packet = self.sensors.read(ph)
             cmd = self.controller.step(t, packet)
             if not isinstance(cmd, ActuatorCommand):
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
