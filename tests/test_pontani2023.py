@@ -245,16 +245,48 @@ def test_jet_pair_per_torque_sign(vehicle):
     assert set(np.flatnonzero(on)) == set(pairs[(0, 1)]) | set(pairs[(1, -1)])
 
 
-def test_translation_pairs_of_the_plant(vehicle):
-    """The plant's layout gives pure-force pairs along body y (and the axial x) only, none along body z:
-    the reason for deviation D1 (tests/test_pontani2023.py and reports/pontani2023_mc.md)."""
+def test_translation_pairs_of_the_plant_span_the_horizontal_plane(vehicle):
+    """Sec. 4 fires jet pairs 'on the same side' to reduce the horizontal velocity: the layout has
+    pure-force pairs (torques cancel) along the four diagonals of body y-z, sqrt(2) F each."""
     axes = vehicle.jet_torque_axes()
     dirs = np.array([j.direction_body for j in vehicle.jets])
-    fp = pwm.force_pairs(dirs, axes)
-    assert {(1, 1), (1, -1)} <= set(fp) and not {(2, 1), (2, -1)} & set(fp)
-    for (i, s), (a, b) in fp.items():
-        assert (dirs[a] + dirs[b]) == pytest.approx(2 * s * np.eye(3)[i])
+    fp = pwm.transverse_force_pairs(dirs, axes)
+    got = sorted(tuple(np.round(p.direction_body * np.sqrt(2), 12)) for p in fp)
+    assert got == sorted((0.0, a, b) for a in (1.0, -1.0) for b in (1.0, -1.0))
+    for p in fp:
+        a, b = p.jets
         assert axes[a] + axes[b] == pytest.approx(np.zeros(3), abs=1e-12)
+        assert dirs[a] + dirs[b] == pytest.approx(p.direction_body * p.force_per_N, abs=1e-12)
+        assert p.force_per_N == pytest.approx(np.sqrt(2))
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 17.0, 45.0, 90.0, 133.0, 200.0, 271.0, 333.0])
+def test_horizontal_firing_times_deliver_the_impulse(vehicle, angle_deg):
+    """The pair mix gives m dv exactly, with non-negative times on at most two pairs."""
+    axes = vehicle.jet_torque_axes()
+    dirs = np.array([j.direction_body for j in vehicle.jets])
+    fp = pwm.transverse_force_pairs(dirs, axes)
+    a = np.radians(angle_deg)
+    dv = 0.3 * np.array([0.0, np.cos(a), np.sin(a)])
+    t = pwm.horizontal_firing_times(dv, fp, 700.0, 190.0)
+    assert np.all(t >= 0.0) and np.count_nonzero(t) <= 2
+    impulse = sum(ti * p.direction_body * p.force_per_N * 190.0 for ti, p in zip(t, fp))
+    assert impulse == pytest.approx(700.0 * dv, abs=1e-9)
+
+
+def test_lowest_pad_touchdown_lowers_the_predicted_contact_by_the_pad_drop(vehicle):
+    """D5: tilted by theta about body z, the pads (x = -0.80 m, |y| = 1.0607 m in the MJCF) hang
+    lower than upright by 0.80 (cos theta - 1) + 1.0607 sin theta."""
+    ctl = Pontani2023(lowest_pad_touchdown=True)
+    ctl.reset(vehicle, 0.01, 0)
+    r = np.array([1.738e6 + 10.0, 0.0, 0.0])
+    for tilt in (0.0, 2.0, 7.0):
+        R_NB = Rotation.from_euler("z", tilt, degrees=True).as_matrix()
+        q = Rotation.from_matrix(R_NB).as_quat(scalar_first=True)
+        s = SensorPacket(0.0, r, np.zeros(3), q, np.zeros(3), 1000.0, (False,) * 4)
+        th = np.radians(tilt)
+        expected = 0.80 * (np.cos(th) - 1.0) + 1.0607 * np.sin(th)
+        assert ctl._pad_drop(s, R_NB) == pytest.approx(expected, abs=1e-12)
 
 
 def test_impulse_carry_delivers_small_torques_on_average():
@@ -342,8 +374,8 @@ def test_phase1_pwm_pulse_spans_four_ticks(vehicle):
 def test_periods_must_be_whole_ticks(vehicle):
     with pytest.raises(ValueError, match="whole number"):
         Pontani2023().reset(vehicle, 0.03, 0)
-    with pytest.raises(ValueError):
-        Pontani2023(horizontal_velocity_axes="some")
+    with pytest.raises(ValueError, match="min_on_time_s"):
+        Pontani2023(min_on_time_s=0.0)
 
 
 def test_sec6_initial_state_errors():

@@ -113,12 +113,15 @@
 
       <!-- 12 side jets on the hull rim at the CoM station, torque arm b_i = 1 m (Table 2).
            Site z axis = direction of the force on the vehicle.
-           Set 1 (torque about x): plane x = 0, jets at z = +-1 m firing along +-y.
+           Set 1 (torque about x): plane x = 0, tangential on the rim, alternating in sense:
+           01 at +y firing +z, 03 at +z firing +y, 02 at -y firing -z, 04 at -z firing -y.
+           Besides the roll couples, the adjacent pairs 01+03, 01+04, 02+03, 02+04 are pure forces
+           along the four diagonals of the y-z plane (horizontal-velocity correction, Sec. 4).
            Set 2 (torque about y): plane y = 0, jets at z = +-1 m firing along +-x.
            Set 3 (torque about z): plane z = 0, jets at y = +-1 m firing along +-x.
-           Pairs: 01+02 -> +x, 03+04 -> -x, 05+06 -> +y, 07+08 -> -y, 09+10 -> +z, 11+12 -> -z. -->
-      <site name="jet_01" class="jet_site" pos="0 0 -1" zaxis="0 1 0"/>
-      <site name="jet_02" class="jet_site" pos="0 0 1" zaxis="0 -1 0"/>
+           Couples: 01+02 -> +x, 03+04 -> -x, 05+06 -> +y, 07+08 -> -y, 09+10 -> +z, 11+12 -> -z. -->
+      <site name="jet_01" class="jet_site" pos="0 1 0" zaxis="0 0 1"/>
+      <site name="jet_02" class="jet_site" pos="0 -1 0" zaxis="0 0 -1"/>
       <site name="jet_03" class="jet_site" pos="0 0 1" zaxis="0 1 0"/>
       <site name="jet_04" class="jet_site" pos="0 0 -1" zaxis="0 -1 0"/>
       <site name="jet_05" class="jet_site" pos="0 0 1" zaxis="1 0 0"/>

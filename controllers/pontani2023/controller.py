@@ -11,14 +11,18 @@ ticks. A duty cycle spanning several ticks is realised by commanding, at each ti
 jet's on-time that is left. Flight software only: numpy, scipy and controllers.api.
 
 Defaults are the paper as printed. Four parameters are documented deviations that the mjlander plant
-needs (evidence: reports/pontani2023_mc.md, "The law as printed"):
+needs (evidence: reports/pontani2023_mc.md, "The law as printed"; D1 is retired: it worked around a
+jet layout that could not push along body z):
 
-* D1 ``horizontal_velocity_axes = "jet_pairs"``: step (6) weighs only the part of the horizontal
-  velocity along body axes that have a side-jet translation pair (the plant has none along body z);
 * D2 ``final_interval_tgo_s``: the last guidance interval starts at t_go <= this (as printed: Delta t_S);
 * D3 ``pwm_impulse_carry``: Eq. (58) on the commanded impulse plus what earlier duty cycles did not
   deliver (removes the T_min dead band, ~5 deg of misalignment in phase 2);
-* D4 ``main_engine_lag_s``: phase-2 step (2) lets the thrust act from t_k+1 + the engine's build-up.
+* D4 ``main_engine_lag_s``: phase-2 step (2) lets the thrust act from t_k+1 + the engine's build-up;
+* D5 ``lowest_pad_touchdown``: phase-2 step (2) predicts the touchdown at the lowest pad's contact,
+  not at the upright CoM height (a tilted vehicle touches earlier, while still braking).
+
+Horizontal-velocity correction (step 6 b, c) fires the pure-force jet pairs found in the layout
+(`pwm.transverse_force_pairs`), mixed by non-negative least squares (the paper does not say how).
 
 The attitude law uses ``inertia0_body_kgm2`` (default: the paper's 1827, 819, 819 kg m^2) scaled by
 m / ``mass0_kg``, not the plant's inertia.
@@ -51,8 +55,6 @@ def _rotation_body_to_pci(q_wxyz: np.ndarray) -> np.ndarray:
 class Pontani2023:
     """Two-phase explicit guidance, reduced-attitude control and PWM side jets (Pontani 2023)."""
 
-    HORIZONTAL_AXES = ("all", "jet_pairs")
-
     def __init__(self, *, guidance_period_phase1_s: float = 1.0, guidance_period_phase2_s: float = 0.1,
                  duty_cycle_phase1_s: float = 0.2, duty_cycle_phase2_s: float = 0.05,
                  min_on_time_s: float = 0.02, torque_arm_m: float = 1.0,
@@ -63,11 +65,8 @@ class Pontani2023:
                  v_r_threshold_mps: float = -1.0, v_hor_max_mps: float = 0.1,
                  touchdown_com_height_m: float = 0.95, solver_xtol: float = 1e-10,
                  solver_residual_tol: float = 1e-6, final_interval_tgo_s: float | None = None,
-                 horizontal_velocity_axes: str = "all", pwm_impulse_carry: bool = False,
-                 main_engine_lag_s: float = 0.0):
-        if horizontal_velocity_axes not in self.HORIZONTAL_AXES:
-            raise ValueError(f"horizontal_velocity_axes must be one of {self.HORIZONTAL_AXES}, got "
-                             f"{horizontal_velocity_axes!r}")
+                 pwm_impulse_carry: bool = False, main_engine_lag_s: float = 0.0,
+                 lowest_pad_touchdown: bool = False):
         if main_engine_lag_s < 0.0:
             raise ValueError("main_engine_lag_s must be >= 0")
         if not 0.0 < min_on_time_s <= min(duty_cycle_phase1_s, duty_cycle_phase2_s):
@@ -91,7 +90,7 @@ class Pontani2023:
         self.v_r_th, self.v_hor_max = float(v_r_threshold_mps), float(v_hor_max_mps)
         self.touchdown_com_height = float(touchdown_com_height_m)
         self.solver_xtol, self.solver_residual_tol = float(solver_xtol), float(solver_residual_tol)
-        self.horizontal_axes = horizontal_velocity_axes
+        self.lowest_pad_touchdown = bool(lowest_pad_touchdown)
         self.main_engine_lag = float(main_engine_lag_s)
         # Sec. 3.4: the last guidance interval starts at the first solve with t_go <= Delta t_S; a
         # larger value (deviation D2) stops re-solving earlier and flies the last solution to its end
@@ -113,7 +112,9 @@ class Pontani2023:
         axes = vehicle.jet_torque_axes()
         self.n_jets = len(axes)
         self.torque_pairs = pwm.torque_pairs(axes)
-        self.force_pairs = pwm.force_pairs(np.array([j.direction_body for j in vehicle.jets]), axes)
+        self.force_pairs = pwm.transverse_force_pairs(
+            np.array([j.direction_body for j in vehicle.jets]), axes)
+        self.pads_body = np.array(vehicle.pads_body_m, float).reshape(-1, 3)
         planet = vehicle.planet
         self.mu, self.R, self.w_M = planet.mu_m3ps2, planet.radius_m, planet.rotation_radps
         self.thrust, self.c_main = vehicle.main_thrust_N, vehicle.main_exhaust_velocity_mps
@@ -129,8 +130,7 @@ class Pontani2023:
         self.main_on = True
         self.last_on = np.zeros(self.n_jets)
         self.decision: g2.Decision | None = None
-        self.hor_need = np.zeros((3,))  # phase-2 horizontal correction: jet time left per axis [s]
-        self.hor_dir = np.zeros((3,), int)
+        self.hor_need = np.zeros(len(self.force_pairs))  # phase-2 horizontal: time left per pair [s]
         self.t_go = math.nan
         self.aux: dict = {}
         self.iota_c = None
@@ -242,44 +242,39 @@ class Pontani2023:
 
     # ---- phase 2 -------------------------------------------------------------------------------
     def _guidance_phase2(self, s: SensorPacket, iota: np.ndarray) -> None:
-        correctable = None
-        if self.horizontal_axes == "jet_pairs":
-            R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
-            correctable = np.array([R_NB[:, a] for a in (1, 2)
-                                    if (a, 1) in self.force_pairs and (a, -1) in self.force_pairs])
-            correctable = correctable.reshape(-1, 3)
+        R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
         d = g2.decide(np.asarray(s.r_pci_m, float), np.asarray(s.v_pci_mps, float), iota, self.main_on,
                       s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=self.w_M,
                       thrust_N=self.thrust, touchdown_com_height_m=self.touchdown_com_height,
+                      pad_drop_m=self._pad_drop(s, R_NB) if self.lowest_pad_touchdown else 0.0,
                       dt_s=self.p["guidance_period_phase2_s"], lag_s=self.main_engine_lag,
                       v_r_th=self.v_r_th, r11_L=self.r11_L,
-                      r11_U=self.r11_U, v_hor_max=self.v_hor_max, correctable_pci=correctable)
+                      r11_U=self.r11_U, v_hor_max=self.v_hor_max)
         self.decision = d
         self.phase2_t_k = s.t_s
         self.main_on = d.main_on
         self.hor_need[:] = 0.0
         if d.case in (g2.CASE_HORIZONTAL, g2.CASE_SPLIT):
-            # side jets in pairs pushing against the horizontal velocity along body y and z
-            # (assumption: each axis fires until its component would be nulled, m |v| / (2 F))
-            R_BN = _rotation_body_to_pci(s.q_pci_wxyz).T
-            v_b = R_BN @ d.v_hor_pci_mps
+            # the pure-force pairs whose impulses null the horizontal velocity (assumption)
             F = pwm.jet_thrust(s.t_s, self.vehicle.jet_thrust0_N, self.vehicle.jet_blowdown_time_s)
-            for axis in (1, 2):
-                sign = -1 if v_b[axis] > 0.0 else 1
-                if (axis, sign) in self.force_pairs:
-                    self.hor_need[axis] = s.mass_kg * abs(float(v_b[axis])) / (2.0 * F)
-                    self.hor_dir[axis] = sign
+            self.hor_need[:] = pwm.horizontal_firing_times(-(R_NB.T @ d.v_hor_pci_mps),
+                                                           self.force_pairs, s.mass_kg, F)
         self.t_go = math.nan
         self.aux = {"r11": d.r11, "eta_M_mps": d.eta_M, "v_r_f_expected_mps": d.v_r_f_expected_mps,
                     "jet_case": float(d.case), "main_rule": float(d.rule),
                     "v_hor_mps": float(np.linalg.norm(d.v_hor_pci_mps))}
 
+    def _pad_drop(self, s: SensorPacket, R_NB: np.ndarray) -> float:
+        """D5: how much lower than upright the lowest pad hangs along the local vertical [m]."""
+        r_hat = np.asarray(s.r_pci_m, float) / float(np.linalg.norm(s.r_pci_m))
+        return float(np.min(self.pads_body[:, 0]) - np.min(self.pads_body @ (R_NB.T @ r_hat)))
+
     def _phase2_jets(self, t_s: float, s: SensorPacket, R_NB: np.ndarray) -> np.ndarray:
         """Step (6) realised over the sampling interval [t_k, t_k + dt]: attitude maneuvering in
         its first ``attitude_fraction`` (PWM at the phase-2 duty cycle), horizontal-velocity pairs
-        in the rest. Jets open at the start of each control period, so within one period the two
-        shares are realised as on-times that add per jet (the same impulse as firing them one after
-        the other)."""
+        in the rest, one pair after the other. Jets open at the start of each control period, so
+        within one period the shares are realised as on-times that add per jet (the same impulse
+        as firing them one after the other)."""
         d = self.decision
         dc = self.p["duty_cycle_phase2_s"]
         k2 = self.tick - self.phase2_tick0
@@ -292,11 +287,12 @@ class Pontani2023:
             R_CN, w_C, wd_C = g1.commanded_frame(d.iota_c_pci)  # held direction: omega_C = 0
             on = self._start_pulse(t_s, s, R_NB, R_CN, w_C, wd_C, dc, att) if att > 0.0 \
                 else np.zeros(self.n_jets)
-            for axis in (1, 2):
-                t_h = min(hor, self.hor_need[axis])
+            for k, pair in enumerate(self.force_pairs):
+                t_h = min(hor, self.hor_need[k])
                 if t_h > 0.0:
-                    self.hor_need[axis] -= t_h
-                    for j in self.force_pairs[(axis, int(self.hor_dir[axis]))]:
+                    self.hor_need[k] -= t_h
+                    hor -= t_h
+                    for j in pair.jets:
                         on[j] = min(on[j] + t_h, dc)
             self.pulse_end = t_s + on
         return on

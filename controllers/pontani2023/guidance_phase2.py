@@ -100,25 +100,25 @@ class Decision:
 def decide(r_pci_m: np.ndarray, v_pci_mps: np.ndarray, iota_pci: np.ndarray, prev_on: bool,
            mass_kg: float, *, mu: float, radius_m: float, rotation_radps: float, thrust_N: float,
            touchdown_com_height_m: float, dt_s: float, lag_s: float = 0.0, v_r_th: float,
-           r11_L: float, r11_U: float,
-           v_hor_max: float, correctable_pci: np.ndarray | None = None) -> Decision:
+           r11_L: float, r11_U: float, v_hor_max: float, pad_drop_m: float = 0.0) -> Decision:
     """Steps (1)-(7) at t_k.
 
-    ``correctable_pci`` (deviation, None as printed): rows are the unit directions (pci) along which
-    side-jet pairs can push; step (6) then weighs only the part of v_hor along them."""
+    ``pad_drop_m`` (deviation, 0 as printed): how much lower than upright the lowest pad hangs;
+    the predicted touchdown is then at that pad's contact, ``touchdown_com_height_m`` being the
+    upright CoM height at contact."""
     r = float(np.linalg.norm(r_pci_m))
     r_hat = r_pci_m / r
     t_hat = np.array([-r_hat[1], r_hat[0], 0.0])
     t_hat /= np.linalg.norm(t_hat)  # parallel to the (c1, c2) plane, toward the motion (Sec. 2.1)
     v_r = float(v_pci_mps @ r_hat)
     g = mu / (r * r)
-    h = r - radius_m - touchdown_com_height_m
+    h = r - radius_m - touchdown_com_height_m - pad_drop_m
     _, v_f = predicted_touchdown_velocity(h, v_r, g, thrust_N / mass_kg, dt_s, lag_s)  # (1)-(2)
     r11 = float(iota_pci @ r_hat)                                                # step (3)
     v_rel = v_pci_mps - rotation_radps * radius_m * t_hat
     eta = float(iota_pci @ v_rel)                                                # step (4)
     v_hor = v_rel - v_r * r_hat                                                  # step (5)
-    vh = float(np.linalg.norm(v_hor if correctable_pci is None else correctable_pci @ v_hor))
+    vh = float(np.linalg.norm(v_hor))
     case = jet_case(r11, vh, r11_L, r11_U, v_hor_max)                            # step (6)
     on, rule = main_engine(prev_on, v_f, r11, eta, v_r_th, r11_L)                # step (7)
     return Decision(on, rule, case, attitude_fraction(case, r11, r11_L, r11_U), r_hat, v_hor,

@@ -7,8 +7,10 @@ from the vehicle's jet layout (`VehicleInfo.jet_torque_axes()`), never from jet 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import nnls
 
 
 def on_time(torque_Nm: float, t_max_Nm: float, duty_cycle_s: float, min_on_time_s: float) -> float:
@@ -44,22 +46,42 @@ def torque_pairs(torque_axes: np.ndarray, tol: float = 1e-6) -> dict[tuple[int, 
     return pairs
 
 
-def force_pairs(directions: np.ndarray, torque_axes: np.ndarray, tol: float = 1e-6
-                ) -> dict[tuple[int, int], tuple[int, int]]:
-    """(axis, sign) -> two jets pushing along sign * e_axis whose torques cancel (Sec. 4: pairs 'on
-    the same side of the descent vehicle', fired for horizontal velocity correction). Axes with no
-    such pair are left out."""
-    out: dict[tuple[int, int], tuple[int, int]] = {}
+@dataclass(frozen=True)
+class ForcePair:
+    """Two jets fired together whose torques cancel: a pure force (Sec. 4: pairs 'on the same side
+    of the descent vehicle', fired for horizontal velocity correction)."""
+
+    jets: tuple[int, int]
+    direction_body: np.ndarray  # unit vector of the pair's net force
+    force_per_N: float  # |net force| per newton of jet thrust (2 for parallel jets, sqrt(2) diagonal)
+
+
+def transverse_force_pairs(directions: np.ndarray, torque_axes: np.ndarray, tol: float = 1e-6
+                           ) -> tuple[ForcePair, ...]:
+    """Every jet pair with cancelling torques whose net force is normal to the thrust axis (body
+    x): the pairs that can push the vehicle horizontally when it stands vertical."""
+    out = []
     n = len(directions)
-    for i in range(3):
-        for s in (1, -1):
-            cand = [j for j in range(n) if s * directions[j, i] > 1.0 - tol]
-            for a in range(len(cand)):
-                for b in range(a + 1, len(cand)):
-                    ja, jb = cand[a], cand[b]
-                    if (i, s) not in out and np.all(np.abs(torque_axes[ja] + torque_axes[jb]) <= tol):
-                        out[(i, s)] = (ja, jb)
-    return out
+    for a in range(n):
+        for b in range(a + 1, n):
+            net = directions[a] + directions[b]
+            mag = float(np.linalg.norm(net))
+            if (mag > tol and abs(net[0]) <= tol
+                    and np.all(np.abs(torque_axes[a] + torque_axes[b]) <= tol)):
+                out.append(ForcePair((a, b), net / mag, mag))
+    return tuple(out)
+
+
+def horizontal_firing_times(dv_body_mps: np.ndarray, pairs: tuple[ForcePair, ...], mass_kg: float,
+                            thrust_N: float) -> np.ndarray:
+    """Seconds to fire each pair so that their impulses add up to m dv (dv in the body y-z plane):
+    the non-negative least-squares mix (assumption: the paper does not say how the pairs are
+    chosen; with pairs spanning the plane the mix is exact and uses at most two of them)."""
+    if not pairs:
+        return np.zeros(0)
+    per_second = np.column_stack([p.direction_body * p.force_per_N * thrust_N / mass_kg for p in pairs])
+    times, _ = nnls(per_second[1:], np.asarray(dv_body_mps, float)[1:])
+    return times
 
 
 def jet_on_times(torque_Nm: np.ndarray, pairs: dict, t_max_Nm: float, duty_cycle_s: float,
