@@ -1,5 +1,5 @@
 """The pontani2023 campaign's first runs with controller parameters changed: which of the deviations
-D1-D4 (controllers/pontani2023/controller.py) the landing needs.
+D2-D5 (controllers/pontani2023/controller.py) the landing needs.
 
     python benchmarks/pontani2023_ablation.py -n 10 --set pwm_impulse_carry=false
     python benchmarks/pontani2023_ablation.py -n 10 --scenario pontani2023_as_printed

@@ -289,6 +289,22 @@ def test_lowest_pad_touchdown_lowers_the_predicted_contact_by_the_pad_drop(vehic
         assert ctl._pad_drop(s, R_NB) == pytest.approx(expected, abs=1e-12)
 
 
+def test_lowest_pad_touchdown_propagates_the_attitude_to_the_contact(vehicle):
+    """D5 with a rate: upright at rest 2 m above the contact height, turning at w about body z, the
+    vehicle is tilted by w t_c at contact, t_c = sqrt(2 h / g) of free fall."""
+    ctl = Pontani2023(lowest_pad_touchdown=True, touchdown_com_height_m=0.95)
+    ctl.reset(vehicle, 0.01, 0)
+    R = vehicle.planet.radius_m
+    r = np.array([R + 0.95 + 2.0, 0.0, 0.0])
+    g = vehicle.planet.mu_m3ps2 / r[0] ** 2
+    w = np.radians(3.0)
+    s = SensorPacket(0.0, r, np.zeros(3), np.array([1.0, 0, 0, 0]), np.array([0, 0, w]), 1000.0,
+                     (False,) * 4)
+    th = w * np.sqrt(2.0 * 2.0 / g)
+    expected = 0.80 * (np.cos(th) - 1.0) + 1.0607 * np.sin(th)
+    assert ctl._pad_drop(s, np.eye(3)) == pytest.approx(expected, abs=1e-12)
+
+
 def test_impulse_carry_delivers_small_torques_on_average():
     """Deviation D3: a torque under T_min is realised on average, not dropped."""
     pairs = {(i, s): (2 * i + (s < 0),) for i in range(3) for s in (1, -1)}

@@ -18,8 +18,9 @@ jet layout that could not push along body z):
 * D3 ``pwm_impulse_carry``: Eq. (58) on the commanded impulse plus what earlier duty cycles did not
   deliver (removes the T_min dead band, ~5 deg of misalignment in phase 2);
 * D4 ``main_engine_lag_s``: phase-2 step (2) lets the thrust act from t_k+1 + the engine's build-up;
-* D5 ``lowest_pad_touchdown``: phase-2 step (2) predicts the touchdown at the lowest pad's contact,
-  not at the upright CoM height (a tilted vehicle touches earlier, while still braking).
+* D5 ``lowest_pad_touchdown``: phase-2 step (2) predicts the touchdown at the lowest pad's contact
+  (attitude propagated at the sensed rate to the contact), not at the upright CoM height: a tilted
+  vehicle touches earlier, while still braking.
 
 Horizontal-velocity correction (step 6 b, c) fires the pure-force jet pairs found in the layout
 (`pwm.transverse_force_pairs`), mixed by non-negative least squares (the paper does not say how).
@@ -34,6 +35,7 @@ import math
 import time
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
@@ -265,9 +267,17 @@ class Pontani2023:
                     "v_hor_mps": float(np.linalg.norm(d.v_hor_pci_mps))}
 
     def _pad_drop(self, s: SensorPacket, R_NB: np.ndarray) -> float:
-        """D5: how much lower than upright the lowest pad hangs along the local vertical [m]."""
-        r_hat = np.asarray(s.r_pci_m, float) / float(np.linalg.norm(s.r_pci_m))
-        return float(np.min(self.pads_body[:, 0]) - np.min(self.pads_body @ (R_NB.T @ r_hat)))
+        """D5: how much lower than upright the lowest pad will hang along the local vertical at
+        contact [m]: the attitude propagated at the sensed body rate over the coasting time to the
+        upright contact height."""
+        r = float(np.linalg.norm(s.r_pci_m))
+        r_hat = np.asarray(s.r_pci_m, float) / r
+        g = self.mu / (r * r)
+        h = max(r - self.R - self.touchdown_com_height, 0.0)
+        v_r = float(np.asarray(s.v_pci_mps, float) @ r_hat)
+        t_c = (v_r + math.sqrt(v_r * v_r + 2.0 * g * h)) / g  # h + v_r t - g t^2 / 2 = 0
+        R_at_contact = R_NB @ Rotation.from_rotvec(np.asarray(s.omega_body_radps, float) * t_c).as_matrix()
+        return float(np.min(self.pads_body[:, 0]) - np.min(self.pads_body @ (R_at_contact.T @ r_hat)))
 
     def _phase2_jets(self, t_s: float, s: SensorPacket, R_NB: np.ndarray) -> np.ndarray:
         """Step (6) realised over the sampling interval [t_k, t_k + dt]: attitude maneuvering in
