@@ -17,7 +17,8 @@ Columns of runs.csv: ``run, seed, outcome, reason, wall_time_s, sim_time_s``, th
 value by its scenario path (``initial_state.altitude_m``, ``initial_state.omega_body_degps[1]``:
 the value the run used, nominal plus offset), then the report's terminal quantities by their JSON
 path (``touchdown.com_velocity_surface_mps.vertical``, ``touchdown.pads.pad_1.velocity_surface_mps.
-east``, ``final_state.mass_kg``, derived ``final_state.altitude_m``), then ``worker`` (pid) and
+east``, ``final_state.mass_kg``, derived ``final_state.altitude_m``, ``engine_cutoff.tilt_deg``
+where the run has an engine cut-off), then ``worker`` (pid) and
 ``rss_mib`` (the worker's resident memory after the run). A column first seen after the header was
 written (the first touchdown after runs that had none) extends the header (the file is rewritten
 atomically).
@@ -166,6 +167,8 @@ def make_row(sc: Scenario, k: int, values: dict, report: dict) -> dict:
     td = report.get("touchdown")
     if td:
         _flatten("touchdown", {k_: v for k_, v in td.items() if k_ != "thresholds"}, row)
+    if report.get("engine_cutoff"):
+        _flatten("engine_cutoff", report["engine_cutoff"], row)
     return row
 
 

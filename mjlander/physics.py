@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from controllers.api import JetInfo, PlanetInfo, VehicleInfo
 
+from . import atmosphere
 from . import callbacks as cb
 from .gravity import SphericalHarmonicGravity
 from .paths import asset_path
@@ -528,6 +529,25 @@ class Physics:
         """Main engine then jets: actuator ids and the length of each one's force gear."""
         acts = np.array([self.act_main] + self.act_jets)
         return acts, np.linalg.norm(self.model.actuator_gear[acts, :3], axis=1)
+
+    def engine_force_body(self) -> np.ndarray:
+        """Sum of the throttled engines' thrust on the vehicle, body components [N] (from the
+        last forward pass' actuator_force; the engine sites' force axes)."""
+        f = self.data.actuator_force[self.act_engines] * np.linalg.norm(
+            self.model.actuator_gear[self.act_engines, :3], axis=1)
+        return f @ self.engine_axes_body
+
+    def aero_force_pcpf(self) -> np.ndarray:
+        """The drag the plant applies now (`mjlander.atmosphere` model, evaluated in numpy at the
+        CoM), planet-fixed [N]; zero without an atmosphere."""
+        atm, aero = self.scenario.environment.atmosphere, self.scenario.vehicle.aero
+        wind = self.wind_pcpf()
+        if self._gust.shape[1] > 1:
+            wind = wind + atmosphere.interpolate(self._gust, atm.gust_sample_s, float(self.data.time))
+        com = self.data.subtree_com[self.root]
+        v = self.data.cvel[self.root, 3:6]
+        return atmosphere.drag_force(atm, aero, float(np.linalg.norm(com)) - self.planet.radius_m,
+                                     v, wind)
 
     def ground_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
         """Contacts between the lander and the ground now: (lander geom id, point [m], unit normal

@@ -103,7 +103,7 @@ class Canuto2013:
                                   sensors.omega_body_radps, sensors.mass_kg)
         if self.t0 is None:
             self._start(t_s, nav)
-        if self.cut or nav.z <= self.z_cut:
+        if self.cut or self.vertical.xi[0] <= self.z_cut:  # the model's height: filtered
             self.cut = True
             return ActuatorCommand(engine_throttle=(0.0,) * 4, telemetry={"cutoff": 1.0})
         tau = t_s - self.t0

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.signal import place_poles
 
 
@@ -48,12 +47,18 @@ def chain_matrices(a_bz: float, b_m: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def discretise(a: np.ndarray, b: np.ndarray, period_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold F = exp(A T), G = int_0^T exp(A s) ds B."""
+    """Zero-order-hold F = exp(A T), G = int_0^T exp(A s) ds B, for a nilpotent A (the chains
+    here are strictly upper triangular): the series end after n terms, so both are exact."""
     n = a.shape[0]
-    big = np.zeros((n + 1, n + 1))
-    big[:n, :n], big[:n, n] = a, b
-    e = expm(big * period_s)
-    return e[:n, :n], e[:n, n]
+    f, g = np.eye(n), np.zeros(n)
+    term = np.eye(n)  # A^k T^k / k!
+    for k in range(n):
+        g += term @ b * (period_s / (k + 1))
+        term = term @ a * (period_s / (k + 1))
+        f = f + term
+    if np.any(term):
+        raise ValueError("discretise: A is not nilpotent")
+    return f, g
 
 
 def _extended(a_bz: float, b_m: float) -> tuple[np.ndarray, np.ndarray]:
