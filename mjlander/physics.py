@@ -107,6 +107,7 @@ class Physics:
         self.pad_geoms = [m.geom(n).id for n in self.pad_names]
         self.pad_touch_adr = [int(m.sensor_adr[m.sensor(f"{n}_touch").id]) for n in self.pad_names]
         self.jet_sites = [m.site(n).id for n in self.jet_names]
+        self.self_collision = _self_collision(m, self.lander_bodies)
         self.struts = [m.joint(f"strut_{n.split('_')[1]}") for n in self.pad_names
                        if _has(m, "joint", f"strut_{n.split('_')[1]}")]
         self._strut_qpos = [int(j.qposadr[0]) for j in self.struts]
@@ -400,9 +401,17 @@ class Physics:
     def set_ground_contact(self, enabled: bool) -> None:
         """Switch collision detection against the planet surface on or off. Far from the ground
         it finds nothing but still costs ~1.3 us a step (the planet sphere's bounding box holds
-        the whole flight), so the loop switches it on only when the ground is within reach."""
+        the whole flight, and the broad phase runs over the lander's geoms regardless), so the
+        loop switches it on only when the ground is within reach."""
         for g, bits in zip(self.ground_geoms, self._ground_bits):
             self.model.geom_contype[g], self.model.geom_conaffinity[g] = bits if enabled else (0, 0)
+        # when the lander's own geoms cannot collide with each other, without the ground there is
+        # nothing to find: skip collision detection altogether (~1 us a step, measured)
+        flag = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        if enabled or self.self_collision:
+            self.model.opt.disableflags &= ~flag
+        else:
+            self.model.opt.disableflags |= flag
 
     def pad_touch_forces(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""
@@ -487,6 +496,20 @@ GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
 
 def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:
     return mujoco.mj_name2id(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), name) >= 0
+
+
+def _self_collision(m: mujoco.MjModel, bodies: list[int]) -> bool:
+    """Could two of these bodies' geoms collide (MuJoCo's contype/conaffinity rule, parent-child
+    pairs filtered)?"""
+    geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies]
+    for i, a in enumerate(geoms):
+        for b in geoms[i + 1:]:
+            ba, bb = m.geom_bodyid[a], m.geom_bodyid[b]
+            if ba == bb or m.body_parentid[ba] == bb or m.body_parentid[bb] == ba:
+                continue
+            if (m.geom_contype[a] & m.geom_conaffinity[b]) or (m.geom_contype[b] & m.geom_conaffinity[a]):
+                return True
+    return False
 
 
 def _site(sc: Scenario) -> tuple[float, float]:

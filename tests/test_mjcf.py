@@ -281,3 +281,28 @@ def test_composite_inertia():
     assert np.diag(rot) == pytest.approx(inertia, abs=1e-6)
     assert np.abs(rot - np.diag(np.diag(rot))).max() < 1e-6  # body axes are principal
     assert np.abs(full[dof:dof + 3, dof + 3:dof + 6]).max() < 1e-9
+
+
+def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision():
+    """Collision geoms meet the ground only; with the ground off there is nothing to collide, so
+    `set_ground_contact(False)` disables collision detection, and a model whose own geoms could
+    collide keeps it on."""
+    from mjlander.physics import _self_collision
+
+    ph = Physics(scenario.load("pontani2023"))
+    m = ph.model
+    assert not ph.self_collision
+    contact_off = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    ph.set_ground_contact(False)
+    assert m.opt.disableflags & contact_off
+    ph.set_ground_contact(True)
+    assert not m.opt.disableflags & contact_off
+    feet = [m.body(f"foot_{i}").id for i in (1, 2)]
+    pads = [m.geom(f"pad_{i}").id for i in (1, 2)]
+    m.geom_conaffinity[pads[0]] = 1  # two sibling feet that could now touch
+    assert _self_collision(m, feet)
+    xml = """<mujoco><worldbody><body name="a"><freejoint/><geom size="0.1"/>
+             <body name="b" pos="0.1 0 0"><joint type="hinge"/><geom size="0.1"/></body></body>
+             </worldbody></mujoco>"""
+    pair = mujoco.MjModel.from_xml_string(xml)
+    assert not _self_collision(pair, [1, 2])  # parent and child: MuJoCo filters the pair

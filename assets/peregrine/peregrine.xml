@@ -12,8 +12,10 @@
       <default class="visual">
         <geom contype="0" conaffinity="0" group="1" rgba="0.75 0.75 0.78 1"/>
       </default>
+      <!-- collision geoms meet the ground (contype and conaffinity 1) but never each other
+           (conaffinity 0): far from the ground the simulator then skips collision detection -->
       <default class="collision">
-        <geom contype="1" conaffinity="1" group="3" condim="3" friction="0.6 0.005 0.0001"/>
+        <geom contype="1" conaffinity="0" group="3" condim="3" friction="0.6 0.005 0.0001"/>
         <default class="hull">
           <geom type="sphere" rgba="0.8 0.2 0.2 0.3"/>
         </default>
