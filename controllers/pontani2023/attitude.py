@@ -50,6 +50,14 @@ def f_vector(q0: float, q: np.ndarray) -> np.ndarray:
     return np.array([0.0, q0 * q[1] + q[0] * q[2], q0 * q[2] - q[0] * q[1]])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors: np.cross's result, without its generality's cost (it runs at every
+    control tick)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def lyapunov(omega_E: np.ndarray, q: np.ndarray, c1: float) -> float:
     """Eq. (49) with A = I / c1: V = omega_E^T A omega_E / 2 + q2^2 + q3^2."""
     return 0.5 * float(omega_E @ omega_E) / c1 + q[1] ** 2 + q[2] ** 2
@@ -68,8 +76,8 @@ def control_torque(omega_body: np.ndarray, J: np.ndarray, J_dot: np.ndarray, R_B
     w_c_b = R_BC @ omega_C
     omega_E = omega_body - w_c_b                                   # Sec. 5.1: omega_E
     f = f_vector(q0, q)                                            # Eq. (48)
-    torque = (np.cross(omega_body, J @ omega_body) + J_dot @ omega_body
-              + J @ (R_BC @ omega_dot_C - np.cross(omega_E, w_c_b))
+    torque = (cross3(omega_body, J @ omega_body) + J_dot @ omega_body
+              + J @ (R_BC @ omega_dot_C - cross3(omega_E, w_c_b))
               - J @ (c1 * (c2 * omega_E + f)))                     # Eq. (47)
     return torque, {"q0": q0, "q": q, "omega_E": omega_E, "f": f, "V": lyapunov(omega_E, q, c1)}
 

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import root
 
+from .attitude import cross3
+
 # ---- Eqs. (12)-(15): local projection ---------------------------------------------------------
 
 
@@ -253,16 +255,16 @@ def commanded_frame(iota_c: np.ndarray, iota_dot: np.ndarray | None = None,
     omega_C,2 = -(d iota/dt).k_C and omega_C,3 = (d iota/dt).j_C, the (2, 3) entries of
     -R_dot R^T of Eq. (38); their derivatives use the analytic d k_C/dt and d j_C/dt."""
     c3 = np.array([0.0, 0.0, 1.0])
-    nvec = np.cross(c3, iota_c)
+    nvec = cross3(c3, iota_c)
     nn = math.sqrt(float(nvec @ nvec))
     k = nvec / nn
-    j = np.cross(k, iota_c)
+    j = cross3(k, iota_c)
     R = np.array([iota_c, j, k])
     if iota_dot is None:
         return R, np.zeros(3), np.zeros(3)
-    ndot = np.cross(c3, iota_dot)
+    ndot = cross3(c3, iota_dot)
     kdot = ndot / nn - nvec * float(nvec @ ndot) / nn ** 3
-    jdot = np.cross(kdot, iota_c) + np.cross(k, iota_dot)
+    jdot = cross3(kdot, iota_c) + cross3(k, iota_dot)
     omega = np.array([0.0, -float(iota_dot @ k), float(iota_dot @ j)])
     omega_dot = np.array([0.0, -float(iota_ddot @ k + iota_dot @ kdot),
                           float(iota_ddot @ j + iota_dot @ jdot)])
