@@ -191,8 +191,30 @@ def _flatten(prefix: str, value: Any, out: dict) -> None:
 # ---- the campaign folder -------------------------------------------------------------------------
 
 def scenario_hash(sc: Scenario) -> str:
-    """Content hash of a loaded scenario (the vehicle file's values included; not its file path)."""
-    return hashlib.sha256(repr(dataclasses.replace(sc, source="")).encode()).hexdigest()[:16]
+    """Content hash of a loaded scenario (the vehicle file's values included; not its file path).
+    Only values that differ from their field's default enter it, so a scenario keeps its hash when
+    the schema gains fields with defaults (and a campaign stays resumable across such versions)."""
+    text = json.dumps(_explicit(dataclasses.replace(sc, source="")), sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _explicit(obj: Any) -> Any:
+    """JSON-ready form of a scenario value, dataclass fields equal to their default left out."""
+    if dataclasses.is_dataclass(obj):
+        out = {}
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            if f.default is not dataclasses.MISSING and value == f.default:
+                continue
+            if f.default_factory is not dataclasses.MISSING and value == f.default_factory():
+                continue
+            out[f.name] = _explicit(value)
+        return out
+    if isinstance(obj, dict):
+        return {str(k): _explicit(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_explicit(v) for v in obj]
+    return obj
 
 
 def load_config(out: Path) -> dict:

@@ -433,3 +433,20 @@ def test_mc_rerun_records_the_chosen_runs_and_changes_nothing(tmp_path, capsys):
         assert _strip(a) == _strip(b)
     assert cli.main(base + ["--out", str(tmp_path / "x"), "--rerun-runs", "1"]) == 2
     assert "--rerun-runs" in capsys.readouterr().err
+
+
+def test_scenario_hash_ignores_fields_left_at_their_default_and_sees_every_change():
+    """A field added to the schema with a default leaves old scenarios' hashes (and so their
+    campaigns' resume and replay) alone; any explicit value changes the hash."""
+    import dataclasses as dc
+
+    from mjlander.campaign import scenario_hash
+
+    sc = scenario.load("pontani2023")
+    h = scenario_hash(sc)
+    assert scenario_hash(dc.replace(sc, source="elsewhere.toml")) == h
+    assert scenario_hash(dc.replace(sc, sensors=dc.replace(sc.sensors))) == h  # defaults, spelled out
+    assert scenario_hash(dc.replace(sc, sensors=dc.replace(sc.sensors, position_sigma_m=1.0))) != h
+    assert scenario_hash(dc.replace(sc, sim=dc.replace(sc.sim, duration_s=sc.sim.duration_s + 1))) != h
+    params = {**sc.controller.params, "pwm_impulse_carry": False}
+    assert scenario_hash(dc.replace(sc, controller=dc.replace(sc.controller, params=params))) != h
