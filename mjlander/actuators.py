@@ -39,7 +39,7 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
     if len(gimbal) != 2 or not all(math.isfinite(a) for a in gimbal):
         raise CommandError(f"gimbal_rad must be two finite angles, got {cmd.gimbal_rad!r}")
     on_times = [float(t) for t in cmd.jet_on_time_s] if len(cmd.jet_on_time_s) else [0.0] * n_jets
-    if len(on_times) != n_jets or not (math.isfinite(sum(on_times)) and min(on_times) >= 0.0):
+    if len(on_times) != n_jets or not (math.isfinite(sum(on_times)) and min(on_times, default=0.0) >= 0.0):
         raise CommandError(f"jet_on_time_s must be {n_jets} non-negative times, got {cmd.jet_on_time_s!r}")
     d.ctrl[physics.act_main] = throttle
     if physics.act_gimbal:

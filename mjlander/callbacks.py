@@ -13,7 +13,9 @@ Per stage, in MuJoCo's order:
   - the rotating-frame terms: -m (2 W x v + W x (W x r)) on each body, and on the root body the
     torque that turns MuJoCo's Euler equations in relative rates w_r into the inertial ones,
     J w' + w x J w = tau with w = w_r + W (see `_apply_frame_terms`);
-  - the ``-J'w`` torque of Eq. (11), w the inertial rate.
+  - the ``-J'w`` torque of Eq. (11), w the inertial rate;
+  - with ``FLAG_GG``, the gravity-gradient torque of a point-mass field (Cortes-Martinez 2021
+    Eq. 11) on the composite lander.
   It first evaluates the engines: thrust of the main engine [N] and of each side jet, blowdown
   F0 exp(-(t - t0)/t_car) (Sec. 2) plus the piecewise-linear torque noise of Eq. (60), written
   to ``actuator_gainprm``, and the mass flow d(propellant used)/dt = sum of thrust / exhaust
@@ -23,7 +25,8 @@ Per stage, in MuJoCo's order:
 Two deliberate approximations, both measured in tests/test_plant_physics.py:
 * gravity is evaluated once, at the lander subtree's centre of mass, and applied to each lander
   body as m_b g: the centre-of-mass motion is exact to second order in (body size / radius); the
-  gravity-gradient torque (< 1e-3 N m here) is left out.
+  gravity-gradient torque (< 1e-3 N m here) is left out unless ``FLAG_GG`` adds its point-mass
+  part (environment.gravity_gradient_torque).
 * the mass written by a stage's passive callback takes effect in the next stage's mass matrix
   (MuJoCo builds M before passive forces): a lag of one stage, a relative mass error ~ mdot dt / m.
 """
@@ -66,7 +69,7 @@ F_MU, F_RREF, F_MAIN_MASS0, F_I0X, F_I0Y, F_I0Z, F_PROP_CAP = range(7)
 F_MAIN_THRUST, F_C_MAIN, F_JET_F0, F_JET_T0, F_T_CAR, F_C_JET = 7, 8, 9, 10, 11, 12
 F_NOISE_DT, F_NOISE_FRAC, F_NOISE_T0, F_SPIN = 13, 14, 15, 16
 
-FLAG_JDOT, FLAG_NOISE = 2, 4
+FLAG_JDOT, FLAG_NOISE, FLAG_GG = 2, 4, 8
 
 _CTX_I = np.zeros(N_I, np.int64)
 _CTX_F = np.zeros(N_F, np.float64)
@@ -291,6 +294,38 @@ def _apply_jdot_torque(ci, cf):
     xfrc[6 * root + 5] -= rate * jz
 
 
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
+def _apply_gravity_gradient(ci, cf):
+    """Cortes-Martinez 2021 Eq. (11) (Hughes, Spacecraft Attitude Dynamics): tau = 3 mu / |p|^5
+    p x (J p), p the lander's CoM from the planet's centre and J the composite inertia about it
+    (each body's own inertia plus its parallel-axis term), world components; a free torque, added
+    to the root body. It equals 3 mu / |p|^3 p_hat x (J p_hat)."""
+    nb = ci[I_NBODY]
+    root = ci[I_ROOT]
+    nbody_total = ci[I_BODIES + nb - 1] + 1
+    subcom = _view(ci, I_SUBCOM, 3 * nbody_total)
+    xipos = _view(ci, I_XIPOS, 3 * nbody_total)
+    bmass = _view(ci, I_BMASS, nbody_total)
+    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+    px, py, pz = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
+    jx, jy, jz = 0.0, 0.0, 0.0
+    for k in range(nb):
+        b = ci[I_BODIES + k]
+        ax, ay, az = _inertia_world_times(ci, b, px, py, pz)
+        dx, dy, dz = xipos[3 * b] - px, xipos[3 * b + 1] - py, xipos[3 * b + 2] - pz
+        dd = dx * dx + dy * dy + dz * dz
+        dp = dx * px + dy * py + dz * pz
+        jx += ax + bmass[b] * (dd * px - dx * dp)
+        jy += ay + bmass[b] * (dd * py - dy * dp)
+        jz += az + bmass[b] * (dd * pz - dz * dp)
+    r2 = px * px + py * py + pz * pz
+    scale = 3.0 * cf[F_MU] / (r2 * r2 * np.sqrt(r2))
+    tx, ty, tz = _cross(px, py, pz, jx, jy, jz)
+    xfrc[6 * root + 3] += scale * tx
+    xfrc[6 * root + 4] += scale * ty
+    xfrc[6 * root + 5] += scale * tz
+
+
 @cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
@@ -301,6 +336,8 @@ def _passive(m, d):
         _apply_frame_terms(ci, cf)
     if ci[I_FLAGS] & FLAG_JDOT:
         _apply_jdot_torque(ci, cf)
+    if ci[I_FLAGS] & FLAG_GG:
+        _apply_gravity_gradient(ci, cf)
 
 
 # ---- installing ----------------------------------------------------------------------------------

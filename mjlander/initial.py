@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from controllers.cortes2021 import frames as cyl
+
 from .physics import attitude_from_euler_eq59, attitude_local_vertical
 from .planets import Planet, enu_basis, surface_point
 from .scenario import InitialState
@@ -24,6 +26,8 @@ def build(spec: InitialState, planet: Planet, mu: float, rotation_radps: float) 
     omega_body = np.radians(spec.omega_body_degps)
     if spec.kind == "orbit_periapsis":
         return _periapsis(spec, planet, mu, omega_body)
+    if spec.kind == "cylindrical":
+        return _cylindrical(spec, omega_body)
     return _surface_relative(spec, planet, rotation_radps, omega_body)
 
 
@@ -53,3 +57,11 @@ def _surface_relative(spec: InitialState, planet: Planet, rotation_radps: float,
     q = attitude_local_vertical(r, np.radians(spec.tilt_deg), np.radians(spec.tilt_azimuth_deg))
     spin_body = Rotation.from_quat(q, scalar_first=True).inv().apply(spin)
     return Initial(r, v, q, omega_body + spin_body)
+
+
+def _cylindrical(spec: InitialState, omega_body: np.ndarray) -> Initial:
+    """Inertial cylindrical state and Eq. (1) attitude (Cortes-Martinez 2021 Sec. 2, Table 3);
+    omega_body is the rate w.r.t. pci (the paper's frame is inertial)."""
+    r, v = cyl.pci_from_cylindrical(spec.position_x_r_theta, spec.velocity_x_r_theta)
+    rot = cyl.body_to_pci(spec.position_x_r_theta[2], spec.euler_alpha_phi_gamma_rad)
+    return Initial(r, v, Rotation.from_matrix(rot).as_quat(scalar_first=True), omega_body)

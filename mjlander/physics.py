@@ -10,6 +10,7 @@ outside it slices qpos/qvel.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -72,7 +73,8 @@ class Physics:
                                              rigid_gear=scenario.vehicle.landing_gear == "rigid",
                                              terrain=scenario.terrain, site=_site(scenario))
         self.data = mujoco.MjData(self.model)
-        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order, self.planet)
+        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order, self.planet,
+                                               env.mu_m3ps2)
         self._find_names()
         self._configure(scenario)
         self._mass0 = float(self.model.body_mass[self.root])
@@ -237,6 +239,7 @@ class Physics:
         veh = sc.vehicle
         flags = cb.FLAG_JDOT if veh.jdot_torque else 0
         flags |= cb.FLAG_NOISE if (veh.jets.noise and self._noise.shape[1] > 1) else 0
+        flags |= cb.FLAG_GG if sc.environment.gravity_gradient_torque else 0
         ci[cb.I_FLAGS] = flags
         if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
             raise ValueError("model too large for the callback context")
@@ -525,12 +528,17 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
 
 
 @functools.lru_cache(maxsize=8)
-def load_gravity(name: str, degree: int, order: int, planet: Planet) -> SphericalHarmonicGravity:
+def load_gravity(name: str, degree: int, order: int, planet: Planet,
+                 mu_m3ps2: float = 0.0) -> SphericalHarmonicGravity:
     """A named field from assets/gravity: LP165P (.cof) or jgmro_120d (SHADR text); ``none`` is
-    no gravity at all (mu = 0: free-space verification cases). Cached: fields are immutable, and
-    parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
+    no gravity at all (mu = 0: free-space verification cases); ``point_mass`` is the central term
+    alone, mu = ``mu_m3ps2`` or, if 0, the planet's (degree and order ignored). Cached: fields are
+    immutable, and parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
     if name == "none":
         return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
+    if name == "point_mass":
+        field = SphericalHarmonicGravity.zonal(mu_m3ps2 or planet.mu_m3ps2, planet.radius_m, {})
+        return dataclasses.replace(field, source="point_mass")
     if asset_path("gravity", f"{name}.cof").is_file():
         return SphericalHarmonicGravity.from_cof(name, degree, order)
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)

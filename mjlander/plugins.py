@@ -10,11 +10,13 @@ from pathlib import Path
 from typing import Any
 
 from controllers.api import Controller, NoneController
+from controllers.cortes2021 import Cortes2021
 from controllers.pontani2023 import Pontani2023
 
 from .paths import project_root
 
-BUILTINS: dict[str, type] = {"none": NoneController, "pontani2023": Pontani2023}
+BUILTINS: dict[str, type] = {"none": NoneController, "pontani2023": Pontani2023,
+                             "cortes2021": Cortes2021}
 ENTRY_POINT_GROUP = "mjlander.controllers"
 
 

@@ -69,13 +69,19 @@ class Environment:
     degree: int = 30
     order: int = 0
     rotation: bool = True
+    # "point_mass" only: mu [m^3/s^2] of the central field; 0 takes the planet's (Cortes-Martinez
+    # 2021 Table 1 prints 4.902e12, the LP165P header 4.902801056e12)
+    mu_m3ps2: float = _f(0.0, default=0.0)
+    gravity_gradient_torque: bool = False  # 3 mu/r^3 r_hat x (J r_hat) on the lander (FLAG_GG)
 
 
 @dataclass(frozen=True)
 class InitialState:
     """``orbit_periapsis``: at periapsis of an equatorial orbit on pci x, prograde, attitude from
     Pontani Eq. (59) angles. ``surface_relative``: at a latitude/longitude/altitude with a velocity
-    relative to the ground, thrust axis tilted from the local vertical."""
+    relative to the ground, thrust axis tilted from the local vertical. ``cylindrical``: inertial
+    cylindrical coordinates about the spin axis and Euler angles from the local cylindrical frame
+    (Cortes-Martinez 2021 Sec. 2; see `controllers.cortes2021.frames`)."""
 
     kind: str
     periapsis_altitude_m: float = _f(0.0, default=0.0)
@@ -92,6 +98,12 @@ class InitialState:
     radius_offset_m: float = _f(-1e5, 1e5, default=0.0)  # added to the periapsis radius
     declination_deg: float = _f(-90.0, 90.0, default=0.0)  # position turned from pci x toward pci z
     velocity_offset_pci_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # added to v_periapsis
+    # cylindrical only (Cortes-Martinez 2021 Sec. 2, Fig. 2): (x, r, theta) about the spin axis pci z,
+    # theta from pci x toward pci y; their rates; attitude (alpha, phi, gamma) of Eq. (1) from the
+    # local frame (x_hat, r_hat, theta_hat) to the body; omega_body_degps as above
+    position_x_r_theta: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m, m, rad]
+    velocity_x_r_theta: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s, m/s, rad/s]
+    euler_alpha_phi_gamma_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -156,7 +168,7 @@ class Scenario:
 
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
-INITIAL_KINDS = ("orbit_periapsis", "surface_relative")
+INITIAL_KINDS = ("orbit_periapsis", "surface_relative", "cylindrical")
 TERRAINS = ("flat", "slope", "heightfield")
 
 
@@ -235,6 +247,12 @@ def validate(sc: Scenario, where: str) -> None:
         raise ScenarioError(f"{where}: environment.planet: '{sc.environment.planet}' not one of "
                             f"{sorted(PLANETS)}")
     env = sc.environment
+    if env.mu_m3ps2 > 0.0 and env.gravity_model != "point_mass":
+        raise ScenarioError(f"{where}: environment.mu_m3ps2: only for gravity_model = 'point_mass' "
+                            f"(got '{env.gravity_model}', whose file sets mu)")
+    if sc.initial_state.kind == "cylindrical" and sc.initial_state.position_x_r_theta[1] <= 0.0:
+        raise ScenarioError(f"{where}: initial_state.position_x_r_theta: r must be > 0 (r = 0 is "
+                            "the singularity of the cylindrical coordinates)")
     if env.degree < 0 or env.order < 0 or env.order > env.degree:
         raise ScenarioError(f"{where}: environment.order: need 0 <= order <= degree, got "
                             f"degree {env.degree}, order {env.order}")

@@ -86,6 +86,8 @@ def vehicle_snapshot(physics) -> dict:
         "com_velocity_surface_mps": {"vertical": float(u), "east": float(e), "north": float(n),
                                      "horizontal": float(np.hypot(e, n))},
         "omega_body_degps": np.degrees(st.omega_body_radps).tolist(),
+        "r_pci_m": st.r_pci_m.tolist(),  # the CoM and the attitude at touchdown (pci)
+        "q_pci_wxyz": st.q_pci_wxyz.tolist(),
         "latitude_deg": lat,
         "longitude_deg": lon,
         "target_error_m": None,
