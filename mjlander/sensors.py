@@ -81,3 +81,8 @@ def register(name: str, factory: Callable) -> None:
 def make(spec, rng: np.random.Generator):
     """The scenario's sensor model, with its own generator."""
     return MODELS[spec.model](spec, rng)
+
+
+from .sensors_cortes2021 import Cortes2021Sensors  # noqa: E402  (needs IdealSensors above)
+
+register("cortes2021", Cortes2021Sensors)

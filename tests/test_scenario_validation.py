@@ -46,7 +46,7 @@ _NUM = (r"[+-]?(?:inf|nan|0x[0-9a-fA-F_]+|0o[0-7_]+|0b[01_]+|"
 _NUMBER_LINE = re.compile(
     rf"^\s*(?P<key>[A-Za-z0-9_.-]+)\s*=\s*(?:{_NUM}|\[\s*{_NUM}(?:\s*,\s*{_NUM})*\s*,?\s*\])"
     r"\s*(?P<comment>#.*)?$")
-_HEADER = re.compile(r"^\s*\[(?P<name>[A-Za-z0-9_.-]+)\]\s*(?:#.*)?$")
+_HEADER = re.compile(r'^\s*\[(?P<name>(?:[A-Za-z0-9_.-]|"[^"]*")+)\]\s*(?:#.*)?$')  # "a.b[1]" keys
 
 
 def _numeric_leaves(table: dict, prefix: str = "") -> set[str]:
@@ -69,7 +69,7 @@ def _number_lines(text: str) -> dict[str, tuple[int, str | None]]:
     out, section = {}, ""
     for no, line in enumerate(text.splitlines(), start=1):
         if m := _HEADER.match(line):
-            section = m["name"]
+            section = m["name"].replace('"', "")
         elif m := _NUMBER_LINE.match(line):
             name = f"{section}.{m['key']}" if section else m["key"]
             out[name] = (no, m["comment"])
