@@ -24,27 +24,34 @@ class MassObserver:
     makes the error obey m_tilde_i' = -k_m2 k_beta |u|^2 m_tilde_i, k_m2 = k_m [1 - tanh^2(.)]: the
     decay that Eqs. (16), (52)-(61) use. Eq. (19) as printed is not dimensionally consistent (a
     |u|^2 multiplies the whole bracket, and the gravity term has the mass in it: -F_g + R^T F_a); this
-    is the law Eqs. (15)-(17) define. v^T u' is integrated exactly over a period: v^T (u_k - u_k-1).
+    is the law Eqs. (15)-(17) define. Discretised so that the cancellation is exact for a force held
+    over each period: with u_k the force over (t_k-1, t_k] and v_k the velocity at t_k,
+    m_hat_i += -dt k_beta u_k^T (g + m_i,est u_k) - k_beta v_k-1^T (u_k - u_k-1).
     """
 
     def __init__(self, k_m: float, k_beta: float, mass0_kg: float):
         if not 1.0 / mass0_kg < 2.0 * k_m:
             raise ValueError(f"the initial mass estimate must exceed 1/(2 k_m) = {0.5 / k_m} kg")
         self.k_m, self.k_beta = float(k_m), float(k_beta)
-        self.m_hat_i = math.atanh(1.0 / (self.k_m * mass0_kg) - 1.0)  # u = 0 at t = 0: beta = 0
+        self.s0 = math.atanh(1.0 / (self.k_m * mass0_kg) - 1.0)  # the argument of tanh at start
+        self.m_hat_i = self.s0
         self.u_prev = np.zeros(3)
+        self.v_prev: np.ndarray | None = None
 
     def inverse_mass(self, u: np.ndarray, v: np.ndarray) -> float:
         """Eq. (15)/(18): k_m [1 + tanh(m_hat_i + k_beta u^T v)] [1/kg]."""
         return self.k_m * (1.0 + math.tanh(self.m_hat_i + self.k_beta * float(u @ v)))
 
     def update(self, dt: float, u: np.ndarray, v: np.ndarray, g: np.ndarray) -> float:
-        """Advance over one period with the thrust u [N], velocity v [m/s], gravity g [m/s^2] now;
-        return the new inverse-mass estimate."""
-        m_i = self.inverse_mass(u, v)
-        self.m_hat_i += -dt * self.k_beta * float(u @ (g + m_i * u)) \
-            - self.k_beta * float(v @ (u - self.u_prev))
-        self.u_prev = u.copy()
+        """Advance over the period just ended: u [N] the thrust that acted over it, v [m/s] the
+        velocity at its end, g [m/s^2] the gravity over it; return the new inverse-mass estimate."""
+        if self.v_prev is None:  # first call: start from the initial estimate
+            self.m_hat_i = self.s0 - self.k_beta * float(u @ v)
+        else:
+            m_i = self.inverse_mass(self.u_prev, self.v_prev)
+            self.m_hat_i += -dt * self.k_beta * float(u @ (g + m_i * u)) \
+                - self.k_beta * float(self.v_prev @ (u - self.u_prev))
+        self.u_prev, self.v_prev = u.copy(), v.copy()
         return self.inverse_mass(u, v)
 
 

@@ -1,0 +1,184 @@
+"""The Cortes-Martinez 2021 flight software against independent references: the Euler angles of Eq. (1)
+against scipy, the rate matrix against a finite-differenced attitude, K_lqr against the matrix printed
+under Table 5, the I&I mass observer and the super-twisting rate observer against known motions, and
+Theta of Eq. (45) along the Table 2 reference (Remark 2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
+
+from controllers.cortes2021 import frames, law, surface
+from controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
+from controllers.cortes2021.observers import MassObserver, RateObserver
+from controllers.cortes2021.reference import Table2
+from mjlander import scenario as scenario_mod
+from mjlander.sim import Simulation
+
+J = np.array([100.0, 90.0, 80.0])  # Table 1
+MU = 4.902e12  # Table 1
+# printed under Table 5 (rows: x', omega2L, omega3L; columns z3..z9)
+K_PRINTED = np.array([[0, 0, 0, 0, 0, 0, 0.3],
+                      [0, -14.1, 1063, 0, 0, -1.3, 0],
+                      [-0.001, 0, 0, 0.02, -0.3, 0, 0]])
+HALF_UNIT = np.array([[0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.05],
+                      [0.5, 0.05, 0.5, 0.5, 0.5, 0.05, 0.5],
+                      [0.0005, 0.5, 0.5, 0.005, 0.05, 0.5, 0.5]])  # half a unit of the last digit
+
+
+def test_euler_matrix_is_eq1_and_inverts():
+    rng = np.random.default_rng(1)
+    for alpha, phi, gamma in rng.uniform(-1.2, 1.2, size=(20, 3)):
+        rot = frames.euler_matrix(alpha, phi, gamma)
+        # Eq. (1)'s passive R_z R_y R_x = (active X, then Y', then Z'')^T
+        assert rot == pytest.approx(Rotation.from_euler("XYZ", [alpha, phi, gamma]).as_matrix().T,
+                                    abs=1e-14)
+        assert frames.euler_from_matrix(rot) == pytest.approx([alpha, phi, gamma], abs=1e-12)
+
+
+def test_rate_matrix_matches_finite_differences():
+    """Omega = W (Phi' + e1 theta'): differentiate C_body<-pci of a moving attitude and position."""
+    def c_body_pci(t):
+        th, eul = 0.6 + 0.02 * t, np.array([0.3 + 0.1 * t, -0.2 + 0.05 * t, 0.4 - 0.07 * t])
+        return frames.body_to_pci(th, eul).T, th, eul
+
+    h, t = 1e-6, 0.7
+    c0, th, eul = c_body_pci(t)
+    cdot = (c_body_pci(t + h)[0] - c_body_pci(t - h)[0]) / (2 * h)
+    skew = -cdot @ c0.T  # C' = -[Omega]x C
+    omega = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+    rates = np.array([0.1 + 0.02, 0.05, -0.07])  # (alpha' + theta', phi', gamma')
+    assert frames.rate_matrix(eul[1], eul[2]) @ rates == pytest.approx(omega, abs=1e-8)
+    back = frames.euler_rates(eul, omega)
+    assert back == pytest.approx(rates, abs=1e-8)
+
+
+def test_cylindrical_round_trip():
+    p, pd = np.array([1.7385e6, 1234.0, -2.5]), np.array([-3.0, 4.0, 0.002])
+    r, v = frames.pci_from_cylindrical(p, pd)
+    assert r[2] == p[0] and math.hypot(r[0], r[1]) == pytest.approx(p[1])
+    back = frames.cylindrical_from_pci(r, v)
+    assert back[0] == pytest.approx(p) and back[1] == pytest.approx(pd)
+
+
+def test_k_lqr_matches_the_printed_matrix_to_its_digits():
+    """|K| agrees to the printed digits but for entry (3, 5), 0.374 printed as 0.3 (truncated?);
+    the signs depend on each z's sign, which the paper does not fix (surface.py)."""
+    k = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR)
+    diff = np.abs(np.abs(k) - np.abs(K_PRINTED))
+    bad = diff > HALF_UNIT
+    assert np.argwhere(bad).tolist() == [[2, 4]]
+    assert k[2, 4] == pytest.approx(0.374, abs=5e-4)
+    # K_lqr T_hat is the same feedback whatever the signs of the z's
+    flip = np.diag([1, -1, 1, 1, 1, -1, 1.0])
+    t = surface.controllable_basis()
+    a, b = surface.linear_model(160.0, 100.0, 1e4)
+    a_c, b_c = flip @ t @ a @ t.T @ flip, flip @ t @ b
+    p = scipy.linalg.solve_continuous_are(a_c, b_c, np.diag(Q_LQR), np.diag(R_LQR))
+    k_flip = np.linalg.solve(np.diag(R_LQR), b_c.T @ p)
+    assert k_flip @ flip @ t == pytest.approx(k @ t, rel=1e-8, abs=1e-7)
+
+
+def test_sliding_surface_reduced_model_is_hurwitz_on_the_controllable_part():
+    """On S = 0 (Eq. 39, K_a of Table 5): X2 = -K_a^-1 K T_hat X1; 7 stable modes, and the two zero
+    modes of (alpha + theta, omega1) that no input reaches (Sec. 3.3.1)."""
+    k = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR)
+    a, b = surface.linear_model(160.0, 100.0, 1e4)
+    ev = np.linalg.eigvals(a - b @ np.linalg.solve(np.diag([5.0, 14.0, 2.0]), k @ surface.controllable_basis()))
+    ev = ev[np.argsort(ev.real)]
+    assert np.all(ev[:7].real < -0.02) and np.abs(ev[7:]).max() < 1e-8
+
+
+def test_mass_observer_converges_to_a_constant_mass_under_a_known_thrust():
+    """v' = g + u/m with m = 100 kg and a thrust that turns; from m_hat(0) = 80 kg the estimate
+    settles on m (decay k_m2 k_beta |u|^2, ~0.5 1/s at 160 N)."""
+    m, dt = 100.0, 0.01
+    g = np.array([0.0, 0.0, -1.62])
+    obs = MassObserver(5.0, 1e-3, 80.0)
+    v = np.array([1.0, -2.0, -10.0])
+    est = []
+    for k in range(3000):
+        t = k * dt
+        u = 160.0 * np.array([0.1 * math.sin(0.3 * t), 0.1 * math.cos(0.2 * t), 1.0])
+        v = v + dt * (g + u / m)  # exact for a force held over the period
+        est.append(1.0 / obs.update(dt, u, v, g))
+    assert abs(est[0] - 80.0) < 1.0
+    assert abs(est[500] - m) < 2.0  # 5 s
+    assert abs(est[2000] - m) < 1e-3 and abs(est[-1] - m) < 1e-5  # 20 s, 30 s
+
+
+def test_super_twisting_observer_converges_for_a_known_rotation():
+    """A torque-free rotation from scipy (Euler's equations and C' = -[w]x C, rtol 1e-11), mostly
+    about body x as the lander's (alpha runs through 3 rad, phi and gamma stay below 0.2 rad); the
+    observer sees only Euler angles (theta = const) and starts at Phi_hat = Phi, Omega_hat = 0.
+    (Eq. 20 injects the Phi error straight into Omega_hat, which assumes W ~ I: with phi or gamma
+    near 1 rad it diverges; a lander's pitch and yaw stay small.)"""
+    w0 = np.array([0.05, 0.004, -0.003])
+
+    def rhs(t, y):
+        w, c = y[:3], y[3:].reshape(3, 3)
+        wx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        return np.concatenate([np.cross(J * w, w) / J, (-wx @ c).ravel()])
+
+    c0 = frames.euler_matrix(0.1, 0.05, -0.08)  # local -> body at theta = 0
+    dt, n = 0.01, 6000
+    sol = solve_ivp(rhs, (0, n * dt), np.concatenate([w0, c0.ravel()]), rtol=1e-11, atol=1e-13,
+                    t_eval=np.arange(n + 1) * dt)
+    obs = RateObserver(J, 2.0, 0.2, 0.01)
+    err = []
+    for k in range(n + 1):
+        c = sol.y[3:, k].reshape(3, 3)
+        obs.update(dt, frames.euler_from_matrix(c), 0.0, np.zeros(3))
+        err.append(np.abs(obs.omega - sol.y[:3, k]).max())
+    assert err[0] == pytest.approx(np.abs(w0).max())
+    assert max(err[1000:]) < 2e-4  # after 10 s: within 0.2 mrad/s of the truth (the tanh layer)
+
+
+def _theta_along_reference(r_theta_of):
+    """det Theta (Eq. 45) on the Table 2 reference with the hover input, m = 100 kg."""
+    ref = Table2(MU, 1738e3, 200.0, 1000.0, 2500.0, 0.6435)
+    k_t = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR) @ surface.controllable_basis()
+    gam = surface.gamma_matrix(k_t, (5.0, 14.0, 2.0), 0.0)
+    k1t, k1r = surface.split(gam)
+    out = []
+    for t in np.linspace(0.0, 199.0, 400):
+        rd = ref.at(t)
+        rot = frames.euler_matrix(*rd.euler)
+        th = law.theta_matrix(k1t, k1r, 100.0, r_theta_of(rd.p[1]), rot, J,
+                              np.array([162.3, 0.0, 0.0]), 1.0)
+        out.append((rd.p[1], np.linalg.det(th)))
+    return np.array(out)
+
+
+def test_theta_of_eq45_turns_singular_on_the_reference_as_printed():
+    """Remark 2 names r = 0 and F = 0 only; with K_r = diag(1, 1, 1/r) the beta1 column of Theta also
+    vanishes where k2 F/J_y = c5 F/(m r), r = 1062.9 * 90 / (14 * 100) = 68 m: det Theta changes sign."""
+    dets = _theta_along_reference(lambda r: r)
+    crossing = dets[np.nonzero(np.diff(np.sign(dets[:, 1])))[0][0]]
+    assert crossing[0] == pytest.approx(68.3, abs=3.0)
+    # deviation C1 (theta errors in r_r metres): K_r = diag(1, 1, 1/r_r), no crossing
+    fixed = _theta_along_reference(lambda r: 1e4)
+    assert np.all(np.sign(fixed[:, 1]) == np.sign(fixed[0, 1]))
+    assert np.abs(fixed[:, 1]).min() > 0.5 * abs(fixed[0, 1])
+
+
+def test_controller_flies_without_angular_rate_measurements():
+    """Three seconds of cortes2021: the rate is NaN in every packet and nothing downstream is NaN."""
+    sc = scenario_mod.load("cortes2021")
+    res = Simulation(sc.with_overrides(sim=scenario_mod.dataclasses.replace(sc.sim, duration_s=3.0)),
+                     seed=0).run()
+    assert res.report["outcome"] == "timeout"
+    assert np.all(np.isfinite(res.report["final_state"]["r_pci_m"]))
+    assert not sc.sensors.angular_rate
+
+
+def test_bad_parameters_are_rejected():
+    with pytest.raises(ValueError, match="error_frame"):
+        Cortes2021(error_frame="polar")
+    with pytest.raises(ValueError, match="k_a"):
+        Cortes2021(k_a=(1.0, 0.0, 1.0))
