@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import math
 import time
@@ -52,11 +53,11 @@ def _rot(q):
 
 def target_errors(sc, t_s: float, r_pci, q_pci) -> dict:
     """The paper's errors at the target: the CoM's Cartesian (x, y, z) = (x, r cos th, r sin th) and
-    (phi, gamma) minus Table 2's reference at the same time; and the CoM's distance from the target
-    axis (the reference's end point, r = 0)."""
+    (phi, gamma) minus the scenario's reference (Table 2, or C3's) at the same time; and the CoM's
+    distance r from the target axis (the reference's end point, r = 0)."""
     p = sc.controller.params
     ref = Table2(p["mu_m3ps2"], p["moon_radius_m"], p["descent_time_s"], p["x_drop_m"],
-                 p["r_drop_m"], p["theta_d_rad"]).at(t_s)
+                 p["r_drop_m"], p["theta_d_rad"], p.get("reference_end_height_m", 0.0)).at(t_s)
     cyl, _ = frames.cylindrical_from_pci(np.asarray(r_pci), np.zeros(3))
     euler = frames.euler_from_body_to_pci(cyl[2], _rot(q_pci))
     y, z = cyl[1] * math.cos(cyl[2]), cyl[1] * math.sin(cyl[2])
@@ -74,8 +75,14 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("out/cortes2021_nominal"))
     ap.add_argument("--png", action="store_true")
+    ap.add_argument("--ideal", action="store_true", help="ideal sensors (no Table 6 noise, no rate)")
+    ap.add_argument("--control-period", type=float, help="override sim.control_period_s")
     args = ap.parse_args()
     sc = scenario_mod.load(args.scenario)
+    if args.ideal:
+        sc = sc.with_overrides(sensors=dataclasses.replace(sc.sensors, model="ideal"))
+    if args.control_period:
+        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, control_period_s=args.control_period))
     hist = History()
     wall = time.perf_counter()
     result = Simulation(sc, seed=args.seed, listeners=[hist]).run()
@@ -87,8 +94,8 @@ def main() -> None:
         w.writeheader()
         w.writerows(hist.rows)
     (args.out / "report.json").write_text(json.dumps(rep, indent=1))
-    print(f"{sc.name}: {rep['outcome']} ({rep['reason']}); sim {rep['sim_time_s']:.2f} s, "
-          f"wall {wall:.1f} s")
+    print(f"{sc.name} (sensors {sc.sensors.model}, control {sc.sim.control_period_s} s): "
+          f"{rep['outcome']} ({rep['reason']}); sim {rep['sim_time_s']:.2f} s, wall {wall:.1f} s")
     td = rep["touchdown"]
     if td:
         err = target_errors(sc, td["t_s"], td["r_pci_m"], td["q_pci_wxyz"])
@@ -96,8 +103,22 @@ def main() -> None:
               f"tilt {td['tilt_deg']:.2f} deg, omega {np.round(td['omega_body_degps'], 4)} deg/s")
         for k, v in err.items():
             print(f"  {k:24s} ours {v:10.4f}   paper {PAPER_NOMINAL.get(k, float('nan')):8.3f}")
+    write_estimates(hist.rows, args.out / "estimates_1s.csv")
     if args.png:
         plot(hist.rows, args.out / "estimates.png")
+
+
+def write_estimates(rows: list[dict], path: Path, every_s: float = 1.0) -> None:
+    """Figs. 14-15 as numbers: m - m_hat and Omega - Omega_hat, one row per ``every_s``."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t_s", "mass_error_kg", "e_omega1_radps", "e_omega2_radps", "e_omega3_radps"])
+        next_t = 0.0
+        for r in rows:
+            if r["t_s"] + 1e-9 >= next_t:
+                w.writerow([f"{r['t_s']:.2f}", f"{r['mass_kg'] - r['mass_estimate_kg']:.6g}"]
+                           + [f"{r[f'omega_{i}'] - r[f'omega_hat_{i}']:.6g}" for i in (1, 2, 3)])
+                next_t += every_s
 
 
 def plot(rows: list[dict], path: Path) -> None:
