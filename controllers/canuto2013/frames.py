@@ -13,19 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.api import rotation_matrix
+
 P = np.array([[0.0, -1.0], [1.0, 0.0]])  # Eq. (22)
 # columns: the paper's i_b, j_b, k_b in mjlander body components
 PAPER_AXES_IN_BODY = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-
-
-def rotation_from_quaternion(q_wxyz: np.ndarray) -> np.ndarray:
-    """Matrix of the scalar-first unit quaternion (rotates body components into the outer frame)."""
-    w, x, y, z = (float(c) for c in q_wxyz)
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ])
 
 
 def enu_rows(r_m: np.ndarray) -> np.ndarray:
@@ -97,7 +89,7 @@ class LocalFrame:
         v_f = to_pcpf @ v_pci - np.cross([0.0, 0.0, self.spin], r_f)
         rel = self.basis_o @ (r_f - self.r_o)
         vel = self.basis_o @ v_f
-        r_body = to_pcpf @ rotation_from_quaternion(q_pci)  # body -> planet-fixed
+        r_body = to_pcpf @ rotation_matrix(q_pci)  # body -> planet-fixed
         r_bl = enu_rows(r_f) @ r_body @ PAPER_AXES_IN_BODY  # paper body -> local, Eq. (14)
         phi, theta, psi = euler123(r_bl)
         w_rel = omega_body - r_body.T @ np.array([0.0, 0.0, self.spin])  # w.r.t. the local frame

@@ -37,21 +37,11 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo, rotation_matrix
 
 from . import attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 
 PAPER_INERTIA0_KGM2 = (1827.0, 819.0, 819.0)  # Pontani 2023 Sec. 2 (not physical: see the README)
-
-
-def _rotation_body_to_pci(q_wxyz: np.ndarray) -> np.ndarray:
-    """R_N<-B from the scalar-first unit quaternion that rotates body components into pci."""
-    w, x, y, z = (float(c) for c in q_wxyz)
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ])
 
 
 class Pontani2023:
@@ -143,7 +133,7 @@ class Pontani2023:
     def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
         wall0 = time.perf_counter()
         solves = self.solver_calls
-        R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
+        R_NB = rotation_matrix(s.q_pci_wxyz)
         iota = R_NB[:, 0]
         if self.phase == 1:
             if self.tick % self.ticks["guidance_period_phase1_s"] == 0 and self.phase1_end_s is None:
@@ -244,7 +234,7 @@ class Pontani2023:
 
     # ---- phase 2 -------------------------------------------------------------------------------
     def _guidance_phase2(self, s: SensorPacket, iota: np.ndarray) -> None:
-        R_NB = _rotation_body_to_pci(s.q_pci_wxyz)
+        R_NB = rotation_matrix(s.q_pci_wxyz)
         d = g2.decide(np.asarray(s.r_pci_m, float), np.asarray(s.v_pci_mps, float), iota, self.main_on,
                       s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=self.w_M,
                       thrust_N=self.thrust, touchdown_com_height_m=self.touchdown_com_height,
