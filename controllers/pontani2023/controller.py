@@ -11,8 +11,8 @@ ticks. A duty cycle spanning several ticks is realised by commanding, at each ti
 jet's on-time that is left. Flight software only: numpy, scipy and controllers.api.
 
 Defaults are the paper as printed. Four parameters are documented deviations (evidence:
-reports/pontani2023_mc.md, "The law as printed"); the pontani2023 scenario flies D3-D5. D1 is
-retired: it worked around a jet layout that could not push along body z.
+reports/pontani2023_mc.md, "The law as printed"); the pontani2023 scenario flies D3 and D4. D1
+is retired: it worked around a jet layout that could not push along body z.
 
 * D2 ``final_interval_tgo_s``: the last guidance interval starts at t_go <= this (as printed: Delta t_S);
 * D3 ``pwm_impulse_carry``: Eq. (58) on the commanded impulse plus what earlier duty cycles did not
