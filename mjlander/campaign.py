@@ -244,7 +244,8 @@ def campaign_scenario(config: dict, name_or_path: str | Path | None = None) -> S
 
 
 def replay(config: dict, k: int, name_or_path: str | Path | None = None) -> dict:
-    """Run k of a campaign again, in this process: the same report, wall time aside."""
+    """Run k of a campaign again, in this process: the same report, its wall-clock entries aside
+    (`mjlander.sim.deterministic`)."""
     if not 0 <= k < config["n"]:
         raise CampaignError(f"--run: {k} not in 0..{config['n'] - 1}")
     return run_one(campaign_scenario(config, name_or_path), config["seed"], k)[0]

@@ -217,6 +217,10 @@ def summary(report: dict) -> str:
              f"outcome: {report['outcome']} ({report['reason']})",
              f"simulated {report['sim_time_s']:.3f} s in {report['wall_time_s']:.2f} s wall, "
              f"final mass {report['final_state']['mass_kg']:.2f} kg"]
+    gnc = report.get("gnc")
+    if gnc and gnc["calls"]:
+        lines.append(f"flight software: {gnc['calls']} control ticks, {gnc['wall_total_s']:.2f} s wall, "
+                     f"mean {1e6 * gnc['wall_mean_s']:.0f} us, max {1e3 * gnc['wall_max_s']:.1f} ms per tick")
     td = report["touchdown"]
     if td is not None:
         v = td["com_velocity_surface_mps"]

@@ -88,6 +88,8 @@ class Simulation:
         self.sensors = sensors.make(scenario.sensors, np.random.default_rng(seq.spawn(1)[0]))
         self._disturbance_rng = np.random.default_rng(seq.spawn(1)[0])  # gusts, engine noise
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
+        self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
+        self._telemetry: dict = {}  # the last command's numeric telemetry
 
     def run(self) -> RunResult:
         sc, ph = self.scenario, self.physics
@@ -127,6 +129,7 @@ class Simulation:
             "initial_state": initial_state, "final_state": final_state,
             "touchdown": touchdown.report(monitor, term_values, sc.touchdown),
             "engine_cutoff": self.cutoff,
+            "gnc": self._gnc_report(),
             "propellant_used_kg": ph.propellant_used(),
             "mujoco_warnings": ph.warnings(),
             "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
@@ -152,7 +155,9 @@ class Simulation:
             self.noise.slide_to(t)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
             packet = self.sensors.read(ph)
+            gnc0 = time.perf_counter()
             cmd = self.controller.step(t, packet)
+            self._time_gnc(time.perf_counter() - gnc0, cmd)
             if not isinstance(cmd, ActuatorCommand):
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
@@ -165,6 +170,23 @@ class Simulation:
                 return True
             self._check_finite()
         return False
+
+    def _time_gnc(self, wall_s: float, cmd: ActuatorCommand) -> None:
+        g = self._gnc_wall
+        g[0] += 1
+        g[1] += wall_s
+        g[2] = max(g[2], wall_s)
+        if isinstance(cmd, ActuatorCommand):
+            self._telemetry = cmd.telemetry
+
+    def _gnc_report(self) -> dict:
+        """Flight software's wall time per control tick (its ``step`` alone) and its last telemetry
+        (a controller's own counters, e.g. failed guidance solves)."""
+        calls, total, longest = self._gnc_wall
+        return {"calls": calls, "wall_total_s": total, "wall_mean_s": total / max(calls, 1),
+                "wall_max_s": longest,
+                "telemetry_final": {k: float(v) for k, v in self._telemetry.items()
+                                    if isinstance(v, (int, float)) and not isinstance(v, bool)}}
 
     def _watch_cutoff(self, cmd: ActuatorCommand) -> None:
         """Keep the vehicle's state at the tick every engine was commanded off after thrusting
@@ -253,6 +275,14 @@ class Simulation:
         bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
         if bad:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
+
+
+WALL_CLOCK_KEYS = ("wall_time_s", "gnc")  # report entries that depend on the machine, not the run
+
+
+def deterministic(report: dict) -> dict:
+    """The report without its wall-clock entries: what a scenario, a controller and a seed fix."""
+    return {k: v for k, v in report.items() if k not in WALL_CLOCK_KEYS}
 
 
 class SimulationDiverged(RuntimeError):

@@ -32,6 +32,7 @@ import pytest
 
 from mjlander import campaign, cli, scenario
 from mjlander.paths import asset_path
+from mjlander.sim import deterministic
 
 DROPTEST = asset_path("scenarios", "droptest.toml").read_text()
 HOVER50 = asset_path("scenarios", "hover50.toml").read_text()
@@ -82,7 +83,7 @@ def _droptest_variant(folder: Path, extra: str = DISPERSED, reference: str = "")
 
 
 def _strip(report: dict) -> dict:
-    return {k: v for k, v in report.items() if k != "wall_time_s"}
+    return deterministic(report)
 
 
 def _rows(out: Path) -> list[dict]:

@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from mjlander import golden
-from mjlander.sim import Simulation
+from mjlander.sim import Simulation, deterministic
 from mjlander import scenario as scenario_mod
 
 CASES = [(s, seed) for s, seeds in golden.CASES for seed in seeds]
@@ -42,14 +42,13 @@ _CHILD = """
 import json, sys
 from mjlander import scenario, sim
 rep = sim.Simulation(scenario.load("hover50"), seed=3).run().report
-print(json.dumps({k: v for k, v in rep.items() if k != "wall_time_s"}))
+print(json.dumps(sim.deterministic(rep)))
 """
 
 
 def test_runs_are_bit_identical_in_one_process_and_across_processes():
     sc = scenario_mod.load("hover50")
-    here = [{k: v for k, v in Simulation(sc, seed=3).run().report.items() if k != "wall_time_s"}
-            for _ in range(2)]
+    here = [deterministic(Simulation(sc, seed=3).run().report) for _ in range(2)]
     there = [json.loads(subprocess.run([sys.executable, "-c", _CHILD], capture_output=True, text=True,
                                        check=True).stdout) for _ in range(2)]
     assert here[0] == here[1]

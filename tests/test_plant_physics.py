@@ -19,7 +19,7 @@ from mjlander import initial
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
 from mjlander.planets import MOON
-from mjlander.sim import Simulation
+from mjlander.sim import Simulation, deterministic
 
 DEFAULT = ("Euler", 0.001)
 HIGH_FIDELITY = ("RK4", 0.001)
@@ -279,7 +279,7 @@ def test_drop_pad_velocity_at_first_contact_matches_free_fall():
 # ---- determinism -----------------------------------------------------------------------------------
 
 def _strip(report: dict) -> dict:
-    return {k: v for k, v in report.items() if k != "wall_time_s"}
+    return deterministic(report)
 
 
 def test_same_seed_gives_identical_report_and_other_seed_differs():
