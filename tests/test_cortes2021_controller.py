@@ -18,7 +18,7 @@ from controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
 from controllers.cortes2021.observers import MassObserver, RateObserver
 from controllers.cortes2021.reference import Table2
 from mjlander import scenario as scenario_mod
-from mjlander.sim import Simulation
+from mjlander.sim import Listener, Simulation
 
 J = np.array([100.0, 90.0, 80.0])  # Table 1
 MU = 4.902e12  # Table 1
@@ -165,6 +165,49 @@ def test_theta_of_eq45_turns_singular_on_the_reference_as_printed():
     fixed = _theta_along_reference(lambda r: 1e4)
     assert np.all(np.sign(fixed[:, 1]) == np.sign(fixed[0, 1]))
     assert np.abs(fixed[:, 1]).min() > 0.5 * abs(fixed[0, 1])
+
+
+def test_input_rate_at_zero_thrust_follows_remark_2b():
+    """Remark 2(b): at F = 0 Theta is singular (the gimbal columns of Eqs. 46-47 carry F); the gimbal
+    law is off (beta held) and F' solves Theta U' = -(eta sigma + psi) on Theta's F column alone."""
+    k_t = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR) @ surface.controllable_basis()
+    k1t, k1r = surface.split(surface.gamma_matrix(k_t, (5.0, 14.0, 2.0), 0.0))
+    u = np.array([0.0, -0.2, 0.1])
+    theta = law.theta_matrix(k1t, k1r, 0.01, 1e4, frames.euler_matrix(0.1, 0.05, -0.03), J, u, 1.0)
+    assert np.linalg.matrix_rank(theta) == 1
+    for sigma in ([-30.0, 0.4, 0.1], [30.0, -0.2, 0.3]):
+        rhs = 4.0 * np.array(sigma) + np.tanh(np.array(sigma) / 50.0)
+        u_d = law.input_rate(theta, np.array(sigma), 4.0, 1.0, 50.0, u[0])
+        assert u_d[1] == 0.0 and u_d[2] == 0.0
+        # least squares on the F column: the residual is orthogonal to it
+        assert theta[:, 0] @ (theta @ u_d + rhs) == pytest.approx(0.0, abs=1e-12 * (rhs @ rhs))
+        assert np.sign(u_d[0]) == -np.sign(theta[:, 0] @ rhs)
+    # F > 0: Eq. (44) unchanged
+    u[0] = 150.0
+    theta = law.theta_matrix(k1t, k1r, 0.01, 1e4, np.eye(3), J, u, 1.0)
+    sigma = np.array([3.0, -0.2, 0.1])
+    u_d = law.input_rate(theta, sigma, 4.0, 1.0, 50.0, u[0])
+    assert theta @ u_d == pytest.approx(-(4.0 * sigma + np.tanh(sigma / 50.0)), rel=1e-12)
+
+
+def test_thrust_cut_to_zero_does_not_end_the_flight():
+    """cortes2021_landing started 100 m above the reference (Table 7: x0 sigma 50 m): the reaching law
+    cuts F to 0 within 0.1 s (sigma_x of +30); the flight goes on under Remark 2(b) and F comes back."""
+    sc = scenario_mod.load("cortes2021_landing")
+    sc = scenario_mod.apply_values(sc, {"initial_state.position_x_r_theta[0]": 1739100.0})
+    sc = sc.with_overrides(sim=scenario_mod.dataclasses.replace(sc.sim, duration_s=4.0),
+                           sensors=scenario_mod.dataclasses.replace(sc.sensors, model="ideal"))
+    thrust = []
+
+    class Thrust(Listener):
+        def on_tick(self, t_s, sensors, command):
+            thrust.append(command.telemetry["thrust_N"])
+
+    res = Simulation(sc, seed=0, listeners=[Thrust()]).run()
+    assert res.report["outcome"] == "timeout", res.report.get("reason")
+    thrust = np.array(thrust)
+    assert thrust[:10].min() == 0.0  # the cut of Remark 2(b) happens
+    assert thrust[-1] > 0.0  # and the thruster is back on
 
 
 def test_controller_flies_without_angular_rate_measurements():

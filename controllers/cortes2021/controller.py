@@ -14,7 +14,8 @@ Implementation choices where the paper is silent or inconsistent (reports/cortes
   are subtracted (Sec. 3.5 assumes them zero);
 * the observers use the input the actuators apply: this controller keeps a copy of the plant's
   first-order 5 Hz input filter (Sec. 3.4), ``input_time_constant_s``;
-* U is integrated by explicit Euler and held inside the thrust and gimbal limits (the paper gives none).
+* U is integrated by explicit Euler and held inside the thrust and gimbal limits (the paper gives none);
+  at F = 0 the law follows Remark 2(b) (`law.input_rate`): gimbal held, F restarted by its own channel.
 
 Gimbal mapping: Eq. (12)'s direction [c1 c2, c1 s2, s1] is R_z(beta2) R_y(-beta1) e_x, so
 ``gimbal_rad = (-beta1, beta2)`` on the vehicle of assets/cortes2021 (outer hinge about z).
@@ -125,7 +126,7 @@ class Cortes2021:
         sigma = s_dot + self.zeta * s  # Eq. (48)
         k1t, k1r = surface.split(gam)
         theta = law.theta_matrix(k1t, k1r, 1.0 / m_i, r_theta, rot, self.J, self.u, self.lever)
-        u_d = law.input_rate(theta, sigma, self.eta, self.rho, self.delta)
+        u_d = law.input_rate(theta, sigma, self.eta, self.rho, self.delta, self.u[0])
         self.u = self.u + self.dt * u_d  # Eq. (43)
         self.u[0] = min(max(self.u[0], 0.0), self.f_max)
         self.u[1:] = np.clip(self.u[1:], -self.beta_max, self.beta_max)

@@ -51,6 +51,16 @@ def theta_matrix(k1t: np.ndarray, k1r: np.ndarray, mass_kg: float, r_m: float,
 
 
 def input_rate(theta: np.ndarray, sigma: np.ndarray, eta: float, rho: float,
-               delta: float) -> np.ndarray:
-    """Eqs. (44), (50): U_d = -Theta^-1 (eta sigma + rho tanh(rho sigma / delta))."""
-    return -np.linalg.solve(theta, eta * sigma + rho * np.tanh(rho * sigma / delta))
+               delta: float, thrust_N: float) -> np.ndarray:
+    """Eqs. (44), (50): U_d = -Theta^-1 (eta sigma + rho tanh(rho sigma / delta)).
+
+    Remark 2(b): at F = 0 Theta is singular (its gimbal columns carry F, Eqs. 46-47) and the law is
+    not used: the gimbal is held, and F' is the least-squares solution of Theta U_d = -(eta sigma +
+    psi) on Theta's F column alone, so that the thruster comes back on (and Eq. 44 with it) as soon
+    as the F channel asks for thrust. The paper leaves the restart unspecified ("the controller could
+    be turned on again once F != 0"): this rule is ours."""
+    rhs = eta * sigma + rho * np.tanh(rho * sigma / delta)
+    if thrust_N > 0.0:
+        return -np.linalg.solve(theta, rhs)
+    col = theta[:, 0]
+    return np.array([-float(col @ rhs) / float(col @ col), 0.0, 0.0])
