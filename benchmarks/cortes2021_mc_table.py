@@ -1,7 +1,7 @@
 """The Cortes-Martinez 2021 Monte Carlo table: the paper's errors at the target for each run of a
 campaign (`mjlander mc cortes2021 ...`), their bounds beside the paper's (Sec. 4), as Markdown.
 
-    PYTHONPATH=. python benchmarks/cortes2021_mc_table.py out/mc/cortes2021_s0 [more campaign dirs]
+    python benchmarks/cortes2021_mc_table.py out/mc/cortes2021_s0 [more campaign dirs]
 
 Errors are taken at touchdown (first pad contact), from the run's touchdown state (truth), against
 the scenario's reference at that time (`cortes2021_nominal.target_errors`).

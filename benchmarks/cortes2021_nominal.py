@@ -2,7 +2,7 @@
 control tick (CSV), the errors at touchdown beside the paper's (Sec. 4), and optionally a PNG of the
 mass-estimate and rate-estimate errors (Figs. 14-15; needs matplotlib).
 
-    PYTHONPATH=. python benchmarks/cortes2021_nominal.py [SCENARIO] [--seed N] [--out DIR] [--png]
+    python benchmarks/cortes2021_nominal.py [SCENARIO] [--seed N] [--out DIR] [--png]
 """
 
 from __future__ import annotations
