@@ -111,7 +111,7 @@ class JetNoise:
 
     def slide_to(self, t_s: float) -> None:
         """Move the window so that it starts at the last sample at or before t_s."""
-        k = int(np.floor((t_s - self.t0_s) / self.sample_s + 1e-9))
+        k = math.floor((t_s - self.t0_s) / self.sample_s + 1e-9)
         if k <= 0:
             return
         n = self.samples.shape[1]

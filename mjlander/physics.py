@@ -100,6 +100,7 @@ class Physics:
         self.ground_geoms = [m.geom(n).id for n in self.ground.geoms]
         self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
                              for g in self.ground_geoms]
+        self._ground_contact: bool | None = None  # as compiled: on, collision detection on
         self.engine_names = (["main_engine"] if _has(m, "actuator", "main_engine") else []) + sorted(
             (m.actuator(i).name for i in range(m.nu) if re.fullmatch(r"engine_\d+", m.actuator(i).name)),
             key=lambda n: int(n.split("_")[1]))
@@ -224,6 +225,10 @@ class Physics:
         """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
         noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
         while the callbacks are installed, a call with the same array just moves t0_s."""
+        if samples is self._noise and cb.owner() is self:  # the per-tick case: only t0 moves
+            self._noise_t0 = float(t0_s)
+            cb.context_arrays()[1][cb.F_NOISE_T0] = self._noise_t0
+            return
         if samples is not self._noise and (samples.dtype != np.float64
                                            or not samples.flags.c_contiguous):
             raise ValueError("jet noise samples must be a C-contiguous float64 array")
@@ -484,6 +489,9 @@ class Physics:
         it finds nothing but still costs ~1.3 us a step (the planet sphere's bounding box holds
         the whole flight, and the broad phase runs over the lander's geoms regardless), so the
         loop switches it on only when the ground is within reach."""
+        if enabled == self._ground_contact:
+            return
+        self._ground_contact = enabled
         for g, bits in zip(self.ground_geoms, self._ground_bits):
             self.model.geom_contype[g], self.model.geom_conaffinity[g] = bits if enabled else (0, 0)
         # when the lander's own geoms cannot collide with each other, without the ground there is

@@ -165,8 +165,9 @@ class Simulation:
             self._watch_cutoff(cmd)
             for listener in self.listeners:
                 listener.on_tick(t, packet, cmd)
-            ph.set_ground_contact(self._near_ground(GROUND_CONTACT_MARGIN_M))
-            if self._advance_period(edges, monitor, fine=self._near_ground(FINE_CLEARANCE_M)):
+            contact, fine = self._near_ground(GROUND_CONTACT_MARGIN_M, FINE_CLEARANCE_M)
+            ph.set_ground_contact(contact)
+            if self._advance_period(edges, monitor, fine=fine):
                 return True
             self._check_finite()
         return False
@@ -248,12 +249,23 @@ class Simulation:
                 return True
         return False
 
-    def _near_ground(self, clearance_m: float) -> bool:
-        """Could a pad come within clearance_m of the ground in three control periods at the
-        current speed?"""
+    def _near_ground(self, *clearances_m: float) -> list[bool]:
+        """For each clearance: could a pad come within it of the ground in three control periods
+        at the current speed?"""
         ph = self.physics
-        margin = clearance_m + 3.0 * ph.speed() * self.scenario.sim.control_period_s
-        return ph.altitude() - ph.pad_depth_m < margin and ph.pad_clearance() < margin
+        reach = 3.0 * ph.speed() * self.scenario.sim.control_period_s
+        above = ph.altitude() - ph.pad_depth_m
+        lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
+        out = []
+        for clearance in clearances_m:
+            margin = clearance + reach
+            if above >= margin:
+                out.append(False)
+                continue
+            if lowest is None:
+                lowest = ph.pad_clearance()
+            out.append(lowest < margin)
+        return out
 
     def _settle(self, monitor: TouchdownMonitor) -> None:
         """Engines off for settle_time_s, the pads still monitored."""
