@@ -62,12 +62,14 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
         raise CommandError(f"gimbal_rad {cmd.gimbal_rad!r} asked of a fixed main engine")
     dt = physics.model.opt.timestep
     edges = []
-    ctrl = d.ctrl
+    opened = []
     for act, t_on in zip(physics.act_jets, on_times):
         k = min(round(t_on / dt), steps_per_period)
-        ctrl[act] = 1.0 if k > 0 else 0.0
+        opened.append(1.0 if k > 0 else 0.0)
         if 0 < k < steps_per_period:
             edges.append(Edge(k, act, 0.0))
+    if opened:
+        d.ctrl[physics.act_jets] = opened  # one assignment: per-element numpy writes cost more
     edges.sort(key=lambda e: e.step)
     return edges
 
