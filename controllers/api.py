@@ -60,7 +60,7 @@ class VehicleInfo:
 def rotation_matrix(q_wxyz: np.ndarray) -> np.ndarray:
     """Matrix of a scalar-first unit quaternion: with a packet's ``q_pci_wxyz``, R_pci<-body (its
     columns are the body axes in pci components). Plain arithmetic: it runs at every tick."""
-    w, x, y, z = (float(c) for c in q_wxyz)
+    w, x, y, z = np.asarray(q_wxyz, float).tolist()
     return np.array([
         [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
         [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],

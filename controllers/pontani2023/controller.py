@@ -163,7 +163,7 @@ class Pontani2023:
                "gnc_time_s": dt, "guidance_solve": float(self.solver_calls > solves)}
         tel.update(self.aux)
         return ActuatorCommand(main_throttle=1.0 if self.main_on else 0.0, gimbal_rad=(0.0, 0.0),
-                               jet_on_time_s=tuple(float(x) for x in on), telemetry=tel)
+                               jet_on_time_s=tuple(on.tolist()), telemetry=tel)
 
     # ---- phase 1 -------------------------------------------------------------------------------
     def _guidance_phase1(self, t_s: float, s: SensorPacket) -> None:
