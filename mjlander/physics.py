@@ -530,23 +530,26 @@ class Physics:
         q, a = self.data.qpos, self.root_qpos
         return q[a:a + 3].copy(), q[a + 3:a + 7].copy()
 
-    def engine_forces(self) -> tuple[float, np.ndarray]:
-        """Main-engine thrust and each jet's thrust (``jet_names`` order) [N]: MuJoCo's
-        actuator_force (from the last step's forward pass) times the gear's length."""
+    def engine_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each throttled engine's thrust (``engine_names`` order) and each jet's (``jet_names``
+        order) [N]: MuJoCo's actuator_force (from the last step's forward pass) times the gear's
+        length."""
         acts, gear = self._thrust_gear
         out = self.data.actuator_force[acts] * gear
-        return float(out[0]), out[1:]
+        n = len(self.act_engines)
+        return out[:n], out[n:]
 
     def jet_open_thrusts(self) -> np.ndarray:
         """Thrust [N] each jet gives while open (blowdown, and Eq. 60 noise on a jet commanded
         on), as the engine callback last wrote it to actuator_gainprm."""
         acts, gear = self._thrust_gear
-        return self.model.actuator_gainprm[acts[1:], 0] * gear[1:]
+        n = len(self.act_engines)
+        return self.model.actuator_gainprm[acts[n:], 0] * gear[n:]
 
     @functools.cached_property
     def _thrust_gear(self) -> tuple[np.ndarray, np.ndarray]:
-        """Main engine then jets: actuator ids and the length of each one's force gear."""
-        acts = np.array([self.act_main] + self.act_jets)
+        """Throttled engines then jets: actuator ids and the length of each one's force gear."""
+        acts = np.array(self.act_engines + self.act_jets)
         return acts, np.linalg.norm(self.model.actuator_gear[acts, :3], axis=1)
 
     def engine_force_body(self) -> np.ndarray:

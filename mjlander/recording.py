@@ -298,7 +298,7 @@ class RerunRecorder(Listener):
         self._last_p = None
         self._last_key: dict[str, np.ndarray] = {}
         self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
-        self._throttle = 0.0
+        self._throttle = np.zeros(len(ph.act_engines))
         self._telemetry: dict = {}
         self._phases: dict = {}
         name = self.recording_name or f"{sim.scenario.name} seed {sim.seed}"
@@ -316,7 +316,11 @@ class RerunRecorder(Listener):
             self._on_fraction = np.minimum(np.asarray(on, dtype=float) / self.period_s, 1.0)
         else:
             self._on_fraction = self._no_jets
-        self._throttle = float(command.main_throttle)
+        if len(command.engine_throttle):
+            self._throttle = np.asarray(command.engine_throttle, dtype=float)
+        else:  # main_throttle drives the first engine, the others are off
+            self._throttle = np.zeros(len(self.ph.act_engines))
+            self._throttle[0] = float(command.main_throttle)
         telemetry = command.telemetry
         if telemetry:
             self._telemetry = telemetry
@@ -459,15 +463,20 @@ class RerunRecorder(Listener):
             nozzle = _primitive(int(mujoco.mjtGeom.mjGEOM_CYLINDER), (float(radius), float(half), 0.0), 2)
             rec.log(f"{path}/nozzle", _mesh3d(nozzle, np.array(_COLORS["nozzle"] + (255,)) / 255.0),
                     static=True)
-        s = int(m.actuator_trnid[ph.act_main, 0])
-        self.main_path = f"{self.body_path[int(m.site_bodyid[s])]}/main_engine"
-        rec.log(self.main_path, rr.Transform3D(translation=m.site_pos[s],
-                                               quaternion=to_rerun_quat(m.site_quat[s])), static=True)
+        self.engine_paths = []
+        for name, act in zip(ph.engine_names, ph.act_engines):
+            s = int(m.actuator_trnid[act, 0])
+            path = f"{self.body_path[int(m.site_bodyid[s])]}/{name}"
+            self.engine_paths.append(path)
+            rec.log(path, rr.Transform3D(translation=m.site_pos[s],
+                                         quaternion=to_rerun_quat(m.site_quat[s])), static=True)
         self._style()
         # names of multi-series plots
         rec.log("plots/speed_mps", rr.SeriesLines(names=["vertical", "horizontal"]), static=True)
         rec.log("plots/rate_degps", rr.SeriesLines(names=["x", "y", "z"]), static=True)
-        rec.log("plots/thrust_N", rr.SeriesLines(names=["main", "jets (sum)"]), static=True)
+        engines = ["main"] if ph.engine_names == ["main_engine"] else list(ph.engine_names)
+        rec.log("plots/thrust_N", rr.SeriesLines(names=engines + ["jets (sum)"]), static=True)
+        rec.log("plots/throttle", rr.SeriesLines(names=engines), static=True)
         rec.log("plots/jet_duty", rr.SeriesLines(names=list(ph.jet_names)), static=True)
         rec.log("plots/pad_force_N", rr.SeriesLines(names=list(ph.pad_names)), static=True)
         if getattr(ph, "struts", None):
@@ -479,7 +488,7 @@ class RerunRecorder(Listener):
         rec = self.rec
         rec.log("world/trajectory", rr.LineStrips3D.from_fields(
             radii=rr.Radius.ui_points(2.0), colors=_COLORS["trajectory"]), static=True)
-        for path, kind, radius in [(self.main_path, "main", 0.06)] + [
+        for path, kind, radius in [(p, "main", 0.06) for p in self.engine_paths] + [
                 (p, "jet", 0.025) for p in self.jet_paths]:
             rec.log(path, rr.Arrows3D.from_fields(origins=[0.0, 0.0, 0.0], radii=radius,
                                                   colors=_COLORS[kind]), static=True)
@@ -528,9 +537,10 @@ class RerunRecorder(Listener):
         r, q = ph.pose_pcpf()
         cut = self._engines_cut
         self._rows.append((
-            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0],
+            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0].copy(),
             ph.jet_open_thrusts(), self._no_jets if cut else self._on_fraction,
-            0.0 if cut else self._throttle, ph.velocity_pcpf(), st.omega_body_radps, st.mass_kg))
+            0.0 * self._throttle if cut else self._throttle, ph.velocity_pcpf(), st.omega_body_radps,
+            st.mass_kg))
         if sensors is not None:  # a control tick: the command's telemetry
             for key, value in self._telemetry.items():
                 if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
@@ -597,7 +607,8 @@ class RerunRecorder(Listener):
                 strips=np.stack([np.concatenate([prev, p[:-1]]), p], axis=1)))
             self._last_p = p[-1]
             jets = jet_open * duty  # mean force over the control period
-            self._send_arrows(self.main_path, t, main, "main")
+            for e, path in enumerate(self.engine_paths):
+                self._send_arrows(path, t, main[:, e], "main")
             for j, path in enumerate(self.jet_paths):
                 self._send_arrows(path, t, jets[:, j], "jet")
             radius = np.linalg.norm(r, axis=1)

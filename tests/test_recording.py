@@ -348,3 +348,19 @@ def test_streams_to_a_running_viewer(tmp_path):
         server.wait(timeout=10)
     t, _ = temporal(read_rrd(saved), "/world/lander", "Transform3D:translation")
     assert len(t) == 41
+
+
+def test_every_throttled_engine_gets_its_arrow_and_thrust_series(tmp_path):
+    """canuto2013's four braking thrusters: one arrow entity each, drawn while it fires, and one
+    thrust and one throttle series per engine."""
+    sc = scenario.load("canuto2013")
+    sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=2.0))
+    path = tmp_path / "canuto.rrd"
+    Simulation(sc, listeners=[RerunRecorder(path)]).run()
+    rrd = read_rrd(path)
+    for i in range(1, 5):
+        t, vectors = temporal(rrd, f"/world/lander/engine_{i}", "Arrows3D:vectors")
+        assert any(len(v) for v in vectors), f"engine_{i} never drawn"
+    _, thrust = temporal(rrd, "/plots/thrust_N", "Scalars:scalars")
+    _, throttle = temporal(rrd, "/plots/throttle", "Scalars:scalars")
+    assert len(thrust[-1]) == 5 and len(throttle[-1]) == 4  # four engines (+ the jets' sum)
