@@ -537,9 +537,9 @@ class RerunRecorder(Listener):
         r, q = ph.pose_pcpf()
         cut = self._engines_cut
         self._rows.append((
-            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0].copy(),
+            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0],
             ph.jet_open_thrusts(), self._no_jets if cut else self._on_fraction,
-            0.0 * self._throttle if cut else self._throttle, ph.velocity_pcpf(), st.omega_body_radps,
+            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf(), st.omega_body_radps,
             st.mass_kg))
         if sensors is not None:  # a control tick: the command's telemetry
             for key, value in self._telemetry.items():

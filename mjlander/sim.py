@@ -157,10 +157,11 @@ class Simulation:
             packet = self.sensors.read(ph)
             gnc0 = time.perf_counter()
             cmd = self.controller.step(t, packet)
-            self._time_gnc(time.perf_counter() - gnc0, cmd)
+            gnc_s = time.perf_counter() - gnc0
             if not isinstance(cmd, ActuatorCommand):
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
+            self._time_gnc(gnc_s, cmd.telemetry)
             edges = actuators.apply_command(ph, cmd, self.steps_per_period)
             self._watch_cutoff(cmd)
             for listener in self.listeners:
@@ -172,13 +173,12 @@ class Simulation:
             self._check_finite()
         return False
 
-    def _time_gnc(self, wall_s: float, cmd: ActuatorCommand) -> None:
+    def _time_gnc(self, wall_s: float, telemetry) -> None:
         g = self._gnc_wall
         g[0] += 1
         g[1] += wall_s
         g[2] = max(g[2], wall_s)
-        if isinstance(cmd, ActuatorCommand):
-            self._telemetry = cmd.telemetry
+        self._telemetry = telemetry
 
     def _gnc_report(self) -> dict:
         """Flight software's wall time per control tick (its ``step`` alone) and its last telemetry
