@@ -18,7 +18,7 @@ import time
 import mujoco
 import numpy as np
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
 from mjlander.sim import Simulation
 

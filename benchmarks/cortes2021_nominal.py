@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from controllers.cortes2021 import frames
-from controllers.cortes2021.reference import Table2
+from mjlander_controllers.cortes2021 import frames
+from mjlander_controllers.cortes2021.reference import Table2
 from mjlander import scenario as scenario_mod
 from mjlander.sim import Listener, Simulation
 

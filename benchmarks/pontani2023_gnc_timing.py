@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from controllers.pontani2023 import guidance_phase1 as g1
+from mjlander_controllers.pontani2023 import guidance_phase1 as g1
 from mjlander import initial, scenario
 from mjlander.planets import MOON
 from mjlander.sim import Listener, Simulation

@@ -1,4 +1,4 @@
-"""An example controller plugin, written only against the public door `controllers.api`.
+"""An example controller plugin, written only against the public door `mjlander_controllers.api`.
 
 Vertical descent with attitude hold: the main engine is throttled to follow a sink-rate profile,
 the thrust axis is held on the local vertical (tipped a little to null the horizontal velocity
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
 
 def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 
 
 class CommandError(ValueError):

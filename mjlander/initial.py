@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.cortes2021 import frames as cyl
+from mjlander_controllers.cortes2021 import frames as cyl
 
 from .physics import attitude_from_euler_eq59, attitude_local_vertical
 from .planets import Planet, enu_basis, surface_point

@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.api import JetInfo, PlanetInfo, VehicleInfo
+from mjlander_controllers.api import JetInfo, PlanetInfo, VehicleInfo
 
 from . import atmosphere
 from . import callbacks as cb

@@ -9,10 +9,10 @@ import importlib.util
 from pathlib import Path
 from typing import Any
 
-from controllers.api import Controller, NoneController
-from controllers.canuto2013 import Canuto2013
-from controllers.cortes2021 import Cortes2021
-from controllers.pontani2023 import Pontani2023
+from mjlander_controllers.api import Controller, NoneController
+from mjlander_controllers.canuto2013 import Canuto2013
+from mjlander_controllers.cortes2021 import Cortes2021
+from mjlander_controllers.pontani2023 import Pontani2023
 
 from .paths import project_root
 

@@ -52,7 +52,7 @@ import rerun.blueprint as rrb
 from .sim import Listener
 
 if TYPE_CHECKING:
-    from controllers.api import ActuatorCommand, SensorPacket
+    from mjlander_controllers.api import ActuatorCommand, SensorPacket
 
     from .sim import Simulation
 

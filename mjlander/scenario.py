@@ -120,7 +120,7 @@ class InitialState:
     Pontani Eq. (59) angles. ``surface_relative``: at a latitude/longitude/altitude with a velocity
     relative to the ground, thrust axis tilted from the local vertical. ``cylindrical``: inertial
     cylindrical coordinates about the spin axis and Euler angles from the local cylindrical frame
-    (Cortes-Martinez 2021 Sec. 2; see `controllers.cortes2021.frames`)."""
+    (Cortes-Martinez 2021 Sec. 2; see `mjlander_controllers.cortes2021.frames`)."""
 
     kind: str
     periapsis_altitude_m: float = _f(0.0, default=0.0)

@@ -21,7 +21,7 @@ from typing import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.api import SensorPacket
+from mjlander_controllers.api import SensorPacket
 
 
 class IdealSensors:

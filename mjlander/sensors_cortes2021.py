@@ -2,7 +2,7 @@
 
 Gaussian white noise each tick, a stationary error dX_s and a non-stationary scale error dX_ns:
 X_m = X (1 + dX_ns) + dX_s, both zero-mean (Sec. 4), on the paper's states in its own coordinates
-(`controllers.cortes2021.frames`): x - x_T, r - r_T, x', r' (sigma_s of Table 6, sigma_ns 2 %) and
+(`mjlander_controllers.cortes2021.frames`): x - x_T, r - r_T, x', r' (sigma_s of Table 6, sigma_ns 2 %) and
 each Euler angle of Eq. (1) (sigma_s 0.1 rad, 2 %). theta and theta' take, under Table 6, "a standard
 deviation of 2.0 % of (r - r_T)/r and (r - r_T)/(100 r)": read as additive errors of those standard
 deviations [rad, rad/s], beside Table 6's stationary 1e-4 rad and 1e-6 rad/s. The Omega row of Table 6
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.cortes2021 import frames
+from mjlander_controllers.cortes2021 import frames
 
 from .sensors import IdealSensors
 

@@ -19,7 +19,7 @@ from typing import Sequence
 import mujoco
 import numpy as np
 
-from controllers.api import ActuatorCommand, Controller, SensorPacket
+from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
 from . import __version__, actuators, atmosphere, initial, sensors, touchdown
 from .physics import Physics

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
 from mjlander.actuators import CommandError, JetNoise, apply_command
 from mjlander.physics import Physics

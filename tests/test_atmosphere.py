@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.api import NoneController
+from mjlander_controllers.api import NoneController
 from mjlander import atmosphere, callbacks as cb, scenario
 from mjlander.scenario import Atmosphere
 from mjlander.sim import Simulation

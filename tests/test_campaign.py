@@ -37,7 +37,7 @@ from mjlander.sim import deterministic
 DROPTEST = asset_path("scenarios", "droptest.toml").read_text()
 HOVER50 = asset_path("scenarios", "hover50.toml").read_text()
 FLAKY = '''
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 
 
 class Flaky:

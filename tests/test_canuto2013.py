@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from controllers.canuto2013 import dispatch as dsp
-from controllers.canuto2013.emc import (HorizontalAxis, chain_matrices, discretise,
+from mjlander_controllers.canuto2013 import dispatch as dsp
+from mjlander_controllers.canuto2013.emc import (HorizontalAxis, chain_matrices, discretise,
                                         eigenvalues_eq68, gains_eq64)
-from controllers.canuto2013.frames import PAPER_AXES_IN_BODY, euler123, s_matrix, tilt_vector
+from mjlander_controllers.canuto2013.frames import PAPER_AXES_IN_BODY, euler123, s_matrix, tilt_vector
 from mjlander import scenario
 from mjlander.sim import Listener, Simulation
 

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 from mjlander import actuators, scenario
 from mjlander.gravity import zonal_acceleration_bf
 from mjlander.physics import load_gravity

@@ -13,10 +13,10 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from controllers.cortes2021 import frames, law, surface
-from controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
-from controllers.cortes2021.observers import MassObserver, RateObserver
-from controllers.cortes2021.reference import Table2
+from mjlander_controllers.cortes2021 import frames, law, surface
+from mjlander_controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
+from mjlander_controllers.cortes2021.observers import MassObserver, RateObserver
+from mjlander_controllers.cortes2021.reference import Table2
 from mjlander import scenario as scenario_mod
 from mjlander.sim import Listener, Simulation
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from controllers.cortes2021 import frames
+from mjlander_controllers.cortes2021 import frames
 from mjlander import initial, sensors
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics

@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 from mjlander import initial
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics

@@ -15,7 +15,7 @@ import uuid
 import mujoco
 import pytest
 
-from controllers.api import ActuatorCommand, NoneController
+from mjlander_controllers.api import ActuatorCommand, NoneController
 from mjlander import cli, plugins, scenario
 from mjlander.paths import project_root
 from mjlander.plugins import PluginError
@@ -24,7 +24,7 @@ from mjlander.sim import Simulation
 ROOT = project_root()
 
 PLUGIN_SOURCE = textwrap.dedent('''
-    from controllers.api import ActuatorCommand
+    from mjlander_controllers.api import ActuatorCommand
 
     class Good:
         def __init__(self, gain=1.0):
@@ -140,7 +140,7 @@ def test_unknown_parameters(plugin_module):
     ("no_such_controller", "not a built-in"),
     ("No ne", "not a built-in"),
     ("mjl_no_such_module_xyz:Ctl", "cannot import"),
-    ("controllers.api:NoSuchClass", "no attribute 'NoSuchClass'"),
+    ("mjlander_controllers.api:NoSuchClass", "no attribute 'NoSuchClass'"),
     ("no/such/file.py:Ctl", "not found"),
 ])
 def test_unresolvable_names(spec, text):
@@ -192,14 +192,14 @@ def test_flight_software_sources_do_not_import_mujoco():
 
 _IMPORT_CONTROLLERS = f"""
 import importlib, importlib.util, pkgutil, sys
-import controllers, controllers.api
-names = [m.name for m in pkgutil.walk_packages(controllers.__path__, "controllers.")]
+import mjlander_controllers, mjlander_controllers.api
+names = [m.name for m in pkgutil.walk_packages(mjlander_controllers.__path__, "mjlander_controllers.")]
 for name in names:
     importlib.import_module(name)
 spec = importlib.util.spec_from_file_location("hover_descent", {str(ROOT / "examples" / "hover_descent.py")!r})
 module = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(module)
-assert module.HoverDescent and "controllers.api" in names
+assert module.HoverDescent and "mjlander_controllers.api" in names
 """
 
 
@@ -213,7 +213,7 @@ def test_flight_software_imports_do_not_load_mujoco(code):
                           cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     modules = json.loads(proc.stdout.splitlines()[-1])
-    assert "mjlander" in modules or "controllers.api" in modules  # the probe really imported them
+    assert "mjlander" in modules or "mjlander_controllers.api" in modules  # the probe really imported them
     assert [m for m in modules if m == "mujoco" or m.startswith("mujoco.")] == []
 
 

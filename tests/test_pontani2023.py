@@ -20,8 +20,8 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from controllers.api import SensorPacket
-from controllers.pontani2023 import Pontani2023, attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
+from mjlander_controllers.api import SensorPacket
+from mjlander_controllers.pontani2023 import Pontani2023, attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 from mjlander import initial, scenario
 from mjlander.physics import Physics
 from mjlander.planets import MOON

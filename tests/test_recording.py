@@ -27,7 +27,7 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 from mjlander import cli, recording, scenario
 from mjlander.physics import Physics
 from mjlander.recording import RerunRecorder, to_rerun_quat

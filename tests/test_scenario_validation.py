@@ -284,8 +284,8 @@ BAD_OPTIONS = [
     ("controller-unknown", ["--controller", "no_such_controller"], ["no_such_controller"]),
     ("controller-module-missing", ["--controller", "no_such_module_xyz:Ctl"], ["no_such_module_xyz"]),
     ("controller-file-missing", ["--controller", "no_such_file.py:Ctl"], ["no_such_file.py"]),
-    ("controller-not-a-controller", ["--controller", "controllers.api:VehicleInfo"],
-     ["controllers.api:VehicleInfo", "reset() and step()"]),
+    ("controller-not-a-controller", ["--controller", "mjlander_controllers.api:VehicleInfo"],
+     ["mjlander_controllers.api:VehicleInfo", "reset() and step()"]),
 ]
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from controllers.api import ActuatorCommand
+from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
 from mjlander import sensors
 from mjlander.physics import Physics
@@ -131,7 +131,7 @@ def test_unknown_model_is_a_one_line_scenario_error(tmp_path):
 
 
 def test_rotation_matrix_of_the_packet_quaternion_matches_scipy():
-    from controllers.api import rotation_matrix
+    from mjlander_controllers.api import rotation_matrix
 
     for q in Rotation.random(20, random_state=3).as_quat(scalar_first=True):
         np.testing.assert_allclose(rotation_matrix(q),

@@ -10,7 +10,7 @@ controlled, only damped). At ``cutoff_altitude_m`` (CoM height) every thruster i
 The controller models the vehicle with J = J0 m / m0 (homogeneous depletion) and b_m of Eq. (39):
 J_x s / (2 m sigma) as printed with the printed dispatch, J_x s / (m sigma) with the consistent one
 (the lateral acceleration per realised angular acceleration of the thruster geometry).
-Flight software only: numpy, scipy and controllers.api.
+Flight software only: numpy, scipy and mjlander_controllers.api.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
 from . import dispatch as dsp
 from .emc import HorizontalAxis, VerticalAxis

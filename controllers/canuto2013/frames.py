@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.api import rotation_matrix
+from mjlander_controllers.api import rotation_matrix
 
 P = np.array([[0.0, -1.0], [1.0, 0.0]])  # Eq. (22)
 # columns: the paper's i_b, j_b, k_b in mjlander body components

@@ -3,7 +3,7 @@
 Single double-gimballed, throttled thruster; unknown mass (I&I observer, Sec. 3.1), no angular-rate
 measurement (super-twisting observer, Sec. 3.2); high-order sliding-mode law on an LQR-based sliding
 surface (Secs. 3.3-3.4) tracking the straight-line descent of Table 2. Flight software only: numpy,
-scipy and controllers.api. It reads position, velocity and attitude from the sensor packet and never
+scipy and mjlander_controllers.api. It reads position, velocity and attitude from the sensor packet and never
 its angular rate or mass.
 
 Implementation choices where the paper is silent or inconsistent (reports/cortes2021_mc.md):
@@ -28,7 +28,7 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
 from . import frames, law, surface
 from .observers import MassObserver, RateObserver

@@ -8,7 +8,7 @@ and side-jet allocation), attitude control toward the local vertical at ``duty_c
 
 The plant's control period must divide every guidance period and duty cycle: they are counted in
 ticks. A duty cycle spanning several ticks is realised by commanding, at each tick, the part of each
-jet's on-time that is left. Flight software only: numpy, scipy and controllers.api.
+jet's on-time that is left. Flight software only: numpy, scipy and mjlander_controllers.api.
 
 Defaults are the paper as printed. Four parameters are documented deviations (evidence:
 reports/pontani2023_mc.md, "The law as printed"); the pontani2023 scenario flies D3 and D4. D1
@@ -37,7 +37,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from controllers.api import ActuatorCommand, SensorPacket, VehicleInfo, rotation_matrix
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo, rotation_matrix
 
 from . import attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 
