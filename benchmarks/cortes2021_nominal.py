@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjlander_controllers.cortes2021 import frames
+from mjlander_controllers import frames as fr
 from mjlander_controllers.cortes2021.reference import Table2
 from mjlander import scenario as scenario_mod
 from mjlander.sim import Listener, Simulation
@@ -36,8 +36,8 @@ class History(Listener):
 
     def on_tick(self, t_s, sensors, command) -> None:
         st = self.physics.state()
-        p, pd = frames.cylindrical_from_pci(st.r_pci_m, st.v_pci_mps)
-        euler = frames.euler_from_body_to_pci(p[2], _rot(st.q_pci_wxyz))
+        p, pd = fr.cylindrical_from_pci(st.r_pci_m, st.v_pci_mps)
+        euler = fr.euler123_cylindrical(p[2], _rot(st.q_pci_wxyz))
         row = {"t_s": t_s, "x_m": p[0], "r_m": p[1], "theta_rad": p[2], "x_dot": pd[0],
                "r_dot": pd[1], "theta_dot": pd[2], "alpha": euler[0], "phi": euler[1],
                "gamma": euler[2], "omega_1": st.omega_body_radps[0], "omega_2": st.omega_body_radps[1],
@@ -58,8 +58,8 @@ def target_errors(sc, t_s: float, r_pci, q_pci) -> dict:
     p = sc.controller.params
     ref = Table2(p["mu_m3ps2"], p["moon_radius_m"], p["descent_time_s"], p["x_drop_m"],
                  p["r_drop_m"], p["theta_d_rad"], p.get("reference_end_height_m", 0.0)).at(t_s)
-    cyl, _ = frames.cylindrical_from_pci(np.asarray(r_pci), np.zeros(3))
-    euler = frames.euler_from_body_to_pci(cyl[2], _rot(q_pci))
+    cyl, _ = fr.cylindrical_from_pci(np.asarray(r_pci), np.zeros(3))
+    euler = fr.euler123_cylindrical(cyl[2], _rot(q_pci))
     y, z = cyl[1] * math.cos(cyl[2]), cyl[1] * math.sin(cyl[2])
     yd, zd = ref.p[1] * math.cos(ref.p[2]), ref.p[1] * math.sin(ref.p[2])
     return {"dx_m": cyl[0] - ref.p[0], "dy_m": y - yd, "dz_m": z - zd,

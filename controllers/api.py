@@ -57,17 +57,6 @@ class VehicleInfo:
         return np.array([np.cross(j.position_body_m, j.direction_body) for j in self.jets])
 
 
-def rotation_matrix(q_wxyz: np.ndarray) -> np.ndarray:
-    """Matrix of a scalar-first unit quaternion: with a packet's ``q_pci_wxyz``, R_pci<-body (its
-    columns are the body axes in pci components). Plain arithmetic: it runs at every tick."""
-    w, x, y, z = np.asarray(q_wxyz, float).tolist()
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ])
-
-
 @dataclass(frozen=True)
 class SensorPacket:
     """What the sensors report at one control tick: the true state unless the scenario's

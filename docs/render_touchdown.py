@@ -31,6 +31,7 @@ import pyarrow as pa  # noqa: E402
 import rerun as rr  # noqa: E402
 
 from mjlander import recording, scenario  # noqa: E402
+from mjlander_controllers import frames  # noqa: E402
 from mjlander.sim import Listener, Simulation  # noqa: E402
 
 NEWTON_PER_M = 2000.0
@@ -84,16 +85,16 @@ def render(out: Path, width: int, height: int) -> None:
         path = recorded_path(rrd, t_peak)
     ph = sim.physics
     m = copy.deepcopy(ph.model)
-    # the site frame of the recording (recording.site_basis at the initial position)
+    # the site frame of the recording (frames.enu_basis at the initial position)
     r0 = np.array(report["initial_state"]["r_pci_m"])
-    basis = recording.site_basis(r0)
+    basis = frames.enu_basis(r0)
     origin = ph.planet.radius_m * basis[2]
     a = ph.root_qpos
     q_site = np.empty(4)
     mujoco.mju_mat2Quat(q_site, basis.ravel())
     qpos = qpos.copy()
     qpos[a:a + 3] = basis @ (qpos[a:a + 3] - origin)
-    qpos[a + 3:a + 7] = recording.quat_mul(q_site, qpos[a + 3:a + 7])
+    qpos[a + 3:a + 7] = frames.quat_mul(q_site, qpos[a + 3:a + 7])
     qvel = qvel.copy()
     qvel[ph.root_dof:ph.root_dof + 3] = basis @ qvel[ph.root_dof:ph.root_dof + 3]
     # the ground: a plane tangent at the site; collision geoms other than the pads hidden

@@ -1,4 +1,5 @@
-"""An example controller plugin, written only against the public door `mjlander_controllers.api`.
+"""An example controller plugin, written only against the public door `mjlander_controllers.api`
+(and its frame maths, `mjlander_controllers.frames`).
 
 Vertical descent with attitude hold: the main engine is throttled to follow a sink-rate profile,
 the thrust axis is held on the local vertical (tipped a little to null the horizontal velocity
@@ -12,13 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
-
-
-def _rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate v by the unit quaternion q (body -> pci)."""
-    w, x, y, z = q_wxyz
-    u = np.array([x, y, z])
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+from mjlander_controllers.frames import quat_rotate
 
 
 class HoverDescent:
@@ -57,7 +52,7 @@ class HoverDescent:
             a_hor *= limit / np.linalg.norm(a_hor)
         a_cmd = a_up * up + a_hor
         thrust_dir = a_cmd / np.linalg.norm(a_cmd)
-        x_body = _rotate(s.q_pci_wxyz, np.array([1.0, 0.0, 0.0]))
+        x_body = quat_rotate(s.q_pci_wxyz, np.array([1.0, 0.0, 0.0]))
         throttle = s.mass_kg * (a_cmd @ x_body) / self.vehicle.main_thrust_N
         return ActuatorCommand(main_throttle=float(np.clip(throttle, 0.0, 1.0)),
                                jet_on_time_s=self._pwm(t_s, self._torque(s, x_body, thrust_dir)))
@@ -65,8 +60,8 @@ class HoverDescent:
     def _torque(self, s: SensorPacket, x_body: np.ndarray, target: np.ndarray) -> np.ndarray:
         """PD on the thrust-axis pointing error, critically damped at wn [N m, body axes]."""
         q_conj = s.q_pci_wxyz * np.array([1.0, -1.0, -1.0, -1.0])
-        err_body = _rotate(q_conj, np.cross(x_body, target))
-        omega_ref = _rotate(q_conj, self.spin)
+        err_body = quat_rotate(q_conj, np.cross(x_body, target))
+        omega_ref = quat_rotate(q_conj, self.spin)
         return self.inertia * (self.wn**2 * err_body - 2.0 * self.wn * (s.omega_body_radps - omega_ref))
 
     def _pwm(self, t_s: float, torque: np.ndarray) -> tuple[float, ...]:

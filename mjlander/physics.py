@@ -22,12 +22,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import JetInfo, PlanetInfo, VehicleInfo
+from mjlander_controllers import frames
+from mjlander_controllers.frames import enu_basis
 
 from . import atmosphere
 from . import callbacks as cb
 from .gravity import SphericalHarmonicGravity
 from .paths import asset_path
-from .planets import PLANETS, Planet, enu_basis, latlon
+from .planets import PLANETS, Planet, latlon
 from . import terrain as terrain_mod
 from .scenario import Scenario, Terrain
 from .terrain import Ground
@@ -467,9 +469,8 @@ class Physics:
     def tilt_deg(self) -> float:
         """Angle between the body x (thrust) axis and the local vertical [deg]."""
         d = self.data
-        x_body = d.xmat[self.root].reshape(3, 3)[:, 0]
         up = d.xpos[self.root] / np.linalg.norm(d.xpos[self.root])
-        return float(np.degrees(np.arccos(np.clip(x_body @ up, -1.0, 1.0))))
+        return float(frames.tilt_deg(d.xmat[self.root].reshape(3, 3)[:, 0], up))
 
     def pad_positions(self) -> np.ndarray:
         """(n_pads, 3) pad contact-sphere centres, planet-fixed [m]."""
@@ -701,20 +702,3 @@ def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
     field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
                                            {n: zonals[n] for n in range(2, degree + 1)})
     return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")
-
-
-def attitude_from_euler_eq59(psi: float, theta: float, phi: float) -> np.ndarray:
-    """Pontani Eq. (59): B^T = R1(phi) R2(theta) R3(psi) N^T -> q_pci (wxyz), body->pci [rad in]."""
-    return Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat(scalar_first=True)
-
-
-def attitude_local_vertical(r_pci_m: np.ndarray, tilt_rad: float = 0.0,
-                            azimuth_rad: float = 0.0) -> np.ndarray:
-    """Body x along the local up tilted by tilt_rad toward the azimuth (from north, toward east);
-    body y horizontal, normal to the tilt plane (east for azimuth 0, when body z points north)."""
-    e, n, u = enu_basis(np.asarray(r_pci_m, float))
-    toward = np.cos(azimuth_rad) * n + np.sin(azimuth_rad) * e
-    x = np.cos(tilt_rad) * u + np.sin(tilt_rad) * toward
-    y = np.cos(azimuth_rad) * e - np.sin(azimuth_rad) * n  # horizontal, normal to the tilt plane
-    z = np.cross(x, y)
-    return Rotation.from_matrix(np.column_stack([x, y, z])).as_quat(scalar_first=True)

@@ -1,7 +1,8 @@
 """Planet constants, rotation and the local surface frames (pure numpy; no MuJoCo).
 
 Frames: ``pci`` planet-centred inertial (z along the spin axis, axes fixed at t = 0, coinciding
-with the planet-fixed frame ``pcpf`` at t = 0); ``enu`` local east-north-up at a point.
+with the planet-fixed frame ``pcpf`` at t = 0); the local east-north-up basis is
+`mjlander_controllers.frames.enu_basis`.
 """
 
 from __future__ import annotations
@@ -34,15 +35,6 @@ def latlon(r_pcpf_m: np.ndarray) -> tuple[float, float]:
     """Planetocentric latitude and east longitude [rad] of a planet-fixed position."""
     x, y, z = r_pcpf_m
     return float(np.arctan2(z, np.hypot(x, y))), float(np.arctan2(y, x))
-
-
-def enu_basis(r_m: np.ndarray) -> np.ndarray:
-    """Rows: east, north, up unit vectors at position r (same frame as r). Undefined on the pole."""
-    up = r_m / np.linalg.norm(r_m)
-    east = np.cross([0.0, 0.0, 1.0], up)
-    east /= np.linalg.norm(east)
-    north = np.cross(up, east)
-    return np.array([east, north, up])
 
 
 def surface_point(planet: Planet, lat_rad: float, lon_rad: float, altitude_m: float) -> np.ndarray:

@@ -1,39 +1,39 @@
-"""Finding a controller: built-in names, ``mjlander.controllers`` entry points, or an explicit
-``package.module:Class`` / ``path/to/file.py:Class`` given by the user. Nothing else is imported."""
+"""Finding a controller: a built-in name or an installed ``mjlander.controllers`` entry point
+(`mjlander.registry.CONTROLLERS`, imported on use), or an explicit ``package.module:Class`` /
+``path/to/file.py:Class`` given by the user. Nothing else is imported."""
 
 from __future__ import annotations
 
 import importlib
-import importlib.metadata
 import importlib.util
 from pathlib import Path
 from typing import Any
 
-from mjlander_controllers.api import Controller, NoneController
-from mjlander_controllers.canuto2013 import Canuto2013
-from mjlander_controllers.cortes2021 import Cortes2021
-from mjlander_controllers.pontani2023 import Pontani2023
+from mjlander_controllers.api import Controller
 
 from .paths import project_root
-
-BUILTINS: dict[str, type] = {"none": NoneController, "pontani2023": Pontani2023,
-                             "canuto2013": Canuto2013, "cortes2021": Cortes2021}
-ENTRY_POINT_GROUP = "mjlander.controllers"
+from .registry import CONTROLLERS, RegistryError
 
 
 class PluginError(ValueError):
     """A controller name or path that cannot be resolved, or a class that is not a controller."""
 
 
+def is_builtin(spec: str) -> bool:
+    """A controller this project ships: naming it runs no code from outside mjlander."""
+    return CONTROLLERS.is_builtin(spec)
+
+
 def controller_class(spec: str, base_dir: Path | None = None) -> type:
-    if spec in BUILTINS:
-        return BUILTINS[spec]
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name == spec:
-            return _checked(ep.load(), spec)
+    if spec in CONTROLLERS:
+        try:
+            return _checked(CONTROLLERS.load(spec), spec)
+        except RegistryError as exc:
+            raise PluginError(str(exc)) from None
     if ":" not in spec:
-        raise PluginError(f"controller '{spec}': not a built-in ({', '.join(sorted(BUILTINS))}), "
-                          f"not an entry point in '{ENTRY_POINT_GROUP}', and not 'module:Class'")
+        raise PluginError(f"controller '{spec}': not a built-in or an entry point in "
+                          f"'{CONTROLLERS.group}' ({', '.join(CONTROLLERS.names())}), and not "
+                          "'module:Class'")
     target, _, cls_name = spec.rpartition(":")
     module = _load_file(target, spec, base_dir) if target.endswith(".py") else _import(target, spec)
     if not hasattr(module, cls_name):

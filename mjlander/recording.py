@@ -49,6 +49,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from mjlander_controllers.frames import enu_basis, quat_mul, quat_rotate, tilt_deg
+
 from .sim import Listener
 
 if TYPE_CHECKING:
@@ -169,44 +171,10 @@ def _rgba8(rgba) -> list[int]:
     return [int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgba]
 
 
-def site_basis(r_m: np.ndarray) -> np.ndarray:
-    """Rows: east, north, up at r (planet-fixed); on the spin axis east is taken along +y."""
-    up = r_m / np.linalg.norm(r_m)
-    east = np.cross([0.0, 0.0, 1.0], up)
-    if np.linalg.norm(east) < 1e-9:
-        east = np.array([0.0, 1.0, 0.0])
-    east /= np.linalg.norm(east)
-    return np.array([east, np.cross(up, east), up])
-
-
 def _mat2quat(mat: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=float).ravel())
     return q
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (w, x, y, z) quaternions, broadcast over leading axes."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
-                    axis=-1)
-
-
-def tilt_deg(q_wxyz: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """Angle between the body x (thrust) axis and the local vertical [deg], as
-    `Physics.tilt_deg`, for (n, 4) attitudes (body -> planet-fixed) and (n, 3) unit up vectors."""
-    x_axis = quat_rotate(q_wxyz, np.array([1.0, 0.0, 0.0]))
-    return np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", x_axis, up), -1.0, 1.0)))
-
-
-def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """v rotated by the unit (w, x, y, z) quaternion(s) q, broadcast over leading axes."""
-    q, v = np.asarray(q, float), np.asarray(v, float)
-    u, w = q[..., 1:], q[..., :1]
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
 def blueprint() -> rrb.Blueprint:
@@ -285,7 +253,7 @@ class RerunRecorder(Listener):
         self.period_s = sim.scenario.sim.control_period_s
         r0, _ = ph.pose_pcpf()
         self.radius_m = float(ph.planet.radius_m)
-        self.R = site_basis(r0)  # planet-fixed -> site components
+        self.R = enu_basis(r0)  # planet-fixed -> site components
         self.origin = self.radius_m * self.R[2]
         self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
         # half a physics step: the clock, a sum of steps, drifts from the exact grid
@@ -501,7 +469,7 @@ class RerunRecorder(Listener):
         """A checkered square of the reference sphere, PATCH_SIZE_M across, under r (static)."""
         if not getattr(self, "_sphere_ground", False):
             return
-        basis = site_basis(r_pcpf)
+        basis = enu_basis(r_pcpf)
         n, half = 20, 0.5 * PATCH_SIZE_M
         edges = np.linspace(-half, half, n + 1)
         i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
@@ -617,7 +585,8 @@ class RerunRecorder(Listener):
             v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
             scalars = {
                 "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
-                "tilt_deg": tilt_deg(q, up), "rate_degps": np.degrees(rate),
+                "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up),
+                "rate_degps": np.degrees(rate),
                 "thrust_N": np.column_stack([main, jets.sum(axis=1)]), "jet_duty": duty,
                 "mass_kg": mass, "throttle": throttle}
             for name, values in scalars.items():

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from .paths import asset_path
+from .registry import INITIAL_STATES, SENSOR_MODELS
 
 
 class ScenarioError(ValueError):
@@ -182,7 +183,7 @@ class Terrain:
 class Sensors:
     """What flight software is told (see `mjlander.sensors`): ``ideal`` is the true state;
     ``gaussian`` adds white noise each tick and a constant per-run attitude error; other names are
-    models registered with `mjlander.sensors.register`, configured by ``params``."""
+    models named in `mjlander.registry.SENSOR_MODELS`, configured by ``params``."""
 
     model: str = "ideal"
     angular_rate: bool = True  # False: no rate gyro, omega_body_radps is reported as NaN
@@ -224,7 +225,6 @@ class Scenario:
 
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
-INITIAL_KINDS = ("orbit_periapsis", "surface_relative", "cylindrical")
 TERRAINS = ("flat", "slope", "heightfield")
 ATMOSPHERES = ("none", "exponential")
 
@@ -293,9 +293,9 @@ def validate(sc: Scenario, where: str) -> None:
         raise ScenarioError(
             f"{where}: sim.control_period_s: {sc.sim.control_period_s} is not an integer multiple "
             f"of sim.timestep_s {sc.sim.timestep_s}")
-    if sc.initial_state.kind not in INITIAL_KINDS:
+    if sc.initial_state.kind not in INITIAL_STATES:
         raise ScenarioError(f"{where}: initial_state.kind: '{sc.initial_state.kind}' not one of "
-                            f"{INITIAL_KINDS}")
+                            f"{INITIAL_STATES.names()}")
     if sc.initial_state.kind == "orbit_periapsis":
         if sc.initial_state.apoapsis_altitude_m < sc.initial_state.periapsis_altitude_m:
             raise ScenarioError(f"{where}: initial_state.apoapsis_altitude_m: below the periapsis")
@@ -328,10 +328,9 @@ def validate(sc: Scenario, where: str) -> None:
                             "initial state (the patch is laid at its site)")
     if not 3 <= ter.resolution <= 2001 or ter.crater_count < 0 or ter.rock_count < 0:
         raise ScenarioError(f"{where}: terrain.resolution: need 3..2001 samples and counts >= 0")
-    from .sensors import MODELS  # local: sensors imports the flight-software API
-
-    if sc.sensors.model not in MODELS:
-        raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of {sorted(MODELS)}")
+    if sc.sensors.model not in SENSOR_MODELS:
+        raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of "
+                            f"{SENSOR_MODELS.names()}")
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")

@@ -10,18 +10,19 @@ A scenario's ``[sensors]`` table (`mjlander.scenario.Sensors`) names the model. 
 
 ``angular_rate = false`` reports the rate as NaN (no rate gyro on board) in every model. Each run's
 noise comes from its own generator (`mjlander.sim` derives it from the run seed), so a seed fixes
-the noise. Models for a paper's own error description register with `register(name, factory)`;
-a factory takes ``(spec, rng)`` and returns an object with ``read(physics) -> SensorPacket``.
+the noise. Models are named in `mjlander.registry.SENSOR_MODELS` (built-ins, and installed entry
+points in the group ``mjlander.sensors``): a factory taking ``(spec, rng)`` that returns an object
+with ``read(physics) -> SensorPacket``.
 """
 
 from __future__ import annotations
-
-from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import SensorPacket
+
+from .registry import SENSOR_MODELS
 
 
 class IdealSensors:
@@ -70,19 +71,6 @@ class GaussianSensors(IdealSensors):
         return self.packet(physics, st.t_s, r, v, q, w, st.mass_kg)
 
 
-MODELS: dict[str, Callable] = {"ideal": IdealSensors, "gaussian": GaussianSensors}
-
-
-def register(name: str, factory: Callable) -> None:
-    """Make ``[sensors] model = name`` build ``factory(spec, rng)``."""
-    MODELS[name] = factory
-
-
 def make(spec, rng: np.random.Generator):
-    """The scenario's sensor model, with its own generator."""
-    return MODELS[spec.model](spec, rng)
-
-
-from .sensors_cortes2021 import Cortes2021Sensors  # noqa: E402  (needs IdealSensors above)
-
-register("cortes2021", Cortes2021Sensors)
+    """The scenario's sensor model (`mjlander.registry.SENSOR_MODELS`), with its own generator."""
+    return SENSOR_MODELS.load(spec.model)(spec, rng)

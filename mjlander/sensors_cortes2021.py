@@ -2,8 +2,8 @@
 
 Gaussian white noise each tick, a stationary error dX_s and a non-stationary scale error dX_ns:
 X_m = X (1 + dX_ns) + dX_s, both zero-mean (Sec. 4), on the paper's states in its own coordinates
-(`mjlander_controllers.cortes2021.frames`): x - x_T, r - r_T, x', r' (sigma_s of Table 6, sigma_ns 2 %) and
-each Euler angle of Eq. (1) (sigma_s 0.1 rad, 2 %). theta and theta' take, under Table 6, "a standard
+(the cylindrical frame and 1-2-3 angles of `mjlander_controllers.frames`): x - x_T, r - r_T, x', r'
+(sigma_s of Table 6, sigma_ns 2 %) and each Euler angle of Eq. (1) (sigma_s 0.1 rad, 2 %). theta and theta' take, under Table 6, "a standard
 deviation of 2.0 % of (r - r_T)/r and (r - r_T)/(100 r)": read as additive errors of those standard
 deviations [rad, rad/s], beside Table 6's stationary 1e-4 rad and 1e-6 rad/s. The Omega row of Table 6
 is not used: no angular rate reaches the controller (``angular_rate = false``). The noisy state is
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjlander_controllers.cortes2021 import frames
+from mjlander_controllers import frames
 
 from .sensors import IdealSensors
 
@@ -40,7 +40,7 @@ class Cortes2021Sensors(IdealSensors):
         st = physics.state()
         cyl, rates = frames.cylindrical_from_pci(st.r_pci_m, st.v_pci_mps)
         rot = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True).as_matrix()
-        euler = frames.euler_from_body_to_pci(cyl[2], rot)
+        euler = frames.euler123_cylindrical(cyl[2], rot)
         n = rng.normal(size=(2, 9))  # (stationary, scale) for x, r, x', r', theta, theta', Phi(3)
         sc = p["scale_sigma"]
         dx, dr = cyl[0] - p["x_target_m"], cyl[1] - p["r_target_m"]
@@ -53,7 +53,7 @@ class Cortes2021Sensors(IdealSensors):
         thd = rates[2] + sc * ratio / 100.0 * n[1, 5] + p["sigma_theta_dot_radps"] * n[0, 5]
         euler_m = euler * (1.0 + sc * n[1, 6:]) + p["sigma_euler_rad"] * n[0, 6:]
         r_pci, v_pci = frames.pci_from_cylindrical((x, abs(r), th), (xd, rd, thd))
-        q = Rotation.from_matrix(frames.body_to_pci(th, euler_m)).as_quat(scalar_first=True)
+        q = Rotation.from_matrix(frames.body_to_pci_cylindrical(th, euler_m)).as_quat(scalar_first=True)
         if q[0] < 0.0:
             q = -q
         return self.packet(physics, st.t_s, r_pci, v_pci, q, st.omega_body_radps, st.mass_kg)

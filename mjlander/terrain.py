@@ -13,7 +13,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .planets import Planet, enu_basis, surface_point
+from mjlander_controllers.frames import enu_basis
+
+from .planets import Planet, surface_point
 from .scenario import Terrain
 
 SLAB_HALF_THICKNESS_M = 1.0

@@ -1,5 +1,5 @@
-"""The Cortes-Martinez 2021 flight software against independent references: the Euler angles of Eq. (1)
-against scipy, the rate matrix against a finite-differenced attitude, K_lqr against the matrix printed
+"""The Cortes-Martinez 2021 flight software against independent references (its Eq. (1) angles and
+cylindrical frame are the shared ones, tests/test_frames.py): the rate matrix against a finite-differenced attitude, K_lqr against the matrix printed
 under Table 5, the I&I mass observer and the super-twisting rate observer against known motions, and
 Theta of Eq. (45) along the Table 2 reference (Remark 2)."""
 
@@ -13,6 +13,7 @@ import scipy.linalg
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
+from mjlander_controllers import frames as fr
 from mjlander_controllers.cortes2021 import frames, law, surface
 from mjlander_controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
 from mjlander_controllers.cortes2021.observers import MassObserver, RateObserver
@@ -31,21 +32,11 @@ HALF_UNIT = np.array([[0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.05],
                       [0.0005, 0.5, 0.5, 0.005, 0.05, 0.5, 0.5]])  # half a unit of the last digit
 
 
-def test_euler_matrix_is_eq1_and_inverts():
-    rng = np.random.default_rng(1)
-    for alpha, phi, gamma in rng.uniform(-1.2, 1.2, size=(20, 3)):
-        rot = frames.euler_matrix(alpha, phi, gamma)
-        # Eq. (1)'s passive R_z R_y R_x = (active X, then Y', then Z'')^T
-        assert rot == pytest.approx(Rotation.from_euler("XYZ", [alpha, phi, gamma]).as_matrix().T,
-                                    abs=1e-14)
-        assert frames.euler_from_matrix(rot) == pytest.approx([alpha, phi, gamma], abs=1e-12)
-
-
 def test_rate_matrix_matches_finite_differences():
     """Omega = W (Phi' + e1 theta'): differentiate C_body<-pci of a moving attitude and position."""
     def c_body_pci(t):
         th, eul = 0.6 + 0.02 * t, np.array([0.3 + 0.1 * t, -0.2 + 0.05 * t, 0.4 - 0.07 * t])
-        return frames.body_to_pci(th, eul).T, th, eul
+        return fr.body_to_pci_cylindrical(th, eul).T, th, eul
 
     h, t = 1e-6, 0.7
     c0, th, eul = c_body_pci(t)
@@ -56,14 +47,6 @@ def test_rate_matrix_matches_finite_differences():
     assert frames.rate_matrix(eul[1], eul[2]) @ rates == pytest.approx(omega, abs=1e-8)
     back = frames.euler_rates(eul, omega)
     assert back == pytest.approx(rates, abs=1e-8)
-
-
-def test_cylindrical_round_trip():
-    p, pd = np.array([1.7385e6, 1234.0, -2.5]), np.array([-3.0, 4.0, 0.002])
-    r, v = frames.pci_from_cylindrical(p, pd)
-    assert r[2] == p[0] and math.hypot(r[0], r[1]) == pytest.approx(p[1])
-    back = frames.cylindrical_from_pci(r, v)
-    assert back[0] == pytest.approx(p) and back[1] == pytest.approx(pd)
 
 
 def test_k_lqr_matches_the_printed_matrix_to_its_digits():
@@ -125,7 +108,7 @@ def test_super_twisting_observer_converges_for_a_known_rotation():
         wx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
         return np.concatenate([np.cross(J * w, w) / J, (-wx @ c).ravel()])
 
-    c0 = frames.euler_matrix(0.1, 0.05, -0.08)  # local -> body at theta = 0
+    c0 = fr.euler123_matrix(0.1, 0.05, -0.08)  # local -> body at theta = 0
     dt, n = 0.01, 6000
     sol = solve_ivp(rhs, (0, n * dt), np.concatenate([w0, c0.ravel()]), rtol=1e-11, atol=1e-13,
                     t_eval=np.arange(n + 1) * dt)
@@ -133,7 +116,7 @@ def test_super_twisting_observer_converges_for_a_known_rotation():
     err = []
     for k in range(n + 1):
         c = sol.y[3:, k].reshape(3, 3)
-        obs.update(dt, frames.euler_from_matrix(c), 0.0, np.zeros(3))
+        obs.update(dt, np.array(fr.euler123_from_matrix(c)), 0.0, np.zeros(3))
         err.append(np.abs(obs.omega - sol.y[:3, k]).max())
     assert err[0] == pytest.approx(np.abs(w0).max())
     assert max(err[1000:]) < 2e-4  # after 10 s: within 0.2 mrad/s of the truth (the tanh layer)
@@ -148,7 +131,7 @@ def _theta_along_reference(r_theta_of):
     out = []
     for t in np.linspace(0.0, 199.0, 400):
         rd = ref.at(t)
-        rot = frames.euler_matrix(*rd.euler)
+        rot = fr.euler123_matrix(*rd.euler)
         th = law.theta_matrix(k1t, k1r, 100.0, r_theta_of(rd.p[1]), rot, J,
                               np.array([162.3, 0.0, 0.0]), 1.0)
         out.append((rd.p[1], np.linalg.det(th)))
@@ -173,7 +156,7 @@ def test_input_rate_at_zero_thrust_follows_remark_2b():
     k_t = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR) @ surface.controllable_basis()
     k1t, k1r = surface.split(surface.gamma_matrix(k_t, (5.0, 14.0, 2.0), 0.0))
     u = np.array([0.0, -0.2, 0.1])
-    theta = law.theta_matrix(k1t, k1r, 0.01, 1e4, frames.euler_matrix(0.1, 0.05, -0.03), J, u, 1.0)
+    theta = law.theta_matrix(k1t, k1r, 0.01, 1e4, fr.euler123_matrix(0.1, 0.05, -0.03), J, u, 1.0)
     assert np.linalg.matrix_rank(theta) == 1
     for sigma in ([-30.0, 0.4, 0.1], [30.0, -0.2, 0.3]):
         rhs = 4.0 * np.array(sigma) + np.tanh(np.array(sigma) / 50.0)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mjlander_controllers.cortes2021 import frames
+from mjlander_controllers import frames as fr
 from mjlander import initial, sensors
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
@@ -102,12 +102,12 @@ def test_gravity_gradient_torque_matches_analytic():
 def test_cylindrical_initial_state_is_table3(physics):
     sc = physics.scenario
     init = initial.build(sc.initial_state, physics.planet, physics.gravity.mu, physics.rotation_radps)
-    p, pd = frames.cylindrical_from_pci(init.r_pci_m, init.v_pci_mps)
+    p, pd = fr.cylindrical_from_pci(init.r_pci_m, init.v_pci_mps)
     assert p == pytest.approx([1739000.0, 2500.0, 0.6435], abs=1e-9)
     assert pd == pytest.approx([-10.0, -24.0, -0.0028], abs=1e-12)
     # Table 3 attitude Phi = 0: body axes along the local (x_hat, r_hat, theta_hat); thrust up x_hat
     rot = Rotation.from_quat(init.q_pci_wxyz, scalar_first=True).as_matrix()
-    assert rot == pytest.approx(frames.local_axes_pci(0.6435), abs=1e-15)
+    assert rot == pytest.approx(fr.cylindrical_axes_pci(0.6435), abs=1e-15)
     assert rot[:, 0] == pytest.approx([0.0, 0.0, 1.0])
 
 
@@ -121,9 +121,9 @@ def test_table6_sensor_noise_statistics_and_no_rate(physics):
     for i in range(n):
         pk = model.read(physics)
         assert np.all(np.isnan(pk.omega_body_radps))
-        cyl[i], rates[i] = frames.cylindrical_from_pci(pk.r_pci_m, pk.v_pci_mps)
+        cyl[i], rates[i] = fr.cylindrical_from_pci(pk.r_pci_m, pk.v_pci_mps)
         rot = Rotation.from_quat(pk.q_pci_wxyz, scalar_first=True).as_matrix()
-        eul[i] = frames.euler_from_body_to_pci(cyl[i, 2], rot)
+        eul[i] = fr.euler123_cylindrical(cyl[i, 2], rot)
     # X_m = X (1 + dns) + ds: std = sqrt(sigma_s^2 + (0.02 X)^2), X = x - x_T, r - r_T, x', r'
     want = {0: math.hypot(1.0, 0.02 * 1000.0), 1: math.hypot(1.4142, 0.02 * 2500.0)}
     for k, s in want.items():

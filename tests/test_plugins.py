@@ -16,7 +16,7 @@ import mujoco
 import pytest
 
 from mjlander_controllers.api import ActuatorCommand, NoneController
-from mjlander import cli, plugins, scenario
+from mjlander import cli, plugins, registry, scenario
 from mjlander.paths import project_root
 from mjlander.plugins import PluginError
 from mjlander.sim import Simulation
@@ -100,7 +100,7 @@ def test_file_class_path(plugin_file, tmp_path, monkeypatch):
 
 
 def test_entry_point(plugin_module, monkeypatch):
-    group = plugins.ENTRY_POINT_GROUP
+    group = registry.CONTROLLERS.group
     eps = [importlib.metadata.EntryPoint("mjl-test-good", f"{plugin_module}:Good", group),
            importlib.metadata.EntryPoint("mjl-test-nostep", f"{plugin_module}:NoStep", group)]
     real = importlib.metadata.entry_points
@@ -112,7 +112,7 @@ def test_entry_point(plugin_module, monkeypatch):
     assert plugins.controller_class("mjl-test-good").__name__ == "Good"
     with pytest.raises(PluginError, match="mjl-test-nostep"):
         plugins.controller_class("mjl-test-nostep")
-    with pytest.raises(PluginError, match="not an entry point"):
+    with pytest.raises(PluginError, match="not a built-in or an entry point"):
         plugins.controller_class("mjl-test-absent")
 
 

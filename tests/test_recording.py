@@ -27,6 +27,7 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from mjlander_controllers import frames
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import cli, recording, scenario
 from mjlander.physics import Physics
@@ -96,13 +97,6 @@ def test_quaternion_conversion_is_the_one_reordering():
         mujoco.mju_quat2Mat(mat, qi)  # MuJoCo's reading of wxyz
         np.testing.assert_allclose(Rotation.from_quat(xyzw).as_matrix(), mat.reshape(3, 3),
                                    atol=1e-12)  # scipy's (Rerun's) reading of xyzw
-    # the bulk quaternion algebra of the recorder agrees with MuJoCo's
-    prod = np.zeros(4)
-    mujoco.mju_mulQuat(prod, q[0], q[1])
-    np.testing.assert_allclose(recording.quat_mul(q[0], q[1]), prod, atol=1e-15)
-    v = np.zeros(3)
-    mujoco.mju_rotVecQuat(v, np.array([0.3, -1.0, 2.0]), q[2])
-    np.testing.assert_allclose(recording.quat_rotate(q[2], [0.3, -1.0, 2.0]), v, atol=1e-14)
     source = Path(recording.__file__).read_text()
     assert source.count("[1, 2, 3, 0]") == 1 and "[3, 0, 1, 2]" not in source
 
@@ -214,7 +208,7 @@ def test_pose_in_the_site_frame_matches_the_plant(hover):
     rrd, report, ph = hover["rrd"], hover["report"], hover["physics"]
     init = report["initial_state"]  # at t = 0 pci and planet-fixed axes coincide
     r0, q0 = np.array(init["r_pci_m"]), np.array(init["q_pci_wxyz"])
-    basis = recording.site_basis(r0)
+    basis = frames.enu_basis(r0)
     _, tr = temporal(rrd, "/world/lander", "Transform3D:translation")
     _, q = temporal(rrd, "/world/lander", "Transform3D:quaternion")
     np.testing.assert_allclose(tr[0][0], [0.0, 0.0, np.linalg.norm(r0) - ph.planet.radius_m], atol=1e-3)

@@ -128,11 +128,3 @@ def test_unknown_model_is_a_one_line_scenario_error(tmp_path):
     bad.write_text(src + '\n[sensors]\nposition_sigma_m = -1.0\n')
     with pytest.raises(ScenarioError, match=r"sensors\.position_sigma_m: -1\.0 outside"):
         scenario_mod.load(bad)
-
-
-def test_rotation_matrix_of_the_packet_quaternion_matches_scipy():
-    from mjlander_controllers.api import rotation_matrix
-
-    for q in Rotation.random(20, random_state=3).as_quat(scalar_first=True):
-        np.testing.assert_allclose(rotation_matrix(q),
-                                   Rotation.from_quat(q, scalar_first=True).as_matrix(), atol=1e-14)

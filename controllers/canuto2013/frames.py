@@ -13,25 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjlander_controllers.api import rotation_matrix
+from mjlander_controllers.frames import enu_basis, euler123_from_matrix, rotation_matrix
 
 P = np.array([[0.0, -1.0], [1.0, 0.0]])  # Eq. (22)
 # columns: the paper's i_b, j_b, k_b in mjlander body components
 PAPER_AXES_IN_BODY = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 
 
-def enu_rows(r_m: np.ndarray) -> np.ndarray:
-    """Rows east, north, up at a planet-fixed position."""
-    up = r_m / np.linalg.norm(r_m)
-    east = np.cross([0.0, 0.0, 1.0], up)
-    east /= np.linalg.norm(east)
-    return np.array([east, np.cross(up, east), up])
-
-
 def euler123(r_bl: np.ndarray) -> tuple[float, float, float]:
-    """(phi, theta, psi) of R_b^l = X(phi) Y(theta) Z(psi), Eqs. (14)-(15)."""
-    theta = math.asin(max(-1.0, min(1.0, r_bl[0, 2])))
-    return math.atan2(-r_bl[1, 2], r_bl[2, 2]), theta, math.atan2(-r_bl[0, 1], r_bl[0, 0])
+    """(phi, theta, psi) of R_b^l = X(phi) Y(theta) Z(psi), Eqs. (14)-(15): the 1-2-3 sequence,
+    whose frame -> body matrix is R_b^l transposed."""
+    return euler123_from_matrix(r_bl.T)
 
 
 def tilt_vector(phi: float, theta: float) -> np.ndarray:
@@ -77,7 +69,7 @@ class LocalFrame:
 
     def __init__(self, target_pcpf_m: np.ndarray, radius_m: float, rotation_radps: float):
         self.r_o = np.asarray(target_pcpf_m, float)
-        self.basis_o = enu_rows(self.r_o)
+        self.basis_o = enu_basis(self.r_o)
         self.radius, self.spin = float(radius_m), float(rotation_radps)
 
     def navigate(self, t_s: float, r_pci: np.ndarray, v_pci: np.ndarray, q_pci: np.ndarray,
@@ -90,10 +82,10 @@ class LocalFrame:
         rel = self.basis_o @ (r_f - self.r_o)
         vel = self.basis_o @ v_f
         r_body = to_pcpf @ rotation_matrix(q_pci)  # body -> planet-fixed
-        r_bl = enu_rows(r_f) @ r_body @ PAPER_AXES_IN_BODY  # paper body -> local, Eq. (14)
+        r_bl = enu_basis(r_f) @ r_body @ PAPER_AXES_IN_BODY  # paper body -> local, Eq. (14)
         phi, theta, psi = euler123(r_bl)
         w_rel = omega_body - r_body.T @ np.array([0.0, 0.0, self.spin])  # w.r.t. the local frame
         w_paper = PAPER_AXES_IN_BODY.T @ w_rel
         return Navigation(P @ rel[:2], P @ vel[:2], float(np.linalg.norm(r_f) - self.radius),
-                          float(enu_rows(r_f)[2] @ v_f), phi, theta, psi, tilt_vector(phi, theta),
+                          float(enu_basis(r_f)[2] @ v_f), phi, theta, psi, tilt_vector(phi, theta),
                           s_matrix(phi, theta, psi) @ w_paper[:2], float(w_paper[2]), float(mass_kg))

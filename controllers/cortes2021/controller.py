@@ -28,6 +28,7 @@ import math
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from mjlander_controllers import frames as fr
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
 from . import frames, law, surface
@@ -98,18 +99,18 @@ class Cortes2021:
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
         r_pci, v_pci = sensors.r_pci_m, sensors.v_pci_mps
-        p, pd = frames.cylindrical_from_pci(r_pci, v_pci)
+        p, pd = fr.cylindrical_from_pci(r_pci, v_pci)
         ref = self.table2.at(t_s)
         # the frame of the errors: the local cylindrical frame at theta (as printed) or, deviation C1,
         # the fixed frame (x_hat, r_hat, theta_hat) at theta_d, which does not turn (theta' = 0)
         th_f, th_rate = (ref.p[2], 0.0) if self.fixed_frame else (p[2], pd[2])
-        axes = frames.local_axes_pci(th_f)
+        axes = fr.cylindrical_axes_pci(th_f)
         rot_bp = Rotation.from_quat(sensors.q_pci_wxyz, scalar_first=True).as_matrix()
-        euler_m = frames.euler_from_body_to_pci(th_f, rot_bp)
+        euler_m = fr.euler123_cylindrical(th_f, rot_bp)
         torque = law.torque_body(self.u_applied, self.lever)
         self.rate_obs.update(self.dt, euler_m, th_rate, torque)
         euler, omega = self.rate_obs.euler, self.rate_obs.omega
-        rot = frames.euler_matrix(*euler)  # frame -> body
+        rot = fr.euler123_matrix(*euler)  # frame -> body
         force_body = law.thrust_body(self.u_applied)
         u_pci = axes @ (rot.T @ force_body)
         g_pci = -self.mu * r_pci / math.sqrt(float(r_pci @ r_pci)) ** 3

@@ -37,7 +37,8 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo, rotation_matrix
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.frames import rotation_matrix
 
 from . import attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 

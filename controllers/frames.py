@@ -1,0 +1,127 @@
+"""Frame maths shared by the plant and flight software, written once: pure numpy, no MuJoCo.
+
+Frames (as in `mjlander_controllers.api`): ``pci`` planet-centred inertial, ``pcpf`` planet-fixed
+(both with z along the spin axis, equal at t = 0), ``body`` (x along the thrust axis), ``enu`` local
+east-north-up at a point, and the cylindrical frame about pci z: coordinates (x, r, theta) with x
+along pci z, r the distance from the axis, theta from pci x toward pci y, local unit vectors
+(x_hat, r_hat, theta_hat). Quaternions are scalar-first (w, x, y, z) and rotate body components into
+the frame they are given in.
+
+The plant uses these for initial states, sensor models, readouts and recordings; flight software
+for its navigation. Functions that run at every control tick are plain float arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+# ---- east-north-up ------------------------------------------------------------------------------
+
+def enu_basis(r_m: np.ndarray) -> np.ndarray:
+    """Rows east, north, up at position r (same frame as r); on the spin axis east is taken along
+    +y."""
+    up = r_m / np.linalg.norm(r_m)
+    east = np.cross([0.0, 0.0, 1.0], up)
+    if np.linalg.norm(east) < 1e-9:
+        east = np.array([0.0, 1.0, 0.0])
+    east /= np.linalg.norm(east)
+    return np.array([east, np.cross(up, east), up])
+
+
+# ---- quaternions --------------------------------------------------------------------------------
+
+def rotation_matrix(q_wxyz: np.ndarray) -> np.ndarray:
+    """Matrix of a scalar-first unit quaternion: with a packet's ``q_pci_wxyz``, R_pci<-body (its
+    columns are the body axes in pci components). Plain arithmetic: it runs at every tick."""
+    w, x, y, z = np.asarray(q_wxyz, float).tolist()
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ])
+
+
+def quat_rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """v rotated by the unit quaternion(s) q, broadcast over leading axes."""
+    q, v = np.asarray(q_wxyz, float), np.asarray(v, float)
+    u, w = q[..., 1:], q[..., :1]
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a b of quaternions, broadcast over leading axes."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
+                    axis=-1)
+
+
+def tilt_deg(thrust_axis: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Angle between the thrust axis (body x) and the local vertical [deg], both unit vectors in
+    one frame; (3,) or (n, 3) each."""
+    cos = (np.asarray(thrust_axis)[..., None, :] @ np.asarray(up)[..., :, None])[..., 0, 0]
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+# ---- the cylindrical frame ----------------------------------------------------------------------
+
+def cylindrical_axes_pci(theta: float) -> np.ndarray:
+    """Columns x_hat, r_hat, theta_hat of the local cylindrical frame at theta, pci components."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.array([[0.0, c, -s], [0.0, s, c], [1.0, 0.0, 0.0]])
+
+
+def cylindrical_from_pci(r_pci_m, v_pci_mps) -> tuple[np.ndarray, np.ndarray]:
+    """(x, r, theta) [m, m, rad] and (x', r', theta') [m/s, m/s, rad/s] of a pci state."""
+    px, py, pz = (float(a) for a in r_pci_m)
+    vx, vy, vz = (float(a) for a in v_pci_mps)
+    rho2 = px * px + py * py
+    rho = math.sqrt(rho2)
+    return (np.array([pz, rho, math.atan2(py, px)]),
+            np.array([vz, (px * vx + py * vy) / rho, (px * vy - py * vx) / rho2]))
+
+
+def pci_from_cylindrical(p, p_dot) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of `cylindrical_from_pci`: v = x' x_hat + r' r_hat + r theta' theta_hat."""
+    x, r, theta = (float(a) for a in p)
+    xd, rd, thd = (float(a) for a in p_dot)
+    axes = cylindrical_axes_pci(theta)
+    return axes @ np.array([x, r, 0.0]), axes @ np.array([xd, rd, r * thd])
+
+
+# ---- the 1-2-3 Euler sequence -------------------------------------------------------------------
+
+def euler123_matrix(a1: float, a2: float, a3: float) -> np.ndarray:
+    """C = R_z(a3) R_y(a2) R_x(a1), the elementary frame-to-body matrices: rotations taken in turn
+    about axes 1, 2, 3. C takes the reference frame's components to body components (C^T, body to
+    reference, is X(a1) Y(a2) Z(a3) of active rotations)."""
+    c1, s1 = math.cos(a1), math.sin(a1)
+    c2, s2 = math.cos(a2), math.sin(a2)
+    c3, s3 = math.cos(a3), math.sin(a3)
+    return np.array([
+        [c3 * c2, c3 * s2 * s1 + s3 * c1, -c3 * s2 * c1 + s3 * s1],
+        [-s3 * c2, -s3 * s2 * s1 + c3 * c1, s3 * s2 * c1 + c3 * s1],
+        [s2, -c2 * s1, c2 * c1]])
+
+
+def euler123_from_matrix(c: np.ndarray) -> tuple[float, float, float]:
+    """(a1, a2, a3) [rad] of `euler123_matrix` from C (reference -> body); singular at
+    a2 = +-90 deg."""
+    return (math.atan2(-c[2, 1], c[2, 2]), math.asin(max(-1.0, min(1.0, c[2, 0]))),
+            math.atan2(-c[1, 0], c[0, 0]))
+
+
+def body_to_pci_cylindrical(theta: float, euler123) -> np.ndarray:
+    """Body -> pci rotation of an attitude given by 1-2-3 angles from the cylindrical frame at
+    theta (its axes x_hat, r_hat, theta_hat as 1, 2, 3)."""
+    return cylindrical_axes_pci(theta) @ euler123_matrix(*euler123).T
+
+
+def euler123_cylindrical(theta: float, rot_body_to_pci: np.ndarray) -> np.ndarray:
+    """The 1-2-3 angles of a body -> pci rotation seen from the cylindrical frame at theta."""
+    return np.array(euler123_from_matrix(rot_body_to_pci.T @ cylindrical_axes_pci(theta)))
