@@ -22,13 +22,22 @@ from .paths import project_root
 GOLDEN_DIR = project_root() / "tests" / "golden"
 SCHEMA = "mjlander.golden/1"
 
-# (scenario, seeds): every shipped scenario, a few seeds where the seed matters (jet noise)
+# (scenario, seeds): every shipped scenario (tests/test_golden.py checks the list against
+# assets/scenarios/), a few seeds where the seed matters and a run is short (jet noise)
 CASES: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("hover50", (0, 1, 2)),
     ("droptest", (0,)),
     ("droptest_slope", (0,)),
     ("droptest_rough", (0,)),
     ("pontani2023", (0, 1)),
+    ("pontani2023_as_printed", (0,)),
+    ("canuto2013", (0,)),
+    ("canuto2013_as_printed", (0,)),
+    ("cortes2021", (0,)),
+    ("cortes2021_r0_12600", (0,)),
+    ("cortes2021_landing", (0,)),
+    ("cortes2021_landing_ideal", (0,)),
+    ("cortes2021_landing_rotating", (0,)),
 )
 
 

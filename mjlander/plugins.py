@@ -12,12 +12,14 @@ from typing import Any
 from mjlander_controllers.api import Controller, NoneController
 from mjlander_controllers.canuto2013 import Canuto2013
 from mjlander_controllers.cortes2021 import Cortes2021
+from mjlander_controllers.hover_descent import HoverDescent
 from mjlander_controllers.pontani2023 import Pontani2023
 
 from .paths import project_root
 
 BUILTINS: dict[str, type] = {"none": NoneController, "pontani2023": Pontani2023,
-                             "canuto2013": Canuto2013, "cortes2021": Cortes2021}
+                             "canuto2013": Canuto2013, "cortes2021": Cortes2021,
+                             "hover_descent": HoverDescent}
 ENTRY_POINT_GROUP = "mjlander.controllers"
 
 

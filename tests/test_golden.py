@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from mjlander import golden
+from mjlander.paths import asset_path
 from mjlander.sim import Simulation, deterministic
 from mjlander import scenario as scenario_mod
 
@@ -53,3 +54,8 @@ def test_runs_are_bit_identical_in_one_process_and_across_processes():
                                        check=True).stdout) for _ in range(2)]
     assert here[0] == here[1]
     assert json.loads(json.dumps(here[0])) == there[0] == there[1]  # floats round-trip exactly
+
+
+def test_every_shipped_scenario_has_a_golden_case():
+    shipped = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
+    assert shipped and sorted(s for s, _ in golden.CASES) == shipped

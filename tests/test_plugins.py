@@ -94,9 +94,9 @@ def test_file_class_path(plugin_file, tmp_path, monkeypatch):
     # relative to the scenario's folder (base_dir) ...
     monkeypatch.chdir(ROOT)
     assert plugins.controller_class("my_controller.py:Good", base_dir=tmp_path).__name__ == "Good"
-    # ... and relative to the project root, from any working directory (hover50 names its plugin so)
+    # ... and relative to the project root, from any working directory
     monkeypatch.chdir(tmp_path)
-    assert plugins.controller_class("examples/hover_descent.py:HoverDescent").__name__ == "HoverDescent"
+    assert plugins.controller_class("controllers/hover_descent.py:HoverDescent").__name__ == "HoverDescent"
 
 
 def test_entry_point(plugin_module, monkeypatch):
@@ -180,26 +180,23 @@ def test_import_checker_finds_mujoco_imports():
         assert not _mujoco_imports(src), src
 
 
-FLIGHT_SOFTWARE = sorted((ROOT / "controllers").rglob("*.py")) + sorted((ROOT / "examples").rglob("*.py"))
+FLIGHT_SOFTWARE = sorted((ROOT / "controllers").rglob("*.py"))
 
 
 def test_flight_software_sources_do_not_import_mujoco():
     assert ROOT / "controllers" / "api.py" in FLIGHT_SOFTWARE
-    assert ROOT / "examples" / "hover_descent.py" in FLIGHT_SOFTWARE
+    assert ROOT / "controllers" / "hover_descent.py" in FLIGHT_SOFTWARE
     hits = [h for p in FLIGHT_SOFTWARE for h in _mujoco_imports(p.read_text(), str(p.relative_to(ROOT)))]
     assert not hits, hits
 
 
-_IMPORT_CONTROLLERS = f"""
-import importlib, importlib.util, pkgutil, sys
+_IMPORT_CONTROLLERS = """
+import importlib, pkgutil
 import mjlander_controllers, mjlander_controllers.api
 names = [m.name for m in pkgutil.walk_packages(mjlander_controllers.__path__, "mjlander_controllers.")]
 for name in names:
     importlib.import_module(name)
-spec = importlib.util.spec_from_file_location("hover_descent", {str(ROOT / "examples" / "hover_descent.py")!r})
-module = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(module)
-assert module.HoverDescent and "mjlander_controllers.api" in names
+assert {"mjlander_controllers.api", "mjlander_controllers.hover_descent"} <= set(names)
 """
 
 
@@ -221,7 +218,7 @@ def test_flight_software_imports_do_not_load_mujoco(code):
 
 def test_example_plugin_lands_hover50():
     sc = scenario.load("hover50")
-    assert sc.controller.name == "examples/hover_descent.py:HoverDescent"
+    assert sc.controller.name == "hover_descent"
     report = Simulation(sc).run().report
     assert report["outcome"] == "landed", report["reason"]
     td = report["touchdown"]

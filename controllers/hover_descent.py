@@ -1,10 +1,11 @@
-"""An example controller plugin, written only against the public door `mjlander_controllers.api`.
+"""The example controller plugin (built-in ``hover_descent``), written only against the public door
+`mjlander_controllers.api`, as a user's plugin would be.
 
 Vertical descent with attitude hold: the main engine is throttled to follow a sink-rate profile,
 the thrust axis is held on the local vertical (tipped a little to null the horizontal velocity
 relative to the ground), and the side jets are fired by pulse-width modulation.
 
-Run it:  mjlander run hover50   (the scenario names this file as its controller)
+Run it:  mjlander run hover50   (the scenario names it as its controller)
 """
 
 from __future__ import annotations
