@@ -79,6 +79,7 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
     "pontani2023": "mjlander_controllers.pontani2023:Pontani2023",
     "canuto2013": "mjlander_controllers.canuto2013:Canuto2013",
     "cortes2021": "mjlander_controllers.cortes2021:Cortes2021",
+    "hover_descent": "mjlander_controllers.hover_descent:HoverDescent",
 })
 
 # a factory taking (spec: scenario.Sensors, rng) -> an object with read(physics) -> SensorPacket
