@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from mjlander_controllers.pontani2023 import guidance_phase1 as g1
-from mjlander import initial, scenario
+from mjlander import scenario
 from mjlander.planets import MOON
 from mjlander.sim import Listener, Simulation
 
@@ -85,7 +85,7 @@ def main() -> None:
     print(f"  phase 1, attitude/PWM only              {_stats(p1)}")
     print(f"  phase 2 (steps 1-7, attitude, PWM)       {_stats(p2)}")
     # one solve from the nominal initial state, repeated (the paper: fsolve, 'of order 0.01 s')
-    init = initial.build(sc.initial_state, MOON, MOON.mu_m3ps2, MOON.rotation_radps)
+    init = sc.initial_state.build(MOON, MOON.mu_m3ps2, MOON.rotation_radps)
     fs = g1.project(init.r_pci_m, init.v_pci_mps)
     a_T = g1.mean_thrust_acceleration(4730.0 / 1283.0, 3000.0, 1.0)
     g = MOON.mu_m3ps2 / (fs.x_m ** 2 + fs.z_m ** 2)

@@ -11,34 +11,27 @@ import datetime
 import json
 import math
 import subprocess
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 
 from . import __version__
-from .paths import project_root
+from .paths import asset_path, project_root
 
 GOLDEN_DIR = project_root() / "tests" / "golden"
 SCHEMA = "mjlander.golden/1"
 
-# (scenario, seeds): every shipped scenario (tests/test_golden.py checks the list against
-# assets/scenarios/), a few seeds where the seed matters and a run is short (jet noise)
-CASES: tuple[tuple[str, tuple[int, ...]], ...] = (
-    ("hover50", (0, 1, 2)),
-    ("droptest", (0,)),
-    ("droptest_slope", (0,)),
-    ("droptest_rough", (0,)),
-    ("pontani2023", (0, 1)),
-    ("pontani2023_as_printed", (0,)),
-    ("canuto2013", (0,)),
-    ("canuto2013_as_printed", (0,)),
-    ("cortes2021", (0,)),
-    ("cortes2021_r0_12600", (0,)),
-    ("cortes2021_landing", (0,)),
-    ("cortes2021_landing_ideal", (0,)),
-    ("cortes2021_landing_rotating", (0,)),
-)
+SEEDS_FILE = GOLDEN_DIR / "seeds.toml"  # scenario = [seeds], where a case runs more than seed 0
+
+
+def cases() -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """(scenario, seeds): every shipped scenario (assets/scenarios/), at seed 0 unless
+    `SEEDS_FILE` lists its seeds."""
+    seeds = tomllib.loads(SEEDS_FILE.read_text()) if SEEDS_FILE.is_file() else {}
+    names = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
+    return tuple((name, tuple(seeds.get(name, (0,)))) for name in names)
 
 
 @dataclass(frozen=True)
@@ -123,10 +116,10 @@ def provenance(report: dict) -> dict:
             "command": "mjlander golden --update"}
 
 
-def update(cases=CASES) -> list[Path]:
+def update() -> list[Path]:
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     written = []
-    for scenario, seeds in cases:
+    for scenario, seeds in cases():
         for seed in seeds:
             report = run_case(scenario, seed)
             path = path_for(scenario, seed)
@@ -167,10 +160,10 @@ def _fmt(v) -> str:
     return f"{v:.15g}" if isinstance(v, float) else str(v)
 
 
-def check(cases=CASES) -> list[tuple[str, int, list]]:
+def check() -> list[tuple[str, int, list]]:
     """Run every case that has a golden file; (scenario, seed, mismatch rows) per case."""
     results = []
-    for scenario, seeds in cases:
+    for scenario, seeds in cases():
         for seed in seeds:
             path = path_for(scenario, seed)
             if not path.is_file():

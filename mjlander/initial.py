@@ -1,12 +1,16 @@
-"""Initial states from a scenario's ``[initial_state]`` table (pci frame, t = 0).
+"""Initial states: the kinds of a scenario's ``[initial_state]`` table, each a frozen dataclass of its
+own keys with the builder of its pci state at t = 0.
 
-Each ``kind`` is a builder named in `mjlander.registry.INITIAL_STATES`, taking
-``(spec, planet, mu, rotation_radps)`` and returning an `Initial`.
+A kind is named in `mjlander.registry.INITIAL_STATES` (``kind = "surface_relative"`` in the table);
+the scenario loader builds the table into that kind's class, so a key of another kind is an error
+naming the kind. A class has ``kind`` (its name), ``problem()`` (a cross-key check: None, or
+``"key: what is wrong"``) and ``build(planet, mu, rotation_radps) -> Initial``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -14,8 +18,9 @@ from scipy.spatial.transform import Rotation
 from mjlander_controllers import frames
 
 from .planets import Planet, surface_point
-from .registry import INITIAL_STATES
-from .scenario import InitialState
+from .scenario import _f
+
+Vector = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -26,44 +31,92 @@ class Initial:
     omega_body_radps: np.ndarray
 
 
-def build(spec: InitialState, planet: Planet, mu: float, rotation_radps: float) -> Initial:
-    return INITIAL_STATES.load(spec.kind)(spec, planet, mu, rotation_radps)
+@dataclass(frozen=True)
+class OrbitPeriapsis:
+    """At periapsis of an equatorial orbit on pci x, moving toward +y (Pontani Sec. 2.1), with
+    errors on that state (Pontani Sec. 6): radius + radius_offset_m at declination declination_deg
+    (right ascension 0), velocity + velocity_offset_pci_mps; attitude from 3-2-1 angles (Eq. 59)."""
+
+    kind: ClassVar[str] = "orbit_periapsis"
+    periapsis_altitude_m: float = _f(0.0, default=0.0)
+    apoapsis_altitude_m: float = _f(0.0, default=0.0)
+    euler_psi_theta_phi_deg: Vector = (0.0, 0.0, 0.0)
+    omega_body_degps: Vector = (0.0, 0.0, 0.0)  # w.r.t. pci, body axes
+    radius_offset_m: float = _f(-1e5, 1e5, default=0.0)  # added to the periapsis radius
+    declination_deg: float = _f(-90.0, 90.0, default=0.0)  # position turned from pci x toward pci z
+    velocity_offset_pci_mps: Vector = (0.0, 0.0, 0.0)  # added to v_periapsis
+
+    def problem(self) -> str | None:
+        if self.apoapsis_altitude_m < self.periapsis_altitude_m:
+            return "apoapsis_altitude_m: below the periapsis"
+        return None
+
+    def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
+        r_p = planet.radius_m + self.periapsis_altitude_m
+        r_a = planet.radius_m + self.apoapsis_altitude_m
+        a = 0.5 * (r_p + r_a)
+        v_p = np.sqrt(mu * (2.0 / r_p - 1.0 / a))  # vis-viva
+        psi, theta, phi = np.radians(self.euler_psi_theta_phi_deg)
+        decl = np.radians(self.declination_deg)
+        r = (r_p + self.radius_offset_m) * np.array([np.cos(decl), 0.0, np.sin(decl)])
+        v = np.array([0.0, v_p, 0.0]) + np.asarray(self.velocity_offset_pci_mps, float)
+        return Initial(r, v, attitude_from_euler_321(psi, theta, phi),
+                       np.radians(self.omega_body_degps))
 
 
-def orbit_periapsis(spec: InitialState, planet: Planet, mu: float, rotation_radps: float) -> Initial:
-    """Periapsis on pci x of an orbit in the equatorial plane, moving toward +y (Pontani Sec. 2.1),
-    then the errors of Pontani Sec. 6: radius + radius_offset_m at declination declination_deg (right
-    ascension 0), velocity + velocity_offset_pci_mps (the nominal periapsis velocity otherwise)."""
-    r_p = planet.radius_m + spec.periapsis_altitude_m
-    r_a = planet.radius_m + spec.apoapsis_altitude_m
-    a = 0.5 * (r_p + r_a)
-    v_p = np.sqrt(mu * (2.0 / r_p - 1.0 / a))  # vis-viva
-    psi, theta, phi = np.radians(spec.euler_psi_theta_phi_deg)
-    decl = np.radians(spec.declination_deg)
-    r = (r_p + spec.radius_offset_m) * np.array([np.cos(decl), 0.0, np.sin(decl)])
-    v = np.array([0.0, v_p, 0.0]) + np.asarray(spec.velocity_offset_pci_mps, float)
-    return Initial(r, v, attitude_from_euler_321(psi, theta, phi), np.radians(spec.omega_body_degps))
+@dataclass(frozen=True)
+class SurfaceRelative:
+    """At a latitude, longitude and altitude with a velocity relative to the rotating ground, the
+    thrust axis tilted from the local vertical; the body co-rotates with the ground plus
+    ``omega_body_degps``. Its site is where a terrain patch is laid."""
+
+    kind: ClassVar[str] = "surface_relative"
+    latitude_deg: float = _f(-90.0, 90.0, default=0.0)
+    longitude_deg: float = _f(-180.0, 360.0, default=0.0)
+    altitude_m: float = _f(-10.0, default=0.0)
+    velocity_enu_mps: Vector = (0.0, 0.0, 0.0)
+    tilt_deg: float = _f(0.0, 180.0, default=0.0)
+    tilt_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # direction of the tilt, from north
+    omega_body_degps: Vector = (0.0, 0.0, 0.0)  # relative to the ground, body axes
+
+    def problem(self) -> str | None:
+        return None
+
+    def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
+        r = surface_point(planet, np.radians(self.latitude_deg), np.radians(self.longitude_deg),
+                          self.altitude_m)
+        spin = np.array([0.0, 0.0, rotation_radps])
+        v = frames.enu_basis(r).T @ np.asarray(self.velocity_enu_mps) + np.cross(spin, r)
+        q = attitude_local_vertical(r, np.radians(self.tilt_deg), np.radians(self.tilt_azimuth_deg))
+        spin_body = Rotation.from_quat(q, scalar_first=True).inv().apply(spin)
+        return Initial(r, v, q, np.radians(self.omega_body_degps) + spin_body)
 
 
-def surface_relative(spec: InitialState, planet: Planet, mu: float, rotation_radps: float) -> Initial:
-    """At lat/lon/alt (t = 0: pci = planet-fixed) with a velocity relative to the rotating ground;
-    the body co-rotates with the ground plus ``omega_body_degps``."""
-    r = surface_point(planet, np.radians(spec.latitude_deg), np.radians(spec.longitude_deg),
-                      spec.altitude_m)
-    spin = np.array([0.0, 0.0, rotation_radps])
-    v = frames.enu_basis(r).T @ np.asarray(spec.velocity_enu_mps) + np.cross(spin, r)
-    q = attitude_local_vertical(r, np.radians(spec.tilt_deg), np.radians(spec.tilt_azimuth_deg))
-    spin_body = Rotation.from_quat(q, scalar_first=True).inv().apply(spin)
-    return Initial(r, v, q, np.radians(spec.omega_body_degps) + spin_body)
+@dataclass(frozen=True)
+class Cylindrical:
+    """Inertial cylindrical coordinates (x, r, theta) about the spin axis pci z, theta from pci x
+    toward pci y, their rates, and the attitude as 1-2-3 angles from the local cylindrical frame
+    (x_hat, r_hat, theta_hat) to the body (`mjlander_controllers.frames`; Cortes-Martinez 2021
+    Sec. 2, Eq. 1, Table 3)."""
 
+    kind: ClassVar[str] = "cylindrical"
+    position_x_r_theta: Vector = (0.0, 0.0, 0.0)  # [m, m, rad]
+    velocity_x_r_theta: Vector = (0.0, 0.0, 0.0)  # [m/s, m/s, rad/s]
+    euler_alpha_phi_gamma_rad: Vector = (0.0, 0.0, 0.0)
+    omega_body_degps: Vector = (0.0, 0.0, 0.0)  # w.r.t. pci, body axes
 
-def cylindrical(spec: InitialState, planet: Planet, mu: float, rotation_radps: float) -> Initial:
-    """Inertial cylindrical state and 1-2-3 attitude from the cylindrical frame (Cortes-Martinez
-    2021 Sec. 2, Eq. 1, Table 3); omega_body is the rate w.r.t. pci (the paper's frame is inertial)."""
-    r, v = frames.pci_from_cylindrical(spec.position_x_r_theta, spec.velocity_x_r_theta)
-    rot = frames.body_to_pci_cylindrical(spec.position_x_r_theta[2], spec.euler_alpha_phi_gamma_rad)
-    return Initial(r, v, Rotation.from_matrix(rot).as_quat(scalar_first=True),
-                   np.radians(spec.omega_body_degps))
+    def problem(self) -> str | None:
+        if self.position_x_r_theta[1] <= 0.0:
+            return ("position_x_r_theta: r must be > 0 (r = 0 is the singularity of the "
+                    "cylindrical coordinates)")
+        return None
+
+    def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
+        r, v = frames.pci_from_cylindrical(self.position_x_r_theta, self.velocity_x_r_theta)
+        rot = frames.body_to_pci_cylindrical(self.position_x_r_theta[2],
+                                             self.euler_alpha_phi_gamma_rad)
+        return Initial(r, v, Rotation.from_matrix(rot).as_quat(scalar_first=True),
+                       np.radians(self.omega_body_degps))
 
 
 def attitude_from_euler_321(psi: float, theta: float, phi: float) -> np.ndarray:

@@ -86,12 +86,12 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
 SENSOR_MODELS = Registry("sensor model", "mjlander.sensors", {
     "ideal": "mjlander.sensors:IdealSensors",
     "gaussian": "mjlander.sensors:GaussianSensors",
-    "cortes2021": "mjlander.sensors_cortes2021:Cortes2021Sensors",
+    "cortes2021": "mjlander.papers.cortes2021:Cortes2021Sensors",
 })
 
-# a builder taking (spec: scenario.InitialState, planet, mu, rotation_radps) -> initial.Initial
+# a frozen dataclass of the kind's keys with kind, problem() and build() (`mjlander.initial`)
 INITIAL_STATES = Registry("initial-state kind", "mjlander.initial_states", {
-    "orbit_periapsis": "mjlander.initial:orbit_periapsis",
-    "surface_relative": "mjlander.initial:surface_relative",
-    "cylindrical": "mjlander.initial:cylindrical",
+    "orbit_periapsis": "mjlander.initial:OrbitPeriapsis",
+    "surface_relative": "mjlander.initial:SurfaceRelative",
+    "cylindrical": "mjlander.initial:Cylindrical",
 })

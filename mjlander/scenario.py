@@ -115,35 +115,15 @@ class Environment:
     atmosphere: Atmosphere = Atmosphere()
 
 
-@dataclass(frozen=True)
-class InitialState:
-    """``orbit_periapsis``: at periapsis of an equatorial orbit on pci x, prograde, attitude from
-    Pontani Eq. (59) angles. ``surface_relative``: at a latitude/longitude/altitude with a velocity
-    relative to the ground, thrust axis tilted from the local vertical. ``cylindrical``: inertial
-    cylindrical coordinates about the spin axis and Euler angles from the local cylindrical frame
-    (Cortes-Martinez 2021 Sec. 2; see `mjlander_controllers.cortes2021.frames`)."""
+class InitialState(typing.Protocol):
+    """An ``[initial_state]`` kind: a frozen dataclass of that kind's keys, named by ``kind`` in
+    `mjlander.registry.INITIAL_STATES` (the built-ins in `mjlander.initial`)."""
 
-    kind: str
-    periapsis_altitude_m: float = _f(0.0, default=0.0)
-    apoapsis_altitude_m: float = _f(0.0, default=0.0)
-    euler_psi_theta_phi_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    latitude_deg: float = _f(-90.0, 90.0, default=0.0)
-    longitude_deg: float = _f(-180.0, 360.0, default=0.0)
-    altitude_m: float = _f(-10.0, default=0.0)
-    velocity_enu_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    tilt_deg: float = _f(0.0, 180.0, default=0.0)
-    tilt_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # direction of the tilt, from north
-    omega_body_degps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    # orbit_periapsis only: errors on the periapsis state (Pontani 2023 Sec. 6 dispersions)
-    radius_offset_m: float = _f(-1e5, 1e5, default=0.0)  # added to the periapsis radius
-    declination_deg: float = _f(-90.0, 90.0, default=0.0)  # position turned from pci x toward pci z
-    velocity_offset_pci_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)  # added to v_periapsis
-    # cylindrical only (Cortes-Martinez 2021 Sec. 2, Fig. 2): (x, r, theta) about the spin axis pci z,
-    # theta from pci x toward pci y; their rates; attitude (alpha, phi, gamma) of Eq. (1) from the
-    # local frame (x_hat, r_hat, theta_hat) to the body; omega_body_degps as above
-    position_x_r_theta: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m, m, rad]
-    velocity_x_r_theta: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m/s, m/s, rad/s]
-    euler_alpha_phi_gamma_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    kind: typing.ClassVar[str]
+
+    def problem(self) -> str | None: ...
+
+    def build(self, planet: Any, mu: float, rotation_radps: float) -> Any: ...
 
 
 @dataclass(frozen=True)
@@ -268,7 +248,7 @@ def load(name_or_path: str | Path) -> Scenario:
         description=_typed(head.get("description", ""), str, "scenario.description", where),
         vehicle=_build(Vehicle, merged, "vehicle", where),
         environment=_build(Environment, data.get("environment", {}), "environment", where),
-        initial_state=_build(InitialState, data.get("initial_state", {}), "initial_state", where),
+        initial_state=_initial_state(data.get("initial_state", {}), where),
         controller=ControllerSpec(controller["name"], dict(controller.get("params", {}))),
         sim=_build(Sim, data.get("sim", {}), "sim", where),
         touchdown=_build(Touchdown, data.get("touchdown", {}), "touchdown", where),
@@ -293,12 +273,9 @@ def validate(sc: Scenario, where: str) -> None:
         raise ScenarioError(
             f"{where}: sim.control_period_s: {sc.sim.control_period_s} is not an integer multiple "
             f"of sim.timestep_s {sc.sim.timestep_s}")
-    if sc.initial_state.kind not in INITIAL_STATES:
-        raise ScenarioError(f"{where}: initial_state.kind: '{sc.initial_state.kind}' not one of "
-                            f"{INITIAL_STATES.names()}")
-    if sc.initial_state.kind == "orbit_periapsis":
-        if sc.initial_state.apoapsis_altitude_m < sc.initial_state.periapsis_altitude_m:
-            raise ScenarioError(f"{where}: initial_state.apoapsis_altitude_m: below the periapsis")
+    problem = sc.initial_state.problem()
+    if problem:
+        raise ScenarioError(f"{where}: initial_state.{problem}")
     from .planets import PLANETS  # local: planets is cheap, keeps this module's imports minimal
 
     if sc.environment.planet not in PLANETS:
@@ -308,9 +285,6 @@ def validate(sc: Scenario, where: str) -> None:
     if env.mu_m3ps2 > 0.0 and env.gravity_model != "point_mass":
         raise ScenarioError(f"{where}: environment.mu_m3ps2: only for gravity_model = 'point_mass' "
                             f"(got '{env.gravity_model}', whose file sets mu)")
-    if sc.initial_state.kind == "cylindrical" and sc.initial_state.position_x_r_theta[1] <= 0.0:
-        raise ScenarioError(f"{where}: initial_state.position_x_r_theta: r must be > 0 (r = 0 is "
-                            "the singularity of the cylindrical coordinates)")
     if env.degree < 0 or env.order < 0 or env.order > env.degree:
         raise ScenarioError(f"{where}: environment.order: need 0 <= order <= degree, got "
                             f"degree {env.degree}, order {env.order}")
@@ -334,6 +308,24 @@ def validate(sc: Scenario, where: str) -> None:
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")
+
+
+def _initial_state(table: Any, where: str) -> InitialState:
+    """``[initial_state]`` built as its ``kind``'s class: a key of another kind is an error."""
+    if "kind" not in table:
+        raise ScenarioError(f"{where}: initial_state.kind: required key missing (one of "
+                            f"{', '.join(INITIAL_STATES.names())})")
+    kind = _typed(table["kind"], str, "initial_state.kind", where)
+    if kind not in INITIAL_STATES:
+        raise ScenarioError(f"{where}: initial_state.kind: '{kind}' not one of "
+                            f"{INITIAL_STATES.names()}")
+    cls = INITIAL_STATES.load(kind)
+    keys = sorted(f.name for f in dataclasses.fields(cls))
+    for key in table:
+        if key != "kind" and key not in keys:
+            raise ScenarioError(f"{where}: initial_state.{key}: not a key of kind '{kind}' "
+                                f"(allowed: kind, {', '.join(keys)})")
+    return _build(cls, {k: v for k, v in table.items() if k != "kind"}, "initial_state", where)
 
 
 # ---- generic, type-driven table -> dataclass ---------------------------------------------------

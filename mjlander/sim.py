@@ -21,7 +21,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, atmosphere, initial, sensors, touchdown
+from . import __version__, actuators, atmosphere, sensors, touchdown
 from .physics import Physics
 from .plugins import PluginError, make_controller
 from .scenario import Scenario
@@ -94,7 +94,7 @@ class Simulation:
     def run(self) -> RunResult:
         sc, ph = self.scenario, self.physics
         wall0 = time.perf_counter()
-        init = initial.build(sc.initial_state, ph.planet, ph.gravity.mu, ph.rotation_radps)
+        init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
         self.noise = actuators.JetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s,
                                         sc.sim.control_period_s)
         ph.set_jet_noise(self.noise.samples)

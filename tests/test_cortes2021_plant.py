@@ -12,7 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames as fr
-from mjlander import initial, sensors
+from mjlander import sensors
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
 
@@ -101,7 +101,7 @@ def test_gravity_gradient_torque_matches_analytic():
 
 def test_cylindrical_initial_state_is_table3(physics):
     sc = physics.scenario
-    init = initial.build(sc.initial_state, physics.planet, physics.gravity.mu, physics.rotation_radps)
+    init = sc.initial_state.build(physics.planet, physics.gravity.mu, physics.rotation_radps)
     p, pd = fr.cylindrical_from_pci(init.r_pci_m, init.v_pci_mps)
     assert p == pytest.approx([1739000.0, 2500.0, 0.6435], abs=1e-9)
     assert pd == pytest.approx([-10.0, -24.0, -0.0028], abs=1e-12)
@@ -113,7 +113,7 @@ def test_cylindrical_initial_state_is_table3(physics):
 
 def test_table6_sensor_noise_statistics_and_no_rate(physics):
     sc = physics.scenario
-    init = initial.build(sc.initial_state, physics.planet, physics.gravity.mu, physics.rotation_radps)
+    init = sc.initial_state.build(physics.planet, physics.gravity.mu, physics.rotation_radps)
     physics.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
     model = sensors.make(sc.sensors, np.random.default_rng(7))
     n = 4000

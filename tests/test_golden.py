@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 
 import pytest
 
@@ -15,7 +16,7 @@ from mjlander.paths import asset_path
 from mjlander.sim import Simulation, deterministic
 from mjlander import scenario as scenario_mod
 
-CASES = [(s, seed) for s, seeds in golden.CASES for seed in seeds]
+CASES = [(s, seed) for s, seeds in golden.cases() for seed in seeds]
 
 
 @pytest.mark.parametrize("scenario, seed", CASES, ids=[f"{s}-seed{k}" for s, k in CASES])
@@ -58,4 +59,7 @@ def test_runs_are_bit_identical_in_one_process_and_across_processes():
 
 def test_every_shipped_scenario_has_a_golden_case():
     shipped = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
-    assert shipped and sorted(s for s, _ in golden.CASES) == shipped
+    assert shipped and [s for s, _ in golden.cases()] == shipped
+    extra = tomllib.loads(golden.SEEDS_FILE.read_text())  # more seeds only for shipped scenarios
+    assert extra and set(extra) <= set(shipped)
+    assert dict(golden.cases())["hover50"] == tuple(extra["hover50"])

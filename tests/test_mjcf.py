@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjlander import actuators, initial, scenario
+from mjlander import actuators, scenario
 from mjlander.paths import asset_path
 from mjlander.physics import Physics
 from mjlander.planets import PLANETS
@@ -102,7 +102,7 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
     rng = np.random.default_rng(20250101)
     phys.set_jet_noise(rng.uniform(-1.0, 1.0, size=(3, 3002)))  # Eq. (60) samples for 3 s
     spec = dataclasses.replace(sc.initial_state, altitude_m=20.0)
-    init = initial.build(spec, phys.planet, phys.gravity.mu, phys.rotation_radps)
+    init = spec.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
     commanded = [a for a in range(m.nu) if a != phys.act_prop]  # propellant: set by the plant
     lo, hi = m.actuator_ctrlrange[commanded, 0], m.actuator_ctrlrange[commanded, 1]
     assert np.all(lo < hi), "every commanded actuator has a control range"
@@ -258,7 +258,7 @@ def _full_inertia_matrix(m, d) -> np.ndarray:
 def test_composite_inertia():
     sc = scenario.load("droptest")
     phys = Physics(sc)
-    init = initial.build(sc.initial_state, phys.planet, phys.gravity.mu, phys.rotation_radps)
+    init = sc.initial_state.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
     with phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
         inertia = phys.composite_inertia_body()

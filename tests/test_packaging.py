@@ -65,13 +65,15 @@ def _dotted(top: str, folder: Path, base: Path) -> str:
 
 
 def test_every_package_and_data_folder_is_listed():
-    """Each folder under controllers/ with an __init__.py, and each folder under assets/, is a
-    package the wheel must carry (setuptools warns about, and may drop, an unlisted data folder)."""
+    """Each folder under controllers/ or mjlander/ with an __init__.py, and each folder under
+    assets/, is a package the wheel must carry (setuptools warns about, and may drop, an unlisted data folder)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert config["package-dir"]["mjlander_controllers"] == "controllers"
-    code = {_dotted("mjlander_controllers", p.parent, ROOT / "controllers")
-            for p in (ROOT / "controllers").rglob("__init__.py")}
+    code = {_dotted(top, p.parent, ROOT / folder) for top, folder in (
+        ("mjlander_controllers", "controllers"), ("mjlander", "mjlander"))
+        for p in (ROOT / folder).rglob("__init__.py")}
     data = {_dotted("mjlander._assets", p, ROOT / "assets")
             for p in [ROOT / "assets", *(ROOT / "assets").rglob("*")] if p.is_dir()}
     assert {"mjlander_controllers.pontani2023", "mjlander._assets.scenarios"} <= code | data
-    assert sorted(config["packages"]) == sorted({"mjlander"} | code | data)
+    assert "mjlander.papers" in code
+    assert sorted(config["packages"]) == sorted(code | data)

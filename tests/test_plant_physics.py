@@ -15,7 +15,6 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import initial
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
 from mjlander.planets import MOON
@@ -64,7 +63,7 @@ def _rz(angle: float) -> np.ndarray:
 def test_pontani2023_initial_state_is_periselene_with_eq59_attitude():
     sc = scenario_mod.load("pontani2023")
     ph = Physics(sc)
-    init = initial.build(sc.initial_state, ph.planet, ph.gravity.mu, ph.rotation_radps)
+    init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     r_p, r_a = MOON.radius_m + 15e3, MOON.radius_m + 100e3
     np.testing.assert_allclose(init.r_pci_m, [r_p, 0.0, 0.0], rtol=0, atol=1e-9)
     v_p = np.sqrt(ph.gravity.mu * 2.0 * r_a / (r_p * (r_p + r_a)))  # vis-viva at periapsis

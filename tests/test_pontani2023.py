@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import SensorPacket
 from mjlander_controllers.pontani2023 import Pontani2023, attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
-from mjlander import initial, scenario
+from mjlander import scenario
 from mjlander.physics import Physics
 from mjlander.planets import MOON
 from mjlander.sim import Simulation
@@ -34,7 +34,7 @@ RNG_COSTATES = [(0.004, -0.002, 0.3, -0.1), (0.02, 0.01, -1.2, 0.4), (0.3, -0.05
 
 def _nominal_state() -> tuple[np.ndarray, np.ndarray]:
     sc = scenario.load("pontani2023")
-    init = initial.build(sc.initial_state, MOON, MU, W_M)
+    init = sc.initial_state.build(MOON, MU, W_M)
     return init.r_pci_m, init.v_pci_mps
 
 
@@ -400,7 +400,7 @@ def test_sec6_initial_state_errors():
     import dataclasses
     err = dataclasses.replace(spec, radius_offset_m=-1500.0, declination_deg=0.2,
                               velocity_offset_pci_mps=(10.0, -20.0, 30.0))
-    a, b = initial.build(spec, MOON, MU, W_M), initial.build(err, MOON, MU, W_M)
+    a, b = spec.build(MOON, MU, W_M), err.build(MOON, MU, W_M)
     assert np.linalg.norm(b.r_pci_m) == pytest.approx(np.linalg.norm(a.r_pci_m) - 1500.0)
     assert math.degrees(math.asin(b.r_pci_m[2] / np.linalg.norm(b.r_pci_m))) == pytest.approx(0.2)
     assert b.r_pci_m[1] == 0.0

@@ -167,6 +167,8 @@ BAD_FILES = [
     ("unknown-sim-key", rename("sim", "timestep_s", "timestep"), ["sim.timestep:", "unknown key"]),
     ("unknown-scenario-key", setting("scenario", "title", '"x"'), ["scenario.title:"]),
     ("unknown-initial-key", setting("initial_state", "altitude", "2.0"), ["initial_state.altitude:"]),
+    ("other-kind-key", setting("initial_state", "periapsis_altitude_m", "1.0"),
+     ["initial_state.periapsis_altitude_m:", "not a key of kind 'surface_relative'"]),
     ("unknown-controller-key", setting("controller", "nam", '"none"'), ["controller.nam:"]),
     ("unknown-vehicle-key", setting("vehicle", "mass_kg", "1283.0"), ["vehicle.mass_kg:"]),
     ("unknown-vehicle-jets-key", setting("vehicle.jets", "thrust0", "200.0"),

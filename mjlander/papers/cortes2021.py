@@ -3,12 +3,13 @@
 Gaussian white noise each tick, a stationary error dX_s and a non-stationary scale error dX_ns:
 X_m = X (1 + dX_ns) + dX_s, both zero-mean (Sec. 4), on the paper's states in its own coordinates
 (the cylindrical frame and 1-2-3 angles of `mjlander_controllers.frames`): x - x_T, r - r_T, x', r'
-(sigma_s of Table 6, sigma_ns 2 %) and each Euler angle of Eq. (1) (sigma_s 0.1 rad, 2 %). theta and theta' take, under Table 6, "a standard
-deviation of 2.0 % of (r - r_T)/r and (r - r_T)/(100 r)": read as additive errors of those standard
-deviations [rad, rad/s], beside Table 6's stationary 1e-4 rad and 1e-6 rad/s. The Omega row of Table 6
-is not used: no angular rate reaches the controller (``angular_rate = false``). The noisy state is
-handed over in pci terms, the attitude rebuilt from the noisy angles at the noisy theta, so that flight
-software reading it with the same frames recovers the noisy values.
+(sigma_s of Table 6, sigma_ns 2 %) and each Euler angle of Eq. (1) (sigma_s 0.1 rad, 2 %). theta
+and theta' take, under Table 6, "a standard deviation of 2.0 % of (r - r_T)/r and
+(r - r_T)/(100 r)": read as additive errors of those standard deviations [rad, rad/s], beside
+Table 6's stationary 1e-4 rad and 1e-6 rad/s. The Omega row of Table 6 is not used: no angular rate
+reaches the controller (``angular_rate = false``). The noisy state is handed over in pci terms, the
+attitude rebuilt from the noisy angles at the noisy theta, so that flight software reading it with
+the same frames recovers the noisy values.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames
 
-from .sensors import IdealSensors
+from ..sensors import IdealSensors
 
 # Table 6: sigma_s; the keys of [sensors.params] that override them
 DEFAULTS = {"x_target_m": 1738000.0, "r_target_m": 0.0, "sigma_x_m": 1.0, "sigma_x_dot_mps": 0.01,
