@@ -84,10 +84,20 @@ class SensorPacket:
 
 @dataclass(frozen=True)
 class ActuatorCommand:
-    """What flight software asks of the actuators for the coming control period.
+    """What flight software asks of the actuators until its next tick.
 
-    ``jet_on_time_s[i]``: jet i opens at the start of the period and closes after this many seconds
-    (0: stays shut; >= period: open for the whole period). The plant realises it to the physics step.
+    ``jet_on_time_s[i]``: jet i opens at this tick and closes after this many seconds (0: stays
+    shut; >= the tick's period: open until the next tick). Under the default multi-rate stepping
+    the plant cuts its steps at each closing time, so an on-time is realised exactly; under the
+    fixed reference stepping (``[sim] stepping = "fixed"``) it is rounded to the physics step.
+
+    ``tick_period_s``: when to call ``step`` next, in seconds from this tick: a whole multiple of
+    the scenario's control period (None: one control period). Flight software whose law runs slower
+    than the control period in some phase (Pontani 2023's 0.2-s duty cycle in phase 1, against
+    0.05 s in phase 2) declares it here, and the plant holds the command (throttles, gimbal, despin,
+    and each jet's on-time measured from this tick) until then. The fixed reference stepping
+    calls ``step`` every control period regardless, so a controller that declares longer ticks must
+    also give the same commands when called every control period (command the rest of each pulse).
     """
 
     main_throttle: float = 0.0  # 0..1 of main_thrust_N
@@ -97,6 +107,7 @@ class ActuatorCommand:
     despin: float = 0.0  # -1..1 of VehicleInfo.despin_torque_Nm, torque about body x
     gimbal_rad: tuple[float, float] = (0.0, 0.0)  # rotation about body y, then body z
     jet_on_time_s: tuple[float, ...] = ()  # per jet; empty means all shut
+    tick_period_s: float | None = None  # next call after this long [s]; None: one control period
     telemetry: Mapping[str, float] = field(default_factory=dict)  # free-form, recorded, never used
 
 

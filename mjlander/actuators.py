@@ -2,7 +2,9 @@
 
 The thrust laws themselves (blowdown, noise, valve lag, mass flow) run inside MuJoCo, see
 `mjlander.callbacks`; here a command becomes control values now plus switching edges later in the
-control period, so the loop can step MuJoCo in whole chunks between edges.
+tick, so the loop can step MuJoCo in whole chunks between edges. Under multi-rate stepping the edges
+keep their exact times (the steps are cut there); under the fixed reference stepping they are
+rounded to the physics step.
 """
 
 from __future__ import annotations
@@ -21,13 +23,16 @@ class CommandError(ValueError):
 
 @dataclass(frozen=True)
 class Edge:
-    step: int  # physics steps after the start of the control period
+    offset_s: float  # after the start of the tick [s]
     actuator: int
     value: float
 
 
-def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[Edge]:
-    """Set ctrl for the start of the period; return the jets' closing edges, sorted by step.
+def apply_command(physics, cmd: ActuatorCommand, period_s: float,
+                  step_s: float | None = None) -> list[Edge]:
+    """Set ctrl for the start of a tick lasting ``period_s``; return the jets' closing edges, sorted
+    by time. With ``step_s`` (the fixed reference stepping) each on-time is rounded to a whole
+    number of steps, else it is kept exact.
 
     Runs once per control tick, so it sticks to Python floats (numpy costs more on 12 numbers)."""
     d = physics.data
@@ -60,17 +65,21 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
             d.ctrl[act] = min(max(angle, -lim), lim)
     elif gimbal != (0.0, 0.0):
         raise CommandError(f"gimbal_rad {cmd.gimbal_rad!r} asked of a fixed main engine")
-    dt = physics.model.opt.timestep
     edges = []
     opened = []
+    n = round(period_s / step_s) if step_s is not None else 0
     for act, t_on in zip(physics.act_jets, on_times):
-        k = min(round(t_on / dt), steps_per_period)
-        opened.append(1.0 if k > 0 else 0.0)
-        if 0 < k < steps_per_period:
-            edges.append(Edge(k, act, 0.0))
+        if step_s is not None:  # the reference: whole steps
+            k = min(round(t_on / step_s), n)
+            t_on, closes = k * step_s, 0 < k < n
+        else:
+            closes = 0.0 < t_on < period_s
+        opened.append(1.0 if t_on > 0.0 else 0.0)
+        if closes:
+            edges.append(Edge(t_on, act, 0.0))
     if opened:
         d.ctrl[physics.act_jets] = opened  # one assignment: per-element numpy writes cost more
-    edges.sort(key=lambda e: e.step)
+    edges.sort(key=lambda e: e.offset_s)
     return edges
 
 
@@ -121,3 +130,43 @@ class JetNoise:
         self.samples[:, :keep] = self.samples[:, n - keep:]
         self.samples[:, keep:] = self.rng.uniform(-1.0, 1.0, size=(self.samples.shape[0], n - keep))
         self.t0_s += k * self.sample_s
+
+
+class BlockedJetNoise:
+    """The samples of `JetNoise`, drawn block by block (``block_s`` of samples for every channel, in
+    time order), so that the sample at each time depends on the seed alone and not on when the
+    window moves: under multi-rate stepping the ticks differ in length."""
+
+    def __init__(self, rng: np.random.Generator, sample_s: float, channels: int = 3,
+                 block_s: float = 1.0):
+        self.rng, self.sample_s, self.channels = rng, sample_s, channels
+        self.block = max(1, round(block_s / sample_s))
+        self.first = 0  # block index of samples[:, 0]
+        self.t0_s = 0.0  # time of samples[:, 0]
+        self.samples = self._draw(2)
+
+    def _draw(self, n_blocks: int) -> np.ndarray:
+        return np.concatenate([self.rng.uniform(-1.0, 1.0, size=(self.channels, self.block))
+                               for _ in range(n_blocks)], axis=1)
+
+    def cover(self, t_s: float, horizon_s: float) -> None:
+        """Hold the samples from the block of t_s to past t_s + horizon_s (the array is moved in
+        place while its length allows)."""
+        span = self.block * self.sample_s
+        start = max(math.floor(t_s / span + 1e-9), self.first)
+        end = math.floor((t_s + horizon_s) / span + 1e-9) + 1
+        have = self.samples.shape[1] // self.block
+        if start == self.first and end < self.first + have:
+            return
+        last = self.first + have - 1
+        end = max(end, start + have - 1)  # the same length if that is enough: moved in place
+        kept = self.samples[:, (start - self.first) * self.block:] if start <= last else (
+            np.zeros((self.channels, 0)))
+        for _ in range(last + 1, start):  # blocks skipped over: drawn all the same, in order
+            self._draw(1)
+        window = np.concatenate([kept, self._draw(end - max(last, start - 1))], axis=1)
+        if window.shape == self.samples.shape:
+            self.samples[:] = window
+        else:
+            self.samples = np.ascontiguousarray(window)
+        self.first, self.t0_s = start, start * span

@@ -23,6 +23,13 @@ Per stage, in MuJoCo's order:
   velocity (Eq. 1), written to the ``ctrl`` of the propellant integrator. ``mj_fwdActuation``
   of the same stage, which runs after the passive forces, uses both.
 
+With ``FLAG_STEP_MEANS`` (multi-rate stepping, `mjlander.stepping`) the first stage of every step
+also advances each first-order lag (engine and valve build-up, gimbal input filters) over the step
+in closed form and sets its activation to the lag's exact mean over the step, and takes the Eq. (60)
+jet noise and the engine thrust noise as their exact means over the step (`_prepare_step`): the
+impulse of every lagged, noisy thrust over a step is then exact whatever the step, instead of being
+sampled at the integrator's stages.
+
 Two deliberate approximations, both measured in tests/test_plant_physics.py:
 * gravity is evaluated once, at the lander subtree's centre of mass, and applied to each lander
   body as m_b g: the centre-of-mass motion is exact to second order in (body size / radius); the
@@ -30,6 +37,8 @@ Two deliberate approximations, both measured in tests/test_plant_physics.py:
   part (environment.gravity_gradient_torque).
 * the mass written by a stage's passive callback takes effect in the next stage's mass matrix
   (MuJoCo builds M before passive forces): a lag of one stage, a relative mass error ~ mdot dt / m.
+  Under multi-rate stepping the flow is constant over each step, and the callback writes the mass
+  the next stage will have at its own time instead: no lag.
 """
 
 from __future__ import annotations
@@ -47,7 +56,7 @@ from numba.extending import intrinsic
 from .gravity import sh_acceleration_bf, zonal_acceleration_bf
 
 # ---- the context block: integer slots (addresses, indices) and float slots (parameters) ----------
-N_I = 256
+N_I = 320
 N_F = 64
 MAX_BODIES = 16
 MAX_ACT = 64
@@ -83,6 +92,15 @@ F_GUST_DT, F_GUST_T0, F_SURFACE_R = 39, 40, 41
 F_ENG_NOISE_DT, F_ENG_NOISE_T0, F_ENG_NOISE_FRAC = 42, 43, 44
 FLAG_AERO = 16
 ROLE_NOISY_ENGINE = 2  # roles 2 .. 9: a throttled engine whose thrust noise is channel role - 2
+
+# -- step means (multi-rate stepping): int slots 192..196, float slots 45..56, FLAG_STEP_MEANS --
+I_STAGE, I_STAGES = 192, 193  # stage counter within the current mj_step call (< 0: off), stages per step
+I_LAG, I_LAG_TAU = 194, 195  # lag state (start of the next step) and time constant per actuator [s]
+F_STEP_H = 45  # length of the steps of the current mj_step call [s]
+F_NOISE_MEAN = 46  # .. 48: Eq. (60) samples' mean over the step, per jet set
+F_ENG_NOISE_MEAN = 49  # .. 56: engine thrust noise's mean over the step, per engine
+MAX_ENG_NOISE = 8
+FLAG_STEP_MEANS = 32
 
 _CTX_I = np.zeros(N_I, np.int64)
 _CTX_F = np.zeros(N_F, np.float64)
@@ -151,6 +169,69 @@ def _interpolate(address, n_channels, n, dt, t0, channel, t):
     return (1.0 - w) * buf[channel, k] + w * buf[channel, k + 1]
 
 
+@njit(cache=True)
+def _integral(address, n_channels, n, dt, t0, channel, a, b):
+    """Exact integral over [a, b] (a <= b) of the interpolant of `_interpolate` [unit x s]."""
+    if n < 2:
+        return 0.0
+    buf = carray(_f64_ptr(address), (n_channels, n))
+    s, end = (a - t0) / dt, (b - t0) / dt
+    total = 0.0
+    while s < end:
+        if s < 0.0:  # held at the first sample
+            e = min(end, 0.0)
+            total += (e - s) * buf[channel, 0]
+        else:
+            k = int(s)
+            if k >= n - 1:  # held at the last sample
+                total += (end - s) * buf[channel, n - 1]
+                break
+            e = min(end, k + 1.0)
+            w0, w1 = s - k, e - k
+            total += (e - s) * buf[channel, k] + 0.5 * (w1 * w1 - w0 * w0) * (
+                buf[channel, k + 1] - buf[channel, k])
+        s = e
+    return total * dt
+
+
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
+def _prepare_step(ci, cf):
+    """First stage of a step of length h = F_STEP_H from t: the noise means over [t, t + h]; each
+    first-order lag x' = (u - x) / tau (u = ctrl, constant over the step: steps are cut at every
+    switching edge) advanced in closed form, x(t + h) = u + (x - u) exp(-h/tau), and its exact mean
+    over the step, u + (x - u) (1 - exp(-h/tau)) tau/h, written to its activation (held through
+    the step: MuJoCo does not integrate these activations, see `mjlander.stepping`)."""
+    t = _view(ci, I_TIME, 1)[0]
+    h = cf[F_STEP_H]
+    for c in range(ci[I_NOISE_CH]):
+        cf[F_NOISE_MEAN + c] = _integral(ci[I_NOISE], ci[I_NOISE_CH], ci[I_NOISE_N],
+                                         cf[F_NOISE_DT], cf[F_NOISE_T0], c, t, t + h) / h
+    for c in range(min(ci[I_ENG_NOISE_CH], MAX_ENG_NOISE)):
+        cf[F_ENG_NOISE_MEAN + c] = _integral(ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N],
+                                             cf[F_ENG_NOISE_DT], cf[F_ENG_NOISE_T0], c, t, t + h) / h
+    nu = ci[I_NACTROLE]
+    lag = _view(ci, I_LAG, nu)
+    tau = _view(ci, I_LAG_TAU, nu)
+    act = _view(ci, I_ACT, ci[I_NACT])
+    ctrl = _view(ci, I_CTRL, nu)
+    for a in range(nu):
+        if tau[a] > 0.0:
+            u, x, z = ctrl[a], lag[a], h / tau[a]
+            act[ci[I_ACTADR + a]] = u + (x - u) * (-np.expm1(-z) / z)
+            lag[a] = u + (x - u) * np.exp(-z)
+
+
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
+def _count_stage(ci, cf):
+    """Stages of the current mj_step call: the first of every step prepares it."""
+    k = ci[I_STAGE]
+    if k < 0:
+        return
+    if k % ci[I_STAGES] == 0:
+        _prepare_step(ci, cf)
+    ci[I_STAGE] = k + 1
+
+
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _engine_stage(ci, cf):
     """Thrust [N] at full command of every engine -> actuator_gainprm[:, 0], and the propellant
@@ -163,6 +244,7 @@ def _engine_stage(ci, cf):
     t = _view(ci, I_TIME, 1)[0]
     jet = cf[F_JET_F0] * np.exp(-(t - cf[F_JET_T0]) / cf[F_T_CAR])  # Sec. 2 blowdown
     noise_on = (ci[I_FLAGS] & FLAG_NOISE) != 0
+    means = (ci[I_FLAGS] & FLAG_STEP_MEANS) != 0
     flow = 0.0
     for a in range(nu):
         role = ci[I_ROLE + a]
@@ -175,14 +257,17 @@ def _engine_stage(ci, cf):
             g = cf[F_MAIN_THRUST]
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
         elif role < 10:  # a throttled engine with thrust noise
-            g = cf[F_MAIN_THRUST] * (1.0 + cf[F_ENG_NOISE_FRAC] * _interpolate(
+            k = role - ROLE_NOISY_ENGINE
+            n = cf[F_ENG_NOISE_MEAN + k] if means else _interpolate(
                 ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N], cf[F_ENG_NOISE_DT],
-                cf[F_ENG_NOISE_T0], role - ROLE_NOISY_ENGINE, t))
+                cf[F_ENG_NOISE_T0], k, t)
+            g = cf[F_MAIN_THRUST] * (1.0 + cf[F_ENG_NOISE_FRAC] * n)
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
         else:
             g = jet
             if noise_on and ctrl[a] > 0.0:  # Eq. (60): no noise on a jet commanded off
-                g += cf[F_JET_F0] * cf[F_NOISE_FRAC] * _noise(ci, cf, role - 10, t)
+                n = cf[F_NOISE_MEAN + role - 10] if means else _noise(ci, cf, role - 10, t)
+                g += cf[F_JET_F0] * cf[F_NOISE_FRAC] * n
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_JET]
         gainprm[a * GAINPRM_STRIDE] = g
     ctrl[ci[I_PROP_ACT]] = flow
@@ -190,13 +275,14 @@ def _engine_stage(ci, cf):
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
-def _update_mass(ci, cf):
-    """Homogeneous depletion: root-body mass and inertia follow the propellant used."""
+def _update_mass(ci, cf, ahead_s):
+    """Homogeneous depletion: root-body mass and inertia follow the propellant used, ``ahead_s``
+    after this stage at this stage's mass flow (0: now)."""
     root = ci[I_ROOT]
     bmass = _view(ci, I_BMASS, root + 1)
     binertia = _view(ci, I_BINERTIA, 3 * root + 3)
     bsub = _view(ci, I_BSUBMASS, root + 1)
-    used = min(_propellant_used(ci), cf[F_PROP_CAP])
+    used = min(_propellant_used(ci) + _view(ci, I_SCRATCH, 8)[3] * ahead_s, cf[F_PROP_CAP])
     m_new = cf[F_MAIN_MASS0] - used
     delta = m_new - bmass[root]
     bmass[root] = m_new
@@ -206,6 +292,16 @@ def _update_mass(ci, cf):
     binertia[3 * root + 2] = cf[F_I0Z] * scale
     bsub[root] += delta
     bsub[0] += delta
+
+
+@njit(cache=True)  # takes the context as arguments: no process-specific constant
+def _next_stage_ahead(ci, cf):
+    """Time from this stage to the next one of the current mj_step call [s]: RK4's stages sit at
+    0, h/2, h/2, h of each step (the next step's first at h), Euler's at 0 of each step."""
+    if ci[I_STAGES] == 1:
+        return cf[F_STEP_H]
+    k = (ci[I_STAGE] - 1) % ci[I_STAGES]
+    return 0.5 * cf[F_STEP_H] if k == 0 or k == 2 else 0.0
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
@@ -400,8 +496,10 @@ def _apply_gravity_gradient(ci, cf):
 @cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
+    if ci[I_FLAGS] & FLAG_STEP_MEANS:
+        _count_stage(ci, cf)
     _engine_stage(ci, cf)
-    _update_mass(ci, cf)
+    _update_mass(ci, cf, 0.0)
     _apply_gravity(ci, cf)
     if cf[F_SPIN] != 0.0:
         _apply_frame_terms(ci, cf)
@@ -411,6 +509,10 @@ def _passive(m, d):
         _apply_aero(ci, cf)
     if ci[I_FLAGS] & FLAG_GG:
         _apply_gravity_gradient(ci, cf)
+    if ci[I_FLAGS] & FLAG_STEP_MEANS and ci[I_STAGE] > 0:
+        # MuJoCo builds the next stage's mass matrix before its passive forces: hand it the mass
+        # at that stage's time (the flow is constant over a step: lags enter through their means)
+        _update_mass(ci, cf, _next_stage_ahead(ci, cf))
 
 
 # ---- installing ----------------------------------------------------------------------------------
@@ -466,11 +568,13 @@ def installed(owner: object) -> Iterator[None]:
     if nested:
         yield
         return
-    saved = mujoco.get_mjcb_passive()
+    saved = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
     mujoco.set_mjcb_passive(_passive.ctypes)
+    mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
     try:
         yield
     finally:
-        mujoco.set_mjcb_passive(saved)
+        mujoco.set_mjcb_passive(saved[0])
+        mujoco.set_mjcb_act_dyn(saved[1])
         with _LOCK:
             _owner = None

@@ -144,6 +144,11 @@ class Physics:
         radius = m.geom_size[self.pad_geoms, 0]
         # deepest pad point below the CoM, an upper bound on how far the pads reach [m]
         self.pad_depth_m = float(np.max(np.linalg.norm(self.pad_points_body, axis=1) + radius))
+        touching = [g for g in range(m.ngeom) if m.geom_bodyid[g] in self.lander_bodies
+                    and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        stroke = max((abs(r) for j in self.struts for r in j.range), default=0.0)
+        self._bounding_radius = float(max(np.linalg.norm(scratch.geom_xpos[g]) + m.geom_rbound[g]
+                                          for g in touching)) + stroke
 
     def _configure(self, sc: Scenario) -> None:
         m = self.model
@@ -167,6 +172,17 @@ class Physics:
         lim = veh.main_engine.gimbal_limit_rad
         for a in self.act_gimbal:
             m.actuator_ctrlrange[a] = (-lim, lim)
+        # multi-rate stepping: every first-order lag is advanced in closed form by the callbacks
+        # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
+        self._lag = np.zeros(m.nu)  # lag state at the start of the next step
+        self._lag_tau = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
+        if sc.sim.stepping == "multirate":
+            lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
+                                                 int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
+            self._lag_tau[lags] = m.actuator_dynprm[lags, 0]
+            m.actuator_dyntype[lags] = mujoco.mjtDyn.mjDYN_USER
+        self._strut_dofs = [int(j.dofadr[0]) for j in self.struts]
+        self._strut_armature = m.dof_armature[self._strut_dofs].copy()
 
     def vehicle_info(self) -> VehicleInfo:
         """Static description handed to flight software at reset (from the model, not the paper)."""
@@ -323,7 +339,12 @@ class Physics:
         flags = cb.FLAG_JDOT if veh.jdot_torque else 0
         flags |= cb.FLAG_NOISE if (veh.jets.noise and self._noise.shape[1] > 1) else 0
         flags |= cb.FLAG_GG if sc.environment.gravity_gradient_torque else 0
+        flags |= cb.FLAG_STEP_MEANS if sc.sim.stepping == "multirate" else 0
         ci[cb.I_FLAGS] = flags
+        ci[cb.I_STAGE] = -1
+        ci[cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
+        ci[cb.I_LAG] = self._lag.ctypes.data
+        ci[cb.I_LAG_TAU] = self._lag_tau.ctypes.data
         if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
             raise ValueError("model too large for the callback context")
         ci[cb.I_NBODY] = len(self.lander_bodies)
@@ -351,6 +372,7 @@ class Physics:
         cf[cb.F_NOISE_FRAC] = veh.jets.noise_fraction
         cf[cb.F_NOISE_T0] = self._noise_t0
         cf[cb.F_SPIN] = self.rotation_radps
+        cf[cb.F_STEP_H] = m.opt.timestep
         ci[cb.I_FLAGS] |= self._write_aero_context(ci, cf)
 
     def jet_noise_channels(self) -> list[int]:
@@ -364,6 +386,47 @@ class Physics:
         self._write_context()
         with cb.installed(self):
             yield self
+
+    # ---- stepping (driven by mjlander.stepping) -------------------------------------------------
+    def set_integration(self, integrator: str, timestep_s: float) -> None:
+        """Integrator and step for the next `step` calls (the callbacks' stage count follows)."""
+        m = self.model
+        m.opt.integrator = INTEGRATORS[integrator]
+        self.set_timestep(timestep_s)
+        if cb.owner() is self:
+            cb.context_arrays()[0][cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
+
+    def set_timestep(self, timestep_s: float) -> None:
+        self.model.opt.timestep = timestep_s
+        if cb.owner() is self:
+            cb.context_arrays()[1][cb.F_STEP_H] = timestep_s
+
+    def step(self, n: int = 1) -> None:
+        """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
+        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`)."""
+        ci = cb.context_arrays()[0]
+        ci[cb.I_STAGE] = 0
+        mujoco.mj_step(self.model, self.data, n)
+        ci[cb.I_STAGE] = -1
+
+    def lock_gear(self, locked: bool) -> None:
+        """Hold the landing-gear struts rigid or release them. Locked, each strut DOF carries an
+        armature of GEAR_LOCK_ARMATURE: its acceleration under the loads of a flight (a foot's weight
+        under thrust, ~10 N) is ~1e-14 m/s^2, so the feet ride with the hull and the struts' stiffness no longer bounds the
+        step; their velocity is zeroed (lock them at rest). Released, the state goes on unchanged."""
+        self.model.dof_armature[self._strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
+        if locked:
+            self.data.qvel[self._strut_dofs] = 0.0
+
+    def lag_states(self) -> np.ndarray:
+        """Multi-rate: each closed-form lag's state (actuator order; 0 where none) at the start of
+        the next step."""
+        return self._lag.copy()
+
+    def bounding_radius_m(self) -> float:
+        """Radius of a sphere about the CoM holding every lander geom that can touch the ground
+        (any attitude, struts within their range) [m]."""
+        return self._bounding_radius
 
     # ---- state (pci at the boundary, pcpf inside) ----------------------------------------------
     def pcpf_to_pci(self, t_s: float | None = None) -> np.ndarray:
@@ -390,6 +453,7 @@ class Physics:
         d.qpos[qa + 3:qa + 7] = rot_f.as_quat(scalar_first=True)
         d.qvel[da:da + 3] = to_pcpf @ np.asarray(v_pci_mps, float) - np.cross(spin, r_f)
         d.qvel[da + 3:da + 6] = np.asarray(omega_body_radps, float) - rot_f.inv().apply(spin)
+        self._lag[:] = 0.0  # every lag at rest (mj_resetData zeroed the activations)
         mujoco.mj_forward(m, d)
 
     def state(self) -> State:
@@ -603,6 +667,8 @@ class Physics:
 
 
 GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
+GEAR_LOCK_ARMATURE = 1e15  # [kg] on a locked strut DOF (Physics.lock_gear)
+_STAGES = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}  # passive-callback calls per mj_step; others 1
 
 
 def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:

@@ -153,11 +153,20 @@ class ControllerSpec:
 
 @dataclass(frozen=True)
 class Sim:
+    """Steps and stop conditions. ``stepping = "multirate"`` (`mjlander.stepping`): far from the
+    ground the landing gear is locked and the steps are control_period_s / coarse_steps_per_period
+    long with ``coarse_integrator``, cut at every switching edge; near the ground, and while settling,
+    ``integrator`` at ``timestep_s`` with the compliant gear. ``"fixed"``: every step is
+    ``timestep_s`` with ``integrator``, edges rounded to it (the reference)."""
+
     timestep_s: float = _f(1e-6, 0.1)
     control_period_s: float = _f(1e-6, 10.0)
     duration_s: float = _f(0.0, 1e6, lo_open=True)
     integrator: str = "Euler"
     settle_time_s: float = _f(0.0, 60.0, default=3.0)
+    stepping: str = "fixed"
+    coarse_integrator: str = "RK4"
+    coarse_steps_per_period: int = 1
 
 
 @dataclass(frozen=True)
@@ -224,6 +233,8 @@ class Scenario:
 
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
+MULTIRATE_INTEGRATORS = ("Euler", "RK4")  # the callbacks count their stages (one, four per step)
+STEPPINGS = ("multirate", "fixed")
 INITIAL_KINDS = ("orbit_periapsis", "surface_relative", "cylindrical")
 TERRAINS = ("flat", "slope", "heightfield")
 ATMOSPHERES = ("none", "exponential")
@@ -288,6 +299,16 @@ def validate(sc: Scenario, where: str) -> None:
     """Cross-field checks that a single key's type and range cannot express."""
     if sc.sim.integrator not in INTEGRATORS:
         raise ScenarioError(f"{where}: sim.integrator: '{sc.sim.integrator}' not one of {INTEGRATORS}")
+    if sc.sim.stepping not in STEPPINGS:
+        raise ScenarioError(f"{where}: sim.stepping: '{sc.sim.stepping}' not one of {STEPPINGS}")
+    if sc.sim.stepping == "multirate":
+        for key in ("integrator", "coarse_integrator"):
+            if getattr(sc.sim, key) not in MULTIRATE_INTEGRATORS:
+                raise ScenarioError(f"{where}: sim.{key}: '{getattr(sc.sim, key)}' not one of "
+                                    f"{MULTIRATE_INTEGRATORS} (multi-rate stepping)")
+    if sc.sim.coarse_steps_per_period < 1:
+        raise ScenarioError(f"{where}: sim.coarse_steps_per_period: must be >= 1, got "
+                            f"{sc.sim.coarse_steps_per_period}")
     ratio = sc.sim.control_period_s / sc.sim.timestep_s
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise ScenarioError(

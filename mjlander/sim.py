@@ -2,9 +2,11 @@
 
 Between control ticks MuJoCo is stepped in whole chunks (``mj_step(m, d, n)``) cut only at jet
 switching edges, so no Python runs per physics step in flight. Near the ground (a pad could come
-within `FINE_CLEARANCE_M` of it in three control periods at the current speed) the loop steps one
-at a time and reads the pad sensors after every step; collision detection against the ground is
-switched on within `GROUND_CONTACT_MARGIN_M` by the same test.
+within `FINE_CLEARANCE_M` of it in three ticks at the current speed) the loop steps one at a time
+and reads the pad sensors after every step; collision detection against the ground is switched on
+within `GROUND_CONTACT_MARGIN_M` by the same test. How the steps are laid out (multi-rate or the
+fixed reference) is `mjlander.stepping`; a tick lasts the command's ``tick_period_s`` under
+multi-rate stepping, one control period under the fixed reference.
 """
 
 from __future__ import annotations
@@ -21,15 +23,14 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, atmosphere, initial, sensors, touchdown
+from . import __version__, actuators, atmosphere, initial, sensors, stepping, touchdown
 from .physics import Physics
 from .plugins import PluginError, make_controller
 from .scenario import Scenario
+from .stepping import FINE_CLEARANCE_M, GROUND_CONTACT_MARGIN_M
 from .touchdown import TouchdownMonitor
 
 SCHEMA = "mjlander.run/1"
-FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
-GROUND_CONTACT_MARGIN_M = 100.0  # [m] collision detection against the ground below this
 
 
 @dataclass
@@ -80,6 +81,7 @@ class Simulation:
                 raise PluginError(f"{where}: {exc}") from None
         self.controller = controller
         self.physics = Physics(scenario)
+        stepping.check_stability(self.physics)
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
         self.steps_per_period = int(round(cp / dt))
         seq = np.random.SeedSequence(self.seed)
@@ -88,6 +90,7 @@ class Simulation:
         self.sensors = sensors.make(scenario.sensors, np.random.default_rng(seq.spawn(1)[0]))
         self._disturbance_rng = np.random.default_rng(seq.spawn(1)[0])  # gusts, engine noise
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
+        self.stepper: stepping.Stepper | None = None  # multi-rate stepping
         self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
         self._telemetry: dict = {}  # the last command's numeric telemetry
 
@@ -95,8 +98,10 @@ class Simulation:
         sc, ph = self.scenario, self.physics
         wall0 = time.perf_counter()
         init = initial.build(sc.initial_state, ph.planet, ph.gravity.mu, ph.rotation_radps)
-        self.noise = actuators.JetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s,
-                                        sc.sim.control_period_s)
+        self.multirate = sc.sim.stepping == "multirate"
+        self.noise = (actuators.BlockedJetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s)
+                      if self.multirate else actuators.JetNoise(
+                          self._noise_rng, sc.vehicle.jets.noise_sample_s, sc.sim.control_period_s))
         ph.set_jet_noise(self.noise.samples)
         self._draw_disturbances()
         monitor = TouchdownMonitor(ph.pad_names)
@@ -110,7 +115,8 @@ class Simulation:
                 for listener in self.listeners:
                     listener.on_start(self)
                 self.controller.reset(self.vehicle, sc.sim.control_period_s, self._controller_seed)
-                touched = self._fly(monitor)
+                self.watch = stepping.StateWatch(ph, SimulationDiverged)
+                touched = self._fly_multirate(monitor) if self.multirate else self._fly(monitor)
                 if touched:
                     self._event("touchdown", f"first pad contact at t = {ph.data.time:.3f} s")
                     self._settle(monitor)
@@ -129,12 +135,17 @@ class Simulation:
             "initial_state": initial_state, "final_state": final_state,
             "touchdown": touchdown.report(monitor, term_values, sc.touchdown),
             "engine_cutoff": self.cutoff,
+            "stepping": self.stepper.report() if self.stepper is not None else None,
             "gnc": self._gnc_report(),
             "propellant_used_kg": ph.propellant_used(),
             "mujoco_warnings": ph.warnings(),
             "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
             "settings": {"timestep_s": sc.sim.timestep_s, "integrator": sc.sim.integrator,
                          "control_period_s": sc.sim.control_period_s,
+                         "stepping": sc.sim.stepping, **({
+                             "coarse_integrator": sc.sim.coarse_integrator,
+                             "coarse_timestep_s": sc.sim.control_period_s / sc.sim.coarse_steps_per_period}
+                             if self.multirate else {}),
                          "gravity": f"{ph.gravity.source} degree {ph.gravity.degree} order {ph.gravity.order}"},
         }
         for listener in self.listeners:
@@ -147,30 +158,91 @@ class Simulation:
 
     # ---- phases -----------------------------------------------------------------------------
     def _fly(self, monitor: TouchdownMonitor) -> bool:
-        """Control ticks until touchdown (True) or the duration runs out (False)."""
+        """The fixed reference: a tick every control period, every step timestep_s. Until
+        touchdown (True) or the duration runs out (False)."""
         ph, sc = self.physics, self.scenario
-        n_ticks = int(math.floor(sc.sim.duration_s / sc.sim.control_period_s + 1e-9))
+        cp = sc.sim.control_period_s
+        n_ticks = int(math.floor(sc.sim.duration_s / cp + 1e-9))
         for _ in range(n_ticks):
             t = float(ph.data.time)
             self.noise.slide_to(t)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
-            packet = self.sensors.read(ph)
-            gnc0 = time.perf_counter()
-            cmd = self.controller.step(t, packet)
-            gnc_s = time.perf_counter() - gnc0
-            if not isinstance(cmd, ActuatorCommand):
-                raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
-                                             "not ActuatorCommand")
-            self._time_gnc(gnc_s, cmd.telemetry)
-            edges = actuators.apply_command(ph, cmd, self.steps_per_period)
-            self._watch_cutoff(cmd)
-            for listener in self.listeners:
-                listener.on_tick(t, packet, cmd)
-            contact, fine = self._near_ground(GROUND_CONTACT_MARGIN_M, FINE_CLEARANCE_M)
+            packet, cmd = self._command(t)
+            edges = actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s)
+            self._after_command(t, packet, cmd)
+            contact, fine = stepping.near_ground(ph, 3.0 * cp, GROUND_CONTACT_MARGIN_M,
+                                                 FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
             if self._advance_period(edges, monitor, fine=fine):
                 return True
             self._check_finite()
+            self.watch.check()
+        return False
+
+    def _fly_multirate(self, monitor: TouchdownMonitor) -> bool:
+        """Ticks of the command's own period, the steps laid out by `stepping.Stepper`. Until
+        touchdown (True) or the duration runs out (False)."""
+        ph, sc = self.physics, self.scenario
+        cp = sc.sim.control_period_s
+        n_total = int(math.floor(sc.sim.duration_s / cp + 1e-9))
+        self.stepper = stepping.Stepper(ph, lambda: self._fine_step_done(monitor))
+        self.stepper.start()
+        k = 0  # control periods flown
+        while k < n_total:
+            t = float(ph.data.time)
+            packet, cmd = self._command(t)
+            n = min(self._tick_periods(cmd), n_total - k)
+            period = n * cp
+            self.noise.cover(t, period)
+            ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
+            edges = actuators.apply_command(ph, cmd, period)
+            self._after_command(t, packet, cmd)
+            if self.stepper.advance(period, edges):
+                return True
+            self._check_finite()
+            self.watch.check()
+            k += n
+        return False
+
+    def _tick_periods(self, cmd: ActuatorCommand) -> int:
+        """Control periods until the next tick: the command's tick_period_s (default one)."""
+        if cmd.tick_period_s is None:
+            return 1
+        cp = self.scenario.sim.control_period_s
+        n = cmd.tick_period_s / cp
+        if not (math.isfinite(n) and round(n) >= 1 and abs(n - round(n)) <= 1e-9 * n):
+            raise actuators.CommandError(f"tick_period_s {cmd.tick_period_s!r} is not a whole "
+                                         f"number of control periods ({cp} s)")
+        return int(round(n))
+
+    def _command(self, t: float) -> tuple[SensorPacket, ActuatorCommand]:
+        """Sensors, then the controller's command (timed)."""
+        packet = self.sensors.read(self.physics)
+        gnc0 = time.perf_counter()
+        cmd = self.controller.step(t, packet)
+        gnc_s = time.perf_counter() - gnc0
+        if not isinstance(cmd, ActuatorCommand):
+            raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
+                                         "not ActuatorCommand")
+        self._time_gnc(gnc_s, cmd.telemetry)
+        return packet, cmd
+
+    def _after_command(self, t: float, packet: SensorPacket, cmd: ActuatorCommand) -> None:
+        self._watch_cutoff(cmd)
+        for listener in self.listeners:
+            listener.on_tick(t, packet, cmd)
+
+    def _fine_step_done(self, monitor: TouchdownMonitor) -> bool:
+        """After a step taken one at a time: forward pass, checks, listeners, the pads. True at
+        touchdown (the engines are then cut)."""
+        ph = self.physics
+        mujoco.mj_forward(ph.model, ph.data)  # sensors and velocities at the new state and time
+        self._check_finite()
+        for listener in self.listeners:
+            listener.on_step(float(ph.data.time))
+        if monitor.update(ph):
+            actuators.cut_engines(ph)
+            return True
         return False
 
     def _time_gnc(self, wall_s: float, telemetry) -> None:
@@ -192,8 +264,7 @@ class Simulation:
     def _watch_cutoff(self, cmd: ActuatorCommand) -> None:
         """Keep the vehicle's state at the tick every engine was commanded off after thrusting
         (the last such tick: an engine that comes back on forgets it)."""
-        thrusting = cmd.main_throttle > 0.0 or any(x > 0.0 for x in cmd.engine_throttle)
-        if thrusting:
+        if cmd.main_throttle > 0.0 or any(x > 0.0 for x in cmd.engine_throttle):
             self._thrusted, self.cutoff = True, None
         elif getattr(self, "_thrusted", False) and self.cutoff is None and not any(
                 t > 0.0 for t in cmd.jet_on_time_s):
@@ -219,14 +290,16 @@ class Simulation:
 
     def _advance_period(self, edges: list[actuators.Edge], monitor: TouchdownMonitor,
                         fine: bool) -> bool:
+        """The fixed reference over one control period, edges at whole steps."""
         ph = self.physics
+        dt = self.scenario.sim.timestep_s
         done = 0
-        for k in sorted({e.step for e in edges}) + [self.steps_per_period]:
+        for k in sorted({round(e.offset_s / dt) for e in edges}) + [self.steps_per_period]:
             if self._advance(k - done, monitor, fine):
                 return True
             done = k
             for e in edges:
-                if e.step == k:
+                if round(e.offset_s / dt) == k:
                     ph.data.ctrl[e.actuator] = e.value
         return False
 
@@ -240,40 +313,20 @@ class Simulation:
             return False
         for _ in range(n):
             mujoco.mj_step(m, d)
-            mujoco.mj_forward(m, d)  # sensors and velocities at the new state and time
-            self._check_finite()
-            for listener in self.listeners:
-                listener.on_step(float(d.time))
-            if monitor.update(ph):
-                actuators.cut_engines(ph)
+            if self._fine_step_done(monitor):
                 return True
         return False
-
-    def _near_ground(self, *clearances_m: float) -> list[bool]:
-        """For each clearance: could a pad come within it of the ground in three control periods
-        at the current speed?"""
-        ph = self.physics
-        reach = 3.0 * ph.speed() * self.scenario.sim.control_period_s
-        above = ph.altitude() - ph.pad_depth_m
-        lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
-        out = []
-        for clearance in clearances_m:
-            margin = clearance + reach
-            if above >= margin:
-                out.append(False)
-                continue
-            if lowest is None:
-                lowest = ph.pad_clearance()
-            out.append(lowest < margin)
-        return out
 
     def _settle(self, monitor: TouchdownMonitor) -> None:
         """Engines off for settle_time_s, the pads still monitored."""
         ph = self.physics
         m, d = ph.model, ph.data
         ph.set_ground_contact(True)
-        for _ in range(int(round(self.scenario.sim.settle_time_s / m.opt.timestep))):
-            mujoco.mj_step(m, d)
+        for _ in range(int(round(self.scenario.sim.settle_time_s / self.scenario.sim.timestep_s))):
+            if self.multirate:
+                ph.step(1)
+            else:
+                mujoco.mj_step(m, d)
             mujoco.mj_forward(m, d)
             self._check_finite()
             for listener in self.listeners:

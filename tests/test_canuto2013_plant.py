@@ -110,10 +110,10 @@ def test_despin_torque_spins_up_the_thrust_axis():
 def test_bad_engine_commands_are_rejected(cmd, match):
     ph = Simulation(_free_space(1.0)).physics
     with pytest.raises(actuators.CommandError, match=match):
-        actuators.apply_command(ph, cmd, 100)
+        actuators.apply_command(ph, cmd, 0.1)
 
 
 def test_despin_asked_of_a_vehicle_without_one_is_rejected():
     ph = Simulation(scenario.load("hover50")).physics
     with pytest.raises(actuators.CommandError, match="without a despin"):
-        actuators.apply_command(ph, ActuatorCommand(despin=0.5), 50)
+        actuators.apply_command(ph, ActuatorCommand(despin=0.5), 0.05)

@@ -1,7 +1,9 @@
 """The plant's physics against independent references: scipy DOP853 of the inertial equations,
 rigid-body invariants, Tsiolkovsky, the analytic first-order lag and blowdown, free fall.
 
-Settings: "default" = Euler at 1 ms (the scenarios' setting); "high fidelity" = RK4 at 1 ms.
+Settings: "fixed Euler" = Euler at every 1-ms step (the fixed reference stepping); "high fidelity" =
+RK4 at 1 ms, fixed; "multi-rate" = the scenarios' default stepping (coarse RK4 steps of the control
+period with the gear locked, Euler 1 ms near the ground: tests/test_stepping.py has its own checks).
 """
 
 from __future__ import annotations
@@ -21,8 +23,9 @@ from mjlander.physics import Physics
 from mjlander.planets import MOON
 from mjlander.sim import Simulation, deterministic
 
-DEFAULT = ("Euler", 0.001)
-HIGH_FIDELITY = ("RK4", 0.001)
+DEFAULT = ("Euler", 0.001, "fixed")
+HIGH_FIDELITY = ("RK4", 0.001, "fixed")
+MULTIRATE = ("Euler", 0.001, "multirate")
 
 
 def _scenario(name: str, integrator=DEFAULT, **tables) -> scenario_mod.Scenario:
@@ -31,8 +34,9 @@ def _scenario(name: str, integrator=DEFAULT, **tables) -> scenario_mod.Scenario:
     sc = scenario_mod.load(name)
     sc = sc.with_overrides(controller=scenario_mod.ControllerSpec("none"))
     changes = {}
+    stepping = integrator[2] if len(integrator) > 2 else "fixed"
     for table, fields in dict(tables, sim={"integrator": integrator[0], "timestep_s": integrator[1],
-                                           **tables.get("sim", {})}).items():
+                                           "stepping": stepping, **tables.get("sim", {})}).items():
         current = getattr(sc, table)
         nested = {k: dataclasses.replace(getattr(current, k), **v) for k, v in fields.items()
                   if isinstance(v, dict)}
@@ -141,9 +145,10 @@ def test_torque_free_tumble_drift_at_default_shrinks_first_order():
 
 # ---- Tsiolkovsky -----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("setting, tol", [(DEFAULT, 1e-4), (HIGH_FIDELITY, 1e-6)],
-                         ids=["default", "high-fidelity"])
+@pytest.mark.parametrize("setting, tol", [(DEFAULT, 1e-4), (HIGH_FIDELITY, 1e-6), (MULTIRATE, 1e-10)],
+                         ids=["default", "high-fidelity", "multirate-0.2s-steps"])
 def test_constant_thrust_burn_matches_tsiolkovsky(setting, tol):
+    """Multi-rate: 0.2-s RK4 steps, the engine lag in closed form, each stage's mass at its time."""
     burn_s = 200.0
     sc = _scenario("pontani2023", setting, environment={"gravity_model": "none", "rotation": False},
                    sim={"duration_s": burn_s, "control_period_s": 0.2})

@@ -7,8 +7,11 @@ Phase 2 (Sec. 4): predictive bang-off-bang guidance every ``guidance_period_phas
 and side-jet allocation), attitude control toward the local vertical at ``duty_cycle_phase2_s``.
 
 The plant's control period must divide every guidance period and duty cycle: they are counted in
-ticks. A duty cycle spanning several ticks is realised by commanding, at each tick, the part of each
-jet's on-time that is left. Flight software only: numpy, scipy and mjlander_controllers.api.
+control periods. Each command asks for the next tick at the next duty-cycle or guidance start (or
+at the end of phase 1), through ``ActuatorCommand.tick_period_s``: 0.2 s in phase 1, 0.05 s in
+phase 2. Called more often (the fixed reference stepping calls every control period), a duty cycle
+spanning several calls is realised by commanding, at each call, the part of each jet's on-time that
+is left. Flight software only: numpy, scipy and mjlander_controllers.api.
 
 Defaults are the paper as printed. Four parameters are documented deviations (evidence:
 reports/pontani2023_mc.md, "The law as printed"); the pontani2023 scenario flies D3 and D4. D1
@@ -112,7 +115,9 @@ class Pontani2023:
         self.thrust, self.c_main = vehicle.main_thrust_N, vehicle.main_exhaust_velocity_mps
         # state
         self.phase = 1
-        self.tick = 0
+        self.tick = 0  # control periods since the first call
+        self.t0: float | None = None  # time of the first call [s]
+        self.last_tick_s = self.period  # length of the tick that ends at this call [s]
         self.phase2_tick0 = None
         self.solution: g1.Solution | None = None
         self.phase1_end_s: float | None = None
@@ -133,6 +138,12 @@ class Pontani2023:
     def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
         wall0 = time.perf_counter()
         solves = self.solver_calls
+        if self.t0 is None:
+            self.t0, previous = t_s, -1
+        else:
+            previous = self.tick
+        self.tick = round((t_s - self.t0) / self.period)
+        self.last_tick_s = (self.tick - previous) * self.period
         R_NB = rotation_matrix(s.q_pci_wxyz)
         iota = R_NB[:, 0]
         if self.phase == 1:
@@ -152,7 +163,7 @@ class Pontani2023:
                 self._guidance_phase2(s, iota)
             on = self._phase2_jets(t_s, s, R_NB)
         self.last_on = on
-        self.tick += 1
+        ticks = self._periods_to_next_tick(t_s)
         dt = time.perf_counter() - wall0
         self.gnc_time_total += dt
         self.gnc_calls += 1
@@ -163,7 +174,21 @@ class Pontani2023:
                "gnc_time_s": dt, "guidance_solve": float(self.solver_calls > solves)}
         tel.update(self.aux)
         return ActuatorCommand(main_throttle=1.0 if self.main_on else 0.0, gimbal_rad=(0.0, 0.0),
-                               jet_on_time_s=tuple(on.tolist()), telemetry=tel)
+                               jet_on_time_s=tuple(on.tolist()), tick_period_s=ticks * self.period,
+                               telemetry=tel)
+
+    def _periods_to_next_tick(self, t_s: float) -> int:
+        """Control periods to the next duty-cycle or guidance start of the phase, or (phase 1,
+        last interval) to the first control period at which `step` enters phase 2."""
+        if self.phase == 1:
+            k, names = self.tick, ("duty_cycle_phase1_s", "guidance_period_phase1_s")
+        else:
+            k, names = self.tick - self.phase2_tick0, ("duty_cycle_phase2_s", "guidance_period_phase2_s")
+        n = min(self.ticks[name] - k % self.ticks[name] for name in names)
+        if self.phase == 1 and self.phase1_end_s is not None:
+            to_phase2 = (self.phase1_end_s - 0.5 * self.period - t_s) / self.period
+            n = min(n, max(1, math.ceil(to_phase2 - 1e-9)))
+        return n
 
     # ---- phase 1 -------------------------------------------------------------------------------
     def _guidance_phase1(self, t_s: float, s: SensorPacket) -> None:
@@ -199,10 +224,11 @@ class Pontani2023:
     # ---- attitude + PWM --------------------------------------------------------------------------
     def _inertia(self, s: SensorPacket) -> tuple[np.ndarray, np.ndarray]:
         """J(t) = J0 m / m0 and J_dot (homogeneous depletion, Sec. 2.2), the mass flow estimated from
-        the commands of the last period (Eq. 1)."""
+        the commands of the last tick (Eq. 1)."""
         F = pwm.jet_thrust(s.t_s, self.vehicle.jet_thrust0_N, self.vehicle.jet_blowdown_time_s)
+        tick = self.last_tick_s
         m_dot = -(self.thrust / self.c_main if self.main_on else 0.0) - F * float(
-            np.sum(np.minimum(self.last_on, self.period))) / self.period / self.vehicle.jet_exhaust_velocity_mps
+            np.sum(np.minimum(self.last_on, tick))) / tick / self.vehicle.jet_exhaust_velocity_mps
         return self.J0 * (s.mass_kg / self.mass0), self.J0 * (m_dot / self.mass0)
 
     def _start_pulse(self, t_s: float, s: SensorPacket, R_NB: np.ndarray, R_CN: np.ndarray,

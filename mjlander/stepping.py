@@ -1,0 +1,335 @@
+"""Multi-rate stepping: coarse high-order steps in flight, the fine step with compliant gear near
+the ground, and the guards that keep either from returning a silently wrong answer.
+
+Far from the ground (`Stepper`): the landing-gear struts are locked (`Physics.lock_gear`), so
+their stiffness does not bound the step, and MuJoCo takes ``coarse_integrator`` steps of at most
+control_period_s / coarse_steps_per_period, cut exactly at every switching edge of the tick (PWM
+on-times, engine on/off at ticks), so no edge is rounded to a step. Every first-order lag
+(engine build-up, jet valves, gimbal input filters) is advanced in closed form and enters each step
+through its exact mean over the step, and the Eq. (60) jet noise and the engine thrust noise
+through their exact means over the step (`mjlander.callbacks._prepare_step`): the impulse of a
+lagged, noisy thrust over a step does not depend on the step. Once the whole vehicle could come
+within `FINE_CLEARANCE_M` of the ground within three ticks plus the gear's settling time (the
+slowest strut mode, five time constants), the struts are released with the state unchanged and the
+run goes on at ``timestep_s`` with ``integrator``, edges still exact; within `FINE_CLEARANCE_M` of
+the pads (three ticks ahead) one step at a time, reading the pad sensors. It does not switch back.
+
+Guards: `check_stability` refuses, at load, a step beyond its integrator's stability limit for the
+model's stiffest compliant element (strut springs and dampers, servo loops, first-order lags that
+the integrator integrates), from each element's stiffness, damping and effective mass and the
+integrator's own amplification matrix. `StateWatch` ends a run in ``error`` when a strut leaves its
+range in flight or the energy of a free flight rises.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+from .scenario import ScenarioError
+
+FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
+GROUND_CONTACT_MARGIN_M = 100.0  # [m] collision detection against the ground below this
+SETTLE_TIME_CONSTANTS = 5.0  # the gear is released this many slowest-mode time constants early
+STROKE_TOLERANCE_M = 1e-3  # in flight a strut beyond its range by more than this is an error
+ENERGY_TOLERANCE = 1e-9  # free flight: energy may rise by this fraction of |potential| + kinetic
+FREE_FORCE_N = 1e-6  # [N or N m] every actuator below this: free flight (a lag tail has decayed)
+ENERGY_CHECK_S = 1.0  # [s] the free-flight energy is checked at most this often (simulated time)
+
+
+def near_ground(physics, reach_s: float, *clearances_m: float) -> list[bool]:
+    """For each clearance: could a pad come within it of the ground in ``reach_s`` at the current
+    speed?"""
+    reach = reach_s * physics.speed()
+    above = physics.altitude() - physics.pad_depth_m
+    lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
+    out = []
+    for clearance in clearances_m:
+        margin = clearance + reach
+        if above >= margin:
+            out.append(False)
+            continue
+        if lowest is None:
+            lowest = physics.pad_clearance()
+        out.append(lowest < margin)
+    return out
+
+
+# ---- stability guard --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Element:
+    """A compliant element: m x'' + c x' + k x = 0 for one DOF (or a first-order lag, m = 0:
+    c x' + k x = 0 with c = tau, k = 1)."""
+
+    name: str
+    mass: float  # effective mass or inertia of the DOF [kg or kg m^2]
+    damping: float  # [N s/m or N m s/rad]
+    stiffness: float  # [N/m or N m/rad]
+    locked_in_flight: bool  # a strut: locked during coarse steps
+
+    def matrix(self) -> np.ndarray:
+        if self.mass == 0.0:
+            return np.array([[-self.stiffness / self.damping]])
+        return np.array([[0.0, 1.0], [-self.stiffness / self.mass, -self.damping / self.mass]])
+
+    def describe(self) -> str:
+        if self.mass == 0.0:
+            return f"{self.name} (first-order lag, time constant {self.damping:g} s)"
+        return (f"{self.name} (stiffness {self.stiffness:g}, damping {self.damping:g}, effective "
+                f"mass {self.mass:.4g}: |lambda| up to {np.max(np.abs(np.linalg.eigvals(self.matrix()))):.4g} 1/s)")
+
+
+def compliant_elements(physics, stepping: str) -> list[Element]:
+    """Strut springs/dampers, joint servos (affine-bias actuators on a joint) and the first-order lags
+    that the integrator itself integrates (fixed stepping with RK4: ``filter``)."""
+    m = physics.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_forward(m, d)
+    out = []
+    struts = {int(j.id) for j in physics.struts}
+    servo_gain: dict[int, tuple[float, float]] = {}
+    for a in range(m.nu):
+        if (m.actuator_trntype[a] == int(mujoco.mjtTrn.mjTRN_JOINT) and m.actuator_biastype[a]
+                == int(mujoco.mjtBias.mjBIAS_AFFINE) and m.actuator_biasprm[a, 1] < 0.0):
+            j = int(m.actuator_trnid[a, 0])
+            kp, kv = servo_gain.get(j, (0.0, 0.0))
+            servo_gain[j] = (kp - m.actuator_biasprm[a, 1], kv - m.actuator_biasprm[a, 2])
+        if (stepping == "fixed" and m.opt.integrator == int(mujoco.mjtIntegrator.mjINT_RK4)
+                and m.actuator_dyntype[a] == int(mujoco.mjtDyn.mjDYN_FILTER)):
+            out.append(Element(f"actuator {m.actuator(a).name}", 0.0, float(m.actuator_dynprm[a, 0]),
+                               1.0, False))
+    for j in range(m.njnt):
+        if int(m.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE)):
+            continue
+        dof = int(m.jnt_dofadr[j])
+        kp, kv = servo_gain.get(j, (0.0, 0.0))
+        k, c = float(m.jnt_stiffness[j]) + kp, float(m.dof_damping[dof]) + kv
+        if k == 0.0 and c == 0.0:
+            continue
+        unit = np.zeros(m.nv)
+        unit[dof] = 1.0
+        minv = np.zeros(m.nv)
+        mujoco.mj_solveM(m, d, minv.reshape(1, -1), unit.reshape(1, -1))
+        out.append(Element(f"joint {m.joint(j).name}", 1.0 / minv[dof], c, k, j in struts))
+    return out
+
+
+def amplification(integrator: str, h: float, element: Element) -> float:
+    """Spectral radius of one step of the integrator on the element's linear dynamics (<= 1:
+    stable). RK4: the degree-4 Taylor polynomial of h A. Euler: MuJoCo's semi-implicit Euler with
+    implicit damping, v' = v + h (-k x - c v) / (m + h c), x' = x + h v'; a first-order lag under
+    Euler is integrated exactly ('filterexact')."""
+    a = element.matrix()
+    if integrator == "RK4":
+        z = h * a
+        p = np.eye(len(a)) + z @ (np.eye(len(a)) + z @ (np.eye(len(a)) / 2 + z @ (
+            np.eye(len(a)) / 6 + z / 24)))
+    elif element.mass == 0.0:
+        return math.exp(-h / element.damping)
+    else:
+        mm, c, k = element.mass, element.damping, element.stiffness
+        g = h / (mm + h * c)
+        v_row = np.array([-k * g, 1.0 - c * g])  # (x, v) -> v'
+        p = np.vstack([np.array([1.0, 0.0]) + h * v_row, v_row])  # x' = x + h v'
+
+    return float(np.max(np.abs(np.linalg.eigvals(p))))
+
+
+def stability_limit(integrator: str, element: Element, h_max: float = 10.0) -> float:
+    """Largest step [s] up to which the integrator is stable on the element (bisection)."""
+    lo, hi = 0.0, h_max
+    if amplification(integrator, hi, element) <= 1.0 + 1e-12:
+        return math.inf
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if amplification(integrator, mid, element) <= 1.0 + 1e-12:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def check_stability(physics) -> None:
+    """Refuse (ScenarioError) a step beyond its integrator's stability limit for any compliant
+    element it integrates: the fine step (or the fixed step) for all, the coarse step for the
+    elements that stay compliant in flight."""
+    sc = physics.scenario
+    sim, where = sc.sim, sc.source or sc.name
+    steps = [("timestep_s", sim.integrator, sim.timestep_s, False)]
+    if sim.stepping == "multirate":
+        steps.append(("coarse_steps_per_period", sim.coarse_integrator,
+                      sim.control_period_s / sim.coarse_steps_per_period, True))
+    for key, integrator, h, in_flight in steps:
+        for el in compliant_elements(physics, sim.stepping):
+            if in_flight and el.locked_in_flight:
+                continue
+            if amplification(integrator, h, el) > 1.0 + 1e-12:
+                limit = stability_limit(integrator, el)
+                raise ScenarioError(
+                    f"{where}: sim.{key}: a {h:g}-s {integrator} step exceeds the stability limit "
+                    f"{limit:.4g} s of {el.describe()}")
+
+
+def gear_settle_time_s(physics, stepping: str) -> float:
+    """Five time constants of the slowest strut mode [s] (0 without struts)."""
+    rates = [min(abs(np.linalg.eigvals(el.matrix()).real)) for el in compliant_elements(physics, stepping)
+             if el.locked_in_flight]
+    return SETTLE_TIME_CONSTANTS / min(rates) if rates else 0.0
+
+
+# ---- the multi-rate stepper ---------------------------------------------------------------------
+
+class Stepper:
+    """Advances the plant through a tick: coarse with the gear locked, then fine (see the module)."""
+
+    def __init__(self, physics, on_fine_step: Callable[[], bool]):
+        self.physics = physics
+        self.sim = physics.scenario.sim
+        self.on_fine_step = on_fine_step  # after each one-at-a-time step; True at touchdown
+        self.coarse = True
+        self.released_t_s: float | None = None  # when the gear was released
+        self.steps = {"coarse": 0, "fine": 0}
+        self.settle_s = gear_settle_time_s(physics, "multirate")
+        self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
+        veh = physics.scenario.vehicle
+        self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
+                               + veh.jets.thrust0_N * len(physics.act_jets)) / physics.mass()
+
+    def start(self) -> None:
+        """At the initial state, with the callbacks installed: coarse, gear locked."""
+        ph = self.physics
+        ph.lock_gear(True)
+        ph.set_integration(self.sim.coarse_integrator, self.coarse_h)
+        ph.set_ground_contact(False)
+
+    def advance(self, period_s: float, edges, monitor_near: bool | None = None) -> bool:
+        """Step through one tick of length period_s, applying each edge at its time. True at
+        touchdown (one-at-a-time steps only)."""
+        ph = self.physics
+        if self.coarse and self._must_release(period_s):
+            self.coarse, self.released_t_s = False, float(ph.data.time)
+            ph.lock_gear(False)
+            ph.set_integration(self.sim.integrator, self.sim.timestep_s)
+        one_by_one = False
+        if not self.coarse:
+            contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
+                                              FINE_CLEARANCE_M)
+            ph.set_ground_contact(contact)
+        done = 0.0
+        for offset in sorted({e.offset_s for e in edges}) + [period_s]:
+            if self._segment(offset - done, one_by_one):
+                return True
+            done = offset
+            for e in edges:
+                if e.offset_s == offset:
+                    ph.data.ctrl[e.actuator] = e.value
+        return False
+
+    def _must_release(self, period_s: float) -> bool:
+        """Could any part of the vehicle come within FINE_CLEARANCE_M of the ground within three
+        ticks and the gear's settling time (speed and the largest acceleration allowed for)?"""
+        ph = self.physics
+        horizon = 3.0 * period_s + self.settle_s
+        r = ph.altitude() + ph.planet.radius_m
+        accel = ph.gravity.mu / (r * r) + self._thrust_per_kg
+        reach = ph.speed() * horizon + 0.5 * accel * horizon * horizon
+        clearance = ph.altitude() - ph.bounding_radius_m() - ph.ground.top_m
+        return clearance < FINE_CLEARANCE_M + reach
+
+    def _segment(self, length_s: float, one_by_one: bool) -> bool:
+        """Step over length_s with no edge inside it."""
+        if length_s <= 0.0:
+            return False
+        ph = self.physics
+        if self.coarse:
+            n = max(1, math.ceil(length_s / self.coarse_h - 1e-9))
+            ph.set_timestep(length_s / n)
+            ph.step(n)
+            self.steps["coarse"] += n
+            return False
+        dt = self.sim.timestep_s
+        n = math.floor(length_s / dt + 1e-9)
+        rest = length_s - n * dt
+        if one_by_one:
+            for _ in range(n):
+                ph.step(1)
+                self.steps["fine"] += 1
+                if self.on_fine_step():
+                    return True
+        elif n:
+            ph.step(n)
+            self.steps["fine"] += n
+        if rest > 1e-9 * dt:  # the step cut at the edge
+            ph.set_timestep(rest)
+            ph.step(1)
+            self.steps["fine"] += 1
+            done = one_by_one and self.on_fine_step()
+            ph.set_timestep(dt)
+            return done
+        return False
+
+    def report(self) -> dict:
+        """Steps taken in flight and when the gear was released (None: never)."""
+        return {**self.steps, "released_t_s": self.released_t_s}
+
+
+# ---- run-time guards ----------------------------------------------------------------------------
+
+class StateWatch:
+    """Ends a run (`SimulationDiverged`) whose state leaves the physically possible: a strut beyond
+    its range in flight, or the energy of a free flight (every actuator's force below FREE_FORCE_N,
+    no ground contact, no atmosphere) rising by more than ENERGY_TOLERANCE of its scale since the
+    free flight began (checked at ticks, at most every ENERGY_CHECK_S)."""
+
+    def __init__(self, physics, error: type[Exception]):
+        self.physics, self.error = physics, error
+        self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in physics.struts]
+        self.free_energy: tuple[float, float] | None = None  # (energy, scale) [J]
+        self.checked_t = -math.inf
+        self.air = physics.scenario.environment.atmosphere.model != "none"
+        self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
+
+    def check(self) -> None:
+        """At a tick in flight."""
+        ph = self.physics
+        d = ph.data
+        t = float(d.time)
+        for (name, lo, hi), x in zip(self.ranges, ph.strut_strokes()):
+            if not lo - STROKE_TOLERANCE_M <= x <= hi + STROKE_TOLERANCE_M:
+                raise self.error(f"strut {name} stroke {x:.4g} m beyond its range [{lo:g}, {hi:g}] m "
+                                 f"in flight at t = {t:.3f} s")
+        if self.air or d.ncon or np.max(np.abs(d.actuator_force[self.forces])) >= FREE_FORCE_N:
+            self.free_energy = None
+            return
+        if t < self.checked_t + ENERGY_CHECK_S and self.free_energy is not None:
+            return
+        self.checked_t = t
+        energy, scale = self.energy()
+        if self.free_energy is None:
+            self.free_energy = (energy, scale)
+        elif energy - self.free_energy[0] > ENERGY_TOLERANCE * self.free_energy[1]:
+            raise self.error(f"energy rose by {energy - self.free_energy[0]:.4g} J in free flight "
+                             f"(bound {ENERGY_TOLERANCE * self.free_energy[1]:.3g} J) at t = {t:.3f} s")
+
+    def energy(self) -> tuple[float, float]:
+        """The Jacobi integral of the vehicle in the planet-fixed frame [J]: kinetic energy relative
+        to the frame plus spring energy, minus M U(CoM) (gravity acts on each body as m_b g(CoM))
+        and the centrifugal potential; and its scale, |M U| + kinetic."""
+        ph = self.physics
+        m, d = ph.model, ph.data
+        mujoco.mj_energyPos(m, d)
+        mujoco.mj_energyVel(m, d)
+        bodies = ph.lander_bodies
+        mass = m.body_mass[bodies]
+        com = d.subtree_com[ph.root]
+        potential = float(ph.gravity.potential(com)) * float(mass.sum())
+        xy = d.xipos[bodies, :2]
+        centrifugal = 0.5 * ph.rotation_radps ** 2 * float(mass @ (xy * xy).sum(axis=1))
+        kinetic = float(d.energy[1])
+        return kinetic + float(d.energy[0]) - potential - centrifugal, abs(potential) + kinetic
