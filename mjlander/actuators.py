@@ -59,10 +59,11 @@ def apply_command(physics, cmd: ActuatorCommand, period_s: float,
         d.ctrl[physics.act_despin] = despin
     elif cmd.despin != 0.0:
         raise CommandError(f"despin {cmd.despin!r} asked of a vehicle without a despin assembly")
-    if physics.act_gimbal:
-        lim = physics.scenario.vehicle.main_engine.gimbal_limit_rad
+    if physics.act_gimbal:  # within the servos' ctrlrange (gimbal_limit_rad, set at load): the
+        # multi-rate lags read ctrl itself, not MuJoCo's clamped copy
         for act, angle in zip(physics.act_gimbal, gimbal):
-            d.ctrl[act] = min(max(angle, -lim), lim)
+            lo, hi = physics.model.actuator_ctrlrange[act].tolist()
+            d.ctrl[act] = min(max(angle, lo), hi)
     elif gimbal != (0.0, 0.0):
         raise CommandError(f"gimbal_rad {cmd.gimbal_rad!r} asked of a fixed main engine")
     edges = []

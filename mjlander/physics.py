@@ -160,10 +160,14 @@ class Physics:
         # First-order lags: 'filterexact' integrates them exactly under Euler, but is only first
         # order under RK4, where 'filter' (integrated by RK4 itself) is the accurate choice.
         dyn = mujoco.mjtDyn.mjDYN_FILTER if sc.sim.integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
-        for a, tau in [(a, veh.main_engine.time_constant_s) for a in self.act_engines] + [
-                (a, veh.jets.valve_time_constant_s) for a in self.act_jets]:
+        # vehicle.toml is the one source of these constants (the MJCF leaves them out); the
+        # callbacks rewrite each thrust at every stage (blowdown, noise, an empty tank)
+        for a, tau, thrust in [(a, veh.main_engine.time_constant_s, veh.main_engine.thrust_N)
+                               for a in self.act_engines] + [
+                (a, veh.jets.valve_time_constant_s, veh.jets.thrust0_N) for a in self.act_jets]:
             m.actuator_dyntype[a] = dyn
             m.actuator_dynprm[a, 0] = tau
+            m.actuator_gainprm[a, 0] = thrust
         if self.act_despin is not None:  # torque about body x [N m] = gain x filtered command
             m.actuator_dyntype[self.act_despin] = dyn
             m.actuator_dynprm[self.act_despin, 0] = veh.despin.time_constant_s
@@ -172,8 +176,9 @@ class Physics:
             raise ValueError(f"vehicle '{veh.model}': vehicle.despin.torque_Nm given, but the model "
                              "has no actuator 'despin'")
         lim = veh.main_engine.gimbal_limit_rad
-        for a in self.act_gimbal:
+        for a in self.act_gimbal:  # MuJoCo clamps the command to this range
             m.actuator_ctrlrange[a] = (-lim, lim)
+            m.actuator_ctrllimited[a] = 1
         # multi-rate stepping: every first-order lag is advanced in closed form by the callbacks
         # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
         self._lag = np.zeros(m.nu)  # lag state at the start of the next step

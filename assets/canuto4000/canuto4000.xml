@@ -33,8 +33,7 @@
            simulator writes the gain (vehicle.toml main_engine.thrust_N, times the thrust noise)
            and the lag (main_engine.time_constant_s) -->
       <default class="engine">
-        <general gaintype="fixed" gainprm="12000" dyntype="filter" dynprm="0.05" ctrlrange="0 1"
-                 gear="0 0 1 0 0 0"/>
+        <general gaintype="fixed" dyntype="filter" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
       </default>
       <!-- landing-gear strut: stroke 0.4 m, spring 150 kN/m, damper 12 kN s/m (assumptions, README) -->
       <default class="strut">
@@ -123,8 +122,8 @@
     <general name="engine_4" site="engine_4" class="engine"/>
     <!-- despin torque [N m] about body x = gain x filtered command (-1..1); the simulator writes
          gain and lag from vehicle.toml [vehicle.despin] -->
-    <general name="despin" site="despin" class="canuto4000" gaintype="fixed" gainprm="100"
-             dyntype="filter" dynprm="0.05" ctrlrange="-1 1" gear="0 0 0 1 0 0"/>
+    <general name="despin" site="despin" class="canuto4000" gaintype="fixed" dyntype="filter"
+             ctrlrange="-1 1" gear="0 0 0 1 0 0"/>
     <!-- propellant consumed [kg]: integrator driven by the engines' mass flow; no force -->
     <general name="propellant" site="despin" gear="0 0 0 0 0 0" dyntype="integrator"
              gaintype="fixed" gainprm="0" ctrllimited="false"/>

@@ -35,8 +35,9 @@
            kp = 400 N m/rad, kv = 4.4 N m s/rad (README) -->
       <default class="gimbal">
         <joint type="hinge" range="-0.2 0.2" damping="0" armature="0.01"/>
+        <!-- command range: vehicle.toml main_engine.gimbal_limit_rad -->
         <general dyntype="filter" dynprm="0.031831" gaintype="fixed" gainprm="400" biastype="affine"
-                 biasprm="0 -400 -4.4" ctrlrange="-0.2 0.2"/>
+                 biasprm="0 -400 -4.4"/>
       </default>
     </default>
   </default>
@@ -113,10 +114,10 @@
   </worldbody>
 
   <actuator>
-    <!-- the throttled thruster: ctrl = F / F_max, thrust [N] = F_max x filtered ctrl; F_max = 320 N and the
-         5 Hz low-pass (time constant 0.031831 s) come from vehicle.toml (README) -->
-    <general name="main_engine" site="engine" class="cortes2021" gaintype="fixed" gainprm="320"
-             dyntype="filter" dynprm="0.031831" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
+    <!-- the throttled thruster: ctrl = F / F_max, thrust [N] = F_max x filtered ctrl; the simulator
+         writes F_max and the 5 Hz low-pass from vehicle.toml [vehicle.main_engine] (README) -->
+    <general name="main_engine" site="engine" class="cortes2021" gaintype="fixed" dyntype="filter"
+             ctrlrange="0 1" gear="0 0 1 0 0 0"/>
     <general name="gimbal_y" joint="gimbal_y" class="gimbal"/>
     <general name="gimbal_z" joint="gimbal_z" class="gimbal"/>
     <!-- propellant consumed [kg]: an integrator whose input (ctrl) the simulator sets to the mass

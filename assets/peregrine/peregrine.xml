@@ -30,12 +30,11 @@
         <!-- touch-sensor volume: a sphere slightly larger than the pad, so it sees the pad's contacts -->
         <site type="sphere" size="0.17" group="4" rgba="0 1 0 0.2"/>
       </default>
-      <!-- side jets: on/off valve (ctrl 0/1) with first-order lag 3.6 ms (Pontani 2023, Sec. 6);
-           gain = thrust [N]: 200 N here (Table 2); in the simulator the gain follows the blowdown
-           and the noise of Eq. (60), rewritten at every integrator stage -->
+      <!-- side jets: on/off valve (ctrl 0/1) with a first-order lag; gain = thrust [N]. The
+           simulator writes both from vehicle.toml [vehicle.jets] (the valve time constant, and the
+           thrust following the blowdown and the noise of Eq. (60) at every integrator stage) -->
       <default class="jet">
-        <general gaintype="fixed" gainprm="200" dyntype="filter" dynprm="0.0036" ctrlrange="0 1"
-                 gear="0 0 1 0 0 0"/>
+        <general gaintype="fixed" dyntype="filter" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
       </default>
       <!-- landing-gear strut: stroke 0.3 m, spring 60 kN/m, damper 5 kN s/m (assumptions, README) -->
       <default class="strut">
@@ -44,7 +43,8 @@
       </default>
       <default class="gimbal">
         <joint type="hinge" range="-0.2 0.2" damping="0" armature="0.01"/>
-        <position kp="400" kv="20" ctrlrange="-0.2 0.2"/>
+        <!-- servo; its command range is vehicle.toml main_engine.gimbal_limit_rad -->
+        <position kp="400" kv="20"/>
       </default>
     </default>
   </default>
@@ -151,9 +151,10 @@
   </worldbody>
 
   <actuator>
-    <!-- main engine: throttle 0..1 (ctrl), thrust [N] = gain x filtered throttle, 4730 N (Sec. 2) -->
-    <general name="main_engine" site="engine" class="peregrine" gaintype="fixed" gainprm="4730"
-             dyntype="filter" dynprm="0.01" ctrlrange="0 1" gear="0 0 1 0 0 0"/>
+    <!-- main engine: throttle 0..1 (ctrl), thrust [N] = gain x filtered throttle; the simulator
+         writes the gain and the lag from vehicle.toml [vehicle.main_engine] -->
+    <general name="main_engine" site="engine" class="peregrine" gaintype="fixed" dyntype="filter"
+             ctrlrange="0 1" gear="0 0 1 0 0 0"/>
     <position name="gimbal_y" joint="gimbal_y" class="gimbal"/>
     <position name="gimbal_z" joint="gimbal_z" class="gimbal"/>
     <general name="jet_01" site="jet_01" class="jet"/>
