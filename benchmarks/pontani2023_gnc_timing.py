@@ -3,8 +3,8 @@
     python benchmarks/pontani2023_gnc_timing.py [--seeds 0 1 2] [--reps 3]
 
 Each run is the pontani2023 scenario (seed k; seed 0 is `mjlander run pontani2023`). Per call: the
-time the plugin spends in ``step()`` (its ``gnc_time_s`` telemetry: guidance, attitude law and PWM),
-split into phase-1 ticks with a guidance solve (Eq. 33), the other phase-1 ticks, and phase-2
+time the plugin spends in ``step()`` (the loop's ``Simulation.gnc_wall_s``: guidance, attitude law
+and PWM), split into phase-1 ticks with a guidance solve (Eq. 33), the other phase-1 ticks, and phase-2
 ticks. Whole run: the report's wall time, beside the same flight with the ``none`` controller's
 plant cost subtracted out (the plant alone, same number of steps: a coast of the same duration).
 Pontani et al. (2023) Table 5: 247.2 s mean per run in MATLAB on an Intel i7 at 1.30 GHz.
@@ -31,9 +31,12 @@ class Ticks(Listener):
     def __init__(self):
         self.rows = []
 
+    def on_start(self, sim):
+        self.sim = sim
+
     def on_tick(self, t_s, sensors, command):
         tel = command.telemetry
-        self.rows.append((tel["phase"], tel["guidance_solve"], tel["gnc_time_s"],
+        self.rows.append((tel["phase"], tel["guidance_solve"], self.sim.gnc_wall_s,
                           command.main_throttle, t_s))
 
 

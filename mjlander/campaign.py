@@ -5,7 +5,7 @@ A campaign is a folder::
 
     DIR/campaign.json        what was asked: scenario (path and content hash), seed, n, duration
     DIR/runs.csv             one row per finished run, appended at once (see `ROW_LEADING`)
-    DIR/runs/run_00042.json  each run's full report (the `mjlander.run/1` report plus "campaign")
+    DIR/runs/run_00042.json  each run's full report (a `mjlander.run_report` with its "campaign" entry)
     DIR/summary.json         counts per outcome, mean/std/min/max of every terminal quantity
 
 Seeds. Run ``k`` of a campaign with seed ``S`` takes ``SeedSequence(S, spawn_key=(k,))`` (the
@@ -51,6 +51,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+from . import run_report
 from . import scenario as scenario_mod
 from .fileio import write_atomic
 from .scenario import Scenario, ScenarioError
@@ -58,7 +59,6 @@ from .scenario import Scenario, ScenarioError
 SCHEMA = "mjlander.campaign/1"
 SUMMARY_SCHEMA = "mjlander.campaign-summary/1"
 ROW_LEADING = ("run", "seed", "outcome", "reason", "wall_time_s", "sim_time_s")
-ROW_TRAILING = ("worker", "rss_mib")
 NOT_QUANTITIES = {"run", "seed", "outcome", "reason", "worker"}  # not averaged in summary.json
 
 
@@ -131,20 +131,12 @@ def run_one(sc: Scenario, campaign_seed: int, k: int,
             listeners.append(for_run(rerun_dir, k))
         report = Simulation(run_sc, seed=sim_seed, listeners=listeners).run().report
     except Exception as exc:  # one run's failure is a result, not the campaign's end
-        report = error_report(sc, sim_seed, f"{type(exc).__name__}: {exc}",
-                              time.perf_counter() - wall0)
+        report = run_report.error(sc.name, sc.controller.name, sim_seed,
+                                  f"{type(exc).__name__}: {exc}", time.perf_counter() - wall0)
     report["campaign"] = {"run": k, "campaign_seed": campaign_seed,
                           "values": {p: list(v) if isinstance(v, tuple) else v
                                      for p, v in values.items()}}
     return report, make_row(sc, k, values, report)
-
-
-def error_report(sc: Scenario, seed: int, reason: str, wall_s: float = 0.0) -> dict:
-    """A report for a run that did not get to fly (same keys as the plant's where they apply)."""
-    return {"schema": "mjlander.run/1", "scenario": sc.name, "controller": sc.controller.name,
-            "seed": seed, "outcome": "error", "reason": reason, "sim_time_s": None,
-            "wall_time_s": wall_s, "initial_state": None, "final_state": None, "touchdown": None,
-            "propellant_used_kg": None}
 
 
 def make_row(sc: Scenario, k: int, values: dict, report: dict) -> dict:
@@ -238,14 +230,12 @@ def campaign_scenario(config: dict, name_or_path: str | Path | None = None) -> S
         raise CampaignError(f"--campaign: scenario {sc.source} differs from the one campaign "
                             f"{config['scenario']} ran (content hash {scenario_hash(sc)} != "
                             f"{config['scenario_hash']})")
-    if config.get("duration_s") is not None:
-        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=config["duration_s"]))
-    return sc
+    return sc.with_duration(config.get("duration_s"))
 
 
 def replay(config: dict, k: int, name_or_path: str | Path | None = None) -> dict:
     """Run k of a campaign again, in this process: the same report, its wall-clock entries aside
-    (`mjlander.sim.deterministic`)."""
+    (`mjlander.run_report.deterministic`)."""
     if not 0 <= k < config["n"]:
         raise CampaignError(f"--run: {k} not in 0..{config['n'] - 1}")
     return run_one(campaign_scenario(config, name_or_path), config["seed"], k)[0]
@@ -419,9 +409,7 @@ def task(spec: dict, k: int) -> tuple[int, dict, dict]:
 def failed(spec: dict, k: int, reason: str) -> tuple[dict, dict]:
     """An ``error`` result for run k made without running it (its worker died, say)."""
     seed = run_seeds(spec["seed"], k)[1]
-    report = {"schema": "mjlander.run/1", "scenario": spec["scenario_name"], "controller": None,
-              "seed": seed, "outcome": "error", "reason": reason, "sim_time_s": None,
-              "wall_time_s": 0.0, "final_state": None, "touchdown": None,
+    report = {**run_report.error(spec["scenario_name"], None, seed, reason),
               "campaign": {"run": k, "campaign_seed": spec["seed"], "values": None}}
     row = {"run": k, "seed": seed, "outcome": "error", "reason": " ".join(reason.split()),
            "wall_time_s": 0.0, "sim_time_s": None}

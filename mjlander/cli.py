@@ -14,7 +14,6 @@ all N runs are recorded, 2 bad input, 130 interrupted (finish with ``--resume``)
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -22,7 +21,7 @@ from pathlib import Path
 
 from .fileio import write_atomic
 from .plugins import PluginError
-from .scenario import ScenarioError, Sim
+from .scenario import ScenarioError, check_duration
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -83,10 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"report: {write_report(args.dir, args.reference, plots=not args.no_plots)}")
             return 0
         if args.duration is not None:
-            field = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"]
-            lo, hi, _ = field.metadata["range"]  # the range sim.duration_s has in a scenario file
-            if not lo < args.duration <= hi:  # also rejects nan and inf
-                raise ScenarioError(f"--duration: must be in ({lo}, {hi}] s, got {args.duration}")
+            check_duration(args.duration)
         if args.seed is not None and args.seed < 0:
             raise ScenarioError(f"--seed: must be >= 0, got {args.seed}")
         if args.command == "mc":
@@ -173,8 +169,7 @@ def _run(args: argparse.Namespace) -> int:
     sc = scenario_mod.load(args.scenario)  # before importing the simulator: bad input fails fast
     from .sim import Simulation
 
-    if args.duration is not None:
-        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=args.duration))
+    sc = sc.with_duration(args.duration)
     if args.json is not None and not args.json.parent.exists():
         args.json.parent.mkdir(parents=True, exist_ok=True)
     listeners = _recorders(args)

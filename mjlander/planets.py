@@ -18,15 +18,14 @@ class Planet:
     mu_m3ps2: float  # gravitational parameter [m^3/s^2]
     radius_m: float  # reference radius of the gravity field, used as the surface [m]
     rotation_radps: float  # sidereal spin rate about pci z [rad/s]
-    gravity_file: str  # asset name of the default field (assets/gravity/)
 
 
 # Moon: GM and reference radius from the LP165P header (assets/gravity/LP165P.cof);
 # spin 2.6617e-6 rad/s (sidereal, 27.32 d), as the plant issue states.
-MOON = Planet("moon", 4.902801056e12, 1.738e6, 2.6617e-6, "LP165P")
+MOON = Planet("moon", 4.902801056e12, 1.738e6, 2.6617e-6)
 # Mars: GM and radius from JGMRO_120D (assets/gravity/jgmro_120d.txt, mars_constants.txt);
 # spin 7.088218e-5 rad/s (sidereal day 24.6229 h, NSSDC Mars fact sheet).
-MARS = Planet("mars", 4.28283758157561e13, 3.396e6, 7.088218e-5, "jgmro_120d")
+MARS = Planet("mars", 4.28283758157561e13, 3.396e6, 7.088218e-5)
 
 PLANETS = {p.name: p for p in (MOON, MARS)}
 

@@ -62,7 +62,6 @@ APPLICATION_ID = "mjlander"
 TIMELINE = "sim_time"
 DEFAULT_RATE_HZ = 20.0
 DEFAULT_CONTACT_RATE_HZ = 100.0
-DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 FLUSH_TIMEOUT_S = 5.0  # the longest the end of a run waits for a viewer to take the data
 ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
 ARROW_MIN_N = 1.0  # engine arrows below this force are not drawn

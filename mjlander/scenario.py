@@ -212,6 +212,22 @@ class Scenario:
     def with_overrides(self, **changes: Any) -> "Scenario":
         return dataclasses.replace(self, **changes)
 
+    def with_duration(self, duration_s: float | None) -> "Scenario":
+        """Stopped after ``duration_s`` simulated seconds (None: as the file says); the one place
+        a duration override (``--duration``, a campaign's) is applied."""
+        if duration_s is None:
+            return self
+        return self.with_overrides(sim=dataclasses.replace(self.sim,
+                                                           duration_s=check_duration(duration_s)))
+
+
+def check_duration(duration_s: float, where: str = "--duration") -> float:
+    """A duration override within the range ``sim.duration_s`` has in a scenario file."""
+    lo, hi, _ = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"].metadata["range"]
+    if not lo < duration_s <= hi:  # also rejects nan and inf
+        raise ScenarioError(f"{where}: must be in ({lo}, {hi}] s, got {duration_s}")
+    return duration_s
+
 
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 MULTIRATE_INTEGRATORS = ("Euler", "RK4")  # the callbacks count their stages (one, four per step)

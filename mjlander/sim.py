@@ -11,7 +11,6 @@ multi-rate stepping, one control period under the fixed reference.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -23,14 +22,13 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, atmosphere, sensors, stepping, touchdown
+from . import actuators, atmosphere, run_report, sensors, stepping, touchdown
 from .physics import Physics
 from .plugins import PluginError, make_controller
 from .scenario import Scenario
 from .stepping import FINE_CLEARANCE_M, GROUND_CONTACT_MARGIN_M
 from .touchdown import TouchdownMonitor
 
-SCHEMA = "mjlander.run/1"
 
 
 @dataclass
@@ -48,7 +46,8 @@ class Listener:
         """After the initial state is set (``sim.physics``, ``sim.vehicle`` are ready)."""
 
     def on_tick(self, t_s: float, sensors: SensorPacket, command: ActuatorCommand) -> None:
-        """At each control tick, once the command is applied."""
+        """At each control tick, once the command is applied (``sim.gnc_wall_s``: the wall time
+        the controller's step took)."""
 
     def on_step(self, t_s: float) -> None:
         """After each physics step near the ground and while settling (stepped one at a time)."""
@@ -92,6 +91,7 @@ class Simulation:
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
         self.stepper: stepping.Stepper | None = None  # multi-rate stepping
         self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
+        self.gnc_wall_s = 0.0  # the last controller.step's wall time [s]
         self._telemetry: dict = {}  # the last command's numeric telemetry
 
     def run(self) -> RunResult:
@@ -128,26 +128,15 @@ class Simulation:
                 outcome, reason = "error", f"{type(exc).__name__}: {exc}"
             final_state = ph.state().as_dict()
         self._event("verdict", f"{outcome}: {reason}")
-        report = {
-            "schema": SCHEMA, "scenario": sc.name, "controller": self.controller_name,
-            "seed": self.seed, "outcome": outcome, "reason": reason,
-            "sim_time_s": float(ph.data.time), "wall_time_s": time.perf_counter() - wall0,
-            "initial_state": initial_state, "final_state": final_state,
-            "touchdown": touchdown.report(monitor, term_values, sc.touchdown),
-            "engine_cutoff": self.cutoff,
-            "stepping": self.stepper.report() if self.stepper is not None else None,
-            "gnc": self._gnc_report(),
-            "propellant_used_kg": ph.propellant_used(),
-            "mujoco_warnings": ph.warnings(),
-            "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
-            "settings": {"timestep_s": sc.sim.timestep_s, "integrator": sc.sim.integrator,
-                         "control_period_s": sc.sim.control_period_s,
-                         "stepping": sc.sim.stepping, **({
-                             "coarse_integrator": sc.sim.coarse_integrator,
-                             "coarse_timestep_s": sc.sim.control_period_s / sc.sim.coarse_steps_per_period}
-                             if self.multirate else {}),
-                         "gravity": f"{ph.gravity.source} degree {ph.gravity.degree} order {ph.gravity.order}"},
-        }
+        report = run_report.build(
+            scenario=sc.name, controller=self.controller_name, seed=self.seed, outcome=outcome,
+            reason=reason, sim_time_s=float(ph.data.time), wall_time_s=time.perf_counter() - wall0,
+            initial_state=initial_state, final_state=final_state,
+            touchdown=touchdown.report(monitor, term_values, sc.touchdown),
+            engine_cutoff=self.cutoff,
+            stepping=self.stepper.report() if self.stepper is not None else None,
+            gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used(),
+            mujoco_warnings=ph.warnings(), settings=self._settings())
         for listener in self.listeners:
             listener.on_finish(report)
         return RunResult(report, ph)
@@ -246,11 +235,21 @@ class Simulation:
         return False
 
     def _time_gnc(self, wall_s: float, telemetry) -> None:
+        self.gnc_wall_s = wall_s
         g = self._gnc_wall
         g[0] += 1
         g[1] += wall_s
         g[2] = max(g[2], wall_s)
         self._telemetry = telemetry
+
+    def _settings(self) -> dict:
+        sc, ph = self.scenario, self.physics
+        coarse = {"coarse_integrator": sc.sim.coarse_integrator,
+                  "coarse_timestep_s": sc.sim.control_period_s / sc.sim.coarse_steps_per_period}
+        return {"timestep_s": sc.sim.timestep_s, "integrator": sc.sim.integrator,
+                "control_period_s": sc.sim.control_period_s, "stepping": sc.sim.stepping,
+                **(coarse if self.multirate else {}),
+                "gravity": f"{ph.gravity.source} degree {ph.gravity.degree} order {ph.gravity.order}"}
 
     def _gnc_report(self) -> dict:
         """Flight software's wall time per control tick (its ``step`` alone) and its last telemetry
@@ -342,21 +341,5 @@ class Simulation:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
 
 
-WALL_CLOCK_KEYS = ("wall_time_s", "gnc")  # report entries that depend on the machine, not the run
-
-
-def deterministic(report: dict) -> dict:
-    """The report without its wall-clock entries: what a scenario, a controller and a seed fix."""
-    return {k: v for k, v in report.items() if k not in WALL_CLOCK_KEYS}
-
-
 class SimulationDiverged(RuntimeError):
     """The state left the finite numbers, or MuJoCo flagged bad accelerations."""
-
-
-def run(scenario: Scenario, seed: int = 0, controller_name: str | None = None,
-        duration_s: float | None = None) -> dict:
-    """Run a scenario once and return the JSON-ready report."""
-    if duration_s is not None:
-        scenario = scenario.with_overrides(sim=dataclasses.replace(scenario.sim, duration_s=duration_s))
-    return Simulation(scenario, seed=seed, controller_name=controller_name).run().report

@@ -2,8 +2,8 @@
 
 Touchdown is the first pad contact. Each pad's velocity is that of the pad at its own first contact,
 as its touch sensor sees it; the run then settles with the engines off while the monitor keeps the
-peak normal force, the impulse and the strut stroke of every pad. `assess` turns the records into the
-terms of the verdict and the verdict itself, against the scenario's thresholds.
+peak normal force, the impulse and the strut stroke of every pad. `terms` turns the records into the
+terms of the verdict, `verdict` draws it against the scenario's thresholds.
 """
 
 from __future__ import annotations
@@ -90,7 +90,6 @@ def vehicle_snapshot(physics) -> dict:
         "q_pci_wxyz": st.q_pci_wxyz.tolist(),
         "latitude_deg": lat,
         "longitude_deg": lon,
-        "target_error_m": None,
     }
 
 

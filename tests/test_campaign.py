@@ -30,9 +30,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjlander import campaign, cli, scenario
+from mjlander import campaign, cli, run_report, scenario
 from mjlander.paths import asset_path
-from mjlander.sim import deterministic
+from mjlander.run_report import deterministic
 
 DROPTEST = asset_path("scenarios", "droptest.toml").read_text()
 HOVER50 = asset_path("scenarios", "hover50.toml").read_text()
@@ -207,6 +207,7 @@ def test_a_drawn_value_out_of_range_is_an_error_row(tmp_path):
     extra = '[dispersions.initial_state.altitude_m]\nkind = "normal"\nmean = -100.0\nsigma = 1.0\n'
     sc = scenario.load(_droptest_variant(tmp_path, extra))
     report, row = campaign.run_one(sc, SEED, 0)
+    run_report.validate(report)
     assert row["outcome"] == "error" and "initial_state.altitude_m: drawn value" in row["reason"]
     assert report["campaign"]["values"]["initial_state.altitude_m"] == row["initial_state.altitude_m"]
 
@@ -235,6 +236,7 @@ def test_campaign_records_each_run_once_and_goes_on_past_errors(local):
         assert float(r["initial_state.omega_body_degps[1]"]) == values["initial_state.omega_body_degps"][1]
         assert int(r["seed"]) == campaign.run_seeds(SEED, k)[1]
         report = json.loads(campaign.run_json_path(out, k).read_text())
+        run_report.validate(report)
         assert report["outcome"] == r["outcome"] and report["campaign"]["run"] == k
         if values["controller.params.x"] > 0.6:
             assert r["outcome"] == "error" and "flaky controller" in r["reason"]
@@ -264,6 +266,7 @@ def test_replay_reproduces_the_run_report(local, tmp_path, capsys):
         rc = cli.main(["run", str(path), "--campaign", str(out), "--run", str(k),
                        "--json", str(replayed)])
         assert rc == (1 if rows[k]["outcome"] == "error" else 0)
+        run_report.validate(json.loads(replayed.read_text()))
         assert _strip(json.loads(replayed.read_text())) == _strip(
             json.loads(campaign.run_json_path(out, k).read_text()))
     capsys.readouterr()

@@ -11,9 +11,10 @@ import tomllib
 
 import pytest
 
-from mjlander import golden
+from mjlander import golden, run_report
 from mjlander.paths import asset_path
-from mjlander.sim import Simulation, deterministic
+from mjlander.run_report import deterministic
+from mjlander.sim import Simulation
 from mjlander import scenario as scenario_mod
 
 CASES = [(s, seed) for s, seeds in golden.cases() for seed in seeds]
@@ -25,7 +26,9 @@ def test_terminal_state_matches_golden(scenario, seed):
     assert path.is_file(), f"no golden file {path}: run `mjlander golden --update`"
     doc = json.loads(path.read_text())
     assert doc["schema"] == golden.SCHEMA and {"commit", "mujoco", "date", "settings"} <= set(doc["provenance"])
-    rows = golden.compare(doc["quantities"], golden.run_case(scenario, seed))
+    report = golden.run_case(scenario, seed)
+    run_report.validate(report)
+    rows = golden.compare(doc["quantities"], report)
     assert not rows, "\n" + golden.table(rows)
 
 
@@ -42,9 +45,9 @@ def test_compare_reports_a_changed_quantity():
 
 _CHILD = """
 import json, sys
-from mjlander import scenario, sim
+from mjlander import run_report, scenario, sim
 rep = sim.Simulation(scenario.load("hover50"), seed=3).run().report
-print(json.dumps(sim.deterministic(rep)))
+print(json.dumps(run_report.deterministic(rep)))
 """
 
 

@@ -73,13 +73,16 @@ def test_assets_found():
     assert {p.stem for p in PLANET_XMLS} == set(PLANETS)
 
 
+GRAVITY_FIELD = {"moon": "LP165P", "mars": "jgmro_120d"}  # each planet's field (assets/gravity/)
+
+
 def scenario_for(scene: Path, tmp_path: Path) -> scenario.Scenario:
     """droptest, with the scene's vehicle and planet (and that planet's default gravity field)."""
     vehicle, planet = scene.parent.name, scene.stem.removeprefix("scene_")
     path = tmp_path / f"{vehicle}_{planet}.toml"
     path.write_text(DROPTEST.replace('model = "peregrine"', f'model = "{vehicle}"', 1))
     sc = scenario.load(path)
-    env = dataclasses.replace(sc.environment, planet=planet, gravity_model=PLANETS[planet].gravity_file)
+    env = dataclasses.replace(sc.environment, planet=planet, gravity_model=GRAVITY_FIELD[planet])
     # the scene as shipped: keep the engine gimbal (the Peregrine scenarios fix it)
     vehicle_cfg = dataclasses.replace(
         sc.vehicle, main_engine=dataclasses.replace(sc.vehicle.main_engine, gimbal=True))

@@ -20,7 +20,8 @@ from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
 from mjlander.planets import MOON
-from mjlander.sim import Simulation, deterministic
+from mjlander.run_report import deterministic
+from mjlander.sim import Simulation
 
 DEFAULT = ("Euler", 0.001, "fixed")
 HIGH_FIDELITY = ("RK4", 0.001, "fixed")

@@ -26,9 +26,6 @@ class VerticalQuartic:
         self.T = 2.0 * (z0 - z_f) / -(v0 + v_f)
         self.dv = v_f - v0
 
-    def peak_u_z(self) -> float:
-        return 1.5 * self.dv / self.T
-
     def at(self, t: float) -> tuple[float, float, float]:
         """(z, v_z, u_z) at t from the start."""
         if t >= self.T:

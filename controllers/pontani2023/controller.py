@@ -35,7 +35,6 @@ m / ``mass0_kg``, not the plant's inertia.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -132,12 +131,9 @@ class Pontani2023:
         self.t_go = math.nan
         self.aux: dict = {}
         self.iota_c = None
-        self.gnc_time_total = 0.0
-        self.gnc_calls = 0
 
     # ---- the tick ------------------------------------------------------------------------------
     def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
-        wall0 = time.perf_counter()
         solves = self.solver_calls
         if self.t0 is None:
             self.t0, previous = t_s, -1
@@ -165,14 +161,11 @@ class Pontani2023:
             on = self._phase2_jets(t_s, s, R_NB)
         self.last_on = on
         ticks = self._periods_to_next_tick(t_s)
-        dt = time.perf_counter() - wall0
-        self.gnc_time_total += dt
-        self.gnc_calls += 1
         tel = {"phase": float(self.phase), "t_go_s": float(self.t_go),
                "solver_calls": float(self.solver_calls), "solver_failures": float(self.solver_failures),
                "misalignment_deg": math.degrees(math.acos(max(-1.0, min(1.0, float(iota @ self.iota_c)))))
                if self.iota_c is not None else math.nan,
-               "gnc_time_s": dt, "guidance_solve": float(self.solver_calls > solves)}
+               "guidance_solve": float(self.solver_calls > solves)}
         tel.update(self.aux)
         return ActuatorCommand(main_throttle=1.0 if self.main_on else 0.0, gimbal_rad=(0.0, 0.0),
                                jet_on_time_s=tuple(on.tolist()), tick_period_s=ticks * self.period,
@@ -323,7 +316,3 @@ class Pontani2023:
                         on[j] = min(on[j] + t_h, dc)
             self.pulse_end = t_s + on
         return on
-
-    # ---- for the run report -------------------------------------------------------------------------
-    def gnc_time_per_call_s(self) -> float:
-        return self.gnc_time_total / max(self.gnc_calls, 1)

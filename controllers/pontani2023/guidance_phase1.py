@@ -211,10 +211,6 @@ class Solution:
     residual: np.ndarray  # Eq. (33) at the solution (m, m, m/s, m/s, m/s)
     nfev: int
 
-    def thrust_direction_pci(self, t_s: float) -> np.ndarray:
-        """Eq. (36): commanded thrust direction at absolute time t_s, pci components."""
-        return flat_to_pci(self.xi_rad) @ thrust_direction_flat(self.lam, t_s - self.t_k_s)
-
 
 def solve(x0: np.ndarray, a_T: float, g: float, x_f: float, vy_f: float, guess: np.ndarray,
           xtol: float = 1e-10) -> tuple[np.ndarray, bool, int]:
