@@ -97,12 +97,20 @@ class ActuatorCommand:
     despin: float = 0.0  # -1..1 of VehicleInfo.despin_torque_Nm, torque about body x
     gimbal_rad: tuple[float, float] = (0.0, 0.0)  # rotation about body y, then body z
     jet_on_time_s: tuple[float, ...] = ()  # per jet; empty means all shut
-    telemetry: Mapping[str, float] = field(default_factory=dict)  # free-form, recorded, never used
+    # free-form numbers, recorded (units: Controller's telemetry_units), never used by the plant
+    telemetry: Mapping[str, float] = field(default_factory=dict)
 
 
 @runtime_checkable
 class Controller(Protocol):
-    """A controller plugin. It is constructed with its scenario parameters (a dict of TOML values)."""
+    """A controller plugin. It is constructed with its scenario parameters (a dict of TOML values).
+
+    Optional: a ``telemetry_units`` attribute (class or instance), a mapping from
+    ``ActuatorCommand.telemetry`` keys to unit strings (``{"lyapunov_V": "1", "solver_calls":
+    "count"}``). A recording names each series with its unit and plots values of one kind and unit
+    together; keys it leaves out take the unit their name ends in (``_s``, ``_m``, ``_mps``,
+    ``_deg``, ``_rad``, ``_N``, ``_Nm``, ``_kg``, ... as in ``t_go_s``), or none.
+    """
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None: ...
 

@@ -6,28 +6,38 @@ is switched off):
 * Static, logged once: the lander's meshes, built with trimesh from the compiled MuJoCo model's
   own geom types, sizes and poses (so they follow any change to the MJCF), each MuJoCo body an
   entity whose transform is its pose in its parent body; the planet as a sphere at planet scale
-  and the ground near the landing site (the terrain patch of the model, or a patch of the sphere).
+  (drawn `PLANET_BELOW_M` inside the reference sphere) and the ground at the landing site: the
+  model's terrain, or one checkered patch of the reference sphere 2 km across (`site_patch`).
 * At the logging rate (``rate_hz`` of simulated time, default 20 Hz; in flight a sample can only
   fall on a control tick, so the effective rate is at most the control rate): the lander's pose
   and the poses of its jointed bodies (struts, gimbal); the trajectory, one segment per sample,
   which the blueprint shows from the start up to the time cursor; the main engine's thrust and
   each jet's force as arrows along the exhaust; scalars (altitude, vertical and horizontal speed
-  relative to the surface, tilt, body rates, mass, thrust, throttle, jet duty cycles, pad forces,
-  strut strokes) and every numeric ``ActuatorCommand.telemetry`` value under ``telemetry/``.
+  relative to the surface, tilt, mass, thrust, throttle, jet duty cycles) and every numeric
+  ``ActuatorCommand.telemetry`` value under ``telemetry/``, named with its unit
+  (`rerun_layout.telemetry_unit`).
+* Pad forces, strut strokes and body rates: at the logging rate, and at every physics step from
+  the first pad contact on, so their recorded peaks are the report's.
 * While the lander touches the ground (``contact_rate_hz``, default 100 Hz): contact points and
-  normal forces as arrows, the pads' touch forces and the struts' strokes.
+  normal forces as arrows.
 * Text events: the start, changes of any telemetry value whose key names a phase, touchdown,
   each pad's first contact, the verdict.
 
-Frames: ``world`` is the site frame, east-north-up on the reference sphere under the lander's
-initial position (so poses near the ground stay small numbers in Rerun's 32-bit floats);
-``world/planet`` is the planet-fixed frame (MuJoCo's world); ``world/lander`` the root body and
-``world/lander/<body>/...`` its children; ``.../geoms/<geom>`` and ``.../jets/<site>`` the geoms'
-and sites' frames (collision geoms, hidden in the blueprint, only with ``collision_geoms=True``,
-under ``.../collision/``). Series are buffered and sent with ``send_columns`` every
-``flush_every`` samples, every ``flush_wall_s`` of wall time, and at the end, so a live viewer
-updates in steps. The poses of jointed bodies and the engine arrows are sent only when they change
-(0.1 mm, 1 N): the viewer shows the latest value at the cursor, so a held value needs no rows.
+Frames: ``world`` is the site frame, east-north-up with its origin on the reference sphere under
+the lander at touchdown (or at the end of a run without one), so what is near the lander near
+the ground is near the origin, in small numbers for the viewer's 32-bit floats; ``world/planet``
+is the planet-fixed frame (MuJoCo's world); ``world/lander`` the root body and
+``world/lander/<body>/...`` its children; ``world/follow`` the root body's position without its
+rotation (the origin of the lander view, so its eye follows the vehicle), and
+``world/follow/plumb`` a line from there down to the reference sphere; ``.../geoms/<geom>``
+and ``.../jets/<site>`` the geoms' and sites' frames (collision geoms, hidden in the blueprint,
+only with ``collision_geoms=True``, under ``.../collision/``). The site is known at touchdown, so
+until then the samples are kept (a few MB for a long flight) and nothing but the events is sent;
+then the scene, the blueprint (`mjlander.rerun_layout`) and the samples follow, and from there on
+series are sent with ``send_columns`` every ``flush_every`` samples, every ``flush_wall_s`` of
+wall time, and at the end. The poses of jointed bodies and the engine arrows are sent only when
+they change (0.1 mm, 1 N): the viewer shows the latest value at the cursor, so a held value needs
+no rows.
 
 Arrows show force along the exhaust (opposite to the force on the vehicle): main engine 1 m per
 1000 N, jets 1 m per 200 N, contacts 1 m per 2000 N (see `ARROW_M_PER_N`). A jet's arrow is its
@@ -48,7 +58,10 @@ import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from scipy.optimize import brentq
 
+from . import rerun_layout as layout
+from .rerun_layout import TIMELINE
 from .sim import Listener
 
 if TYPE_CHECKING:
@@ -57,19 +70,24 @@ if TYPE_CHECKING:
     from .sim import Simulation
 
 APPLICATION_ID = "mjlander"
-TIMELINE = "sim_time"
 DEFAULT_RATE_HZ = 20.0
 DEFAULT_CONTACT_RATE_HZ = 100.0
 DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 FLUSH_TIMEOUT_S = 5.0  # the longest the end of a run waits for a viewer to take the data
 ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
 ARROW_MIN_N = 1.0  # engine arrows below this force are not drawn
-PATCH_SIZE_M = 40.0  # side of the patch of the reference sphere drawn at the site and touchdown
+PATCH_HALF_M = 1000.0  # the ground patch at the site reaches this far east, west, north and south
+PATCH_CELLS = 60  # cells across the patch, growing from PATCH_CELL_M at the centre to its edge
+PATCH_CELL_M = 2.0
 PLANET_SUBDIVISIONS = 5  # icosphere of the planet: 20480 faces
+PLANET_BELOW_M = 20.0  # the planet's mesh is drawn this far inside the reference sphere, so that
+# the patch at the site is the only surface there (the icosphere has a vertex on the equator at
+# longitude 0, where hover50 lands)
+AGGREGATION = "MinMax"  # every series: many samples in a pixel are drawn as their range
 
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])  # conjugate
 _COLORS = {"main": (255, 210, 90), "jet": (255, 120, 0), "contact": (0, 200, 255),
-           "trajectory": (90, 170, 255), "nozzle": (255, 140, 0)}
+           "trajectory": (90, 170, 255), "nozzle": (255, 140, 0), "plumb": (60, 60, 60)}
 
 
 def to_rerun_quat(q_wxyz: Any) -> np.ndarray:
@@ -179,6 +197,39 @@ def site_basis(r_m: np.ndarray) -> np.ndarray:
     return np.array([east, np.cross(up, east), up])
 
 
+def patch_edges(half_m: float = PATCH_HALF_M, cells: int = PATCH_CELLS,
+                centre_m: float = PATCH_CELL_M) -> np.ndarray:
+    """Cell edges along one axis of the site patch [m]: a sinh spacing, ``centre_m`` wide at the
+    centre, ``half_m`` at either end, so one mesh shows the scale of the lander and the land
+    around it."""
+    k = cells // 2
+    b = brentq(lambda b: centre_m * math.sinh(b * k) / math.sinh(b) - half_m, 1e-6, 10.0)
+    a = centre_m / math.sinh(b)
+    return a * np.sinh(b * np.arange(-k, k + 1))
+
+
+def site_patch(radius_m: float, rgba=(0.55, 0.55, 0.55, 1.0)) -> rr.Mesh3D:
+    """A checkered square of the reference sphere centred on the site, in the site frame (z up,
+    the origin on the sphere): vertices on the sphere, normals radial; the planet's colour, every
+    other cell darker."""
+    edges = patch_edges()
+    n = len(edges) - 1
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    quads = np.stack([np.stack([edges[i + a], edges[j + b]], axis=-1) for a, b in corners],
+                     axis=2).reshape(-1, 2)  # (cells * 4, east/north)
+    tangent = np.column_stack([quads, np.full(len(quads), radius_m)])  # from the planet centre
+    normals = tangent / np.linalg.norm(tangent, axis=1, keepdims=True)
+    verts = normals * radius_m - [0.0, 0.0, radius_m]
+    cells = np.arange(n * n)
+    faces = np.concatenate([np.column_stack([4 * cells, 4 * cells + 1, 4 * cells + 2]),
+                            np.column_stack([4 * cells, 4 * cells + 2, 4 * cells + 3])])
+    shade = np.where(((i + j) % 2).ravel() == 0, 1.0, 0.8)[:, None]
+    colors = np.column_stack([np.asarray(_rgba8(rgba[:3]), float) * shade, np.full(n * n, 255.0)])
+    return rr.Mesh3D(vertex_positions=verts, triangle_indices=faces, vertex_normals=normals,
+                     vertex_colors=np.repeat(colors.round().astype(np.uint8), 4, axis=0))
+
+
 def _mat2quat(mat: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=float).ravel())
@@ -207,27 +258,6 @@ def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     q, v = np.asarray(q, float), np.asarray(v, float)
     u, w = q[..., 1:], q[..., :1]
     return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
-
-
-def blueprint() -> rrb.Blueprint:
-    """3-D view (collision geoms hidden, the trajectory up to the cursor), event log, key plots."""
-    grow = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
-        TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))
-    view3d = rrb.Spatial3DView(
-        name="lander", origin="/world", contents=["+ /world/**", "- /world/**/collision/**"],
-        overrides={"/world/trajectory": grow},
-        eye_controls=rrb.EyeControls3D(tracking_entity="/world/lander", eye_up=[0.0, 0.0, 1.0]))
-    plots = [rrb.TimeSeriesView(name=name, origin=f"/plots/{name}") for name in
-             ("altitude_m", "speed_mps", "tilt_deg", "rate_degps", "thrust_N", "jet_duty",
-              "pad_force_N", "strut_stroke_m", "mass_kg", "throttle")]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(view3d, rrb.TextLogView(name="events", origin="/events"), row_shares=[3, 1]),
-            rrb.Tabs(rrb.Grid(*plots[:4]), rrb.Grid(*plots[4:8]), rrb.Grid(*plots[8:]),
-                     rrb.TimeSeriesView(name="telemetry", origin="/telemetry")),
-            column_shares=[3, 2]),
-        rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="expanded"))
 
 
 class Schedule:
@@ -273,37 +303,38 @@ class RerunRecorder(Listener):
                 [rr.GrpcSink(connect)] if connect is not None else [])
             if not sinks:
                 raise ValueError("RerunRecorder needs a path, a viewer to connect to, or a stream")
-            stream.set_sinks(*sinks, default_blueprint=blueprint())
+            stream.set_sinks(*sinks)  # the blueprint follows once the site is known
         self.rec = stream
         self._closed = False
         self.samples = 0  # pose samples logged
+        self.R = None  # planet-fixed -> site components, once the site is known
 
     # ---- the Listener hooks ----------------------------------------------------------------------
     def on_start(self, sim: "Simulation") -> None:
         self.sim, self.ph = sim, sim.physics
         ph = self.ph
         self.period_s = sim.scenario.sim.control_period_s
-        r0, _ = ph.pose_pcpf()
         self.radius_m = float(ph.planet.radius_m)
-        self.R = site_basis(r0)  # planet-fixed -> site components
-        self.origin = self.radius_m * self.R[2]
-        self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
         # half a physics step: the clock, a sum of steps, drifts from the exact grid
         tolerance = 0.5 * float(ph.model.opt.timestep)
         self._poses = Schedule(self.rate_hz, tolerance)
         self._contacts = Schedule(self.contact_rate_hz, tolerance)
-        self._in_contact = False
-        self._engines_cut = False
-        self._last_t = -math.inf
+        self._in_contact = self._touching = self._engines_cut = False
+        self.t_touchdown: float | None = None
+        self._last_t = self._last_impact_t = self._last_contact_t = -math.inf
         self._last_p = None
         self._last_key: dict[str, np.ndarray] = {}
         self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
         self._throttle = np.zeros(len(ph.act_engines))
         self._telemetry: dict = {}
         self._phases: dict = {}
+        self._tele_keys: dict[str, str] = {}  # key -> entity path, in first-seen order
+        self._tele_named: set[str] = set()
+        units = getattr(sim.controller, "telemetry_units", None)
+        self.telemetry_units = {str(k): str(v) for k, v in dict(units or {}).items()}
         name = self.recording_name or f"{sim.scenario.name} seed {sim.seed}"
         self.rec.send_recording_name(name)
-        self._log_static()
+        self._log_lander()
         self._reset_buffers()
         self._event(0.0, "start", f"{sim.scenario.name} | controller {sim.controller_name} | "
                     f"seed {sim.seed} | logging {self.rate_hz:g} Hz", "INFO")
@@ -336,15 +367,20 @@ class RerunRecorder(Listener):
     def on_step(self, t_s: float) -> None:
         if self._poses.due(t_s):
             self._sample(t_s)
+        forces = self.ph.pad_touch_forces()
+        if self._touching or forces.any():  # from the first contact on: every physics step
+            self._touching = True
+            self._impact_row(t_s, forces)
         if self._contacts.due(t_s):
             self._sample_contacts(t_s)
 
     def on_event(self, t_s: float, name: str, text: str) -> None:
         if name == "touchdown":
             self._engines_cut = True  # the loop cuts every engine at touchdown
+            self.t_touchdown = t_s
             self._sample(t_s)
             self._sample_contacts(t_s)
-            self._log_patch("world/ground/touchdown_patch", self.ph.pose_pcpf()[0])
+            self._fix_site()
             self._event(t_s, name, text, "WARN")
         elif name == "verdict":
             outcome = text.split(":", 1)[0]
@@ -372,6 +408,7 @@ class RerunRecorder(Listener):
             return
         self._closed = True
         if hasattr(self, "ph"):
+            self._fix_site()
             self._flush()
         try:  # a viewer that is not there must not hang the program (a file sink never fails)
             self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
@@ -386,41 +423,44 @@ class RerunRecorder(Listener):
     def __exit__(self, *exc) -> None:
         self.close()
 
+    # ---- the site frame -----------------------------------------------------------------------
+    def _fix_site(self) -> None:
+        """Put the origin on the reference sphere under the lander, at touchdown (or at the end of
+        a run without one): the scene near the ground stays small numbers in the viewer's 32-bit
+        floats. Log what depends on it, then the blueprint; the buffered samples follow."""
+        if self.R is not None:
+            return
+        r, _ = self.ph.pose_pcpf()
+        self.R = site_basis(r)  # planet-fixed -> site components
+        self.origin = self.radius_m * self.R[2]
+        self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
+        self._log_scene()
+        t = np.array([row[0] for row in self._rows])  # every sample so far: none is sent yet
+        points = (np.array([row[1] for row in self._rows]) - self.origin) @ self.R.T
+        t_end = float(t[-1]) if self.t_touchdown is None else (
+            self.t_touchdown + self.sim.scenario.sim.settle_time_s)
+        struts = bool(getattr(self.ph, "struts", None))
+        self._layout = {
+            "lander_radius_m": self.lander_radius_m, "overview": layout.overview_eye(points),
+            "t_start_s": float(t[0]), "t_end_s": t_end, "t_touchdown_s": self.t_touchdown,
+            "plots": [name for _, name in layout.FLIGHT_PLOTS + layout.TOUCHDOWN_PLOTS
+                      if {"strut_stroke_m": struts, "jet_duty": bool(self.ph.jet_names)}.get(name, True)],
+            "telemetry": layout.telemetry_groups(self._tele_keys, self.telemetry_units)}
+        if self._owned:
+            self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+
+    def blueprint(self, active_tab: str = "flight") -> rrb.Blueprint:
+        """The layout this recording opens with (`mjlander.rerun_layout`), once the site is
+        known (at touchdown, or at the end); ``active_tab``: flight, touchdown or telemetry."""
+        return layout.blueprint(**self._layout, active_tab=active_tab)
+
     # ---- static geometry ------------------------------------------------------------------------
-    def _log_static(self) -> None:
+    def _log_lander(self) -> None:
+        """The lander's bodies, geoms, jets and engines (poses in their parents), the series'
+        names and styles: nothing here depends on the site."""
         ph, m, rec = self.ph, self.ph.model, self.rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("world/planet", rr.Transform3D(translation=-(self.R @ self.origin),
-                                               quaternion=to_rerun_quat(self.q_site)), static=True)
-        ground = set(getattr(ph, "ground_geoms", ()))
-        sphere_ground = False
-        for g in range(m.ngeom):
-            if m.geom_bodyid[g] != 0:
-                continue
-            name = m.geom(g).name or f"geom_{g}"
-            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and m.geom_size[g, 0] > 1e5:
-                verts, faces, normals = _unit_sphere(PLANET_SUBDIVISIONS)  # the planet itself
-                rec.log(f"world/planet/{name}", rr.Transform3D(
-                    translation=m.geom_pos[g], quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
-                rec.log(f"world/planet/{name}", rr.Mesh3D(
-                    vertex_positions=verts * m.geom_size[g, 0], triangle_indices=faces,
-                    vertex_normals=normals, albedo_factor=_rgba8(m.geom_rgba[g])), static=True)
-                sphere_ground |= g in ground or not ground
-                continue
-            mesh = geom_mesh(m, g)
-            if mesh is None:
-                continue
-            # a ground patch near the site: its pose in the site frame, in float64 here
-            pos = self.R @ (m.geom_pos[g] - self.origin)
-            quat = quat_mul(self.q_site, m.geom_quat[g])
-            rec.log(f"world/ground/{name}", rr.Transform3D(translation=pos,
-                                                          quaternion=to_rerun_quat(quat)), static=True)
-            rec.log(f"world/ground/{name}", _mesh3d(mesh, m.geom_rgba[g]), static=True)
-        self._sphere_ground = sphere_ground
-        r0, _ = ph.pose_pcpf()
-        if sphere_ground and ph.altitude() < 5000.0:
-            self._log_patch("world/ground/site_patch", r0)
-        # the lander: one entity per body, its pose in its parent
+        rec.log("world/follow", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.body_path = {}
         root = ph.root
         self.moving = []
@@ -438,6 +478,7 @@ class RerunRecorder(Listener):
         # rows of xpos/xquat sampled: the jointed bodies, then their parents
         self._pose_rows = np.array(self.moving + [int(m.body_parentid[b]) for b in self.moving], int)
         pads = set(ph.pad_geoms)
+        reach = []  # how far each drawn geom reaches from the root body's origin [m]
         for g in range(m.ngeom):
             b = int(m.geom_bodyid[g])
             if b not in self.body_path:
@@ -448,10 +489,12 @@ class RerunRecorder(Listener):
             mesh = geom_mesh(m, g, detail=2 if visual else 1)
             if mesh is None:
                 continue
+            reach.append(np.linalg.norm(ph.data.geom_xpos[g] - ph.data.xpos[root]) + m.geom_rbound[g])
             path = f"{self.body_path[b]}/{'geoms' if visual else 'collision'}/{m.geom(g).name or f'geom_{g}'}"
             rec.log(path, rr.Transform3D(translation=m.geom_pos[g],
                                          quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
             rec.log(path, _mesh3d(mesh, m.geom_rgba[g]), static=True)
+        self.lander_radius_m = float(max(reach, default=1.0))
         # engines: a frame per thrust site (z axis: the force on the vehicle)
         self.jet_paths = []
         for name, s in zip(ph.jet_names, ph.jet_sites):
@@ -471,23 +514,15 @@ class RerunRecorder(Listener):
             rec.log(path, rr.Transform3D(translation=m.site_pos[s],
                                          quaternion=to_rerun_quat(m.site_quat[s])), static=True)
         self._style()
-        # names of multi-series plots
-        rec.log("plots/speed_mps", rr.SeriesLines(names=["vertical", "horizontal"]), static=True)
-        rec.log("plots/rate_degps", rr.SeriesLines(names=["x", "y", "z"]), static=True)
-        engines = ["main"] if ph.engine_names == ["main_engine"] else list(ph.engine_names)
-        rec.log("plots/thrust_N", rr.SeriesLines(names=engines + ["jets (sum)"]), static=True)
-        rec.log("plots/throttle", rr.SeriesLines(names=engines), static=True)
-        rec.log("plots/jet_duty", rr.SeriesLines(names=list(ph.jet_names)), static=True)
-        rec.log("plots/pad_force_N", rr.SeriesLines(names=list(ph.pad_names)), static=True)
-        if getattr(ph, "struts", None):
-            rec.log("plots/strut_stroke_m", rr.SeriesLines(names=[j.name for j in ph.struts]),
-                    static=True)
 
     def _style(self) -> None:
-        """Static components shared by every row of the time-varying entities."""
-        rec = self.rec
+        """Static components shared by every row of the time-varying entities: arrows' colours
+        and radii, series' names, min/max aggregation on every series."""
+        rec, ph = self.rec, self.ph
         rec.log("world/trajectory", rr.LineStrips3D.from_fields(
             radii=rr.Radius.ui_points(2.0), colors=_COLORS["trajectory"]), static=True)
+        rec.log("world/follow/plumb", rr.LineStrips3D.from_fields(
+            radii=rr.Radius.ui_points(1.0), colors=_COLORS["plumb"]), static=True)
         for path, kind, radius in [(p, "main", 0.06) for p in self.engine_paths] + [
                 (p, "jet", 0.025) for p in self.jet_paths]:
             rec.log(path, rr.Arrows3D.from_fields(origins=[0.0, 0.0, 0.0], radii=radius,
@@ -496,35 +531,55 @@ class RerunRecorder(Listener):
                 static=True)
         rec.log("world/contacts/points", rr.Points3D.from_fields(radii=0.05, colors=_COLORS["contact"]),
                 static=True)
+        engines = ["main"] if ph.engine_names == ["main_engine"] else list(ph.engine_names)
+        names = {"altitude_m": ["altitude"], "speed_mps": ["vertical", "horizontal"],
+                 "tilt_deg": ["tilt"], "rate_degps": ["x", "y", "z"],
+                 "thrust_N": engines + ["jets (sum)"], "throttle": engines,
+                 "jet_duty": list(ph.jet_names), "mass_kg": ["mass"], "pad_force_N": list(ph.pad_names)}
+        if getattr(ph, "struts", None):
+            names["strut_stroke_m"] = [j.name for j in ph.struts]
+        for name, series in names.items():
+            rec.log(f"plots/{name}", rr.SeriesLines(names=series, aggregation_policy=AGGREGATION),
+                    static=True)
 
-    def _log_patch(self, path: str, r_pcpf: np.ndarray) -> None:
-        """A checkered square of the reference sphere, PATCH_SIZE_M across, under r (static)."""
-        if not getattr(self, "_sphere_ground", False):
-            return
-        basis = site_basis(r_pcpf)
-        n, half = 20, 0.5 * PATCH_SIZE_M
-        edges = np.linspace(-half, half, n + 1)
-        i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-        corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
-        quads = np.stack([np.stack([edges[i + a], edges[j + b]], axis=-1) for a, b in corners],
-                         axis=2).reshape(-1, 4, 2)  # (cells, 4, east/north)
-        local = quads[..., 0, None] * basis[0] + quads[..., 1, None] * basis[1] + self.radius_m * basis[2]
-        on_sphere = local / np.linalg.norm(local, axis=-1, keepdims=True) * self.radius_m
-        verts = (on_sphere.reshape(-1, 3) - self.origin) @ self.R.T
-        cells = np.arange(n * n)
-        faces = np.concatenate([np.column_stack([4 * cells, 4 * cells + 1, 4 * cells + 2]),
-                                np.column_stack([4 * cells, 4 * cells + 2, 4 * cells + 3])])
-        shade = np.where(((i + j) % 2).ravel() == 0, 150, 120).astype(np.uint8)
-        colors = np.repeat(np.column_stack([shade, shade, shade, np.full(n * n, 255, np.uint8)]),
-                           4, axis=0)
-        normals = np.repeat(basis[2:3] @ self.R.T, len(verts), axis=0)
-        self.rec.log(path, rr.Mesh3D(vertex_positions=verts, triangle_indices=faces,
-                                     vertex_normals=normals, vertex_colors=colors), static=True)
+    def _log_scene(self) -> None:
+        """The planet and the ground in the site frame (static): the planet sphere, the ground
+        geoms of the model, and a patch of the reference sphere at the site."""
+        ph, m, rec = self.ph, self.ph.model, self.rec
+        rec.log("world/planet", rr.Transform3D(translation=-(self.R @ self.origin),
+                                               quaternion=to_rerun_quat(self.q_site)), static=True)
+        ground = set(getattr(ph, "ground_geoms", ()))
+        sphere_ground = None  # the planet's colour, when the sphere is the ground
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] != 0:
+                continue
+            name = m.geom(g).name or f"geom_{g}"
+            if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and m.geom_size[g, 0] > 1e5:
+                verts, faces, normals = _unit_sphere(PLANET_SUBDIVISIONS)  # the planet itself
+                rec.log(f"world/planet/{name}", rr.Transform3D(
+                    translation=m.geom_pos[g], quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
+                rec.log(f"world/planet/{name}", rr.Mesh3D(
+                    vertex_positions=verts * (m.geom_size[g, 0] - PLANET_BELOW_M), triangle_indices=faces,
+                    vertex_normals=normals, albedo_factor=_rgba8(m.geom_rgba[g])), static=True)
+                if g in ground or not ground:
+                    sphere_ground = m.geom_rgba[g]
+                continue
+            mesh = geom_mesh(m, g)
+            if mesh is None:
+                continue
+            # a ground patch near the site: its pose in the site frame, in float64 here
+            pos = self.R @ (m.geom_pos[g] - self.origin)
+            quat = quat_mul(self.q_site, m.geom_quat[g])
+            rec.log(f"world/ground/{name}", rr.Transform3D(translation=pos,
+                                                          quaternion=to_rerun_quat(quat)), static=True)
+            rec.log(f"world/ground/{name}", _mesh3d(mesh, m.geom_rgba[g]), static=True)
+        if sphere_ground is not None:
+            rec.log("world/ground/site_patch", site_patch(self.radius_m, sphere_ground), static=True)
 
     # ---- samples (raw readouts here; frames and conversions in bulk at flush) -------------------
     def _reset_buffers(self) -> None:
         self._rows: list[tuple] = []  # one tuple of raw readouts per pose sample, see _sample
-        self._b_gear: dict[str, list] = {"t": [], "force": [], "stroke": []}
+        self._b_impact: dict[str, list] = {"t": [], "force": [], "stroke": [], "rate": []}
         self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
         self._b_tele: dict[str, tuple[list, list]] = {}
 
@@ -533,118 +588,141 @@ class RerunRecorder(Listener):
             return
         self._last_t = t
         ph, d = self.ph, self.ph.data
-        st = ph.state()  # the truth: a packet may carry sensor noise
         r, q = ph.pose_pcpf()
         cut = self._engines_cut
         self._rows.append((
             t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0],
             ph.jet_open_thrusts(), self._no_jets if cut else self._on_fraction,
-            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf(), st.omega_body_radps,
-            st.mass_kg))
+            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf(), ph.mass()))
         if sensors is not None:  # a control tick: the command's telemetry
             for key, value in self._telemetry.items():
                 if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
                     ts, vs = self._b_tele.setdefault(key, ([], []))
                     ts.append(t)
                     vs.append(float(value))
-        if sensors is None or self.samples == 0:  # near the ground, or the start: the gear
-            self._gear_row(t)
+                    self._tele_keys.setdefault(key, f"telemetry/{rr.escape_entity_path_part(key)}")
+        self._impact_row(t)
         self.samples += 1
         if len(self._rows) >= self.flush_every or (
                 time.perf_counter() - self._flush_wall > self.flush_wall_s):
             self._flush()
 
-    def _gear_row(self, t: float) -> None:
-        g = self._b_gear
-        if g["t"] and t <= g["t"][-1]:
+    def _impact_row(self, t: float, forces: np.ndarray | None = None) -> None:
+        """Pad forces, strut strokes and body rates: at each pose sample, and at every physics
+        step from the first contact on (their peaks are between the pose samples)."""
+        if t <= self._last_impact_t:  # once per time, across flushes
             return
-        g["t"].append(t)
-        g["force"].append(self.ph.pad_touch_forces())
+        self._last_impact_t = t
+        b = self._b_impact
+        b["t"].append(t)
+        b["force"].append(self.ph.pad_touch_forces() if forces is None else forces)
+        b["rate"].append(self.ph.state().omega_body_radps)
         if getattr(self.ph, "struts", None):
-            g["stroke"].append(self.ph.strut_strokes())
+            b["stroke"].append(self.ph.strut_strokes())
 
     def _sample_contacts(self, t: float) -> None:
         contacts = self.ph.ground_contacts()
         if not contacts and not self._in_contact:
             return
         self._in_contact = bool(contacts)
-        c = self._b_contact
-        if c["t"] and t <= c["t"][-1]:
+        if t <= self._last_contact_t:
             return
+        self._last_contact_t = t
+        c = self._b_contact
         c["t"].append(t)
         c["n"].append(len(contacts))
         for _, pos, normal, force in contacts:
             c["pos"].append(pos)
             c["vec"].append(normal * force)
-        self._gear_row(t)
 
     # ---- sending --------------------------------------------------------------------------------
     def _flush(self) -> None:
+        if self.R is None:  # the site frame is not fixed yet: keep the samples
+            return
         self._flush_wall = time.perf_counter()
-        rec = self.rec
         if self._rows:
-            (t, r, q, xpos, xquat, main, jet_open, duty, throttle, v, rate, mass) = (
-                np.asarray(col) for col in zip(*self._rows))
-            idx = [rr.TimeColumn(TIMELINE, duration=t)]
-            p = (r - self.origin) @ self.R.T  # site frame
-            rec.send_columns("world/lander", idx, rr.Transform3D.columns(
-                translation=p, quaternion=to_rerun_quat(quat_mul(self.q_site, q))))
-            if self.moving:  # (n, 2k, .): the jointed bodies, then their parents
-                k = len(self.moving)
-                inv_parent = xquat[:, k:] * _CONJ
-                rel_q = quat_mul(inv_parent, xquat[:, :k])
-                rel_p = quat_rotate(inv_parent, xpos[:, :k] - xpos[:, k:])
-                for i, body in enumerate(self.moving):
-                    path = self.body_path[body]
-                    keep = self._changed(path, np.column_stack([rel_p[:, i] / 1e-4, rel_q[:, i] / 1e-5]))
-                    if not keep.any():
-                        continue
-                    rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=t[keep])],
-                                     rr.Transform3D.columns(translation=rel_p[keep, i],
-                                                            quaternion=to_rerun_quat(rel_q[keep, i])))
-            prev = p[:1] if self._last_p is None else self._last_p[None]
-            rec.send_columns("world/trajectory", idx, rr.LineStrips3D.columns(
-                strips=np.stack([np.concatenate([prev, p[:-1]]), p], axis=1)))
-            self._last_p = p[-1]
-            jets = jet_open * duty  # mean force over the control period
-            for e, path in enumerate(self.engine_paths):
-                self._send_arrows(path, t, main[:, e], "main")
-            for j, path in enumerate(self.jet_paths):
-                self._send_arrows(path, t, jets[:, j], "jet")
-            radius = np.linalg.norm(r, axis=1)
-            up = r / radius[:, None]
-            v_up = np.einsum("ij,ij->i", v, up)
-            v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
-            scalars = {
-                "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
-                "tilt_deg": tilt_deg(q, up), "rate_degps": np.degrees(rate),
-                "thrust_N": np.column_stack([main, jets.sum(axis=1)]), "jet_duty": duty,
-                "mass_kg": mass, "throttle": throttle}
-            for name, values in scalars.items():
-                rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
-        for key, (ts, vs) in self._b_tele.items():
-            if ts:
-                rec.send_columns(f"telemetry/{rr.escape_entity_path_part(key)}",
-                                 [rr.TimeColumn(TIMELINE, duration=np.asarray(ts))],
-                                 rr.Scalars.columns(scalars=np.asarray(vs)))
-        g = self._b_gear
-        if g["t"]:
-            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(g["t"]))]
-            rec.send_columns("plots/pad_force_N", idx, rr.Scalars.columns(scalars=np.asarray(g["force"])))
-            if g["stroke"]:
-                rec.send_columns("plots/strut_stroke_m", idx,
-                                 rr.Scalars.columns(scalars=np.asarray(g["stroke"])))
+            self._send_poses()
+        self._send_series()
         c = self._b_contact
         if c["t"]:
             idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(c["t"]))]
             lengths = np.asarray(c["n"])
             pos = (np.asarray(c["pos"]).reshape(-1, 3) - self.origin) @ self.R.T
             vec = np.asarray(c["vec"]).reshape(-1, 3) @ self.R.T * ARROW_M_PER_N["contact"]
-            rec.send_columns("world/contacts/points", idx,
-                             rr.Points3D.columns(positions=pos).partition(lengths))
-            rec.send_columns("world/contacts/forces", idx,
-                             rr.Arrows3D.columns(origins=pos, vectors=vec).partition(lengths))
+            self.rec.send_columns("world/contacts/points", idx,
+                                  rr.Points3D.columns(positions=pos).partition(lengths))
+            self.rec.send_columns("world/contacts/forces", idx,
+                                  rr.Arrows3D.columns(origins=pos, vectors=vec).partition(lengths))
         self._reset_buffers()
+
+    def _send_poses(self) -> None:
+        """The pose samples: the lander's and its jointed bodies' poses, the trajectory, the
+        engine arrows and the flight plots."""
+        rec = self.rec
+        (t, r, q, xpos, xquat, main, jet_open, duty, throttle, v, mass) = (
+            np.asarray(col) for col in zip(*self._rows))
+        idx = [rr.TimeColumn(TIMELINE, duration=t)]
+        p = (r - self.origin) @ self.R.T  # site frame
+        rec.send_columns("world/follow", idx, rr.Transform3D.columns(translation=p))
+        rec.send_columns("world/lander", idx, rr.Transform3D.columns(
+            translation=p, quaternion=to_rerun_quat(quat_mul(self.q_site, q))))
+        if self.moving:  # (n, 2k, .): the jointed bodies, then their parents
+            k = len(self.moving)
+            inv_parent = xquat[:, k:] * _CONJ
+            rel_q = quat_mul(inv_parent, xquat[:, :k])
+            rel_p = quat_rotate(inv_parent, xpos[:, :k] - xpos[:, k:])
+            for i, body in enumerate(self.moving):
+                path = self.body_path[body]
+                keep = self._changed(path, np.column_stack([rel_p[:, i] / 1e-4, rel_q[:, i] / 1e-5]))
+                if not keep.any():
+                    continue
+                rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=t[keep])],
+                                 rr.Transform3D.columns(translation=rel_p[keep, i],
+                                                        quaternion=to_rerun_quat(rel_q[keep, i])))
+        radius = np.linalg.norm(r, axis=1)
+        up = r / radius[:, None]
+        drop = -(up @ self.R.T) * (radius - self.radius_m)[:, None]  # to the point beneath, site axes
+        rec.send_columns("world/follow/plumb", idx, rr.LineStrips3D.columns(
+            strips=np.stack([np.zeros_like(drop), drop], axis=1)))
+        prev = p[:1] if self._last_p is None else self._last_p[None]
+        rec.send_columns("world/trajectory", idx, rr.LineStrips3D.columns(
+            strips=np.stack([np.concatenate([prev, p[:-1]]), p], axis=1)))
+        self._last_p = p[-1]
+        jets = jet_open * duty  # mean force over the control period
+        for e, path in enumerate(self.engine_paths):
+            self._send_arrows(path, t, main[:, e], "main")
+        for j, path in enumerate(self.jet_paths):
+            self._send_arrows(path, t, jets[:, j], "jet")
+        v_up = np.einsum("ij,ij->i", v, up)
+        v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
+        scalars = {
+            "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
+            "tilt_deg": tilt_deg(q, up), "thrust_N": np.column_stack([main, jets.sum(axis=1)]),
+            "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
+        for name, values in scalars.items():
+            rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
+
+    def _send_series(self) -> None:
+        """Telemetry (each key's name and unit, static, the first time) and the impact rows."""
+        rec = self.rec
+        for key, (ts, vs) in self._b_tele.items():
+            path = self._tele_keys[key]
+            if key not in self._tele_named:
+                self._tele_named.add(key)
+                unit = layout.telemetry_unit(key, self.telemetry_units)
+                label = key if unit is None else f"{key} [{unit or '1'}]"
+                rec.log(path, rr.SeriesLines(names=[label], aggregation_policy=AGGREGATION), static=True)
+            rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=np.asarray(ts))],
+                             rr.Scalars.columns(scalars=np.asarray(vs)))
+        b = self._b_impact
+        if b["t"]:
+            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
+            rec.send_columns("plots/pad_force_N", idx, rr.Scalars.columns(scalars=np.asarray(b["force"])))
+            rec.send_columns("plots/rate_degps", idx,
+                             rr.Scalars.columns(scalars=np.degrees(np.asarray(b["rate"]))))
+            if b["stroke"]:
+                rec.send_columns("plots/strut_stroke_m", idx,
+                                 rr.Scalars.columns(scalars=np.asarray(b["stroke"])))
 
     def _changed(self, path: str, scaled: np.ndarray) -> np.ndarray:
         """Rows whose value, rounded to the unit of ``scaled``, differs from the row before (the

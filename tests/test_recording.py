@@ -1,9 +1,13 @@
-"""Rerun recordings (`mjlander.recording`): a sink, read back with Rerun's own Python API.
+"""Rerun recordings (`mjlander.recording`, `mjlander.rerun_layout`): a sink, read back with
+Rerun's own Python API.
 
-The hover50 landing is recorded once through the CLI (``mjlander run hover50 --rerun FILE``) and
-the ``.rrd`` is read back with ``rerun.chunk.RrdReader``: entity paths against the model's bodies,
-geoms and sites, static geometry, the pose samples against the logging rate, the touchdown and
-verdict events, contact forces against the vehicle's weight.
+The hover50 landing is recorded once through the CLI (``mjlander run hover50 --rerun FILE``),
+pontani2023 (378 s, 323 km downrange) and canuto2013 (four throttled engines, Mars) once each, and
+the ``.rrd`` files are read back with ``rerun.chunk.RrdReader``: entity paths against the model's
+bodies, geoms and sites, static geometry, the pose samples against the logging rate, the
+touchdown and verdict events, contact forces against the vehicle's weight; the origin at the
+landing site, the peaks against the report's, the layout (views, eyes, time ranges, telemetry
+panels by unit) from the recording's blueprint.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ import rerun as rr
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import cli, recording, scenario
+from mjlander import cli, recording, rerun_layout, scenario
 from mjlander.physics import Physics
 from mjlander.recording import RerunRecorder, to_rerun_quat
 from mjlander.sim import Simulation
@@ -68,6 +72,44 @@ def static(rrd, entity: str, column: str):
     return rows[0][0]
 
 
+def read_views(path: Path) -> list[dict]:
+    """The views of a recording's one blueprint: class, name, origin, contents, time axis range
+    [s], eye: {component: value}, from the blueprint store's chunks."""
+    reader = rr.chunk.RrdReader(path)
+    assert len(reader.blueprints()) == 1
+    parts = collections.defaultdict(dict)
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        path_parts = chunk.entity_path.strip("/").split("/")
+        if path_parts[0] != "view":
+            continue
+        for name in batch.schema.names:
+            if ":" in name and not pa.types.is_timestamp(batch.column(name).type):
+                parts[path_parts[1]][name] = batch.column(name).to_pylist()[-1]
+    views = []
+    for p in parts.values():
+        if "ViewBlueprint:class_identifier" not in p:
+            continue
+        span = p.get("TimeAxis:view_range", [None])[0]
+        views.append({"class": p["ViewBlueprint:class_identifier"][0],
+                      "name": p["ViewBlueprint:display_name"][0],
+                      "origin": p["ViewBlueprint:space_origin"][0],
+                      "contents": p.get("ViewContents:query", []),
+                      "x_range_s": None if span is None else (span["start"] * 1e-9, span["end"] * 1e-9),
+                      "eye": p.get("EyeControls3D:position", [None])[0],
+                      "look": p.get("EyeControls3D:look_target", [None])[0]})
+    return views
+
+
+def shown_entities(view: dict, entities) -> list[str]:
+    """The entities a time-series view shows: its contents, ``$origin`` expanded."""
+    out = []
+    for query in view["contents"]:
+        q = query.lstrip("+ ").replace("$origin", view["origin"])
+        out += [e for e in entities if e == q or (q.endswith("/**") and e.startswith(q[:-3]))]
+    return out
+
+
 @pytest.fixture(scope="module")
 def hover(tmp_path_factory):
     out = tmp_path_factory.mktemp("rec")
@@ -77,6 +119,21 @@ def hover(tmp_path_factory):
     wall = time.perf_counter() - t0
     return {"rrd": read_rrd(rrd), "report": json.loads(js.read_text()), "path": rrd, "wall": wall,
             "physics": Physics(scenario.load("hover50"))}
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    """pontani2023 and canuto2013, each recorded once (on first use), with their reports."""
+    out, done = tmp_path_factory.mktemp("flights"), {}
+
+    def get(name: str) -> dict:
+        if name not in done:
+            rrd = out / f"{name}.rrd"
+            with RerunRecorder(rrd) as rec:
+                report = Simulation(scenario.load(name), listeners=[rec]).run().report
+            done[name] = {"rrd": read_rrd(rrd), "report": report, "path": rrd}
+        return done[name]
+    return get
 
 
 def short(name: str, duration_s: float) -> scenario.Scenario:
@@ -121,7 +178,7 @@ def test_entity_paths_follow_the_model_frames(hover):
     rrd, ph = hover["rrd"], hover["physics"]
     m = ph.model
     paths = set(rrd)
-    for p in ["/world", "/world/planet", "/world/planet/surface", "/world/lander",
+    for p in ["/world", "/world/planet", "/world/planet/surface", "/world/lander", "/world/follow",
               "/world/lander/geoms/hull", "/world/lander/geoms/nozzle", "/world/lander/main_engine",
               "/world/trajectory", "/world/contacts/forces", "/world/contacts/points",
               "/world/ground/site_patch", "/events", "/plots/altitude_m", "/plots/jet_duty"]:
@@ -168,7 +225,8 @@ def test_fixed_geometry_logged_once_as_static_from_the_model(hover):
     pad = np.asarray(static(rrd, "/world/lander/foot_1/geoms/pad_1", "Mesh3D:vertex_positions"))
     np.testing.assert_allclose(np.linalg.norm(pad, axis=1), m.geom_size[m.geom("pad_1").id, 0], rtol=1e-6)
     planet = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_positions"))
-    np.testing.assert_allclose(np.linalg.norm(planet, axis=1), ph.planet.radius_m, rtol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(planet, axis=1), ph.planet.radius_m - recording.PLANET_BELOW_M,
+                               atol=0.25)  # 32-bit floats at 1738 km: 0.125 m apart
     assert len(planet) > 10000  # planet scale, at planet resolution
 
 
@@ -210,21 +268,58 @@ def test_logging_rate_is_configurable(tmp_path):
         RerunRecorder(tmp_path / "x.rrd", rate_hz=0.0)
 
 
+def _site_frame_is_consistent(rrd, radius_m: float, atol_m: float) -> None:
+    """The planet's centre is at (0, 0, -R) in the site frame: every logged position's distance
+    from it, minus R, is the recorded altitude; the body x axis against the local vertical there
+    is the recorded tilt (the logged quaternions, xyzw, read by scipy)."""
+    tr = np.asarray(static(rrd, "/world/planet", "Transform3D:translation"))
+    np.testing.assert_allclose(tr[0], [0.0, 0.0, -radius_m], atol=1e-6)
+    t, p = temporal(rrd, "/world/lander", "Transform3D:translation")
+    _, q = temporal(rrd, "/world/lander", "Transform3D:quaternion")
+    ta, alt = temporal(rrd, "/plots/altitude_m", "Scalars:scalars")
+    _, tilt = temporal(rrd, "/plots/tilt_deg", "Scalars:scalars")
+    np.testing.assert_array_equal(t, ta)
+    from_centre = np.asarray([x[0] for x in p], float) + [0.0, 0.0, radius_m]
+    np.testing.assert_allclose(np.linalg.norm(from_centre, axis=1) - radius_m, [a[0] for a in alt], atol=atol_m)
+    up = from_centre / np.linalg.norm(from_centre, axis=1, keepdims=True)
+    body_x = Rotation.from_quat([x[0] for x in q]).apply([1.0, 0.0, 0.0])
+    angle = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", body_x, up), -1.0, 1.0)))
+    np.testing.assert_allclose(angle, [x[0] for x in tilt], atol=0.05)
+
+
 def test_pose_in_the_site_frame_matches_the_plant(hover):
     rrd, report, ph = hover["rrd"], hover["report"], hover["physics"]
-    init = report["initial_state"]  # at t = 0 pci and planet-fixed axes coincide
-    r0, q0 = np.array(init["r_pci_m"]), np.array(init["q_pci_wxyz"])
-    basis = recording.site_basis(r0)
-    _, tr = temporal(rrd, "/world/lander", "Transform3D:translation")
-    _, q = temporal(rrd, "/world/lander", "Transform3D:quaternion")
-    np.testing.assert_allclose(tr[0][0], [0.0, 0.0, np.linalg.norm(r0) - ph.planet.radius_m], atol=1e-3)
-    body_x = Rotation.from_quat(q[0][0]).apply([1.0, 0.0, 0.0])  # Rerun's xyzw, read by scipy
-    expected = basis @ Rotation.from_quat(q0, scalar_first=True).apply([1.0, 0.0, 0.0])
-    np.testing.assert_allclose(body_x, expected, atol=1e-6)
+    _site_frame_is_consistent(rrd, ph.planet.radius_m, atol_m=1e-4)
     _, tilt = temporal(rrd, "/plots/tilt_deg", "Scalars:scalars")
     assert tilt[0][0] == pytest.approx(2.0, abs=1e-6)  # the scenario's initial tilt
-    # at rest on the pads: the CoM about 0.95 m above the site, upright
+    t, tr = temporal(rrd, "/world/lander", "Transform3D:translation")
+    # the origin is under the lander at touchdown; at rest on the pads the CoM is about 0.95 m
+    # above the site, upright
+    td = int(np.flatnonzero(np.isclose(t, report["touchdown"]["t_s"], atol=1e-9))[0])
+    np.testing.assert_allclose(tr[td][0][:2], [0.0, 0.0], atol=1e-6)
     assert 0.7 < tr[-1][0][2] < 1.0 and tilt[-1][0] < 5.0
+    # the lander view's origin: the lander's position, no rotation
+    tf, follow = temporal(rrd, "/world/follow", "Transform3D:translation")
+    np.testing.assert_array_equal(tf, t)
+    np.testing.assert_array_equal(np.asarray(follow), np.asarray(tr))
+    assert not [c for s, _, c in rrd["/world/follow"] if not s and "Transform3D:quaternion" in c]
+
+
+def test_origin_is_at_the_landing_site_far_from_the_start(flights):
+    """pontani2023 lands 323 km downrange of its initial position: the logged origin is the landing
+    site, so near touchdown the logged positions are small numbers (the viewer works in 32-bit
+    floats: 0.03 m resolution at 323 km, 0.2 mm within 2 km)."""
+    flight = flights("pontani2023")
+    rrd, report = flight["rrd"], flight["report"]
+    t, p = temporal(rrd, "/world/lander", "Transform3D:translation")
+    p = np.asarray([x[0] for x in p], float)
+    horizontal = np.hypot(p[:, 0], p[:, 1])
+    t_td = report["touchdown"]["t_s"]
+    assert horizontal[0] > 300e3  # the start
+    assert horizontal[np.isclose(t, t_td, atol=1e-9)][0] < 1e-6  # touchdown: on the origin
+    assert np.all(horizontal[t > t_td - 30.0] < 5e3)  # the last 30 s of the descent: within 5 km
+    assert np.all(np.abs(p[t >= t_td, 2]) < 5.0)
+    _site_frame_is_consistent(rrd, 1738000.0, atol_m=0.1)
 
 
 def test_touchdown_verdict_and_contact_forces(hover):
@@ -252,26 +347,133 @@ def test_touchdown_verdict_and_contact_forces(hover):
     assert fired >= 4
 
 
-def test_blueprint_opens_a_3d_view_plots_and_the_event_log(hover):
-    reader = rr.chunk.RrdReader(hover["path"])
-    assert len(reader.blueprints()) == 1
-    kinds = collections.Counter()
-    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:class_identifier" in batch.schema.names:
-            kinds.update(x[0] for x in batch.column("ViewBlueprint:class_identifier").to_pylist())
-    assert kinds["3D"] == 1 and kinds["TextLog"] == 1 and kinds["TimeSeries"] >= 8
+@pytest.mark.parametrize("name", ["hover50", "canuto2013"])
+def test_recorded_peaks_are_the_reports(name, hover, flights):
+    """Pad forces and strut strokes are logged at every physics step from the first contact on,
+    so the recorded maxima are the report's (read from the same sensors at the same steps), and
+    the recorded body rates at touchdown are the report's."""
+    flight = hover if name == "hover50" else flights(name)
+    rrd, td = flight["rrd"], flight["report"]["touchdown"]
+    t, force = temporal(rrd, "/plots/pad_force_N", "Scalars:scalars")
+    force = np.asarray(force)
+    for i, pad in enumerate(td["pads"]):
+        assert force[:, i].max() == pytest.approx(pad["peak_normal_force_N"], rel=1e-9), pad["name"]
+    _, stroke = temporal(rrd, "/plots/strut_stroke_m", "Scalars:scalars")
+    np.testing.assert_allclose(np.asarray(stroke).max(axis=0), [p["max_stroke_m"] for p in td["pads"]],
+                               rtol=1e-9)
+    steps = np.diff(t[t >= td["t_s"] - 1e-9])
+    np.testing.assert_allclose(steps, 1e-3, rtol=1e-6)  # every 1 ms step after touchdown
+    tr, rate = temporal(rrd, "/plots/rate_degps", "Scalars:scalars")
+    at = np.flatnonzero(np.isclose(tr, td["t_s"], atol=1e-9))
+    assert len(at) == 1
+    np.testing.assert_allclose(rate[at[0]], td["omega_body_degps"], rtol=1e-9, atol=1e-12)
+
+
+def test_every_series_aggregates_by_min_and_max(hover, flights):
+    """A pixel with many samples draws their range: a peak survives any zoom."""
+    minmax = rr.components.AggregationPolicy.MinMax.value
+    for rrd in (hover["rrd"], flights("pontani2023")["rrd"]):
+        series = [e for e in rrd if e.startswith(("/plots/", "/telemetry/"))]
+        assert len(series) >= 10
+        for entity in series:
+            assert static(rrd, entity, "SeriesLines:aggregation_policy") == [minmax], entity
+
+
+def _view(views, name):
+    found = [v for v in views if v["name"] == name]
+    assert len(found) == 1, name
+    return found[0]
+
+
+def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
+    """Two 3-D views: the lander view, its origin the lander's position (so the eye follows it), the
+    eye a few vehicle sizes away; the overview framing the trajectory. Plots open on the whole
+    flight, the touchdown tab on its last seconds."""
+    views, report = read_views(hover["path"]), hover["report"]
+    kinds = collections.Counter(v["class"] for v in views)
+    assert kinds["3D"] == 2 and kinds["TextLog"] == 1 and kinds["TimeSeries"] >= 14
+    lander = _view(views, "lander")
+    assert lander["origin"] == "/world/follow"
+    assert "+ /world/**" in lander["contents"]
+    distance = np.linalg.norm(np.subtract(lander["eye"], lander["look"]))
+    assert 5.0 < distance < 20.0  # the hover50 lander reaches ~1.9 m from its origin
+    wide = _view(views, "overview")
+    assert wide["origin"] == "/world"
+    _, p = temporal(hover["rrd"], "/world/lander", "Transform3D:translation")
+    path = np.asarray([x[0] for x in p])
+    assert np.linalg.norm(np.subtract(wide["look"], 0.5 * (path.min(axis=0) + path.max(axis=0)))) < 1.0
+    t_end, t_td = report["sim_time_s"], report["touchdown"]["t_s"]
+    plots = [v for v in views if v["class"] == "TimeSeries"]
+    ranges = collections.Counter(v["x_range_s"] for v in plots)
+    flight, zoom = (0.0, pytest.approx(t_end)), (pytest.approx(t_td - 3.0), pytest.approx(t_end))
+    assert sum(n for r, n in ranges.items() if r == flight) == 8  # altitude ... mass
+    assert sum(n for r, n in ranges.items() if r == zoom) == 6  # pad force ... altitude
+
+
+def test_every_telemetry_series_is_in_a_view_of_its_own_unit(flights):
+    """pontani2023's telemetry (phase, solver counts, V, misalignment in deg, GNC time in s, ...):
+    the values of one unit share a panel, a value of unknown unit has a panel of its own."""
+    for name in ("pontani2023", "canuto2013"):
+        flight = flights(name)
+        rrd, views = flight["rrd"], read_views(flight["path"])
+        tele = sorted(e for e in rrd if e.startswith("/telemetry/"))
+        assert len(tele) >= 10
+        placed = collections.Counter()
+        for view in views:
+            shown = shown_entities(view, tele) if view["class"] == "TimeSeries" else []
+            if not shown:
+                continue
+            placed.update(shown)
+            keys = [e.rsplit("/", 1)[1] for e in shown]
+            units = {rerun_layout.telemetry_unit(k, {}) for k in keys}
+            assert len(units) == 1, (view["name"], shown)
+            unit = units.pop()
+            assert len({rerun_layout.telemetry_kind(k, unit) for k in keys}) == 1, view["name"]
+            for e, key in zip(shown, keys):  # the unit is in the series' name too
+                label = static(rrd, e, "SeriesLines:names")[0]
+                assert label == key + ("" if unit is None else f" [{unit}]")
+        assert placed == collections.Counter(tele), name  # each in exactly one view
+        if name == "pontani2023":  # a GNC time of microseconds is not drawn beside minutes to go
+            for key in ("gnc_time_s", "t_go_s", "misalignment_deg", "phase", "solver_calls"):
+                view = [v for v in views if f"/telemetry/{key}" in shown_entities(v, tele)]
+                assert len(shown_entities(view[0], tele)) == 1, key
+            torque = [v for v in views if "/telemetry/torque_x_Nm" in shown_entities(v, tele)][0]
+            assert len(shown_entities(torque, tele)) == 3  # a vector's axes share one
+    units = {rerun_layout.telemetry_unit(k, {}) for k in ("misalignment_deg", "gnc_time_s", "t_go_s",
+                                                          "eta_M_mps", "torque_x_Nm", "bz_abx_mps2")}
+    assert units == {"deg", "s", "m/s", "N m", "m/s^2"}
+    assert rerun_layout.telemetry_unit("solver_calls", {}) is None
+
+
+def test_one_ground_patch_and_the_planet_below_it(hover):
+    """One patch of the reference sphere at the site (no second patch fighting it for depth), and
+    the planet's mesh (chords of a sphere PLANET_BELOW_M inside the reference sphere) below it."""
+    rrd = hover["rrd"]
+    assert [e for e in rrd if e.startswith("/world/ground/")] == ["/world/ground/site_patch"]
+    patch = np.asarray(static(rrd, "/world/ground/site_patch", "Mesh3D:vertex_positions"), float)
+    radius = 1738000.0
+    from_centre = np.linalg.norm(patch + [0.0, 0.0, radius], axis=1)
+    np.testing.assert_allclose(from_centre, radius, atol=0.02)  # on the sphere (32-bit floats)
+    assert patch[:, 0].min() == pytest.approx(-recording.PATCH_HALF_M, rel=1e-6)
+    edges = recording.patch_edges()
+    assert np.diff(edges)[len(edges) // 2] == pytest.approx(recording.PATCH_CELL_M)
+    planet = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_positions"), float)
+    assert np.linalg.norm(planet, axis=1).max() <= radius - recording.PLANET_BELOW_M + 0.25
 
 
 class PhasedController:
-    """Engines off; telemetry with a guidance phase that changes at t = 1 s."""
+    """Engines off; telemetry with a guidance phase that changes at t = 1 s, and units declared
+    for two values whose names do not say them."""
+
+    telemetry_units = {"gain_1": "1", "gain_2": "1", "phase": ""}
 
     def reset(self, vehicle, control_period_s, seed):
         pass
 
     def step(self, t_s, sensors):
         return ActuatorCommand(telemetry={"phase": 1 if t_s < 1.0 else 2, "attitude_error_deg": 0.5 * t_s,
-                                          "note": "text is not a series"})
+                                          "note": "text is not a series", "gain_1": 2.0, "gain_2": 3.0,
+                                          "count": 7})
 
 
 def test_telemetry_series_and_phase_events(tmp_path):
@@ -285,6 +487,15 @@ def test_telemetry_series_and_phase_events(tmp_path):
     te, text = temporal(rrd, "/events", "TextLog:text")
     phases = [(ti, x[0]) for ti, x in zip(te, text) if x[0].startswith("[phase]")]
     assert phases == [(0.0, "[phase] phase = 1"), (pytest.approx(1.0), "[phase] phase: 1 -> 2")]
+    # units: declared by the controller (telemetry_units), else read from the name, else none
+    labels = {e: static(rrd, e, "SeriesLines:names")[0] for e in rrd if e.startswith("/telemetry/")}
+    assert labels == {"/telemetry/phase": "phase [1]", "/telemetry/attitude_error_deg": "attitude_error_deg [deg]",
+                      "/telemetry/gain_1": "gain_1 [1]", "/telemetry/gain_2": "gain_2 [1]",
+                      "/telemetry/count": "count"}
+    panels = sorted(sorted(shown_entities(v, list(labels))) for v in read_views(path) if v["class"] == "TimeSeries"
+                    and shown_entities(v, list(labels)))
+    assert panels == [["/telemetry/attitude_error_deg"], ["/telemetry/count"],
+                      ["/telemetry/gain_1", "/telemetry/gain_2"], ["/telemetry/phase"]]
 
 
 def test_campaign_runs_share_the_application_id(tmp_path):

@@ -1,0 +1,218 @@
+"""Screenshots of recordings as a user sees them: Rerun's web viewer in headless Chromium.
+
+    python docs/screenshots.py [--scenarios hover50 pontani2023 canuto2013] [--tabs flight ...]
+                               [--out docs/screenshots] [--size 1600x900] [--min-s 8] [--max-s 60]
+
+For each scenario: fly it with a `RerunRecorder` into a temporary .rrd, write one blueprint file
+(.rbl) per plot tab (`RerunRecorder.blueprint(active_tab)`: the layout the recording opens with,
+that tab in front; the .rrd itself is written without one, since the viewer keeps a recording's
+own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun --serve-web``) and
+the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and
+``chromedriver``, WebGL on SwiftShader), and save ``OUT/NAME_TAB.png`` once the page stops
+changing. The time cursor is where the layout opens it: the end of the run (the lander on its
+pads, the whole trajectory drawn). Prints the figures the screenshots should show (the report's
+peaks, the touchdown time).
+
+A development tool, not a test: it needs ``apt-get install chromium chromium-driver`` and about a
+minute per screenshot on two busy cores. Chromium is driven through chromedriver's WebDriver
+protocol (plain HTTP, the standard library); nothing leaves the loopback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import functools
+import http.server
+import json
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.parse
+import urllib.request
+from contextlib import contextmanager
+from pathlib import Path
+
+import rerun as rr
+
+from mjlander import scenario
+from mjlander.recording import APPLICATION_ID, RerunRecorder
+from mjlander.rerun_layout import TABS
+from mjlander.sim import Simulation
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                  "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(url: str, timeout_s: float = 30.0) -> None:
+    t0 = time.perf_counter()
+    while True:
+        try:
+            urllib.request.urlopen(url, timeout=2.0).close()
+            return
+        except OSError:
+            if time.perf_counter() - t0 > timeout_s:
+                raise RuntimeError(f"{url} did not answer in {timeout_s:g} s") from None
+            time.sleep(0.3)
+
+
+class _Files(http.server.SimpleHTTPRequestHandler):
+    """Static files for the viewer page (another port: CORS allowed), quietly."""
+
+    def end_headers(self) -> None:
+        self.send_header("Access-Control-Allow-Origin", "*")
+        super().end_headers()
+
+    def log_message(self, *args) -> None:
+        pass
+
+
+@contextmanager
+def served(folder: Path):
+    """The web viewer (rerun --serve-web) and ``folder`` over HTTP, both on 127.0.0.1."""
+    rerun_exe = Path(sys.executable).with_name("rerun")
+    viewer_port, grpc_port = free_port(), free_port()
+    viewer = subprocess.Popen([str(rerun_exe), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port",
+                               str(viewer_port), "--port", str(grpc_port)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    files = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Files, directory=str(folder)))
+    threading.Thread(target=files.serve_forever, daemon=True).start()
+    try:
+        wait_for(f"http://127.0.0.1:{viewer_port}/")
+        yield f"http://127.0.0.1:{viewer_port}/", f"http://127.0.0.1:{files.server_port}/"
+    finally:
+        files.shutdown()
+        viewer.terminate()
+        viewer.wait(timeout=10)
+
+
+class Browser:
+    """Headless Chromium through chromedriver (W3C WebDriver over HTTP)."""
+
+    def __init__(self, width: int, height: int):
+        self.port = free_port()
+        self.driver = subprocess.Popen(["chromedriver", f"--port={self.port}"],
+                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.profile = tempfile.mkdtemp(prefix="mjlander-chromium-")
+        self.base = f"http://127.0.0.1:{self.port}"
+        wait_for(self.base + "/status")
+        args = CHROMIUM_FLAGS + [f"--user-data-dir={self.profile}", f"--window-size={width},{height}"]
+        caps = {"capabilities": {"alwaysMatch": {"goog:chromeOptions": {
+            "binary": shutil.which("chromium") or "/usr/bin/chromium", "args": args}}}}
+        self.session = self._call("POST", "/session", caps)["sessionId"]
+        # the page's viewport, not the window, gets the size asked for
+        inner = self._call("POST", f"/session/{self.session}/execute/sync",
+                           {"script": "return [window.innerWidth, window.innerHeight]", "args": []})
+        self._call("POST", f"/session/{self.session}/window/rect",
+                   {"width": 2 * width - inner[0], "height": 2 * height - inner[1]})
+
+    def _call(self, method: str, path: str, body: dict | None = None):
+        data = None if body is None else json.dumps(body).encode()
+        req = urllib.request.Request(self.base + path, data=data, method=method,
+                                     headers={"Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=300) as f:
+            return json.loads(f.read())["value"]
+
+    def open(self, url: str) -> None:
+        self._call("POST", f"/session/{self.session}/url", {"url": url})
+
+    def png(self) -> bytes:
+        return base64.b64decode(self._call("GET", f"/session/{self.session}/screenshot"))
+
+    def close(self) -> None:
+        try:
+            self._call("DELETE", f"/session/{self.session}")
+        finally:
+            self.driver.terminate()
+            self.driver.wait(timeout=10)
+            shutil.rmtree(self.profile, ignore_errors=True)
+
+
+def record(name: str, folder: Path) -> dict:
+    """Fly ``name`` into NAME.rrd, without a blueprint: NAME_TAB.rbl holds one per tab (the
+    viewer keeps a recording's own blueprint over one loaded beside it)."""
+    stream = rr.RecordingStream(APPLICATION_ID)
+    stream.set_log_time_enabled(False)
+    stream.save(folder / f"{name}.rrd")
+    rec = RerunRecorder(stream=stream)  # a stream it does not own: no blueprint sent
+    report = Simulation(scenario.load(name), listeners=[rec]).run().report
+    stream.flush()
+    stream.disconnect()
+    report["tabs"] = []
+    for tab in TABS:
+        try:
+            bp = rec.blueprint(active_tab=tab)
+        except ValueError:  # no such tab in this recording (no telemetry)
+            continue
+        bp.save(APPLICATION_ID, folder / f"{name}_{tab}.rbl")
+        report["tabs"].append(tab)
+    return report
+
+
+def viewer_url(viewer: str, files: str, name: str, tab: str) -> str:
+    data = [f"{files}{name}.rrd", f"{files}{name}_{tab}.rbl"]
+    return viewer + "?" + urllib.parse.urlencode([("url", u) for u in data])
+
+
+def settled_screenshot(browser: Browser, path: Path, min_s: float, max_s: float) -> float:
+    """Screenshots every 2 s from ``min_s`` on until two in a row are the same (the viewer has
+    loaded and drawn everything) or ``max_s`` has passed; returns the seconds it took."""
+    t0 = time.perf_counter()
+    time.sleep(min_s)
+    previous = None
+    while True:
+        png = browser.png()
+        if png == previous or time.perf_counter() - t0 > max_s:
+            path.write_bytes(png)
+            return time.perf_counter() - t0
+        previous = png
+        time.sleep(2.0)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", nargs="+", default=["hover50", "pontani2023", "canuto2013"])
+    ap.add_argument("--tabs", nargs="+", default=list(TABS), choices=TABS)
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
+    ap.add_argument("--size", default="1600x900", help="viewport WIDTHxHEIGHT [px]")
+    ap.add_argument("--min-s", type=float, default=8.0, help="wait at least this long for a page [s]")
+    ap.add_argument("--max-s", type=float, default=60.0, help="and at most this long [s]")
+    args = ap.parse_args()
+    width, height = (int(x) for x in args.size.split("x"))
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        tabs = {}
+        for name in args.scenarios:
+            report = record(name, folder)
+            tabs[name] = [tab for tab in args.tabs if tab in report["tabs"]]
+            td = report["touchdown"] or {}
+            peaks = ", ".join(f"{p['name']} {p['peak_normal_force_N']:.0f} N" for p in td.get("pads", []))
+            print(f"{name}: {report['outcome']}, touchdown t = {td.get('t_s')}, end t = "
+                  f"{report['sim_time_s']:.3f} s; peaks {peaks}", flush=True)
+        with served(folder) as (viewer, files):
+            browser = Browser(width, height)
+            try:
+                for name in args.scenarios:
+                    for tab in tabs[name]:
+                        browser.open(viewer_url(viewer, files, name, tab))
+                        out = args.out / f"{name}_{tab}.png"
+                        took = settled_screenshot(browser, out, args.min_s, args.max_s)
+                        print(f"wrote {out} ({took:.0f} s)", flush=True)
+            finally:
+                browser.close()
+
+
+if __name__ == "__main__":
+    main()
