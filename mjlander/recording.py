@@ -60,6 +60,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 from scipy.optimize import brentq
 
+from mjlander_controllers.frames import enu_basis, quat_mul, quat_rotate, tilt_deg
+
 from . import rerun_layout as layout
 from .rerun_layout import TIMELINE
 from .sim import Listener
@@ -187,16 +189,6 @@ def _rgba8(rgba) -> list[int]:
     return [int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgba]
 
 
-def site_basis(r_m: np.ndarray) -> np.ndarray:
-    """Rows: east, north, up at r (planet-fixed); on the spin axis east is taken along +y."""
-    up = r_m / np.linalg.norm(r_m)
-    east = np.cross([0.0, 0.0, 1.0], up)
-    if np.linalg.norm(east) < 1e-9:
-        east = np.array([0.0, 1.0, 0.0])
-    east /= np.linalg.norm(east)
-    return np.array([east, np.cross(up, east), up])
-
-
 def patch_edges(half_m: float = PATCH_HALF_M, cells: int = PATCH_CELLS,
                 centre_m: float = PATCH_CELL_M) -> np.ndarray:
     """Cell edges along one axis of the site patch [m]: a sinh spacing, ``centre_m`` wide at the
@@ -234,30 +226,6 @@ def _mat2quat(mat: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=float).ravel())
     return q
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (w, x, y, z) quaternions, broadcast over leading axes."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
-                    axis=-1)
-
-
-def tilt_deg(q_wxyz: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """Angle between the body x (thrust) axis and the local vertical [deg], as
-    `Physics.tilt_deg`, for (n, 4) attitudes (body -> planet-fixed) and (n, 3) unit up vectors."""
-    x_axis = quat_rotate(q_wxyz, np.array([1.0, 0.0, 0.0]))
-    return np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", x_axis, up), -1.0, 1.0)))
-
-
-def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """v rotated by the unit (w, x, y, z) quaternion(s) q, broadcast over leading axes."""
-    q, v = np.asarray(q, float), np.asarray(v, float)
-    u, w = q[..., 1:], q[..., :1]
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
 class Schedule:
@@ -431,7 +399,7 @@ class RerunRecorder(Listener):
         if self.R is not None:
             return
         r, _ = self.ph.pose_pcpf()
-        self.R = site_basis(r)  # planet-fixed -> site components
+        self.R = enu_basis(r)  # planet-fixed -> site components
         self.origin = self.radius_m * self.R[2]
         self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
         self._log_scene()
@@ -697,7 +665,7 @@ class RerunRecorder(Listener):
         v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
         scalars = {
             "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
-            "tilt_deg": tilt_deg(q, up), "thrust_N": np.column_stack([main, jets.sum(axis=1)]),
+            "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up), "thrust_N": np.column_stack([main, jets.sum(axis=1)]),
             "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
         for name, values in scalars.items():
             rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))

@@ -153,13 +153,6 @@ def test_quaternion_conversion_is_the_one_reordering():
         mujoco.mju_quat2Mat(mat, qi)  # MuJoCo's reading of wxyz
         np.testing.assert_allclose(Rotation.from_quat(xyzw).as_matrix(), mat.reshape(3, 3),
                                    atol=1e-12)  # scipy's (Rerun's) reading of xyzw
-    # the bulk quaternion algebra of the recorder agrees with MuJoCo's
-    prod = np.zeros(4)
-    mujoco.mju_mulQuat(prod, q[0], q[1])
-    np.testing.assert_allclose(recording.quat_mul(q[0], q[1]), prod, atol=1e-15)
-    v = np.zeros(3)
-    mujoco.mju_rotVecQuat(v, np.array([0.3, -1.0, 2.0]), q[2])
-    np.testing.assert_allclose(recording.quat_rotate(q[2], [0.3, -1.0, 2.0]), v, atol=1e-14)
     source = Path(recording.__file__).read_text()
     assert source.count("[1, 2, 3, 0]") == 1 and "[3, 0, 1, 2]" not in source
 
