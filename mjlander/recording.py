@@ -287,6 +287,7 @@ class RerunRecorder(Listener):
         tolerance = 0.5 * float(ph.model.opt.timestep)
         self._poses = Schedule(self.rate_hz, tolerance)
         self._contacts = Schedule(self.contact_rate_hz, tolerance)
+        self._telemetry_due = Schedule(self.rate_hz, tolerance)
         self._in_contact = self._touching = self._engines_cut = False
         self.t_touchdown: float | None = None
         self._last_t = self._last_impact_t = self._last_contact_t = -math.inf
@@ -294,7 +295,6 @@ class RerunRecorder(Listener):
         self._last_key: dict[str, np.ndarray] = {}
         self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
         self._throttle = np.zeros(len(ph.act_engines))
-        self._telemetry: dict = {}
         self._phases: dict = {}
         self._tele_keys: dict[str, str] = {}  # key -> entity path, in first-seen order
         self._tele_named: set[str] = set()
@@ -320,17 +320,16 @@ class RerunRecorder(Listener):
         else:  # main_throttle drives the first engine, the others are off
             self._throttle = np.zeros(len(self.ph.act_engines))
             self._throttle[0] = float(command.main_throttle)
-        telemetry = command.telemetry
-        if telemetry:
-            self._telemetry = telemetry
-            for key, value in telemetry.items():
-                if "phase" in key.lower() and self._phases.get(key) != value:
-                    old = self._phases.get(key)
-                    self._phases[key] = value
-                    text = f"{key} = {value}" if old is None else f"{key}: {old} -> {value}"
-                    self._event(t_s, "phase", text, "INFO")
+        for key, value in command.telemetry.items():
+            if "phase" in key.lower() and self._phases.get(key) != value:
+                old = self._phases.get(key)
+                self._phases[key] = value
+                text = f"{key} = {value}" if old is None else f"{key}: {old} -> {value}"
+                self._event(t_s, "phase", text, "INFO")
+        if self._telemetry_due.due(t_s):  # its own schedule: near the ground a physics step
+            self._telemetry_row(t_s, command.telemetry)  # can take the tick's pose sample
         if self._poses.due(t_s):
-            self._sample(t_s, sensors)
+            self._sample(t_s)
 
     def on_step(self, t_s: float) -> None:
         if self._poses.due(t_s):
@@ -551,7 +550,7 @@ class RerunRecorder(Listener):
         self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
         self._b_tele: dict[str, tuple[list, list]] = {}
 
-    def _sample(self, t: float, sensors: "SensorPacket | None" = None) -> None:
+    def _sample(self, t: float) -> None:
         if t <= self._last_t:
             return
         self._last_t = t
@@ -562,18 +561,20 @@ class RerunRecorder(Listener):
             t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0],
             ph.jet_open_thrusts(), self._no_jets if cut else self._on_fraction,
             np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf(), ph.mass()))
-        if sensors is not None:  # a control tick: the command's telemetry
-            for key, value in self._telemetry.items():
-                if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
-                    ts, vs = self._b_tele.setdefault(key, ([], []))
-                    ts.append(t)
-                    vs.append(float(value))
-                    self._tele_keys.setdefault(key, f"telemetry/{rr.escape_entity_path_part(key)}")
         self._impact_row(t)
         self.samples += 1
         if len(self._rows) >= self.flush_every or (
                 time.perf_counter() - self._flush_wall > self.flush_wall_s):
             self._flush()
+
+    def _telemetry_row(self, t: float, telemetry) -> None:
+        """A command's numeric telemetry (text and flags are not series)."""
+        for key, value in telemetry.items():
+            if isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
+                ts, vs = self._b_tele.setdefault(key, ([], []))
+                ts.append(t)
+                vs.append(float(value))
+                self._tele_keys.setdefault(key, f"telemetry/{rr.escape_entity_path_part(key)}")
 
     def _impact_row(self, t: float, forces: np.ndarray | None = None) -> None:
         """Pad forces, strut strokes and body rates: at each pose sample, and at every physics

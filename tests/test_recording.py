@@ -411,6 +411,11 @@ def test_every_telemetry_series_is_in_a_view_of_its_own_unit(flights):
         rrd, views = flight["rrd"], read_views(flight["path"])
         tele = sorted(e for e in rrd if e.startswith("/telemetry/"))
         assert len(tele) >= 10
+        # to the last control tick before touchdown (near the ground too, where a physics step
+        # comes at the tick's time before the tick)
+        last = max(temporal(rrd, e, "Scalars:scalars")[0].max() for e in tele)
+        period = scenario.load(name).sim.control_period_s
+        assert last >= flight["report"]["touchdown"]["t_s"] - period - 1e-9, name
         placed = collections.Counter()
         for view in views:
             shown = shown_entities(view, tele) if view["class"] == "TimeSeries" else []
