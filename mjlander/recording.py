@@ -665,8 +665,8 @@ class RerunRecorder(Listener):
         v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
         scalars = {
             "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
-            "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up), "thrust_N": np.column_stack([main, jets.sum(axis=1)]),
-            "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
+            "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up),
+            "thrust_N": np.column_stack([main, jets.sum(axis=1)]), "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
         for name, values in scalars.items():
             rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
 
