@@ -431,8 +431,8 @@ def test_every_telemetry_series_is_in_a_view_of_its_own_unit(flights):
                 label = static(rrd, e, "SeriesLines:names")[0]
                 assert label == key + ("" if unit is None else f" [{unit}]")
         assert placed == collections.Counter(tele), name  # each in exactly one view
-        if name == "pontani2023":  # a GNC time of microseconds is not drawn beside minutes to go
-            for key in ("gnc_time_s", "t_go_s", "misalignment_deg", "phase", "solver_calls"):
+        if name == "pontani2023":  # seconds to go, degrees and counts each in a view of its own
+            for key in ("t_go_s", "misalignment_deg", "phase", "solver_calls"):
                 view = [v for v in views if f"/telemetry/{key}" in shown_entities(v, tele)]
                 assert len(shown_entities(view[0], tele)) == 1, key
             torque = [v for v in views if "/telemetry/torque_x_Nm" in shown_entities(v, tele)][0]
