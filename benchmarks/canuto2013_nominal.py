@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from mjlander import scenario
+from mjlander.papers.canuto2013 import lateral_thrust_vertical_acceleration
 from mjlander.sim import Listener, Simulation
 
 
@@ -29,13 +30,9 @@ class Probe(Listener):
 
     def on_tick(self, t_s, sensors, command):
         ph = self.ph
-        x_body = ph.data.xmat[ph.root].reshape(3, 3)
-        up = ph.com_position() / np.linalg.norm(ph.com_position())
-        lateral = ph.engine_force_body() * np.array([0.0, 1.0, 1.0])
         self.rows.append({"t": t_s, "h": ph.altitude(), "speed": ph.speed(),
                           "drag": float(np.linalg.norm(ph.aero_force_pcpf())),
-                          "bz_abx": abs(float(up @ (x_body @ lateral))) / ph.mass(),
-                          **command.telemetry})
+                          "bz_abx": lateral_thrust_vertical_acceleration(ph), **command.telemetry})
 
 
 def fly(sc, seed: int) -> tuple[dict, list[dict]]:

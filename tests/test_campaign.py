@@ -33,6 +33,7 @@ import pytest
 from mjlander import campaign, cli, run_report, scenario
 from mjlander.paths import asset_path
 from mjlander.run_report import deterministic
+from mjlander.sim import Simulation
 
 DROPTEST = asset_path("scenarios", "droptest.toml").read_text()
 HOVER50 = asset_path("scenarios", "hover50.toml").read_text()
@@ -240,8 +241,9 @@ def test_campaign_records_each_run_once_and_goes_on_past_errors(local):
         assert report["outcome"] == r["outcome"] and report["campaign"]["run"] == k
         if values["controller.params.x"] > 0.6:
             assert r["outcome"] == "error" and "flaky controller" in r["reason"]
-        else:
-            assert r["outcome"] in ("landed", "hard_landing", "crashed", "tipped_over")
+        else:  # the same drawn scenario and seed flown directly, outside the campaign
+            alone = Simulation(scenario.apply_values(sc, values), seed=int(r["seed"])).run().report
+            assert deterministic(report) == {**deterministic(alone), "campaign": report["campaign"]}
             assert float(r["touchdown.com_velocity_surface_mps.vertical"]) < 0.0
             assert r["touchdown.pads.pad_1.velocity_surface_mps.vertical"] != ""
     outcomes = {}

@@ -15,6 +15,7 @@ from mjlander_controllers.canuto2013.emc import (HorizontalAxis, chain_matrices,
                                         eigenvalues_eq68, gains_eq64)
 from mjlander_controllers.canuto2013.frames import PAPER_AXES_IN_BODY, euler123, s_matrix, tilt_vector
 from mjlander import scenario
+from mjlander.papers.canuto2013 import lateral_thrust_vertical_acceleration
 from mjlander.sim import Listener, Simulation
 
 BETA, R, H = 0.35, 2.0, 0.25  # Sec. 1.5.1 (h: the vehicle's, assets/canuto4000)
@@ -115,10 +116,7 @@ class _Eq42(Listener):
         self.ph = sim.physics
 
     def on_tick(self, t_s, sensors, command):
-        ph = self.ph
-        lateral = ph.engine_force_body() * np.array([0.0, 1.0, 1.0])
-        up = ph.com_position() / np.linalg.norm(ph.com_position())
-        self.values.append(abs(up @ ph.data.xmat[ph.root].reshape(3, 3) @ lateral) / ph.mass())
+        self.values.append(lateral_thrust_vertical_acceleration(self.ph))
 
 
 @pytest.fixture(scope="module")

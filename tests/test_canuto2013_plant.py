@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import actuators, scenario
 from mjlander.gravity import zonal_acceleration_bf
@@ -49,17 +50,6 @@ def test_constants_file_without_the_asked_degree_is_an_error():
         load_gravity("mars_constants", 5, 0, MARS)
 
 
-class _Hold:
-    def __init__(self, cmd):
-        self.cmd = cmd
-
-    def reset(self, vehicle, control_period_s, seed):
-        pass
-
-    def step(self, t_s, sensors):
-        return self.cmd
-
-
 def _free_space(duration_s: float) -> scenario.Scenario:
     """The Canuto vehicle with no gravity, rotation, air or noise, high above the ground."""
     sc = scenario.load("canuto2013")
@@ -80,7 +70,7 @@ def test_one_engine_thrust_lag_and_mass_flow():
     """engine_1 alone at full throttle: first-order build-up, flow = thrust / exhaust velocity."""
     t = 1.0
     sc = _free_space(t)
-    result = Simulation(sc, controller=_Hold(ActuatorCommand(engine_throttle=(1.0, 0, 0, 0)))).run()
+    result = Simulation(sc, controller=Constant(ActuatorCommand(engine_throttle=(1.0, 0, 0, 0)))).run()
     ph, eng = result.physics, sc.vehicle.main_engine
     tau, f = eng.time_constant_s, eng.thrust_N
     lag = 1.0 - math.exp(-t / tau)
@@ -92,7 +82,7 @@ def test_one_engine_thrust_lag_and_mass_flow():
 def test_despin_torque_spins_up_the_thrust_axis():
     t = 1.0
     sc = _free_space(t)
-    result = Simulation(sc, controller=_Hold(ActuatorCommand(despin=1.0))).run()
+    result = Simulation(sc, controller=Constant(ActuatorCommand(despin=1.0))).run()
     tau, torque = sc.vehicle.despin.time_constant_s, sc.vehicle.despin.torque_Nm
     j_x = result.physics.composite_inertia_body()[0]
     w = torque / j_x * (t - tau * (1.0 - math.exp(-t / tau)))

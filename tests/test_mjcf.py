@@ -1,6 +1,7 @@
-"""The MJCF assets: every scene and vehicle file compiles and steps without a MuJoCo warning, and the
-Peregrine model has the mass, jets, pads, resting height and inertia the plant issue states, each
-measured from the compiled model (not read back from the XML text)."""
+"""The assets: every folder says where its files come from; every scene and vehicle file compiles and
+steps without a MuJoCo warning, and the Peregrine model has the mass, jets, pads, resting height and
+inertia the plant issue states, each measured from the compiled model (not read back from the XML
+text)."""
 
 from __future__ import annotations
 
@@ -65,6 +66,24 @@ def test_warning_capture_sees_warnings():
     assert "mjWARN_BADQPOS" in warning_counts(d)
     if hasattr(mujoco, "set_mju_user_warning"):
         assert messages and "QPOS" in messages[0]
+
+
+@pytest.mark.parametrize("folder", sorted(p for p in ASSETS.iterdir() if p.is_dir()),
+                         ids=lambda p: p.name)
+def test_every_asset_folder_says_where_each_file_comes_from(folder):
+    """Menagerie's rule: a folder's README.md gives the provenance of every file in it; a vehicle
+    folder holds its model, its numbers and a scene per planet it flies on (each scene compiles
+    and steps without a warning: `test_scene_steps_under_random_controls_without_warnings`)."""
+    readme = folder / "README.md"
+    assert readme.is_file(), f"{folder.name}/ has no README.md"
+    text = readme.read_text()
+    files = sorted(p.name for p in folder.iterdir() if p.is_file() and p.name != "README.md")
+    assert files and [f for f in files if f not in text] == [], f"{folder.name}/README.md"
+    if (folder / "vehicle.toml").is_file():
+        scenes = sorted(folder.glob("scene_*.xml"))
+        assert (folder / f"{folder.name}.xml").is_file() and scenes
+        assert set(scenes) <= set(SCENES)
+        assert {p.stem.removeprefix("scene_") for p in scenes} <= set(PLANETS)
 
 
 def test_assets_found():

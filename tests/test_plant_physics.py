@@ -16,6 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
+from conftest import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
@@ -43,19 +44,6 @@ def _scenario(name: str, integrator=DEFAULT, **tables) -> scenario_mod.Scenario:
         flat = {k: v for k, v in fields.items() if not isinstance(v, dict)}
         changes[table] = dataclasses.replace(current, **flat, **nested)
     return sc.with_overrides(**changes)
-
-
-class Constant:
-    """A controller holding one command."""
-
-    def __init__(self, cmd: ActuatorCommand):
-        self.cmd = cmd
-
-    def reset(self, vehicle, control_period_s, seed):
-        pass
-
-    def step(self, t_s, sensors):
-        return self.cmd
 
 
 def _rz(angle: float) -> np.ndarray:

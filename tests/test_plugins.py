@@ -15,6 +15,7 @@ import uuid
 import mujoco
 import pytest
 
+from conftest import shortened
 from mjlander_controllers.api import ActuatorCommand, NoneController
 from mjlander import cli, plugins, registry, scenario
 from mjlander.paths import project_root
@@ -230,11 +231,6 @@ def test_example_plugin_lands_hover50():
     assert report["propellant_used_kg"] > 0.0
 
 
-def _short_droptest(duration_s: float = 0.3) -> scenario.Scenario:
-    sc = scenario.load("droptest")
-    return sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=duration_s))
-
-
 class _Scripted:
     def __init__(self, step):
         self._step = step
@@ -249,7 +245,7 @@ class _Scripted:
 
 
 def _run_with(controller):
-    report = Simulation(_short_droptest(), controller=controller).run().report
+    report = Simulation(shortened("droptest", 0.3), controller=controller).run().report
     assert controller.calls >= 1
     assert set(report["final_state"]) >= {"t_s", "r_pci_m", "v_pci_mps", "q_pci_wxyz", "mass_kg"}
     assert mujoco.get_mjcb_passive() is None and mujoco.get_mjcb_act_gain() is None  # restored
@@ -282,7 +278,7 @@ def test_controller_exception_ends_run_in_error():
     assert report["final_state"]["t_s"] == pytest.approx(report["sim_time_s"])
     assert report["final_state"]["t_s"] > 0.1
     # the plant is still usable after the failed run (callbacks released)
-    assert Simulation(_short_droptest(0.1)).run().report["outcome"] == "timeout"
+    assert Simulation(shortened("droptest", 0.1)).run().report["outcome"] == "timeout"
 
 
 def test_cli_exit_code_1_on_controller_error(plugin_file, tmp_path, capsys):

@@ -31,6 +31,7 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from conftest import shortened
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import cli, recording, rerun_layout, scenario
 from mjlander.physics import Physics
@@ -134,11 +135,6 @@ def flights(tmp_path_factory):
             done[name] = {"rrd": read_rrd(rrd), "report": report, "path": rrd}
         return done[name]
     return get
-
-
-def short(name: str, duration_s: float) -> scenario.Scenario:
-    sc = scenario.load(name)
-    return sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=duration_s))
 
 
 # ---- conventions ------------------------------------------------------------------------------------
@@ -253,7 +249,7 @@ def test_sampling_schedule_tolerates_the_drift_of_the_clock():
 def test_logging_rate_is_configurable(tmp_path):
     path = tmp_path / "slow.rrd"
     with RerunRecorder(path, rate_hz=4.0) as rec:
-        Simulation(short("pontani2023", 10.0), controller_name="none", listeners=[rec]).run()
+        Simulation(shortened("pontani2023", 10.0), controller_name="none", listeners=[rec]).run()
     t, _ = temporal(read_rrd(path), "/world/lander", "Transform3D:translation")
     np.testing.assert_allclose(t, np.arange(41) / 4.0, atol=1e-9)  # 0, 0.25, ..., 10 s
     assert rec.samples == 41
@@ -477,7 +473,7 @@ class PhasedController:
 def test_telemetry_series_and_phase_events(tmp_path):
     path = tmp_path / "phased.rrd"
     with RerunRecorder(path) as rec:
-        Simulation(short("pontani2023", 2.0), controller=PhasedController(), listeners=[rec]).run()
+        Simulation(shortened("pontani2023", 2.0), controller=PhasedController(), listeners=[rec]).run()
     rrd = read_rrd(path)
     t, err = temporal(rrd, "/telemetry/attitude_error_deg", "Scalars:scalars")
     np.testing.assert_allclose([e[0] for e in err], 0.5 * t, atol=1e-12)
@@ -499,7 +495,7 @@ def test_telemetry_series_and_phase_events(tmp_path):
 def test_campaign_runs_share_the_application_id(tmp_path):
     recs = [recording.for_run(tmp_path / "mc", k, application_id="mjlander_mc_test") for k in (0, 7)]
     for k, rec in zip((0, 7), recs):
-        Simulation(short("pontani2023", 0.5), seed=k, controller_name="none", listeners=[rec]).run()
+        Simulation(shortened("pontani2023", 0.5), seed=k, controller_name="none", listeners=[rec]).run()
     files = sorted((tmp_path / "mc").glob("*.rrd"))
     assert [f.name for f in files] == ["run_00000.rrd", "run_00007.rrd"]
     stores = [rr.chunk.RrdReader(f).recordings()[0] for f in files]
@@ -511,7 +507,7 @@ def test_campaign_runs_share_the_application_id(tmp_path):
 def test_ground_patch_follows_the_terrain(tmp_path):
     path = tmp_path / "rough.rrd"
     with RerunRecorder(path) as rec:
-        Simulation(short("droptest_rough", 0.2), listeners=[rec]).run()
+        Simulation(shortened("droptest_rough", 0.2), listeners=[rec]).run()
     rrd = read_rrd(path)
     assert "/world/ground/terrain" in rrd and "/world/ground/site_patch" not in rrd
     verts = np.asarray(static(rrd, "/world/ground/terrain", "Mesh3D:vertex_positions"))

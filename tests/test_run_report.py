@@ -5,22 +5,17 @@ and replays are validated in tests/test_campaign.py, every golden case in tests/
 from __future__ import annotations
 
 import copy
-import dataclasses
 import json
 
 import jsonschema
 import pytest
 
+from conftest import shortened
 from mjlander import campaign, run_report, scenario
 from mjlander.paths import project_root
 from mjlander.sim import Simulation
 
 ROOT = project_root()
-
-
-def _short(name: str, duration_s: float, **sim) -> scenario.Scenario:
-    sc = scenario.load(name)
-    return sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=duration_s, **sim))
 
 
 def test_the_builder_is_the_only_place_the_schema_is_named():
@@ -37,14 +32,14 @@ def test_the_builder_is_the_only_place_the_schema_is_named():
 @pytest.mark.parametrize("case", ["timeout", "multirate", "controller-error"])
 def test_flown_reports_follow_the_schema(case, tmp_path):
     if case == "timeout":  # no touchdown: touchdown null, the rest measured
-        sc = _short("hover50", 0.5)
+        sc = shortened("hover50", 0.5)
     elif case == "multirate":  # stepping and the coarse settings present (still in flight at 1 s)
-        sc = _short("hover50", 1.0, stepping="multirate")
+        sc = shortened("hover50", 1.0, stepping="multirate")
     else:  # a controller that raises: outcome error, the states still measured
         plugin = tmp_path / "boom.py"
         plugin.write_text("class Boom:\n    def reset(self, *a):\n        pass\n"
                           "    def step(self, t, s):\n        raise RuntimeError('boom')\n")
-        sc = _short("droptest", 1.0)
+        sc = shortened("droptest", 1.0)
         sc = sc.with_overrides(controller=scenario.ControllerSpec(f"{plugin}:Boom"))
     report = Simulation(sc).run().report
     expected = {"timeout": "timeout", "multirate": "timeout", "controller-error": "error"}[case]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import scipy.stats
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -115,7 +116,13 @@ def test_a_seed_fixes_the_noise_and_the_noise_leaves_the_physics_alone():
     np.testing.assert_array_equal(ph_a.data.qpos, ph_i.data.qpos)
     np.testing.assert_array_equal(ph_c.data.qpos, ph_i.data.qpos)
     dev = np.array([p.r_pci_m for p in a]) - np.array([p.r_pci_m for p in ideal])
-    assert 1.0 < dev.std() < 9.0
+    # n independent N(0, 3^2) draws (3 axes per tick): the sum of squares about their mean over
+    # sigma^2 is chi2(n - 1); the bounds hold with probability 1 - 1e-6 for a correct model
+    n = dev.size
+    lo, hi = scipy.stats.chi2.ppf([0.5e-6, 1.0 - 0.5e-6], n - 1)
+    assert lo < n * dev.var() / 3.0**2 < hi
+    # and the mean: N(0, 9/n); |mean| within 5 standard errors (probability 1 - 6e-7)
+    assert abs(dev.mean()) < 5.0 * 3.0 / np.sqrt(n)
 
 
 def test_unknown_model_is_a_one_line_scenario_error(tmp_path):

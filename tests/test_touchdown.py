@@ -7,15 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
+from conftest import with_tables
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
 from mjlander.sim import Simulation
 from mjlander.terrain import heightmap
 from mjlander.touchdown import OUTCOMES, static_tipover_angle_deg, verdict
-
-
-def _with(sc, **tables):
-    return sc.with_overrides(**{k: dataclasses.replace(getattr(sc, k), **v) for k, v in tables.items()})
 
 
 # ---- the verdict is a function of the terms ------------------------------------------------------
@@ -65,7 +62,7 @@ def _drop(speed_mps: float, **tables):
     sc = scenario_mod.load("droptest")
     g = 1.6232  # local lunar gravity at the equator [m/s^2] (point mass + J2..J30), for the height only
     height = speed_mps**2 / (2 * g)
-    sc = _with(sc, initial_state={"altitude_m": 0.95 + height}, **tables)
+    sc = with_tables(sc, initial_state={"altitude_m": 0.95 + height}, **tables)
     return Simulation(sc).run()
 
 
@@ -95,9 +92,11 @@ def test_pad_impulses_balance_the_momentum_of_the_drop():
 
 
 def test_rigid_gear_lands_on_the_pads_too():
-    rep = _drop(1.0, vehicle={"landing_gear": "rigid"}).report
-    assert rep["touchdown"]["terms"]["max_stroke_m"] == 0.0
-    assert rep["outcome"] in ("landed", "hard_landing")
+    rep = _drop(0.8, vehicle={"landing_gear": "rigid"}).report
+    terms = rep["touchdown"]["terms"]
+    assert terms["max_stroke_m"] == terms["stroke_limit_m"] == 0.0 and not terms["hull_contact"]
+    assert abs(terms["max_pad_vertical_speed_mps"] - 0.8) < 0.02  # the free fall's speed
+    assert rep["outcome"] == "landed"  # 0.8 m/s below droptest's 1.0 m/s, upright, on four pads
 
 
 # ---- terrain -------------------------------------------------------------------------------------
@@ -106,7 +105,7 @@ def _on_slope(slope_deg: float, settle_s: float = 6.0):
     """Released 2 cm above a slope with the body x along the slope normal, at rest."""
     sc = scenario_mod.load("droptest")
     gap = 0.02
-    sc = _with(sc, terrain={"kind": "slope", "slope_deg": slope_deg, "downhill_azimuth_deg": 0.0,
+    sc = with_tables(sc, terrain={"kind": "slope", "slope_deg": slope_deg, "downhill_azimuth_deg": 0.0,
                             "friction": 1.5},  # assumption: footpads dug into regolith: no sliding
                initial_state={"altitude_m": (0.95 + gap) / np.cos(np.radians(slope_deg)),
                               "tilt_deg": slope_deg, "tilt_azimuth_deg": 0.0},

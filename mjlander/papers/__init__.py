@@ -1,4 +1,5 @@
-"""Plant models that one paper defines and only its scenarios use (a paper's own sensor-error
-description), one module per paper. Each is named in `mjlander.registry` and imported only when a
-scenario asks for it; the paper's flight software is in ``mjlander_controllers.<paper>``, its vehicle
-in ``assets/<vehicle>/``, its scenarios in ``assets/scenarios/``."""
+"""Plant-side code that one paper defines and only its scenarios use, one module per paper: a
+paper's own sensor-error model (`cortes2021`, named in `mjlander.registry`, imported only when a
+scenario asks for it) and quantities its claims are checked on (`canuto2013`). The paper's flight
+software is in ``mjlander_controllers.<paper>``, its vehicle in ``assets/<vehicle>/``, its scenarios
+in ``assets/scenarios/``."""
