@@ -1,6 +1,6 @@
 """Screenshots of recordings as a user sees them: Rerun's web viewer in headless Chromium.
 
-    python docs/screenshots.py [--scenarios hover50 pontani2023 canuto2013] [--tabs flight ...]
+    python docs/screenshots.py [--scenarios hover50 pontani2023 canuto2013 pontani2023@300] [--tabs flight ...]
                                [--out docs/screenshots] [--size 1600x900] [--min-s 8] [--max-s 60]
 
 For each scenario: fly it with a `RerunRecorder` into a temporary .rrd, write one blueprint file
@@ -10,8 +10,9 @@ own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun -
 the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and
 ``chromedriver``, WebGL on SwiftShader), and save ``OUT/NAME_TAB.png`` once the page stops
 changing. The time cursor is where the layout opens it: the end of the run (the lander on its
-pads, the whole trajectory drawn). Prints the figures the screenshots should show (the report's
-peaks, the touchdown time).
+pads, the whole trajectory drawn); ``NAME@SECONDS`` cuts a run there to show the lander in
+flight (``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the
+report's peaks, the touchdown time).
 
 A development tool, not a test: it needs ``apt-get install chromium chromium-driver`` and about a
 minute per screenshot on two busy cores. Chromium is driven through chromedriver's WebDriver
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import base64
+import dataclasses
 import functools
 import http.server
 import json
@@ -139,14 +141,25 @@ class Browser:
             shutil.rmtree(self.profile, ignore_errors=True)
 
 
-def record(name: str, folder: Path) -> dict:
-    """Fly ``name`` into NAME.rrd, without a blueprint: NAME_TAB.rbl holds one per tab (the
-    viewer keeps a recording's own blueprint over one loaded beside it)."""
+def flight(spec: str) -> tuple[str, scenario.Scenario]:
+    """``NAME`` (the whole run) or ``NAME@SECONDS`` (the run cut there: the lander in flight)
+    -> (the screenshots' name, the scenario)."""
+    name, _, cut = spec.partition("@")
+    sc = scenario.load(name)
+    if not cut:
+        return name, sc
+    return f"{name}_{float(cut):g}s", sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=float(cut)))
+
+
+def record(spec: str, folder: Path) -> tuple[str, dict]:
+    """Fly ``spec`` (see `flight`) into NAME.rrd, without a blueprint: NAME_TAB.rbl holds one per
+    tab (the viewer keeps a recording's own blueprint over one loaded beside it)."""
+    name, sc = flight(spec)
     stream = rr.RecordingStream(APPLICATION_ID)
     stream.set_log_time_enabled(False)
     stream.save(folder / f"{name}.rrd")
     rec = RerunRecorder(stream=stream)  # a stream it does not own: no blueprint sent
-    report = Simulation(scenario.load(name), listeners=[rec]).run().report
+    report = Simulation(sc, listeners=[rec]).run().report
     stream.flush()
     stream.disconnect()
     report["tabs"] = []
@@ -157,7 +170,7 @@ def record(name: str, folder: Path) -> dict:
             continue
         bp.save(APPLICATION_ID, folder / f"{name}_{tab}.rbl")
         report["tabs"].append(tab)
-    return report
+    return name, report
 
 
 def viewer_url(viewer: str, files: str, name: str, tab: str) -> str:
@@ -182,7 +195,9 @@ def settled_screenshot(browser: Browser, path: Path, min_s: float, max_s: float)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenarios", nargs="+", default=["hover50", "pontani2023", "canuto2013"])
+    ap.add_argument("--scenarios", nargs="+", metavar="NAME[@SECONDS]",
+                    default=["hover50", "pontani2023", "canuto2013", "pontani2023@300"],
+                    help="scenarios; NAME@SECONDS cuts the run there (its flight tab only)")
     ap.add_argument("--tabs", nargs="+", default=list(TABS), choices=TABS)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
     ap.add_argument("--size", default="1600x900", help="viewport WIDTHxHEIGHT [px]")
@@ -194,9 +209,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         tabs = {}
-        for name in args.scenarios:
-            report = record(name, folder)
-            tabs[name] = [tab for tab in args.tabs if tab in report["tabs"]]
+        for spec in args.scenarios:
+            name, report = record(spec, folder)
+            tabs[name] = [tab for tab in args.tabs if tab in report["tabs"] and ("@" not in spec or tab == "flight")]
             td = report["touchdown"] or {}
             peaks = ", ".join(f"{p['name']} {p['peak_normal_force_N']:.0f} N" for p in td.get("pads", []))
             print(f"{name}: {report['outcome']}, touchdown t = {td.get('t_s')}, end t = "
@@ -204,8 +219,8 @@ def main() -> None:
         with served(folder) as (viewer, files):
             browser = Browser(width, height)
             try:
-                for name in args.scenarios:
-                    for tab in tabs[name]:
+                for name, shown in tabs.items():
+                    for tab in shown:
                         browser.open(viewer_url(viewer, files, name, tab))
                         out = args.out / f"{name}_{tab}.png"
                         took = settled_screenshot(browser, out, args.min_s, args.max_s)

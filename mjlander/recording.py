@@ -5,8 +5,8 @@ is switched off):
 
 * Static, logged once: the lander's meshes, built with trimesh from the compiled MuJoCo model's
   own geom types, sizes and poses (so they follow any change to the MJCF), each MuJoCo body an
-  entity whose transform is its pose in its parent body; the planet as a sphere at planet scale
-  (drawn `PLANET_BELOW_M` inside the reference sphere) and the ground at the landing site: the
+  entity whose transform is its pose in its parent body; the planet at planet scale, the part
+  of it the overview's eye sees, drawn `PLANET_BELOW_M` inside the reference sphere; and the ground at the landing site: the
   model's terrain, or one checkered patch of the reference sphere 2 km across (`site_patch`).
 * At the logging rate (``rate_hz`` of simulated time, default 20 Hz; in flight a sample can only
   fall on a control tick, so the effective rate is at most the control rate): the lander's pose
@@ -222,6 +222,18 @@ def site_patch(radius_m: float, rgba=(0.55, 0.55, 0.55, 1.0)) -> rr.Mesh3D:
                      vertex_colors=np.repeat(colors.round().astype(np.uint8), 4, axis=0))
 
 
+def _seen_faces(verts: np.ndarray, faces: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """Which faces of a unit sphere's mesh reach into the cap seen from ``eye`` (in sphere radii
+    from the centre; the cap's angular radius is acos(1/|eye|)). The planet is drawn this part
+    only: a face behind it would show through in the viewer's depth buffer."""
+    cap = math.acos(min(1.0, 1.0 / float(np.linalg.norm(eye))))
+    centres = verts[faces].mean(axis=1)
+    centres /= np.linalg.norm(centres, axis=1, keepdims=True)
+    reach = np.arccos(np.clip(np.einsum("fj,fkj->fk", centres, verts[faces]), -1.0, 1.0)).max(axis=1)
+    away = np.arccos(np.clip(centres @ (eye / np.linalg.norm(eye)), -1.0, 1.0))
+    return away - reach < cap
+
+
 def _mat2quat(mat: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat, dtype=float).ravel())
@@ -401,7 +413,6 @@ class RerunRecorder(Listener):
         self.R = enu_basis(r)  # planet-fixed -> site components
         self.origin = self.radius_m * self.R[2]
         self.q_site = _mat2quat(self.R)  # wxyz, planet-fixed -> site
-        self._log_scene()
         t = np.array([row[0] for row in self._rows])  # every sample so far: none is sent yet
         points = (np.array([row[1] for row in self._rows]) - self.origin) @ self.R.T
         t_end = float(t[-1]) if self.t_touchdown is None else (
@@ -413,12 +424,15 @@ class RerunRecorder(Listener):
             "plots": [name for _, name in layout.FLIGHT_PLOTS + layout.TOUCHDOWN_PLOTS
                       if {"strut_stroke_m": struts, "jet_duty": bool(self.ph.jet_names)}.get(name, True)],
             "telemetry": layout.telemetry_groups(self._tele_keys, self.telemetry_units)}
+        self._log_scene(self._layout["overview"][0])
         if self._owned:
             self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
 
     def blueprint(self, active_tab: str = "flight") -> rrb.Blueprint:
         """The layout this recording opens with (`mjlander.rerun_layout`), once the site is
         known (at touchdown, or at the end); ``active_tab``: flight, touchdown or telemetry."""
+        if self.R is None:
+            raise RuntimeError("the layout is known once the site is: at touchdown or at the end of the run")
         return layout.blueprint(**self._layout, active_tab=active_tab)
 
     # ---- static geometry ------------------------------------------------------------------------
@@ -509,9 +523,10 @@ class RerunRecorder(Listener):
             rec.log(f"plots/{name}", rr.SeriesLines(names=series, aggregation_policy=AGGREGATION),
                     static=True)
 
-    def _log_scene(self) -> None:
-        """The planet and the ground in the site frame (static): the planet sphere, the ground
-        geoms of the model, and a patch of the reference sphere at the site."""
+    def _log_scene(self, eye_site_m: np.ndarray) -> None:
+        """The planet and the ground in the site frame (static): the part of the planet sphere
+        the overview's eye (site frame) sees, the ground geoms of the model, and a patch of the
+        reference sphere at the site."""
         ph, m, rec = self.ph, self.ph.model, self.rec
         rec.log("world/planet", rr.Transform3D(translation=-(self.R @ self.origin),
                                                quaternion=to_rerun_quat(self.q_site)), static=True)
@@ -523,6 +538,9 @@ class RerunRecorder(Listener):
             name = m.geom(g).name or f"geom_{g}"
             if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and m.geom_size[g, 0] > 1e5:
                 verts, faces, normals = _unit_sphere(PLANET_SUBDIVISIONS)  # the planet itself
+                faces = faces[_seen_faces(verts, faces, quat_rotate(
+                    m.geom_quat[g] * _CONJ, self.R.T @ (eye_site_m + [0.0, 0.0, self.radius_m])
+                    - m.geom_pos[g]) / m.geom_size[g, 0])]
                 rec.log(f"world/planet/{name}", rr.Transform3D(
                     translation=m.geom_pos[g], quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
                 rec.log(f"world/planet/{name}", rr.Mesh3D(

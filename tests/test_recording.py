@@ -254,9 +254,12 @@ def test_logging_rate_is_configurable(tmp_path):
     path = tmp_path / "slow.rrd"
     with RerunRecorder(path, rate_hz=4.0) as rec:
         Simulation(short("pontani2023", 10.0), controller_name="none", listeners=[rec]).run()
-    t, _ = temporal(read_rrd(path), "/world/lander", "Transform3D:translation")
+    t, p = temporal(read_rrd(path), "/world/lander", "Transform3D:translation")
     np.testing.assert_allclose(t, np.arange(41) / 4.0, atol=1e-9)  # 0, 0.25, ..., 10 s
     assert rec.samples == 41
+    # no touchdown: the origin is beneath the lander at the end (17 km downrange of the start)
+    np.testing.assert_allclose(p[-1][0][:2], [0.0, 0.0], atol=1e-6)
+    assert np.hypot(*p[0][0][:2]) > 10e3
     with pytest.raises(ValueError):
         RerunRecorder(tmp_path / "x.rrd", rate_hz=0.0)
 
@@ -457,6 +460,23 @@ def test_one_ground_patch_and_the_planet_below_it(hover):
     assert np.diff(edges)[len(edges) // 2] == pytest.approx(recording.PATCH_CELL_M)
     planet = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_positions"), float)
     assert np.linalg.norm(planet, axis=1).max() <= radius - recording.PLANET_BELOW_M + 0.25
+    # the part of the planet the overview's eye sees (a face behind it would show through in the
+    # viewer's depth buffer): each face drawn reaches into the cap seen from the eye, and the
+    # point beneath the eye is inside a drawn face
+    faces = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:triangle_indices"))
+    q = static(rrd, "/world/planet", "Transform3D:quaternion")[0]
+    eye = np.asarray(_view(read_views(hover["path"]), "overview")["eye"], float) + [0.0, 0.0, radius]
+    eye = Rotation.from_quat(q).inv().apply(eye) / radius
+    unit = planet / np.linalg.norm(planet, axis=1, keepdims=True)
+    cap = np.arccos(1.0 / np.linalg.norm(eye))
+    nearest = np.arccos(np.clip(unit @ (eye / np.linalg.norm(eye)), -1.0, 1.0))[faces].min(axis=1)
+    centre_to_vertex = 0.024  # [rad] at most, on this icosphere
+    assert np.all(nearest < cap + centre_to_vertex)
+    assert 0 < len(faces) < 20 * 4 ** recording.PLANET_SUBDIVISIONS
+    below = eye / np.linalg.norm(eye)
+    a, b, c = (unit[faces[:, k]] for k in range(3))
+    sides = np.stack([np.einsum("ij,j->i", np.cross(p, q), below) for p, q in ((a, b), (b, c), (c, a))])
+    assert np.any(np.all(sides >= 0, axis=0) | np.all(sides <= 0, axis=0))  # a face holds it
 
 
 class PhasedController:
