@@ -74,7 +74,6 @@ if TYPE_CHECKING:
 APPLICATION_ID = "mjlander"
 DEFAULT_RATE_HZ = 20.0
 DEFAULT_CONTACT_RATE_HZ = 100.0
-DEFAULT_CONNECT_URL = "rerun+http://127.0.0.1:9876/proxy"
 FLUSH_TIMEOUT_S = 5.0  # the longest the end of a run waits for a viewer to take the data
 ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
 ARROW_MIN_N = 1.0  # engine arrows below this force are not drawn
@@ -684,8 +683,8 @@ class RerunRecorder(Listener):
         v_hor = np.linalg.norm(v - v_up[:, None] * up, axis=1)
         scalars = {
             "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
-            "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up), "thrust_N": np.column_stack([main, jets.sum(axis=1)]),
-            "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
+            "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up),
+            "thrust_N": np.column_stack([main, jets.sum(axis=1)]), "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
         for name, values in scalars.items():
             rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
 
