@@ -45,6 +45,8 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import enum
+import itertools
 import threading
 from typing import Iterator
 
@@ -55,59 +57,72 @@ from numba.extending import intrinsic
 
 from .gravity import sh_acceleration_bf, zonal_acceleration_bf
 
-# ---- the context block: integer slots (addresses, indices) and float slots (parameters) ----------
-N_I = 320
-N_F = 64
+# ---- the context block: a named record of integer slots (addresses, indices, counts, flags) and
+# float slots (parameters), each laid out from the one table below: (name, length), in order ---------
 MAX_BODIES = 16
 MAX_ACT = 64
-
-# integer slots
-I_TIME, I_XIPOS, I_XFRC, I_ACT, I_CTRL = 0, 1, 2, 5, 6
-I_BMASS, I_BINERTIA, I_BSUBMASS, I_SUBCOM = 8, 9, 10, 11
-I_GC, I_GS, I_GDEG, I_GORD, I_GSTRIDE = 12, 13, 14, 15, 16
-I_ROOT, I_PROP_ACT = 18, 20
-I_NOISE, I_NOISE_N, I_NOISE_CH = 22, 23, 24
-I_SCRATCH, I_FLAGS, I_NBODY, I_NACTROLE, I_XIMAT, I_CVEL = 25, 26, 27, 28, 29, 30
-I_GAINPRM, I_NACT, I_GJ = 31, 3, 4
-GAINPRM_STRIDE = mujoco.mjNGAIN
-I_BODIES = 32  # .. 32 + MAX_BODIES
-I_ROLE = 64  # .. 64 + MAX_ACT: 0 none, 1 throttled engine, 2 + k throttled engine on engine-noise
-# channel k (k < 8), 10 + k side jet on noise channel k
-I_ACTADR = 64 + MAX_ACT  # act address of each actuator
-
-# float slots
-F_MU, F_RREF, F_MAIN_MASS0, F_I0X, F_I0Y, F_I0Z, F_PROP_CAP = range(7)
-F_MAIN_THRUST, F_C_MAIN, F_JET_F0, F_JET_T0, F_T_CAR, F_C_JET = 7, 8, 9, 10, 11, 12
-F_NOISE_DT, F_NOISE_FRAC, F_NOISE_T0, F_SPIN = 13, 14, 15, 16
-
-FLAG_JDOT, FLAG_NOISE, FLAG_GG = 2, 4, 8
-
-# -- aerodynamics and engine thrust noise: int slots 208..255, float slots 30..63, FLAG_AERO --
-I_GUST, I_GUST_N = 208, 209  # wind-gust samples (3, n), planet-fixed components [m/s]
-I_ENG_NOISE, I_ENG_NOISE_N, I_ENG_NOISE_CH = 210, 211, 212  # engine noise samples (ch, n) [-]
-I_XPOS, I_XMAT = 213, 214  # body frame origins and orientations (for the centre of pressure)
-F_RHO0, F_HSCALE, F_CDA, F_CP = 30, 31, 32, 33  # F_CP .. F_CP + 2: centre of pressure, body [m]
-F_WIND = 36  # .. 38: steady wind, planet-fixed [m/s]
-F_GUST_DT, F_GUST_T0, F_SURFACE_R = 39, 40, 41
-F_ENG_NOISE_DT, F_ENG_NOISE_T0, F_ENG_NOISE_FRAC = 42, 43, 44
-FLAG_AERO = 16
-ROLE_NOISY_ENGINE = 2  # roles 2 .. 9: a throttled engine whose thrust noise is channel role - 2
-
-# -- step means (multi-rate stepping): int slots 192..196, float slots 45..56, FLAG_STEP_MEANS --
-I_STAGE, I_STAGES = 192, 193  # stage counter within the current mj_step call (< 0: off), stages per step
-I_LAG, I_LAG_TAU = 194, 195  # lag state (start of the next step) and time constant per actuator [s]
-F_STEP_H = 45  # length of the steps of the current mj_step call [s]
-F_NOISE_MEAN = 46  # .. 48: Eq. (60) samples' mean over the step, per jet set
-F_ENG_NOISE_MEAN = 49  # .. 56: engine thrust noise's mean over the step, per engine
 MAX_ENG_NOISE = 8
-FLAG_STEP_MEANS = 32
+
+INT_SLOTS = (
+    ("TIME", 1),  # address of MjData.time
+    ("XIPOS", 1), ("XIMAT", 1), ("XPOS", 1), ("XMAT", 1), ("XFRC", 1), ("CVEL", 1),  # MjData arrays
+    ("ACT", 1), ("NACT", 1), ("CTRL", 1), ("SUBCOM", 1),
+    ("BMASS", 1), ("BINERTIA", 1), ("BSUBMASS", 1), ("GAINPRM", 1),  # MjModel arrays
+    ("GC", 1), ("GS", 1), ("GJ", 1), ("GDEG", 1), ("GORD", 1), ("GSTRIDE", 1),  # the gravity field
+    ("ROOT", 1), ("PROP_ACT", 1), ("NBODY", 1), ("NACTROLE", 1),
+    ("NOISE", 1), ("NOISE_N", 1), ("NOISE_CH", 1),  # Eq. (60) jet-noise samples (ch, n)
+    ("SCRATCH", 1),  # address of the module's scratch buffer
+    ("FLAGS", 1),
+    ("BODIES", MAX_BODIES),  # the lander's bodies
+    # per actuator: 0 none, 1 throttled engine, ROLE_NOISY_ENGINE + k a throttled engine on
+    # engine-noise channel k (k < MAX_ENG_NOISE), 10 + k a side jet on jet-noise channel k
+    ("ROLE", MAX_ACT),
+    ("ACTADR", MAX_ACT),  # act address of each actuator
+    # aerodynamics and engine thrust noise (FLAG_AERO)
+    ("GUST", 1), ("GUST_N", 1),  # wind-gust samples (3, n), planet-fixed components [m/s]
+    ("ENG_NOISE", 1), ("ENG_NOISE_N", 1), ("ENG_NOISE_CH", 1),  # engine noise samples (ch, n) [-]
+    # step means (multi-rate stepping, FLAG_STEP_MEANS)
+    ("STAGE", 1),  # stage counter within the current mj_step call (< 0: off)
+    ("STAGES", 1),  # stages per step
+    ("LAG", 1), ("LAG_TAU", 1),  # lag state (start of the next step), time constant [s] per actuator
+)
+FLOAT_SLOTS = (
+    ("MU", 1), ("RREF", 1),  # the gravity field [m^3/s^2], [m]
+    ("MAIN_MASS0", 1), ("I0", 3), ("PROP_CAP", 1),  # root body at t = 0 [kg], [kg m^2]; propellant [kg]
+    ("MAIN_THRUST", 1), ("C_MAIN", 1),  # each throttled engine at full throttle [N], exhaust [m/s]
+    ("JET_F0", 1), ("JET_T0", 1), ("T_CAR", 1), ("C_JET", 1),  # side-jet blowdown (Sec. 2), exhaust
+    ("NOISE_DT", 1), ("NOISE_FRAC", 1), ("NOISE_T0", 1),  # Eq. (60) sampling [s], fraction, start [s]
+    ("SPIN", 1),  # planet rotation rate [rad/s]
+    ("RHO0", 1), ("HSCALE", 1), ("CDA", 1), ("CP", 3),  # drag (FLAG_AERO); centre of pressure, body
+    ("WIND", 3), ("GUST_DT", 1), ("SURFACE_R", 1),  # steady wind, planet-fixed [m/s]
+    ("ENG_NOISE_DT", 1), ("ENG_NOISE_FRAC", 1),  # engine thrust noise (from t = 0, as the gusts)
+    ("STEP_H", 1),  # length of the steps of the current mj_step call [s]
+    ("NOISE_MEAN", 3),  # Eq. (60) samples' mean over the step, per jet set
+    ("ENG_NOISE_MEAN", MAX_ENG_NOISE),  # engine thrust noise's mean over the step, per engine
+)
+
+
+def _layout(name: str, table: tuple[tuple[str, int], ...]) -> tuple[type[enum.IntEnum], int]:
+    """Each slot's index (the lengths before it summed) as an IntEnum (numba reads its members as
+    constants), and the block's length."""
+    starts = itertools.accumulate((n for _, n in table), initial=0)
+    offsets = list(starts)
+    return enum.IntEnum(name, [(s, k) for (s, _), k in zip(table, offsets)]), offsets[-1]
+
+
+I, N_I = _layout("I", INT_SLOTS)
+F, N_F = _layout("F", FLOAT_SLOTS)
+
+FLAG_JDOT, FLAG_NOISE, FLAG_GG, FLAG_AERO, FLAG_STEP_MEANS = 2, 4, 8, 16, 32
+ROLE_NOISY_ENGINE = 2  # roles 2 .. 9: a throttled engine whose thrust noise is channel role - 2
+GAINPRM_STRIDE = mujoco.mjNGAIN
 
 _CTX_I = np.zeros(N_I, np.int64)
 _CTX_F = np.zeros(N_F, np.float64)
 _SCRATCH = np.zeros(8, np.float64)
 _ADDR_I = _CTX_I.ctypes.data
 _ADDR_F = _CTX_F.ctypes.data
-_CTX_I[I_SCRATCH] = _SCRATCH.ctypes.data
+_CTX_I[I.SCRATCH] = _SCRATCH.ctypes.data
 
 
 @intrinsic
@@ -142,14 +157,14 @@ def _view(ci, slot, n):
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _propellant_used(ci):
-    return _view(ci, I_ACT, ci[I_ACTADR + ci[I_PROP_ACT]] + 1)[ci[I_ACTADR + ci[I_PROP_ACT]]]
+    return _view(ci, I.ACT, ci[I.ACTADR + ci[I.PROP_ACT]] + 1)[ci[I.ACTADR + ci[I.PROP_ACT]]]
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _noise(ci, cf, channel, t):
-    """Eq. (60): samples r_n,j every F_NOISE_DT, linearly interpolated; fraction of F0."""
-    return _interpolate(ci[I_NOISE], ci[I_NOISE_CH], ci[I_NOISE_N], cf[F_NOISE_DT],
-                        cf[F_NOISE_T0], channel, t)
+    """Eq. (60): samples r_n,j every F.NOISE_DT, linearly interpolated; fraction of F0."""
+    return _interpolate(ci[I.NOISE], ci[I.NOISE_CH], ci[I.NOISE_N], cf[F.NOISE_DT],
+                        cf[F.NOISE_T0], channel, t)
 
 
 @njit(cache=True)
@@ -196,100 +211,100 @@ def _integral(address, n_channels, n, dt, t0, channel, a, b):
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _prepare_step(ci, cf):
-    """First stage of a step of length h = F_STEP_H from t: the noise means over [t, t + h]; each
+    """First stage of a step of length h = F.STEP_H from t: the noise means over [t, t + h]; each
     first-order lag x' = (u - x) / tau (u = ctrl, constant over the step: steps are cut at every
     switching edge) advanced in closed form, x(t + h) = u + (x - u) exp(-h/tau), and its exact mean
     over the step, u + (x - u) (1 - exp(-h/tau)) tau/h, written to its activation (held through
     the step: MuJoCo does not integrate these activations, see `mjlander.stepping`)."""
-    t = _view(ci, I_TIME, 1)[0]
-    h = cf[F_STEP_H]
-    for c in range(ci[I_NOISE_CH]):
-        cf[F_NOISE_MEAN + c] = _integral(ci[I_NOISE], ci[I_NOISE_CH], ci[I_NOISE_N],
-                                         cf[F_NOISE_DT], cf[F_NOISE_T0], c, t, t + h) / h
-    for c in range(min(ci[I_ENG_NOISE_CH], MAX_ENG_NOISE)):
-        cf[F_ENG_NOISE_MEAN + c] = _integral(ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N],
-                                             cf[F_ENG_NOISE_DT], cf[F_ENG_NOISE_T0], c, t, t + h) / h
-    nu = ci[I_NACTROLE]
-    lag = _view(ci, I_LAG, nu)
-    tau = _view(ci, I_LAG_TAU, nu)
-    act = _view(ci, I_ACT, ci[I_NACT])
-    ctrl = _view(ci, I_CTRL, nu)
+    t = _view(ci, I.TIME, 1)[0]
+    h = cf[F.STEP_H]
+    for c in range(ci[I.NOISE_CH]):
+        cf[F.NOISE_MEAN + c] = _integral(ci[I.NOISE], ci[I.NOISE_CH], ci[I.NOISE_N],
+                                         cf[F.NOISE_DT], cf[F.NOISE_T0], c, t, t + h) / h
+    for c in range(min(ci[I.ENG_NOISE_CH], MAX_ENG_NOISE)):
+        cf[F.ENG_NOISE_MEAN + c] = _integral(ci[I.ENG_NOISE], ci[I.ENG_NOISE_CH], ci[I.ENG_NOISE_N],
+                                             cf[F.ENG_NOISE_DT], 0.0, c, t, t + h) / h
+    nu = ci[I.NACTROLE]
+    lag = _view(ci, I.LAG, nu)
+    tau = _view(ci, I.LAG_TAU, nu)
+    act = _view(ci, I.ACT, ci[I.NACT])
+    ctrl = _view(ci, I.CTRL, nu)
     for a in range(nu):
         if tau[a] > 0.0:
             u, x, z = ctrl[a], lag[a], h / tau[a]
-            act[ci[I_ACTADR + a]] = u + (x - u) * (-np.expm1(-z) / z)
+            act[ci[I.ACTADR + a]] = u + (x - u) * (-np.expm1(-z) / z)
             lag[a] = u + (x - u) * np.exp(-z)
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _count_stage(ci, cf):
     """Stages of the current mj_step call: the first of every step prepares it."""
-    k = ci[I_STAGE]
+    k = ci[I.STAGE]
     if k < 0:
         return
-    if k % ci[I_STAGES] == 0:
+    if k % ci[I.STAGES] == 0:
         _prepare_step(ci, cf)
-    ci[I_STAGE] = k + 1
+    ci[I.STAGE] = k + 1
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _engine_stage(ci, cf):
     """Thrust [N] at full command of every engine -> actuator_gainprm[:, 0], and the propellant
     mass flow [kg/s] (Eq. 1) -> ctrl of the propellant integrator."""
-    nu = ci[I_NACTROLE]
-    gainprm = _view(ci, I_GAINPRM, nu * GAINPRM_STRIDE)
-    act = _view(ci, I_ACT, ci[I_NACT])
-    ctrl = _view(ci, I_CTRL, nu)
-    empty = _propellant_used(ci) >= cf[F_PROP_CAP]
-    t = _view(ci, I_TIME, 1)[0]
-    jet = cf[F_JET_F0] * np.exp(-(t - cf[F_JET_T0]) / cf[F_T_CAR])  # Sec. 2 blowdown
-    noise_on = (ci[I_FLAGS] & FLAG_NOISE) != 0
-    means = (ci[I_FLAGS] & FLAG_STEP_MEANS) != 0
+    nu = ci[I.NACTROLE]
+    gainprm = _view(ci, I.GAINPRM, nu * GAINPRM_STRIDE)
+    act = _view(ci, I.ACT, ci[I.NACT])
+    ctrl = _view(ci, I.CTRL, nu)
+    empty = _propellant_used(ci) >= cf[F.PROP_CAP]
+    t = _view(ci, I.TIME, 1)[0]
+    jet = cf[F.JET_F0] * np.exp(-(t - cf[F.JET_T0]) / cf[F.T_CAR])  # Sec. 2 blowdown
+    noise_on = (ci[I.FLAGS] & FLAG_NOISE) != 0
+    means = (ci[I.FLAGS] & FLAG_STEP_MEANS) != 0
     flow = 0.0
     for a in range(nu):
-        role = ci[I_ROLE + a]
+        role = ci[I.ROLE + a]
         if role == 0:
             continue
         g = 0.0
         if empty:
             g = 0.0
         elif role == 1:
-            g = cf[F_MAIN_THRUST]
-            flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
+            g = cf[F.MAIN_THRUST]
+            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_MAIN]
         elif role < 10:  # a throttled engine with thrust noise
             k = role - ROLE_NOISY_ENGINE
-            n = cf[F_ENG_NOISE_MEAN + k] if means else _interpolate(
-                ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N], cf[F_ENG_NOISE_DT],
-                cf[F_ENG_NOISE_T0], k, t)
-            g = cf[F_MAIN_THRUST] * (1.0 + cf[F_ENG_NOISE_FRAC] * n)
-            flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
+            n = cf[F.ENG_NOISE_MEAN + k] if means else _interpolate(
+                ci[I.ENG_NOISE], ci[I.ENG_NOISE_CH], ci[I.ENG_NOISE_N], cf[F.ENG_NOISE_DT],
+                0.0, k, t)
+            g = cf[F.MAIN_THRUST] * (1.0 + cf[F.ENG_NOISE_FRAC] * n)
+            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_MAIN]
         else:
             g = jet
             if noise_on and ctrl[a] > 0.0:  # Eq. (60): no noise on a jet commanded off
-                n = cf[F_NOISE_MEAN + role - 10] if means else _noise(ci, cf, role - 10, t)
-                g += cf[F_JET_F0] * cf[F_NOISE_FRAC] * n
-            flow += g * act[ci[I_ACTADR + a]] / cf[F_C_JET]
+                n = cf[F.NOISE_MEAN + role - 10] if means else _noise(ci, cf, role - 10, t)
+                g += cf[F.JET_F0] * cf[F.NOISE_FRAC] * n
+            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_JET]
         gainprm[a * GAINPRM_STRIDE] = g
-    ctrl[ci[I_PROP_ACT]] = flow
-    _view(ci, I_SCRATCH, 8)[3] = flow
+    ctrl[ci[I.PROP_ACT]] = flow
+    _view(ci, I.SCRATCH, 8)[3] = flow
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _update_mass(ci, cf, ahead_s):
     """Homogeneous depletion: root-body mass and inertia follow the propellant used, ``ahead_s``
     after this stage at this stage's mass flow (0: now)."""
-    root = ci[I_ROOT]
-    bmass = _view(ci, I_BMASS, root + 1)
-    binertia = _view(ci, I_BINERTIA, 3 * root + 3)
-    bsub = _view(ci, I_BSUBMASS, root + 1)
-    used = min(_propellant_used(ci) + _view(ci, I_SCRATCH, 8)[3] * ahead_s, cf[F_PROP_CAP])
-    m_new = cf[F_MAIN_MASS0] - used
+    root = ci[I.ROOT]
+    bmass = _view(ci, I.BMASS, root + 1)
+    binertia = _view(ci, I.BINERTIA, 3 * root + 3)
+    bsub = _view(ci, I.BSUBMASS, root + 1)
+    used = min(_propellant_used(ci) + _view(ci, I.SCRATCH, 8)[3] * ahead_s, cf[F.PROP_CAP])
+    m_new = cf[F.MAIN_MASS0] - used
     delta = m_new - bmass[root]
     bmass[root] = m_new
-    scale = m_new / cf[F_MAIN_MASS0]
-    binertia[3 * root + 0] = cf[F_I0X] * scale
-    binertia[3 * root + 1] = cf[F_I0Y] * scale
-    binertia[3 * root + 2] = cf[F_I0Z] * scale
+    scale = m_new / cf[F.MAIN_MASS0]
+    binertia[3 * root + 0] = cf[F.I0] * scale
+    binertia[3 * root + 1] = cf[F.I0 + 1] * scale
+    binertia[3 * root + 2] = cf[F.I0 + 2] * scale
     bsub[root] += delta
     bsub[0] += delta
 
@@ -298,10 +313,10 @@ def _update_mass(ci, cf, ahead_s):
 def _next_stage_ahead(ci, cf):
     """Time from this stage to the next one of the current mj_step call [s]: RK4's stages sit at
     0, h/2, h/2, h of each step (the next step's first at h), Euler's at 0 of each step."""
-    if ci[I_STAGES] == 1:
-        return cf[F_STEP_H]
-    k = (ci[I_STAGE] - 1) % ci[I_STAGES]
-    return 0.5 * cf[F_STEP_H] if k == 0 or k == 2 else 0.0
+    if ci[I.STAGES] == 1:
+        return cf[F.STEP_H]
+    k = (ci[I.STAGE] - 1) % ci[I.STAGES]
+    return 0.5 * cf[F.STEP_H] if k == 0 or k == 2 else 0.0
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
@@ -309,23 +324,23 @@ def _apply_gravity(ci, cf):
     """Spherical-harmonic gravity at the lander's centre of mass, as m_b g on every lander body.
 
     Sets (=) the force part of xfrc_applied for the lander bodies; later terms add (+=) to it."""
-    nb = ci[I_NBODY]
-    root = ci[I_ROOT]
-    subcom = _view(ci, I_SUBCOM, 3 * root + 3)
-    stride = ci[I_GSTRIDE]
-    cnm = carray(_f64_ptr(ci[I_GC]), (stride, stride))
-    snm = carray(_f64_ptr(ci[I_GS]), (stride, stride))
-    out = _view(ci, I_SCRATCH, 3)
+    nb = ci[I.NBODY]
+    root = ci[I.ROOT]
+    subcom = _view(ci, I.SUBCOM, 3 * root + 3)
+    stride = ci[I.GSTRIDE]
+    cnm = carray(_f64_ptr(ci[I.GC]), (stride, stride))
+    snm = carray(_f64_ptr(ci[I.GS]), (stride, stride))
+    out = _view(ci, I.SCRATCH, 3)
     x, y, z = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
-    if ci[I_GORD] == 0:
-        zonal_acceleration_bf(x, y, z, cf[F_MU], cf[F_RREF], _view(ci, I_GJ, stride), ci[I_GDEG], out)
+    if ci[I.GORD] == 0:
+        zonal_acceleration_bf(x, y, z, cf[F.MU], cf[F.RREF], _view(ci, I.GJ, stride), ci[I.GDEG], out)
     else:
-        sh_acceleration_bf(x, y, z, cf[F_MU], cf[F_RREF], cnm, snm, ci[I_GDEG], ci[I_GORD], out)
-    nbody_total = ci[I_BODIES + nb - 1] + 1
-    bmass = _view(ci, I_BMASS, nbody_total)
-    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+        sh_acceleration_bf(x, y, z, cf[F.MU], cf[F.RREF], cnm, snm, ci[I.GDEG], ci[I.GORD], out)
+    nbody_total = ci[I.BODIES + nb - 1] + 1
+    bmass = _view(ci, I.BMASS, nbody_total)
+    xfrc = _view(ci, I.XFRC, 6 * nbody_total)
     for k in range(nb):
-        b = ci[I_BODIES + k]
+        b = ci[I.BODIES + k]
         for i in range(3):
             xfrc[6 * b + i] = bmass[b] * out[i]
             xfrc[6 * b + 3 + i] = 0.0
@@ -340,15 +355,15 @@ def _cross(ax, ay, az, bx, by, bz):
 def _rates_world(ci, b):
     """Body b's angular velocity relative to the world (planet-fixed) frame, world components
     (the angular half of MuJoCo's com-based velocity cvel, computed before passive forces)."""
-    cvel = _view(ci, I_CVEL, 6 * b + 6)
+    cvel = _view(ci, I.CVEL, 6 * b + 6)
     return cvel[6 * b], cvel[6 * b + 1], cvel[6 * b + 2]
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _inertia_world_times(ci, b, vx, vy, vz):
     """J_b v for body b's inertia about its CoM (principal frame ximat), world components."""
-    ximat = _view(ci, I_XIMAT, 9 * b + 9)
-    binertia = _view(ci, I_BINERTIA, 3 * b + 3)
+    ximat = _view(ci, I.XIMAT, 9 * b + 9)
+    binertia = _view(ci, I.BINERTIA, 3 * b + 3)
     r = 9 * b
     out0 = 0.0
     out1 = 0.0
@@ -371,17 +386,17 @@ def _apply_frame_terms(ci, cf):
     ones, J w' + w x J w = tau with w = w_r + W and w' = w_r' + w_r x W (world components, W
     constant), need the extra torque  -w_r x J W - W x J w_r - W x J W + J (w_r x W).
     """
-    spin = cf[F_SPIN]
-    nb = ci[I_NBODY]
-    root = ci[I_ROOT]
-    nbody_total = ci[I_BODIES + nb - 1] + 1
-    xipos = _view(ci, I_XIPOS, 3 * nbody_total)
-    subcom = _view(ci, I_SUBCOM, 3 * nbody_total)
-    cvel = _view(ci, I_CVEL, 6 * nbody_total)
-    bmass = _view(ci, I_BMASS, nbody_total)
-    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+    spin = cf[F.SPIN]
+    nb = ci[I.NBODY]
+    root = ci[I.ROOT]
+    nbody_total = ci[I.BODIES + nb - 1] + 1
+    xipos = _view(ci, I.XIPOS, 3 * nbody_total)
+    subcom = _view(ci, I.SUBCOM, 3 * nbody_total)
+    cvel = _view(ci, I.CVEL, 6 * nbody_total)
+    bmass = _view(ci, I.BMASS, nbody_total)
+    xfrc = _view(ci, I.XFRC, 6 * nbody_total)
     for k in range(nb):
-        b = ci[I_BODIES + k]
+        b = ci[I.BODIES + k]
         wx, wy, wz = _rates_world(ci, b)
         px, py, pz = xipos[3 * b], xipos[3 * b + 1], xipos[3 * b + 2]
         ox, oy, oz = _cross(wx, wy, wz, px - subcom[3 * root], py - subcom[3 * root + 1],
@@ -404,12 +419,12 @@ def _apply_frame_terms(ci, cf):
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _apply_jdot_torque(ci, cf):
     """-J'w of Pontani Eq. (11), J' = J mdot / m (homogeneous depletion), w the inertial rate."""
-    root = ci[I_ROOT]
-    bmass = _view(ci, I_BMASS, root + 1)
-    rate = -_view(ci, I_SCRATCH, 8)[3] / bmass[root]  # dm/dt / m [1/s], <= 0
+    root = ci[I.ROOT]
+    bmass = _view(ci, I.BMASS, root + 1)
+    rate = -_view(ci, I.SCRATCH, 8)[3] / bmass[root]  # dm/dt / m [1/s], <= 0
     wx, wy, wz = _rates_world(ci, root)
-    jx, jy, jz = _inertia_world_times(ci, root, wx, wy, wz + cf[F_SPIN])
-    xfrc = _view(ci, I_XFRC, 6 * root + 6)
+    jx, jy, jz = _inertia_world_times(ci, root, wx, wy, wz + cf[F.SPIN])
+    xfrc = _view(ci, I.XFRC, 6 * root + 6)
     xfrc[6 * root + 3] -= rate * jx
     xfrc[6 * root + 4] -= rate * jy
     xfrc[6 * root + 5] -= rate * jz
@@ -431,27 +446,27 @@ def _apply_aero(ci, cf):
     """Drag -1/2 rho C_D A |v_air| v_air on the lander's root body, applied at the centre of
     pressure: rho of the exponential atmosphere at the CoM's height above the surface sphere,
     v_air the CoM velocity relative to the ground minus the wind (steady + interpolated gust)."""
-    nb = ci[I_NBODY]
-    root = ci[I_ROOT]
-    nbody_total = ci[I_BODIES + nb - 1] + 1
-    subcom = _view(ci, I_SUBCOM, 3 * nbody_total)
-    cvel = _view(ci, I_CVEL, 6 * nbody_total)
-    xpos = _view(ci, I_XPOS, 3 * nbody_total)
-    xipos = _view(ci, I_XIPOS, 3 * nbody_total)
-    xmat = _view(ci, I_XMAT, 9 * nbody_total)
-    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
-    t = _view(ci, I_TIME, 1)[0]
+    nb = ci[I.NBODY]
+    root = ci[I.ROOT]
+    nbody_total = ci[I.BODIES + nb - 1] + 1
+    subcom = _view(ci, I.SUBCOM, 3 * nbody_total)
+    cvel = _view(ci, I.CVEL, 6 * nbody_total)
+    xpos = _view(ci, I.XPOS, 3 * nbody_total)
+    xipos = _view(ci, I.XIPOS, 3 * nbody_total)
+    xmat = _view(ci, I.XMAT, 9 * nbody_total)
+    xfrc = _view(ci, I.XFRC, 6 * nbody_total)
+    t = _view(ci, I.TIME, 1)[0]
     x, y, z = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
-    h = np.sqrt(x * x + y * y + z * z) - cf[F_SURFACE_R]
-    rho = cf[F_RHO0] * np.exp(-h / cf[F_HSCALE])
+    h = np.sqrt(x * x + y * y + z * z) - cf[F.SURFACE_R]
+    rho = cf[F.RHO0] * np.exp(-h / cf[F.HSCALE])
     v0, v1, v2 = cvel[6 * root + 3], cvel[6 * root + 4], cvel[6 * root + 5]
-    n = ci[I_GUST_N]
-    v0 -= cf[F_WIND] + _interpolate(ci[I_GUST], 3, n, cf[F_GUST_DT], cf[F_GUST_T0], 0, t)
-    v1 -= cf[F_WIND + 1] + _interpolate(ci[I_GUST], 3, n, cf[F_GUST_DT], cf[F_GUST_T0], 1, t)
-    v2 -= cf[F_WIND + 2] + _interpolate(ci[I_GUST], 3, n, cf[F_GUST_DT], cf[F_GUST_T0], 2, t)
-    k = -0.5 * rho * cf[F_CDA] * np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    n = ci[I.GUST_N]
+    v0 -= cf[F.WIND] + _interpolate(ci[I.GUST], 3, n, cf[F.GUST_DT], 0.0, 0, t)
+    v1 -= cf[F.WIND + 1] + _interpolate(ci[I.GUST], 3, n, cf[F.GUST_DT], 0.0, 1, t)
+    v2 -= cf[F.WIND + 2] + _interpolate(ci[I.GUST], 3, n, cf[F.GUST_DT], 0.0, 2, t)
+    k = -0.5 * rho * cf[F.CDA] * np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
     f0, f1, f2 = k * v0, k * v1, k * v2
-    a0, a1, a2 = _arm_world(xpos, xipos, xmat, root, cf[F_CP], cf[F_CP + 1], cf[F_CP + 2])
+    a0, a1, a2 = _arm_world(xpos, xipos, xmat, root, cf[F.CP], cf[F.CP + 1], cf[F.CP + 2])
     t0, t1, t2 = _cross(a0, a1, a2, f0, f1, f2)
     xfrc[6 * root] += f0
     xfrc[6 * root + 1] += f1
@@ -467,17 +482,17 @@ def _apply_gravity_gradient(ci, cf):
     p x (J p), p the lander's CoM from the planet's centre and J the composite inertia about it
     (each body's own inertia plus its parallel-axis term), world components; a free torque, added
     to the root body. It equals 3 mu / |p|^3 p_hat x (J p_hat)."""
-    nb = ci[I_NBODY]
-    root = ci[I_ROOT]
-    nbody_total = ci[I_BODIES + nb - 1] + 1
-    subcom = _view(ci, I_SUBCOM, 3 * nbody_total)
-    xipos = _view(ci, I_XIPOS, 3 * nbody_total)
-    bmass = _view(ci, I_BMASS, nbody_total)
-    xfrc = _view(ci, I_XFRC, 6 * nbody_total)
+    nb = ci[I.NBODY]
+    root = ci[I.ROOT]
+    nbody_total = ci[I.BODIES + nb - 1] + 1
+    subcom = _view(ci, I.SUBCOM, 3 * nbody_total)
+    xipos = _view(ci, I.XIPOS, 3 * nbody_total)
+    bmass = _view(ci, I.BMASS, nbody_total)
+    xfrc = _view(ci, I.XFRC, 6 * nbody_total)
     px, py, pz = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
     jx, jy, jz = 0.0, 0.0, 0.0
     for k in range(nb):
-        b = ci[I_BODIES + k]
+        b = ci[I.BODIES + k]
         ax, ay, az = _inertia_world_times(ci, b, px, py, pz)
         dx, dy, dz = xipos[3 * b] - px, xipos[3 * b + 1] - py, xipos[3 * b + 2] - pz
         dd = dx * dx + dy * dy + dz * dz
@@ -486,7 +501,7 @@ def _apply_gravity_gradient(ci, cf):
         jy += ay + bmass[b] * (dd * py - dy * dp)
         jz += az + bmass[b] * (dd * pz - dz * dp)
     r2 = px * px + py * py + pz * pz
-    scale = 3.0 * cf[F_MU] / (r2 * r2 * np.sqrt(r2))
+    scale = 3.0 * cf[F.MU] / (r2 * r2 * np.sqrt(r2))
     tx, ty, tz = _cross(px, py, pz, jx, jy, jz)
     xfrc[6 * root + 3] += scale * tx
     xfrc[6 * root + 4] += scale * ty
@@ -496,20 +511,20 @@ def _apply_gravity_gradient(ci, cf):
 @cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
-    if ci[I_FLAGS] & FLAG_STEP_MEANS:
+    if ci[I.FLAGS] & FLAG_STEP_MEANS:
         _count_stage(ci, cf)
     _engine_stage(ci, cf)
     _update_mass(ci, cf, 0.0)
     _apply_gravity(ci, cf)
-    if cf[F_SPIN] != 0.0:
+    if cf[F.SPIN] != 0.0:
         _apply_frame_terms(ci, cf)
-    if ci[I_FLAGS] & FLAG_JDOT:
+    if ci[I.FLAGS] & FLAG_JDOT:
         _apply_jdot_torque(ci, cf)
-    if ci[I_FLAGS] & FLAG_AERO:
+    if ci[I.FLAGS] & FLAG_AERO:
         _apply_aero(ci, cf)
-    if ci[I_FLAGS] & FLAG_GG:
+    if ci[I.FLAGS] & FLAG_GG:
         _apply_gravity_gradient(ci, cf)
-    if ci[I_FLAGS] & FLAG_STEP_MEANS and ci[I_STAGE] > 0:
+    if ci[I.FLAGS] & FLAG_STEP_MEANS and ci[I.STAGE] > 0:
         # MuJoCo builds the next stage's mass matrix before its passive forces: hand it the mass
         # at that stage's time (the flow is constant over a step: lags enter through their means)
         _update_mass(ci, cf, _next_stage_ahead(ci, cf))
@@ -537,6 +552,145 @@ def _time_offset(data: mujoco.MjData) -> int:
             raise RuntimeError("cannot locate mjData.time for the compiled callbacks")
         _TIME_OFFSET = offsets[0]
     return _TIME_OFFSET
+
+
+# ---- writing the context (the plant's side) -------------------------------------------------------
+
+_STAGES = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}  # passive-callback calls per mj_step; others 1
+
+
+def _write_aero(ph, ci: np.ndarray, cf: np.ndarray) -> int:
+    """Slots of the drag model and the engine noise; returns the flag bits they switch on."""
+    d, sc = ph.data, ph.scenario
+    atm, aero, eng = sc.environment.atmosphere, sc.vehicle.aero, sc.vehicle.main_engine
+    ci[I.ENG_NOISE] = ph.engine_noise.ctypes.data
+    ci[I.ENG_NOISE_N] = ph.engine_noise.shape[1]
+    ci[I.ENG_NOISE_CH] = ph.engine_noise.shape[0]
+    cf[F.ENG_NOISE_DT] = eng.noise_sample_s
+    cf[F.ENG_NOISE_FRAC] = eng.noise_fraction
+    if eng.noise_fraction > 0.0 and ph.engine_noise.shape[1] > 1:
+        if len(ph.act_engines) > 8:
+            raise ValueError("engine thrust noise supports at most 8 throttled engines")
+        for k, a in enumerate(ph.act_engines):
+            ci[I.ROLE + a] = ROLE_NOISY_ENGINE + k
+    cda = aero.drag_coefficient * aero.reference_area_m2
+    if atm.model == "none" or cda == 0.0:
+        return 0
+    ci[I.GUST] = ph.gust_pcpf_mps.ctypes.data
+    ci[I.GUST_N] = ph.gust_pcpf_mps.shape[1]
+    ci[I.XPOS] = d.xpos.ctypes.data
+    ci[I.XMAT] = d.xmat.ctypes.data
+    cf[F.RHO0] = atm.density0_kgpm3
+    cf[F.HSCALE] = atm.scale_height_m
+    cf[F.CDA] = cda
+    cf[F.CP:F.CP + 3] = aero.center_of_pressure_body_m
+    cf[F.WIND:F.WIND + 3] = ph.wind_pcpf()
+    cf[F.GUST_DT] = atm.gust_sample_s
+    cf[F.SURFACE_R] = ph.planet.radius_m
+    return FLAG_AERO
+
+def write_context(ph) -> None:
+    """Fill the context block from a `mjlander.physics.Physics` (its model, data, scenario and
+    sample arrays), before the callbacks are installed for it."""
+    m, d, sc = ph.model, ph.data, ph.scenario
+    ci, cf = (_CTX_I, _CTX_F)
+    scratch = ci[I.SCRATCH]  # module-owned buffer
+    ci[:] = 0
+    ci[I.SCRATCH] = scratch
+    ci[I.TIME] = time_address(d)
+    ci[I.XIPOS] = d.xipos.ctypes.data
+    ci[I.XFRC] = d.xfrc_applied.ctypes.data
+    ci[I.ACT] = d.act.ctypes.data
+    ci[I.NACT] = m.na
+    ci[I.CTRL] = d.ctrl.ctypes.data
+    ci[I.SUBCOM] = d.subtree_com.ctypes.data
+    ci[I.BMASS] = m.body_mass.ctypes.data
+    ci[I.GAINPRM] = m.actuator_gainprm.ctypes.data
+    ci[I.BINERTIA] = m.body_inertia.ctypes.data
+    ci[I.BSUBMASS] = m.body_subtreemass.ctypes.data
+    ci[I.GC] = ph.gravity_c_nm.ctypes.data
+    ci[I.GS] = ph.gravity_s_nm.ctypes.data
+    ci[I.GJ] = ph.gravity_j_n.ctypes.data
+    ci[I.GDEG] = ph.gravity.degree
+    ci[I.GORD] = ph.gravity.order
+    ci[I.GSTRIDE] = ph.gravity_c_nm.shape[0]
+    ci[I.XIMAT] = d.ximat.ctypes.data
+    ci[I.CVEL] = d.cvel.ctypes.data
+    ci[I.ROOT] = ph.root
+    ci[I.PROP_ACT] = ph.act_prop
+    ci[I.NOISE] = ph.jet_noise.ctypes.data
+    ci[I.NOISE_N] = ph.jet_noise.shape[1]
+    ci[I.NOISE_CH] = ph.jet_noise.shape[0]
+    veh = sc.vehicle
+    flags = FLAG_JDOT if veh.jdot_torque else 0
+    flags |= FLAG_NOISE if (veh.jets.noise and ph.jet_noise.shape[1] > 1) else 0
+    flags |= FLAG_GG if sc.environment.gravity_gradient_torque else 0
+    flags |= FLAG_STEP_MEANS if sc.sim.stepping == "multirate" else 0
+    ci[I.FLAGS] = flags
+    ci[I.STAGE] = -1
+    ci[I.STAGES] = _STAGES.get(int(m.opt.integrator), 1)
+    ci[I.LAG] = ph.lag_state.ctypes.data
+    ci[I.LAG_TAU] = ph.lag_tau_s.ctypes.data
+    if len(ph.lander_bodies) > MAX_BODIES or m.nu > MAX_ACT:
+        raise ValueError("model too large for the callback context")
+    ci[I.NBODY] = len(ph.lander_bodies)
+    ci[I.BODIES:I.BODIES + len(ph.lander_bodies)] = ph.lander_bodies
+    ci[I.NACTROLE] = m.nu
+    roles = np.zeros(m.nu, np.int64)
+    roles[ph.act_engines] = 1
+    for a, ch in zip(ph.act_jets, ph.jet_noise_channels()):
+        roles[a] = 10 + ch
+    ci[I.ROLE:I.ROLE + m.nu] = roles
+    ci[I.ACTADR:I.ACTADR + m.nu] = m.actuator_actadr
+    cf[:] = 0.0
+    cf[F.MU] = ph.gravity.mu
+    cf[F.RREF] = ph.gravity.r_ref
+    cf[F.MAIN_MASS0] = ph.root_mass0_kg
+    cf[F.I0:F.I0 + 3] = ph.root_inertia0_kgm2
+    cf[F.PROP_CAP] = veh.propellant_kg
+    cf[F.MAIN_THRUST] = veh.main_engine.thrust_N
+    cf[F.C_MAIN] = veh.main_engine.exhaust_velocity_mps
+    cf[F.JET_F0] = veh.jets.thrust0_N
+    cf[F.JET_T0] = 0.0
+    cf[F.T_CAR] = veh.jets.blowdown_time_s
+    cf[F.C_JET] = veh.jets.exhaust_velocity_mps
+    cf[F.NOISE_DT] = veh.jets.noise_sample_s
+    cf[F.NOISE_FRAC] = veh.jets.noise_fraction
+    cf[F.NOISE_T0] = ph.jet_noise_t0_s
+    cf[F.SPIN] = ph.rotation_radps
+    cf[F.STEP_H] = m.opt.timestep
+    ci[I.FLAGS] |= _write_aero(ph, ci, cf)
+
+
+def write_jet_noise(samples: np.ndarray, t0_s: float) -> None:
+    """Eq. (60) samples (channels, n), one every noise_sample_s from t0_s (used in place)."""
+    _CTX_I[I.NOISE], _CTX_I[I.NOISE_N], _CTX_I[I.NOISE_CH] = (samples.ctypes.data, samples.shape[1],
+                                                              samples.shape[0])
+    write_jet_noise_start(t0_s)
+
+
+def write_jet_noise_start(t0_s: float) -> None:
+    _CTX_F[F.NOISE_T0] = t0_s
+
+
+def write_integrator(integrator: int) -> None:
+    """Integrator of the next steps (a mjtIntegrator): the stages each step calls back."""
+    _CTX_I[I.STAGES] = _STAGES.get(integrator, 1)
+
+
+def write_step_length(timestep_s: float) -> None:
+    _CTX_F[F.STEP_H] = timestep_s
+
+
+@contextlib.contextmanager
+def counting_stages() -> Iterator[None]:
+    """Count integrator stages while the block steps (multi-rate: the first stage of each step
+    prepares it, `_prepare_step`)."""
+    _CTX_I[I.STAGE] = 0
+    try:
+        yield
+    finally:
+        _CTX_I[I.STAGE] = -1
 
 
 def owner() -> object | None:

@@ -17,10 +17,14 @@ Springer 2000, Sects. 3.2.4-3.2.5), written here for normalized terms, so they a
 free of the polar singularity of the spherical-coordinate gradient.
 
 Everything is in SI units: positions [m], mu [m^3/s^2], accelerations [m/s^2].
+
+`load_gravity` gives a field by its asset name (``assets/gravity/``, parsed here, cached).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -32,6 +36,8 @@ import numpy as np
 from numba import njit
 
 from mjlander.paths import asset_path
+
+from .planets import Planet
 
 __all__ = [
     "zonal_acceleration_bf",
@@ -599,3 +605,50 @@ def _read_shadr_txt(path, degree, order):
     if not (mu > 0.0 and r_ref > 0.0):
         raise ValueError(f"{path}:1: GM and R must be positive")
     return mu, r_ref, table.arrays()
+
+
+# ---- loading a named field (assets/gravity/) -----------------------------------------------------
+
+@functools.lru_cache(maxsize=8)
+def load_gravity(name: str, degree: int, order: int, planet: Planet,
+                 mu_m3ps2: float = 0.0) -> SphericalHarmonicGravity:
+    """A named field from assets/gravity: LP165P (.cof), jgmro_120d (SHADR text), or a zonal field
+    J_2..J_degree from a constants file (``mars_constants``: `zonal_from_constants`); ``none`` is
+    no gravity at all (mu = 0: free-space verification cases); ``point_mass`` is the central term
+    alone, mu = ``mu_m3ps2`` or, if 0, the planet's (degree and order ignored). Cached: fields are
+    immutable, and parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
+    if name == "none":
+        return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
+    if name == "point_mass":
+        field = SphericalHarmonicGravity.zonal(mu_m3ps2 or planet.mu_m3ps2, planet.radius_m, {})
+        return dataclasses.replace(field, source="point_mass")
+    if name.endswith("_constants"):
+        return zonal_from_constants(name, degree)
+    if asset_path("gravity", f"{name}.cof").is_file():
+        return SphericalHarmonicGravity.from_cof(name, degree, order)
+    return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
+
+
+_CONSTANT_LINE = re.compile(r"^\s*(GM|R_ref|J(\d+))_\w+\s*=\s*([-+0-9.eE]+)")
+
+
+def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
+    """Zonal field J_2..J_degree from ``assets/gravity/<name>.txt``, lines ``GM_<body> = ...``
+    [m^3/s^2], ``R_ref_<body> = ...`` [m], ``J<n>_<body> = ...`` (unnormalized)."""
+    path = asset_path("gravity", f"{name}.txt")
+    values: dict[str, float] = {}
+    zonals: dict[int, float] = {}
+    for line in path.read_text().splitlines():
+        m = _CONSTANT_LINE.match(line)
+        if m:
+            if m[2]:
+                zonals[int(m[2])] = float(m[3])
+            else:
+                values[m[1]] = float(m[3])
+    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals] + [
+        k for k in ("GM", "R_ref") if k not in values]
+    if missing:
+        raise ValueError(f"{path}: no {', '.join(missing)} (degree {degree} asked)")
+    field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
+                                           {n: zonals[n] for n in range(2, degree + 1)})
+    return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")

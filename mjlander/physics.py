@@ -10,7 +10,6 @@ outside it slices qpos/qvel.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import functools
 import math
 import re
@@ -27,7 +26,7 @@ from mjlander_controllers.frames import enu_basis
 
 from . import atmosphere
 from . import callbacks as cb
-from .gravity import SphericalHarmonicGravity
+from .gravity import SphericalHarmonicGravity, load_gravity
 from .paths import asset_path
 from .planets import PLANETS, Planet, latlon
 from . import terrain as terrain_mod
@@ -81,16 +80,16 @@ class Physics:
                                                env.mu_m3ps2)
         self._find_names()
         self._configure(scenario)
-        self._mass0 = float(self.model.body_mass[self.root])
+        self.root_mass0_kg = float(self.model.body_mass[self.root])
         self._mass_fixed = float(sum(self.model.body_mass[b] for b in self.lander_bodies
                                      if b != self.root))
-        self._inertia0 = self.model.body_inertia[self.root].copy()
-        self._noise, self._noise_t0 = np.zeros((3, 0)), 0.0
-        self._gust = np.zeros((3, 0))  # wind-gust samples, planet-fixed [m/s] (set_disturbances)
-        self._engine_noise = np.zeros((len(self.act_engines), 0))
-        self._c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
-        self._s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
-        self._j_n = self.gravity.j_unnormalized()
+        self.root_inertia0_kgm2 = self.model.body_inertia[self.root].copy()
+        self.jet_noise, self.jet_noise_t0_s = np.zeros((3, 0)), 0.0
+        self.gust_pcpf_mps = np.zeros((3, 0))  # wind-gust samples, planet-fixed [m/s] (set_disturbances)
+        self.engine_noise = np.zeros((len(self.act_engines), 0))
+        self.gravity_c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
+        self.gravity_s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
+        self.gravity_j_n = self.gravity.j_unnormalized()
 
     # ---- construction ----------------------------------------------------------------------
     def _find_names(self) -> None:
@@ -181,12 +180,12 @@ class Physics:
             m.actuator_ctrllimited[a] = 1
         # multi-rate stepping: every first-order lag is advanced in closed form by the callbacks
         # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
-        self._lag = np.zeros(m.nu)  # lag state at the start of the next step
-        self._lag_tau = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
+        self.lag_state = np.zeros(m.nu)  # lag state at the start of the next step
+        self.lag_tau_s = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
         if sc.sim.stepping == "multirate":
             lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
-            self._lag_tau[lags] = m.actuator_dynprm[lags, 0]
+            self.lag_tau_s[lags] = m.actuator_dynprm[lags, 0]
             m.actuator_dyntype[lags] = mujoco.mjtDyn.mjDYN_USER
         self._strut_dofs = [int(j.dofadr[0]) for j in self.struts]
         self._strut_armature = m.dof_armature[self._strut_dofs].copy()
@@ -248,19 +247,16 @@ class Physics:
         """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
         noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
         while the callbacks are installed, a call with the same array just moves t0_s."""
-        if samples is self._noise and cb.owner() is self:  # the per-tick case: only t0 moves
-            self._noise_t0 = float(t0_s)
-            cb.context_arrays()[1][cb.F_NOISE_T0] = self._noise_t0
+        if samples is self.jet_noise and cb.owner() is self:  # the per-tick case: only t0 moves
+            self.jet_noise_t0_s = float(t0_s)
+            cb.write_jet_noise_start(self.jet_noise_t0_s)
             return
-        if samples is not self._noise and (samples.dtype != np.float64
+        if samples is not self.jet_noise and (samples.dtype != np.float64
                                            or not samples.flags.c_contiguous):
             raise ValueError("jet noise samples must be a C-contiguous float64 array")
-        self._noise, self._noise_t0 = samples, float(t0_s)
+        self.jet_noise, self.jet_noise_t0_s = samples, float(t0_s)
         if cb.owner() is self:
-            ci, cf = cb.context_arrays()
-            ci[cb.I_NOISE], ci[cb.I_NOISE_N] = samples.ctypes.data, samples.shape[1]
-            ci[cb.I_NOISE_CH] = samples.shape[0]
-            cf[cb.F_NOISE_T0] = self._noise_t0
+            cb.write_jet_noise(self.jet_noise, self.jet_noise_t0_s)
 
     def set_disturbances(self, gust_pcpf_mps: np.ndarray, engine_noise: np.ndarray) -> None:
         """Seeded samples for the whole run, from t = 0: wind gusts (3, n) in planet-fixed
@@ -271,7 +267,7 @@ class Physics:
                                                               len(self.act_engines))):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous or arr.shape[0] != rows:
                 raise ValueError(f"{name} samples must be a C-contiguous float64 array of {rows} rows")
-        self._gust, self._engine_noise = gust_pcpf_mps, engine_noise
+        self.gust_pcpf_mps, self.engine_noise = gust_pcpf_mps, engine_noise
 
     def site_enu_basis(self) -> np.ndarray:
         """Rows east, north, up at the initial state's site (planet-fixed components)."""
@@ -282,106 +278,6 @@ class Physics:
         """Steady wind of the atmosphere at the initial site, planet-fixed components [m/s]."""
         return self.site_enu_basis().T @ np.asarray(self.scenario.environment.atmosphere.wind_enu_mps)
 
-    def _write_aero_context(self, ci: np.ndarray, cf: np.ndarray) -> int:
-        """Slots of the drag model and the engine noise; returns the flag bits they switch on."""
-        d, sc = self.data, self.scenario
-        atm, aero, eng = sc.environment.atmosphere, sc.vehicle.aero, sc.vehicle.main_engine
-        ci[cb.I_ENG_NOISE] = self._engine_noise.ctypes.data
-        ci[cb.I_ENG_NOISE_N] = self._engine_noise.shape[1]
-        ci[cb.I_ENG_NOISE_CH] = self._engine_noise.shape[0]
-        cf[cb.F_ENG_NOISE_DT] = eng.noise_sample_s
-        cf[cb.F_ENG_NOISE_FRAC] = eng.noise_fraction
-        if eng.noise_fraction > 0.0 and self._engine_noise.shape[1] > 1:
-            if len(self.act_engines) > 8:
-                raise ValueError("engine thrust noise supports at most 8 throttled engines")
-            for k, a in enumerate(self.act_engines):
-                ci[cb.I_ROLE + a] = cb.ROLE_NOISY_ENGINE + k
-        cda = aero.drag_coefficient * aero.reference_area_m2
-        if atm.model == "none" or cda == 0.0:
-            return 0
-        ci[cb.I_GUST] = self._gust.ctypes.data
-        ci[cb.I_GUST_N] = self._gust.shape[1]
-        ci[cb.I_XPOS] = d.xpos.ctypes.data
-        ci[cb.I_XMAT] = d.xmat.ctypes.data
-        cf[cb.F_RHO0] = atm.density0_kgpm3
-        cf[cb.F_HSCALE] = atm.scale_height_m
-        cf[cb.F_CDA] = cda
-        cf[cb.F_CP:cb.F_CP + 3] = aero.center_of_pressure_body_m
-        cf[cb.F_WIND:cb.F_WIND + 3] = self.wind_pcpf()
-        cf[cb.F_GUST_DT] = atm.gust_sample_s
-        cf[cb.F_SURFACE_R] = self.planet.radius_m
-        return cb.FLAG_AERO
-
-    def _write_context(self) -> None:
-        m, d, sc = self.model, self.data, self.scenario
-        ci, cf = cb.context_arrays()
-        scratch = ci[cb.I_SCRATCH]  # module-owned buffer
-        ci[:] = 0
-        ci[cb.I_SCRATCH] = scratch
-        ci[cb.I_TIME] = cb.time_address(d)
-        ci[cb.I_XIPOS] = d.xipos.ctypes.data
-        ci[cb.I_XFRC] = d.xfrc_applied.ctypes.data
-        ci[cb.I_ACT] = d.act.ctypes.data
-        ci[cb.I_NACT] = m.na
-        ci[cb.I_CTRL] = d.ctrl.ctypes.data
-        ci[cb.I_SUBCOM] = d.subtree_com.ctypes.data
-        ci[cb.I_BMASS] = m.body_mass.ctypes.data
-        ci[cb.I_GAINPRM] = m.actuator_gainprm.ctypes.data
-        ci[cb.I_BINERTIA] = m.body_inertia.ctypes.data
-        ci[cb.I_BSUBMASS] = m.body_subtreemass.ctypes.data
-        ci[cb.I_GC] = self._c_nm.ctypes.data
-        ci[cb.I_GS] = self._s_nm.ctypes.data
-        ci[cb.I_GJ] = self._j_n.ctypes.data
-        ci[cb.I_GDEG] = self.gravity.degree
-        ci[cb.I_GORD] = self.gravity.order
-        ci[cb.I_GSTRIDE] = self._c_nm.shape[0]
-        ci[cb.I_XIMAT] = d.ximat.ctypes.data
-        ci[cb.I_CVEL] = d.cvel.ctypes.data
-        ci[cb.I_ROOT] = self.root
-        ci[cb.I_PROP_ACT] = self.act_prop
-        ci[cb.I_NOISE] = self._noise.ctypes.data
-        ci[cb.I_NOISE_N] = self._noise.shape[1]
-        ci[cb.I_NOISE_CH] = self._noise.shape[0]
-        veh = sc.vehicle
-        flags = cb.FLAG_JDOT if veh.jdot_torque else 0
-        flags |= cb.FLAG_NOISE if (veh.jets.noise and self._noise.shape[1] > 1) else 0
-        flags |= cb.FLAG_GG if sc.environment.gravity_gradient_torque else 0
-        flags |= cb.FLAG_STEP_MEANS if sc.sim.stepping == "multirate" else 0
-        ci[cb.I_FLAGS] = flags
-        ci[cb.I_STAGE] = -1
-        ci[cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
-        ci[cb.I_LAG] = self._lag.ctypes.data
-        ci[cb.I_LAG_TAU] = self._lag_tau.ctypes.data
-        if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
-            raise ValueError("model too large for the callback context")
-        ci[cb.I_NBODY] = len(self.lander_bodies)
-        ci[cb.I_BODIES:cb.I_BODIES + len(self.lander_bodies)] = self.lander_bodies
-        ci[cb.I_NACTROLE] = m.nu
-        roles = np.zeros(m.nu, np.int64)
-        roles[self.act_engines] = 1
-        for a, ch in zip(self.act_jets, self.jet_noise_channels()):
-            roles[a] = 10 + ch
-        ci[cb.I_ROLE:cb.I_ROLE + m.nu] = roles
-        ci[cb.I_ACTADR:cb.I_ACTADR + m.nu] = m.actuator_actadr
-        cf[:] = 0.0
-        cf[cb.F_MU] = self.gravity.mu
-        cf[cb.F_RREF] = self.gravity.r_ref
-        cf[cb.F_MAIN_MASS0] = self._mass0
-        cf[cb.F_I0X:cb.F_I0Z + 1] = self._inertia0
-        cf[cb.F_PROP_CAP] = veh.propellant_kg
-        cf[cb.F_MAIN_THRUST] = veh.main_engine.thrust_N
-        cf[cb.F_C_MAIN] = veh.main_engine.exhaust_velocity_mps
-        cf[cb.F_JET_F0] = veh.jets.thrust0_N
-        cf[cb.F_JET_T0] = 0.0
-        cf[cb.F_T_CAR] = veh.jets.blowdown_time_s
-        cf[cb.F_C_JET] = veh.jets.exhaust_velocity_mps
-        cf[cb.F_NOISE_DT] = veh.jets.noise_sample_s
-        cf[cb.F_NOISE_FRAC] = veh.jets.noise_fraction
-        cf[cb.F_NOISE_T0] = self._noise_t0
-        cf[cb.F_SPIN] = self.rotation_radps
-        cf[cb.F_STEP_H] = m.opt.timestep
-        ci[cb.I_FLAGS] |= self._write_aero_context(ci, cf)
-
     def jet_noise_channels(self) -> list[int]:
         """Torque axis (0, 1, 2 = body x, y, z) of each jet: one noise sequence per jet set."""
         info = self.vehicle_info()
@@ -390,7 +286,7 @@ class Physics:
     @contextlib.contextmanager
     def callbacks(self) -> Iterator["Physics"]:
         """Install the environment/engine callbacks for this model while the block runs."""
-        self._write_context()
+        cb.write_context(self)
         with cb.installed(self):
             yield self
 
@@ -401,20 +297,18 @@ class Physics:
         m.opt.integrator = INTEGRATORS[integrator]
         self.set_timestep(timestep_s)
         if cb.owner() is self:
-            cb.context_arrays()[0][cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
+            cb.write_integrator(int(m.opt.integrator))
 
     def set_timestep(self, timestep_s: float) -> None:
         self.model.opt.timestep = timestep_s
         if cb.owner() is self:
-            cb.context_arrays()[1][cb.F_STEP_H] = timestep_s
+            cb.write_step_length(timestep_s)
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
         first stage of each step prepares it, see `mjlander.callbacks._prepare_step`)."""
-        ci = cb.context_arrays()[0]
-        ci[cb.I_STAGE] = 0
-        mujoco.mj_step(self.model, self.data, n)
-        ci[cb.I_STAGE] = -1
+        with cb.counting_stages():
+            mujoco.mj_step(self.model, self.data, n)
 
     def lock_gear(self, locked: bool) -> None:
         """Hold the landing-gear struts rigid or release them. Locked, each strut DOF carries an
@@ -428,7 +322,7 @@ class Physics:
     def lag_states(self) -> np.ndarray:
         """Multi-rate: each closed-form lag's state (actuator order; 0 where none) at the start of
         the next step."""
-        return self._lag.copy()
+        return self.lag_state.copy()
 
     def bounding_radius_m(self) -> float:
         """Radius of a sphere about the CoM holding every lander geom that can touch the ground
@@ -446,8 +340,8 @@ class Physics:
         """Place the lander; omega_body_radps is its rate w.r.t. pci in body components."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        m.body_mass[self.root] = self._mass0
-        m.body_inertia[self.root] = self._inertia0
+        m.body_mass[self.root] = self.root_mass0_kg
+        m.body_inertia[self.root] = self.root_inertia0_kgm2
         m.body_subtreemass[self.root] = sum(self.model.body_mass[b] for b in self.lander_bodies)
         d.time = t_s
         to_pcpf = self.pcpf_to_pci(t_s).T
@@ -460,7 +354,7 @@ class Physics:
         d.qpos[qa + 3:qa + 7] = rot_f.as_quat(scalar_first=True)
         d.qvel[da:da + 3] = to_pcpf @ np.asarray(v_pci_mps, float) - np.cross(spin, r_f)
         d.qvel[da + 3:da + 6] = np.asarray(omega_body_radps, float) - rot_f.inv().apply(spin)
-        self._lag[:] = 0.0  # every lag at rest (mj_resetData zeroed the activations)
+        self.lag_state[:] = 0.0  # every lag at rest (mj_resetData zeroed the activations)
         mujoco.mj_forward(m, d)
 
     def state(self) -> State:
@@ -488,7 +382,7 @@ class Physics:
 
     def mass(self) -> float:
         """Current vehicle mass [kg] from the propellant state."""
-        return self._mass_fixed + self._mass0 - min(self.propellant_used(),
+        return self._mass_fixed + self.root_mass0_kg - min(self.propellant_used(),
                                                     self.scenario.vehicle.propellant_kg)
 
     def propellant_used(self) -> float:
@@ -634,8 +528,8 @@ class Physics:
         CoM), planet-fixed [N]; zero without an atmosphere."""
         atm, aero = self.scenario.environment.atmosphere, self.scenario.vehicle.aero
         wind = self.wind_pcpf()
-        if self._gust.shape[1] > 1:
-            wind = wind + atmosphere.interpolate(self._gust, atm.gust_sample_s, float(self.data.time))
+        if self.gust_pcpf_mps.shape[1] > 1:
+            wind = wind + atmosphere.interpolate(self.gust_pcpf_mps, atm.gust_sample_s, float(self.data.time))
         com = self.data.subtree_com[self.root]
         v = self.data.cvel[self.root, 3:6]
         return atmosphere.drag_force(atm, aero, float(np.linalg.norm(com)) - self.planet.radius_m,
@@ -674,7 +568,6 @@ class Physics:
 
 GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
 GEAR_LOCK_ARMATURE = 1e15  # [kg] on a locked strut DOF (Physics.lock_gear)
-_STAGES = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}  # passive-callback calls per mj_step; others 1
 
 
 def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:
@@ -728,48 +621,3 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
     model.body_simple[:] = 0
     model.dof_simplenum[:] = 0
     return model, ground
-
-
-@functools.lru_cache(maxsize=8)
-def load_gravity(name: str, degree: int, order: int, planet: Planet,
-                 mu_m3ps2: float = 0.0) -> SphericalHarmonicGravity:
-    """A named field from assets/gravity: LP165P (.cof), jgmro_120d (SHADR text), or a zonal field
-    J_2..J_degree from a constants file (``mars_constants``: `zonal_from_constants`); ``none`` is
-    no gravity at all (mu = 0: free-space verification cases); ``point_mass`` is the central term
-    alone, mu = ``mu_m3ps2`` or, if 0, the planet's (degree and order ignored). Cached: fields are
-    immutable, and parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
-    if name == "none":
-        return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
-    if name == "point_mass":
-        field = SphericalHarmonicGravity.zonal(mu_m3ps2 or planet.mu_m3ps2, planet.radius_m, {})
-        return dataclasses.replace(field, source="point_mass")
-    if name.endswith("_constants"):
-        return zonal_from_constants(name, degree)
-    if asset_path("gravity", f"{name}.cof").is_file():
-        return SphericalHarmonicGravity.from_cof(name, degree, order)
-    return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
-
-
-_CONSTANT_LINE = re.compile(r"^\s*(GM|R_ref|J(\d+))_\w+\s*=\s*([-+0-9.eE]+)")
-
-
-def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
-    """Zonal field J_2..J_degree from ``assets/gravity/<name>.txt``, lines ``GM_<body> = ...``
-    [m^3/s^2], ``R_ref_<body> = ...`` [m], ``J<n>_<body> = ...`` (unnormalized)."""
-    path = asset_path("gravity", f"{name}.txt")
-    values: dict[str, float] = {}
-    zonals: dict[int, float] = {}
-    for line in path.read_text().splitlines():
-        m = _CONSTANT_LINE.match(line)
-        if m:
-            if m[2]:
-                zonals[int(m[2])] = float(m[3])
-            else:
-                values[m[1]] = float(m[3])
-    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals] + [
-        k for k in ("GM", "R_ref") if k not in values]
-    if missing:
-        raise ValueError(f"{path}: no {', '.join(missing)} (degree {degree} asked)")
-    field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
-                                           {n: zonals[n] for n in range(2, degree + 1)})
-    return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")

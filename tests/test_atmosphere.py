@@ -53,11 +53,11 @@ def test_compiled_drag_force_and_torque_equal_the_numpy_model():
                      rng.normal(size=3) * 0.1)
         ph.data.time = 12.34  # between gust samples
         ci, _ = cb.context_arrays()
-        assert ci[cb.I_FLAGS] & cb.FLAG_AERO
+        assert ci[cb.I.FLAGS] & cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
         with_aero = ph.data.xfrc_applied[ph.root].copy()
         expected = ph.aero_force_pcpf()
-        ci[cb.I_FLAGS] &= ~cb.FLAG_AERO
+        ci[cb.I.FLAGS] &= ~cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
         without = ph.data.xfrc_applied[ph.root].copy()
         d = ph.data

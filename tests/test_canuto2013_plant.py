@@ -12,8 +12,7 @@ import pytest
 from conftest import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import actuators, scenario
-from mjlander.gravity import zonal_acceleration_bf
-from mjlander.physics import load_gravity
+from mjlander.gravity import load_gravity, zonal_acceleration_bf
 from mjlander.planets import MARS
 from mjlander.sim import Simulation
 
