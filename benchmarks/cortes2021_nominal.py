@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import json
 import math
 import time
 from pathlib import Path
@@ -20,6 +19,7 @@ import numpy as np
 from mjlander_controllers.cortes2021 import frames
 from mjlander_controllers.cortes2021.reference import Table2
 from mjlander import scenario as scenario_mod
+from mjlander.fileio import strict_json
 from mjlander.sim import Listener, Simulation
 
 PAPER_NOMINAL = {"dx_m": 0.0, "dy_m": 2.58, "dz_m": 3.96, "dphi_deg": 0.35, "dgamma_deg": 0.075}
@@ -93,7 +93,7 @@ def main() -> None:
         w = csv.DictWriter(fh, fieldnames=list(hist.rows[0]))
         w.writeheader()
         w.writerows(hist.rows)
-    (args.out / "report.json").write_text(json.dumps(rep, indent=1))
+    (args.out / "report.json").write_text(strict_json(rep, indent=1))
     print(f"{sc.name} (sensors {sc.sensors.model}, control {sc.sim.control_period_s} s): "
           f"{rep['outcome']} ({rep['reason']}); sim {rep['sim_time_s']:.2f} s, wall {wall:.1f} s")
     td = rep["touchdown"]

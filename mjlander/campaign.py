@@ -7,6 +7,8 @@ A campaign is a folder::
     DIR/runs.csv             one row per finished run, appended at once (see `ROW_LEADING`)
     DIR/runs/run_00042.json  each run's full report (the `mjlander.run/1` report plus "campaign")
     DIR/summary.json         counts per outcome, mean/std/min/max of every terminal quantity
+    DIR/runs.parquet         runs.csv as an Apache Parquet table with typed columns, written when
+                             the campaign call ends (with the optional pyarrow: mjlander[parquet])
 
 Seeds. Run ``k`` of a campaign with seed ``S`` takes ``SeedSequence(S, spawn_key=(k,))`` (the
 ``k``-th child of ``SeedSequence(S).spawn``); its two children seed the dispersion draws and the
@@ -52,7 +54,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from . import scenario as scenario_mod
-from .fileio import write_atomic
+from .fileio import write_atomic, write_json
 from .scenario import Scenario, ScenarioError
 
 SCHEMA = "mjlander.campaign/1"
@@ -289,7 +291,7 @@ class RunStore:
         """Record one finished run; False (and nothing written) if it is recorded already."""
         if k in self.rows:
             return False
-        write_atomic(run_json_path(self.out, k), json.dumps(report, indent=2))
+        write_json(run_json_path(self.out, k), report)
         new = [c for c in row if c not in self.header]
         if new or not self.csv.exists():
             self.header += new
@@ -310,6 +312,35 @@ class RunStore:
 
     def _ordered(self) -> list[dict]:
         return [self.rows[k] for k in self.rows]
+
+    def write_parquet(self) -> Path | None:
+        """runs.parquet: the rows by run index, each column typed (int64, float64, bool or string;
+        an empty cell is null). None, and nothing written, without pyarrow."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            return None
+        rows = [self.rows[k] for k in sorted(self.rows)]
+        table = pa.table({c: _arrow_column(pa, [r.get(c) for r in rows]) for c in self.header})
+        path = self.out / "runs.parquet"
+        tmp = path.with_name(f".{path.name}.tmp")
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+        return path
+
+
+def _arrow_column(pa, values: list):
+    """One typed column: int64 if every value is an int, float64 if every value is a number,
+    bool if every value is a bool, else string (None is null in each)."""
+    present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        return pa.array(values, pa.bool_())
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.array(values, pa.int64())
+    if present and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+    return pa.array([None if v is None else str(v) for v in values], pa.string())
 
 
 def _csv_lines(rows: list[list[str]]) -> str:
@@ -619,7 +650,7 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
 
     spec["versions"] = {"mjlander": __version__, "python": sys.version.split()[0]}
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "campaign.json", json.dumps(spec, indent=2))
+    write_json(out / "campaign.json", spec)
     store = RunStore(out)
     todo = [k for k in range(n) if k not in store.done]
     outcomes: dict[str, int] = {}
@@ -644,7 +675,8 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     bar.close()
     summary = summarize(spec, [store.rows[k] for k in sorted(store.rows) if k < n])
     summary["out"] = str(out)
-    write_atomic(out / "summary.json", json.dumps(summary, indent=2))
+    write_json(out / "summary.json", summary)
+    store.write_parquet()
     return summary
 
 

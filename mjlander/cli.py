@@ -15,23 +15,48 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 from pathlib import Path
 
-from .fileio import write_atomic
-from .plugins import PluginError
+from .fileio import write_json
+from .plugins import BUILTINS, PluginError
 from .scenario import ScenarioError, Sim
 
 
+DESCRIPTION = """\
+A MuJoCo 6-DOF sandbox for powered descent and landing on the Moon and Mars.
+
+  mjlander run hover50                  a 50-m hover to touchdown, in about a second
+  mjlander run SCENARIO --json FILE     one run: its verdict, and its report in FILE
+  mjlander mc SCENARIO -n N             a Monte Carlo campaign over the scenario's [dispersions]
+  mjlander report DIR                   DIR/report.md for a campaign
+  mjlander COMMAND --help               the options of a command
+
+exit codes: 0 done (whatever the verdict), 1 the run ended in error, 2 bad input (nothing run),
+130 interrupted"""
+
+
+def _scenario_list() -> str:
+    from .scenario import shipped
+
+    return "shipped scenarios:\n" + "\n".join(f"  {name:<28} {text}" for name, text in shipped().items())
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mjlander", description=__doc__.splitlines()[0])
+    raw = argparse.RawDescriptionHelpFormatter
+    p = argparse.ArgumentParser(prog="mjlander", description=DESCRIPTION, formatter_class=raw,
+                                epilog=_scenario_list())
     sub = p.add_subparsers(dest="command", required=True)
-    run = sub.add_parser("run", help="run one scenario headless and write its JSON report")
-    run.add_argument("scenario", help="scenario name (assets/scenarios/NAME.toml) or path to a .toml")
+    run = sub.add_parser("run", help="run one scenario headless: its verdict and (--json) its report",
+                         description="Run one scenario headless and print its verdict.\nexit codes: "
+                         "0 the run finished (whatever the verdict), 1 it ended in error, 2 bad "
+                         "input (nothing run)",
+                         formatter_class=raw, epilog=_scenario_list())
+    run.add_argument("scenario", help="a shipped scenario's name (listed below) or a path to a .toml")
     run.add_argument("--seed", type=int, help="random seed (default 0)")
-    run.add_argument("--controller", help="controller: built-in name, entry point, or module:Class")
+    run.add_argument("--controller", help=f"controller: a built-in ({', '.join(BUILTINS)}), an entry "
+                     "point, package.module:Class or path/to/file.py:Class")
     run.add_argument("--duration", type=float, help="stop after this many simulated seconds")
     run.add_argument("--json", type=Path, help="write the run report here (default: print only)")
     run.add_argument("--campaign", type=Path, metavar="DIR",
@@ -40,11 +65,15 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="record the run to Rerun")
     run.add_argument("--rerun-connect", nargs="?", metavar="ADDR",
                      const="rerun+http://127.0.0.1:9876/proxy",
-                     help="stream the run to a running Rerun viewer (default %(const)s)")
+                     help="stream the run to a running Rerun viewer (default %(const)s); "
+                          "exit 2 at once if nothing listens there")
     run.add_argument("--rerun-rate", type=float, metavar="HZ",
                      help="poses and plots per simulated second in the recording (default 20)")
-    mc = sub.add_parser("mc", help="Monte Carlo campaign over the scenario's [dispersions]")
-    mc.add_argument("scenario", help="scenario name or path to a .toml")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress line on stderr (there is none when stderr is not a terminal)")
+    mc = sub.add_parser("mc", help="Monte Carlo campaign over the scenario's [dispersions]",
+                        formatter_class=raw, epilog=_scenario_list())
+    mc.add_argument("scenario", help="a shipped scenario's name (listed below) or a path to a .toml")
     mc.add_argument("-n", "--runs", type=int, help="number of runs")
     mc.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     mc.add_argument("--workers", type=int, help="worker processes / Ray CPUs (default: all cores)")
@@ -65,7 +94,7 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--reference", help="reference table: name (assets/references/NAME.toml) or "
                                          "path (default: the scenario's [scenario] reference)")
     rep.add_argument("--no-plots", action="store_true", help="no PNG plots even with matplotlib")
-    gold = sub.add_parser("golden", help="compare the golden terminal states (tests/golden)")
+    gold = sub.add_parser("golden", help="compare the golden terminal states (tests/golden, in a checkout)")
     gold.add_argument("--update", action="store_true", help="regenerate the golden files")
     return p
 
@@ -146,13 +175,17 @@ def _replay(args: argparse.Namespace) -> int:
           f"{report['scenario']} | seed {report['seed']}\noutcome: error ({report['reason']})")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(args.json, json.dumps(report, indent=2))
+        write_json(args.json, report)
         print(f"report: {args.json}")
     return 1 if report["outcome"] == "error" else 0
 
 
 def _golden(args: argparse.Namespace) -> int:
     from . import golden
+
+    if not golden.GOLDEN_DIR.parent.is_dir():
+        raise ScenarioError(f"golden: the golden files are in a checkout's tests/golden "
+                            f"({golden.GOLDEN_DIR} is not here: an installed wheel does not carry them)")
 
     if args.update:
         for path in golden.update():
@@ -171,6 +204,9 @@ def _run(args: argparse.Namespace) -> int:
     from . import scenario as scenario_mod
 
     sc = scenario_mod.load(args.scenario)  # before importing the simulator: bad input fails fast
+    if args.rerun_connect is not None and not viewer_listening(args.rerun_connect):
+        raise ScenarioError(f"--rerun-connect: no Rerun viewer is listening at {args.rerun_connect} "
+                            "(start one with `rerun`, or record to a file with --rerun FILE.rrd)")
     from .sim import Simulation
 
     if args.duration is not None:
@@ -178,6 +214,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.json is not None and not args.json.parent.exists():
         args.json.parent.mkdir(parents=True, exist_ok=True)
     listeners = _recorders(args)
+    from . import progress
+
+    if progress.wanted(quiet=args.quiet):
+        listeners.append(progress.RunProgress(sc.name, sc.sim.duration_s))
     try:
         report = Simulation(sc, seed=args.seed, controller_name=args.controller,
                             listeners=listeners).run().report
@@ -185,7 +225,7 @@ def _run(args: argparse.Namespace) -> int:
         for listener in listeners:
             listener.close()
     if args.json is not None:  # before printing: a closed stdout must not lose the report
-        write_atomic(args.json, json.dumps(report, indent=2))
+        write_json(args.json, report)
     print(summary(report))
     if (line := paper_line(sc, report)) is not None:
         print(line)
@@ -210,6 +250,24 @@ def _recorders(args: argparse.Namespace) -> list:
     if args.rerun is not None:
         args.rerun.parent.mkdir(parents=True, exist_ok=True)
     return [RerunRecorder(args.rerun, connect=args.rerun_connect, rate_hz=rate)]
+
+
+def viewer_listening(url: str, timeout_s: float = 1.0) -> bool:
+    """Does anything accept a TCP connection at the viewer's address (``rerun+http://HOST:PORT/...``)?
+    Without it the Rerun SDK retries for ~30 s and the run streams to nowhere."""
+    import socket
+    import urllib.parse
+
+    parts = urllib.parse.urlsplit(url.removeprefix("rerun+"))
+    try:
+        host, port = parts.hostname or "127.0.0.1", parts.port or 9876
+    except ValueError:  # a port that is not a number
+        return False
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            return True
+    except OSError:
+        return False
 
 
 def summary(report: dict) -> str:

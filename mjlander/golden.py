@@ -17,6 +17,7 @@ from pathlib import Path
 import mujoco
 
 from . import __version__
+from .fileio import strict_json
 from .paths import project_root
 
 GOLDEN_DIR = project_root() / "tests" / "golden"
@@ -133,7 +134,7 @@ def update(cases=CASES) -> list[Path]:
             doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
                    "seed": seed, "quantities": quantities(report)}
             tmp = path.with_suffix(".tmp")
-            tmp.write_text(json.dumps(doc, indent=1) + "\n")
+            tmp.write_text(strict_json(doc, indent=1) + "\n")
             tmp.replace(path)
             written.append(path)
     return written

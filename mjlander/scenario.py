@@ -237,8 +237,20 @@ def scenario_path(name_or_path: str | Path) -> Path:
     return asset_path("scenarios", f"{name_or_path}.toml")
 
 
+def shipped() -> dict[str, str]:
+    """The shipped scenarios (``assets/scenarios/*.toml``): name -> its ``[scenario] description``."""
+    out = {}
+    for path in sorted(asset_path("scenarios").glob("*.toml")):
+        with open(path, "rb") as fh:
+            out[path.stem] = tomllib.load(fh).get("scenario", {}).get("description", "")
+    return out
+
+
 def load(name_or_path: str | Path) -> Scenario:
     path = scenario_path(name_or_path)
+    if not path.is_file() and path.parent == asset_path("scenarios"):
+        raise ScenarioError(f"scenario '{name_or_path}': not a shipped scenario "
+                            f"({', '.join(shipped())}) nor a .toml file")
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",

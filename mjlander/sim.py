@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -21,7 +22,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, atmosphere, initial, sensors, touchdown
+from . import __version__, actuators, atmosphere, initial, mujoco_log, sensors, touchdown
 from .physics import Physics
 from .plugins import PluginError, make_controller
 from .scenario import Scenario
@@ -101,8 +102,8 @@ class Simulation:
         self._draw_disturbances()
         monitor = TouchdownMonitor(ph.pad_names)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
-        term_values = None
-        with ph.callbacks():
+        term_values, error = None, None
+        with ph.callbacks(), mujoco_log.capture() as mujoco_messages:
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
             initial_state = ph.state().as_dict()
             self.vehicle = ph.vehicle_info()
@@ -119,7 +120,10 @@ class Simulation:
             except (actuators.CommandError, SimulationDiverged) as exc:
                 outcome, reason = "error", str(exc)
             except Exception as exc:  # a controller plugin's bug ends the run, not the program
-                outcome, reason = "error", f"{type(exc).__name__}: {exc}"
+                error = raised(exc)
+                where = error["traceback"][-1] if error["traceback"] else None
+                outcome, reason = "error", f"{type(exc).__name__}: {exc}" + (
+                    f" ({where['file']}:{where['line']} in {where['function']})" if where else "")
             final_state = ph.state().as_dict()
         self._event("verdict", f"{outcome}: {reason}")
         report = {
@@ -129,9 +133,11 @@ class Simulation:
             "initial_state": initial_state, "final_state": final_state,
             "touchdown": touchdown.report(monitor, term_values, sc.touchdown),
             "engine_cutoff": self.cutoff,
+            "error": error,
             "gnc": self._gnc_report(),
             "propellant_used_kg": ph.propellant_used(),
             "mujoco_warnings": ph.warnings(),
+            "mujoco_warning_messages": mujoco_messages,
             "versions": {"mjlander": __version__, "mujoco": mujoco.__version__},
             "settings": {"timestep_s": sc.sim.timestep_s, "integrator": sc.sim.integrator,
                          "control_period_s": sc.sim.control_period_s,
@@ -287,6 +293,17 @@ class Simulation:
         bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
         if bad:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
+
+
+def raised(exc: BaseException) -> dict:
+    """The report's ``error`` entry for an exception that ended a run: its type, message and the
+    frames from the flight software's entry point down to where it was raised (file, line)."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    here = Path(__file__).resolve()
+    frames = [f for f in frames if Path(f.filename).resolve() != here]  # the loop's own frames
+    return {"type": type(exc).__name__, "message": str(exc),
+            "traceback": [{"file": f.filename, "line": f.lineno, "function": f.name,
+                           "code": f.line or ""} for f in frames]}
 
 
 WALL_CLOCK_KEYS = ("wall_time_s", "gnc")  # report entries that depend on the machine, not the run

@@ -254,6 +254,40 @@ def test_campaign_records_each_run_once_and_goes_on_past_errors(local):
     assert len({r["worker"] for r in rows}) == 2  # both workers ran
 
 
+def test_runs_parquet_holds_runs_csv_with_typed_columns(local):
+    pq = pytest.importorskip("pyarrow.parquet", reason="the optional extra mjlander[parquet]")
+    _, out, _, _ = local
+    table = pq.read_table(out / "runs.parquet")
+    rows = _rows(out)
+    assert table.column_names == list(rows[0]) and table.num_rows == N_RUNS == len(rows)
+    types = {f.name: str(f.type) for f in table.schema}
+    assert types["run"] == types["seed"] == types["worker"] == "int64"
+    assert types["outcome"] == types["reason"] == "string" and types["touchdown.hull_contact"] == "bool"
+    for column in ("wall_time_s", "initial_state.altitude_m", "touchdown.com_velocity_surface_mps.vertical"):
+        assert types[column] == "double", column
+    got = table.to_pylist()
+    for r, g in zip(sorted(rows, key=lambda r: int(r["run"])), got):
+        assert g["run"] == int(r["run"]) and g["outcome"] == r["outcome"]
+        for column, text in r.items():  # every cell: the CSV's text, typed
+            if text == "":
+                assert g[column] is None, column
+            elif types[column] == "double":
+                assert g[column] == float(text), column
+            elif types[column] == "int64":
+                assert g[column] == int(text), column
+            elif types[column] == "bool":
+                assert g[column] is (text == "True"), column
+            else:
+                assert g[column] == text, column
+    assert any(g["touchdown.com_velocity_surface_mps.vertical"] is None for g in got)  # error rows
+
+
+def test_without_pyarrow_a_campaign_writes_no_parquet(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow now raises ImportError
+    store = campaign.RunStore(tmp_path)
+    assert store.write_parquet() is None and not (tmp_path / "runs.parquet").exists()
+
+
 def test_replay_reproduces_the_run_report(local, tmp_path, capsys):
     path, out, _, _ = local
     rows = {int(r["run"]): r for r in _rows(out)}

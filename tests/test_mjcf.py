@@ -4,15 +4,15 @@ measured from the compiled model (not read back from the XML text)."""
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
+import io
 from pathlib import Path
 
 import mujoco
 import numpy as np
 import pytest
 
-from mjlander import actuators, initial, scenario
+from mjlander import actuators, initial, mujoco_log, scenario
 from mjlander.paths import asset_path
 from mjlander.physics import Physics
 from mjlander.planets import PLANETS
@@ -35,19 +35,9 @@ LANDER_MASS_KG = 1283.0  # Pontani 2023 Table 2: m0
 RESTING_COM_M = 0.95  # Pontani 2023 Sec. 6: final CoM altitude
 
 
-@contextlib.contextmanager
 def mujoco_warning_text():
-    """Collect the text of every warning MuJoCo emits (mju_warning) while the block runs."""
-    messages: list[str] = []
-    if not hasattr(mujoco, "set_mju_user_warning"):  # older bindings: d.warning counters only
-        yield messages
-        return
-    saved = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(messages.append)
-    try:
-        yield messages
-    finally:
-        mujoco.set_mju_user_warning(saved)
+    """Collect the text of every warning MuJoCo emits while the block runs."""
+    return mujoco_log.capture(io.StringIO())
 
 
 def warning_counts(d: mujoco.MjData) -> dict[str, int]:
@@ -63,8 +53,7 @@ def test_warning_capture_sees_warnings():
     with mujoco_warning_text() as messages:
         mujoco.mj_step(m, d)
     assert "mjWARN_BADQPOS" in warning_counts(d)
-    if hasattr(mujoco, "set_mju_user_warning"):
-        assert messages and "QPOS" in messages[0]
+    assert messages and "QPOS" in messages[0]
 
 
 def test_assets_found():
@@ -306,3 +295,43 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
              </worldbody></mujoco>"""
     pair = mujoco.MjModel.from_xml_string(xml)
     assert not _self_collision(pair, [1, 2])  # parent and child: MuJoCo filters the pair
+
+
+class _Poison:
+    """A test listener that breaks the rule a listener keeps (it is a sink): it sets the state to
+    NaN at the second tick, as a diverging plant would, so that MuJoCo warns."""
+
+    def __init__(self):
+        self.ticks = 0
+
+    def on_start(self, sim):
+        self.data = sim.physics.data
+
+    def on_tick(self, t_s, sensors, command):
+        self.ticks += 1
+        if self.ticks == 2:
+            self.data.qvel[:] = np.nan
+
+    def on_step(self, t_s):
+        pass
+
+    def on_event(self, t_s, name, text):
+        pass
+
+    def on_finish(self, report):
+        pass
+
+
+def test_a_mujoco_warning_goes_to_the_report_and_stderr_not_to_a_log_file(tmp_path, monkeypatch,
+                                                                           capfd):
+    monkeypatch.chdir(tmp_path)
+    sc = scenario.load("droptest")
+    report = Simulation(sc, listeners=[_Poison()]).run().report
+    assert report["outcome"] == "error"
+    assert report["mujoco_warnings"] and report["mujoco_warning_messages"], report["reason"]
+    err = capfd.readouterr().err
+    assert f"mjlander: MuJoCo warning: {report['mujoco_warning_messages'][0]}" in err
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT
+    assert mujoco.get_mju_user_warning() is None  # the default handler is back
+    assert Simulation(sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=0.1))).run(
+        ).report["mujoco_warning_messages"] == []

@@ -19,6 +19,7 @@ from mjlander_controllers.api import ActuatorCommand, NoneController
 from mjlander import cli, plugins, scenario
 from mjlander.paths import project_root
 from mjlander.plugins import PluginError
+from mjlander import sim as sim_module
 from mjlander.sim import Simulation
 
 ROOT = project_root()
@@ -295,6 +296,18 @@ def test_cli_exit_code_1_on_controller_error(plugin_file, tmp_path, capsys):
     assert report["outcome"] == "error" and "flight software fault 42" in report["reason"]
     assert report["controller"] == f"{plugin_file}:Boom"
     assert "outcome: error" in out
+    # where it was raised: the plugin's file and the line of its raise statement
+    line = 1 + [s.strip() for s in PLUGIN_SOURCE.splitlines()].index('raise RuntimeError("flight software fault 42")')
+    err = report["error"]
+    assert (err["type"], err["message"]) == ("RuntimeError", "flight software fault 42")
+    assert err["traceback"][-1] == {"file": str(plugin_file), "line": line, "function": "step",
+                                    "code": 'raise RuntimeError("flight software fault 42")'}
+    assert all(f["file"] != sim_module.__file__ for f in err["traceback"])
+    assert f"{plugin_file}:{line} in step" in report["reason"] and f"{plugin_file}:{line}" in out
+
+
+def test_a_run_without_an_exception_has_no_error_entry():
+    assert Simulation(_short_droptest(0.1)).run().report["error"] is None
 
 
 def test_report_times_the_flight_software_and_keeps_its_last_telemetry():
