@@ -20,7 +20,8 @@ import sys
 from pathlib import Path
 
 from .fileio import write_json
-from .plugins import BUILTINS, PluginError
+from .plugins import PluginError
+from .registry import CONTROLLERS
 from .scenario import ScenarioError, Sim
 
 
@@ -55,7 +56,7 @@ def _parser() -> argparse.ArgumentParser:
                          formatter_class=raw, epilog=_scenario_list())
     run.add_argument("scenario", help="a shipped scenario's name (listed below) or a path to a .toml")
     run.add_argument("--seed", type=int, help="random seed (default 0)")
-    run.add_argument("--controller", help=f"controller: a built-in ({', '.join(BUILTINS)}), an entry "
+    run.add_argument("--controller", help=f"controller: a built-in ({', '.join(CONTROLLERS.builtins)}), an entry "
                      "point, package.module:Class or path/to/file.py:Class")
     run.add_argument("--duration", type=float, help="stop after this many simulated seconds")
     run.add_argument("--json", type=Path, help="write the run report here (default: print only)")
