@@ -67,7 +67,7 @@ def _bench(scenario_name: str, n: int, workers: int, seed: int, out: Path) -> di
 
 
 def main() -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     p.add_argument("--scenario", default=None,
                    help="default: pontani2023 if its controller is installed, else hover50")
     p.add_argument("-n", type=int, default=100)

@@ -99,7 +99,7 @@ def time_python_passive(sc, nstep: int) -> float:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     p.add_argument("--integrator", default="Euler", choices=["Euler", "RK4"])
     p.add_argument("--repeat", type=int, default=3)
     args = p.parse_args()

@@ -85,7 +85,7 @@ def timed(sc: scenario.Scenario, terminal: Terminal | None,
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--reps", type=int, default=5, help="timed runs of each case (default 5)")
     ap.add_argument("--scenario", default="pontani2023", help="scenario name (default pontani2023)")
     args = ap.parse_args()

@@ -56,7 +56,7 @@ def import_cost() -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--rate", type=float, action="append",
                     help="logging rate(s) [Hz] (default 20; repeat for several)")

@@ -23,7 +23,7 @@ def column(rows: list[dict], name: str) -> np.ndarray:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("out")
     ap.add_argument("--png", default=None)
     args = ap.parse_args()

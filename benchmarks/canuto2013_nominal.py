@@ -54,7 +54,7 @@ def cutoff_line(label: str, rep: dict) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--scenario", default="canuto2013")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()

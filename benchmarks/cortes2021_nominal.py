@@ -70,7 +70,7 @@ def target_errors(sc, t_s: float, r_pci, q_pci) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("scenario", nargs="?", default="cortes2021")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("out/cortes2021_nominal"))

@@ -59,7 +59,7 @@ def one(job: tuple[str, int, int, dict]) -> tuple:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--scenario", default="pontani2023")
     ap.add_argument("-n", "--runs", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0, help="campaign seed")

@@ -46,7 +46,7 @@ def _stats(xs: list[float]) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--reps", type=int, default=3, help="repeats of each run (best wall time kept)")
     args = ap.parse_args()

@@ -1,8 +1,11 @@
 """The one door between the plant and flight software: typed messages and the controller protocol.
 
-Frames: ``pci`` is planet-centred inertial (z along the spin axis, axes fixed at t = 0); ``body`` is the
-vehicle frame (origin at the centre of mass, x along the thrust axis). Quaternions are scalar-first
-(w, x, y, z) and rotate body components into pci components. SI units throughout.
+Frames: ``pci`` is planet-centred inertial (z along the spin axis, axes fixed at t = 0, when they
+coincide with the planet-fixed axes); ``body`` is the vehicle frame (origin at the centre of mass,
+x along the main engine's thrust: up, for a vehicle standing on its pads).
+Quaternions are scalar-first (w, x, y, z) and rotate body components into pci components. SI units
+throughout. Each field's unit and frame are in its docstring below (docs/api.md is generated from
+these docstrings; tests/test_api_reference.py fails on a field that is not documented).
 """
 
 from __future__ import annotations
@@ -16,86 +19,162 @@ import numpy as np
 @dataclass(frozen=True)
 class JetInfo:
     """One thruster (a side jet or a throttled engine): where it sits and which way it pushes the
-    vehicle (body frame)."""
+    vehicle (body frame).
+
+    Attributes:
+        name: the model's name for it (``jet_07``, ``main_engine``, ``engine_2``).
+        position_body_m: (3,) where its force acts, body frame, from the centre of mass at t = 0 [m].
+        direction_body: (3,) unit vector of the force it exerts on the vehicle, body frame.
+    """
 
     name: str
     position_body_m: tuple[float, float, float]
-    direction_body: tuple[float, float, float]  # unit vector of the force on the vehicle
+    direction_body: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class PlanetInfo:
+    """The body the vehicle flies over.
+
+    Attributes:
+        name: ``moon`` or ``mars``.
+        mu_m3ps2: gravitational parameter GM of the scenario's gravity field [m^3/s^2].
+        radius_m: reference radius: the ground sphere, and the altitude datum [m].
+        rotation_radps: spin rate about pci z [rad/s] (0 when the scenario turns rotation off);
+            the ground moves at ``cross((0, 0, rotation_radps), r_pci_m)`` in pci.
+    """
+
     name: str
-    mu_m3ps2: float  # gravitational parameter [m^3/s^2]
-    radius_m: float  # reference (surface) radius [m]
-    rotation_radps: float  # spin rate about pci z [rad/s]
+    mu_m3ps2: float
+    radius_m: float
+    rotation_radps: float
 
 
 @dataclass(frozen=True)
 class VehicleInfo:
-    """What flight software may know about the vehicle and the world before the run starts."""
+    """What flight software may know about the vehicle and the world before the run starts
+    (handed to `Controller.reset`, read from the compiled model, not from a paper).
+
+    Attributes:
+        name: the vehicle model (``peregrine``, ``canuto4000``, ``cortes2021``).
+        mass0_kg: total mass at t = 0 [kg]; the propellant burnt lowers it (a packet's ``mass_kg``).
+        inertia0_body_kgm2: (3,) moments of inertia about the centre of mass along body x, y, z at
+            t = 0 (the diagonal in body axes) [kg m^2].
+        main_thrust_N: thrust at full throttle, of the main engine or of each throttled engine [N].
+        main_exhaust_velocity_mps: effective exhaust velocity c of the throttled engines: mass flow =
+            thrust / c [m/s].
+        jet_thrust0_N: a side jet's thrust at t = 0 [N]; blowdown decays it as
+            ``jet_thrust0_N * exp(-t / jet_blowdown_time_s)``.
+        jet_blowdown_time_s: time constant of that decay [s].
+        jet_exhaust_velocity_mps: effective exhaust velocity of the side jets [m/s].
+        jets: the side jets, in `ActuatorCommand.jet_on_time_s` order (empty: the vehicle has none).
+        gimbal_limit_rad: the largest gimbal angle about each axis [rad]; commands are clipped to
+            it.
+        pads_body_m: (n_pads, 3) footpad centres, body frame, from the centre of mass at t = 0 with
+            the struts extended [m], in `SensorPacket.pad_contact` order (``pad_1``, ``pad_2``, ...).
+        planet: the body flown over (`PlanetInfo`).
+        engines: the throttled engines, in `ActuatorCommand.engine_throttle` order: ``main_engine``
+            if the vehicle has one, then ``engine_1``, ``engine_2``, ... (each main_thrust_N at
+            full throttle).
+        despin_torque_Nm: the despin assembly's torque about body x at full command [N m] (0: the
+            vehicle has none).
+    """
 
     name: str
     mass0_kg: float
-    inertia0_body_kgm2: tuple[float, float, float]  # principal moments of the model [kg m^2]
-    main_thrust_N: float  # at full throttle (of each throttled engine)
+    inertia0_body_kgm2: tuple[float, float, float]
+    main_thrust_N: float
     main_exhaust_velocity_mps: float
-    jet_thrust0_N: float  # initial side-jet thrust (blowdown decays it)
+    jet_thrust0_N: float
     jet_blowdown_time_s: float
     jet_exhaust_velocity_mps: float
     jets: tuple[JetInfo, ...]
     gimbal_limit_rad: float
-    pads_body_m: tuple[tuple[float, float, float], ...]  # footpad contact points
+    pads_body_m: tuple[tuple[float, float, float], ...]
     planet: PlanetInfo
-    # throttled engines in `ActuatorCommand.engine_throttle` order: ``main_engine`` if the vehicle
-    # has one, then ``engine_1``, ``engine_2``, ... (each main_thrust_N at full throttle)
     engines: tuple[JetInfo, ...] = ()
-    despin_torque_Nm: float = 0.0  # despin assembly's torque about body x at full command (0: none)
+    despin_torque_Nm: float = 0.0
 
     def jet_torque_axes(self) -> np.ndarray:
-        """(n_jets, 3) torque per newton of each jet about the centre of mass [m]."""
+        """(n_jets, 3) torque per newton of each jet about the centre of mass, body frame [m]:
+        row i is ``cross(jets[i].position_body_m, jets[i].direction_body)``; times the jet's
+        thrust it is the torque that jet exerts [N m]."""
         return np.array([np.cross(j.position_body_m, j.direction_body) for j in self.jets])
 
 
 @dataclass(frozen=True)
 class SensorPacket:
     """What the sensors report at one control tick: the true state unless the scenario's
-    ``[sensors]`` model adds errors (`mjlander.sensors`)."""
+    ``[sensors]`` model adds errors (`mjlander.sensors`).
+
+    Attributes:
+        t_s: simulated time of the tick [s] (the same as `Controller.step`'s ``t_s``).
+        r_pci_m: (3,) position of the centre of mass, pci [m]; its norm less
+            ``PlanetInfo.radius_m`` is the altitude.
+        v_pci_mps: (3,) inertial velocity of the centre of mass, pci [m/s]; relative to the
+            ground it is ``v_pci_mps - cross((0, 0, rotation_radps), r_pci_m)``.
+        q_pci_wxyz: (4,) attitude, scalar-first unit quaternion rotating body components into pci
+            (`mjlander_controllers.frames.rotation_matrix` gives R_pci<-body).
+        omega_body_radps: (3,) angular velocity of the body with respect to pci, body axes
+            [rad/s]; NaN where the scenario has no rate gyro (``[sensors] angular_rate = false``).
+        mass_kg: the vehicle's mass now [kg].
+        pad_contact: one flag per footpad, in ``VehicleInfo.pads_body_m`` order: its touch sensor
+            reads a force.
+    """
 
     t_s: float
-    r_pci_m: np.ndarray  # (3,)
-    v_pci_mps: np.ndarray  # (3,)
-    q_pci_wxyz: np.ndarray  # (4,)
-    omega_body_radps: np.ndarray  # (3,) angular velocity w.r.t. pci, body; NaN without a rate gyro
+    r_pci_m: np.ndarray
+    v_pci_mps: np.ndarray
+    q_pci_wxyz: np.ndarray
+    omega_body_radps: np.ndarray
     mass_kg: float
-    pad_contact: tuple[bool, ...]  # footpad touch sensors
+    pad_contact: tuple[bool, ...]
 
 
 @dataclass(frozen=True)
 class ActuatorCommand:
-    """What flight software asks of the actuators for the coming control period.
+    """What flight software asks of the actuators for the coming control period. A value out of
+    range ends the run in ``error`` with the field named (``main_throttle 2.0 outside [0, 1]``).
 
-    ``jet_on_time_s[i]``: jet i opens at the start of the period and closes after this many seconds
-    (0: stays shut; >= period: open for the whole period). The plant realises it to the physics step.
+    Attributes:
+        main_throttle: 0..1 of ``VehicleInfo.main_thrust_N`` for the main engine.
+        engine_throttle: 0..1 per throttled engine, in ``VehicleInfo.engines`` order; empty:
+            ``main_throttle`` drives ``main_engine`` and any other engine is off; given,
+            ``main_throttle`` must be 0.
+        despin: -1..1 of ``VehicleInfo.despin_torque_Nm``, a torque about body x.
+        gimbal_rad: (2,) engine gimbal angles [rad]: a rotation about body y, then about body z;
+            clipped to ``VehicleInfo.gimbal_limit_rad``; a fixed engine refuses any non-zero angle.
+        jet_on_time_s: one time per side jet, in ``VehicleInfo.jets`` order [s]: jet i opens at the
+            start of the period and closes after this long (0: stays shut; the period or more:
+            open throughout), realised to the nearest physics step; empty: all shut.
+        telemetry: free-form numbers (name -> value), kept in the report (the last tick's, under
+            ``gnc.telemetry_final``) and the recording; the plant never reads them. A key that
+            names a phase (``phase``) shows on the progress line and as a recording event.
     """
 
-    main_throttle: float = 0.0  # 0..1 of main_thrust_N
-    # 0..1 per throttled engine, in VehicleInfo.engines order (empty: main_throttle drives
-    # main_engine and any other engine is off; given, main_throttle must be 0)
+    main_throttle: float = 0.0
     engine_throttle: tuple[float, ...] = ()
-    despin: float = 0.0  # -1..1 of VehicleInfo.despin_torque_Nm, torque about body x
-    gimbal_rad: tuple[float, float] = (0.0, 0.0)  # rotation about body y, then body z
-    jet_on_time_s: tuple[float, ...] = ()  # per jet; empty means all shut
-    telemetry: Mapping[str, float] = field(default_factory=dict)  # free-form, recorded, never used
+    despin: float = 0.0
+    gimbal_rad: tuple[float, float] = (0.0, 0.0)
+    jet_on_time_s: tuple[float, ...] = ()
+    telemetry: Mapping[str, float] = field(default_factory=dict)
 
 
 @runtime_checkable
 class Controller(Protocol):
-    """A controller plugin. It is constructed with its scenario parameters (a dict of TOML values)."""
+    """A controller plugin. It is constructed with its scenario's ``[controller.params]`` as
+    keyword arguments (TOML values: numbers, strings, lists, tables); a TypeError or ValueError
+    from the constructor is reported as bad parameters, before the run."""
 
-    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None: ...
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        """Called once before the first tick: the vehicle, the control period [s] (an integer
+        multiple of the physics step) and a seed for any randomness of its own (fixed by the
+        run's seed)."""
 
-    def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand: ...
+    def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
+        """Called at t_s = 0, P, 2P, ... (P the control period) until touchdown: the command
+        holds for the coming period. An exception ends the run in ``error``, with its traceback
+        (file, line) in the report."""
 
 
 class NoneController:

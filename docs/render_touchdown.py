@@ -168,7 +168,7 @@ def write_png(path: Path, rgb: np.ndarray) -> None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--out", type=Path, default=Path(__file__).with_name("touchdown.png"))
     ap.add_argument("--size", default="1280x720", help="WIDTHxHEIGHT")
     args = ap.parse_args()

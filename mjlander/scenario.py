@@ -249,8 +249,8 @@ def shipped() -> dict[str, str]:
 def load(name_or_path: str | Path) -> Scenario:
     path = scenario_path(name_or_path)
     if not path.is_file() and path.parent == asset_path("scenarios"):
-        raise ScenarioError(f"scenario '{name_or_path}': not a shipped scenario "
-                            f"({', '.join(shipped())}) nor a .toml file")
+        raise ScenarioError(f"scenario '{name_or_path}' not found: the shipped scenarios are "
+                            f"{', '.join(shipped())}; or give a path to a .toml file")
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
