@@ -133,8 +133,8 @@ class SensorPacket:
 
 @dataclass(frozen=True)
 class ActuatorCommand:
-    """What flight software asks of the actuators for the coming control period. A value out of
-    range ends the run in ``error`` with the field named (``main_throttle 2.0 outside [0, 1]``).
+    """What flight software asks of the actuators until its next tick. A value out of range ends
+    the run in ``error`` with the field named (``main_throttle 2.0 outside [0, 1]``).
 
     Attributes:
         main_throttle: 0..1 of ``VehicleInfo.main_thrust_N`` for the main engine.
@@ -144,9 +144,19 @@ class ActuatorCommand:
         despin: -1..1 of ``VehicleInfo.despin_torque_Nm``, a torque about body x.
         gimbal_rad: (2,) engine gimbal angles [rad]: a rotation about body y, then about body z;
             clipped to ``VehicleInfo.gimbal_limit_rad``; a fixed engine refuses any non-zero angle.
-        jet_on_time_s: one time per side jet, in ``VehicleInfo.jets`` order [s]: jet i opens at the
-            start of the period and closes after this long (0: stays shut; the period or more:
-            open throughout), realised to the nearest physics step; empty: all shut.
+        jet_on_time_s: one time per side jet, in ``VehicleInfo.jets`` order [s]: jet i opens at this
+            tick and closes after this long (0: stays shut; the tick's period or more: open until
+            the next tick); empty: all shut. Under the default multi-rate stepping the plant cuts
+            its steps at each closing time, so an on-time is realised exactly; under the fixed
+            reference stepping (``[sim] stepping = "fixed"``) it is rounded to the physics step.
+        tick_period_s: when to call ``step`` next, in seconds from this tick: a whole multiple of
+            the scenario's control period (None: one control period). Flight software whose law
+            runs slower than the control period in some phase (Pontani 2023's 0.2-s duty cycle in
+            phase 1, against 0.05 s in phase 2) declares it here, and the plant holds the command
+            (throttles, gimbal, despin, and each jet's on-time measured from this tick) until
+            then. The fixed reference stepping calls ``step`` every control period regardless, so
+            a controller that declares longer ticks must also give the same commands when called
+            every control period (command the rest of each pulse).
         telemetry: free-form numbers (name -> value), kept in the report (the last tick's, under
             ``gnc.telemetry_final``) and the recording; the plant never reads them. A key that
             names a phase (``phase``) shows on the progress line and as a recording event.
@@ -157,6 +167,7 @@ class ActuatorCommand:
     despin: float = 0.0
     gimbal_rad: tuple[float, float] = (0.0, 0.0)
     jet_on_time_s: tuple[float, ...] = ()
+    tick_period_s: float | None = None
     telemetry: Mapping[str, float] = field(default_factory=dict)
 
 
