@@ -158,8 +158,9 @@ class ActuatorCommand:
             a controller that declares longer ticks must also give the same commands when called
             every control period (command the rest of each pulse).
         telemetry: free-form numbers (name -> value), kept in the report (the last tick's, under
-            ``gnc.telemetry_final``) and the recording; the plant never reads them. A key that
-            names a phase (``phase``) shows on the progress line and as a recording event.
+            ``gnc.telemetry_final``) and the recording (units: the controller's
+            ``telemetry_units``); the plant never reads them. A key that names a phase (``phase``)
+            shows on the progress line and as a recording event.
     """
 
     main_throttle: float = 0.0
@@ -175,7 +176,14 @@ class ActuatorCommand:
 class Controller(Protocol):
     """A controller plugin. It is constructed with its scenario's ``[controller.params]`` as
     keyword arguments (TOML values: numbers, strings, lists, tables); a TypeError or ValueError
-    from the constructor is reported as bad parameters, before the run."""
+    from the constructor is reported as bad parameters, before the run.
+
+    Optional: a ``telemetry_units`` attribute (class or instance), a mapping from
+    ``ActuatorCommand.telemetry`` keys to unit strings (``{"lyapunov_V": "1", "solver_calls":
+    "count"}``). A recording names each series with its unit and plots values of one kind and unit
+    together; keys it leaves out take the unit their name ends in (``_s``, ``_m``, ``_mps``,
+    ``_deg``, ``_rad``, ``_N``, ``_Nm``, ``_kg``, ... as in ``t_go_s``), or none.
+    """
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
         """Called once before the first tick: the vehicle, the control period [s] (an integer

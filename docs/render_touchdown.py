@@ -49,6 +49,7 @@ class PeakLoad(Listener):
     def on_event(self, t_s, name, text):
         if name == "touchdown":
             self.t_touchdown = t_s
+            self.r_touchdown = self.ph.pose_pcpf()[0]  # the recording's site is beneath it
 
     def on_step(self, t_s):
         if self.t_touchdown is None or t_s > self.t_touchdown + 0.5:
@@ -85,9 +86,8 @@ def render(out: Path, width: int, height: int) -> None:
         path = recorded_path(rrd, t_peak)
     ph = sim.physics
     m = copy.deepcopy(ph.model)
-    # the site frame of the recording (frames.enu_basis at the initial position)
-    r0 = np.array(report["initial_state"]["r_pci_m"])
-    basis = frames.enu_basis(r0)
+    # the site frame of the recording (frames.enu_basis under the lander at touchdown)
+    basis = frames.enu_basis(peak.r_touchdown)
     origin = ph.planet.radius_m * basis[2]
     a = ph.root_qpos
     q_site = np.empty(4)
