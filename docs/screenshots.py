@@ -181,7 +181,7 @@ def settled_screenshot(browser: Browser, path: Path, min_s: float, max_s: float)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--scenarios", nargs="+", default=["hover50", "pontani2023", "canuto2013"])
     ap.add_argument("--tabs", nargs="+", default=list(TABS), choices=TABS)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
