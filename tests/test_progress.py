@@ -16,7 +16,8 @@ import termios
 
 from mjlander import scenario
 from mjlander.progress import RunProgress, wanted
-from mjlander.sim import Simulation, deterministic
+from mjlander.run_report import deterministic
+from mjlander.sim import Simulation
 
 RUN = [sys.executable, "-m", "mjlander.cli", "run", "hover50"]
 
