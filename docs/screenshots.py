@@ -27,7 +27,9 @@ import dataclasses
 import functools
 import http.server
 import json
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -85,9 +87,10 @@ def served(folder: Path):
     """The web viewer (rerun --serve-web) and ``folder`` over HTTP, both on 127.0.0.1."""
     rerun_exe = Path(sys.executable).with_name("rerun")
     viewer_port, grpc_port = free_port(), free_port()
+    # its own process group: the venv's `rerun` starts the viewer binary as a child
     viewer = subprocess.Popen([str(rerun_exe), "--serve-web", "--bind", "127.0.0.1", "--web-viewer-port",
                                str(viewer_port), "--port", str(grpc_port)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     files = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Files, directory=str(folder)))
     threading.Thread(target=files.serve_forever, daemon=True).start()
     try:
@@ -95,7 +98,7 @@ def served(folder: Path):
         yield f"http://127.0.0.1:{viewer_port}/", f"http://127.0.0.1:{files.server_port}/"
     finally:
         files.shutdown()
-        viewer.terminate()
+        os.killpg(viewer.pid, signal.SIGTERM)
         viewer.wait(timeout=10)
 
 
@@ -104,8 +107,8 @@ class Browser:
 
     def __init__(self, width: int, height: int):
         self.port = free_port()
-        self.driver = subprocess.Popen(["chromedriver", f"--port={self.port}"],
-                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.driver = subprocess.Popen(["chromedriver", f"--port={self.port}"], stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.DEVNULL, start_new_session=True)
         self.profile = tempfile.mkdtemp(prefix="mjlander-chromium-")
         self.base = f"http://127.0.0.1:{self.port}"
         wait_for(self.base + "/status")
@@ -136,7 +139,7 @@ class Browser:
         try:
             self._call("DELETE", f"/session/{self.session}")
         finally:
-            self.driver.terminate()
+            os.killpg(self.driver.pid, signal.SIGTERM)  # chromedriver and any browser it left
             self.driver.wait(timeout=10)
             shutil.rmtree(self.profile, ignore_errors=True)
 
