@@ -155,6 +155,13 @@ def _view(ci, slot, n):
     return carray(_f64_ptr(ci[slot]), n)
 
 
+@njit(inline="always", cache=True)
+def _bodies(ci):
+    """The lander's body count, its root body, and the number of bodies up to its last one."""
+    nb = ci[I.NBODY]
+    return nb, ci[I.ROOT], ci[I.BODIES + nb - 1] + 1
+
+
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _propellant_used(ci):
     return _view(ci, I.ACT, ci[I.ACTADR + ci[I.PROP_ACT]] + 1)[ci[I.ACTADR + ci[I.PROP_ACT]]]
@@ -324,8 +331,7 @@ def _apply_gravity(ci, cf):
     """Spherical-harmonic gravity at the lander's centre of mass, as m_b g on every lander body.
 
     Sets (=) the force part of xfrc_applied for the lander bodies; later terms add (+=) to it."""
-    nb = ci[I.NBODY]
-    root = ci[I.ROOT]
+    nb, root, nbody_total = _bodies(ci)
     subcom = _view(ci, I.SUBCOM, 3 * root + 3)
     stride = ci[I.GSTRIDE]
     cnm = carray(_f64_ptr(ci[I.GC]), (stride, stride))
@@ -336,7 +342,6 @@ def _apply_gravity(ci, cf):
         zonal_acceleration_bf(x, y, z, cf[F.MU], cf[F.RREF], _view(ci, I.GJ, stride), ci[I.GDEG], out)
     else:
         sh_acceleration_bf(x, y, z, cf[F.MU], cf[F.RREF], cnm, snm, ci[I.GDEG], ci[I.GORD], out)
-    nbody_total = ci[I.BODIES + nb - 1] + 1
     bmass = _view(ci, I.BMASS, nbody_total)
     xfrc = _view(ci, I.XFRC, 6 * nbody_total)
     for k in range(nb):
@@ -387,9 +392,7 @@ def _apply_frame_terms(ci, cf):
     constant), need the extra torque  -w_r x J W - W x J w_r - W x J W + J (w_r x W).
     """
     spin = cf[F.SPIN]
-    nb = ci[I.NBODY]
-    root = ci[I.ROOT]
-    nbody_total = ci[I.BODIES + nb - 1] + 1
+    nb, root, nbody_total = _bodies(ci)
     xipos = _view(ci, I.XIPOS, 3 * nbody_total)
     subcom = _view(ci, I.SUBCOM, 3 * nbody_total)
     cvel = _view(ci, I.CVEL, 6 * nbody_total)
@@ -446,9 +449,7 @@ def _apply_aero(ci, cf):
     """Drag -1/2 rho C_D A |v_air| v_air on the lander's root body, applied at the centre of
     pressure: rho of the exponential atmosphere at the CoM's height above the surface sphere,
     v_air the CoM velocity relative to the ground minus the wind (steady + interpolated gust)."""
-    nb = ci[I.NBODY]
-    root = ci[I.ROOT]
-    nbody_total = ci[I.BODIES + nb - 1] + 1
+    nb, root, nbody_total = _bodies(ci)
     subcom = _view(ci, I.SUBCOM, 3 * nbody_total)
     cvel = _view(ci, I.CVEL, 6 * nbody_total)
     xpos = _view(ci, I.XPOS, 3 * nbody_total)
@@ -482,9 +483,7 @@ def _apply_gravity_gradient(ci, cf):
     p x (J p), p the lander's CoM from the planet's centre and J the composite inertia about it
     (each body's own inertia plus its parallel-axis term), world components; a free torque, added
     to the root body. It equals 3 mu / |p|^3 p_hat x (J p_hat)."""
-    nb = ci[I.NBODY]
-    root = ci[I.ROOT]
-    nbody_total = ci[I.BODIES + nb - 1] + 1
+    nb, root, nbody_total = _bodies(ci)
     subcom = _view(ci, I.SUBCOM, 3 * nbody_total)
     xipos = _view(ci, I.XIPOS, 3 * nbody_total)
     bmass = _view(ci, I.BMASS, nbody_total)
