@@ -30,8 +30,8 @@ class Probe(Listener):
 
     def on_tick(self, t_s, sensors, command):
         ph = self.ph
-        self.rows.append({"t": t_s, "h": ph.altitude(), "speed": ph.speed(),
-                          "drag": float(np.linalg.norm(ph.aero_force_pcpf())),
+        self.rows.append({"t": t_s, "h": ph.altitude_m(), "speed": ph.speed_mps(),
+                          "drag": float(np.linalg.norm(ph.aero_force_pcpf_N())),
                           "bz_abx": lateral_thrust_vertical_acceleration(ph), **command.telemetry})
 
 

@@ -54,7 +54,7 @@ class PeakLoad(Listener):
     def on_step(self, t_s):
         if self.t_touchdown is None or t_s > self.t_touchdown + 0.5:
             return
-        load = float(self.ph.pad_touch_forces().sum())
+        load = float(self.ph.pad_touch_forces_N().sum())
         if self.best is None or load > self.best[0]:
             d = self.ph.data
             self.best = (load, t_s, d.qpos.copy(), d.qvel.copy(), d.act.copy())

@@ -583,7 +583,7 @@ def _write_aero(ph, ci: np.ndarray, cf: np.ndarray) -> int:
     cf[F.HSCALE] = atm.scale_height_m
     cf[F.CDA] = cda
     cf[F.CP:F.CP + 3] = aero.center_of_pressure_body_m
-    cf[F.WIND:F.WIND + 3] = ph.wind_pcpf()
+    cf[F.WIND:F.WIND + 3] = ph.wind_pcpf_mps()
     cf[F.GUST_DT] = atm.gust_sample_s
     cf[F.SURFACE_R] = ph.planet.radius_m
     return FLAG_AERO

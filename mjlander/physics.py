@@ -202,7 +202,7 @@ class Physics:
         planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
         return VehicleInfo(
             name=veh.model, mass0_kg=float(m.body_subtreemass[self.root]),
-            inertia0_body_kgm2=tuple(self.composite_inertia_body().tolist()),
+            inertia0_body_kgm2=tuple(self.composite_inertia_body_kgm2().tolist()),
             main_thrust_N=veh.main_engine.thrust_N,
             main_exhaust_velocity_mps=veh.main_engine.exhaust_velocity_mps,
             jet_thrust0_N=veh.jets.thrust0_N, jet_blowdown_time_s=veh.jets.blowdown_time_s,
@@ -211,15 +211,15 @@ class Physics:
             engines=engines,
             despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0)
 
-    def pad_ground_gaps(self) -> np.ndarray:
+    def pad_ground_gaps_m(self) -> np.ndarray:
         """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray
         from the pad centre; inf where the ray misses)."""
         groups = np.zeros(6, np.uint8)
         groups[terrain_mod.GROUND_GROUP] = 1
         hit = np.array([-1], np.int32)
         out = np.empty(len(self.pad_geoms))
-        for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions())):
-            dist = mujoco.mj_ray(self.model, self.data, p, -self.ground_normal(p), groups, 1,
+        for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions_pcpf_m())):
+            dist = mujoco.mj_ray(self.model, self.data, p, -self.ground_normal_pcpf(p), groups, 1,
                                  self.model.geom_bodyid[g], hit)
             out[i] = dist - self.model.geom_size[g, 0] if dist >= 0 else np.inf
         return out
@@ -228,17 +228,17 @@ class Physics:
         """End stop of the struts' compression [m] (0 for rigid legs)."""
         return float(max((j.range[1] for j in self.struts), default=0.0))
 
-    def com_position(self) -> np.ndarray:
+    def com_position_pcpf_m(self) -> np.ndarray:
         """Centre of mass of the whole vehicle, planet-fixed [m]."""
         return self.data.subtree_com[self.root].copy()
 
-    def ground_normal(self, point_pcpf_m: np.ndarray) -> np.ndarray:
+    def ground_normal_pcpf(self, point_pcpf_m: np.ndarray) -> np.ndarray:
         """Upward unit normal of the ground under a point: the slope's, else the local vertical."""
         if self.ground.normal_pcpf is not None:
             return self.ground.normal_pcpf
         return point_pcpf_m / np.linalg.norm(point_pcpf_m)
 
-    def strut_strokes(self) -> np.ndarray:
+    def strut_strokes_m(self) -> np.ndarray:
         """Compression of each landing-gear strut [m] (positive: the foot pushed up)."""
         return self.data.qpos[self._strut_qpos].copy()
 
@@ -274,7 +274,7 @@ class Physics:
         lat, lon = _site(self.scenario)
         return enu_basis(np.array([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)]))
 
-    def wind_pcpf(self) -> np.ndarray:
+    def wind_pcpf_mps(self) -> np.ndarray:
         """Steady wind of the atmosphere at the initial site, planet-fixed components [m/s]."""
         return self.site_enu_basis().T @ np.asarray(self.scenario.environment.atmosphere.wind_enu_mps)
 
@@ -378,17 +378,17 @@ class Physics:
                               1.0 - 2.0 * (q1 * q1 + q2 * q2)]) * w
         return State(float(d.time), np.array([c * x - s * y, s * x + c * y, z]),
                      np.array([c * vx - s * vy, s * vx + c * vy, vz]),
-                     q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass())
+                     q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass_kg())
 
-    def mass(self) -> float:
+    def mass_kg(self) -> float:
         """Current vehicle mass [kg] from the propellant state."""
-        return self._mass_fixed + self.root_mass0_kg - min(self.propellant_used(),
+        return self._mass_fixed + self.root_mass0_kg - min(self.propellant_used_kg(),
                                                     self.scenario.vehicle.propellant_kg)
 
-    def propellant_used(self) -> float:
+    def propellant_used_kg(self) -> float:
         return float(self.data.act[self._prop_adr])
 
-    def composite_inertia_body(self) -> np.ndarray:
+    def composite_inertia_body_kgm2(self) -> np.ndarray:
         """Principal-axis-frame diagonal of the lander's inertia about its CoM, body axes [kg m^2]."""
         m, d = self.model, self.data
         com = d.subtree_com[self.root]
@@ -402,25 +402,25 @@ class Physics:
         return np.diag(rot_root.T @ total @ rot_root).copy()
 
     # ---- named readouts (planet-fixed frame) --------------------------------------------------
-    def position_pcpf(self) -> np.ndarray:
+    def position_pcpf_m(self) -> np.ndarray:
         return self.data.qpos[self.root_qpos:self.root_qpos + 3].copy()
 
-    def velocity_pcpf(self) -> np.ndarray:
+    def velocity_pcpf_mps(self) -> np.ndarray:
         """Velocity of the vehicle CoM relative to the surface, planet-fixed components [m/s]."""
         return self.data.qvel[self.root_dof:self.root_dof + 3].copy()
 
-    def altitude(self) -> float:
+    def altitude_m(self) -> float:
         """Height of the vehicle CoM above the reference sphere [m]."""
         x, y, z = self.data.qpos[self.root_qpos:self.root_qpos + 3]
         return math.sqrt(x * x + y * y + z * z) - self.planet.radius_m
 
-    def speed(self) -> float:
+    def speed_mps(self) -> float:
         """Speed of the vehicle CoM relative to the surface [m/s]."""
         x, y, z = self.data.qvel[self.root_dof:self.root_dof + 3]
         return math.sqrt(x * x + y * y + z * z)
 
     @staticmethod
-    def velocity_enu(r_pcpf_m: np.ndarray, v_pcpf_mps: np.ndarray) -> np.ndarray:
+    def velocity_enu_mps(r_pcpf_m: np.ndarray, v_pcpf_mps: np.ndarray) -> np.ndarray:
         """(east, north, up) components of a surface-relative velocity at r [m/s]."""
         return enu_basis(r_pcpf_m) @ v_pcpf_mps
 
@@ -435,11 +435,11 @@ class Physics:
         up = d.xpos[self.root] / np.linalg.norm(d.xpos[self.root])
         return float(frames.tilt_deg(d.xmat[self.root].reshape(3, 3)[:, 0], up))
 
-    def pad_positions(self) -> np.ndarray:
+    def pad_positions_pcpf_m(self) -> np.ndarray:
         """(n_pads, 3) pad contact-sphere centres, planet-fixed [m]."""
         return self.data.geom_xpos[self.pad_geoms].copy()
 
-    def pad_velocities(self) -> np.ndarray:
+    def pad_velocities_pcpf_mps(self) -> np.ndarray:
         """(n_pads, 3) pad-centre velocities relative to the surface, planet-fixed [m/s]."""
         out = np.zeros((len(self.pad_geoms), 3))
         vel = np.zeros(6)
@@ -466,14 +466,14 @@ class Physics:
         else:
             self.model.opt.disableflags |= flag
 
-    def pad_touch_forces(self) -> np.ndarray:
+    def pad_touch_forces_N(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""
         return self.data.sensordata[self.pad_touch_adr].copy()
 
-    def pad_clearance(self) -> float:
+    def pad_clearance_m(self) -> float:
         """Lowest pad's height above the highest ground point (bottom of the pad sphere) [m]:
         a lower bound of the true clearance."""
-        r = np.linalg.norm(self.pad_positions(), axis=1)
+        r = np.linalg.norm(self.pad_positions_pcpf_m(), axis=1)
         return float(r.min() - self.model.geom_size[self.pad_geoms[0], 0] - self.planet.radius_m
                      - self.ground.top_m)
 
@@ -494,7 +494,7 @@ class Physics:
         q, a = self.data.qpos, self.root_qpos
         return q[a:a + 3].copy(), q[a + 3:a + 7].copy()
 
-    def engine_forces(self) -> tuple[np.ndarray, np.ndarray]:
+    def engine_forces_N(self) -> tuple[np.ndarray, np.ndarray]:
         """Each throttled engine's thrust (``engine_names`` order) and each jet's (``jet_names``
         order) [N]: MuJoCo's actuator_force (from the last step's forward pass) times the gear's
         length."""
@@ -503,7 +503,7 @@ class Physics:
         n = len(self.act_engines)
         return out[:n], out[n:]
 
-    def jet_open_thrusts(self) -> np.ndarray:
+    def jet_open_thrusts_N(self) -> np.ndarray:
         """Thrust [N] each jet gives while open (blowdown, and Eq. 60 noise on a jet commanded
         on), as the engine callback last wrote it to actuator_gainprm."""
         acts, gear = self._thrust_gear
@@ -516,18 +516,18 @@ class Physics:
         acts = np.array(self.act_engines + self.act_jets)
         return acts, np.linalg.norm(self.model.actuator_gear[acts, :3], axis=1)
 
-    def engine_force_body(self) -> np.ndarray:
+    def engine_force_body_N(self) -> np.ndarray:
         """Sum of the throttled engines' thrust on the vehicle, body components [N] (from the
         last forward pass' actuator_force; the engine sites' force axes)."""
         f = self.data.actuator_force[self.act_engines] * np.linalg.norm(
             self.model.actuator_gear[self.act_engines, :3], axis=1)
         return f @ self.engine_axes_body
 
-    def aero_force_pcpf(self) -> np.ndarray:
+    def aero_force_pcpf_N(self) -> np.ndarray:
         """The drag the plant applies now (`mjlander.atmosphere` model, evaluated in numpy at the
         CoM), planet-fixed [N]; zero without an atmosphere."""
         atm, aero = self.scenario.environment.atmosphere, self.scenario.vehicle.aero
-        wind = self.wind_pcpf()
+        wind = self.wind_pcpf_mps()
         if self.gust_pcpf_mps.shape[1] > 1:
             wind = wind + atmosphere.interpolate(self.gust_pcpf_mps, atm.gust_sample_s, float(self.data.time))
         com = self.data.subtree_com[self.root]

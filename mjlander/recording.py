@@ -345,7 +345,7 @@ class RerunRecorder(Listener):
     def on_step(self, t_s: float) -> None:
         if self._poses.due(t_s):
             self._sample(t_s)
-        forces = self.ph.pad_touch_forces()
+        forces = self.ph.pad_touch_forces_N()
         if self._touching or forces.any():  # from the first contact on: every physics step
             self._touching = True
             self._impact_row(t_s, forces)
@@ -575,9 +575,9 @@ class RerunRecorder(Listener):
         r, q = ph.pose_pcpf()
         cut = self._engines_cut
         self._rows.append((
-            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces()[0],
-            ph.jet_open_thrusts(), self._no_jets if cut else self._on_fraction,
-            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf(), ph.mass()))
+            t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces_N()[0],
+            ph.jet_open_thrusts_N(), self._no_jets if cut else self._on_fraction,
+            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf_mps(), ph.mass_kg()))
         self._impact_row(t)
         self.samples += 1
         if len(self._rows) >= self.flush_every or (
@@ -601,10 +601,10 @@ class RerunRecorder(Listener):
         self._last_impact_t = t
         b = self._b_impact
         b["t"].append(t)
-        b["force"].append(self.ph.pad_touch_forces() if forces is None else forces)
+        b["force"].append(self.ph.pad_touch_forces_N() if forces is None else forces)
         b["rate"].append(self.ph.state().omega_body_radps)
         if getattr(self.ph, "struts", None):
-            b["stroke"].append(self.ph.strut_strokes())
+            b["stroke"].append(self.ph.strut_strokes_m())
 
     def _sample_contacts(self, t: float) -> None:
         contacts = self.ph.ground_contacts()

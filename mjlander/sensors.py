@@ -45,7 +45,7 @@ class IdealSensors:
         return SensorPacket(
             t_s=t_s, r_pci_m=r_pci_m, v_pci_mps=v_pci_mps, q_pci_wxyz=q_pci_wxyz,
             omega_body_radps=omega_body_radps, mass_kg=mass_kg,
-            pad_contact=tuple(f > 0.0 for f in physics.pad_touch_forces().tolist()),
+            pad_contact=tuple(f > 0.0 for f in physics.pad_touch_forces_N().tolist()),
         )
 
 

@@ -139,7 +139,7 @@ class Simulation:
             touchdown=touchdown.report(monitor, term_values, sc.touchdown),
             engine_cutoff=self.cutoff, error=error,
             stepping=self.stepper.report() if self.stepper is not None else None,
-            gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used(),
+            gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used_kg(),
             mujoco_warnings=ph.warnings(), mujoco_warning_messages=mujoco_messages,
             settings=self._settings())
         for listener in self.listeners:
@@ -273,8 +273,8 @@ class Simulation:
         elif getattr(self, "_thrusted", False) and self.cutoff is None and not any(
                 t > 0.0 for t in cmd.jet_on_time_s):
             ph = self.physics
-            self.cutoff = {**touchdown.vehicle_snapshot(ph), "altitude_m": ph.altitude(),
-                           "pad_clearance_m": ph.pad_clearance()}
+            self.cutoff = {**touchdown.vehicle_snapshot(ph), "altitude_m": ph.altitude_m(),
+                           "pad_clearance_m": ph.pad_clearance_m()}
 
     def _draw_disturbances(self) -> None:
         """Seeded wind gusts and engine thrust noise for the whole run, where the scenario has them

@@ -44,8 +44,8 @@ ENERGY_CHECK_S = 1.0  # [s] the free-flight energy is checked at most this often
 def near_ground(physics, reach_s: float, *clearances_m: float) -> list[bool]:
     """For each clearance: could a pad come within it of the ground in ``reach_s`` at the current
     speed?"""
-    reach = reach_s * physics.speed()
-    above = physics.altitude() - physics.pad_depth_m
+    reach = reach_s * physics.speed_mps()
+    above = physics.altitude_m() - physics.pad_depth_m
     lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
     out = []
     for clearance in clearances_m:
@@ -54,7 +54,7 @@ def near_ground(physics, reach_s: float, *clearances_m: float) -> list[bool]:
             out.append(False)
             continue
         if lowest is None:
-            lowest = physics.pad_clearance()
+            lowest = physics.pad_clearance_m()
         out.append(lowest < margin)
     return out
 
@@ -199,7 +199,7 @@ class Stepper:
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
         veh = physics.scenario.vehicle
         self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
-                               + veh.jets.thrust0_N * len(physics.act_jets)) / physics.mass()
+                               + veh.jets.thrust0_N * len(physics.act_jets)) / physics.mass_kg()
 
     def start(self) -> None:
         """At the initial state, with the callbacks installed: coarse, gear locked."""
@@ -236,10 +236,10 @@ class Stepper:
         ticks and the gear's settling time (speed and the largest acceleration allowed for)?"""
         ph = self.physics
         horizon = 3.0 * period_s + self.settle_s
-        r = ph.altitude() + ph.planet.radius_m
+        r = ph.altitude_m() + ph.planet.radius_m
         accel = ph.gravity.mu / (r * r) + self._thrust_per_kg
-        reach = ph.speed() * horizon + 0.5 * accel * horizon * horizon
-        clearance = ph.altitude() - ph.bounding_radius_m() - ph.ground.top_m
+        reach = ph.speed_mps() * horizon + 0.5 * accel * horizon * horizon
+        clearance = ph.altitude_m() - ph.bounding_radius_m() - ph.ground.top_m
         return clearance < FINE_CLEARANCE_M + reach
 
     def _segment(self, length_s: float, one_by_one: bool) -> bool:
@@ -300,7 +300,7 @@ class StateWatch:
         ph = self.physics
         d = ph.data
         t = float(d.time)
-        for (name, lo, hi), x in zip(self.ranges, ph.strut_strokes()):
+        for (name, lo, hi), x in zip(self.ranges, ph.strut_strokes_m()):
             if not lo - STROKE_TOLERANCE_M <= x <= hi + STROKE_TOLERANCE_M:
                 raise self.error(f"strut {name} stroke {x:.4g} m beyond its range [{lo:g}, {hi:g}] m "
                                  f"in flight at t = {t:.3f} s")

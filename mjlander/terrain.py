@@ -19,7 +19,7 @@ from .planets import Planet, surface_point
 from .scenario import Terrain
 
 SLAB_HALF_THICKNESS_M = 1.0
-GROUND_GROUP = 0  # geom group of the collision ground (what `Physics.pad_ground_gaps` rays hit)
+GROUND_GROUP = 0  # geom group of the collision ground (what `Physics.pad_ground_gaps_m` rays hit)
 
 
 @dataclass(frozen=True)

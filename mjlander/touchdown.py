@@ -48,17 +48,17 @@ class TouchdownMonitor:
 
     def update(self, physics) -> bool:
         """Read the sensors at the current state; return True at the step of touchdown."""
-        forces = physics.pad_touch_forces()
-        strokes = physics.strut_strokes()
+        forces = physics.pad_touch_forces_N()
+        strokes = physics.strut_strokes_m()
         dt = physics.model.opt.timestep
         self.hull_contact |= physics.hull_contact()
         new = [i for i, f in enumerate(forces) if f > 0.0 and self.pads[i].first_contact_t_s is None]
         t = float(physics.data.time)
         if new:
-            vel = physics.pad_velocities()
-            pos = physics.pad_positions()
+            vel = physics.pad_velocities_pcpf_mps()
+            pos = physics.pad_positions_pcpf_m()
             for i in new:
-                e, n, u = physics.velocity_enu(pos[i], vel[i])
+                e, n, u = physics.velocity_enu_mps(pos[i], vel[i])
                 self.pads[i].first_contact_t_s = t
                 self.pads[i].velocity_surface_mps = {"vertical": float(u), "east": float(e),
                                                      "north": float(n)}
@@ -76,8 +76,8 @@ class TouchdownMonitor:
 def vehicle_snapshot(physics) -> dict:
     """The vehicle's terms at touchdown (CoM velocity relative to the surface, tilt, rates, place)."""
     st = physics.state()
-    r_f = physics.position_pcpf()
-    e, n, u = physics.velocity_enu(r_f, physics.velocity_pcpf())
+    r_f = physics.position_pcpf_m()
+    e, n, u = physics.velocity_enu_mps(r_f, physics.velocity_pcpf_mps())
     lat, lon = physics.latlon_deg(r_f)
     return {
         "t_s": st.t_s,
@@ -97,12 +97,12 @@ def support_margin(physics) -> float | None:
     """Signed distance [m] from the CoM's ground projection to the edge of the polygon spanned by
     the pads on the ground (touching, or within `ON_GROUND_GAP_M`: a vehicle rocking on two pads
     is still supported by the other two), positive inside; None with fewer than three such pads."""
-    touching = (physics.pad_touch_forces() > 0.0) | (physics.pad_ground_gaps() < ON_GROUND_GAP_M)
+    touching = (physics.pad_touch_forces_N() > 0.0) | (physics.pad_ground_gaps_m() < ON_GROUND_GAP_M)
     if touching.sum() < 3:
         return None
-    pads = physics.pad_positions()[touching]
-    com = physics.com_position()
-    normal = physics.ground_normal(com)
+    pads = physics.pad_positions_pcpf_m()[touching]
+    com = physics.com_position_pcpf_m()
+    normal = physics.ground_normal_pcpf(com)
     # project onto the plane through the contact points, normal to the local ground normal
     basis = np.linalg.svd(np.eye(3) - np.outer(normal, normal))[0][:, :2]
     pts, c = pads @ basis, com @ basis

@@ -56,7 +56,7 @@ def test_compiled_drag_force_and_torque_equal_the_numpy_model():
         assert ci[cb.I.FLAGS] & cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
         with_aero = ph.data.xfrc_applied[ph.root].copy()
-        expected = ph.aero_force_pcpf()
+        expected = ph.aero_force_pcpf_N()
         ci[cb.I.FLAGS] &= ~cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
         without = ph.data.xfrc_applied[ph.root].copy()
@@ -82,7 +82,7 @@ def test_drag_only_coast_matches_the_closed_form():
     result = Simulation(sc, controller=NoneController()).run()
     ph = result.physics
     aero = sc.vehicle.aero
-    k = 0.020 * aero.drag_coefficient * aero.reference_area_m2 / (2.0 * ph.mass())
+    k = 0.020 * aero.drag_coefficient * aero.reference_area_m2 / (2.0 * ph.mass_kg())
     v = 100.0 / (1.0 + k * 100.0 * 2.0)
     assert 100.0 - v > 0.1  # the effect is measurable
-    assert np.linalg.norm(ph.velocity_pcpf()) == pytest.approx(v, rel=2e-5)
+    assert np.linalg.norm(ph.velocity_pcpf_mps()) == pytest.approx(v, rel=2e-5)

@@ -73,9 +73,9 @@ def test_one_engine_thrust_lag_and_mass_flow():
     ph, eng = result.physics, sc.vehicle.main_engine
     tau, f = eng.time_constant_s, eng.thrust_N
     lag = 1.0 - math.exp(-t / tau)
-    np.testing.assert_allclose(ph.engine_force_body(), f * lag * ph.engine_axes_body[0], rtol=2e-3)
+    np.testing.assert_allclose(ph.engine_force_body_N(), f * lag * ph.engine_axes_body[0], rtol=2e-3)
     used = f / eng.exhaust_velocity_mps * (t - tau * lag)
-    assert ph.propellant_used() == pytest.approx(used, rel=2e-3)
+    assert ph.propellant_used_kg() == pytest.approx(used, rel=2e-3)
 
 
 def test_despin_torque_spins_up_the_thrust_axis():
@@ -83,7 +83,7 @@ def test_despin_torque_spins_up_the_thrust_axis():
     sc = _free_space(t)
     result = Simulation(sc, controller=Constant(ActuatorCommand(despin=1.0))).run()
     tau, torque = sc.vehicle.despin.time_constant_s, sc.vehicle.despin.torque_Nm
-    j_x = result.physics.composite_inertia_body()[0]
+    j_x = result.physics.composite_inertia_body_kgm2()[0]
     w = torque / j_x * (t - tau * (1.0 - math.exp(-t / tau)))
     omega = result.report["final_state"]["omega_body_radps"]
     assert omega[0] == pytest.approx(w, rel=2e-3)

@@ -33,7 +33,7 @@ def test_vehicle_mass_inertia_and_centre_of_mass(physics):
     rot = d.xmat[root].reshape(3, 3)
     com_body = rot.T @ (d.subtree_com[root] - d.xpos[root])
     assert np.abs(com_body).max() < 1e-12
-    assert physics.composite_inertia_body() == pytest.approx(J_PAPER, abs=1e-9)
+    assert physics.composite_inertia_body_kgm2() == pytest.approx(J_PAPER, abs=1e-9)
     assert physics.jet_names == [] and len(physics.pad_names) == 4
 
 

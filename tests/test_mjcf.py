@@ -119,18 +119,18 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
     assert np.all(lo < hi), "every commanded actuator has a control range"
     with mujoco_warning_text() as messages, phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
-        assert phys.altitude() == pytest.approx(20.0, abs=1e-6)
+        assert phys.altitude_m() == pytest.approx(20.0, abs=1e-6)
         for k in range(2000):
             if k % 50 == 0:
                 d.ctrl[commanded] = rng.uniform(lo, hi)
             mujoco.mj_step(m, d)
         mujoco.mj_forward(m, d)
         assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-        altitude = phys.altitude()
+        altitude = phys.altitude_m()
     assert phys.warnings() == {}
     assert messages == []
     # the callbacks were really in: engines burnt propellant and gravity/thrust moved the lander
-    assert phys.propellant_used() > 0.0
+    assert phys.propellant_used_kg() > 0.0
     assert abs(altitude - 20.0) > 0.1
     assert d.time == pytest.approx(2000 * sc.sim.timestep_s)
 
@@ -272,7 +272,7 @@ def test_composite_inertia():
     init = sc.initial_state.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
     with phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
-        inertia = phys.composite_inertia_body()
+        inertia = phys.composite_inertia_body_kgm2()
     a, b, c = inertia
     assert a <= b + c and b <= a + c and c <= a + b  # triangle inequality
     assert inertia == pytest.approx(DOCUMENTED_INERTIA, abs=0.5)

@@ -105,7 +105,7 @@ def _tumble(setting, duration_s=100.0):
                    sim={"duration_s": duration_s, "control_period_s": 0.2})
     result = Simulation(sc).run()
     ph = result.physics
-    inertia = ph.composite_inertia_body()
+    inertia = ph.composite_inertia_body_kgm2()
 
     def invariants(state):
         w = np.array(state["omega_body_radps"])
@@ -164,8 +164,8 @@ def test_spin_up_from_mass_loss_follows_eq11():
     w1 = result.report["final_state"]["omega_body_radps"][0]
     # J_total w is conserved; only the root body depletes: I_root(t) = I_root0 m_root(t) / m_root0
     root_mass0 = ph.root_mass0_kg
-    root_mass1 = root_mass0 - ph.propellant_used()
-    roll_fixed = ph.composite_inertia_body()[0] - ph.model.body_inertia[ph.root][0]
+    root_mass1 = root_mass0 - ph.propellant_used_kg()
+    roll_fixed = ph.composite_inertia_body_kgm2()[0] - ph.model.body_inertia[ph.root][0]
     roll0 = ph.root_inertia0_kgm2[0]
     expected = w0 * (roll0 + roll_fixed) / (roll0 * root_mass1 / root_mass0 + roll_fixed)
     print(f"spin-up: w1/w0 = {w1 / w0:.8f}, expected {expected / w0:.8f}, "

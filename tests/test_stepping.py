@@ -80,7 +80,7 @@ def test_jet_pulse_roll_impulse_is_exact_at_the_coarse_step(on_s):
     result = Simulation(sc, controller=Script([ActuatorCommand(jet_on_time_s=tuple(on))])).run()
     rep, ph = result.report, result.physics
     jets = sc.vehicle.jets
-    roll_inertia = ph.composite_inertia_body()[0]
+    roll_inertia = ph.composite_inertia_body_kgm2()[0]
     h = roll_inertia * rep["final_state"]["omega_body_radps"][0]
     tau, tc, f0 = jets.valve_time_constant_s, jets.blowdown_time_s, jets.thrust0_N
 
@@ -116,7 +116,7 @@ def _tumble_drift(steps_per_period: int) -> float:
                    initial_state={"omega_body_degps": (20.0, 40.0, -30.0)},
                    vehicle={"jets": {"noise": False}, "landing_gear": "rigid"})
     result = Simulation(sc).run()
-    inertia = result.physics.composite_inertia_body()
+    inertia = result.physics.composite_inertia_body_kgm2()
 
     def energy(state):
         w = np.array(state["omega_body_radps"])
@@ -178,7 +178,7 @@ def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
                 ph.step(1) if stepping == "multirate" else mujoco.mj_step(ph.model, ph.data)
                 t_gain = float(ph.data.time) if stepping == "multirate" else t  # last stage's time
                 blowdown = jets.thrust0_N * math.exp(-t_gain / jets.blowdown_time_s)
-                out[w] += (ph.jet_open_thrusts()[jet] - blowdown) * h
+                out[w] += (ph.jet_open_thrusts_N()[jet] - blowdown) * h
     return out
 
 
@@ -238,7 +238,7 @@ class _Strokes:
 
     def on_tick(self, t_s, sensors, command):
         self.t.append(t_s)
-        self.strokes.append(self.sim.physics.strut_strokes())
+        self.strokes.append(self.sim.physics.strut_strokes_m())
 
     def on_step(self, t_s):
         pass

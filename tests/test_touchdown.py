@@ -83,9 +83,9 @@ def test_pad_impulses_balance_the_momentum_of_the_drop():
     rep, ph = result.report, result.physics
     td = rep["touchdown"]
     mass = rep["final_state"]["mass_kg"]
-    g = np.linalg.norm(ph.gravity.acceleration(ph.position_pcpf()))
+    g = np.linalg.norm(ph.gravity.acceleration(ph.position_pcpf_m()))
     contact_time = rep["sim_time_s"] - min(p["first_contact_t_s"] for p in td["pads"])
-    v_end = np.linalg.norm(ph.velocity_pcpf())
+    v_end = np.linalg.norm(ph.velocity_pcpf_mps())
     expected = mass * (2.0 - v_end) + mass * g * contact_time  # stop the fall, then carry the weight
     total = sum(p["impulse_Ns"] for p in td["pads"])
     assert abs(total - expected) / expected < 0.01
