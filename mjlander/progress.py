@@ -51,8 +51,8 @@ class RunProgress(Listener):
         phases = [f"{k} {v:g}" for k, v in command.telemetry.items()
                   if "phase" in k.lower() and isinstance(v, (int, float))]
         self.bar.n = t_s
-        self.bar.set_postfix_str(", ".join([f"alt {ph.altitude_m():.0f} m", f"{ph.speed_mps():.1f} m/s"]
-                                           + phases), refresh=True)
+        status = [f"alt {ph.altitude_m():.0f} m", f"{ph.speed_mps():.1f} m/s"]
+        self.bar.set_postfix_str(", ".join(status + phases), refresh=True)
 
     def on_event(self, t_s: float, name: str, text: str) -> None:
         if name == "touchdown" and self.bar is not None:

@@ -577,7 +577,8 @@ class RerunRecorder(Listener):
         self._rows.append((
             t, r, q, d.xpos[self._pose_rows], d.xquat[self._pose_rows], ph.engine_forces_N()[0],
             ph.jet_open_thrusts_N(), self._no_jets if cut else self._on_fraction,
-            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf_mps(), ph.mass_kg()))
+            np.zeros_like(self._throttle) if cut else self._throttle, ph.velocity_pcpf_mps(),
+            ph.mass_kg()))
         self._impact_row(t)
         self.samples += 1
         if len(self._rows) >= self.flush_every or (

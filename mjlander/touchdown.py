@@ -97,7 +97,8 @@ def support_margin(physics) -> float | None:
     """Signed distance [m] from the CoM's ground projection to the edge of the polygon spanned by
     the pads on the ground (touching, or within `ON_GROUND_GAP_M`: a vehicle rocking on two pads
     is still supported by the other two), positive inside; None with fewer than three such pads."""
-    touching = (physics.pad_touch_forces_N() > 0.0) | (physics.pad_ground_gaps_m() < ON_GROUND_GAP_M)
+    touching = ((physics.pad_touch_forces_N() > 0.0)
+                | (physics.pad_ground_gaps_m() < ON_GROUND_GAP_M))
     if touching.sum() < 3:
         return None
     pads = physics.pad_positions_pcpf_m()[touching]
