@@ -64,7 +64,13 @@ class State:
 
 
 class Physics:
-    """One MuJoCo model and data for a scenario's vehicle and planet."""
+    """One MuJoCo model and data for a scenario's vehicle and planet.
+
+    Long on purpose: this is the one class that reads or writes MjModel/MjData (names to ids, the
+    qpos/qvel slices, the pci/pcpf conversion at its boundary), so every readout is here and no
+    other module slices MuJoCo's arrays. What is not about the model lives elsewhere: compiling it
+    (`load_model`), the gravity field (`mjlander.gravity.load_gravity`), the callbacks' context
+    (`mjlander.callbacks.write_context`), stepping policy (`mjlander.stepping`)."""
 
     def __init__(self, scenario: Scenario, gravity: SphericalHarmonicGravity | None = None):
         self.scenario = scenario

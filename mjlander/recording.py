@@ -257,7 +257,11 @@ class Schedule:
 class RerunRecorder(Listener):
     """A run's recording. Give it a file (``path``), a viewer to stream to (``connect``: a
     ``rerun+http://host:port/proxy`` URL), both, or a ready ``stream``; pass it to
-    ``Simulation(listeners=[...])``. One recorder records one run."""
+    ``Simulation(listeners=[...])``. One recorder records one run.
+
+    Long on purpose: the listener's hooks share one recording's state (the static scene, the
+    sampling schedules, the column buffers and what was last sent), which splitting would pass
+    around instead."""
 
     def __init__(self, path: str | Path | None = None, *, connect: str | None = None,
                  stream: rr.RecordingStream | None = None, application_id: str = APPLICATION_ID,
