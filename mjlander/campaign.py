@@ -8,7 +8,7 @@ A campaign is a folder::
     DIR/runs/run_00042.json  each run's full report (a `mjlander.run_report` with its "campaign" entry)
     DIR/summary.json         counts per outcome, mean/std/min/max of every terminal quantity
     DIR/runs.parquet         runs.csv as an Apache Parquet table with typed columns, written when
-                             the campaign call ends (with the optional pyarrow: mjlander[parquet])
+                             the campaign call ends (where pyarrow is installed: mjlander[parquet])
 
 Seeds. Run ``k`` of a campaign with seed ``S`` takes ``SeedSequence(S, spawn_key=(k,))`` (the
 ``k``-th child of ``SeedSequence(S).spawn``); its two children seed the dispersion draws and the
