@@ -16,7 +16,7 @@ from mjlander import actuators, mujoco_log, scenario
 from mjlander.paths import asset_path
 from mjlander.physics import Physics
 from mjlander.planets import PLANETS
-from mjlander.sim import Simulation
+from mjlander.sim import Listener, Simulation
 
 ASSETS = asset_path()
 SCENES = sorted(ASSETS.glob("*/scene_*.xml"))
@@ -300,7 +300,7 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
     assert not _self_collision(pair, [1, 2])  # parent and child: MuJoCo filters the pair
 
 
-class _Poison:
+class _Poison(Listener):
     """A test listener that breaks the rule a listener keeps (it is a sink): it sets the state to
     NaN at the second tick, as a diverging plant would, so that MuJoCo warns."""
 
@@ -314,15 +314,6 @@ class _Poison:
         self.ticks += 1
         if self.ticks == 2:
             self.data.qvel[:] = np.nan
-
-    def on_step(self, t_s):
-        pass
-
-    def on_event(self, t_s, name, text):
-        pass
-
-    def on_finish(self, report):
-        pass
 
 
 def test_a_mujoco_warning_goes_to_the_report_and_stderr_not_to_a_log_file(tmp_path, monkeypatch,
