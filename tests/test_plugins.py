@@ -303,7 +303,7 @@ def test_cli_exit_code_1_on_controller_error(plugin_file, tmp_path, capsys):
 
 
 def test_a_run_without_an_exception_has_no_error_entry():
-    assert Simulation(_short_droptest(0.1)).run().report["error"] is None
+    assert Simulation(shortened("droptest", 0.1)).run().report["error"] is None
 
 
 def test_report_times_the_flight_software_and_keeps_its_last_telemetry():
