@@ -18,6 +18,7 @@ where a pixel holds many samples the line spans their range, so a peak stays a p
 
 from __future__ import annotations
 
+import inspect
 import re
 from typing import Iterable, Mapping, Sequence
 
@@ -43,6 +44,12 @@ UNIT_SUFFIXES = (("_radps", "rad/s"), ("_degps", "deg/s"), ("_mps2", "m/s^2"), (
                  ("_Nms", "N m s"), ("_Nm", "N m"), ("_Ns", "N s"), ("_kg", "kg"), ("_deg", "deg"),
                  ("_rad", "rad"), ("_Hz", "Hz"), ("_N", "N"), ("_m", "m"), ("_s", "s"))
 
+
+
+# The time panel opens following the newest data (the cursor at the end of the run); rerun-sdk
+# 0.46 dropped TimePanel's play_state (there the viewer's own default play state applies).
+_FOLLOWING = ({"play_state": "following"}
+              if "play_state" in inspect.signature(rrb.TimePanel.__init__).parameters else {})
 
 def telemetry_unit(key: str, declared: Mapping[str, str]) -> str | None:
     """The unit of telemetry value ``key``: the controller's declaration
@@ -126,7 +133,7 @@ def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray]
                                     row_shares=[3, 2]),
                        tabs, column_shares=[3, 2]),
         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE, play_state="following"))
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE, **_FOLLOWING))
 
 
 def _plot(title: str, contents: str | list[str], t0_s: float, t1_s: float) -> rrb.TimeSeriesView:
