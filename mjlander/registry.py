@@ -80,6 +80,8 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
     "canuto2013": "mjlander_controllers.canuto2013:Canuto2013",
     "cortes2021": "mjlander_controllers.cortes2021:Cortes2021",
     "hover_descent": "mjlander_controllers.hover_descent:HoverDescent",
+    "zem_zev": "mjlander_controllers.baselines.zem_zev:ZemZev",
+    "polynomial": "mjlander_controllers.baselines.polynomial:Polynomial",
 })
 
 # a factory taking (spec: scenario.Sensors, rng) -> an object with read(physics) -> SensorPacket

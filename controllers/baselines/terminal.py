@@ -1,0 +1,95 @@
+"""The frame of the terminal-descent baselines and their shared phases.
+
+Each law (`ZemZev`, `Polynomial`, `Lcvx`) gives an engine acceleration in east-north-up at the
+landing site; this base class does the rest, the same for all of them:
+
+1. navigation: position and velocity relative to the rotating ground, in ENU at the site;
+   gravity mu / r^2 along -up (flat-planet model of the laws);
+2. the law flies to the aim point ``gate_height_m`` above the site (pads' height) at
+   ``touchdown_speed_mps`` downward; when the law's time to go falls under
+   ``terminal_time_s`` or the pads are under the gate height, the terminal phase holds the descent
+   rate at ``touchdown_speed_mps`` and nulls the horizontal velocity (Apollo's rate-of-descent
+   mode after the approach phase, Klumpp 1974);
+3. at the first pad contact the engines are cut;
+4. the commanded acceleration, bounded by the engines' maximum, goes to `tracking.ThrustTracker`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.frames import enu_basis
+
+from .tracking import ThrustTracker
+
+
+class TerminalDescent:
+    """Shared phases; a law implements ``law(t_s, r_enu, v_enu, g, mass_kg) -> (accel_enu, t_go_s)``."""
+
+    telemetry_units = {"phase": "1", "main_on": "1", "accel_cmd_mps2": "m/s^2"}
+
+    def __init__(self, *, target_latitude_deg: float, target_longitude_deg: float,
+                 gate_height_m: float = 10.0, touchdown_speed_mps: float = 0.7,
+                 terminal_time_s: float = 2.0, terminal_gain_per_s: float = 1.0,
+                 natural_frequency_radps: float = 2.0, damping_ratio: float = 1.0,
+                 min_on_time_s: float = 0.02, max_misalignment_deg: float = 20.0):
+        self.target = (math.radians(target_latitude_deg), math.radians(target_longitude_deg))
+        if gate_height_m <= 0.0 or touchdown_speed_mps <= 0.0 or terminal_time_s < 0.0:
+            raise ValueError("gate_height_m and touchdown_speed_mps must be > 0, terminal_time_s >= 0")
+        self.gate = float(gate_height_m)
+        self.v_td = float(touchdown_speed_mps)
+        self.t_terminal = float(terminal_time_s)
+        self.k_terminal = float(terminal_gain_per_s)
+        self.attitude = (float(natural_frequency_radps), float(damping_ratio), float(min_on_time_s),
+                         float(max_misalignment_deg))
+
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        self.vehicle = vehicle
+        self.period = control_period_s
+        self.tracker = ThrustTracker(vehicle, control_period_s, *self.attitude)
+        lat, lon = self.target
+        self.site_pcpf = vehicle.planet.radius_m * np.array(
+            [math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)])
+        self.pad_depth = -min(p[0] for p in vehicle.pads_body_m)  # pads below the CoM [m]
+        self.aim_r = np.array([0.0, 0.0, self.pad_depth + self.gate])  # CoM at the gate
+        self.aim_v = np.array([0.0, 0.0, -self.v_td])
+        self.terminal = False
+        self.cut = False
+
+    def _navigate(self, t_s: float, s: SensorPacket):
+        """Site position in pci now, ENU rows there, and the state relative to the ground."""
+        w = self.vehicle.planet.rotation_radps
+        c, sn = math.cos(w * t_s), math.sin(w * t_s)
+        site = np.array([c * self.site_pcpf[0] - sn * self.site_pcpf[1],
+                         sn * self.site_pcpf[0] + c * self.site_pcpf[1], self.site_pcpf[2]])
+        E = enu_basis(site)
+        v_ground = s.v_pci_mps - np.cross([0.0, 0.0, w], s.r_pci_m)
+        # the site's up is the local vertical; heights are along it (flat-planet model)
+        return E, E @ (s.r_pci_m - site), E @ v_ground
+
+    def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
+        if self.cut or any(s.pad_contact):
+            self.cut = True
+            return self.tracker.off()
+        E, r, v = self._navigate(t_s, s)
+        g = self.vehicle.planet.mu_m3ps2 / float(s.r_pci_m @ s.r_pci_m)
+        t_go = 0.0
+        if not self.terminal:
+            accel, t_go = self.law(t_s, r, v, g, s.mass_kg)
+            self.terminal = t_go <= self.t_terminal or r[2] - self.pad_depth <= self.gate
+        if self.terminal:  # rate-of-descent hold, horizontal velocity nulled
+            accel = np.array([-self.k_terminal * v[0], -self.k_terminal * v[1],
+                              g + self.k_terminal * (-self.v_td - v[2])])
+        a_max = self.tracker.max_accel(s.mass_kg)
+        norm = float(np.linalg.norm(accel))
+        if norm > a_max:
+            accel = accel * (a_max / norm)
+        telemetry = {"phase": 2.0 if self.terminal else 1.0, "t_go_s": t_go,
+                     "height_m": float(r[2] - self.pad_depth)}
+        return self.tracker.command(t_s, s, E.T @ accel, telemetry)
+
+    def law(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
+        raise NotImplementedError
