@@ -82,6 +82,7 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
     "hover_descent": "mjlander_controllers.hover_descent:HoverDescent",
     "zem_zev": "mjlander_controllers.baselines.zem_zev:ZemZev",
     "polynomial": "mjlander_controllers.baselines.polynomial:Polynomial",
+    "lcvx": "mjlander_controllers.baselines.lcvx:Lcvx",  # needs the baselines extra (cvxpy, clarabel)
 })
 
 # a factory taking (spec: scenario.Sensors, rng) -> an object with read(physics) -> SensorPacket

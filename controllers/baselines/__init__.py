@@ -6,4 +6,4 @@ from `VehicleInfo` only; `tracking` says how each vehicle's engines realise the 
 from .polynomial import Polynomial
 from .zem_zev import ZemZev
 
-__all__ = ["Polynomial", "ZemZev"]
+__all__ = ["Polynomial", "ZemZev"]  # Lcvx: mjlander_controllers.baselines.lcvx (imports cvxpy on use)
