@@ -49,8 +49,7 @@ def _ms(xs) -> str:
 
 def summary(folder: Path) -> dict:
     reports = _runs(folder)
-    sc = scenario.load(json.loads((folder / "campaign.json").read_text())["scenario"]["name"]) \
-        if (folder / "campaign.json").is_file() else scenario.load(reports[0]["scenario"])
+    sc = scenario.load(reports[0]["scenario"])
     td = [r["touchdown"] for r in reports if r.get("touchdown")]
     tel = [r["gnc"]["telemetry_final"] for r in reports if r.get("gnc")]
     row = {"campaign": folder.name, "controller": reports[0]["controller"], "runs": len(reports),
