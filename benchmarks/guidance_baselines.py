@@ -132,7 +132,7 @@ def plots(names: list[str], folders: list[Path], out_stem: Path) -> list[Path]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("folders", nargs="+", type=Path, help="campaign folders (mjlander mc --out)")
     ap.add_argument("--plots", type=Path, metavar="STEM", help="write STEM_<vehicle>.png per vehicle")
     args = ap.parse_args()
