@@ -8,6 +8,7 @@ control period, so the loop can step MuJoCo in whole chunks between edges.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,6 +33,9 @@ def apply_command(physics, cmd: ActuatorCommand, steps_per_period: int) -> list[
     Runs once per control tick, so it sticks to Python floats (numpy costs more on 12 numbers)."""
     d = physics.data
     n_jets = len(physics.act_jets)
+    if not isinstance(cmd.telemetry, Mapping):
+        raise CommandError(f"telemetry must be a mapping of names to numbers, got "
+                           f"{type(cmd.telemetry).__name__}")
     throttle = float(cmd.main_throttle)
     if not 0.0 <= throttle <= 1.0:  # also rejects NaN
         raise CommandError(f"main_throttle {throttle} outside [0, 1]")

@@ -7,6 +7,7 @@ A campaign is a folder::
     DIR/runs.csv             one row per finished run, appended at once (see `ROW_LEADING`)
     DIR/runs/run_00042.json  each run's full report (the `mjlander.run/1` report plus "campaign")
     DIR/summary.json         counts per outcome, mean/std/min/max of every terminal quantity
+    DIR/.lock                held (flock) by the campaign running in DIR; names it (pid, host)
 
 Seeds. Run ``k`` of a campaign with seed ``S`` takes ``SeedSequence(S, spawn_key=(k,))`` (the
 ``k``-th child of ``SeedSequence(S).spawn``); its two children seed the dispersion draws and the
@@ -23,37 +24,39 @@ where the run has an engine cut-off), then ``worker`` (pid) and
 written (the first touchdown after runs that had none) extends the header (the file is rewritten
 atomically).
 
-Crash safety. The parent alone writes. A run's JSON is written atomically (temporary file +
-rename), then its row is appended in one write and fsynced; runs.csv is the record of what is
-done. A kill at any point leaves at most a partial last line, which the next ``--resume`` cuts
-off; the runs without a row are run again (rewriting their JSON), so none is lost or duplicated.
-A run that raises is a row with outcome ``error`` and the reason; a worker process that dies
-(segfault, OOM kill) is restarted and the runs it held retried one at a time in a fresh process;
-a run that kills its worker again is an ``error`` row.
+Crash safety. The parent alone writes, and one parent per folder (`FolderLock`: a second
+``mc --resume`` on a folder in use exits 2 naming the holder). A run's JSON is written atomically
+(temporary file + rename), then its row is appended in one write and fsynced; runs.csv is the
+record of what is done. A kill at any point leaves at most a partial last line; ``--resume``
+checks every row against its run's JSON (`RunStore`), drops what is cut, malformed, repeated or
+not backed by a whole report, rewrites runs.csv clean, and runs the runs without a row again, so
+none is lost or duplicated. A run that raises (``SystemExit`` and ``KeyboardInterrupt`` from flight
+software too) is a row with outcome ``error`` and the reason; a worker process that dies
+(segfault, OOM kill) is replaced and its run retried once; a run that kills its worker again, or
+runs past its wall-clock limit, is an ``error`` row (`mjlander.workers`).
 """
 
 from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import hashlib
 import io
 import json
 import math
-import multiprocessing as mp
 import os
-import signal
 import sys
-import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from . import scenario as scenario_mod
-from .fileio import write_atomic
+from . import workers as workers_mod
+from .fileio import check_folder, write_atomic
 from .scenario import Scenario, ScenarioError
+from .terminal import escape
+from .workers import Result
 
 SCHEMA = "mjlander.campaign/1"
 SUMMARY_SCHEMA = "mjlander.campaign-summary/1"
@@ -110,8 +113,8 @@ def draw(sc: Scenario, rng: Any) -> dict[str, float | tuple[float, ...]]:
     return values
 
 
-def run_one(sc: Scenario, campaign_seed: int, k: int,
-            rerun_dir: str | None = None) -> tuple[dict, dict]:
+def run_one(sc: Scenario, campaign_seed: int, k: int, rerun_dir: str | None = None,
+            wall_limit_s: float | None = None) -> tuple[dict, dict]:
     """Run k of a campaign over ``sc``: (its report, its runs.csv row). Whatever goes wrong in the
     run (a drawn value out of range, a plugin that fails to load, a controller that raises) is an
     ``error`` report, never an exception. With ``rerun_dir`` the run is recorded to
@@ -129,7 +132,8 @@ def run_one(sc: Scenario, campaign_seed: int, k: int,
             from .recording import for_run
 
             listeners.append(for_run(rerun_dir, k))
-        report = Simulation(run_sc, seed=sim_seed, listeners=listeners).run().report
+        report = Simulation(run_sc, seed=sim_seed, listeners=listeners,
+                            wall_limit_s=wall_limit_s).run().report
     except Exception as exc:  # one run's failure is a result, not the campaign's end
         report = error_report(sc, sim_seed, f"{type(exc).__name__}: {exc}",
                               time.perf_counter() - wall0)
@@ -256,30 +260,60 @@ def run_json_path(out: Path, k: int) -> Path:
 
 
 class RunStore:
-    """runs.csv and runs/: the parent's append-only record of finished runs."""
+    """runs.csv and runs/: the parent's append-only record of finished runs.
 
-    def __init__(self, out: Path):
+    On opening, a row counts only if it is whole and its run's JSON report parses and agrees with
+    it (run, outcome): a row cut by a kill, a malformed or repeated row, or a damaged report is
+    dropped, so that run is run again. A writer (``repair``) rewrites runs.csv without them
+    (atomically), so the file stays clean for other readers; a reader leaves it as it is."""
+
+    def __init__(self, out: Path, repair: bool = True):
         self.out = Path(out)
         self.csv = self.out / "runs.csv"
-        (self.out / "runs").mkdir(parents=True, exist_ok=True)
+        if repair:
+            (self.out / "runs").mkdir(parents=True, exist_ok=True)
         self.header: list[str] = []
         self.rows: dict[int, dict] = {}
         if self.csv.exists():
-            self._load()
+            self._load(repair)
 
-    def _load(self) -> None:
-        raw = self.csv.read_bytes()
-        keep = raw[: raw.rfind(b"\n") + 1]
-        if len(keep) != len(raw):  # a row cut by a kill mid-write: drop it, it is run again
-            with open(self.csv, "r+b") as fh:
-                fh.truncate(len(keep))
-        reader = csv.DictReader(io.StringIO(keep.decode()))
-        self.header = list(reader.fieldnames or [])
-        for rec in reader:
-            if None in rec or any(v is None for v in rec.values()):
-                continue  # malformed (cannot happen with one-line rows; skipped to be safe)
-            k = int(rec["run"])
-            self.rows.setdefault(k, {c: _parse(v) for c, v in rec.items()})
+    def _load(self, repair: bool) -> None:
+        lines = self.csv.read_bytes().decode(errors="replace").splitlines(keepends=True)
+        if not lines:
+            return
+        self.header = next(csv.reader([lines[0]]), [])
+        if not lines[0].endswith("\n") or not set(ROW_LEADING) <= set(self.header):
+            raise CampaignError(f"{self.csv}: header damaged (want {', '.join(ROW_LEADING)}, ...); "
+                                "move the file away and --resume runs every run again")
+        kept = lines[:1]
+        for line in lines[1:]:
+            rec = self._valid(line)
+            if rec is not None and rec["run"] not in self.rows:
+                self.rows[rec["run"]] = rec
+                kept.append(line)
+        if repair and len(kept) != len(lines):
+            write_atomic(self.csv, "".join(kept), newline=False)
+
+    def _valid(self, line: str) -> dict | None:
+        """The row on ``line``, parsed, if it is whole and its run's report backs it."""
+        try:
+            fields = next(csv.reader([line]))
+        except (csv.Error, StopIteration):
+            return None
+        if not line.endswith("\n") or len(fields) != len(self.header):
+            return None
+        rec = {c: _parse(v) for c, v in zip(self.header, fields)}
+        k, outcome = rec["run"], rec["outcome"]
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0 or not isinstance(outcome, str):
+            return None
+        try:
+            report = json.loads(run_json_path(self.out, k).read_text())
+        except (OSError, ValueError):
+            return None
+        if not (isinstance(report, dict) and report.get("outcome") == outcome
+                and (report.get("campaign") or {}).get("run") == k):
+            return None
+        return rec
 
     @property
     def done(self) -> set[int]:
@@ -299,7 +333,7 @@ class RunStore:
             write_atomic(self.csv, text, newline=False)
         else:
             line = _csv_lines([[_fmt(row.get(c)) for c in self.header]])
-            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND)
+            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW)
             try:
                 os.write(fd, line.encode())
                 os.fsync(fd)
@@ -351,41 +385,38 @@ def summarize(config: dict, rows: list[dict]) -> dict:
     for c in columns:
         if c in NOT_QUANTITIES:
             continue
-        xs = [float(r[c]) for r in rows if isinstance(r.get(c), (int, float))
-              and not isinstance(r.get(c), bool) and math.isfinite(r[c])]
+        values = [float(r[c]) for r in rows if isinstance(r.get(c), (int, float))
+                  and not isinstance(r.get(c), bool)]
+        xs = [x for x in values if math.isfinite(x)]
         if xs:
             stats[c] = _stats(xs)
+        if len(xs) < len(values):
+            stats.setdefault(c, {"n": 0})["non_finite"] = len(values) - len(xs)
     return {"schema": SUMMARY_SCHEMA, "scenario": config["scenario_name"], "seed": config["seed"],
             "n": config["n"], "runs": len(rows), "complete": len(rows) >= config["n"],
             "outcomes": dict(sorted(outcomes.items())), "quantities": stats}
 
 
 def _stats(xs: list[float]) -> dict:
+    """n, mean, sample std, min and max of finite numbers. Summed scaled by a power of two (exact:
+    the same result as unscaled), so no sum overflows; a std beyond the float range (values near
+    1e308 of both signs) is None, with ``"overflow": ["std"]``."""
     n = len(xs)
-    mean = math.fsum(xs) / n
-    var = math.fsum((x - mean) ** 2 for x in xs) / (n - 1) if n > 1 else 0.0
-    return {"n": n, "mean": mean, "std": math.sqrt(var), "min": min(xs), "max": max(xs)}
+    k = math.frexp(max(abs(x) for x in xs))[1]
+    ys = [math.ldexp(x, -k) for x in xs]  # |y| < 1
+    mean_y = math.fsum(ys) / n
+    var_y = math.fsum((y - mean_y) ** 2 for y in ys) / (n - 1) if n > 1 else 0.0
+    out = {"n": n, "mean": math.ldexp(mean_y, k), "std": None, "min": min(xs), "max": max(xs)}
+    try:
+        out["std"] = math.ldexp(math.sqrt(var_y), k)
+    except OverflowError:
+        out["overflow"] = ["std"]
+    return out
 
 
 # ---- workers -------------------------------------------------------------------------------------
 
-_STARTED = None  # in a local worker: where it announces the run it starts
 _SCENARIOS: dict[tuple, Scenario] = {}  # in a worker: the campaign's scenario, loaded once
-
-
-def _init_worker(started) -> None:
-    global _STARTED
-    _STARTED = started
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
-    parent = os.getppid()
-
-    def orphaned() -> None:  # the parent was killed (SIGKILL, OOM): do not linger
-        while True:
-            time.sleep(0.5)
-            if os.getppid() != parent:
-                os._exit(1)
-
-    threading.Thread(target=orphaned, name="mjlander-orphan-watch", daemon=True).start()
 
 
 def _rss_mib() -> float:
@@ -400,8 +431,6 @@ def _rss_mib() -> float:
 
 def task(spec: dict, k: int) -> tuple[int, dict, dict]:
     """Run k in a worker: MuJoCo state is built here, from the scenario path, never shipped."""
-    if _STARTED is not None:
-        _STARTED.put(k)
     key = (spec["scenario"], spec["scenario_hash"], spec.get("duration_s"))
     try:
         if key not in _SCENARIOS:
@@ -409,7 +438,7 @@ def task(spec: dict, k: int) -> tuple[int, dict, dict]:
         record = spec.get("rerun_dir") is not None and (
             spec.get("rerun_runs") is None or k in spec["rerun_runs"])
         report, row = run_one(_SCENARIOS[key], spec["seed"], k,
-                              spec["rerun_dir"] if record else None)
+                              spec["rerun_dir"] if record else None, spec.get("wall_limit_s"))
     except Exception as exc:  # the scenario file changed or vanished under the campaign
         report, row = failed(spec, k, f"{type(exc).__name__}: {exc}")
     row["worker"], row["rss_mib"] = os.getpid(), round(_rss_mib(), 1)
@@ -428,60 +457,17 @@ def failed(spec: dict, k: int, reason: str) -> tuple[dict, dict]:
     return report, row
 
 
-Result = tuple[int, dict, dict]
-
-
 def local_results(spec: dict, todo: list[int], workers: int,
                   fn: Callable[[dict, int], Result] = task) -> Iterator[Result]:
-    """Results as they finish, from ``workers`` spawned processes. When a worker dies, the runs
-    it and its siblings held are retried one at a time, each alone in a fresh process."""
-    ctx = mp.get_context("spawn")
-    remaining = list(todo)
-    while remaining:
-        done, suspects = yield from _pool_pass(ctx, spec, remaining, workers, fn)
-        if not done and not suspects:
-            raise RuntimeError("worker processes die before running anything (see stderr)")
-        for k in suspects:
-            _, again = yield from _pool_pass(ctx, spec, [k], 1, fn)
-            if again:
-                yield (k, *failed(spec, k, "worker process died while running this run (twice, "
-                                           "the second time alone)"))
-        remaining = [k for k in remaining if k not in done and k not in suspects]
+    """Results as they finish, from ``workers`` spawned processes (`mjlander.workers`: a dying
+    worker costs its run a retry, a run past ``spec["wall_limit_s"]`` its worker)."""
+    limit = spec.get("wall_limit_s")
+    return workers_mod.results(fn, spec, todo, workers, functools.partial(_failed_result, spec),
+                               None if limit is None else limit)
 
 
-def _pool_pass(ctx, spec: dict, ks: list[int], workers: int, fn):
-    started = ctx.SimpleQueue()
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(ks)), mp_context=ctx,
-                               initializer=_init_worker, initargs=(started,))
-    done: set[int] = set()
-    broken, clean = False, False
-    try:
-        futures = {pool.submit(fn, spec, k): k for k in ks}
-        for fut in as_completed(futures):
-            k = futures[fut]
-            try:
-                result = fut.result()
-            except BrokenProcessPool:
-                broken = True
-                continue
-            except Exception as exc:  # e.g. a result that would not pickle
-                result = (k, *failed(spec, k, f"{type(exc).__name__}: {exc}"))
-            done.add(k)
-            yield result
-        clean = not broken
-    finally:
-        procs = list((getattr(pool, "_processes", None) or {}).values())  # gone after shutdown
-        pool.shutdown(wait=clean, cancel_futures=True)
-        if not clean:  # interrupted or broken: stop the workers now, not after their run
-            for proc in procs:
-                if proc.is_alive():
-                    proc.terminate()
-            for proc in procs:
-                proc.join(5.0)
-    began = set()
-    while not started.empty():
-        began.add(started.get())
-    return done, [k for k in ks if k in began and k not in done]
+def _failed_result(spec: dict, k: int, reason: str) -> Result:
+    return (k, *failed(spec, k, reason))
 
 
 def ray_results(spec: dict, todo: list[int], workers: int,
@@ -550,8 +536,8 @@ class Progress:
         rate = new / dt if dt > 0 and new else 0.0
         eta = _clock((self.total - done) / rate) if rate else "--:--"
         counts = ", ".join(f"{k} {v}" for k, v in sorted(self.outcomes.items()))
-        line = (f"mc {self.name}: {done}/{self.total} runs [{counts or 'none yet'}] "
-                f"{rate * 60:.1f} runs/min, ETA {eta}")
+        line = escape(f"mc {self.name}: {done}/{self.total} runs [{counts or 'none yet'}] "
+                      f"{rate * 60:.1f} runs/min, ETA {eta}")
         self.stream.write(("\r" + line + "\x1b[K") if self.tty else line + "\n")
         self.stream.flush()
 
@@ -566,10 +552,51 @@ def _clock(s: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
 
 
+class FolderLock:
+    """One campaign at a time per folder: an exclusive ``flock`` on ``DIR/.lock``, a file that
+    names its holder (pid, host, since when). The kernel releases the lock when the holder exits,
+    however it exits, so a killed campaign leaves nothing to clean up."""
+
+    def __init__(self, out: Path):
+        self.out = Path(out)
+        self.fd: int | None = None
+
+    def __enter__(self) -> "FolderLock":
+        import fcntl
+        import socket
+
+        try:
+            fd = os.open(self.out / ".lock", os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
+        except OSError as exc:
+            raise CampaignError(f"--out: {self.out / '.lock'}: {exc.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 300).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise CampaignError(f"--out: {self.out} is in use by {holder} (one campaign per "
+                                "folder at a time)") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()} on host {socket.gethostname()} since "
+                     f"{time.strftime('%Y-%m-%dT%H:%M:%S%z')}\n".encode())
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        os.close(self.fd)
+
+
 # ---- the campaign ---------------------------------------------------------------------------------
 
 def default_out(sc: Scenario, seed: int) -> Path:
     return Path("out") / "mc" / f"{sc.name}_s{seed}"
+
+
+def default_wall_limit(sc: Scenario) -> float:
+    """A run's default wall-clock limit [s]: its simulated duration in real time, at least a
+    minute. The shipped scenarios run 50-150 times faster than real time (README, "Campaign
+    speed"), so only a run that hangs or crawls meets it."""
+    return max(60.0, sc.sim.duration_s)
 
 
 def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | None = None,
@@ -577,30 +604,60 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
                  ray_address: str | None = None, resume: bool = False,
                  duration_s: float | None = None, progress: bool = True,
                  stream=None, rerun_dir: str | Path | None = None,
-                 rerun_runs: list[int] | None = None) -> dict:
+                 rerun_runs: list[int] | None = None, wall_limit_s: float | None = None) -> dict:
     """Run (or, with ``resume``, finish) a campaign of ``n`` runs; returns summary.json's content.
+    ``wall_limit_s``: each run's wall-clock limit (default: `default_wall_limit`, or what the
+    campaign being resumed had).
 
-    Raises ScenarioError / CampaignError on bad input (before any run), CampaignInterrupted on
-    SIGINT (the finished runs are recorded)."""
+    Raises ScenarioError / CampaignError on bad input (before anything is written or run),
+    CampaignInterrupted on SIGINT (the finished runs are recorded)."""
+    _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s)
+    workers = workers or os.cpu_count() or 1
+    sc = scenario_mod.load(scenario)
+    out = Path(out) if out is not None else default_out(sc, seed)
+    spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
+            "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),
+            "duration_s": duration_s, "wall_limit_s": wall_limit_s,
+            "dispersions": [dataclasses.asdict(d) for d in sc.dispersions],
+            "rerun_dir": str(Path(rerun_dir).resolve()) if rerun_dir is not None else None,
+            "rerun_runs": sorted(set(rerun_runs)) if rerun_runs is not None else None}
+    check_folder(out, "--out")
+    _settle(out, spec, resume)  # bad input fails here, before the folder is touched
+    if duration_s is not None:
+        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=duration_s))
+    spec["wall_limit_s"] = spec["wall_limit_s"] or default_wall_limit(sc)
+    out.mkdir(parents=True, exist_ok=True)
+    with FolderLock(out):
+        _settle(out, spec, resume)  # again, now that no one else can change it
+        write_atomic(out / "campaign.json", json.dumps(spec, indent=2))
+        store = RunStore(out)
+        outcomes: dict[str, int] = {}
+        for k in store.done:
+            if k < n:
+                o = store.rows[k]["outcome"]
+                outcomes[o] = outcomes.get(o, 0) + 1
+        bar = Progress(sc.name, n, outcomes, stream=stream, enabled=progress)
+        return _run_store(spec, out, store, workers, backend, ray_address, bar)
+
+
+def _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s) -> None:
     if n < 1:
         raise CampaignError(f"-n: need at least 1 run, got {n}")
     if seed < 0:
         raise CampaignError(f"--seed: must be >= 0, got {seed}")
     if workers is not None and workers < 1:
         raise CampaignError(f"--workers: need at least 1, got {workers}")
-    workers = workers or os.cpu_count() or 1
     if backend not in ("local", "ray"):
         raise CampaignError(f"--backend: '{backend}' not one of ('local', 'ray')")
-    sc = scenario_mod.load(scenario)
-    out = Path(out) if out is not None else default_out(sc, seed)
-    spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
-            "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),
-            "duration_s": duration_s,
-            "dispersions": [dataclasses.asdict(d) for d in sc.dispersions],
-            "rerun_dir": str(Path(rerun_dir).resolve()) if rerun_dir is not None else None,
-            "rerun_runs": sorted(set(rerun_runs)) if rerun_runs is not None else None}
     if rerun_runs is not None and rerun_dir is None:
         raise CampaignError("--rerun-runs: give --rerun DIR too")
+    if wall_limit_s is not None and not 0.0 < wall_limit_s < math.inf:
+        raise CampaignError(f"--run-wall-limit: must be a positive number of seconds, "
+                            f"got {wall_limit_s}")
+
+
+def _settle(out: Path, spec: dict, resume: bool) -> None:
+    """Check ``spec`` against what ``out`` holds, and complete it (created, wall limit)."""
     if (out / "campaign.json").exists():
         if not resume:
             raise CampaignError(f"--out: {out} holds a campaign already (--resume to finish it, "
@@ -611,6 +668,7 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
                 raise CampaignError(f"--resume: {key} {spec[key]!r} differs from the campaign's "
                                     f"{old.get(key)!r} in {out}")
         spec["created"] = old.get("created")
+        spec["wall_limit_s"] = spec["wall_limit_s"] or old.get("wall_limit_s")
     elif resume:
         raise CampaignError(f"--resume: no campaign in {out} (campaign.json missing)")
     else:
@@ -618,16 +676,13 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     from . import __version__
 
     spec["versions"] = {"mjlander": __version__, "python": sys.version.split()[0]}
-    out.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / "campaign.json", json.dumps(spec, indent=2))
-    store = RunStore(out)
+
+
+def _run_store(spec: dict, out: Path, store: "RunStore", workers: int, backend: str,
+               ray_address: str | None, bar: Progress) -> dict:
+    """Run what ``store`` lacks of the campaign ``spec``, recording each result as it comes."""
+    n = spec["n"]
     todo = [k for k in range(n) if k not in store.done]
-    outcomes: dict[str, int] = {}
-    for k in store.done:
-        if k < n:
-            o = store.rows[k]["outcome"]
-            outcomes[o] = outcomes.get(o, 0) + 1
-    bar = Progress(sc.name, n, outcomes, stream=stream, enabled=progress)
     if todo:
         bar.update()
     results = (local_results(spec, todo, workers) if backend == "local"
@@ -649,8 +704,8 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
 
 
 def read_rows(out: str | Path) -> list[dict]:
-    """runs.csv as parsed rows, by run index."""
-    store = RunStore(out)
+    """runs.csv as parsed rows, by run index (the rows `RunStore` counts)."""
+    store = RunStore(out, repair=False)
     return [store.rows[k] for k in sorted(store.rows)]
 
 

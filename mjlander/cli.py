@@ -1,12 +1,14 @@
 """``mjlander run SCENARIO [--seed N] [--controller NAME] [--duration S] [--json FILE]``
 ``[--rerun FILE.rrd] [--rerun-connect [ADDR]] [--rerun-rate HZ]`` (a Rerun recording, `mjlander.recording`)
 
-Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``error``, 2 bad input.
+Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``error``, 2 bad input
+(one line, before any work, nothing written), 130 interrupted (Ctrl-C).
 
 ``mjlander run SCENARIO --campaign DIR --run K [--json FILE]`` replays run K of a campaign.
 ``mjlander mc SCENARIO -n N [--seed S] [--workers W] [--backend local|ray] [--ray-address ADDR]
-[--out DIR] [--resume] [--duration S]``: a Monte Carlo campaign (`mjlander.campaign`); exit 0 when
-all N runs are recorded, 2 bad input, 130 interrupted (finish with ``--resume``).
+[--out DIR] [--resume] [--duration S] [--run-wall-limit S]``: a Monte Carlo campaign
+(`mjlander.campaign`); exit 0 when all N runs are recorded, 1 when no worker could start, 2 bad
+input, 130 interrupted (finish with ``--resume``).
 ``mjlander mc SCENARIO --paths`` lists the parameters a ``[dispersions]`` table may name.
 ``mjlander report DIR [--reference NAME|FILE] [--no-plots]`` writes DIR/report.md (`mjlander.report`).
 """
@@ -20,9 +22,11 @@ import os
 import sys
 from pathlib import Path
 
-from .fileio import write_atomic
+from .fileio import OutputError, check_output, write_atomic
 from .plugins import PluginError
+from .references import ReferenceTableError
 from .scenario import ScenarioError, Sim
+from .terminal import escape
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -54,6 +58,9 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--resume", action="store_true", help="finish the campaign in --out")
     mc.add_argument("--duration", type=float, help="stop each run after this many simulated s")
     mc.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    mc.add_argument("--run-wall-limit", type=float, metavar="S",
+                    help="a run that takes longer than S s of wall clock is an error row, its "
+                         "worker replaced (default: its simulated duration, at least 60 s)")
     mc.add_argument("--rerun", type=Path, metavar="DIR",
                     help="record runs to DIR/run_NNNNN.rrd (one application id: they overlay)")
     mc.add_argument("--rerun-runs", type=lambda v: [int(x) for x in v.split(",")], metavar="K,K,..",
@@ -73,6 +80,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from .campaign import CampaignError, CampaignInterrupted
+    from .workers import WorkersFailed
 
     try:
         if args.command == "golden":
@@ -80,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "report":
             from .report import write_report
 
-            print(f"report: {write_report(args.dir, args.reference, plots=not args.no_plots)}")
+            path = write_report(args.dir, args.reference, plots=not args.no_plots)
+            print(escape(f"report: {path}"))
             return 0
         if args.duration is not None:
             field = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"]
@@ -95,11 +104,17 @@ def main(argv: list[str] | None = None) -> int:
             return _replay(args)
         args.seed = 0 if args.seed is None else args.seed
         return _run(args)
-    except (ScenarioError, PluginError, CampaignError) as exc:
-        print(f"mjlander: error: {exc}", file=sys.stderr)
+    except (ScenarioError, PluginError, CampaignError, OutputError, ReferenceTableError) as exc:
+        print(f"mjlander: error: {escape(str(exc))}", file=sys.stderr)
         return 2
     except CampaignInterrupted as exc:
-        print(f"\nmjlander: {exc}", file=sys.stderr)
+        print(f"\nmjlander: {escape(str(exc))}", file=sys.stderr)
+        return 130
+    except WorkersFailed as exc:  # the campaign could not run at all
+        print(f"mjlander: {escape(str(exc))}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:  # Ctrl-C of `run`: nothing was written
+        print("mjlander: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # stdout closed early (| head): the work is done, say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -112,12 +127,12 @@ def _mc(args: argparse.Namespace) -> int:
 
     if args.paths:
         sc = scenario_mod.load(args.scenario)
-        print(f"{sc.name}: dispersible parameters (path = nominal)")
-        for path, value in scenario_mod.dispersible_paths(sc):
-            print(f"  {path} = {value}")
-        print("dispersions:" if sc.dispersions else "dispersions: none ([dispersions] table)")
-        for d in sc.dispersions:
-            print(f"  {d.path}: {d.kind} sigma {d.sigma} mean {d.mean} low {d.low} high {d.high}")
+        lines = [f"{sc.name}: dispersible parameters (path = nominal)"]
+        lines += [f"  {path} = {value}" for path, value in scenario_mod.dispersible_paths(sc)]
+        lines.append("dispersions:" if sc.dispersions else "dispersions: none ([dispersions] table)")
+        lines += [f"  {d.path}: {d.kind} sigma {d.sigma} mean {d.mean} low {d.low} high {d.high}"
+                  for d in sc.dispersions]
+        print("\n".join(escape(line) for line in lines))
         return 0
     if args.runs is None:
         raise campaign.CampaignError("-n: required (the number of runs)")
@@ -125,9 +140,10 @@ def _mc(args: argparse.Namespace) -> int:
                               workers=args.workers, backend=args.backend,
                               ray_address=args.ray_address, resume=args.resume,
                               duration_s=args.duration, progress=not args.quiet,
-                              rerun_dir=args.rerun, rerun_runs=args.rerun_runs)
+                              rerun_dir=args.rerun, rerun_runs=args.rerun_runs,
+                              wall_limit_s=args.run_wall_limit)
     counts = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
-    print(f"{s['scenario']}: {s['runs']} runs ({counts}) in {s['out']}")
+    print(escape(f"{s['scenario']}: {s['runs']} runs ({counts}) in {s['out']}"))
     return 0
 
 
@@ -141,13 +157,17 @@ def _replay(args: argparse.Namespace) -> int:
                         ("--rerun-connect", args.rerun_connect), ("--rerun-rate", args.rerun_rate)):
         if value is not None:
             raise campaign.CampaignError(f"{flag}: not with --campaign (the campaign fixes it)")
+    if args.json is not None:
+        check_output(args.json, "--json")
     report = campaign.replay(campaign.load_config(args.campaign), args.run, args.scenario)
-    print(summary(report) if report.get("final_state") else
-          f"{report['scenario']} | seed {report['seed']}\noutcome: error ({report['reason']})")
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(args.json, json.dumps(report, indent=2))
-        print(f"report: {args.json}")
+    print(summary(report) if report.get("final_state") else
+          escape(f"{report['scenario']} | seed {report['seed']}") + "\n" +
+          escape(f"outcome: error ({report['reason']})"))
+    if args.json is not None:
+        print(escape(f"report: {args.json}"))
     return 1 if report["outcome"] == "error" else 0
 
 
@@ -170,41 +190,52 @@ def _golden(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from . import scenario as scenario_mod
 
+    for option, path in (("--json", args.json), ("--rerun", args.rerun)):
+        if path is not None:
+            check_output(path, option)
+    rate = _rerun_rate(args)
     sc = scenario_mod.load(args.scenario)  # before importing the simulator: bad input fails fast
     from .sim import Simulation
 
     if args.duration is not None:
         sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=args.duration))
-    if args.json is not None and not args.json.parent.exists():
+    sim = Simulation(sc, seed=args.seed, controller_name=args.controller)  # the last checks
+    if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-    listeners = _recorders(args)
+    sim.listeners = tuple(_recorders(args, rate))
     try:
-        report = Simulation(sc, seed=args.seed, controller_name=args.controller,
-                            listeners=listeners).run().report
+        report = sim.run().report
     finally:
-        for listener in listeners:
+        for listener in sim.listeners:
             listener.close()
     if args.json is not None:  # before printing: a closed stdout must not lose the report
         write_atomic(args.json, json.dumps(report, indent=2))
     print(summary(report))
     if (line := paper_line(sc, report)) is not None:
-        print(line)
+        print(escape(line))
     if args.json is not None:
-        print(f"report: {args.json}")
+        print(escape(f"report: {args.json}"))
     if args.rerun is not None:
-        print(f"recording: {args.rerun}")
+        print(escape(f"recording: {args.rerun}"))
     return 1 if report["outcome"] == "error" else 0
 
 
-def _recorders(args: argparse.Namespace) -> list:
-    """The Rerun recorder asked for by --rerun / --rerun-connect / --rerun-rate (or none)."""
+def _rerun_rate(args: argparse.Namespace) -> float | None:
+    """--rerun-rate, checked (None: no recording asked for)."""
     if args.rerun is None and args.rerun_connect is None:
         if args.rerun_rate is not None:
             raise ScenarioError("--rerun-rate: give --rerun FILE.rrd or --rerun-connect too")
-        return []
+        return None
     rate = 20.0 if args.rerun_rate is None else args.rerun_rate
     if not 0.0 < rate < float("inf"):
         raise ScenarioError(f"--rerun-rate: must be a positive number of Hz, got {rate}")
+    return rate
+
+
+def _recorders(args: argparse.Namespace, rate: float | None) -> list:
+    """The Rerun recorder asked for by --rerun / --rerun-connect / --rerun-rate (or none)."""
+    if rate is None:
+        return []
     from .recording import RerunRecorder
 
     if args.rerun is not None:
@@ -232,7 +263,7 @@ def summary(report: dict) -> str:
                 lines.append(f"  {pad['name']}: t = {pad['first_contact_t_s']:.3f} s, vertical "
                              f"{pad['velocity_surface_mps']['vertical']:+.3f} m/s, peak "
                              f"{pad['peak_normal_force_N']:.0f} N")
-    return "\n".join(lines)
+    return "\n".join(escape(line) for line in lines)  # names and reasons are user strings
 
 
 PAPER_LINE_COLUMNS = ("touchdown.t_s", "touchdown.mass_kg")  # time of flight, final mass
@@ -241,15 +272,14 @@ PAPER_LINE_COLUMNS = ("touchdown.t_s", "touchdown.mass_kg")  # time of flight, f
 def paper_line(sc, report: dict) -> str | None:
     """Time of flight and final mass beside the published values, for a scenario whose
     ``[scenario] reference`` table has rows for them (pontani2023: Table 3, 377.0 s, 647.8 kg)."""
-    import tomllib
-
+    from .references import load as load_reference
     from .scenario import reference_path
 
     ref, td = reference_path(sc), report.get("touchdown")
     if ref is None or td is None:
         return None
-    rows = [r for t in tomllib.loads(ref.read_text()).get("tables", []) for r in t.get("rows", [])
-            if r.get("column") in PAPER_LINE_COLUMNS]
+    rows = [r for t in load_reference(ref)["tables"] for r in t["rows"]
+            if r["column"] in PAPER_LINE_COLUMNS]
     if not rows:
         return None
     parts = [f"{r['label']} {td[r['column'].split('.', 1)[1]]:.1f} (paper {r['mean']} +/- {r['std']})"

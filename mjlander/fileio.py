@@ -1,16 +1,91 @@
-"""Writing result files: atomically, so a crash or a kill never leaves a half-written one."""
+"""Reading input files and writing result files.
+
+Input: a TOML file is read whole or refused with one line naming it (missing, not UTF-8, not TOML).
+Output: written atomically, so a crash or a kill never leaves a half-written file, and only to a
+new path or over a regular file: a directory, a symlink, a FIFO or a device at the path is refused
+(`check_output`), never replaced.
+"""
 
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
+import tomllib
 from pathlib import Path
+
+
+def read_toml(path: str | Path, error: type[Exception]) -> dict:
+    """The tables of a TOML file; ``error`` with one line naming the file if it cannot be read."""
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"{path}: file not found")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.loads(fh.read().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start]:#04x})") \
+            from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: TOML syntax error: {exc}") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror}") from None
+
+
+class OutputError(ValueError):
+    """A result file that cannot be written where it was asked for."""
+
+
+def check_output(path: str | Path, option: str) -> None:
+    """Refuse, before any work, a result path that is not a new or regular file, or whose folder
+    cannot take a file (tried: a temporary file is made and removed there). The folder may not
+    exist yet (it is made when the result is written)."""
+    path = Path(path)
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        mode = None
+    except OSError as exc:
+        raise OutputError(f"{option}: {path}: {exc.strerror}") from None
+    if mode is not None and not stat.S_ISREG(mode):
+        kind = ("a directory" if stat.S_ISDIR(mode) else "a symlink" if stat.S_ISLNK(mode)
+                else "a FIFO" if stat.S_ISFIFO(mode) else "a device or socket")
+        raise OutputError(f"{option}: {path} is {kind}, not a regular file (give a new path)")
+    _check_writable(path.parent, path, option)
+
+
+def check_folder(path: str | Path, option: str) -> None:
+    """Refuse, before any work, a results folder that is not a directory or cannot take files
+    (it may not exist yet)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{option}: {path} is not a directory")
+    _check_writable(path, path, option)
+
+
+def _check_writable(folder: Path, path: Path, option: str) -> None:
+    """The nearest existing folder at or above ``folder`` takes a new file."""
+    while not folder.exists():
+        if folder.is_symlink():  # a dangling link
+            raise OutputError(f"{option}: {folder}: a broken symlink")
+        folder = folder.parent
+    if not folder.is_dir():
+        raise OutputError(f"{option}: {path}: {folder} is not a directory")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".mjlander-probe-")
+    except OSError as exc:
+        raise OutputError(f"{option}: {path}: cannot write in {folder}: {exc.strerror}") from None
+    os.close(fd)
+    os.unlink(tmp)
 
 
 def write_atomic(path: str | Path, text: str, newline: bool = True) -> None:
     """Write ``text`` to a temporary file beside ``path``, flush it to disk, then rename it over
-    ``path``. The file gets the usual permissions (0666 less the umask)."""
+    ``path``. The file gets the usual permissions (0666 less the umask). A path that exists and is
+    not a regular file is refused (OutputError), never replaced."""
     path = Path(path)
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise OutputError(f"{path}: exists and is not a regular file; not replaced")
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(fd, "w") as fh:

@@ -435,14 +435,22 @@ def _as_positions(r_m, source) -> np.ndarray:
     return pos
 
 
+class TruncationError(ValueError):
+    """A degree or order (``parameter``) that the kernels or the coefficient file cannot give."""
+
+    def __init__(self, message: str, parameter: str = "degree"):
+        super().__init__(message)
+        self.parameter = parameter
+
+
 def _check_truncation(degree, order, source) -> None:
-    """Raise ValueError unless 0 <= order <= degree <= MAX_DEGREE (integers)."""
+    """Raise TruncationError unless 0 <= order <= degree <= MAX_DEGREE (integers)."""
     if not (isinstance(degree, (int, np.integer)) and isinstance(order, (int, np.integer))):
-        raise ValueError(f"{source}: degree and order must be integers")
+        raise TruncationError(f"{source}: degree and order must be integers")
     if not 0 <= order <= degree <= MAX_DEGREE:
-        raise ValueError(
+        raise TruncationError(
             f"{source}: need 0 <= order <= degree <= {MAX_DEGREE},"
-            f" got degree {degree}, order {order}"
+            f" got degree {degree}, order {order}", "order" if degree <= MAX_DEGREE else "degree"
         )
 
 
@@ -469,9 +477,10 @@ class _CoefficientTable:
 
     def __init__(self, path, file_degree, file_order, degree, order):
         if degree > file_degree:
-            raise ValueError(f"{path}: degree {degree} exceeds the file's maximum {file_degree}")
+            raise TruncationError(f"{path}: degree {degree} exceeds the file's maximum {file_degree}")
         if order > file_order:
-            raise ValueError(f"{path}: order {order} exceeds the file's maximum {file_order}")
+            raise TruncationError(f"{path}: order {order} exceeds the file's maximum {file_order}",
+                                  "order")
         self.path = path
         self.file_degree = file_degree
         self.file_order = file_order

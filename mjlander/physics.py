@@ -25,11 +25,11 @@ from mjlander_controllers.api import JetInfo, PlanetInfo, VehicleInfo
 
 from . import atmosphere
 from . import callbacks as cb
-from .gravity import SphericalHarmonicGravity
+from .gravity import SphericalHarmonicGravity, TruncationError
 from .paths import asset_path
 from .planets import PLANETS, Planet, enu_basis, latlon
 from . import terrain as terrain_mod
-from .scenario import Scenario, Terrain
+from .scenario import Scenario, Terrain, keyed
 from .terrain import Ground
 
 INTEGRATORS = {
@@ -70,15 +70,18 @@ class Physics:
         self.planet: Planet = PLANETS[scenario.environment.planet]
         env = scenario.environment
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
-        self.model, self.ground = load_model(scenario.vehicle.model, self.planet,
-                                             gimbal=scenario.vehicle.main_engine.gimbal,
-                                             rigid_gear=scenario.vehicle.landing_gear == "rigid",
-                                             terrain=scenario.terrain, site=_site(scenario))
+        with keyed(scenario, "vehicle.model"):  # a model that does not compile is bad input
+            self.model, self.ground = load_model(scenario.vehicle.model, self.planet,
+                                                 gimbal=scenario.vehicle.main_engine.gimbal,
+                                                 rigid_gear=scenario.vehicle.landing_gear == "rigid",
+                                                 terrain=scenario.terrain, site=_site(scenario))
         self.data = mujoco.MjData(self.model)
-        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order, self.planet,
-                                               env.mu_m3ps2)
-        self._find_names()
-        self._configure(scenario)
+        with keyed(scenario, "environment.gravity_model"):
+            self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
+                                                   self.planet, env.mu_m3ps2)
+        with keyed(scenario, "vehicle.model"):  # a model without the named parts the plant reads
+            self._find_names()
+            self._configure(scenario)
         self._mass0 = float(self.model.body_mass[self.root])
         self._mass_fixed = float(sum(self.model.body_mass[b] for b in self.lander_bodies
                                      if b != self.root))
@@ -673,7 +676,7 @@ def load_gravity(name: str, degree: int, order: int, planet: Planet,
         return dataclasses.replace(field, source="point_mass")
     if name.endswith("_constants"):
         return zonal_from_constants(name, degree)
-    if asset_path("gravity", f"{name}.cof").is_file():
+    if name.endswith(".cof") or asset_path("gravity", f"{name}.cof").is_file():
         return SphericalHarmonicGravity.from_cof(name, degree, order)
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
 
@@ -694,10 +697,13 @@ def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
                 zonals[int(m[2])] = float(m[3])
             else:
                 values[m[1]] = float(m[3])
-    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals] + [
-        k for k in ("GM", "R_ref") if k not in values]
+    for key in ("GM", "R_ref"):
+        if key not in values:
+            raise ValueError(f"{path}: no {key}")
+    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals]
     if missing:
-        raise ValueError(f"{path}: no {', '.join(missing)} (degree {degree} asked)")
+        raise TruncationError(f"{path}: no {', '.join(missing[:3])}{' ...' * (len(missing) > 3)}"
+                              f" (degree {degree} asked)")
     field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
                                            {n: zonals[n] for n in range(2, degree + 1)})
     return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")

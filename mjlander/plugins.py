@@ -47,6 +47,9 @@ def make_controller(spec: str, params: dict[str, Any], base_dir: Path | None = N
         return cls(**params)
     except (TypeError, ValueError) as exc:  # unexpected keyword / a value the controller rejects
         raise PluginError(f"controller '{spec}': bad parameters: {exc}") from None
+    except (Exception, SystemExit) as exc:  # a controller that cannot start: bad input too
+        raise PluginError(f"controller '{spec}': construction failed: "
+                          f"{type(exc).__name__}: {exc}") from None
 
 
 def _import(module_name: str, spec: str):

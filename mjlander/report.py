@@ -33,14 +33,14 @@ touchdown quantity: the runs that touched down); the deviation is (ours - paper)
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from . import campaign
 from . import scenario as scenario_mod
 from .fileio import write_atomic
-from .paths import asset_path
+from .references import ReferenceTableError, load as load_reference
+from .references import named as reference_file
 
 PLOTTED = (("touchdown.com_velocity_surface_mps.vertical", "touchdown vertical velocity [m/s]"),
            ("touchdown.com_velocity_surface_mps.east", "touchdown east velocity [m/s]"),
@@ -48,64 +48,6 @@ PLOTTED = (("touchdown.com_velocity_surface_mps.vertical", "touchdown vertical v
            ("touchdown.com_velocity_surface_mps.horizontal", "touchdown horizontal speed [m/s]"),
            ("touchdown.tilt_deg", "tilt at touchdown [deg]"),
            ("touchdown.mass_kg", "mass at touchdown [kg]"))
-
-
-class ReportError(campaign.CampaignError):
-    """A reference table that is missing or malformed."""
-
-
-def reference_file(name_or_path: str, scenario_source: str | None = None) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml":
-        if not p.is_absolute() and not p.exists() and scenario_source:
-            p = Path(scenario_source).parent / p
-        return p
-    return asset_path("references", f"{name_or_path}.toml")
-
-
-def load_reference(path: Path) -> dict:
-    """A reference table file, checked: errors name the file and the key."""
-    if not path.is_file():
-        raise ReportError(f"--reference: no reference table {path}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ReportError(f"{path}: TOML syntax error: {exc}") from None
-    head = data.get("reference")
-    if not isinstance(head, dict) or not isinstance(head.get("title"), str):
-        raise ReportError(f"{path}: reference.title: required string")
-    tables = data.get("tables")
-    if not isinstance(tables, list) or not tables:
-        raise ReportError(f"{path}: tables: required, a list of [[tables]]")
-    for i, t in enumerate(tables):
-        where = f"{path}: tables[{i}]"
-        cols = t.get("columns")
-        if not isinstance(t.get("title"), str):
-            raise ReportError(f"{where}.title: required string")
-        if cols is not None and (not isinstance(cols, list) or not cols):
-            raise ReportError(f"{where}.columns: expected a list of column titles")
-        rows = t.get("rows")
-        if not isinstance(rows, list) or not rows:
-            raise ReportError(f"{where}.rows: required, a list of [[tables.rows]]")
-        for j, r in enumerate(rows):
-            w = f"{where}.rows[{j}]"
-            if not isinstance(r.get("label"), str):
-                raise ReportError(f"{w}.label: required string")
-            width = None if cols is None else len(cols)
-            for key, kind in (("column", str), ("mean", (int, float)), ("std", (int, float))):
-                v = r.get(key)
-                if width is None:
-                    ok = isinstance(v, kind) and not isinstance(v, bool)
-                else:
-                    ok = isinstance(v, list) and len(v) == width and all(
-                        isinstance(x, kind) and not isinstance(x, bool) for x in v)
-                if not ok:
-                    what = "a number" if key != "column" else "a runs.csv column name"
-                    raise ReportError(f"{w}.{key}: expected {what}" +
-                                      ("" if width is None else f" for each of {width} columns"))
-            if not isinstance(r.get("scale", 1.0), (int, float)):
-                raise ReportError(f"{w}.scale: expected a number")
-    return data
 
 
 def _num(x: Any) -> bool:
@@ -157,7 +99,7 @@ def _reference_md(ref: dict, rows: list[dict], path: Path) -> list[str]:
                     "| n |", "|---|---:|---:|---:|---:|---:|---:|---:|"]
             for r in t["rows"]:
                 s = _stat(rows, r["column"], r.get("scale", 1.0))
-                ratio = _g(s["std"] / r["std"]) if s and r["std"] else "—"
+                ratio = _g(s["std"] / r["std"]) if s and s["std"] is not None and r["std"] else "—"
                 out.append(f"| {r['label']} | {_g(s and s['mean'])} | {_g(s and s['std'])} | "
                            f"{_g(r['mean'])} | {_g(r['std'])} | {_z(s, r['mean'], r['std'])} | "
                            f"{ratio} | {s['n'] if s else 0} |")
@@ -191,7 +133,10 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
         ref_path = reference_file(reference, sc.source if sc else None)
     elif sc is not None:
         ref_path = scenario_mod.reference_path(sc)
-    ref = load_reference(ref_path) if ref_path is not None else None
+    try:
+        ref = load_reference(ref_path) if ref_path is not None else None
+    except ReferenceTableError as exc:
+        raise campaign.CampaignError(f"--reference: {exc}") from None
 
     cmd = f"mjlander mc {config['scenario']} -n {config['n']} --seed {config['seed']}"
     if config.get("duration_s") is not None:

@@ -9,14 +9,15 @@ Bad input raises `ScenarioError` with one line naming the file and the key.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
-import tomllib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .fileio import read_toml
 from .paths import asset_path
 
 
@@ -114,6 +115,9 @@ class Environment:
     atmosphere: Atmosphere = Atmosphere()
 
 
+MAX_ALTITUDE_M = 1e8  # [m] past the Moon's Hill sphere (6e7 m): no descent starts farther out
+
+
 @dataclass(frozen=True)
 class InitialState:
     """``orbit_periapsis``: at periapsis of an equatorial orbit on pci x, prograde, attitude from
@@ -123,12 +127,12 @@ class InitialState:
     (Cortes-Martinez 2021 Sec. 2; see `mjlander_controllers.cortes2021.frames`)."""
 
     kind: str
-    periapsis_altitude_m: float = _f(0.0, default=0.0)
-    apoapsis_altitude_m: float = _f(0.0, default=0.0)
+    periapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
+    apoapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
     euler_psi_theta_phi_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     latitude_deg: float = _f(-90.0, 90.0, default=0.0)
     longitude_deg: float = _f(-180.0, 360.0, default=0.0)
-    altitude_m: float = _f(-10.0, default=0.0)
+    altitude_m: float = _f(-10.0, MAX_ALTITUDE_M, default=0.0)
     velocity_enu_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     tilt_deg: float = _f(0.0, 180.0, default=0.0)
     tilt_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # direction of the tilt, from north
@@ -252,10 +256,15 @@ def load(name_or_path: str | Path) -> Scenario:
     model = vehicle_table.get("model")
     if not isinstance(model, str):
         raise ScenarioError(f"{where}: vehicle.model: required string (e.g. 'peregrine')")
+    if _is_path(model):  # a vehicle folder of the scenario's own
+        vehicle_table["model"] = model = str(local_path(where, "vehicle.model", model))
     vehicle_file = asset_path(model, "vehicle.toml")
     if not vehicle_file.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no vehicle '{model}' ({vehicle_file} missing)")
-    merged = _deep_merge(_read_toml(vehicle_file).get("vehicle", {}), vehicle_table)
+    base = _read_toml(vehicle_file).get("vehicle", {})
+    if not isinstance(base, dict):
+        raise ScenarioError(f"{vehicle_file}: vehicle: expected a table ([vehicle])")
+    merged = _deep_merge(base, vehicle_table)
     controller = data.get("controller", {})
     _check_keys(controller, {"name", "params"}, "controller", where)
     if not isinstance(controller.get("name"), str):
@@ -277,11 +286,72 @@ def load(name_or_path: str | Path) -> Scenario:
         source=where,
     )
     sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
-    ref = reference_path(sc)
-    if ref is not None and not ref.is_file():
-        raise ScenarioError(f"{where}: scenario.reference: no reference table {ref}")
+    sc = dataclasses.replace(sc, environment=_gravity_field(sc.environment, where))
+    if (ref := reference_path(sc)) is not None:
+        from .references import ReferenceTableError, load as load_reference
+
+        try:
+            load_reference(ref)
+        except ReferenceTableError as exc:
+            raise ScenarioError(f"{where}: scenario.reference: {exc}") from None
     validate(sc, where)
     return sc
+
+
+def _is_path(value: str) -> bool:
+    """An asset key's value that is a path (of the scenario's own), not a shipped asset's name."""
+    return "/" in value or "\\" in value or value.startswith(".") or Path(value).suffix != ""
+
+
+def local_path(where: str, key: str, value: str) -> Path:
+    """A file or folder a scenario names by path: relative to the scenario's folder, and inside it
+    once symlinks are followed (a scenario file may name the shipped assets and its own files,
+    nothing else)."""
+    base = Path(where).resolve().parent
+    path = (base / value).resolve()
+    if not path.is_relative_to(base):
+        raise ScenarioError(f"{where}: {key}: '{value}' is outside the scenario's folder {base} "
+                            "(a scenario names shipped assets or files under its own folder)")
+    return path
+
+
+def gravity_models() -> list[str]:
+    """The gravity fields a scenario may name: the coefficient and constants files shipped in
+    assets/gravity (by stem), ``none`` and ``point_mass``."""
+    shipped = [p.stem for p in asset_path("gravity").iterdir() if p.suffix in (".cof", ".txt")]
+    return sorted(shipped) + ["none", "point_mass"]
+
+
+def _gravity_field(env: "Environment", where: str) -> "Environment":
+    """``environment.gravity_model``: a shipped field's name, or a ``.cof`` / SHADR ``.txt`` file
+    under the scenario's folder (kept as its resolved path)."""
+    name = env.gravity_model
+    if not _is_path(name):
+        if name not in gravity_models():
+            raise ScenarioError(f"{where}: environment.gravity_model: '{name}' not one of "
+                                f"{gravity_models()} (or a .cof/.txt file beside the scenario)")
+        return env
+    path = local_path(where, "environment.gravity_model", name)
+    if path.suffix not in (".cof", ".txt") or not path.is_file():
+        raise ScenarioError(f"{where}: environment.gravity_model: no .cof or .txt file {path}")
+    return dataclasses.replace(env, gravity_model=str(path))
+
+
+@contextlib.contextmanager
+def keyed(sc: "Scenario", key: str):
+    """Errors raised while the plant is built from ``sc`` (a model that does not compile, a field
+    file that cannot be read, an initial state that is not finite) as the one-line ScenarioError
+    of ``key``; an error naming its ``parameter`` is that sibling key's (``environment.degree``
+    for a gravity field's truncation)."""
+    try:
+        yield
+    except ScenarioError:
+        raise
+    except (ValueError, KeyError, OSError) as exc:
+        if getattr(exc, "parameter", None):
+            key = f"{key.rpartition('.')[0]}.{exc.parameter}"
+        text = " ".join(str(exc).split())
+        raise ScenarioError(f"{sc.source}: {key}: {text}") from None
 
 
 def validate(sc: Scenario, where: str) -> None:
@@ -340,13 +410,7 @@ def validate(sc: Scenario, where: str) -> None:
 # ---- generic, type-driven table -> dataclass ---------------------------------------------------
 
 def _read_toml(path: Path) -> dict:
-    if not path.is_file():
-        raise ScenarioError(f"{path}: scenario file not found")
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: TOML syntax error: {exc}") from None
+    return read_toml(path, ScenarioError)
 
 
 def _deep_merge(base: dict, over: dict) -> dict:
@@ -675,10 +739,9 @@ def dispersible_paths(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
 
 def reference_path(sc: "Scenario") -> Path | None:
     """The reference table ``[scenario] reference`` names: ``NAME`` is
-    ``assets/references/NAME.toml``; a ``.toml`` path is relative to the scenario file."""
+    ``assets/references/NAME.toml``; a path is relative to the scenario's folder, and inside it."""
     if not sc.reference:
         return None
-    p = Path(sc.reference)
-    if p.suffix == ".toml":
-        return p if p.is_absolute() else Path(sc.source).parent / p
+    if _is_path(sc.reference):
+        return local_path(sc.source, "scenario.reference", sc.reference)
     return asset_path("references", f"{sc.reference}.toml")

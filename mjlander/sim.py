@@ -9,12 +9,15 @@ switched on within `GROUND_CONTACT_MARGIN_M` by the same test.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Iterator, Sequence
 
 import mujoco
 import numpy as np
@@ -24,7 +27,7 @@ from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 from . import __version__, actuators, atmosphere, initial, sensors, touchdown
 from .physics import Physics
 from .plugins import PluginError, make_controller
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError, keyed
 from .touchdown import TouchdownMonitor
 
 SCHEMA = "mjlander.run/1"
@@ -63,8 +66,15 @@ class Simulation:
     """One run of a scenario with one controller and one seed."""
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
-                 controller_name: str | None = None, listeners: Sequence[Listener] = ()):
+                 controller_name: str | None = None, listeners: Sequence[Listener] = (),
+                 wall_limit_s: float | None = None):
+        """Builds everything the run needs, and so checks the last of the input before the first
+        physics step: the controller is constructed, the model compiled, the gravity field read,
+        the initial state computed and the `PREFLIGHT` checks passed; a failure is a ScenarioError
+        or PluginError naming the key. ``wall_limit_s``: the run ends in ``error`` once a control
+        tick finds it has taken longer (wall clock)."""
         self.scenario = scenario
+        self.wall_limit_s = wall_limit_s
         self.listeners = tuple(listeners)
         self.seed = int(seed)
         spec = scenario.controller
@@ -90,11 +100,16 @@ class Simulation:
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
         self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
         self._telemetry: dict = {}  # the last command's numeric telemetry
+        with keyed(scenario, "initial_state"):
+            ph = self.physics
+            self.initial = initial.build(scenario.initial_state, ph.planet, ph.gravity.mu,
+                                         ph.rotation_radps)
+        for check in PREFLIGHT:
+            check(self)
 
     def run(self) -> RunResult:
-        sc, ph = self.scenario, self.physics
-        wall0 = time.perf_counter()
-        init = initial.build(sc.initial_state, ph.planet, ph.gravity.mu, ph.rotation_radps)
+        sc, ph, init = self.scenario, self.physics, self.initial
+        wall0 = self._wall0 = time.perf_counter()
         self.noise = actuators.JetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s,
                                         sc.sim.control_period_s)
         ph.set_jet_noise(self.noise.samples)
@@ -102,7 +117,7 @@ class Simulation:
         monitor = TouchdownMonitor(ph.pad_names)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
         term_values = None
-        with ph.callbacks():
+        with ph.callbacks(), _sigint_watch() as user_interrupt:
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
             initial_state = ph.state().as_dict()
             self.vehicle = ph.vehicle_info()
@@ -116,9 +131,11 @@ class Simulation:
                     self._settle(monitor)
                     term_values = touchdown.terms(monitor, ph)
                     outcome, reason = touchdown.verdict(term_values, sc.touchdown)
-            except (actuators.CommandError, SimulationDiverged) as exc:
+            except (actuators.CommandError, SimulationDiverged, WallClockLimit) as exc:
                 outcome, reason = "error", str(exc)
-            except Exception as exc:  # a controller plugin's bug ends the run, not the program
+            except BaseException as exc:  # a plugin's bug, sys.exit or KeyboardInterrupt ends
+                if user_interrupt():      # the run, not the program; the user's Ctrl-C does
+                    raise
                 outcome, reason = "error", f"{type(exc).__name__}: {exc}"
             final_state = ph.state().as_dict()
         self._event("verdict", f"{outcome}: {reason}")
@@ -161,8 +178,9 @@ class Simulation:
             if not isinstance(cmd, ActuatorCommand):
                 raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                              "not ActuatorCommand")
-            self._time_gnc(gnc_s, cmd.telemetry)
             edges = actuators.apply_command(ph, cmd, self.steps_per_period)
+            self._time_gnc(gnc_s, cmd.telemetry)
+            self._check_wall_clock(t)
             self._watch_cutoff(cmd)
             for listener in self.listeners:
                 listener.on_tick(t, packet, cmd)
@@ -172,6 +190,11 @@ class Simulation:
                 return True
             self._check_finite()
         return False
+
+    def _check_wall_clock(self, t_s: float) -> None:
+        limit = self.wall_limit_s
+        if limit is not None and time.perf_counter() - self._wall0 > limit:
+            raise WallClockLimit(f"wall-clock limit: {limit:g} s spent by t = {t_s:.3f} s")
 
     def _time_gnc(self, wall_s: float, telemetry) -> None:
         g = self._gnc_wall
@@ -299,6 +322,52 @@ def deterministic(report: dict) -> dict:
 
 class SimulationDiverged(RuntimeError):
     """The state left the finite numbers, or MuJoCo flagged bad accelerations."""
+
+
+class WallClockLimit(RuntimeError):
+    """The run took longer than its wall-clock limit."""
+
+
+@contextlib.contextmanager
+def _sigint_watch() -> Iterator[Callable[[], bool]]:
+    """Tells the user's Ctrl-C from a KeyboardInterrupt that flight software raises itself: while
+    a run flies in the main thread, the SIGINT handler in place is wrapped to note the signal.
+    Yields a function: did SIGINT arrive?"""
+    seen = []
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield lambda: False  # no handler to wrap (ignored, as in campaign workers): never the user
+        return
+
+    def noted(signum, frame):
+        seen.append(signum)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, noted)
+    try:
+        yield lambda: bool(seen)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+PREFLIGHT: list[Callable[[Simulation], None]] = []
+"""Checks of the built plant before its first step, after the scenario file's own (`mjlander.
+scenario.load`): each takes the `Simulation` and raises ScenarioError naming the key."""
+
+
+def preflight(check: Callable[[Simulation], None]) -> Callable[[Simulation], None]:
+    """Register a `PREFLIGHT` check (a decorator)."""
+    PREFLIGHT.append(check)
+    return check
+
+
+@preflight
+def _initial_state_finite(sim: Simulation) -> None:
+    init = sim.initial
+    for name in ("r_pci_m", "v_pci_mps", "q_pci_wxyz", "omega_body_radps"):
+        if not np.isfinite(getattr(init, name)).all():
+            raise ScenarioError(f"{sim.scenario.source}: initial_state: the initial {name} is not "
+                                f"finite ({getattr(init, name).tolist()})")
 
 
 def run(scenario: Scenario, seed: int = 0, controller_name: str | None = None,

@@ -350,8 +350,6 @@ def test_resume_after_sigkill_and_sigint_runs_each_missing_run_once(tmp_path):
 
 def _dies_on_2(spec: dict, k: int):
     """A stand-in task for `local_results`: the worker process dies on run 2."""
-    if campaign._STARTED is not None:
-        campaign._STARTED.put(k)
     if k == 2:
         os._exit(3)
     time.sleep(0.05)

@@ -1,0 +1,830 @@
+"""Bad inputs and faults, each probed as a user meets it: the ``mjlander`` console script run in a
+fresh process, in a folder of its own. `tests/test_robustness.py` asserts every case's contract;
+`benchmarks/robustness_report.py` runs the same probes now and against an earlier commit and
+writes the table in reports/robustness.md.
+
+A probe builds its inputs under ``folder``, runs the tool (a `Tool`) and returns what it saw
+(`Seen`): whether the contract holds, and one line saying what happened.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import stat
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = ROOT / "assets" / "scenarios"
+DROPTEST = (SCENARIOS / "droptest.toml").read_text()
+PONTANI = (SCENARIOS / "pontani2023.toml").read_text()
+ERROR_PREFIX = "mjlander: error: "
+TRACEBACK = "Traceback (most recent call last)"
+# options an earlier tree does not know, and how many values each takes: `Tool` drops them there
+NEW_OPTIONS = {"--allow-plugin-code": 0, "--run-wall-limit": 1}
+
+
+# ---- running the tool ------------------------------------------------------------------------------
+
+@dataclass
+class Proc:
+    rc: int | None  # None: still running at the time limit (then killed)
+    out: str
+    err: str
+    wall_s: float
+
+
+@dataclass
+class Tool:
+    """The ``mjlander`` console script (the one beside this Python), from the installed tree or,
+    with ``source``, from another checkout's ``mjlander/`` (put first on PYTHONPATH)."""
+
+    source: Path | None = None
+    script: Path = field(default_factory=lambda: Path(sys.executable).with_name("mjlander"))
+
+    def argv(self, args: tuple[str, ...]) -> list[str]:
+        args = list(args)
+        if self.source is not None:  # drop what the earlier tree does not know
+            for opt, nvalues in NEW_OPTIONS.items():
+                while opt in args:
+                    i = args.index(opt)
+                    del args[i:i + 1 + nvalues]
+        return [str(self.script), *args]
+
+    def env(self) -> dict:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        if self.source is not None:
+            env["PYTHONPATH"] = str(self.source)
+        return env
+
+    def popen(self, *args: str, cwd: Path, **kw) -> subprocess.Popen:
+        return subprocess.Popen(self.argv(args), cwd=cwd, env=self.env(), text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                start_new_session=True, **kw)
+
+    def __call__(self, *args: str, cwd: Path, timeout: float = 120.0) -> Proc:
+        t0 = time.perf_counter()
+        proc = self.popen(*args, cwd=cwd)
+        try:
+            out, err = proc.communicate(timeout=timeout)
+            rc = proc.returncode
+        except subprocess.TimeoutExpired:
+            kill_session(proc.pid)
+            out, err = proc.communicate()
+            rc = None
+        return Proc(rc, out, err, time.perf_counter() - t0)
+
+
+def session_pids(sid: int) -> list[int]:
+    """Processes alive in session ``sid`` (the tool runs as a session leader: its workers too)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and int(fields[3]) == sid:  # state, ppid, pgrp, session
+            pids.append(int(entry.name))
+    return pids
+
+
+def kill_session(sid: int) -> None:
+    for pid in session_pids(sid):
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rpartition(")")[2].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def cmdline(pid: int) -> str:
+    try:
+        return (Path("/proc") / str(pid) / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+# ---- what a probe saw ---------------------------------------------------------------------------------
+
+@dataclass
+class Seen:
+    ok: bool
+    text: str
+
+
+def shown(text: str, width: int = 110) -> str:
+    """One line of the tool's output, control characters escaped, for the table."""
+    text = text.encode("unicode_escape").decode("ascii").replace("|", "\\|")
+    return text if len(text) <= width else text[:width - 3] + "..."
+
+
+def describe(p: Proc) -> str:
+    if p.rc is None:
+        return f"hung: killed after {p.wall_s:.0f} s"
+    if TRACEBACK in p.err:
+        last = [x for x in p.err.splitlines() if x.strip()][-1]
+        return f"traceback ({shown(last, 80)}), exit {p.rc}"
+    lines = p.err.strip().splitlines()
+    first = f": {shown(lines[0])}" + (f" (+{len(lines) - 1} lines)" if len(lines) > 1 else "") \
+        if lines else ""
+    return f"exit {p.rc}{first}"
+
+
+def bad_input(p: Proc, *must: str, extra: str = "", holds: bool = True) -> Seen:
+    """The bad-input contract: exit 2, one line on stderr naming the file and the key, nothing on
+    stdout, no traceback (what was written is checked by the caller, into ``holds``)."""
+    lines = p.err.splitlines()
+    ok = (p.rc == 2 and len(lines) == 1 and lines[0].startswith(ERROR_PREFIX)
+          and all(m in lines[0] for m in must) and p.out == "" and holds)
+    text = describe(p) + (f"; {extra}" if extra else "")
+    if ok:
+        text += f" ({p.wall_s:.2f} s)"
+    return Seen(ok, text)
+
+
+def scenario(folder: Path, text: str = DROPTEST, name: str = "s.toml") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(text)
+    return path
+
+
+def edit(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def nothing_but(folder: Path, *names: str) -> bool:
+    """The folder holds the named entries and nothing else (no report, no temporary file)."""
+    return sorted(p.name for p in folder.iterdir()) == sorted(names)
+
+
+def strict_json(path: Path):
+    """Parsed JSON, refusing NaN and Infinity (what other JSON readers refuse)."""
+    def refuse(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    return json.loads(path.read_text(), parse_constant=refuse)
+
+
+# ---- plugins written by the probes ----------------------------------------------------------------
+
+MARKED = '''
+from pathlib import Path
+from mjlander_controllers.api import ActuatorCommand
+
+Path(__file__).with_name("IMPORTED_" + Path(__file__).stem).write_text("imported")
+
+
+class Ctl:
+    def __init__(self, x=0.0):
+        self.x = x
+
+    def reset(self, vehicle, control_period_s, seed):
+        pass
+
+    def step(self, t_s, sensors):
+        return ActuatorCommand()
+'''
+
+MISBEHAVING = '''
+import sys
+import time
+from mjlander_controllers.api import ActuatorCommand
+
+
+class Base:
+    def __init__(self, x=0.0):
+        self.x = x
+
+    def reset(self, vehicle, control_period_s, seed):
+        pass
+
+    def step(self, t_s, sensors):
+        return ActuatorCommand()
+
+
+class InitRaises(Base):
+    def __init__(self, x=0.0):
+        raise RuntimeError("cannot open the star tracker")
+
+
+class BadTelemetry(Base):
+    def step(self, t_s, sensors):
+        return ActuatorCommand(telemetry=[1.0, 2.0])
+
+
+class Exits(Base):
+    def step(self, t_s, sensors):
+        sys.exit(3)
+
+
+class Interrupts(Base):
+    def step(self, t_s, sensors):
+        raise KeyboardInterrupt
+
+
+class Slow(Base):
+    def step(self, t_s, sensors):
+        time.sleep(0.05)
+        return ActuatorCommand()
+
+
+class SleepsWhenHigh(Base):
+    """Sleeps for good in its first step when x > 0.7 (x is dispersed by the campaign)."""
+
+    def step(self, t_s, sensors):
+        while self.x > 0.7:
+            time.sleep(3600)
+        return ActuatorCommand()
+
+
+class QuitsByX(Base):
+    """SystemExit when x > 0.6, KeyboardInterrupt when x < 0.3 (x is dispersed by the campaign)."""
+
+    def step(self, t_s, sensors):
+        if self.x > 0.6:
+            sys.exit(4)
+        if self.x < 0.3:
+            raise KeyboardInterrupt
+        return ActuatorCommand()
+'''
+
+
+def plugin(folder: Path, name: str = "ctl.py", source: str = MARKED) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    path.write_text(source)
+    return path
+
+
+def imported(folder: Path, stem: str = "ctl") -> bool:
+    return (folder / f"IMPORTED_{stem}").exists()
+
+
+def with_controller(text: str, spec: str, x: float | None = None) -> str:
+    params = "" if x is None else f"\nparams = {{ x = {x} }}"
+    return edit(text, 'name = "none"', f'name = "{spec}"{params}')
+
+
+# ---- 1. a scenario runs no code unasked -------------------------------------------------------------
+
+def _scenario_names_code(spec_of: Callable[[Path], str]):
+    def probe(folder: Path, tool: Tool) -> Seen:
+        sc_dir, elsewhere = folder / "sc", folder / "elsewhere"
+        plugin(sc_dir)
+        plugin(elsewhere)
+        path = scenario(sc_dir, with_controller(DROPTEST, spec_of(folder)))
+        p = tool("run", str(path), "--duration", "0.1", cwd=folder)
+        ran = imported(sc_dir) or imported(elsewhere)
+        return bad_input(p, "controller", "--allow-plugin-code",
+                         extra="plugin imported" if ran else "nothing imported", holds=not ran)
+    return probe
+
+
+def probe_module_spec(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, with_controller(DROPTEST, "this:X"))
+    p = tool("run", str(path), "--duration", "0.1", cwd=folder)
+    zen = "Beautiful is better than ugly" in p.out + p.err
+    return bad_input(p, "'this'", "--allow-plugin-code",
+                     extra="module imported (the Zen printed)" if zen else "nothing imported",
+                     holds=not zen)
+
+
+def probe_allowed(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder / "sc", with_controller(DROPTEST, "ctl.py:Ctl"))
+    plugin(folder / "sc")
+    p = tool("run", str(path), "--duration", "0.1", "--allow-plugin-code", cwd=folder)
+    ok = p.rc == 0 and imported(folder / "sc") and TRACEBACK not in p.err
+    return Seen(ok, describe(p) + ("; the scenario's plugin ran" if imported(folder / "sc") else ""))
+
+
+def probe_same_spec_on_controller(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, with_controller(DROPTEST, "ctl.py:Ctl"))
+    plugin(folder)
+    p = tool("run", str(path), "--duration", "0.1", "--controller", "ctl.py:Ctl", cwd=folder)
+    return Seen(p.rc == 0 and imported(folder), describe(p))
+
+
+def probe_scenario_folder_wins(folder: Path, tool: Tool) -> Seen:
+    sc_dir, cwd = folder / "sc", folder / "cwd"
+    plugin(sc_dir)
+    plugin(cwd)
+    path = scenario(sc_dir, with_controller(DROPTEST, "ctl.py:Ctl"))
+    p = tool("run", str(path), "--duration", "0.1", "--allow-plugin-code", cwd=cwd)
+    which = ", ".join(w for w, d in (("the scenario's folder", sc_dir), ("the cwd", cwd))
+                      if imported(d)) or "none"
+    return Seen(p.rc == 0 and imported(sc_dir) and not imported(cwd),
+                f"{describe(p)}; plugin loaded from {which}")
+
+
+def probe_package_from_cwd(folder: Path, tool: Tool) -> Seen:
+    pkg = folder / "my_pkg"
+    plugin(pkg, "my_module.py")
+    (pkg / "__init__.py").write_text("")
+    p = tool("run", "droptest", "--duration", "0.1", "--controller", "my_pkg.my_module:Ctl",
+             cwd=folder)
+    return Seen(p.rc == 0 and imported(pkg, "my_module"), describe(p))
+
+
+def _asset_outside(key: str, value_of: Callable[[Path], str], *must: str):
+    def probe(folder: Path, tool: Tool) -> Seen:
+        outside = folder / "outside"
+        shutil.copytree(ROOT / "assets" / "peregrine", outside / "veh")
+        shutil.copytree(ROOT / "assets" / "planets", outside / "planets")
+        (outside / "ref.toml").write_text((ROOT / "assets" / "references" / "pontani2023.toml")
+                                          .read_text())
+        text = DROPTEST
+        value = value_of(folder)
+        if key == "scenario.reference":
+            text = edit(text, 'name = "droptest"', f'name = "droptest"\nreference = "{value}"')
+        elif key == "vehicle.model":
+            text = edit(text, 'model = "peregrine"', f'model = "{value}"')
+        else:
+            text = edit(text, 'gravity_model = "LP165P"', f'gravity_model = "{value}"')
+        path = scenario(folder / "sc", text)
+        p = tool("run", str(path), "--duration", "0.1", cwd=folder)
+        return bad_input(p, str(path), key, *must)
+    return probe
+
+
+# ---- 2. everything checked before the first physics step ---------------------------------------------
+
+def _bad_scenario(make: Callable[[Path], Path], *must: str, key: str = ""):
+    """A scenario file (made under the folder) that must fail with exit 2 naming it and ``key``."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        path = make(folder)
+        out = folder / "out"
+        out.mkdir()
+        p = tool("run", str(path), "--json", str(out / "r.json"), cwd=folder)
+        return bad_input(p, str(path), *([key] if key else []), *must,
+                         holds=nothing_but(out), extra="" if nothing_but(out) else "report written")
+    return probe
+
+
+def _edited(old: str, new: str) -> Callable[[Path], Path]:
+    return lambda folder: scenario(folder, edit(DROPTEST, old, new))
+
+
+def _bytes(data: bytes) -> Callable[[Path], Path]:
+    def make(folder: Path) -> Path:
+        path = folder / "s.toml"
+        path.write_bytes(data)
+        return path
+    return make
+
+
+def _vehicle_copy(breakage: Callable[[Path], None]) -> Callable[[Path], Path]:
+    """A copy of the Peregrine inside the scenario's folder, broken, named by absolute path."""
+    def make(folder: Path) -> Path:
+        veh = folder / "veh"
+        shutil.copytree(ROOT / "assets" / "peregrine", veh)
+        shutil.copytree(ROOT / "assets" / "planets", folder / "planets")  # the scenes include it
+        breakage(veh)
+        return scenario(folder, edit(DROPTEST, 'model = "peregrine"', f'model = "{veh}"'))
+    return make
+
+
+def _truncate_mjcf(veh: Path) -> None:
+    text = (veh / "peregrine.xml").read_text()
+    (veh / "peregrine.xml").write_text(text[: len(text) // 2])
+
+
+def _drop_include(veh: Path) -> None:
+    (veh / "peregrine.xml").unlink()
+
+
+def _reference(ref_text: str) -> Callable[[Path], Path]:
+    def make(folder: Path) -> Path:
+        (folder / "ref.toml").write_text(ref_text)
+        return scenario(folder, edit(DROPTEST, 'name = "droptest"',
+                                     'name = "droptest"\nreference = "ref.toml"'))
+    return make
+
+
+def _controller_option(cls: str, expect_rc: int, *must: str):
+    """``--controller ctl.py:CLS`` (the user's own code, allowed) that misbehaves."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        plugin(folder, source=MISBEHAVING)
+        report = folder / "out" / "r.json"
+        p = tool("run", "droptest", "--duration", "0.2", "--controller", f"ctl.py:{cls}",
+                 "--json", str(report), cwd=folder)
+        if expect_rc == 2:
+            return bad_input(p, "--controller", *must, holds=not report.exists())
+        try:
+            rep = strict_json(report)
+        except (OSError, ValueError):
+            rep = {}
+        ok = (p.rc == 1 and TRACEBACK not in p.err and rep.get("outcome") == "error"
+              and all(m in rep.get("reason", "") for m in must) and "outcome: error" in p.out)
+        extra = f"; report: {rep['outcome']} ({shown(rep['reason'], 60)})" if rep else "; no report"
+        return Seen(ok, describe(p) + extra)
+    return probe
+
+
+def _json_at(make: Callable[[Path], Path], keeps: Callable[[Path], bool], what: str):
+    """``--json`` at a place that is not a new or regular file: refused, the place unchanged."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        target = make(folder)
+        p = tool("run", "droptest", "--duration", "0.1", "--json", str(target), cwd=folder)
+        kept = keeps(target)
+        return bad_input(p, "--json", holds=kept, extra=f"{what} {'kept' if kept else 'replaced'}")
+    return probe
+
+
+def _symlink(folder: Path) -> Path:
+    (folder / "target.txt").write_text("precious\n")
+    (folder / "link.json").symlink_to(folder / "target.txt")
+    return folder / "link.json"
+
+
+def _symlink_kept(path: Path) -> bool:
+    return path.is_symlink() and path.with_name("target.txt").read_text() == "precious\n"
+
+
+def _fifo(folder: Path) -> Path:
+    os.mkfifo(folder / "fifo.json")
+    return folder / "fifo.json"
+
+
+def _char_device(folder: Path) -> Path:
+    path = folder / "null.json"
+    os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, 3))  # a private /dev/null: needs root
+    return path
+
+
+def _is(kind: Callable[[int], bool]) -> Callable[[Path], bool]:
+    return lambda path: kind(os.lstat(path).st_mode)
+
+
+def _json_refused(make: Callable[[Path], Path]):
+    """``--json`` that cannot be written (a directory, under a file, an unwritable place)."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        target = make(folder)
+        before = sorted(p.name for p in folder.iterdir())
+        p = tool("run", "droptest", "--duration", "0.1", "--json", str(target), cwd=folder)
+        unchanged = sorted(x.name for x in folder.iterdir()) == before and not (
+            target.is_dir() and any(target.iterdir()))
+        return bad_input(p, "--json", str(target), holds=unchanged)
+    return probe
+
+
+def _mkdir(folder: Path) -> Path:
+    (folder / "adir").mkdir()
+    return folder / "adir"
+
+
+def _under_file(folder: Path) -> Path:
+    (folder / "afile").write_text("x")
+    return folder / "afile" / "r.json"
+
+
+def probe_interrupt(folder: Path, tool: Tool) -> Seen:
+    plugin(folder, source=MISBEHAVING)
+    report = folder / "r.json"
+    proc = tool.popen("run", "droptest", "--duration", "1000", "--controller", "ctl.py:Slow",
+                      "--json", str(report), cwd=folder)
+    time.sleep(4.0)  # start-up, then flying
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=30)
+        p = Proc(proc.returncode, out, err, 0.0)
+    except subprocess.TimeoutExpired:
+        kill_session(proc.pid)
+        out, err = proc.communicate()
+        p = Proc(None, out, err, 30.0)
+    lines = err.splitlines()
+    ok = (p.rc == 130 and len(lines) == 1 and "interrupted" in lines[0] and not report.exists())
+    return Seen(ok, describe(p))
+
+
+def probe_name_escaped(folder: Path, tool: Tool) -> Seen:
+    name = r"x\n\u001b[32moutcome: landed\u001b[0m"
+    path = scenario(folder, edit(DROPTEST, 'name = "droptest"', f'name = "{name}"'))
+    p = tool("run", str(path), "--duration", "0.1", cwd=folder)
+    on_screen = re.sub(r"\x1b\[[0-9;]*m", "", p.out)  # what a terminal shows
+    outcomes = [x for x in on_screen.splitlines() if x.startswith("outcome:")]
+    raw = "\x1b" in p.out + p.err
+    ok = p.rc == 0 and outcomes == ["outcome: timeout (no touchdown within 0.1 s)"] and not raw
+    return Seen(ok, f"{describe(p)}; outcome lines on screen: {[x[:16] for x in outcomes]}"
+                    f"{', raw ESC sent to the terminal' if raw else ''}")
+
+
+def probe_key_escaped(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, '"x\\n\\u001b[32mlanded" = 1\n' + DROPTEST)
+    p = tool("run", str(path), cwd=folder)
+    return bad_input(p, str(path), "unknown key", holds="\x1b" not in p.err,
+                     extra="raw ESC on the terminal" if "\x1b" in p.err else "")
+
+
+# ---- campaigns -----------------------------------------------------------------------------------------
+
+def campaign_scenario(folder: Path, controller: str, extra: str = "") -> Path:
+    plugin(folder, source=MISBEHAVING)
+    text = with_controller(DROPTEST, f"ctl.py:{controller}", x=0.0)
+    return scenario(folder, text + '\n[dispersions.controller.params.x]\nkind = "uniform"\n'
+                                   'low = 0.0\nhigh = 1.0\n' + extra)
+
+
+def rows(out: Path) -> list[dict]:
+    with open(out / "runs.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def runs_done(out: Path) -> list[int]:
+    try:
+        return sorted(int(r["run"]) for r in rows(out))
+    except (OSError, ValueError, TypeError):
+        return []
+
+
+def probe_summary_overflow(folder: Path, tool: Tool) -> Seen:
+    extra = '[dispersions.initial_state.altitude_m]\nkind = "normal"\nsigma = 1e308\n'
+    path = scenario(folder, DROPTEST + "\n" + extra)
+    out = folder / "c"
+    args = ("mc", str(path), "-n", "4", "--workers", "1", "--quiet", "--out", str(out))
+    first = tool(*args, cwd=folder)
+    again = tool(*args, "--resume", cwd=folder)
+    try:
+        q = strict_json(out / "summary.json")["quantities"]["initial_state.altitude_m"]
+        summary = f"altitude_m summary {json.dumps(q)}"
+    except (OSError, ValueError, KeyError) as exc:
+        q, summary = None, f"no usable summary.json ({shown(str(exc), 60)})"
+    ok = first.rc == 0 and again.rc == 0 and q is not None and TRACEBACK not in first.err + again.err
+    return Seen(ok, f"mc {describe(first)}; resume {describe(again)}; {summary}")
+
+
+def probe_concurrent_resume(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, PONTANI)
+    out = folder / "c"
+    args = ("mc", str(path), "-n", "16", "--workers", "1", "--duration", "30", "--quiet",
+            "--out", str(out))
+    first = tool.popen(*args, cwd=folder)
+    try:
+        deadline = time.time() + 60
+        while not (out / "campaign.json").exists() and time.time() < deadline:
+            time.sleep(0.05)
+        second = tool(*args, "--resume", cwd=folder, timeout=180)
+        out1, err1 = first.communicate(timeout=180)
+    finally:
+        kill_session(first.pid)
+    done = runs_done(out)
+    line = second.err.strip().splitlines()[0] if second.err.strip() else ""
+    ok = (second.rc == 2 and str(first.pid) in line and socket.gethostname() in line
+          and first.returncode == 0 and done == list(range(16)))
+    return Seen(ok, f"second: {describe(second)}; first: exit {first.returncode}; runs.csv "
+                    f"{len(done)} rows for 16 runs")
+
+
+def probe_hanging_run(folder: Path, tool: Tool) -> Seen:
+    path = campaign_scenario(folder, "SleepsWhenHigh")
+    out = folder / "c"
+    p = tool("mc", str(path), "-n", "6", "--seed", "2", "--workers", "2", "--quiet",
+             "--allow-plugin-code", "--run-wall-limit", "5", "--out", str(out), cwd=folder,
+             timeout=90)
+    got = rows(out) if (out / "runs.csv").exists() else []
+    limited = [r for r in got if r["outcome"] == "error" and "wall-clock limit" in r["reason"]]
+    ok = (p.rc == 0 and sorted(int(r["run"]) for r in got) == list(range(6)) and limited
+          and all(r["outcome"] != "error" for r in got if r not in limited))
+    return Seen(ok, f"{describe(p)}; {len(got)}/6 rows, {len(limited)} 'wall-clock limit'")
+
+
+def probe_parent_killed_early(folder: Path, tool: Tool) -> Seen:
+    path = campaign_scenario(folder, "Base")
+    survivors = []
+    for i, delay in enumerate((0.3, 1.0, 2.0)):
+        proc = tool.popen("mc", str(path), "-n", "4", "--workers", "2", "--quiet",
+                          "--allow-plugin-code", "--out", str(folder / f"c{i}"), cwd=folder)
+        time.sleep(delay)
+        proc.kill()
+        proc.communicate()
+        deadline = time.time() + 15.0  # a run, a watch period and the exit
+        while session_pids(proc.pid) and time.time() < deadline:
+            time.sleep(0.1)
+        survivors.append(len(session_pids(proc.pid)))
+        kill_session(proc.pid)
+    return Seen(not any(survivors), "processes alive 15 s after the parent's kill at 0.3, 1.0, "
+                                    f"2.0 s: {survivors}")
+
+
+def probe_worker_killed_at_startup(folder: Path, tool: Tool) -> Seen:
+    path = campaign_scenario(folder, "Base")
+    out = folder / "c"
+    proc = tool.popen("mc", str(path), "-n", "4", "--workers", "2", "--quiet",
+                      "--allow-plugin-code", "--out", str(out), cwd=folder)
+    killed = None
+    try:
+        deadline = time.time() + 30
+        while killed is None and time.time() < deadline:
+            for pid in children(proc.pid):
+                if "spawn_main" in cmdline(pid) and "resource_tracker" not in cmdline(pid):
+                    os.kill(pid, signal.SIGKILL)
+                    killed = pid
+                    break
+            time.sleep(0.01)
+        out_text, err = proc.communicate(timeout=120)
+    finally:
+        kill_session(proc.pid)
+    p = Proc(proc.returncode, out_text, err, 0.0)
+    got = rows(out) if (out / "runs.csv").exists() else []
+    ok = (killed is not None and p.rc == 0 and sorted(int(r["run"]) for r in got) == list(range(4))
+          and all(r["outcome"] != "error" for r in got))
+    return Seen(ok, f"{describe(p)}; {len(got)}/4 rows, "
+                    f"{sum(r['outcome'] == 'error' for r in got)} errors")
+
+
+def _finished_campaign(folder: Path, tool: Tool, n: int = 3) -> tuple[Path, tuple[str, ...]]:
+    path = campaign_scenario(folder, "Base")
+    out = folder / "c"
+    args = ("mc", str(path), "-n", str(n), "--workers", "1", "--quiet", "--allow-plugin-code",
+            "--out", str(out))
+    assert tool(*args, cwd=folder).rc == 0
+    return out, args
+
+
+def probe_truncated_run_json(folder: Path, tool: Tool) -> Seen:
+    out, args = _finished_campaign(folder, tool)
+    js = out / "runs" / "run_00001.json"
+    js.write_text(js.read_text()[:200])
+    rep = tool("report", str(out), "--no-plots", cwd=folder)
+    md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+    resumed = tool(*args, "--resume", cwd=folder)
+    try:
+        strict_json(js)
+        fixed = True
+    except ValueError:
+        fixed = False
+    ok = (rep.rc == 0 and "2 of 3 runs" in md and resumed.rc == 0 and fixed
+          and runs_done(out) == [0, 1, 2])
+    return Seen(ok, f"report {describe(rep)} ({'2 of 3' if '2 of 3 runs' in md else 'counts it'}); "
+                    f"resume {describe(resumed)}; run 1's JSON "
+                    f"{'rewritten' if fixed else 'still truncated'}")
+
+
+def probe_cut_middle_row(folder: Path, tool: Tool) -> Seen:
+    out, args = _finished_campaign(folder, tool)
+    lines = (out / "runs.csv").read_text().splitlines(keepends=True)
+    lines[2] = lines[2][:12] + "\n"  # run 1's row, cut
+    (out / "runs.csv").write_text("".join(lines))
+    resumed = tool(*args, "--resume", cwd=folder)
+    with open(out / "runs.csv", newline="") as fh:
+        recs = list(csv.reader(fh))
+    width = len(recs[0])
+    malformed = sum(len(r) != width for r in recs[1:])
+    ok = resumed.rc == 0 and malformed == 0 and runs_done(out) == [0, 1, 2]
+    return Seen(ok, f"resume {describe(resumed)}; runs.csv {len(recs) - 1} rows, "
+                    f"{malformed} malformed")
+
+
+def probe_worker_base_exception(folder: Path, tool: Tool) -> Seen:
+    path = campaign_scenario(folder, "QuitsByX")
+    out = folder / "c"
+    p = tool("mc", str(path), "-n", "8", "--seed", "1", "--workers", "2", "--quiet",
+             "--allow-plugin-code", "--out", str(out), cwd=folder)
+    got = rows(out) if (out / "runs.csv").exists() else []
+    reasons = {r["reason"].split(":")[0] for r in got if r["outcome"] == "error"}
+    ok = (p.rc == 0 and sorted(int(r["run"]) for r in got) == list(range(8))
+          and {"SystemExit", "KeyboardInterrupt"} <= reasons)
+    return Seen(ok, f"{describe(p)}; {len(got)}/8 rows, error reasons {sorted(reasons)}")
+
+
+# ---- the catalogue --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Case:
+    id: str
+    section: str
+    fault: str
+    contract: str
+    probe: Callable[[Path, Tool], Seen]
+    test: str = ""  # the test that holds it, when not test_robustness.py::test_case[id]
+
+    @property
+    def holder(self) -> str:
+        return self.test or f"tests/test_robustness.py::test_case[{self.id}]"
+
+
+EXIT2 = "exit 2, one line naming the file and key, nothing written"
+
+CASES = [
+    # 1. trust
+    Case("plugin-beside-scenario", "1", "`[controller] name = \"ctl.py:Ctl\"`, the file beside the "
+         "scenario (it writes a marker when imported)", "exit 2 naming the file and "
+         "`--allow-plugin-code`; nothing imported", _scenario_names_code(lambda f: "ctl.py:Ctl")),
+    Case("plugin-absolute", "1", "controller name: an absolute path to a `.py` elsewhere",
+         "as above", _scenario_names_code(lambda f: f"{f / 'elsewhere' / 'ctl.py'}:Ctl")),
+    Case("plugin-parent-dir", "1", "controller name: `../elsewhere/ctl.py:Ctl`", "as above",
+         _scenario_names_code(lambda f: "../elsewhere/ctl.py:Ctl")),
+    Case("plugin-module", "1", "controller name: `this:X` (an importable module)",
+         "exit 2; the module is not imported", probe_module_spec),
+    Case("plugin-allowed", "1", "the same with `--allow-plugin-code`", "exit 0, the plugin runs",
+         probe_allowed),
+    Case("plugin-on-controller", "1", "the same spec given by `--controller`", "exit 0",
+         probe_same_spec_on_controller),
+    Case("plugin-scenario-folder-wins", "1", "`ctl.py` both in the cwd and beside the scenario",
+         "the scenario's folder only", probe_scenario_folder_wins),
+    Case("plugin-package-from-cwd", "1", "`--controller my_pkg.my_module:Ctl` from the folder "
+         "holding my_pkg (console script)", "exit 0", probe_package_from_cwd),
+    Case("gravity-outside", "1", "`gravity_model = \"/etc/passwd\"`", EXIT2,
+         _asset_outside("environment.gravity_model", lambda f: "/etc/passwd")),
+    Case("vehicle-outside", "1", "`vehicle.model` an absolute folder outside the scenario's",
+         EXIT2, _asset_outside("vehicle.model", lambda f: str(f / "outside" / "veh"))),
+    Case("reference-outside", "1", "`reference = \"../outside/ref.toml\"`", EXIT2,
+         _asset_outside("scenario.reference", lambda f: "../outside/ref.toml")),
+    # 2. checks before the first step
+    Case("binary-scenario", "2", "a binary scenario file", EXIT2,
+         _bad_scenario(_bytes(b"\x00\x9c\xff\xfe binary \x89PNG\r\n"), "UTF-8")),
+    Case("non-utf8-scenario", "2", "a Latin-1 byte in a comment", EXIT2,
+         _bad_scenario(_bytes(DROPTEST.replace("# assumption", "# \xe9 assumption", 1)
+                              .encode("latin-1")), "UTF-8")),
+    Case("gravity-unknown", "2", "`gravity_model = \"LP999\"`", EXIT2,
+         _bad_scenario(_edited('"LP165P"', '"LP999"'), key="environment.gravity_model")),
+    Case("gravity-degree-500", "2", "`degree = 500` (LP165P has 165)", EXIT2,
+         _bad_scenario(_edited("degree = 30 ", "degree = 500 "), key="environment.degree")),
+    Case("gravity-degree-1e30", "2", "`degree = 10^30`", EXIT2,
+         _bad_scenario(_edited("degree = 30 ", f"degree = {10 ** 30} "),
+                       key="environment.degree")),
+    Case("mjcf-broken", "2", "a vehicle whose MJCF does not parse", EXIT2,
+         _bad_scenario(_vehicle_copy(_truncate_mjcf), key="vehicle.model")),
+    Case("mjcf-missing-include", "2", "a scene whose include is missing", EXIT2,
+         _bad_scenario(_vehicle_copy(_drop_include), key="vehicle.model")),
+    Case("altitude-1e308", "2", "`altitude_m = 1e308`", EXIT2,
+         _bad_scenario(_edited("altitude_m = 2.95", "altitude_m = 1e308"),
+                       key="initial_state.altitude_m")),
+    Case("controller-init-raises", "2", "a controller whose `__init__` raises",
+         "exit 2 naming `--controller`", _controller_option("InitRaises", 2, "star tracker")),
+    Case("controller-telemetry-list", "2", "a controller whose telemetry is a list",
+         "exit 1: the run's `error` outcome, report written (a command, known only in flight)",
+         _controller_option("BadTelemetry", 1, "telemetry")),
+    Case("reference-malformed", "2", "`[scenario] reference` a file with a TOML error", EXIT2,
+         _bad_scenario(_reference("[reference\n"), key="scenario.reference")),
+    Case("reference-wrong-schema", "2", "a reference file with no tables", EXIT2,
+         _bad_scenario(_reference('[reference]\ntitle = "x"\n'), key="scenario.reference")),
+    Case("json-directory", "2", "`--json` an existing directory", "exit 2 naming `--json`",
+         _json_refused(_mkdir)),
+    Case("json-under-file", "2", "`--json` a path under a regular file", "exit 2 naming `--json`",
+         _json_refused(_under_file)),
+    Case("json-unwritable", "2", "`--json` in an unwritable place (`/proc`)",
+         "exit 2 naming `--json`", _json_refused(lambda f: Path("/proc/mjlander-r.json"))),
+    Case("json-symlink", "2", "`--json` a symlink to a file", "refused (exit 2), link and file kept",
+         _json_at(_symlink, _symlink_kept, "link")),
+    Case("json-fifo", "2", "`--json` a FIFO", "refused (exit 2), the FIFO kept",
+         _json_at(_fifo, _is(stat.S_ISFIFO), "FIFO")),
+    Case("json-char-device", "2", "`--json` a character device (a private /dev/null)",
+         "refused (exit 2), the device kept", _json_at(_char_device, _is(stat.S_ISCHR), "device")),
+    Case("interrupt-run", "2", "Ctrl-C (SIGINT) during `mjlander run`",
+         "exit 130, one line, no report", probe_interrupt),
+    Case("controller-sys-exit", "2", "a controller calling `sys.exit(3)` in `step`",
+         "exit 1, the run's `error` outcome", _controller_option("Exits", 1, "SystemExit")),
+    Case("controller-keyboard-interrupt", "2", "a controller raising `KeyboardInterrupt` in `step`",
+         "exit 1, the run's `error` outcome",
+         _controller_option("Interrupts", 1, "KeyboardInterrupt")),
+    Case("name-escape", "2", "scenario name holding a newline and ANSI escapes",
+         "printed escaped: one real outcome line", probe_name_escaped),
+    Case("key-escape", "2", "a TOML key holding a newline and an escape", "the error line escaped",
+         probe_key_escaped),
+    Case("summary-overflow", "2", "dispersion `sigma = 1e308` (summary overflows), then `--resume`",
+         "exit 0 both; the column reported, strict JSON", probe_summary_overflow),
+    # 3. campaigns
+    Case("concurrent-resume", "3", "a second `mc --resume` on a folder in use",
+         "exit 2 naming the holder's PID and host; 16 rows for 16 runs", probe_concurrent_resume),
+    Case("hanging-run", "3", "a controller that sleeps forever in some runs",
+         "`error` rows 'wall-clock limit', worker replaced, exit 0", probe_hanging_run),
+    Case("parent-killed-early", "3", "the parent SIGKILLed 0.3, 1 and 2 s after start",
+         "no process of the campaign left", probe_parent_killed_early),
+    Case("worker-killed-at-startup", "3", "a worker SIGKILLed while it starts",
+         "restarted; exit 0, every run recorded, none an error", probe_worker_killed_at_startup),
+    Case("truncated-run-json", "3", "a truncated `runs/run_00001.json`, then `report`, `--resume`",
+         "report counts 2 of 3; resume reruns run 1", probe_truncated_run_json),
+    Case("cut-middle-row", "3", "a row in the middle of runs.csv cut short, then `--resume`",
+         "the run rerun, runs.csv clean (one row per run)", probe_cut_middle_row),
+    Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
+         "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
+]
+
+BY_ID = {c.id: c for c in CASES}
+assert len(BY_ID) == len(CASES)
