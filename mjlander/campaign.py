@@ -54,6 +54,7 @@ from typing import Any, Callable, Iterator
 from . import scenario as scenario_mod
 from . import workers as workers_mod
 from .fileio import check_folder, write_atomic
+from .plugins import PluginError, check_allowed
 from .scenario import Scenario, ScenarioError
 from .terminal import escape
 from .workers import Result
@@ -114,7 +115,8 @@ def draw(sc: Scenario, rng: Any) -> dict[str, float | tuple[float, ...]]:
 
 
 def run_one(sc: Scenario, campaign_seed: int, k: int, rerun_dir: str | None = None,
-            wall_limit_s: float | None = None) -> tuple[dict, dict]:
+            wall_limit_s: float | None = None, allow_plugin_code: bool = False
+            ) -> tuple[dict, dict]:
     """Run k of a campaign over ``sc``: (its report, its runs.csv row). Whatever goes wrong in the
     run (a drawn value out of range, a plugin that fails to load, a controller that raises) is an
     ``error`` report, never an exception. With ``rerun_dir`` the run is recorded to
@@ -132,8 +134,8 @@ def run_one(sc: Scenario, campaign_seed: int, k: int, rerun_dir: str | None = No
             from .recording import for_run
 
             listeners.append(for_run(rerun_dir, k))
-        report = Simulation(run_sc, seed=sim_seed, listeners=listeners,
-                            wall_limit_s=wall_limit_s).run().report
+        report = Simulation(run_sc, seed=sim_seed, listeners=listeners, wall_limit_s=wall_limit_s,
+                            allow_plugin_code=allow_plugin_code).run().report
     except Exception as exc:  # one run's failure is a result, not the campaign's end
         report = error_report(sc, sim_seed, f"{type(exc).__name__}: {exc}",
                               time.perf_counter() - wall0)
@@ -247,12 +249,23 @@ def campaign_scenario(config: dict, name_or_path: str | Path | None = None) -> S
     return sc
 
 
-def replay(config: dict, k: int, name_or_path: str | Path | None = None) -> dict:
+def replay(config: dict, k: int, name_or_path: str | Path | None = None,
+           allow_plugin_code: bool = False) -> dict:
     """Run k of a campaign again, in this process: the same report, its wall-clock entries aside
     (`mjlander.sim.deterministic`)."""
     if not 0 <= k < config["n"]:
         raise CampaignError(f"--run: {k} not in 0..{config['n'] - 1}")
-    return run_one(campaign_scenario(config, name_or_path), config["seed"], k)[0]
+    sc = campaign_scenario(config, name_or_path)
+    _check_plugin_code(sc, allow_plugin_code)
+    return run_one(sc, config["seed"], k, allow_plugin_code=allow_plugin_code)[0]
+
+
+def _check_plugin_code(sc: Scenario, allowed: bool) -> None:
+    """A campaign whose scenario names code stops here, before any run, unless it is allowed."""
+    try:
+        check_allowed(sc.controller.name, Path(sc.source).parent, allowed)
+    except PluginError as exc:
+        raise PluginError(f"{sc.source}: controller.name: {exc}") from None
 
 
 def run_json_path(out: Path, k: int) -> Path:
@@ -438,7 +451,8 @@ def task(spec: dict, k: int) -> tuple[int, dict, dict]:
         record = spec.get("rerun_dir") is not None and (
             spec.get("rerun_runs") is None or k in spec["rerun_runs"])
         report, row = run_one(_SCENARIOS[key], spec["seed"], k,
-                              spec["rerun_dir"] if record else None, spec.get("wall_limit_s"))
+                              spec["rerun_dir"] if record else None, spec.get("wall_limit_s"),
+                              spec.get("allow_plugin_code", False))
     except Exception as exc:  # the scenario file changed or vanished under the campaign
         report, row = failed(spec, k, f"{type(exc).__name__}: {exc}")
     row["worker"], row["rss_mib"] = os.getpid(), round(_rss_mib(), 1)
@@ -604,16 +618,19 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
                  ray_address: str | None = None, resume: bool = False,
                  duration_s: float | None = None, progress: bool = True,
                  stream=None, rerun_dir: str | Path | None = None,
-                 rerun_runs: list[int] | None = None, wall_limit_s: float | None = None) -> dict:
+                 rerun_runs: list[int] | None = None, wall_limit_s: float | None = None,
+                 allow_plugin_code: bool = False) -> dict:
     """Run (or, with ``resume``, finish) a campaign of ``n`` runs; returns summary.json's content.
     ``wall_limit_s``: each run's wall-clock limit (default: `default_wall_limit`, or what the
-    campaign being resumed had).
+    campaign being resumed had). ``allow_plugin_code``: import the code the scenario names as its
+    controller (asked at each invocation: campaign.json does not keep it).
 
     Raises ScenarioError / CampaignError on bad input (before anything is written or run),
     CampaignInterrupted on SIGINT (the finished runs are recorded)."""
     _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s)
     workers = workers or os.cpu_count() or 1
     sc = scenario_mod.load(scenario)
+    _check_plugin_code(sc, allow_plugin_code)
     out = Path(out) if out is not None else default_out(sc, seed)
     spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
             "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),
@@ -637,7 +654,8 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
                 o = store.rows[k]["outcome"]
                 outcomes[o] = outcomes.get(o, 0) + 1
         bar = Progress(sc.name, n, outcomes, stream=stream, enabled=progress)
-        return _run_store(spec, out, store, workers, backend, ray_address, bar)
+        return _run_store({**spec, "allow_plugin_code": allow_plugin_code}, out, store, workers,
+                          backend, ray_address, bar)
 
 
 def _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s) -> None:

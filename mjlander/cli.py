@@ -41,6 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--campaign", type=Path, metavar="DIR",
                      help="replay a run of the campaign in DIR (with --run)")
     run.add_argument("--run", type=int, metavar="K", help="the campaign run to replay")
+    run.add_argument("--allow-plugin-code", action="store_true",
+                     help="import the code (module or .py file) the scenario names as its "
+                          "controller; without it such a scenario is refused")
     run.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="record the run to Rerun")
     run.add_argument("--rerun-connect", nargs="?", metavar="ADDR",
                      const="rerun+http://127.0.0.1:9876/proxy",
@@ -58,6 +61,8 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--resume", action="store_true", help="finish the campaign in --out")
     mc.add_argument("--duration", type=float, help="stop each run after this many simulated s")
     mc.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    mc.add_argument("--allow-plugin-code", action="store_true",
+                    help="import the code the scenario names as its controller, in every worker")
     mc.add_argument("--run-wall-limit", type=float, metavar="S",
                     help="a run that takes longer than S s of wall clock is an error row, its "
                          "worker replaced (default: its simulated duration, at least 60 s)")
@@ -141,7 +146,8 @@ def _mc(args: argparse.Namespace) -> int:
                               ray_address=args.ray_address, resume=args.resume,
                               duration_s=args.duration, progress=not args.quiet,
                               rerun_dir=args.rerun, rerun_runs=args.rerun_runs,
-                              wall_limit_s=args.run_wall_limit)
+                              wall_limit_s=args.run_wall_limit,
+                              allow_plugin_code=args.allow_plugin_code)
     counts = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
     print(escape(f"{s['scenario']}: {s['runs']} runs ({counts}) in {s['out']}"))
     return 0
@@ -159,7 +165,8 @@ def _replay(args: argparse.Namespace) -> int:
             raise campaign.CampaignError(f"{flag}: not with --campaign (the campaign fixes it)")
     if args.json is not None:
         check_output(args.json, "--json")
-    report = campaign.replay(campaign.load_config(args.campaign), args.run, args.scenario)
+    report = campaign.replay(campaign.load_config(args.campaign), args.run, args.scenario,
+                             args.allow_plugin_code)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(args.json, json.dumps(report, indent=2))
@@ -199,7 +206,8 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.duration is not None:
         sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=args.duration))
-    sim = Simulation(sc, seed=args.seed, controller_name=args.controller)  # the last checks
+    sim = Simulation(sc, seed=args.seed, controller_name=args.controller,  # the last checks
+                     allow_plugin_code=args.allow_plugin_code)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
     sim.listeners = tuple(_recorders(args, rate))

@@ -26,7 +26,7 @@ from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
 from . import __version__, actuators, atmosphere, initial, sensors, touchdown
 from .physics import Physics
-from .plugins import PluginError, make_controller
+from .plugins import PluginError, check_allowed, make_controller
 from .scenario import Scenario, ScenarioError, keyed
 from .touchdown import TouchdownMonitor
 
@@ -67,28 +67,22 @@ class Simulation:
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
                  controller_name: str | None = None, listeners: Sequence[Listener] = (),
-                 wall_limit_s: float | None = None):
+                 wall_limit_s: float | None = None, allow_plugin_code: bool = False):
         """Builds everything the run needs, and so checks the last of the input before the first
         physics step: the controller is constructed, the model compiled, the gravity field read,
         the initial state computed and the `PREFLIGHT` checks passed; a failure is a ScenarioError
-        or PluginError naming the key. ``wall_limit_s``: the run ends in ``error`` once a control
-        tick finds it has taken longer (wall clock)."""
+        or PluginError naming the key.
+
+        ``controller_name`` (``--controller``) is the user's own choice: code it names is
+        imported, relative to the working directory. Code named by the scenario file is imported
+        only with ``allow_plugin_code`` (`mjlander.plugins`). ``wall_limit_s``: the run ends in
+        ``error`` once a control tick finds it has taken longer (wall clock)."""
         self.scenario = scenario
         self.wall_limit_s = wall_limit_s
         self.listeners = tuple(listeners)
         self.seed = int(seed)
-        spec = scenario.controller
-        self.controller_name = controller_name or spec.name
-        if controller is None:
-            params = spec.params if controller_name in (None, spec.name) else {}
-            try:
-                controller = make_controller(self.controller_name, params,
-                                             Path(scenario.source).parent)
-            except PluginError as exc:
-                where = "--controller" if controller_name not in (None, spec.name) else (
-                    f"{scenario.source}: controller.name")
-                raise PluginError(f"{where}: {exc}") from None
-        self.controller = controller
+        self.controller_name = controller_name or scenario.controller.name
+        self.controller = controller or self._make_controller(controller_name, allow_plugin_code)
         self.physics = Physics(scenario)
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
         self.steps_per_period = int(round(cp / dt))
@@ -106,6 +100,19 @@ class Simulation:
                                          ph.rotation_radps)
         for check in PREFLIGHT:
             check(self)
+
+    def _make_controller(self, given: str | None, allow_code: bool) -> Controller:
+        spec, source = self.scenario.controller, self.scenario.source
+        if given is not None:
+            where, base, allow_code = "--controller", Path.cwd(), True
+        else:
+            where, base = f"{source}: controller.name", Path(source).parent
+        params = spec.params if given in (None, spec.name) else {}
+        try:
+            check_allowed(self.controller_name, base, allow_code)
+            return make_controller(self.controller_name, params, base)
+        except PluginError as exc:
+            raise PluginError(f"{where}: {exc}") from None
 
     def run(self) -> RunResult:
         sc, ph, init = self.scenario, self.physics, self.initial

@@ -613,22 +613,35 @@ def probe_hanging_run(folder: Path, tool: Tool) -> Seen:
     return Seen(ok, f"{describe(p)}; {len(got)}/6 rows, {len(limited)} 'wall-clock limit'")
 
 
+def _first_worker(proc: subprocess.Popen, timeout: float = 60.0) -> int | None:
+    """The pid of the first campaign worker the parent spawns (None if none comes)."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None:
+        for pid in children(proc.pid):
+            if "spawn_main" in cmdline(pid) and "resource_tracker" not in cmdline(pid):
+                return pid
+        time.sleep(0.01)
+    return None
+
+
 def probe_parent_killed_early(folder: Path, tool: Tool) -> Seen:
     path = campaign_scenario(folder, "Base")
     survivors = []
     for i, delay in enumerate((0.3, 1.0, 2.0)):
         proc = tool.popen("mc", str(path), "-n", "4", "--workers", "2", "--quiet",
                           "--allow-plugin-code", "--out", str(folder / f"c{i}"), cwd=folder)
+        _first_worker(proc)
         time.sleep(delay)
         proc.kill()
-        proc.communicate()
+        proc.wait()  # not communicate(): orphans would hold its pipes open
         deadline = time.time() + 15.0  # a run, a watch period and the exit
         while session_pids(proc.pid) and time.time() < deadline:
             time.sleep(0.1)
         survivors.append(len(session_pids(proc.pid)))
         kill_session(proc.pid)
-    return Seen(not any(survivors), "processes alive 15 s after the parent's kill at 0.3, 1.0, "
-                                    f"2.0 s: {survivors}")
+        proc.communicate()
+    return Seen(not any(survivors), "processes left 15 s after the parent's kill 0.3, 1.0, 2.0 s "
+                                    f"after its first worker's spawn: {survivors}")
 
 
 def probe_worker_killed_at_startup(folder: Path, tool: Tool) -> Seen:
@@ -636,16 +649,10 @@ def probe_worker_killed_at_startup(folder: Path, tool: Tool) -> Seen:
     out = folder / "c"
     proc = tool.popen("mc", str(path), "-n", "4", "--workers", "2", "--quiet",
                       "--allow-plugin-code", "--out", str(out), cwd=folder)
-    killed = None
     try:
-        deadline = time.time() + 30
-        while killed is None and time.time() < deadline:
-            for pid in children(proc.pid):
-                if "spawn_main" in cmdline(pid) and "resource_tracker" not in cmdline(pid):
-                    os.kill(pid, signal.SIGKILL)
-                    killed = pid
-                    break
-            time.sleep(0.01)
+        killed = _first_worker(proc)
+        if killed is not None:
+            os.kill(killed, signal.SIGKILL)
         out_text, err = proc.communicate(timeout=120)
     finally:
         kill_session(proc.pid)
@@ -814,7 +821,7 @@ CASES = [
          "exit 2 naming the holder's PID and host; 16 rows for 16 runs", probe_concurrent_resume),
     Case("hanging-run", "3", "a controller that sleeps forever in some runs",
          "`error` rows 'wall-clock limit', worker replaced, exit 0", probe_hanging_run),
-    Case("parent-killed-early", "3", "the parent SIGKILLed 0.3, 1 and 2 s after start",
+    Case("parent-killed-early", "3", "the parent SIGKILLed 0.3, 1 and 2 s after it spawns workers",
          "no process of the campaign left", probe_parent_killed_early),
     Case("worker-killed-at-startup", "3", "a worker SIGKILLed while it starts",
          "restarted; exit 0, every run recorded, none an error", probe_worker_killed_at_startup),

@@ -219,7 +219,8 @@ def local(tmp_path_factory):
     path = _droptest_variant(folder, reference="pontani2023")
     out = folder / "campaign"
     t0 = time.perf_counter()
-    summary = campaign.run_campaign(path, N_RUNS, seed=SEED, out=out, workers=2, progress=False)
+    summary = campaign.run_campaign(path, N_RUNS, seed=SEED, out=out, workers=2, progress=False,
+                                    allow_plugin_code=True)
     return path, out, summary, time.perf_counter() - t0
 
 
@@ -262,33 +263,39 @@ def test_replay_reproduces_the_run_report(local, tmp_path, capsys):
     for k in picks:
         replayed = tmp_path / f"replay_{k}.json"
         rc = cli.main(["run", str(path), "--campaign", str(out), "--run", str(k),
-                       "--json", str(replayed)])
+                       "--json", str(replayed), "--allow-plugin-code"])
         assert rc == (1 if rows[k]["outcome"] == "error" else 0)
         assert _strip(json.loads(replayed.read_text())) == _strip(
             json.loads(campaign.run_json_path(out, k).read_text()))
     capsys.readouterr()
     assert cli.main(["run", "droptest", "--campaign", str(out), "--run", "0"]) == 2
     assert "--campaign: scenario" in capsys.readouterr().err
-    assert cli.main(["run", str(path), "--campaign", str(out), "--run", str(N_RUNS)]) == 2
+    assert cli.main(["run", str(path), "--campaign", str(out), "--run", str(N_RUNS),
+                     "--allow-plugin-code"]) == 2
     assert "--run:" in capsys.readouterr().err
-    assert cli.main(["run", str(path), "--campaign", str(out), "--run", "0", "--seed", "3"]) == 2
+    assert cli.main(["run", str(path), "--campaign", str(out), "--run", "0", "--seed", "3",
+                     "--allow-plugin-code"]) == 2
     assert "--seed" in capsys.readouterr().err
 
 
 def test_cli_refuses_to_mix_campaigns(local, tmp_path, capsys):
     path, out, _, _ = local
-    assert cli.main(["mc", str(path), "-n", "2", "--out", str(out)]) == 2
+    mc = ["mc", str(path), "--allow-plugin-code"]
+    assert cli.main(mc + ["-n", "2", "--out", str(out)]) == 2
     assert "holds a campaign already" in capsys.readouterr().err
-    assert cli.main(["mc", str(path), "-n", "2", "--out", str(out), "--resume", "--seed", "1"]) == 2
+    assert cli.main(mc + ["-n", "2", "--out", str(out), "--resume", "--seed", "1"]) == 2
     assert "--resume: seed" in capsys.readouterr().err
-    assert cli.main(["mc", str(path), "-n", "2", "--out", str(tmp_path / "none"), "--resume"]) == 2
+    assert cli.main(mc + ["-n", "2", "--out", str(tmp_path / "none"), "--resume"]) == 2
     assert "no campaign" in capsys.readouterr().err
-    assert cli.main(["mc", str(path), "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "none").exists()  # bad input writes nothing
+    assert cli.main(mc + ["--out", str(tmp_path / "x")]) == 2
     assert "-n: required" in capsys.readouterr().err
+    assert cli.main(["mc", str(path), "-n", "2", "--out", str(tmp_path / "y")]) == 2  # not allowed
+    assert "--allow-plugin-code" in capsys.readouterr().err and not (tmp_path / "y").exists()
     # resuming a finished campaign runs nothing and keeps the rows
     before = (out / "runs.csv").read_text()
-    assert cli.main(["mc", str(path), "-n", str(N_RUNS), "--out", str(out), "--resume",
-                     "--seed", str(SEED), "--quiet"]) == 0
+    assert cli.main(mc + ["-n", str(N_RUNS), "--out", str(out), "--resume",
+                          "--seed", str(SEED), "--quiet"]) == 0
     assert (out / "runs.csv").read_text() == before
 
 
@@ -376,7 +383,7 @@ def test_ray_backend_gives_the_local_results(local, tmp_path):
     try:
         ray_out = tmp_path / "ray"
         summary = campaign.run_campaign(path, N_RUNS, seed=SEED, out=ray_out, backend="ray",
-                                        progress=False)
+                                        progress=False, allow_plugin_code=True)
     finally:
         ray.shutdown()
     assert summary["outcomes"] == json.loads((out / "summary.json").read_text())["outcomes"]
@@ -420,7 +427,8 @@ def test_mc_rerun_records_the_chosen_runs_and_changes_nothing(tmp_path, capsys):
 
     path = _droptest_variant(tmp_path / "sc")
     plain, recorded, rrd = tmp_path / "plain", tmp_path / "recorded", tmp_path / "rrd"
-    base = ["mc", str(path), "-n", "3", "--workers", "1", "--duration", "1.0", "--quiet"]
+    base = ["mc", str(path), "-n", "3", "--workers", "1", "--duration", "1.0", "--quiet",
+            "--allow-plugin-code"]
     assert cli.main(base + ["--out", str(plain)]) == 0
     assert cli.main(base + ["--out", str(recorded), "--rerun", str(rrd), "--rerun-runs", "0,2"]) == 0
     assert sorted(p.name for p in rrd.iterdir()) == ["run_00000.rrd", "run_00002.rrd"]

@@ -91,12 +91,14 @@ def test_module_class_path(plugin_module):
 def test_file_class_path(plugin_file, tmp_path, monkeypatch):
     cls = plugins.controller_class(f"{plugin_file}:Good")
     assert cls.__name__ == "Good" and cls.reset.__code__.co_filename == str(plugin_file)
-    # relative to the scenario's folder (base_dir) ...
+    # relative to base_dir (the scenario's folder) only, not the working directory ...
     monkeypatch.chdir(ROOT)
     assert plugins.controller_class("my_controller.py:Good", base_dir=tmp_path).__name__ == "Good"
-    # ... and relative to the project root, from any working directory
+    with pytest.raises(PluginError, match="not found"):
+        plugins.controller_class("my_controller.py:Good", base_dir=ROOT)
+    # ... and without one, relative to the working directory
     monkeypatch.chdir(tmp_path)
-    assert plugins.controller_class("controllers/hover_descent.py:HoverDescent").__name__ == "HoverDescent"
+    assert plugins.controller_class("my_controller.py:Good").__name__ == "Good"
 
 
 def test_entry_point(plugin_module, monkeypatch):
