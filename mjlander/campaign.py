@@ -608,8 +608,9 @@ def default_out(sc: Scenario, seed: int) -> Path:
 
 def default_wall_limit(sc: Scenario) -> float:
     """A run's default wall-clock limit [s]: its simulated duration in real time, at least a
-    minute. The shipped scenarios run 50-150 times faster than real time (README, "Campaign
-    speed"), so only a run that hangs or crawls meets it."""
+    minute. The shipped scenarios run 6 (cortes2021_landing, 199 s in 32 s) to 80 (pontani2023,
+    378 s in 4.7 s) times faster than real time on a loaded 2-core machine, so only a run that
+    hangs or crawls meets it."""
     return max(60.0, sc.sim.duration_s)
 
 

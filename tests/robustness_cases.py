@@ -193,24 +193,6 @@ def strict_json(path: Path):
 
 # ---- plugins written by the probes ----------------------------------------------------------------
 
-MARKED = '''
-from pathlib import Path
-from mjlander_controllers.api import ActuatorCommand
-
-Path(__file__).with_name("IMPORTED_" + Path(__file__).stem).write_text("imported")
-
-
-class Ctl:
-    def __init__(self, x=0.0):
-        self.x = x
-
-    def reset(self, vehicle, control_period_s, seed):
-        pass
-
-    def step(self, t_s, sensors):
-        return ActuatorCommand()
-'''
-
 MISBEHAVING = '''
 import sys
 import time
@@ -272,6 +254,17 @@ class QuitsByX(Base):
         if self.x < 0.3:
             raise KeyboardInterrupt
         return ActuatorCommand()
+'''
+
+# a plugin that leaves a mark beside itself when it is imported
+MARKED = MISBEHAVING + '''
+from pathlib import Path
+
+Path(__file__).with_name("IMPORTED_" + Path(__file__).stem).write_text("imported")
+
+
+class Ctl(Base):
+    pass
 '''
 
 
@@ -349,6 +342,22 @@ def probe_package_from_cwd(folder: Path, tool: Tool) -> Seen:
     p = tool("run", "droptest", "--duration", "0.1", "--controller", "my_pkg.my_module:Ctl",
              cwd=folder)
     return Seen(p.rc == 0 and imported(pkg, "my_module"), describe(p))
+
+
+def probe_assets_beside(folder: Path, tool: Tool) -> Seen:
+    """A vehicle folder, a gravity file and a reference table of the scenario's own, by path."""
+    shutil.copytree(ROOT / "assets" / "peregrine", folder / "sc" / "veh")
+    shutil.copytree(ROOT / "assets" / "planets", folder / "sc" / "planets")
+    (folder / "sc" / "fields").mkdir()
+    shutil.copy(ROOT / "assets" / "gravity" / "LP165P.cof", folder / "sc" / "fields" / "my.cof")
+    shutil.copy(ROOT / "assets" / "references" / "pontani2023.toml", folder / "sc" / "ref.toml")
+    text = edit(edit(edit(DROPTEST, 'model = "peregrine"', 'model = "./veh"'),
+                     'gravity_model = "LP165P"', 'gravity_model = "fields/my.cof"'),
+                'name = "droptest"', 'name = "droptest"\nreference = "ref.toml"')
+    path = scenario(folder / "sc", text)
+    p = tool("run", str(path), cwd=folder)
+    ok = p.rc == 0 and "beside ref's reference" in p.out and "my.cof" not in p.err
+    return Seen(ok, describe(p) + ("; flew with them, the paper line printed" if ok else ""))
 
 
 def _asset_outside(key: str, value_of: Callable[[Path], str], *must: str):
@@ -626,7 +635,7 @@ def _first_worker(proc: subprocess.Popen, timeout: float = 60.0) -> int | None:
 
 def probe_parent_killed_early(folder: Path, tool: Tool) -> Seen:
     path = campaign_scenario(folder, "Base")
-    survivors = []
+    survivors, gone_after = [], []
     for i, delay in enumerate((0.3, 1.0, 2.0)):
         proc = tool.popen("mc", str(path), "-n", "4", "--workers", "2", "--quiet",
                           "--allow-plugin-code", "--out", str(folder / f"c{i}"), cwd=folder)
@@ -634,14 +643,16 @@ def probe_parent_killed_early(folder: Path, tool: Tool) -> Seen:
         time.sleep(delay)
         proc.kill()
         proc.wait()  # not communicate(): orphans would hold its pipes open
-        deadline = time.time() + 15.0  # a run, a watch period and the exit
-        while session_pids(proc.pid) and time.time() < deadline:
-            time.sleep(0.1)
+        t0 = time.time()
+        while session_pids(proc.pid) and time.time() < t0 + 15.0:
+            time.sleep(0.02)
         survivors.append(len(session_pids(proc.pid)))
+        gone_after.append(time.time() - t0)
         kill_session(proc.pid)
         proc.communicate()
     return Seen(not any(survivors), "processes left 15 s after the parent's kill 0.3, 1.0, 2.0 s "
-                                    f"after its first worker's spawn: {survivors}")
+                                    f"after its first worker's spawn: {survivors}; all gone "
+                                    f"after {', '.join(f'{t:.2f}' for t in gone_after)} s")
 
 
 def probe_worker_killed_at_startup(folder: Path, tool: Tool) -> Seen:
@@ -756,6 +767,9 @@ CASES = [
          "the scenario's folder only", probe_scenario_folder_wins),
     Case("plugin-package-from-cwd", "1", "`--controller my_pkg.my_module:Ctl` from the folder "
          "holding my_pkg (console script)", "exit 0", probe_package_from_cwd),
+    Case("assets-beside-scenario", "1", "`vehicle.model = \"./veh\"`, `gravity_model = "
+         "\"fields/my.cof\"`, `reference = \"ref.toml\"`, all under the scenario's folder",
+         "exit 0: they are used", probe_assets_beside),
     Case("gravity-outside", "1", "`gravity_model = \"/etc/passwd\"`", EXIT2,
          _asset_outside("environment.gravity_model", lambda f: "/etc/passwd")),
     Case("vehicle-outside", "1", "`vehicle.model` an absolute folder outside the scenario's",

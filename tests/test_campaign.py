@@ -17,6 +17,7 @@ Campaign scenarios are written to a temporary folder from the text of droptest.t
 from __future__ import annotations
 
 import csv
+import functools
 import importlib.util
 import json
 import math
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjlander import campaign, cli, scenario
+from mjlander import campaign, cli, scenario, workers
 from mjlander.paths import asset_path
 from mjlander.sim import deterministic
 
@@ -371,6 +372,20 @@ def test_a_dying_worker_costs_its_run_only():
     by_k = {k: row for k, _, row in results}
     assert by_k[2]["outcome"] == "error" and "worker process died" in by_k[2]["reason"]
     assert all(by_k[k]["outcome"] == "landed" for k in ks if k != 2)
+
+
+class _KillsItsWorker:
+    """Unpickled in a worker (as the task's argument), it ends that process: a worker that dies
+    while it starts, every time."""
+
+    def __reduce__(self):
+        return (os._exit, (5,))
+
+
+def test_workers_that_never_start_end_the_campaign_in_one_error():
+    failed = functools.partial(campaign._failed_result, {"seed": 0, "scenario_name": "stand-in"})
+    with pytest.raises(workers.WorkersFailed, match="die before they start"):  # after 3 a slot
+        list(workers.results(_dies_on_2, _KillsItsWorker(), [0, 1, 2], 2, failed))
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray not installed "

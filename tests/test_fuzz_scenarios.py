@@ -41,7 +41,8 @@ KEYS = {  # section -> keys to mutate (the schema's, plus a stranger)
                       "tilt_deg", "tilt_azimuth_deg", "omega_body_degps", "periapsis_altitude_m",
                       "apoapsis_altitude_m", "position_x_r_theta", "euler_psi_theta_phi_deg"],
     "controller": ["name", "params"],
-    "sim": ["timestep_s", "integrator", "control_period_s", "duration_s", "settle_time_s"],
+    "sim": ["timestep_s", "integrator", "control_period_s", "duration_s", "settle_time_s",
+            "stepping", "coarse_integrator"],
     "touchdown": ["max_vertical_speed_mps", "max_tilt_deg", "tipped_tilt_deg", "bogus"],
     "terrain": ["kind", "size_m", "slope_deg", "resolution", "crater_count", "rock_count"],
     "sensors": ["model", "angular_rate", "position_sigma_m", "attitude_sigma_rad", "params"],
@@ -51,7 +52,8 @@ NAMES = ["none", "hover_descent", "pontani2023", "no_such", "this:X", "evil.py:E
          "../x.py:Y", "mjlander_controllers.api:VehicleInfo", "peregrine", "canuto4000", "LP165P",
          "point_mass", "mars_constants", "/etc/passwd", "../..", "moon", "mars", "flat", "slope",
          "heightfield", "surface_relative", "orbit_periapsis", "cylindrical", "RK4", "gaussian",
-         "cortes2021", "normal", "uniform", "sphere", "pontani2023.toml", "x\n\x1b[31my"]
+         "cortes2021", "normal", "uniform", "sphere", "pontani2023.toml", "fixed", "multirate",
+         "x\n\x1b[31my"]
 
 text = st.text(st.characters(blacklist_categories=("Cs",)), max_size=12)
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
