@@ -27,7 +27,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import __version__, actuators, atmosphere, initial, sensors, stepping, touchdown
+from . import __version__, actuators, atmosphere, sensors, stepping, touchdown
 from .physics import Physics
 from .plugins import PluginError, check_allowed, make_controller
 from .scenario import Scenario, ScenarioError, keyed
@@ -99,8 +99,7 @@ class Simulation:
         self._telemetry: dict = {}  # the last command's numeric telemetry
         with keyed(scenario, "initial_state"):
             ph = self.physics
-            self.initial = initial.build(scenario.initial_state, ph.planet, ph.gravity.mu,
-                                         ph.rotation_radps)
+            self.initial = scenario.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
         for check in PREFLIGHT:
             check(self)
 
