@@ -283,6 +283,9 @@ class RunStore:
     def __init__(self, out: Path, repair: bool = True):
         self.out = Path(out)
         self.csv = self.out / "runs.csv"
+        for path in (self.out / "runs", self.csv):  # a campaign folder is data: written in,
+            if path.is_symlink():                     # never through
+                raise CampaignError(f"{path}: a symlink; not written through")
         if repair:
             (self.out / "runs").mkdir(parents=True, exist_ok=True)
         self.header: list[str] = []
@@ -640,6 +643,8 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
             "rerun_dir": str(Path(rerun_dir).resolve()) if rerun_dir is not None else None,
             "rerun_runs": sorted(set(rerun_runs)) if rerun_runs is not None else None}
     check_folder(out, "--out")
+    if rerun_dir is not None:
+        check_folder(rerun_dir, "--rerun")
     _settle(out, spec, resume)  # bad input fails here, before the folder is touched
     if duration_s is not None:
         sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=duration_s))

@@ -22,11 +22,13 @@ import os
 import sys
 from pathlib import Path
 
+from .campaign import CampaignError, CampaignInterrupted
 from .fileio import OutputError, check_output, write_atomic
 from .plugins import PluginError
 from .references import ReferenceTableError
 from .scenario import ScenarioError, Sim
 from .terminal import escape
+from .workers import WorkersFailed
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -84,9 +86,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from .campaign import CampaignError, CampaignInterrupted
-    from .workers import WorkersFailed
-
     try:
         if args.command == "golden":
             return _golden(args)

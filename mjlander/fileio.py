@@ -79,17 +79,18 @@ def _check_writable(folder: Path, path: Path, option: str) -> None:
     os.unlink(tmp)
 
 
-def write_atomic(path: str | Path, text: str, newline: bool = True) -> None:
-    """Write ``text`` to a temporary file beside ``path``, flush it to disk, then rename it over
-    ``path``. The file gets the usual permissions (0666 less the umask). A path that exists and is
-    not a regular file is refused (OutputError), never replaced."""
+def write_atomic(path: str | Path, text: str | bytes, newline: bool = True) -> None:
+    """Write ``text`` (or bytes) to a temporary file beside ``path``, flush it to disk, then
+    rename it over ``path``. The file gets the usual permissions (0666 less the umask). A path
+    that exists and is not a regular file is refused (OutputError), never replaced."""
     path = Path(path)
     if path.is_symlink() or (path.exists() and not path.is_file()):
         raise OutputError(f"{path}: exists and is not a regular file; not replaced")
+    data = text if isinstance(text, bytes) else (text + ("\n" if newline else "")).encode()
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text + ("\n" if newline else ""))
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         umask = os.umask(0)

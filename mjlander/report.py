@@ -219,6 +219,8 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
     except ImportError:
         return None
     folder = out / "plots"
+    if folder.is_symlink():  # a campaign folder is data: write in it, not through it
+        raise campaign.CampaignError(f"{folder}: a symlink; not written through")
     folder.mkdir(exist_ok=True)
     made = []
     for column, label in PLOTTED:
@@ -232,7 +234,7 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
         fig.tight_layout()
         stem = column.replace("touchdown.", "").replace("com_velocity_surface_mps.", "velocity_")
         p = folder / f"hist_{stem}.png"
-        fig.savefig(p, dpi=100)
+        _save(fig, p)
         plt.close(fig)
         made.append(p)
     landed = [r for r in rows if _num(r.get("touchdown.latitude_deg"))
@@ -253,7 +255,7 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
         ax.set_aspect("equal", adjustable="datalim")
         fig.tight_layout()
         p = folder / "scatter_landing.png"
-        fig.savefig(p, dpi=100)
+        _save(fig, p)
         plt.close(fig)
         made.append(p)
     vv = [(r["touchdown.com_velocity_surface_mps.horizontal"],
@@ -270,7 +272,16 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
         ax.legend(fontsize=8)
         fig.tight_layout()
         p = folder / "scatter_velocity.png"
-        fig.savefig(p, dpi=100)
+        _save(fig, p)
         plt.close(fig)
         made.append(p)
     return made
+
+
+def _save(fig, path: Path) -> None:
+    """A figure as PNG, written atomically (a symlink at the path is refused, not followed)."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    write_atomic(path, buf.getvalue())

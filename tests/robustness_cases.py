@@ -196,6 +196,7 @@ def strict_json(path: Path):
 MISBEHAVING = '''
 import sys
 import time
+from pathlib import Path
 from mjlander_controllers.api import ActuatorCommand
 
 
@@ -231,7 +232,10 @@ class Interrupts(Base):
 
 
 class Slow(Base):
+    """Leaves FLYING beside itself at its first step, then takes 50 ms a step."""
+
     def step(self, t_s, sensors):
+        Path(__file__).with_name("FLYING").touch()
         time.sleep(0.05)
         return ActuatorCommand()
 
@@ -258,8 +262,6 @@ class QuitsByX(Base):
 
 # a plugin that leaves a mark beside itself when it is imported
 MARKED = MISBEHAVING + '''
-from pathlib import Path
-
 Path(__file__).with_name("IMPORTED_" + Path(__file__).stem).write_text("imported")
 
 
@@ -517,7 +519,10 @@ def probe_interrupt(folder: Path, tool: Tool) -> Seen:
     report = folder / "r.json"
     proc = tool.popen("run", "droptest", "--duration", "1000", "--controller", "ctl.py:Slow",
                       "--json", str(report), cwd=folder)
-    time.sleep(4.0)  # start-up, then flying
+    deadline = time.time() + 60
+    while not (folder / "FLYING").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.2)  # a few ticks into the flight
     proc.send_signal(signal.SIGINT)
     try:
         out, err = proc.communicate(timeout=30)
@@ -718,6 +723,26 @@ def probe_cut_middle_row(folder: Path, tool: Tool) -> Seen:
                     f"{malformed} malformed")
 
 
+def probe_campaign_symlinks(folder: Path, tool: Tool) -> Seen:
+    """report.md a link to a notes file, runs.csv a link to another campaign's runs.csv."""
+    out, args = _finished_campaign(folder, tool)
+    notes, other = folder / "notes.md", folder / "other_runs.csv"
+    notes.write_text("precious\n")
+    (out / "report.md").symlink_to(notes)
+    rep = tool("report", str(out), "--no-plots", cwd=folder)
+    shutil.move(out / "runs.csv", other)
+    (out / "runs.csv").symlink_to(other)
+    before = other.read_text()
+    resumed = tool(*args[:3], "5", *args[4:], "--resume", cwd=folder)  # -n 5: two rows to add
+    kept = (notes.read_text() == "precious\n" and other.read_text() == before
+            and (out / "report.md").is_symlink() and (out / "runs.csv").is_symlink())
+    facts = ", ".join(f"{name} {'kept' if ok else 'changed'}" for name, ok in (
+        ("notes.md", notes.read_text() == "precious\n"), ("other_runs.csv", other.read_text() == before),
+        ("the links", (out / "report.md").is_symlink() and (out / "runs.csv").is_symlink())))
+    return bad_input(rep, "report.md", holds=kept and bad_input(resumed, "runs.csv").ok,
+                     extra=f"resume {describe(resumed)}; {facts}")
+
+
 def probe_worker_base_exception(folder: Path, tool: Tool) -> Seen:
     path = campaign_scenario(folder, "QuitsByX")
     out = folder / "c"
@@ -843,6 +868,9 @@ CASES = [
          "report counts 2 of 3; resume reruns run 1", probe_truncated_run_json),
     Case("cut-middle-row", "3", "a row in the middle of runs.csv cut short, then `--resume`",
          "the run rerun, runs.csv clean (one row per run)", probe_cut_middle_row),
+    Case("campaign-folder-symlinks", "3", "a campaign folder whose report.md and runs.csv are "
+         "symlinks to a file elsewhere; `report`, `--resume -n 5`", "exit 2 each, the file "
+         "elsewhere untouched", probe_campaign_symlinks),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]
