@@ -54,7 +54,7 @@ from typing import Any, Callable, Iterator
 from . import scenario as scenario_mod
 from . import workers as workers_mod
 from .fileio import check_folder, write_atomic
-from .plugins import PluginError, check_allowed
+from .plugins import check_scenario
 from .scenario import Scenario, ScenarioError
 from .terminal import escape
 from .workers import Result
@@ -256,16 +256,8 @@ def replay(config: dict, k: int, name_or_path: str | Path | None = None,
     if not 0 <= k < config["n"]:
         raise CampaignError(f"--run: {k} not in 0..{config['n'] - 1}")
     sc = campaign_scenario(config, name_or_path)
-    _check_plugin_code(sc, allow_plugin_code)
+    check_scenario(sc, allow_plugin_code)
     return run_one(sc, config["seed"], k, allow_plugin_code=allow_plugin_code)[0]
-
-
-def _check_plugin_code(sc: Scenario, allowed: bool) -> None:
-    """A campaign whose scenario names code stops here, before any run, unless it is allowed."""
-    try:
-        check_allowed(sc.controller.name, Path(sc.source).parent, allowed)
-    except PluginError as exc:
-        raise PluginError(f"{sc.source}: controller.name: {exc}") from None
 
 
 def run_json_path(out: Path, k: int) -> Path:
@@ -634,7 +626,7 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s)
     workers = workers or os.cpu_count() or 1
     sc = scenario_mod.load(scenario)
-    _check_plugin_code(sc, allow_plugin_code)
+    check_scenario(sc, allow_plugin_code)
     out = Path(out) if out is not None else default_out(sc, seed)
     spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
             "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),

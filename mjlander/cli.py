@@ -24,7 +24,7 @@ from pathlib import Path
 
 from .campaign import CampaignError, CampaignInterrupted
 from .fileio import OutputError, check_output, write_atomic
-from .plugins import PluginError
+from .plugins import PluginError, check_scenario
 from .references import ReferenceTableError
 from .scenario import ScenarioError, Sim
 from .terminal import escape
@@ -201,6 +201,8 @@ def _run(args: argparse.Namespace) -> int:
             check_output(path, option)
     rate = _rerun_rate(args)
     sc = scenario_mod.load(args.scenario)  # before importing the simulator: bad input fails fast
+    if args.controller is None:  # code named by the scenario: refused before anything is imported
+        check_scenario(sc, args.allow_plugin_code)
     from .sim import Simulation
 
     if args.duration is not None:

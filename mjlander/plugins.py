@@ -53,6 +53,15 @@ def check_allowed(spec: str, base_dir: Path, allowed: bool) -> None:
                       f"was imported. If you trust it: {ALLOW_OPTION}, or --controller '{spec}'")
 
 
+def check_scenario(sc, allowed: bool) -> None:
+    """`check_allowed` for the controller a scenario names, the error naming the file and key
+    (a campaign's parent and ``mjlander run`` call it before importing the simulator)."""
+    try:
+        check_allowed(sc.controller.name, Path(sc.source).parent, allowed)
+    except PluginError as exc:
+        raise PluginError(f"{sc.source}: controller.name: {exc}") from None
+
+
 def controller_class(spec: str, base_dir: Path | None = None) -> type:
     """The class ``spec`` names; code (a module or file) is looked for from ``base_dir`` (default:
     the working directory)."""

@@ -83,7 +83,10 @@ class _Worker:
 
     def give(self, k: int) -> None:
         self.run, self.started_at = k, None
-        self.conn.send(k)
+        try:
+            self.conn.send(k)
+        except OSError:  # it died since: seen on the next pass, and the run handed on
+            pass
 
     def stop(self, now: bool) -> None:
         if not now and self.proc.is_alive():
