@@ -16,7 +16,6 @@ input, 130 interrupted (finish with ``--resume``).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -26,7 +25,7 @@ from .campaign import CampaignError, CampaignInterrupted
 from .fileio import OutputError, check_output, write_atomic
 from .plugins import PluginError, check_scenario
 from .references import ReferenceTableError
-from .scenario import ScenarioError, Sim
+from .scenario import ScenarioError, check_duration
 from .terminal import escape
 from .workers import WorkersFailed
 
@@ -96,10 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             print(escape(f"report: {path}"))
             return 0
         if args.duration is not None:
-            field = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"]
-            lo, hi, _ = field.metadata["range"]  # the range sim.duration_s has in a scenario file
-            if not lo < args.duration <= hi:  # also rejects nan and inf
-                raise ScenarioError(f"--duration: must be in ({lo}, {hi}] s, got {args.duration}")
+            check_duration(args.duration)
         if args.seed is not None and args.seed < 0:
             raise ScenarioError(f"--seed: must be >= 0, got {args.seed}")
         if args.command == "mc":
@@ -205,8 +201,7 @@ def _run(args: argparse.Namespace) -> int:
         check_scenario(sc, args.allow_plugin_code)
     from .sim import Simulation
 
-    if args.duration is not None:
-        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=args.duration))
+    sc = sc.with_duration(args.duration)
     sim = Simulation(sc, seed=args.seed, controller_name=args.controller,  # the last checks
                      allow_plugin_code=args.allow_plugin_code)
     if args.json is not None:
