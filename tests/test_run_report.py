@@ -46,7 +46,7 @@ def test_flown_reports_follow_the_schema(case, tmp_path):
                           "    def step(self, t, s):\n        raise RuntimeError('boom')\n")
         sc = _short("droptest", 1.0)
         sc = sc.with_overrides(controller=scenario.ControllerSpec(f"{plugin}:Boom"))
-    report = Simulation(sc).run().report
+    report = Simulation(sc, allow_plugin_code=True).run().report  # boom.py: code it names
     expected = {"timeout": "timeout", "multirate": "timeout", "controller-error": "error"}[case]
     assert report["outcome"] == expected and report["touchdown"] is None
     assert (report["stepping"] is not None) == ("coarse_integrator" in report["settings"]) == (
