@@ -7,6 +7,8 @@ A campaign is a folder::
     DIR/runs.csv             one row per finished run, appended at once (see `ROW_LEADING`)
     DIR/runs/run_00042.json  each run's full report (a `mjlander.run_report` with its "campaign" entry)
     DIR/summary.json         counts per outcome, mean/std/min/max of every terminal quantity
+    DIR/runs.parquet         runs.csv as an Apache Parquet table with typed columns, written when
+                             the campaign call ends (where pyarrow is installed: mjlander[parquet])
     DIR/.lock                held (flock) by the campaign running in DIR; names it (pid, host)
 
 Seeds. Run ``k`` of a campaign with seed ``S`` takes ``SeedSequence(S, spawn_key=(k,))`` (the
@@ -47,6 +49,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -54,7 +57,7 @@ from typing import Any, Callable, Iterator
 from . import run_report
 from . import scenario as scenario_mod
 from . import workers as workers_mod
-from .fileio import check_folder, write_atomic
+from .fileio import check_folder, write_atomic, write_json
 from .plugins import check_scenario
 from .scenario import Scenario, ScenarioError
 from .terminal import escape
@@ -265,8 +268,8 @@ class RunStore:
     def __init__(self, out: Path, repair: bool = True):
         self.out = Path(out)
         self.csv = self.out / "runs.csv"
-        for path in (self.out / "runs", self.csv):  # a campaign folder is data: written in,
-            if path.is_symlink():                     # never through
+        for path in (self.out / "runs", self.csv, self.out / "runs.parquet"):  # written in,
+            if path.is_symlink():  # never through: a campaign folder is data
                 raise CampaignError(f"{path}: a symlink; not written through")
         if repair:
             (self.out / "runs").mkdir(parents=True, exist_ok=True)
@@ -321,7 +324,7 @@ class RunStore:
         """Record one finished run; False (and nothing written) if it is recorded already."""
         if k in self.rows:
             return False
-        write_atomic(run_json_path(self.out, k), json.dumps(report, indent=2))
+        write_json(run_json_path(self.out, k), report)
         new = [c for c in row if c not in self.header]
         if new or not self.csv.exists():
             self.header += new
@@ -342,6 +345,36 @@ class RunStore:
 
     def _ordered(self) -> list[dict]:
         return [self.rows[k] for k in self.rows]
+
+    def write_parquet(self) -> Path | None:
+        """runs.parquet: the rows by run index, each column typed (int64, float64, bool or string;
+        an empty cell is null). None, and nothing written, without pyarrow."""
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError:
+            return None
+        rows = [self.rows[k] for k in sorted(self.rows)]
+        table = pa.table({c: _arrow_column(pa, [r.get(c) for r in rows]) for c in self.header})
+        path = self.out / "runs.parquet"
+        fd, tmp = tempfile.mkstemp(dir=self.out, prefix=f".{path.name}.")  # a new file, not a link
+        os.close(fd)
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+        return path
+
+
+def _arrow_column(pa, values: list):
+    """One typed column: int64 if every value is an int, float64 if every value is a number,
+    bool if every value is a bool, else string (None is null in each)."""
+    present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        return pa.array(values, pa.bool_())
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.array(values, pa.int64())
+    if present and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+    return pa.array([None if v is None else str(v) for v in values], pa.string())
 
 
 def _csv_lines(rows: list[list[str]]) -> str:
@@ -632,7 +665,7 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out):
         _settle(out, spec, resume)  # again, now that no one else can change it
-        write_atomic(out / "campaign.json", json.dumps(spec, indent=2))
+        write_json(out / "campaign.json", spec)
         store = RunStore(out)
         outcomes: dict[str, int] = {}
         for k in store.done:
@@ -682,6 +715,7 @@ def _settle(out: Path, spec: dict, resume: bool) -> None:
     spec["versions"] = {"mjlander": __version__, "python": sys.version.split()[0]}
 
 
+
 def _run_store(spec: dict, out: Path, store: "RunStore", workers: int, backend: str,
                ray_address: str | None, bar: Progress) -> dict:
     """Run what ``store`` lacks of the campaign ``spec``, recording each result as it comes."""
@@ -703,7 +737,8 @@ def _run_store(spec: dict, out: Path, store: "RunStore", workers: int, backend: 
     bar.close()
     summary = summarize(spec, [store.rows[k] for k in sorted(store.rows) if k < n])
     summary["out"] = str(out)
-    write_atomic(out / "summary.json", json.dumps(summary, indent=2))
+    write_json(out / "summary.json", summary)
+    store.write_parquet()
     return summary
 
 

@@ -1,18 +1,44 @@
 """Reading input files and writing result files.
 
 Input: a TOML file is read whole or refused with one line naming it (missing, not UTF-8, not TOML).
-Output: written atomically, so a crash or a kill never leaves a half-written file, and only to a
-new path or over a regular file: a directory, a symlink, a FIFO or a device at the path is refused
-(`check_output`), never replaced.
+Output: written atomically, so a crash or a kill never leaves a half-written file; only to a new
+path or over a regular file (a directory, a symlink, a FIFO or a device at the path is refused,
+`check_output`, never replaced); JSON as strict JSON, which every parser reads (JavaScript's
+JSON.parse, jq, DuckDB): a non-finite number (NaN, an infinity) is written as null.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import stat
 import tempfile
 import tomllib
 from pathlib import Path
+from typing import Any
+
+
+def strict_json(obj: Any, indent: int = 2) -> str:
+    """JSON text of ``obj`` with every non-finite float as ``null`` (json.dumps would write the
+    non-standard NaN / Infinity)."""
+    return json.dumps(finite(obj), indent=indent, allow_nan=False)
+
+
+def finite(obj: Any) -> Any:
+    """``obj`` with NaN and infinities replaced by None, in nested dicts, lists and tuples."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj
+
+
+def write_json(path: str | Path, obj: Any) -> None:
+    """``obj`` as strict JSON (`strict_json`), written atomically (`write_atomic`)."""
+    write_atomic(path, strict_json(obj))
 
 
 def read_toml(path: str | Path, error: type[Exception]) -> dict:
