@@ -247,11 +247,8 @@ def scenario_path(name_or_path: str | Path) -> Path:
 
 def shipped() -> dict[str, str]:
     """The shipped scenarios (``assets/scenarios/*.toml``): name -> its ``[scenario] description``."""
-    out = {}
-    for path in sorted(asset_path("scenarios").glob("*.toml")):
-        with open(path, "rb") as fh:
-            out[path.stem] = tomllib.load(fh).get("scenario", {}).get("description", "")
-    return out
+    return {path.stem: _read_toml(path).get("scenario", {}).get("description", "")
+            for path in sorted(asset_path("scenarios").glob("*.toml"))}
 
 
 def load(name_or_path: str | Path) -> Scenario:
