@@ -43,7 +43,7 @@ def probe(case: rc.Case, tool: rc.Tool) -> rc.Seen:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--before", required=True, help="the earlier commit to compare with")
     ap.add_argument("--only", help="comma-separated case ids")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "robustness.md")
