@@ -441,14 +441,22 @@ def _as_positions(r_m, source) -> np.ndarray:
     return pos
 
 
+class TruncationError(ValueError):
+    """A degree or order (``parameter``) that the kernels or the coefficient file cannot give."""
+
+    def __init__(self, message: str, parameter: str = "degree"):
+        super().__init__(message)
+        self.parameter = parameter
+
+
 def _check_truncation(degree, order, source) -> None:
-    """Raise ValueError unless 0 <= order <= degree <= MAX_DEGREE (integers)."""
+    """Raise TruncationError unless 0 <= order <= degree <= MAX_DEGREE (integers)."""
     if not (isinstance(degree, (int, np.integer)) and isinstance(order, (int, np.integer))):
-        raise ValueError(f"{source}: degree and order must be integers")
+        raise TruncationError(f"{source}: degree and order must be integers")
     if not 0 <= order <= degree <= MAX_DEGREE:
-        raise ValueError(
+        raise TruncationError(
             f"{source}: need 0 <= order <= degree <= {MAX_DEGREE},"
-            f" got degree {degree}, order {order}"
+            f" got degree {degree}, order {order}", "order" if degree <= MAX_DEGREE else "degree"
         )
 
 
@@ -475,9 +483,10 @@ class _CoefficientTable:
 
     def __init__(self, path, file_degree, file_order, degree, order):
         if degree > file_degree:
-            raise ValueError(f"{path}: degree {degree} exceeds the file's maximum {file_degree}")
+            raise TruncationError(f"{path}: degree {degree} exceeds the file's maximum {file_degree}")
         if order > file_order:
-            raise ValueError(f"{path}: order {order} exceeds the file's maximum {file_order}")
+            raise TruncationError(f"{path}: order {order} exceeds the file's maximum {file_order}",
+                                  "order")
         self.path = path
         self.file_degree = file_degree
         self.file_order = file_order
@@ -624,7 +633,7 @@ def load_gravity(name: str, degree: int, order: int, planet: Planet,
         return dataclasses.replace(field, source="point_mass")
     if name.endswith("_constants"):
         return zonal_from_constants(name, degree)
-    if asset_path("gravity", f"{name}.cof").is_file():
+    if name.endswith(".cof") or asset_path("gravity", f"{name}.cof").is_file():
         return SphericalHarmonicGravity.from_cof(name, degree, order)
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
 
@@ -645,10 +654,13 @@ def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
                 zonals[int(m[2])] = float(m[3])
             else:
                 values[m[1]] = float(m[3])
-    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals] + [
-        k for k in ("GM", "R_ref") if k not in values]
+    for key in ("GM", "R_ref"):
+        if key not in values:
+            raise ValueError(f"{path}: no {key}")
+    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals]
     if missing:
-        raise ValueError(f"{path}: no {', '.join(missing)} (degree {degree} asked)")
+        raise TruncationError(f"{path}: no {', '.join(missing[:3])}{' ...' * (len(missing) > 3)}"
+                              f" (degree {degree} asked)")
     field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
                                            {n: zonals[n] for n in range(2, degree + 1)})
     return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")

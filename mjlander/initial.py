@@ -21,6 +21,7 @@ from .planets import Planet, surface_point
 from .scenario import _f
 
 Vector = tuple[float, float, float]
+MAX_ALTITUDE_M = 1e8  # [m] past the Moon's Hill sphere (6e7 m): no descent starts farther out
 
 
 @dataclass(frozen=True)
@@ -38,8 +39,8 @@ class OrbitPeriapsis:
     (right ascension 0), velocity + velocity_offset_pci_mps; attitude from 3-2-1 angles (Eq. 59)."""
 
     kind: ClassVar[str] = "orbit_periapsis"
-    periapsis_altitude_m: float = _f(0.0, default=0.0)
-    apoapsis_altitude_m: float = _f(0.0, default=0.0)
+    periapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
+    apoapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
     euler_psi_theta_phi_deg: Vector = (0.0, 0.0, 0.0)
     omega_body_degps: Vector = (0.0, 0.0, 0.0)  # w.r.t. pci, body axes
     radius_offset_m: float = _f(-1e5, 1e5, default=0.0)  # added to the periapsis radius
@@ -73,7 +74,7 @@ class SurfaceRelative:
     kind: ClassVar[str] = "surface_relative"
     latitude_deg: float = _f(-90.0, 90.0, default=0.0)
     longitude_deg: float = _f(-180.0, 360.0, default=0.0)
-    altitude_m: float = _f(-10.0, default=0.0)
+    altitude_m: float = _f(-10.0, MAX_ALTITUDE_M, default=0.0)
     velocity_enu_mps: Vector = (0.0, 0.0, 0.0)
     tilt_deg: float = _f(0.0, 180.0, default=0.0)
     tilt_azimuth_deg: float = _f(-360.0, 360.0, default=0.0)  # direction of the tilt, from north

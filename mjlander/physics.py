@@ -30,7 +30,7 @@ from .gravity import SphericalHarmonicGravity, load_gravity
 from .paths import asset_path
 from .planets import PLANETS, Planet, latlon
 from . import terrain as terrain_mod
-from .scenario import Scenario, Terrain
+from .scenario import Scenario, Terrain, keyed
 from .terrain import Ground
 
 INTEGRATORS = {
@@ -77,15 +77,18 @@ class Physics:
         self.planet: Planet = PLANETS[scenario.environment.planet]
         env = scenario.environment
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
-        self.model, self.ground = load_model(scenario.vehicle.model, self.planet,
-                                             gimbal=scenario.vehicle.main_engine.gimbal,
-                                             rigid_gear=scenario.vehicle.landing_gear == "rigid",
-                                             terrain=scenario.terrain, site=_site(scenario))
+        with keyed(scenario, "vehicle.model"):  # a model that does not compile is bad input
+            self.model, self.ground = load_model(scenario.vehicle.model, self.planet,
+                                                 gimbal=scenario.vehicle.main_engine.gimbal,
+                                                 rigid_gear=scenario.vehicle.landing_gear == "rigid",
+                                                 terrain=scenario.terrain, site=_site(scenario))
         self.data = mujoco.MjData(self.model)
-        self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order, self.planet,
-                                               env.mu_m3ps2)
-        self._find_names()
-        self._configure(scenario)
+        with keyed(scenario, "environment.gravity_model"):
+            self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
+                                                   self.planet, env.mu_m3ps2)
+        with keyed(scenario, "vehicle.model"):  # a model without the named parts the plant reads
+            self._find_names()
+            self._configure(scenario)
         self.root_mass0_kg = float(self.model.body_mass[self.root])
         self._mass_fixed = float(sum(self.model.body_mass[b] for b in self.lander_bodies
                                      if b != self.root))

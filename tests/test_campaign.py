@@ -17,6 +17,7 @@ Campaign scenarios are written to a temporary folder from the text of droptest.t
 from __future__ import annotations
 
 import csv
+import functools
 import importlib.util
 import json
 import math
@@ -30,7 +31,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjlander import campaign, cli, run_report, scenario
+from mjlander import campaign, cli, run_report, scenario, workers
 from mjlander.paths import asset_path
 from mjlander.run_report import deterministic
 from mjlander.sim import Simulation
@@ -221,7 +222,8 @@ def local(tmp_path_factory):
     path = _droptest_variant(folder, reference="pontani2023")
     out = folder / "campaign"
     t0 = time.perf_counter()
-    summary = campaign.run_campaign(path, N_RUNS, seed=SEED, out=out, workers=2, progress=False)
+    summary = campaign.run_campaign(path, N_RUNS, seed=SEED, out=out, workers=2, progress=False,
+                                    allow_plugin_code=True)
     return path, out, summary, time.perf_counter() - t0
 
 
@@ -300,7 +302,7 @@ def test_replay_reproduces_the_run_report(local, tmp_path, capsys):
     for k in picks:
         replayed = tmp_path / f"replay_{k}.json"
         rc = cli.main(["run", str(path), "--campaign", str(out), "--run", str(k),
-                       "--json", str(replayed)])
+                       "--json", str(replayed), "--allow-plugin-code"])
         assert rc == (1 if rows[k]["outcome"] == "error" else 0)
         run_report.validate(json.loads(replayed.read_text()))
         assert _strip(json.loads(replayed.read_text())) == _strip(
@@ -308,26 +310,32 @@ def test_replay_reproduces_the_run_report(local, tmp_path, capsys):
     capsys.readouterr()
     assert cli.main(["run", "droptest", "--campaign", str(out), "--run", "0"]) == 2
     assert "--campaign: scenario" in capsys.readouterr().err
-    assert cli.main(["run", str(path), "--campaign", str(out), "--run", str(N_RUNS)]) == 2
+    assert cli.main(["run", str(path), "--campaign", str(out), "--run", str(N_RUNS),
+                     "--allow-plugin-code"]) == 2
     assert "--run:" in capsys.readouterr().err
-    assert cli.main(["run", str(path), "--campaign", str(out), "--run", "0", "--seed", "3"]) == 2
+    assert cli.main(["run", str(path), "--campaign", str(out), "--run", "0", "--seed", "3",
+                     "--allow-plugin-code"]) == 2
     assert "--seed" in capsys.readouterr().err
 
 
 def test_cli_refuses_to_mix_campaigns(local, tmp_path, capsys):
     path, out, _, _ = local
-    assert cli.main(["mc", str(path), "-n", "2", "--out", str(out)]) == 2
+    mc = ["mc", str(path), "--allow-plugin-code"]
+    assert cli.main(mc + ["-n", "2", "--out", str(out)]) == 2
     assert "holds a campaign already" in capsys.readouterr().err
-    assert cli.main(["mc", str(path), "-n", "2", "--out", str(out), "--resume", "--seed", "1"]) == 2
+    assert cli.main(mc + ["-n", "2", "--out", str(out), "--resume", "--seed", "1"]) == 2
     assert "--resume: seed" in capsys.readouterr().err
-    assert cli.main(["mc", str(path), "-n", "2", "--out", str(tmp_path / "none"), "--resume"]) == 2
+    assert cli.main(mc + ["-n", "2", "--out", str(tmp_path / "none"), "--resume"]) == 2
     assert "no campaign" in capsys.readouterr().err
-    assert cli.main(["mc", str(path), "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "none").exists()  # bad input writes nothing
+    assert cli.main(mc + ["--out", str(tmp_path / "x")]) == 2
     assert "-n: required" in capsys.readouterr().err
+    assert cli.main(["mc", str(path), "-n", "2", "--out", str(tmp_path / "y")]) == 2  # not allowed
+    assert "--allow-plugin-code" in capsys.readouterr().err and not (tmp_path / "y").exists()
     # resuming a finished campaign runs nothing and keeps the rows
     before = (out / "runs.csv").read_text()
-    assert cli.main(["mc", str(path), "-n", str(N_RUNS), "--out", str(out), "--resume",
-                     "--seed", str(SEED), "--quiet"]) == 0
+    assert cli.main(mc + ["-n", str(N_RUNS), "--out", str(out), "--resume",
+                          "--seed", str(SEED), "--quiet"]) == 0
     assert (out / "runs.csv").read_text() == before
 
 
@@ -389,8 +397,6 @@ def test_resume_after_sigkill_and_sigint_runs_each_missing_run_once(tmp_path):
 
 def _dies_on_2(spec: dict, k: int):
     """A stand-in task for `local_results`: the worker process dies on run 2."""
-    if campaign._STARTED is not None:
-        campaign._STARTED.put(k)
     if k == 2:
         os._exit(3)
     time.sleep(0.05)
@@ -407,6 +413,20 @@ def test_a_dying_worker_costs_its_run_only():
     assert all(by_k[k]["outcome"] == "landed" for k in ks if k != 2)
 
 
+class _KillsItsWorker:
+    """Unpickled in a worker (as the task's argument), it ends that process: a worker that dies
+    while it starts, every time."""
+
+    def __reduce__(self):
+        return (os._exit, (5,))
+
+
+def test_workers_that_never_start_end_the_campaign_in_one_error():
+    failed = functools.partial(campaign._failed_result, {"seed": 0, "scenario_name": "stand-in"})
+    with pytest.raises(workers.WorkersFailed, match="die before they start"):  # after 3 a slot
+        list(workers.results(_dies_on_2, _KillsItsWorker(), [0, 1, 2], 2, failed))
+
+
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray not installed "
                     "(pip install 'mjlander[ray]')")
 def test_ray_backend_gives_the_local_results(local, tmp_path):
@@ -417,7 +437,7 @@ def test_ray_backend_gives_the_local_results(local, tmp_path):
     try:
         ray_out = tmp_path / "ray"
         summary = campaign.run_campaign(path, N_RUNS, seed=SEED, out=ray_out, backend="ray",
-                                        progress=False)
+                                        progress=False, allow_plugin_code=True)
     finally:
         ray.shutdown()
     assert summary["outcomes"] == json.loads((out / "summary.json").read_text())["outcomes"]
@@ -461,7 +481,8 @@ def test_mc_rerun_records_the_chosen_runs_and_changes_nothing(tmp_path, capsys):
 
     path = _droptest_variant(tmp_path / "sc")
     plain, recorded, rrd = tmp_path / "plain", tmp_path / "recorded", tmp_path / "rrd"
-    base = ["mc", str(path), "-n", "3", "--workers", "1", "--duration", "1.0", "--quiet"]
+    base = ["mc", str(path), "-n", "3", "--workers", "1", "--duration", "1.0", "--quiet",
+            "--allow-plugin-code"]
     assert cli.main(base + ["--out", str(plain)]) == 0
     assert cli.main(base + ["--out", str(recorded), "--rerun", str(rrd), "--rerun-runs", "0,2"]) == 0
     assert sorted(p.name for p in rrd.iterdir()) == ["run_00000.rrd", "run_00002.rrd"]
