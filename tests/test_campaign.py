@@ -244,7 +244,8 @@ def test_campaign_records_each_run_once_and_goes_on_past_errors(local):
         if values["controller.params.x"] > 0.6:
             assert r["outcome"] == "error" and "flaky controller" in r["reason"]
         else:  # the same drawn scenario and seed flown directly, outside the campaign
-            alone = Simulation(scenario.apply_values(sc, values), seed=int(r["seed"])).run().report
+            alone = Simulation(scenario.apply_values(sc, values), seed=int(r["seed"]),
+                               allow_plugin_code=True).run().report
             assert deterministic(report) == {**deterministic(alone), "campaign": report["campaign"]}
             assert float(r["touchdown.com_velocity_surface_mps.vertical"]) < 0.0
             assert r["touchdown.pads.pad_1.velocity_surface_mps.vertical"] != ""
