@@ -159,8 +159,9 @@ def _golden(args: argparse.Namespace) -> int:
             print(f"wrote {path}")
         return 0
     failed = 0
-    for scenario, seed, rows in golden.check():
-        print(f"{scenario} seed {seed}: {'ok' if not rows else f'{len(rows)} mismatches'}")
+    for scenario, seed, stepping, rows in golden.check():
+        name = scenario if stepping is None else f"{scenario} ({stepping} stepping)"
+        print(f"{name} seed {seed}: {'ok' if not rows else f'{len(rows)} mismatches'}")
         if rows:
             failed += 1
             print(golden.table(rows))

@@ -39,6 +39,19 @@ CASES: tuple[tuple[str, tuple[int, ...]], ...] = (
     ("cortes2021_landing_ideal", (0,)),
     ("cortes2021_landing_rotating", (0,)),
 )
+# The fixed reference stepping ([sim] stepping = "fixed": every step 1 ms, edges rounded to it), the
+# setting of every scenario before multi-rate stepping, kept as golden cases too
+FIXED_CASES: tuple[tuple[str, tuple[int, ...]], ...] = (
+    ("pontani2023", (0, 1)),
+    ("hover50", (0,)),
+)
+
+
+def all_cases() -> list[tuple[str, int, str | None]]:
+    """(scenario, seed, stepping) of every golden file: the scenario's own stepping (None), then
+    the fixed reference."""
+    return ([(s, k, None) for s, seeds in CASES for k in seeds]
+            + [(s, k, "fixed") for s, seeds in FIXED_CASES for k in seeds])
 
 
 @dataclass(frozen=True)
@@ -100,15 +113,20 @@ def tolerance(name: str, report: dict) -> Tolerance | None:
     return FLIGHT
 
 
-def path_for(scenario: str, seed: int) -> Path:
-    return GOLDEN_DIR / f"{scenario}_seed{seed}.json"
+def path_for(scenario: str, seed: int, stepping: str | None = None) -> Path:
+    return GOLDEN_DIR / f"{scenario}{'' if stepping is None else '_' + stepping}_seed{seed}.json"
 
 
-def run_case(scenario: str, seed: int) -> dict:
+def run_case(scenario: str, seed: int, stepping: str | None = None) -> dict:
+    import dataclasses
+
     from . import scenario as scenario_mod
     from .sim import Simulation
 
-    return Simulation(scenario_mod.load(scenario), seed=seed).run().report
+    sc = scenario_mod.load(scenario)
+    if stepping is not None:
+        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping=stepping))
+    return Simulation(sc, seed=seed).run().report
 
 
 def provenance(report: dict) -> dict:
@@ -123,19 +141,18 @@ def provenance(report: dict) -> dict:
             "command": "mjlander golden --update"}
 
 
-def update(cases=CASES) -> list[Path]:
+def update(cases=None) -> list[Path]:
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     written = []
-    for scenario, seeds in cases:
-        for seed in seeds:
-            report = run_case(scenario, seed)
-            path = path_for(scenario, seed)
-            doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
-                   "seed": seed, "quantities": quantities(report)}
-            tmp = path.with_suffix(".tmp")
-            tmp.write_text(json.dumps(doc, indent=1) + "\n")
-            tmp.replace(path)
-            written.append(path)
+    for scenario, seed, stepping in cases or all_cases():
+        report = run_case(scenario, seed, stepping)
+        path = path_for(scenario, seed, stepping)
+        doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
+               "seed": seed, "quantities": quantities(report)}
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(doc, indent=1) + "\n")
+        tmp.replace(path)
+        written.append(path)
     return written
 
 
@@ -167,15 +184,14 @@ def _fmt(v) -> str:
     return f"{v:.15g}" if isinstance(v, float) else str(v)
 
 
-def check(cases=CASES) -> list[tuple[str, int, list]]:
-    """Run every case that has a golden file; (scenario, seed, mismatch rows) per case."""
+def check(cases=None) -> list[tuple[str, int, str | None, list]]:
+    """Run every case that has a golden file; (scenario, seed, stepping, mismatch rows) per case."""
     results = []
-    for scenario, seeds in cases:
-        for seed in seeds:
-            path = path_for(scenario, seed)
-            if not path.is_file():
-                results.append((scenario, seed, [("golden file", str(path), None, "missing")]))
-                continue
-            golden = json.loads(path.read_text())["quantities"]
-            results.append((scenario, seed, compare(golden, run_case(scenario, seed))))
+    for scenario, seed, stepping in cases or all_cases():
+        path = path_for(scenario, seed, stepping)
+        if not path.is_file():
+            results.append((scenario, seed, stepping, [("golden file", str(path), None, "missing")]))
+            continue
+        golden = json.loads(path.read_text())["quantities"]
+        results.append((scenario, seed, stepping, compare(golden, run_case(scenario, seed, stepping))))
     return results

@@ -405,7 +405,9 @@ class Physics:
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
-        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`)."""
+        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`). Under
+        multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
+        first-order lags' activations where they are."""
         ci = cb.context_arrays()[0]
         ci[cb.I_STAGE] = 0
         mujoco.mj_step(self.model, self.data, n)

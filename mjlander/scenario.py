@@ -165,7 +165,7 @@ class Sim:
     duration_s: float = _f(0.0, 1e6, lo_open=True)
     integrator: str = "Euler"
     settle_time_s: float = _f(0.0, 60.0, default=3.0)
-    stepping: str = "fixed"
+    stepping: str = "multirate"
     coarse_integrator: str = "RK4"
     coarse_steps_per_period: int = 1
 

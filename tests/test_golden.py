@@ -15,16 +15,17 @@ from mjlander.paths import asset_path
 from mjlander.sim import Simulation, deterministic
 from mjlander import scenario as scenario_mod
 
-CASES = [(s, seed) for s, seeds in golden.CASES for seed in seeds]
+CASES = golden.all_cases()
 
 
-@pytest.mark.parametrize("scenario, seed", CASES, ids=[f"{s}-seed{k}" for s, k in CASES])
-def test_terminal_state_matches_golden(scenario, seed):
-    path = golden.path_for(scenario, seed)
+@pytest.mark.parametrize("scenario, seed, stepping", CASES,
+                         ids=[f"{s}-seed{k}" + (f"-{st}" if st else "") for s, k, st in CASES])
+def test_terminal_state_matches_golden(scenario, seed, stepping):
+    path = golden.path_for(scenario, seed, stepping)
     assert path.is_file(), f"no golden file {path}: run `mjlander golden --update`"
     doc = json.loads(path.read_text())
     assert doc["schema"] == golden.SCHEMA and {"commit", "mujoco", "date", "settings"} <= set(doc["provenance"])
-    rows = golden.compare(doc["quantities"], golden.run_case(scenario, seed))
+    rows = golden.compare(doc["quantities"], golden.run_case(scenario, seed, stepping))
     assert not rows, "\n" + golden.table(rows)
 
 

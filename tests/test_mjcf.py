@@ -112,7 +112,7 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
         for k in range(2000):
             if k % 50 == 0:
                 d.ctrl[commanded] = rng.uniform(lo, hi)
-            mujoco.mj_step(m, d)
+            phys.step()
         mujoco.mj_forward(m, d)
         assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
         altitude = phys.altitude()

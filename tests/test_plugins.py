@@ -298,13 +298,14 @@ def test_cli_exit_code_1_on_controller_error(plugin_file, tmp_path, capsys):
 
 
 def test_report_times_the_flight_software_and_keeps_its_last_telemetry():
-    """The run report's ``gnc`` block: one call per control tick, wall times that add up, and the
-    last command's numeric telemetry (pontani2023 counts its guidance solves there)."""
+    """The run report's ``gnc`` block: one call per tick (pontani2023 asks for its 0.2-s phase-1 duty
+    cycle), wall times that add up, and the last command's numeric telemetry (pontani2023 counts
+    its guidance solves there)."""
     sc = scenario.load("pontani2023")
     sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=3.0))
     rep = Simulation(sc).run().report
     gnc = rep["gnc"]
-    assert gnc["calls"] == round(3.0 / sc.sim.control_period_s)
+    assert gnc["calls"] == round(3.0 / 0.2)
     assert 0.0 < gnc["wall_max_s"] <= gnc["wall_total_s"] < rep["wall_time_s"]
     assert gnc["wall_mean_s"] == pytest.approx(gnc["wall_total_s"] / gnc["calls"])
     tel = gnc["telemetry_final"]
