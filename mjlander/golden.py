@@ -11,47 +11,41 @@ import datetime
 import json
 import math
 import subprocess
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 
 from . import __version__
-from .paths import project_root
+from .paths import asset_path, project_root
 
 GOLDEN_DIR = project_root() / "tests" / "golden"
 SCHEMA = "mjlander.golden/1"
 
-# (scenario, seeds): every shipped scenario (tests/test_golden.py checks the list against
-# assets/scenarios/), a few seeds where the seed matters and a run is short (jet noise)
-CASES: tuple[tuple[str, tuple[int, ...]], ...] = (
-    ("hover50", (0, 1, 2)),
-    ("droptest", (0,)),
-    ("droptest_slope", (0,)),
-    ("droptest_rough", (0,)),
-    ("pontani2023", (0, 1)),
-    ("pontani2023_as_printed", (0,)),
-    ("canuto2013", (0,)),
-    ("canuto2013_as_printed", (0,)),
-    ("cortes2021", (0,)),
-    ("cortes2021_r0_12600", (0,)),
-    ("cortes2021_landing", (0,)),
-    ("cortes2021_landing_ideal", (0,)),
-    ("cortes2021_landing_rotating", (0,)),
-)
-# The fixed reference stepping ([sim] stepping = "fixed": every step 1 ms, edges rounded to it), the
-# setting of every scenario before multi-rate stepping, kept as golden cases too
-FIXED_CASES: tuple[tuple[str, tuple[int, ...]], ...] = (
-    ("pontani2023", (0, 1)),
-    ("hover50", (0,)),
-)
+SEEDS_FILE = GOLDEN_DIR / "seeds.toml"  # scenario = [seeds], where a case runs more than seed 0
+FIXED_TABLE = "fixed_stepping"  # [fixed_stepping] scenario = [seeds]: cases at the fixed reference
+
+
+def _seeds_file() -> dict:
+    return tomllib.loads(SEEDS_FILE.read_text()) if SEEDS_FILE.is_file() else {}
+
+
+def cases() -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """(scenario, seeds): every shipped scenario (assets/scenarios/), at seed 0 unless
+    `SEEDS_FILE` lists its seeds."""
+    seeds = _seeds_file()
+    names = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
+    return tuple((name, tuple(seeds.get(name, (0,)))) for name in names)
 
 
 def all_cases() -> list[tuple[str, int, str | None]]:
-    """(scenario, seed, stepping) of every golden file: the scenario's own stepping (None), then
-    the fixed reference."""
-    return ([(s, k, None) for s, seeds in CASES for k in seeds]
-            + [(s, k, "fixed") for s, seeds in FIXED_CASES for k in seeds])
+    """(scenario, seed, stepping) of every golden file: each of `cases` at the scenario's own
+    stepping (None), then those `SEEDS_FILE` lists under [fixed_stepping] at the fixed reference
+    stepping (the setting of every scenario before multi-rate stepping)."""
+    fixed = _seeds_file().get(FIXED_TABLE, {})
+    return ([(s, k, None) for s, seeds in cases() for k in seeds]
+            + [(s, k, "fixed") for s, seeds in sorted(fixed.items()) for k in seeds])
 
 
 @dataclass(frozen=True)
@@ -118,6 +112,7 @@ def path_for(scenario: str, seed: int, stepping: str | None = None) -> Path:
 
 
 def run_case(scenario: str, seed: int, stepping: str | None = None) -> dict:
+    """The run of a case; ``stepping`` replaces the scenario's [sim] stepping."""
     import dataclasses
 
     from . import scenario as scenario_mod
@@ -141,10 +136,10 @@ def provenance(report: dict) -> dict:
             "command": "mjlander golden --update"}
 
 
-def update(cases=None) -> list[Path]:
+def update() -> list[Path]:
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     written = []
-    for scenario, seed, stepping in cases or all_cases():
+    for scenario, seed, stepping in all_cases():
         report = run_case(scenario, seed, stepping)
         path = path_for(scenario, seed, stepping)
         doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
@@ -184,10 +179,10 @@ def _fmt(v) -> str:
     return f"{v:.15g}" if isinstance(v, float) else str(v)
 
 
-def check(cases=None) -> list[tuple[str, int, str | None, list]]:
+def check() -> list[tuple[str, int, str | None, list]]:
     """Run every case that has a golden file; (scenario, seed, stepping, mismatch rows) per case."""
     results = []
-    for scenario, seed, stepping in cases or all_cases():
+    for scenario, seed, stepping in all_cases():
         path = path_for(scenario, seed, stepping)
         if not path.is_file():
             results.append((scenario, seed, stepping, [("golden file", str(path), None, "missing")]))

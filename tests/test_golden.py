@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 
 import pytest
 
@@ -59,4 +60,10 @@ def test_runs_are_bit_identical_in_one_process_and_across_processes():
 
 def test_every_shipped_scenario_has_a_golden_case():
     shipped = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
-    assert shipped and sorted(s for s, _ in golden.CASES) == shipped
+    assert shipped and [s for s, _ in golden.cases()] == shipped
+    extra = tomllib.loads(golden.SEEDS_FILE.read_text())  # more seeds only for shipped scenarios
+    fixed = extra.pop(golden.FIXED_TABLE)
+    assert extra and set(extra) <= set(shipped) and fixed and set(fixed) <= set(shipped)
+    assert dict(golden.cases())["hover50"] == tuple(extra["hover50"])
+    assert [c for c in golden.all_cases() if c[2] == "fixed"] == [
+        (s, k, "fixed") for s in sorted(fixed) for k in fixed[s]]
