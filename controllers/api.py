@@ -110,14 +110,17 @@ class Controller(Protocol):
 
 
 class NoneController:
-    """Built-in ``none``: every engine off, always."""
+    """Built-in ``none``: every engine off, always; it asks for a tick every simulated second
+    (TICK_S, in whole control periods)."""
+
+    TICK_S = 1.0
 
     def __init__(self, **params: Any) -> None:
         if params:
             raise ValueError(f"controller 'none' takes no parameters, got {sorted(params)}")
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
-        pass
+        self.tick_s = max(1, round(self.TICK_S / control_period_s)) * control_period_s
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        return ActuatorCommand()
+        return ActuatorCommand(tick_period_s=self.tick_s)

@@ -57,7 +57,7 @@ from .gravity import sh_acceleration_bf, zonal_acceleration_bf
 
 # ---- the context block: integer slots (addresses, indices) and float slots (parameters) ----------
 N_I = 320
-N_F = 64
+N_F = 96
 MAX_BODIES = 16
 MAX_ACT = 64
 
@@ -93,12 +93,16 @@ F_ENG_NOISE_DT, F_ENG_NOISE_T0, F_ENG_NOISE_FRAC = 42, 43, 44
 FLAG_AERO = 16
 ROLE_NOISY_ENGINE = 2  # roles 2 .. 9: a throttled engine whose thrust noise is channel role - 2
 
-# -- step means (multi-rate stepping): int slots 192..196, float slots 45..56, FLAG_STEP_MEANS --
+# -- step profiles (multi-rate stepping): int slots 192..197, float slots 45..68, FLAG_STEP_MEANS --
+# Over a step from t0, each lag's activation and each noise channel is a + b (t - t0): a, b match
+# the exact impulse and first moment over the step (RK4, which integrates such a profile exactly),
+# or b = 0 and a the exact mean (Euler, one stage per step).
 I_STAGE, I_STAGES = 192, 193  # stage counter within the current mj_step call (< 0: off), stages per step
 I_LAG, I_LAG_TAU = 194, 195  # lag state (start of the next step) and time constant per actuator [s]
-F_STEP_H = 45  # length of the steps of the current mj_step call [s]
-F_NOISE_MEAN = 46  # .. 48: Eq. (60) samples' mean over the step, per jet set
-F_ENG_NOISE_MEAN = 49  # .. 56: engine thrust noise's mean over the step, per engine
+I_LAG_A, I_LAG_B = 196, 197  # the activation's profile over the current step, per actuator
+F_STEP_H, F_STEP_T0 = 45, 46  # length of the steps of the current mj_step call, this step's start [s]
+F_NOISE_A, F_NOISE_B = 47, 50  # .. +3: Eq. (60) noise profile over the step, per jet set
+F_ENG_NOISE_A, F_ENG_NOISE_B = 53, 61  # .. +8: engine thrust noise profile over the step, per engine
 MAX_ENG_NOISE = 8
 FLAG_STEP_MEANS = 32
 
@@ -170,66 +174,107 @@ def _interpolate(address, n_channels, n, dt, t0, channel, t):
 
 
 @njit(cache=True)
-def _integral(address, n_channels, n, dt, t0, channel, a, b):
-    """Exact integral over [a, b] (a <= b) of the interpolant of `_interpolate` [unit x s]."""
+def _moments(address, n_channels, n, dt, t0, channel, a, b):
+    """Exact integrals over [a, b] (a <= b) of the interpolant r(t) of `_interpolate` and of
+    r(t) (t - a) [unit s, unit s^2]: piecewise, r linear between samples and held past both ends."""
     if n < 2:
-        return 0.0
+        return 0.0, 0.0
     buf = carray(_f64_ptr(address), (n_channels, n))
-    s, end = (a - t0) / dt, (b - t0) / dt
-    total = 0.0
+    s, end, start = (a - t0) / dt, (b - t0) / dt, (a - t0) / dt
+    m0 = 0.0
+    m1 = 0.0
     while s < end:
-        if s < 0.0:  # held at the first sample
-            e = min(end, 0.0)
-            total += (e - s) * buf[channel, 0]
+        if s < 0.0 or int(s) >= n - 1:  # held at the first or the last sample
+            e = min(end, 0.0) if s < 0.0 else end
+            r = buf[channel, 0] if s < 0.0 else buf[channel, n - 1]
+            m0 += (e - s) * r
+            m1 += 0.5 * r * ((e - start) ** 2 - (s - start) ** 2)
         else:
             k = int(s)
-            if k >= n - 1:  # held at the last sample
-                total += (end - s) * buf[channel, n - 1]
-                break
             e = min(end, k + 1.0)
-            w0, w1 = s - k, e - k
-            total += (e - s) * buf[channel, k] + 0.5 * (w1 * w1 - w0 * w0) * (
-                buf[channel, k + 1] - buf[channel, k])
+            w0, w1, o = s - k, e - k, k - start  # within [k, k + 1]; o: the knot from a
+            rk, d = buf[channel, k], buf[channel, k + 1] - buf[channel, k]
+            m0 += rk * (w1 - w0) + 0.5 * d * (w1 * w1 - w0 * w0)
+            m1 += (rk * o * (w1 - w0) + 0.5 * (rk + d * o) * (w1 * w1 - w0 * w0)
+                   + d * (w1 ** 3 - w0 ** 3) / 3.0)
         s = e
-    return total * dt
+    return m0 * dt, m1 * dt * dt
+
+
+@njit(cache=True)
+def _profile(m0, m1, h, linear):
+    """(a, b) of a + b s on [0, h] with mean m0 and first moment m1 = (1/h^2) int x s ds (linear),
+    or (m0, 0)."""
+    if not linear:
+        return m0, 0.0
+    return 4.0 * m0 - 6.0 * m1, 12.0 * (m1 - 0.5 * m0) / h
+
+
+@njit(cache=True)
+def _lag_moments(x, u, z):
+    """Mean and first moment over [0, h] of x(s) = u + (x - u) exp(-s/tau), z = h/tau."""
+    if z < 1e-3:  # series: the closed forms cancel
+        f0 = 1.0 - z / 2.0 + z * z / 6.0 - z ** 3 / 24.0
+        f1 = 0.5 - z / 3.0 + z * z / 8.0 - z ** 3 / 30.0
+    else:
+        f0 = -np.expm1(-z) / z
+        f1 = (-np.expm1(-z) - z * np.exp(-z)) / (z * z)
+    return u + (x - u) * f0, 0.5 * u + (x - u) * f1
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _prepare_step(ci, cf):
-    """First stage of a step of length h = F_STEP_H from t: the noise means over [t, t + h]; each
-    first-order lag x' = (u - x) / tau (u = ctrl, constant over the step: steps are cut at every
-    switching edge) advanced in closed form, x(t + h) = u + (x - u) exp(-h/tau), and its exact mean
-    over the step, u + (x - u) (1 - exp(-h/tau)) tau/h, written to its activation (held through
-    the step: MuJoCo does not integrate these activations, see `mjlander.stepping`)."""
+    """First stage of a step of length h = F_STEP_H from t0: each noise channel's profile over
+    [t0, t0 + h] from its samples; each first-order lag x' = (u - x) / tau (u = ctrl, constant over
+    the step: steps are cut at every switching edge) advanced in closed form,
+    x(t0 + h) = u + (x - u) exp(-h/tau), and its profile over the step (MuJoCo does not integrate
+    these activations, see `mjlander.stepping`)."""
     t = _view(ci, I_TIME, 1)[0]
     h = cf[F_STEP_H]
-    for c in range(ci[I_NOISE_CH]):
-        cf[F_NOISE_MEAN + c] = _integral(ci[I_NOISE], ci[I_NOISE_CH], ci[I_NOISE_N],
-                                         cf[F_NOISE_DT], cf[F_NOISE_T0], c, t, t + h) / h
+    linear = ci[I_STAGES] == 4
+    cf[F_STEP_T0] = t
+    for c in range(min(ci[I_NOISE_CH], 3)):
+        m0, m1 = _moments(ci[I_NOISE], ci[I_NOISE_CH], ci[I_NOISE_N], cf[F_NOISE_DT],
+                          cf[F_NOISE_T0], c, t, t + h)
+        cf[F_NOISE_A + c], cf[F_NOISE_B + c] = _profile(m0 / h, m1 / (h * h), h, linear)
     for c in range(min(ci[I_ENG_NOISE_CH], MAX_ENG_NOISE)):
-        cf[F_ENG_NOISE_MEAN + c] = _integral(ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N],
-                                             cf[F_ENG_NOISE_DT], cf[F_ENG_NOISE_T0], c, t, t + h) / h
+        m0, m1 = _moments(ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N],
+                          cf[F_ENG_NOISE_DT], cf[F_ENG_NOISE_T0], c, t, t + h)
+        cf[F_ENG_NOISE_A + c], cf[F_ENG_NOISE_B + c] = _profile(m0 / h, m1 / (h * h), h, linear)
     nu = ci[I_NACTROLE]
-    lag = _view(ci, I_LAG, nu)
-    tau = _view(ci, I_LAG_TAU, nu)
-    act = _view(ci, I_ACT, ci[I_NACT])
+    lag, tau = _view(ci, I_LAG, nu), _view(ci, I_LAG_TAU, nu)
+    lag_a, lag_b = _view(ci, I_LAG_A, nu), _view(ci, I_LAG_B, nu)
     ctrl = _view(ci, I_CTRL, nu)
     for a in range(nu):
         if tau[a] > 0.0:
             u, x, z = ctrl[a], lag[a], h / tau[a]
-            act[ci[I_ACTADR + a]] = u + (x - u) * (-np.expm1(-z) / z)
+            m0, m1 = _lag_moments(x, u, z)
+            lag_a[a], lag_b[a] = _profile(m0, m1, h, linear)
             lag[a] = u + (x - u) * np.exp(-z)
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
 def _count_stage(ci, cf):
-    """Stages of the current mj_step call: the first of every step prepares it."""
+    """Stages of the current mj_step call: the first of every step prepares it; every stage sets
+    the lags' activations from their profiles at its time."""
     k = ci[I_STAGE]
     if k < 0:
         return
     if k % ci[I_STAGES] == 0:
         _prepare_step(ci, cf)
     ci[I_STAGE] = k + 1
+    nu = ci[I_NACTROLE]
+    tau, lag_a, lag_b = _view(ci, I_LAG_TAU, nu), _view(ci, I_LAG_A, nu), _view(ci, I_LAG_B, nu)
+    act = _view(ci, I_ACT, ci[I_NACT])
+    s = _view(ci, I_TIME, 1)[0] - cf[F_STEP_T0]
+    for a in range(nu):
+        if tau[a] > 0.0:
+            act[ci[I_ACTADR + a]] = lag_a[a] + lag_b[a] * s
+
+
+@njit(cache=True)
+def _noise_at(cf, slot_a, slot_b, channel, s):
+    return cf[slot_a + channel] + cf[slot_b + channel] * s
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
@@ -244,8 +289,11 @@ def _engine_stage(ci, cf):
     t = _view(ci, I_TIME, 1)[0]
     jet = cf[F_JET_F0] * np.exp(-(t - cf[F_JET_T0]) / cf[F_T_CAR])  # Sec. 2 blowdown
     noise_on = (ci[I_FLAGS] & FLAG_NOISE) != 0
-    means = (ci[I_FLAGS] & FLAG_STEP_MEANS) != 0
+    means = (ci[I_FLAGS] & FLAG_STEP_MEANS) != 0 and ci[I_STAGE] > 0
+    s = t - cf[F_STEP_T0]  # into the step (step profiles)
+    slope = _view(ci, I_LAG_B, nu)  # d(activation)/dt over the step (step profiles)
     flow = 0.0
+    flow_rate = 0.0
     for a in range(nu):
         role = ci[I_ROLE + a]
         if role == 0:
@@ -256,22 +304,28 @@ def _engine_stage(ci, cf):
         elif role == 1:
             g = cf[F_MAIN_THRUST]
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
+            flow_rate += g * slope[a] / cf[F_C_MAIN]
         elif role < 10:  # a throttled engine with thrust noise
             k = role - ROLE_NOISY_ENGINE
-            n = cf[F_ENG_NOISE_MEAN + k] if means else _interpolate(
+            n = _noise_at(cf, F_ENG_NOISE_A, F_ENG_NOISE_B, k, s) if means else _interpolate(
                 ci[I_ENG_NOISE], ci[I_ENG_NOISE_CH], ci[I_ENG_NOISE_N], cf[F_ENG_NOISE_DT],
                 cf[F_ENG_NOISE_T0], k, t)
             g = cf[F_MAIN_THRUST] * (1.0 + cf[F_ENG_NOISE_FRAC] * n)
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_MAIN]
+            flow_rate += g * slope[a] / cf[F_C_MAIN]
         else:
             g = jet
             if noise_on and ctrl[a] > 0.0:  # Eq. (60): no noise on a jet commanded off
-                n = cf[F_NOISE_MEAN + role - 10] if means else _noise(ci, cf, role - 10, t)
+                n = _noise_at(cf, F_NOISE_A, F_NOISE_B, role - 10, s) if means else _noise(
+                    ci, cf, role - 10, t)
                 g += cf[F_JET_F0] * cf[F_NOISE_FRAC] * n
             flow += g * act[ci[I_ACTADR + a]] / cf[F_C_JET]
+            flow_rate += g * slope[a] / cf[F_C_JET]
         gainprm[a * GAINPRM_STRIDE] = g
     ctrl[ci[I_PROP_ACT]] = flow
-    _view(ci, I_SCRATCH, 8)[3] = flow
+    scratch = _view(ci, I_SCRATCH, 8)
+    scratch[3] = flow
+    scratch[4] = flow_rate if means else 0.0
 
 
 @njit(cache=True)  # takes the context as arguments: no process-specific constant
@@ -282,7 +336,9 @@ def _update_mass(ci, cf, ahead_s):
     bmass = _view(ci, I_BMASS, root + 1)
     binertia = _view(ci, I_BINERTIA, 3 * root + 3)
     bsub = _view(ci, I_BSUBMASS, root + 1)
-    used = min(_propellant_used(ci) + _view(ci, I_SCRATCH, 8)[3] * ahead_s, cf[F_PROP_CAP])
+    scratch = _view(ci, I_SCRATCH, 8)  # this stage's flow and (step profiles) its rate of change
+    used = min(_propellant_used(ci) + (scratch[3] + 0.5 * scratch[4] * ahead_s) * ahead_s,
+               cf[F_PROP_CAP])
     m_new = cf[F_MAIN_MASS0] - used
     delta = m_new - bmass[root]
     bmass[root] = m_new
@@ -511,7 +567,7 @@ def _passive(m, d):
         _apply_gravity_gradient(ci, cf)
     if ci[I_FLAGS] & FLAG_STEP_MEANS and ci[I_STAGE] > 0:
         # MuJoCo builds the next stage's mass matrix before its passive forces: hand it the mass
-        # at that stage's time (the flow is constant over a step: lags enter through their means)
+        # at that stage's time (the flow is linear over a step: lags enter through their profiles)
         _update_mass(ci, cf, _next_stage_ahead(ci, cf))
 
 

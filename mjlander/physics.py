@@ -178,6 +178,7 @@ class Physics:
         # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
         self._lag = np.zeros(m.nu)  # lag state at the start of the next step
         self._lag_tau = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
+        self._lag_a, self._lag_b = np.zeros(m.nu), np.zeros(m.nu)  # its profile over a step
         if sc.sim.stepping == "multirate":
             lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
@@ -347,6 +348,7 @@ class Physics:
         ci[cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
         ci[cb.I_LAG] = self._lag.ctypes.data
         ci[cb.I_LAG_TAU] = self._lag_tau.ctypes.data
+        ci[cb.I_LAG_A], ci[cb.I_LAG_B] = self._lag_a.ctypes.data, self._lag_b.ctypes.data
         if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
             raise ValueError("model too large for the callback context")
         ci[cb.I_NBODY] = len(self.lander_bodies)

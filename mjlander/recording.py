@@ -250,7 +250,6 @@ class RerunRecorder(Listener):
     def on_start(self, sim: "Simulation") -> None:
         self.sim, self.ph = sim, sim.physics
         ph = self.ph
-        self.period_s = sim.scenario.sim.control_period_s
         r0, _ = ph.pose_pcpf()
         self.radius_m = float(ph.planet.radius_m)
         self.R = enu_basis(r0)  # planet-fixed -> site components
@@ -281,7 +280,7 @@ class RerunRecorder(Listener):
     def on_tick(self, t_s: float, sensors: "SensorPacket", command: "ActuatorCommand") -> None:
         on = command.jet_on_time_s
         if len(on):
-            self._on_fraction = np.minimum(np.asarray(on, dtype=float) / self.period_s, 1.0)
+            self._on_fraction = np.minimum(np.asarray(on, dtype=float) / self.sim.tick_period_s, 1.0)
         else:
             self._on_fraction = self._no_jets
         if len(command.engine_throttle):

@@ -48,10 +48,13 @@ class Listener:
         """After the initial state is set (``sim.physics``, ``sim.vehicle`` are ready)."""
 
     def on_tick(self, t_s: float, sensors: SensorPacket, command: ActuatorCommand) -> None:
-        """At each control tick, once the command is applied."""
+        """At each control tick, once the command is applied (``sim.tick_period_s``: how long
+        the command holds)."""
 
     def on_step(self, t_s: float) -> None:
-        """After each physics step near the ground and while settling (stepped one at a time)."""
+        """After each physics step taken one at a time: near the ground and while settling, and
+        under multi-rate stepping after each coarse step in flight (the simulation then takes
+        them one at a time, with the same result)."""
 
     def on_event(self, t_s: float, name: str, text: str) -> None:
         """``touchdown`` and ``verdict`` (the run's outcome)."""
@@ -91,6 +94,7 @@ class Simulation:
         self._disturbance_rng = np.random.default_rng(seq.spawn(1)[0])  # gusts, engine noise
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
         self.stepper: stepping.Stepper | None = None  # multi-rate stepping
+        self.tick_period_s = scenario.sim.control_period_s  # how long the current command holds
         self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
         self._telemetry: dict = {}  # the last command's numeric telemetry
 
@@ -168,6 +172,7 @@ class Simulation:
             self.noise.slide_to(t)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
             packet, cmd = self._command(t)
+            self.tick_period_s = cp
             edges = actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s)
             self._after_command(t, packet, cmd)
             contact, fine = stepping.near_ground(ph, 3.0 * cp, GROUND_CONTACT_MARGIN_M,
@@ -185,14 +190,15 @@ class Simulation:
         ph, sc = self.physics, self.scenario
         cp = sc.sim.control_period_s
         n_total = int(math.floor(sc.sim.duration_s / cp + 1e-9))
-        self.stepper = stepping.Stepper(ph, lambda: self._fine_step_done(monitor))
+        self.stepper = stepping.Stepper(ph, lambda: self._fine_step_done(monitor),
+                                        self._coarse_step_done if self.listeners else None)
         self.stepper.start()
         k = 0  # control periods flown
         while k < n_total:
             t = float(ph.data.time)
             packet, cmd = self._command(t)
             n = min(self._tick_periods(cmd), n_total - k)
-            period = n * cp
+            period = self.tick_period_s = n * cp
             self.noise.cover(t, period)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
             edges = actuators.apply_command(ph, cmd, period)
@@ -231,6 +237,11 @@ class Simulation:
         self._watch_cutoff(cmd)
         for listener in self.listeners:
             listener.on_tick(t, packet, cmd)
+
+    def _coarse_step_done(self) -> None:
+        t = float(self.physics.data.time)
+        for listener in self.listeners:
+            listener.on_step(t)
 
     def _fine_step_done(self, monitor: TouchdownMonitor) -> bool:
         """After a step taken one at a time: forward pass, checks, listeners, the pads. True at

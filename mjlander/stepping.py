@@ -188,10 +188,12 @@ def gear_settle_time_s(physics, stepping: str) -> float:
 class Stepper:
     """Advances the plant through a tick: coarse with the gear locked, then fine (see the module)."""
 
-    def __init__(self, physics, on_fine_step: Callable[[], bool]):
+    def __init__(self, physics, on_fine_step: Callable[[], bool],
+                 on_coarse_step: Callable[[], None] | None = None):
         self.physics = physics
         self.sim = physics.scenario.sim
         self.on_fine_step = on_fine_step  # after each one-at-a-time step; True at touchdown
+        self.on_coarse_step = on_coarse_step  # given: coarse steps one at a time, this after each
         self.coarse = True
         self.released_t_s: float | None = None  # when the gear was released
         self.steps = {"coarse": 0, "fine": 0}
@@ -250,7 +252,12 @@ class Stepper:
         if self.coarse:
             n = max(1, math.ceil(length_s / self.coarse_h - 1e-9))
             ph.set_timestep(length_s / n)
-            ph.step(n)
+            if self.on_coarse_step is None:
+                ph.step(n)
+            else:  # the same steps (one call or n: the same arithmetic), a listener after each
+                for _ in range(n):
+                    ph.step(1)
+                    self.on_coarse_step()
             self.steps["coarse"] += n
             return False
         dt = self.sim.timestep_s

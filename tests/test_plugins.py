@@ -78,7 +78,8 @@ def test_none_is_builtin():
     assert plugins.controller_class("none") is NoneController
     ctl = plugins.make_controller("none", {})
     assert type(ctl) is NoneController
-    assert ctl.step(0.0, None) == ActuatorCommand()
+    ctl.reset(None, 0.05, 0)
+    assert ctl.step(0.0, None) == ActuatorCommand(tick_period_s=1.0)
 
 
 def test_module_class_path(plugin_module):

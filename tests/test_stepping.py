@@ -136,57 +136,72 @@ def test_coarse_steps_converge_at_fourth_order():
 
 # ---- jet noise at the coarse step -------------------------------------------------------------
 
-def test_step_means_of_the_noise_are_the_exact_integral_of_its_samples():
-    """The callbacks' mean over a step of the Eq. (60) interpolant equals its integral computed
-    here on a fine grid (trapezoid rule, exact for a piecewise-linear function with nodes on the
-    grid), for steps that start and end between samples."""
+def test_step_profiles_of_the_noise_have_the_exact_moments_of_its_samples():
+    """The callbacks' integrals over a step of the Eq. (60) interpolant r and of r (t - a) equal
+    those computed here on a fine grid (trapezoid rule: exact for r, within 1e-10 for r (t - a)
+    on 2e5 points: its error falls as the square of the spacing), for steps that start and end between samples and past the
+    window's ends; the linear profile a + b s built from them has the same two moments."""
     from mjlander import callbacks as cb
 
     rng = np.random.default_rng(3)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, 400)))
     dt, t0 = 0.001, 0.0123
+    knots = t0 + dt * np.arange(400)
     for a, b in [(0.0123, 0.0623), (0.05037, 0.08711), (0.2, 0.2004), (0.005, 0.02), (0.39, 0.45)]:
         for ch in range(3):
-            got = cb._integral(samples.ctypes.data, 3, 400, dt, t0, ch, a, b) / (b - a)
-            knots = t0 + dt * np.arange(400)
-            grid = np.unique(np.r_[a, b, knots[(knots > a) & (knots < b)]])
+            m0, m1 = cb._moments(samples.ctypes.data, 3, 400, dt, t0, ch, a, b)
+            grid = np.unique(np.r_[np.linspace(a, b, 200001), knots[(knots > a) & (knots < b)]])
             vals = np.interp(grid, knots, samples[ch])  # held at the ends like the plant
-            want = np.trapezoid(vals, grid) / (b - a)
-            assert got == pytest.approx(want, rel=1e-12, abs=1e-14), (a, b, ch)
+            assert m0 == pytest.approx(np.trapezoid(vals, grid), rel=1e-12, abs=1e-15), (a, b, ch)
+            assert m1 == pytest.approx(np.trapezoid(vals * (grid - a), grid), rel=1e-9, abs=1e-16)
+            h = b - a
+            pa, pb = cb._profile(m0 / h, m1 / h**2, h, True)
+            assert pa * h + pb * h**2 / 2 == pytest.approx(m0, rel=1e-12, abs=1e-15)
+            assert pa * h**2 / 2 + pb * h**3 / 3 == pytest.approx(m1, rel=1e-9, abs=1e-16)
 
 
 def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
-    """jet_05 held open with Eq. (60) noise: the noise impulse [N s] of each 50-ms window, from the
-    thrust the plant applies (its open thrust minus the blowdown), stepping 50-ms RK4 steps with step
-    means (multi-rate) or 1-ms Euler steps sampling the noise at each step (fixed)."""
+    """jet_05 held open with Eq. (60) noise: the noise impulse [N s] of each 50-ms window that the
+    plant applies: 50-ms RK4 steps, each through the step's noise profile a + b s (multi-rate), or
+    1-ms Euler steps, each with the noise sampled at its start (fixed, the open thrust less the
+    blowdown)."""
+    from mjlander import callbacks as cb
+
     sc = _free_space(sim={"stepping": stepping, "duration_s": 1.0}, vehicle={"landing_gear": "rigid"})
     ph = Physics(sc)
     jets = sc.vehicle.jets
     rng = np.random.default_rng(11)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, windows * 50 + 10)))
     jet = ph.jet_names.index("jet_05")
-    h, n = (0.05, 1) if stepping == "multirate" else (0.001, 50)
+    channel = ph.jet_noise_channels()[jet]
+    scale = jets.thrust0_N * jets.noise_fraction
     out = np.zeros(windows)
     ph.set_jet_noise(samples)
     with ph.callbacks():
         ph.set_state([2e6, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])
         ph.data.ctrl[ph.act_jets[jet]] = 1.0
-        ph.set_integration("RK4" if stepping == "multirate" else "Euler", h)
-        for w in range(windows):
-            for _ in range(n):
-                t = float(ph.data.time)  # the noise of a step is applied from its start
-                ph.step(1) if stepping == "multirate" else mujoco.mj_step(ph.model, ph.data)
-                t_gain = float(ph.data.time) if stepping == "multirate" else t  # last stage's time
-                blowdown = jets.thrust0_N * math.exp(-t_gain / jets.blowdown_time_s)
-                out[w] += (ph.jet_open_thrusts()[jet] - blowdown) * h
+        cf = cb.context_arrays()[1]
+        if stepping == "multirate":
+            ph.set_integration("RK4", 0.05)
+            for w in range(windows):
+                ph.step(1)
+                a, b = cf[cb.F_NOISE_A + channel], cf[cb.F_NOISE_B + channel]
+                out[w] = scale * (a * 0.05 + b * 0.05**2 / 2.0)
+        else:
+            for w in range(windows):
+                for _ in range(50):
+                    t = float(ph.data.time)
+                    mujoco.mj_step(ph.model, ph.data)
+                    blowdown = jets.thrust0_N * math.exp(-t / jets.blowdown_time_s)
+                    out[w] += (ph.jet_open_thrusts()[jet] - blowdown) * 0.001
     return out
 
 
 def test_noise_impulse_statistics_at_the_coarse_step_match_the_fine_step():
     """The noise impulse over 50-ms windows: zero mean and the variance of the interpolated samples,
-    Var = (F0 f dt)^2 (n - 1/2) / 3 with n = 50 samples per window, at the coarse step (step means:
-    the exact integral of the samples), and n / 3 at the 1-ms Euler step (point samples), each
-    within the sampling error of 1500 windows."""
+    Var = (F0 f dt)^2 (n - 1/2) / 3 with n = 50 samples per window, at the coarse step (the step's
+    profile carries the exact integral of the samples), and n / 3 at the 1-ms Euler step (point
+    samples), each within the sampling error of 1500 windows."""
     jets = scenario_mod.load("pontani2023").vehicle.jets
     scale = jets.thrust0_N * jets.noise_fraction * jets.noise_sample_s
     n = round(0.05 / jets.noise_sample_s)

@@ -1,0 +1,143 @@
+"""Multi-rate stepping against the fixed reference (the stepping of every scenario before it), side
+by side in one process: nominal runs, and optionally 100-run campaigns.
+
+    python benchmarks/bench_multirate.py                          # pontani2023 and cortes2021_landing
+    python benchmarks/bench_multirate.py --cases pontani2023 --repeat 5
+    python benchmarks/bench_multirate.py --cases --campaign 100   # campaigns only (2 workers)
+
+Nominal runs alternate fixed / multi-rate ``--repeat`` times (machine noise hits both alike); the
+table gives the median CPU time of each (this process's user + system time, construction to
+report), their ratio, and the verdict and touchdown of each. Campaigns: the same runs (seed 0) at
+both steppings with ``--workers``, the wall time and the workers' CPU per run, the outcome counts,
+and each published quantity's mean and standard deviation at both steppings with the difference of
+the means in the paper's sigma (the scenario's [scenario] reference table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import resource
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from mjlander import campaign, report, scenario
+from mjlander.sim import Simulation
+
+STEPPINGS = ("fixed", "multirate")
+
+
+def _run(sc: scenario.Scenario, stepping: str) -> tuple[float, float, dict]:
+    sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping=stepping))
+    c0, w0 = time.process_time(), time.perf_counter()
+    rep = Simulation(sc).run().report
+    return time.process_time() - c0, time.perf_counter() - w0, rep
+
+
+def _touchdown(rep: dict) -> str:
+    td = rep["touchdown"]
+    if td is None:
+        return f"{rep['outcome']}, no touchdown"
+    v = td["com_velocity_surface_mps"]
+    return (f"{rep['outcome']}, t {td['t_s']:.3f} s, vertical {v['vertical']:.3f} m/s, horizontal "
+            f"{v['horizontal']:.3f} m/s, tilt {td['tilt_deg']:.2f} deg")
+
+
+def nominal(name: str, repeat: int) -> None:
+    sc = scenario.load(name)
+    _run(sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=0.2)), "multirate")  # JIT
+    cpu: dict[str, list[float]] = {s: [] for s in STEPPINGS}
+    wall: dict[str, list[float]] = {s: [] for s in STEPPINGS}
+    reports = {}
+    for _ in range(repeat):
+        for stepping in STEPPINGS:
+            c, w, rep = _run(sc, stepping)
+            cpu[stepping].append(c)
+            wall[stepping].append(w)
+            reports[stepping] = rep
+    med = {s: statistics.median(cpu[s]) for s in STEPPINGS}
+    print(f"\n{name}: {repeat} runs each, alternating (load average {os.getloadavg()[0]:.1f})")
+    print(f"{'stepping':<10}{'CPU median [s]':>16}{'wall median [s]':>17}{'ticks':>7}  verdict, touchdown")
+    for s in STEPPINGS:
+        rep = reports[s]
+        print(f"{s:<10}{med[s]:>16.3f}{statistics.median(wall[s]):>17.3f}{rep['gnc']['calls']:>7}  "
+              f"{_touchdown(rep)}")
+    print(f"CPU ratio fixed / multi-rate: {med['fixed'] / med['multirate']:.2f} "
+          f"(all runs [s]: fixed {' '.join(f'{c:.2f}' for c in cpu['fixed'])}; "
+          f"multirate {' '.join(f'{c:.2f}' for c in cpu['multirate'])})")
+    print(f"multi-rate steps: {reports['multirate']['stepping']}")
+
+
+def _scenario_file(name: str, stepping: str, folder: Path) -> Path:
+    """A copy of the scenario file with [sim] stepping set (same folder semantics: names only)."""
+    text = scenario.scenario_path(name).read_text()
+    path = folder / f"{name}_{stepping}.toml"
+    path.write_text(text.replace("[sim]\n", f'[sim]\nstepping = "{stepping}"\n', 1))
+    return path
+
+
+def campaigns(name: str, n: int, workers: int) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        rows, results = {}, {}
+        for stepping in STEPPINGS:
+            path = _scenario_file(name, stepping, tmp)
+            ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            summary = campaign.run_campaign(str(path), n, seed=0, out=tmp / stepping, workers=workers,
+                                            progress=False)
+            wall = time.perf_counter() - t0
+            ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
+            results[stepping] = (wall, cpu / n, summary["outcomes"])
+            rows[stepping] = campaign.read_rows(tmp / stepping)
+        print(f"\n{name}: {n}-run campaigns, seed 0, {workers} workers (load average "
+              f"{os.getloadavg()[0]:.1f})")
+        print(f"{'stepping':<10}{'wall [s]':>10}{'CPU per run [s]':>17}  outcomes")
+        for s in STEPPINGS:
+            wall, cpu, outcomes = results[s]
+            print(f"{s:<10}{wall:>10.1f}{cpu:>17.3f}  {outcomes}")
+        print(f"wall ratio fixed / multi-rate: {results['fixed'][0] / results['multirate'][0]:.2f}; "
+              f"CPU per run ratio {results['fixed'][1] / results['multirate'][1]:.2f}")
+        sc = scenario.load(name)
+        if sc.reference:
+            _beside_reference(sc, rows)
+
+
+def _beside_reference(sc: scenario.Scenario, rows: dict) -> None:
+    """Each published quantity at both steppings, the shift of the mean in the paper's sigma."""
+    ref = report.load_reference(report.reference_file(sc.reference, sc.source))
+    print(f"\n{'quantity':<34}{'fixed mean ± σ':>20}{'multi-rate mean ± σ':>22}{'paper σ':>9}"
+          f"{'Δ mean (paper σ)':>18}")
+    for table in ref["tables"]:
+        for r in table["rows"]:
+            columns = r["column"] if isinstance(r["column"], list) else [r["column"]]
+            stds = r["std"] if isinstance(r["std"], list) else [r["std"]]
+            for k, (column, std) in enumerate(zip(columns, stds)):
+                a, b = (report._stat(rows[s], column, r.get("scale", 1.0)) for s in STEPPINGS)
+                if a is None or b is None:
+                    continue
+                label = r["label"] + (f" {table['columns'][k]}" if len(columns) > 1 else "")
+                print(f"{label:<34}{a['mean']:>11.4g} ± {a['std']:<7.3g}{b['mean']:>13.4g} ± "
+                      f"{b['std']:<7.3g}{std:>9.3g}{(b['mean'] - a['mean']) / std:>+18.3f}")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cases", nargs="*", default=["pontani2023", "cortes2021_landing"])
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--campaign", type=int, default=0, metavar="N", help="also N-run campaigns")
+    p.add_argument("--campaign-scenario", default="pontani2023")
+    p.add_argument("--workers", type=int, default=2)
+    args = p.parse_args()
+    for name in args.cases:
+        nominal(name, args.repeat)
+    if args.campaign:
+        campaigns(args.campaign_scenario, args.campaign, args.workers)
+
+
+if __name__ == "__main__":
+    main()
