@@ -4,13 +4,17 @@ by side in one process: nominal runs, and optionally 100-run campaigns.
     python benchmarks/bench_multirate.py                          # pontani2023 and cortes2021_landing
     python benchmarks/bench_multirate.py --cases pontani2023 --repeat 5
     python benchmarks/bench_multirate.py --cases --campaign 100   # campaigns only (2 workers)
+    python benchmarks/bench_multirate.py --cases --open-loop      # step-size error, jets on every axis
 
 Nominal runs alternate fixed / multi-rate ``--repeat`` times (machine noise hits both alike); the
 table gives the median CPU time of each (this process's user + system time, construction to
 report), their ratio, and the verdict and touchdown of each. Campaigns: the same runs (seed 0) at
 both steppings with ``--workers``, the wall time and the workers' CPU per run, the outcome counts,
 and each published quantity's mean and standard deviation at both steppings with the difference of
-the means in the paper's sigma (the scenario's [scenario] reference table).
+the means in the paper's sigma (the scenario's [scenario] reference table). Open loop: the 377-s
+powered flight of bench_plant.py (main engine on, the jets of every axis firing every 50 ms, widths
+rounded to 1 ms so that the fixed stepping realises them exactly, noise off) at several settings,
+against fixed RK4 at 0.5 ms: the final position, velocity and attitude differences.
 """
 
 from __future__ import annotations
@@ -97,9 +101,12 @@ def campaigns(name: str, n: int, workers: int) -> None:
         print(f"\n{name}: {n}-run campaigns, seed 0, {workers} workers (load average "
               f"{os.getloadavg()[0]:.1f})")
         print(f"{'stepping':<10}{'wall [s]':>10}{'CPU per run [s]':>17}  outcomes")
+        column = "touchdown.com_velocity_surface_mps.vertical"
         for s in STEPPINGS:
             wall, cpu, outcomes = results[s]
-            print(f"{s:<10}{wall:>10.1f}{cpu:>17.3f}  {outcomes}")
+            v = [r[column] for r in rows[s] if isinstance(r.get(column), float)]
+            print(f"{s:<10}{wall:>10.1f}{cpu:>17.3f}  {outcomes}, vertical speed at touchdown "
+                  f"{min(v, default=float('nan')):.3f} to {max(v, default=float('nan')):.3f} m/s")
         print(f"wall ratio fixed / multi-rate: {results['fixed'][0] / results['multirate'][0]:.2f}; "
               f"CPU per run ratio {results['fixed'][1] / results['multirate'][1]:.2f}")
         sc = scenario.load(name)
@@ -125,6 +132,43 @@ def _beside_reference(sc: scenario.Scenario, rows: dict) -> None:
                       f"{b['std']:<7.3g}{std:>9.3g}{(b['mean'] - a['mean']) / std:>+18.3f}")
 
 
+def open_loop() -> None:
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from bench_plant import JetExerciser, flight_scenario
+
+    class WholeMs(JetExerciser):
+        def step(self, t_s, sensors):
+            cmd = super().step(t_s, sensors)
+            return dataclasses.replace(cmd, jet_on_time_s=tuple(round(x * 1e3) / 1e3
+                                                                for x in cmd.jet_on_time_s))
+
+    def fly(**sim) -> tuple[dict, float]:
+        sc = flight_scenario("Euler", 0.05)
+        jets = dataclasses.replace(sc.vehicle.jets, noise=False)
+        sc = sc.with_overrides(vehicle=dataclasses.replace(sc.vehicle, jets=jets),
+                               sim=dataclasses.replace(sc.sim, **sim))
+        c0 = time.process_time()
+        rep = Simulation(sc, controller=WholeMs()).run().report
+        return rep["final_state"], time.process_time() - c0
+
+    ref, _ = fly(stepping="fixed", integrator="RK4", timestep_s=0.0005)
+    print("\nOpen loop: 377 s, main engine on, jets on every axis every 50 ms; vs fixed RK4 0.5 ms")
+    print("| setting | position | velocity | attitude | CPU [s] |\n|---|---:|---:|---:|---:|")
+    for name, sim in (("fixed Euler 1 ms", dict(stepping="fixed")),
+                      ("fixed RK4 1 ms", dict(stepping="fixed", integrator="RK4")),
+                      ("multi-rate, coarse 50 ms", dict(stepping="multirate")),
+                      ("multi-rate, coarse 10 ms", dict(stepping="multirate", coarse_steps_per_period=5)),
+                      ("multi-rate, coarse 2 ms", dict(stepping="multirate", coarse_steps_per_period=25))):
+        st, cpu = fly(**sim)
+        dr = np.linalg.norm(np.subtract(st["r_pci_m"], ref["r_pci_m"]))
+        dv = np.linalg.norm(np.subtract(st["v_pci_mps"], ref["v_pci_mps"]))
+        da = (Rotation.from_quat(st["q_pci_wxyz"], scalar_first=True).inv()
+              * Rotation.from_quat(ref["q_pci_wxyz"], scalar_first=True)).magnitude()
+        print(f"| {name} | {dr:.3g} m | {dv:.3g} m/s | {da:.2g} rad | {cpu:.2f} |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", nargs="*", default=["pontani2023", "cortes2021_landing"])
@@ -132,9 +176,12 @@ def main() -> None:
     p.add_argument("--campaign", type=int, default=0, metavar="N", help="also N-run campaigns")
     p.add_argument("--campaign-scenario", default="pontani2023")
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--open-loop", action="store_true", help="also the open-loop step-size error")
     args = p.parse_args()
     for name in args.cases:
         nominal(name, args.repeat)
+    if args.open_loop:
+        open_loop()
     if args.campaign:
         campaigns(args.campaign_scenario, args.campaign, args.workers)
 

@@ -1,7 +1,7 @@
 """Work-precision beside Basilisk, the same work in both simulators in one process.
 
     pip install 'mjlander[peers]'            # Basilisk (bsk); without it this script says so and exits
-    python benchmarks/bench_peer_basilisk.py [--repeat 3]
+    python benchmarks/bench_peer_basilisk.py [--repeat 3] [--plot docs/work_precision.png]
 
 Coast: the 377-s pontani2023 coast from periselene (LP165P zonals J2..J30, the same normalised
 coefficients handed to Basilisk's spherical-harmonics model), both simulators scored against
@@ -118,7 +118,8 @@ def basilisk_coast(step_s: float, gravity, r0, v0) -> tuple[float, np.ndarray]:
     return cpu, r
 
 
-def coast(repeat: int) -> None:
+def coast(repeat: int) -> dict:
+    """The coast table; returns {(setting, step): (position error [m], median CPU [s])}."""
     base = coast_scenario()
     r0, v0, r_ref = reference_coast(base)
     gravity = Physics(base).gravity
@@ -146,11 +147,12 @@ def coast(repeat: int) -> None:
     print(f"\nCoast {COAST_S:g} s from periselene, LP165P J2..J30, vs DOP853 rtol 1e-13 "
           f"({repeat} runs each, interleaved)")
     print(f"| setting | step | position error | CPU (median) |\n|---|---:|---:|---:|")
-    cpu_of = {}
+    cpu_of, out = {}, {}
     for (name, h), values in runs.items():
         cpus = [c for c, _ in values]
         err = float(np.linalg.norm(values[-1][1] - r_ref))
         cpu_of[(name, h)] = statistics.median(cpus)
+        out[(name, h)] = (err, cpu_of[(name, h)])
         print(f"| {name} | {h * 1e3:g} ms | {err:.2g} m | {cpu_of[(name, h)]:.3f} s |")
     for (name, h), why in refused.items():
         print(f"| {name} | {h * 1e3:g} ms | refused at load: {why} | — |")
@@ -160,6 +162,34 @@ def coast(repeat: int) -> None:
     field = np.linalg.norm(gravity.acceleration(r0) - _basilisk_field(gravity, r0))
     print(f"the two fields at the initial point differ by {field:.2g} m/s^2 "
           f"(|g| {np.linalg.norm(gravity.acceleration(r0)):.4f})")
+    return out
+
+
+def plot(rows: dict, path: str) -> None:
+    """Work-precision: position error against CPU, one marker per setting (matplotlib)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
+    styles = {"Basilisk": ("s", "tab:orange"), "multi-rate": ("o", "tab:blue"),
+              "default": ("o", "tab:blue"), "fixed": ("^", "tab:gray"), "before": ("^", "tab:gray")}
+    for (name, h), (err, cpu) in rows.items():
+        marker, color = next(v for k, v in styles.items() if k in name)
+        ax.loglog(cpu, max(err, 1e-12), marker, color=color, ms=8 if "default" in name else 6)
+        ax.annotate(f"{name.replace('mjlander ', '')}, {h * 1e3:g} ms", (cpu, max(err, 1e-12)),
+                    textcoords="offset points", xytext=(5, 4), fontsize=7)
+    for level, label in ((1.0, "1 m"), (1e-3, "1 mm")):
+        ax.axhline(level, color="0.8", lw=0.8, zorder=0)
+        ax.text(ax.get_xlim()[0], level, f" {label}", va="bottom", fontsize=7, color="0.5")
+    ax.set_xlabel("CPU per 377-s coast [s]")
+    ax.set_ylabel("position error vs DOP853 [m]")
+    ax.set_title("pontani2023 coast, LP165P J2..J30: mjlander (circles: multi-rate) and Basilisk",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"plot: {path}")
 
 
 def _basilisk_field(gravity, r) -> np.ndarray:
@@ -254,9 +284,12 @@ def burn(repeat: int) -> None:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--plot", metavar="PNG", help="also the work-precision plot (matplotlib)")
     args = p.parse_args()
-    coast(args.repeat)
+    rows = coast(args.repeat)
     burn(args.repeat)
+    if args.plot:
+        plot(rows, args.plot)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 
     python benchmarks/bench_plant.py [--integrator Euler|RK4] [--repeat 3]
 
-Prints wall times and the ratio ours / floor (goal: <= 1.3 at the default setting, Euler 1 ms),
+Prints wall times and the ratio ours / floor (goal: <= 1.3 at the fixed stepping, Euler 1 ms),
 at the control periods of Pontani 2023 Table 2: the phase-1 duty cycle 0.2 s, which covers almost
 all of the 377 s, and the phase-2 duty cycle 0.05 s.
 Also times the alternative the compiled callbacks replace: gravity in a Python ``mjcb_passive``.
@@ -55,7 +55,8 @@ def flight_scenario(integrator: str, control_period_s: float = 0.2) -> scenario.
     # thrust along the velocity (Psi = +90 deg) so the orbit rises and the flight lasts 377 s
     init = dataclasses.replace(sc.initial_state, euler_psi_theta_phi_deg=(90.0, 0.0, 0.0))
     return sc.with_overrides(initial_state=init, sim=dataclasses.replace(
-        sc.sim, integrator=integrator, duration_s=FLIGHT_S, control_period_s=control_period_s))
+        sc.sim, integrator=integrator, duration_s=FLIGHT_S, control_period_s=control_period_s,
+        stepping="fixed"))  # every step one physics step: the overhead over mj_step's floor
 
 
 def time_ours(sc) -> tuple[float, dict]:

@@ -429,11 +429,6 @@ class Physics:
         if locked:
             self.data.qvel[self._strut_dofs] = 0.0
 
-    def lag_states(self) -> np.ndarray:
-        """Multi-rate: each closed-form lag's state (actuator order; 0 where none) at the start of
-        the next step."""
-        return self._lag.copy()
-
     def bounding_radius_m(self) -> float:
         """Radius of a sphere about the CoM holding every lander geom that can touch the ground
         (any attitude, struts within their range) [m]."""

@@ -176,10 +176,10 @@ def check_stability(physics) -> None:
                     f"{limit:.4g} s of {el.describe()}")
 
 
-def gear_settle_time_s(physics, stepping: str) -> float:
+def gear_settle_time_s(physics) -> float:
     """Five time constants of the slowest strut mode [s] (0 without struts)."""
-    rates = [min(abs(np.linalg.eigvals(el.matrix()).real)) for el in compliant_elements(physics, stepping)
-             if el.locked_in_flight]
+    rates = [min(abs(np.linalg.eigvals(el.matrix()).real))
+             for el in compliant_elements(physics, "multirate") if el.locked_in_flight]
     return SETTLE_TIME_CONSTANTS / min(rates) if rates else 0.0
 
 
@@ -197,7 +197,7 @@ class Stepper:
         self.coarse = True
         self.released_t_s: float | None = None  # when the gear was released
         self.steps = {"coarse": 0, "fine": 0}
-        self.settle_s = gear_settle_time_s(physics, "multirate")
+        self.settle_s = gear_settle_time_s(physics)
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
         veh = physics.scenario.vehicle
         self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
@@ -210,7 +210,7 @@ class Stepper:
         ph.set_integration(self.sim.coarse_integrator, self.coarse_h)
         ph.set_ground_contact(False)
 
-    def advance(self, period_s: float, edges, monitor_near: bool | None = None) -> bool:
+    def advance(self, period_s: float, edges) -> bool:
         """Step through one tick of length period_s, applying each edge at its time. True at
         touchdown (one-at-a-time steps only)."""
         ph = self.physics

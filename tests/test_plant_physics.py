@@ -145,10 +145,13 @@ def test_torque_free_tumble_drift_at_default_shrinks_first_order():
 
 # ---- Tsiolkovsky -----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("setting, tol", [(DEFAULT, 1e-4), (HIGH_FIDELITY, 1e-6), (MULTIRATE, 1e-10)],
+@pytest.mark.parametrize("setting, tol", [(DEFAULT, 1e-4), (HIGH_FIDELITY, 1e-6), (MULTIRATE, 6e-8)],
                          ids=["default", "high-fidelity", "multirate-0.2s-steps"])
 def test_constant_thrust_burn_matches_tsiolkovsky(setting, tol):
-    """Multi-rate: 0.2-s RK4 steps, the engine lag in closed form, each stage's mass at its time."""
+    """Multi-rate: 0.2-s RK4 steps, the engine lag in closed form entering each step as a thrust
+    linear in time with the lag's exact impulse and first moment, each stage's mass at its time:
+    the propellant is exact, and the velocity gain is off only by the second moment of the first
+    step's build-up against the mass's change, below (mdot h / m)^2 = 6e-8."""
     burn_s = 200.0
     sc = _scenario("pontani2023", setting, environment={"gravity_model": "none", "rotation": False},
                    sim={"duration_s": burn_s, "control_period_s": 0.2})

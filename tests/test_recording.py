@@ -312,7 +312,7 @@ def test_origin_is_at_the_landing_site_far_from_the_start(flights):
     horizontal = np.hypot(p[:, 0], p[:, 1])
     t_td = report["touchdown"]["t_s"]
     assert horizontal[0] > 300e3  # the start
-    assert horizontal[np.isclose(t, t_td, atol=1e-9)][0] < 1e-6  # touchdown: on the origin
+    assert horizontal[np.isclose(t, t_td, rtol=0.0, atol=1e-9)][0] < 1e-6  # touchdown: on the origin
     assert np.all(horizontal[t > t_td - 30.0] < 5e3)  # the last 30 s of the descent: within 5 km
     assert np.all(np.abs(p[t >= t_td, 2]) < 5.0)
     _site_frame_is_consistent(rrd, 1738000.0, atol_m=0.1)

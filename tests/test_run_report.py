@@ -36,8 +36,8 @@ def test_the_builder_is_the_only_place_the_schema_is_named():
 
 @pytest.mark.parametrize("case", ["timeout", "multirate", "controller-error"])
 def test_flown_reports_follow_the_schema(case, tmp_path):
-    if case == "timeout":  # no touchdown: touchdown null, the rest measured
-        sc = _short("hover50", 0.5)
+    if case == "timeout":  # no touchdown: touchdown null, the rest measured (fixed: no stepping)
+        sc = _short("hover50", 0.5, stepping="fixed")
     elif case == "multirate":  # stepping and the coarse settings present (still in flight at 1 s)
         sc = _short("hover50", 1.0, stepping="multirate")
     else:  # a controller that raises: outcome error, the states still measured
@@ -50,7 +50,7 @@ def test_flown_reports_follow_the_schema(case, tmp_path):
     expected = {"timeout": "timeout", "multirate": "timeout", "controller-error": "error"}[case]
     assert report["outcome"] == expected and report["touchdown"] is None
     assert (report["stepping"] is not None) == ("coarse_integrator" in report["settings"]) == (
-        case == "multirate")
+        sc.sim.stepping == "multirate")
     assert ("boom" in report["reason"]) == (case == "controller-error")
     run_report.validate(report)
     run_report.validate(json.loads(json.dumps(report)))  # as written to a file

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import actuators, cli, stepping
+from mjlander import actuators, stepping
 from mjlander import scenario as scenario_mod
-from mjlander.physics import GEAR_LOCK_ARMATURE, Physics
+from mjlander.physics import Physics
 from mjlander.scenario import ScenarioError
 from mjlander.sim import Simulation, SimulationDiverged
 
@@ -278,7 +278,7 @@ def test_gear_is_locked_in_flight_and_released_in_time_to_settle():
     t, strokes = np.array(rec.t), np.array(rec.strokes)
     released = rep["stepping"]["released_t_s"]
     td = rep["touchdown"]["t_s"]
-    settle = stepping.gear_settle_time_s(sim.physics, "multirate")
+    settle = stepping.gear_settle_time_s(sim.physics)
     print(f"released at {released:.2f} s, touchdown {td:.2f} s, settle time {settle:.3f} s")
     assert np.max(np.abs(strokes[t < released])) < 1e-9
     assert td - released > settle
@@ -378,3 +378,18 @@ def test_a_tick_period_that_is_not_a_whole_number_of_control_periods_is_an_error
     sc = _free_space(sim={**MULTIRATE, "duration_s": 1.0})
     rep = Simulation(sc, controller=Script([ActuatorCommand(tick_period_s=0.07)])).run().report
     assert rep["outcome"] == "error" and "tick_period_s 0.07" in rep["reason"]
+
+
+def test_the_basilisk_benchmark_says_so_without_basilisk():
+    """benchmarks/bench_peer_basilisk.py (the [peers] extra) skips with a message, exit 0."""
+    import subprocess
+    import sys
+
+    from mjlander.paths import project_root
+
+    bench = project_root() / "benchmarks" / "bench_peer_basilisk.py"
+    code = ("import runpy, sys; sys.modules['Basilisk'] = None; "
+            f"runpy.run_path({str(bench)!r}, run_name='__main__')")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "Basilisk is not installed (pip install 'mjlander[peers]'); skipped" in done.stdout
