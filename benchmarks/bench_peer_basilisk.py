@@ -173,13 +173,17 @@ def plot(rows: dict, path: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
-    styles = {"Basilisk": ("s", "tab:orange"), "multi-rate": ("o", "tab:blue"),
-              "default": ("o", "tab:blue"), "fixed": ("^", "tab:gray"), "before": ("^", "tab:gray")}
-    for (name, h), (err, cpu) in rows.items():
-        marker, color = next(v for k, v in styles.items() if k in name)
-        ax.loglog(cpu, max(err, 1e-12), marker, color=color, ms=8 if "default" in name else 6)
-        ax.annotate(f"{name.replace('mjlander ', '')}, {h * 1e3:g} ms", (cpu, max(err, 1e-12)),
-                    textcoords="offset points", xytext=(5, 4), fontsize=7)
+    styles = {"Basilisk": ("s", "tab:orange"), "fixed": ("^", "tab:gray"),
+              "default": ("o", "tab:blue"), "multi-rate": ("o", "tab:blue")}  # first match
+    for k, ((name, h), (err, cpu)) in enumerate(sorted(rows.items(), key=lambda r: r[1][1])):
+        marker, color = next(v for key, v in styles.items() if key in name)
+        label = ("Basilisk" if "Basilisk" in name else "default" if "default" in name
+                 else "fixed" if "fixed" in name else "multi-rate")
+        ax.loglog(cpu, max(err, 1e-12), marker, color=color, ms=9 if label == "default" else 6)
+        below = label == "Basilisk" or (label != "default" and k % 2)
+        ax.annotate(f"{label} {h * 1e3:g} ms", (cpu, max(err, 1e-12)), textcoords="offset points",
+                    xytext=(-10, -13) if below else (-10, 7), fontsize=7)
+    ax.set_ylim(1e-10, 10.0)
     for level, label in ((1.0, "1 m"), (1e-3, "1 mm")):
         ax.axhline(level, color="0.8", lw=0.8, zorder=0)
         ax.text(ax.get_xlim()[0], level, f" {label}", va="bottom", fontsize=7, color="0.5")
