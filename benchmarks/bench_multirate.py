@@ -170,7 +170,7 @@ def open_loop() -> None:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     p.add_argument("--cases", nargs="*", default=["pontani2023", "cortes2021_landing"])
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--campaign", type=int, default=0, metavar="N", help="also N-run campaigns")

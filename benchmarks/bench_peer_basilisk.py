@@ -286,7 +286,7 @@ def burn(repeat: int) -> None:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--plot", metavar="PNG", help="also the work-precision plot (matplotlib)")
     args = p.parse_args()

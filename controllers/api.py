@@ -191,9 +191,10 @@ class Controller(Protocol):
         run's seed)."""
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        """Called at t_s = 0, P, 2P, ... (P the control period) until touchdown: the command
-        holds for the coming period. An exception ends the run in ``error``, with its traceback
-        (file, line) in the report."""
+        """Called at t_s = 0 and then at whole multiples of the control period P until touchdown:
+        every P by default, or when the last command's ``tick_period_s`` asks (multi-rate
+        stepping); the command holds until the next call. An exception ends the run in ``error``,
+        with its traceback (file, line) in the report."""
 
 
 class NoneController:

@@ -37,6 +37,7 @@ GROUND_CONTACT_MARGIN_M = 100.0  # [m] collision detection against the ground be
 SETTLE_TIME_CONSTANTS = 5.0  # the gear is released this many slowest-mode time constants early
 STROKE_TOLERANCE_M = 1e-3  # in flight a strut beyond its range by more than this is an error
 ENERGY_TOLERANCE = 1e-9  # free flight: energy may rise by this fraction of |potential| + kinetic
+EULER_MARGIN = 10.0  # ... and by this many times the Euler step's offset, h M g v (see StateWatch)
 FREE_FORCE_N = 1e-6  # [N or N m] every actuator below this: free flight (a lag tail has decayed)
 ENERGY_CHECK_S = 1.0  # [s] the free-flight energy is checked at most this often (simulated time)
 
@@ -291,13 +292,16 @@ class Stepper:
 class StateWatch:
     """Ends a run (`SimulationDiverged`) whose state leaves the physically possible: a strut beyond
     its range in flight, or the energy of a free flight (every actuator's force below FREE_FORCE_N,
-    no ground contact, no atmosphere) rising by more than ENERGY_TOLERANCE of its scale since the
-    free flight began (checked at ticks, at most every ENERGY_CHECK_S)."""
+    no ground contact, no atmosphere) rising since the free flight began by more than
+    ENERGY_TOLERANCE of its scale plus, under semi-implicit Euler, EULER_MARGIN times the offset
+    its staggered velocity gives the energy (h M g v at speed v: 1.7 J/s of apparent rise in a
+    lunar free fall at 1 ms, and a 24-J step where RK4 hands over to Euler at 11 m/s; checked at
+    ticks, at most every ENERGY_CHECK_S). An instability grows past both at once."""
 
     def __init__(self, physics, error: type[Exception]):
         self.physics, self.error = physics, error
         self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in physics.struts]
-        self.free_energy: tuple[float, float] | None = None  # (energy, scale) [J]
+        self.free_energy: tuple[float, float, float] | None = None  # energy, scale, Euler offset [J]
         self.checked_t = -math.inf
         self.air = physics.scenario.environment.atmosphere.model != "none"
         self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
@@ -317,12 +321,22 @@ class StateWatch:
         if t < self.checked_t + ENERGY_CHECK_S and self.free_energy is not None:
             return
         self.checked_t = t
-        energy, scale = self.energy()
+        (energy, scale), offset = self.energy(), self.euler_offset()
         if self.free_energy is None:
-            self.free_energy = (energy, scale)
-        elif energy - self.free_energy[0] > ENERGY_TOLERANCE * self.free_energy[1]:
+            self.free_energy = (energy, scale, offset)
+            return
+        bound = ENERGY_TOLERANCE * scale + EULER_MARGIN * (offset + self.free_energy[2])
+        if energy - self.free_energy[0] > bound:
             raise self.error(f"energy rose by {energy - self.free_energy[0]:.4g} J in free flight "
-                             f"(bound {ENERGY_TOLERANCE * self.free_energy[1]:.3g} J) at t = {t:.3f} s")
+                             f"(bound {bound:.3g} J) at t = {t:.3f} s")
+
+    def euler_offset(self) -> float:
+        """h M g v under semi-implicit Euler (its velocity is half a step off), else 0 [J]."""
+        ph = self.physics
+        if ph.model.opt.integrator != int(mujoco.mjtIntegrator.mjINT_EULER):
+            return 0.0
+        r = ph.altitude() + ph.planet.radius_m
+        return ph.model.opt.timestep * ph.mass() * ph.gravity.mu / (r * r) * ph.speed()
 
     def energy(self) -> tuple[float, float]:
         """The Jacobi integral of the vehicle in the planet-fixed frame [J]: kinetic energy relative

@@ -363,6 +363,18 @@ def test_energy_rising_in_free_flight_ends_the_run(monkeypatch):
             watch.check()
 
 
+@pytest.mark.parametrize("tick_s", [0.05, 1.0])
+@pytest.mark.parametrize("stepping_", ["fixed", "multirate"])
+def test_a_free_fall_under_euler_is_no_error(stepping_, tick_s):
+    """hover50's 50-m fall with the engines off: semi-implicit Euler's energy is off by h M g v (its
+    velocity half a step late: ~24 J at 11 m/s, appearing at once where multi-rate hands RK4 over to
+    Euler), inside the guard's bound; the run crashes, as it should."""
+    sc = scenario_mod.load("hover50")
+    sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping=stepping_))
+    rep = Simulation(sc, controller=Script([ActuatorCommand(tick_period_s=tick_s)] * 1000)).run().report
+    assert rep["outcome"] == "crashed", rep["reason"]
+
+
 # ---- tick periods ------------------------------------------------------------------------------
 
 def test_pontani2023_ticks_at_its_duty_cycles_and_the_fixed_reference_every_period():

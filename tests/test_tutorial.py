@@ -48,16 +48,7 @@ def test_the_tutorial_has_its_steps():
     assert [argv[-1] for argv, _ in sessions()] == [f"my_lander.py:{c}" for c in ("Idle", "Sink", "Lander")]
 
 
-# A known fault of the plant's free-flight energy guard (mjlander.stepping.StateWatch), not of the
-# tutorial: it ends hover50's 50-m free fall in error ("energy rose by 5.327 J in free flight (bound
-# 3.62 J) at t = 3.200 s"). The bound is 1e-9 of |M U| + kinetic; the first-order (Euler, 1 ms)
-# integration drift of a free fall is M g^2 dt t / 2 = 1283 * 1.62^2 * 0.001 * 3.2 / 2 = 5.4 J.
-# strict: this fails as soon as the guard lets a free fall crash, and the mark must go.
-GUARD_FAULT = pytest.mark.xfail(strict=True, reason="free-fall energy guard false positive (StateWatch)")
-
-
-@pytest.mark.parametrize("step", [pytest.param(0, marks=GUARD_FAULT), 1, 2],
-                         ids=["idle", "sink", "lander"])
+@pytest.mark.parametrize("step", [0, 1, 2], ids=["idle", "sink", "lander"])
 def test_each_step_prints_what_the_tutorial_shows(folder, step):
     argv, shown = sessions()[step]
     proc = subprocess.run([MJLANDER, *argv[1:]], cwd=folder,
