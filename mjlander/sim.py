@@ -11,12 +11,16 @@ multi-rate stepping, one control period under the fixed reference.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Iterator, Sequence
 
 import mujoco
 import numpy as np
@@ -25,8 +29,8 @@ from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
 from . import actuators, atmosphere, mujoco_log, run_report, sensors, stepping, touchdown
 from .physics import Physics
-from .plugins import PluginError, make_controller
-from .scenario import Scenario
+from .plugins import PluginError, check_allowed, make_controller
+from .scenario import Scenario, ScenarioError, keyed
 from .stepping import FINE_CLEARANCE_M, GROUND_CONTACT_MARGIN_M
 from .touchdown import TouchdownMonitor
 
@@ -66,24 +70,24 @@ class Simulation:
     """One run of a scenario with one controller and one seed."""
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
-                 controller_name: str | None = None, listeners: Sequence[Listener] = ()):
+                 controller_name: str | None = None, listeners: Sequence[Listener] = (),
+                 wall_limit_s: float | None = None, allow_plugin_code: bool = False):
+        """Builds everything the run needs, and so checks the last of the input before the first
+        physics step: the controller is constructed, the model compiled, the gravity field read,
+        the initial state computed and the `PREFLIGHT` checks passed; a failure is a ScenarioError
+        or PluginError naming the key.
+
+        ``controller_name`` (``--controller``) is the user's own choice: code it names is
+        imported, relative to the working directory. Code named by the scenario file is imported
+        only with ``allow_plugin_code`` (`mjlander.plugins`). ``wall_limit_s``: the run ends in
+        ``error`` once a control tick finds it has taken longer (wall clock)."""
         self.scenario = scenario
+        self.wall_limit_s = wall_limit_s
         self.listeners = tuple(listeners)
         self.seed = int(seed)
-        spec = scenario.controller
-        self.controller_name = controller_name or spec.name
-        if controller is None:
-            params = spec.params if controller_name in (None, spec.name) else {}
-            try:
-                controller = make_controller(self.controller_name, params,
-                                             Path(scenario.source).parent)
-            except PluginError as exc:
-                where = "--controller" if controller_name not in (None, spec.name) else (
-                    f"{scenario.source}: controller.name")
-                raise PluginError(f"{where}: {exc}") from None
-        self.controller = controller
+        self.controller_name = controller_name or scenario.controller.name
+        self.controller = controller or self._make_controller(controller_name, allow_plugin_code)
         self.physics = Physics(scenario)
-        stepping.check_stability(self.physics)
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
         self.steps_per_period = int(round(cp / dt))
         seq = np.random.SeedSequence(self.seed)
@@ -97,11 +101,28 @@ class Simulation:
         self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
         self.gnc_wall_s = 0.0  # the last controller.step's wall time [s]
         self._telemetry: dict = {}  # the last command's numeric telemetry
+        with keyed(scenario, "initial_state"):
+            ph = self.physics
+            self.initial = scenario.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
+        for check in PREFLIGHT:
+            check(self)
+
+    def _make_controller(self, given: str | None, allow_code: bool) -> Controller:
+        spec, source = self.scenario.controller, self.scenario.source
+        if given is not None:
+            where, base, allow_code = "--controller", Path.cwd(), True
+        else:
+            where, base = f"{source}: controller.name", Path(source).parent
+        params = spec.params if given in (None, spec.name) else {}
+        try:
+            check_allowed(self.controller_name, base, allow_code)
+            return make_controller(self.controller_name, params, base)
+        except PluginError as exc:
+            raise PluginError(f"{where}: {exc}") from None
 
     def run(self) -> RunResult:
-        sc, ph = self.scenario, self.physics
-        wall0 = time.perf_counter()
-        init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
+        sc, ph, init = self.scenario, self.physics, self.initial
+        wall0 = self._wall0 = time.perf_counter()
         self.multirate = sc.sim.stepping == "multirate"
         self.noise = (actuators.BlockedJetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s)
                       if self.multirate else actuators.JetNoise(
@@ -111,7 +132,8 @@ class Simulation:
         monitor = TouchdownMonitor(ph.pad_names)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
         term_values, error = None, None
-        with ph.callbacks(), mujoco_log.capture() as mujoco_messages:
+        with ph.callbacks(), mujoco_log.capture() as mujoco_messages, \
+                _sigint_watch() as user_interrupt:
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
             initial_state = ph.state().as_dict()
             self.vehicle = ph.vehicle_info()
@@ -126,9 +148,11 @@ class Simulation:
                     self._settle(monitor)
                     term_values = touchdown.terms(monitor, ph)
                     outcome, reason = touchdown.verdict(term_values, sc.touchdown)
-            except (actuators.CommandError, SimulationDiverged) as exc:
+            except (actuators.CommandError, SimulationDiverged, WallClockLimit) as exc:
                 outcome, reason = "error", str(exc)
-            except Exception as exc:  # a controller plugin's bug ends the run, not the program
+            except BaseException as exc:  # a plugin's bug, sys.exit or KeyboardInterrupt ends
+                if user_interrupt():      # the run, not the program; the user's Ctrl-C does
+                    raise
                 error = raised(exc)
                 where = error["traceback"][-1] if error["traceback"] else None
                 outcome, reason = "error", f"{type(exc).__name__}: {exc}" + (
@@ -223,10 +247,14 @@ class Simulation:
         if not isinstance(cmd, ActuatorCommand):
             raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                          "not ActuatorCommand")
+        if not isinstance(cmd.telemetry, Mapping):
+            raise actuators.CommandError(f"telemetry must be a mapping of names to numbers, got "
+                                         f"{type(cmd.telemetry).__name__}")
         self._time_gnc(gnc_s, cmd.telemetry)
         return packet, cmd
 
     def _after_command(self, t: float, packet: SensorPacket, cmd: ActuatorCommand) -> None:
+        self._check_wall_clock(t)
         self._watch_cutoff(cmd)
         for listener in self.listeners:
             listener.on_tick(t, packet, cmd)
@@ -248,6 +276,11 @@ class Simulation:
             actuators.cut_engines(ph)
             return True
         return False
+
+    def _check_wall_clock(self, t_s: float) -> None:
+        limit = self.wall_limit_s
+        if limit is not None and time.perf_counter() - self._wall0 > limit:
+            raise WallClockLimit(f"wall-clock limit: {limit:g} s spent by t = {t_s:.3f} s")
 
     def _time_gnc(self, wall_s: float, telemetry) -> None:
         self.gnc_wall_s = wall_s
@@ -369,3 +402,55 @@ def raised(exc: BaseException) -> dict:
 
 class SimulationDiverged(RuntimeError):
     """The state left the finite numbers, or MuJoCo flagged bad accelerations."""
+
+
+class WallClockLimit(RuntimeError):
+    """The run took longer than its wall-clock limit."""
+
+
+@contextlib.contextmanager
+def _sigint_watch() -> Iterator[Callable[[], bool]]:
+    """Tells the user's Ctrl-C from a KeyboardInterrupt that flight software raises itself: while
+    a run flies in the main thread, the SIGINT handler in place is wrapped to note the signal.
+    Yields a function: did SIGINT arrive?"""
+    seen = []
+    previous = signal.getsignal(signal.SIGINT)
+    if threading.current_thread() is not threading.main_thread() or not callable(previous):
+        yield lambda: False  # no handler to wrap (ignored, as in campaign workers): never the user
+        return
+
+    def noted(signum, frame):
+        seen.append(signum)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, noted)
+    try:
+        yield lambda: bool(seen)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+PREFLIGHT: list[Callable[[Simulation], None]] = []
+"""Checks of the built plant before its first step, after the scenario file's own (`mjlander.
+scenario.load`): each takes the `Simulation` and raises ScenarioError naming the key."""
+
+
+def preflight(check: Callable[[Simulation], None]) -> Callable[[Simulation], None]:
+    """Register a `PREFLIGHT` check (a decorator)."""
+    PREFLIGHT.append(check)
+    return check
+
+
+@preflight
+def _step_within_stability_limit(sim: Simulation) -> None:
+    stepping.check_stability(sim.physics)
+
+
+@preflight
+def _initial_state_finite(sim: Simulation) -> None:
+    init = sim.initial
+    for name in ("r_pci_m", "v_pci_mps", "q_pci_wxyz", "omega_body_radps"):
+        if not np.isfinite(getattr(init, name)).all():
+            raise ScenarioError(f"{sim.scenario.source}: initial_state: the initial {name} is not "
+                                f"finite ({getattr(init, name).tolist()})")
+
