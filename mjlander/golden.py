@@ -25,14 +25,28 @@ GOLDEN_DIR = project_root() / "tests" / "golden"
 SCHEMA = "mjlander.golden/1"
 
 SEEDS_FILE = GOLDEN_DIR / "seeds.toml"  # scenario = [seeds], where a case runs more than seed 0
+FIXED_TABLE = "fixed_stepping"  # [fixed_stepping] scenario = [seeds]: cases at the fixed reference
+
+
+def _seeds_file() -> dict:
+    return tomllib.loads(SEEDS_FILE.read_text()) if SEEDS_FILE.is_file() else {}
 
 
 def cases() -> tuple[tuple[str, tuple[int, ...]], ...]:
     """(scenario, seeds): every shipped scenario (assets/scenarios/), at seed 0 unless
     `SEEDS_FILE` lists its seeds."""
-    seeds = tomllib.loads(SEEDS_FILE.read_text()) if SEEDS_FILE.is_file() else {}
+    seeds = _seeds_file()
     names = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
     return tuple((name, tuple(seeds.get(name, (0,)))) for name in names)
+
+
+def all_cases() -> list[tuple[str, int, str | None]]:
+    """(scenario, seed, stepping) of every golden file: each of `cases` at the scenario's own
+    stepping (None), then those `SEEDS_FILE` lists under [fixed_stepping] at the fixed reference
+    stepping (the setting of every scenario before multi-rate stepping)."""
+    fixed = _seeds_file().get(FIXED_TABLE, {})
+    return ([(s, k, None) for s, seeds in cases() for k in seeds]
+            + [(s, k, "fixed") for s, seeds in sorted(fixed.items()) for k in seeds])
 
 
 @dataclass(frozen=True)
@@ -94,15 +108,21 @@ def tolerance(name: str, report: dict) -> Tolerance | None:
     return FLIGHT
 
 
-def path_for(scenario: str, seed: int) -> Path:
-    return GOLDEN_DIR / f"{scenario}_seed{seed}.json"
+def path_for(scenario: str, seed: int, stepping: str | None = None) -> Path:
+    return GOLDEN_DIR / f"{scenario}{'' if stepping is None else '_' + stepping}_seed{seed}.json"
 
 
-def run_case(scenario: str, seed: int) -> dict:
+def run_case(scenario: str, seed: int, stepping: str | None = None) -> dict:
+    """The run of a case; ``stepping`` replaces the scenario's [sim] stepping."""
+    import dataclasses
+
     from . import scenario as scenario_mod
     from .sim import Simulation
 
-    return Simulation(scenario_mod.load(scenario), seed=seed).run().report
+    sc = scenario_mod.load(scenario)
+    if stepping is not None:
+        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping=stepping))
+    return Simulation(sc, seed=seed).run().report
 
 
 def provenance(report: dict) -> dict:
@@ -120,16 +140,15 @@ def provenance(report: dict) -> dict:
 def update() -> list[Path]:
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     written = []
-    for scenario, seeds in cases():
-        for seed in seeds:
-            report = run_case(scenario, seed)
-            path = path_for(scenario, seed)
-            doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
-                   "seed": seed, "quantities": quantities(report)}
-            tmp = path.with_suffix(".tmp")
-            tmp.write_text(strict_json(doc, indent=1) + "\n")
-            tmp.replace(path)
-            written.append(path)
+    for scenario, seed, stepping in all_cases():
+        report = run_case(scenario, seed, stepping)
+        path = path_for(scenario, seed, stepping)
+        doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
+               "seed": seed, "quantities": quantities(report)}
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(strict_json(doc, indent=1) + "\n")
+        tmp.replace(path)
+        written.append(path)
     return written
 
 
@@ -161,15 +180,14 @@ def _fmt(v) -> str:
     return f"{v:.15g}" if isinstance(v, float) else str(v)
 
 
-def check() -> list[tuple[str, int, list]]:
-    """Run every case that has a golden file; (scenario, seed, mismatch rows) per case."""
+def check() -> list[tuple[str, int, str | None, list]]:
+    """Run every case that has a golden file; (scenario, seed, stepping, mismatch rows) per case."""
     results = []
-    for scenario, seeds in cases():
-        for seed in seeds:
-            path = path_for(scenario, seed)
-            if not path.is_file():
-                results.append((scenario, seed, [("golden file", str(path), None, "missing")]))
-                continue
-            golden = json.loads(path.read_text())["quantities"]
-            results.append((scenario, seed, compare(golden, run_case(scenario, seed))))
+    for scenario, seed, stepping in all_cases():
+        path = path_for(scenario, seed, stepping)
+        if not path.is_file():
+            results.append((scenario, seed, stepping, [("golden file", str(path), None, "missing")]))
+            continue
+        golden = json.loads(path.read_text())["quantities"]
+        results.append((scenario, seed, stepping, compare(golden, run_case(scenario, seed, stepping))))
     return results

@@ -10,17 +10,17 @@ outside it slices qpos/qvel.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import math
 import re
-from dataclasses import dataclass
 from typing import Iterator
 
 import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjlander_controllers.api import JetInfo, PlanetInfo, VehicleInfo
+from mjlander_controllers.api import JetInfo, PlanetInfo, SensorPacket, VehicleInfo
 from mjlander_controllers import frames
 from mjlander_controllers.frames import enu_basis
 
@@ -41,26 +41,17 @@ INTEGRATORS = {
 }
 
 
-@dataclass(frozen=True)
-class State:
-    """Rigid-body state of the lander (its root body; origin at the vehicle's centre of mass)."""
+def _state_dict(state) -> dict:
+    """The report's STATE: lists for the vectors."""
+    return {f.name: (v.tolist() if isinstance(v := getattr(state, f.name), np.ndarray) else v)
+            for f in dataclasses.fields(state)}
 
-    t_s: float
-    r_pci_m: np.ndarray
-    v_pci_mps: np.ndarray
-    q_pci_wxyz: np.ndarray
-    omega_body_radps: np.ndarray
-    mass_kg: float
 
-    def as_dict(self) -> dict:
-        return {
-            "t_s": self.t_s,
-            "r_pci_m": self.r_pci_m.tolist(),
-            "v_pci_mps": self.v_pci_mps.tolist(),
-            "q_pci_wxyz": self.q_pci_wxyz.tolist(),
-            "omega_body_radps": self.omega_body_radps.tolist(),
-            "mass_kg": self.mass_kg,
-        }
+# Rigid-body state of the lander (its root body; origin at the vehicle's centre of mass), pci: the
+# fields of the door's SensorPacket but its pad flags, so that the two are defined once.
+State = dataclasses.make_dataclass(
+    "State", [(f.name, f.type) for f in dataclasses.fields(SensorPacket) if f.name != "pad_contact"],
+    frozen=True, namespace={"as_dict": _state_dict, "__module__": __name__})
 
 
 class Physics:
@@ -191,6 +182,7 @@ class Physics:
         # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
         self.lag_state = np.zeros(m.nu)  # lag state at the start of the next step
         self.lag_tau_s = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
+        self.lag_a, self.lag_b = np.zeros(m.nu), np.zeros(m.nu)  # its profile over a step
         if sc.sim.stepping == "multirate":
             lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
@@ -315,7 +307,9 @@ class Physics:
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
-        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`)."""
+        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`). Under
+        multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
+        first-order lags' activations where they are."""
         with cb.counting_stages():
             mujoco.mj_step(self.model, self.data, n)
 
@@ -327,11 +321,6 @@ class Physics:
         self.model.dof_armature[self._strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
         if locked:
             self.data.qvel[self._strut_dofs] = 0.0
-
-    def lag_states(self) -> np.ndarray:
-        """Multi-rate: each closed-form lag's state (actuator order; 0 where none) at the start of
-        the next step."""
-        return self.lag_state.copy()
 
     def bounding_radius_m(self) -> float:
         """Radius of a sphere about the CoM holding every lander geom that can touch the ground

@@ -80,7 +80,8 @@ def test_none_is_builtin():
     assert plugins.controller_class("none") is NoneController
     ctl = plugins.make_controller("none", {})
     assert type(ctl) is NoneController
-    assert ctl.step(0.0, None) == ActuatorCommand()
+    ctl.reset(None, 0.05, 0)
+    assert ctl.step(0.0, None) == ActuatorCommand(tick_period_s=1.0)
 
 
 def test_module_class_path(plugin_module):
@@ -309,13 +310,14 @@ def test_a_run_without_an_exception_has_no_error_entry():
 
 
 def test_report_times_the_flight_software_and_keeps_its_last_telemetry():
-    """The run report's ``gnc`` block: one call per control tick, wall times that add up, and the
-    last command's numeric telemetry (pontani2023 counts its guidance solves there)."""
+    """The run report's ``gnc`` block: one call per tick (pontani2023 asks for its 0.2-s phase-1 duty
+    cycle), wall times that add up, and the last command's numeric telemetry (pontani2023 counts
+    its guidance solves there)."""
     sc = scenario.load("pontani2023")
     sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=3.0))
     rep = Simulation(sc).run().report
     gnc = rep["gnc"]
-    assert gnc["calls"] == round(3.0 / sc.sim.control_period_s)
+    assert gnc["calls"] == round(3.0 / 0.2)
     assert 0.0 < gnc["wall_max_s"] <= gnc["wall_total_s"] < rep["wall_time_s"]
     assert gnc["wall_mean_s"] == pytest.approx(gnc["wall_total_s"] / gnc["calls"])
     tel = gnc["telemetry_final"]
