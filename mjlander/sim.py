@@ -67,7 +67,11 @@ class Listener:
 
 
 class Simulation:
-    """One run of a scenario with one controller and one seed."""
+    """One run of a scenario with one controller and one seed.
+
+    A little over 300 lines: its phases (the ticks in flight, the advance between them, settling)
+    share one run's state (the monitor, the stepper, the noise windows, the flight software's
+    timing), which splitting the class would pass around instead."""
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
                  controller_name: str | None = None, listeners: Sequence[Listener] = (),
