@@ -191,20 +191,24 @@ class Controller(Protocol):
         run's seed)."""
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        """Called at t_s = 0, P, 2P, ... (P the control period) until touchdown: the command
-        holds for the coming period. An exception ends the run in ``error``, with its traceback
-        (file, line) in the report."""
+        """Called at t_s = 0 and then at whole multiples of the control period P until touchdown:
+        every P by default, or when the last command's ``tick_period_s`` asks (multi-rate
+        stepping); the command holds until the next call. An exception ends the run in ``error``,
+        with its traceback (file, line) in the report."""
 
 
 class NoneController:
-    """Built-in ``none``: every engine off, always."""
+    """Built-in ``none``: every engine off, always; it asks for a tick every simulated second
+    (TICK_S, in whole control periods)."""
+
+    TICK_S = 1.0
 
     def __init__(self, **params: Any) -> None:
         if params:
             raise ValueError(f"controller 'none' takes no parameters, got {sorted(params)}")
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
-        pass
+        self.tick_s = max(1, round(self.TICK_S / control_period_s)) * control_period_s
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        return ActuatorCommand()
+        return ActuatorCommand(tick_period_s=self.tick_s)

@@ -186,6 +186,7 @@ class Physics:
         # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
         self._lag = np.zeros(m.nu)  # lag state at the start of the next step
         self._lag_tau = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
+        self._lag_a, self._lag_b = np.zeros(m.nu), np.zeros(m.nu)  # its profile over a step
         if sc.sim.stepping == "multirate":
             lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
@@ -355,6 +356,7 @@ class Physics:
         ci[cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
         ci[cb.I_LAG] = self._lag.ctypes.data
         ci[cb.I_LAG_TAU] = self._lag_tau.ctypes.data
+        ci[cb.I_LAG_A], ci[cb.I_LAG_B] = self._lag_a.ctypes.data, self._lag_b.ctypes.data
         if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
             raise ValueError("model too large for the callback context")
         ci[cb.I_NBODY] = len(self.lander_bodies)
@@ -413,7 +415,9 @@ class Physics:
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
-        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`)."""
+        first stage of each step prepares it, see `mjlander.callbacks._prepare_step`). Under
+        multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
+        first-order lags' activations where they are."""
         ci = cb.context_arrays()[0]
         ci[cb.I_STAGE] = 0
         mujoco.mj_step(self.model, self.data, n)
@@ -427,11 +431,6 @@ class Physics:
         self.model.dof_armature[self._strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
         if locked:
             self.data.qvel[self._strut_dofs] = 0.0
-
-    def lag_states(self) -> np.ndarray:
-        """Multi-rate: each closed-form lag's state (actuator order; 0 where none) at the start of
-        the next step."""
-        return self._lag.copy()
 
     def bounding_radius_m(self) -> float:
         """Radius of a sphere about the CoM holding every lander geom that can touch the ground

@@ -17,16 +17,17 @@ from mjlander.run_report import deterministic
 from mjlander.sim import Simulation
 from mjlander import scenario as scenario_mod
 
-CASES = [(s, seed) for s, seeds in golden.cases() for seed in seeds]
+CASES = golden.all_cases()
 
 
-@pytest.mark.parametrize("scenario, seed", CASES, ids=[f"{s}-seed{k}" for s, k in CASES])
-def test_terminal_state_matches_golden(scenario, seed):
-    path = golden.path_for(scenario, seed)
+@pytest.mark.parametrize("scenario, seed, stepping", CASES,
+                         ids=[f"{s}-seed{k}" + (f"-{st}" if st else "") for s, k, st in CASES])
+def test_terminal_state_matches_golden(scenario, seed, stepping):
+    path = golden.path_for(scenario, seed, stepping)
     assert path.is_file(), f"no golden file {path}: run `mjlander golden --update`"
     doc = json.loads(path.read_text())
     assert doc["schema"] == golden.SCHEMA and {"commit", "mujoco", "date", "settings"} <= set(doc["provenance"])
-    report = golden.run_case(scenario, seed)
+    report = golden.run_case(scenario, seed, stepping)
     run_report.validate(report)
     rows = golden.compare(doc["quantities"], report)
     assert not rows, "\n" + golden.table(rows)
@@ -64,5 +65,8 @@ def test_every_shipped_scenario_has_a_golden_case():
     shipped = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
     assert shipped and [s for s, _ in golden.cases()] == shipped
     extra = tomllib.loads(golden.SEEDS_FILE.read_text())  # more seeds only for shipped scenarios
-    assert extra and set(extra) <= set(shipped)
+    fixed = extra.pop(golden.FIXED_TABLE)
+    assert extra and set(extra) <= set(shipped) and fixed and set(fixed) <= set(shipped)
     assert dict(golden.cases())["hover50"] == tuple(extra["hover50"])
+    assert [c for c in golden.all_cases() if c[2] == "fixed"] == [
+        (s, k, "fixed") for s in sorted(fixed) for k in fixed[s]]
