@@ -27,6 +27,9 @@ class Edge:
     actuator: int
     value: float
 
+    def apply(self, physics) -> None:
+        physics.data.ctrl[self.actuator] = self.value
+
 
 def apply_command(physics, cmd: ActuatorCommand, period_s: float,
                   step_s: float | None = None) -> list[Edge]:

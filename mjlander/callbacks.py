@@ -103,6 +103,7 @@ FLOAT_SLOTS = (
     ("STEP_H", 1), ("STEP_T0", 1),  # the current mj_step call's step length, this step's start [s]
     ("NOISE_A", 3), ("NOISE_B", 3),  # Eq. (60) noise profile over the step, per jet set
     ("ENG_NOISE_A", MAX_ENG_NOISE), ("ENG_NOISE_B", MAX_ENG_NOISE),  # engine thrust noise profile
+    ("THRUST_SCALE", MAX_ACT), ("LEAK", 1),  # faults: thrust scale per actuator, a leak [kg/s]
 )
 
 
@@ -318,29 +319,31 @@ def _engine_stage(ci, cf):
         if role == 0:
             continue
         g = 0.0
+        c = cf[F.C_MAIN]
         if empty:
             g = 0.0
         elif role == 1:
             g = cf[F.MAIN_THRUST]
-            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_MAIN]
-            flow_rate += g * slope[a] / cf[F.C_MAIN]
         elif role < 10:  # a throttled engine with thrust noise
             k = role - ROLE_NOISY_ENGINE
             n = _noise_at(cf, F.ENG_NOISE_A, F.ENG_NOISE_B, k, s) if means else _interpolate(
                 ci[I.ENG_NOISE], ci[I.ENG_NOISE_CH], ci[I.ENG_NOISE_N], cf[F.ENG_NOISE_DT],
                 0.0, k, t)
             g = cf[F.MAIN_THRUST] * (1.0 + cf[F.ENG_NOISE_FRAC] * n)
-            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_MAIN]
-            flow_rate += g * slope[a] / cf[F.C_MAIN]
         else:
             g = jet
+            c = cf[F.C_JET]
             if noise_on and ctrl[a] > 0.0:  # Eq. (60): no noise on a jet commanded off
                 n = _noise_at(cf, F.NOISE_A, F.NOISE_B, role - 10, s) if means else _noise(
                     ci, cf, role - 10, t)
                 g += cf[F.JET_F0] * cf[F.NOISE_FRAC] * n
-            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_JET]
-            flow_rate += g * slope[a] / cf[F.C_JET]
+        if not empty:
+            g *= cf[F.THRUST_SCALE + a]  # a fault's scale (1 nominal)
+            flow += g * act[ci[I.ACTADR + a]] / c
+            flow_rate += g * slope[a] / c
         gainprm[a * GAINPRM_STRIDE] = g
+    if not empty:
+        flow += cf[F.LEAK]  # a fault's leak: flow without thrust
     ctrl[ci[I.PROP_ACT]] = flow
     scratch = _view(ci, I.SCRATCH, 8)
     scratch[3] = flow
@@ -713,6 +716,13 @@ def write_context(ph) -> None:
     cf[F.SPIN] = ph.rotation_radps
     cf[F.STEP_H] = m.opt.timestep
     ci[I.FLAGS] |= _write_aero(ph, ci, cf)
+    write_faults(ph)
+
+
+def write_faults(ph) -> None:
+    """The faults' thrust scale per actuator and leak flow (`mjlander.faults`)."""
+    _CTX_F[F.THRUST_SCALE:F.THRUST_SCALE + ph.model.nu] = ph.thrust_scale
+    _CTX_F[F.LEAK] = ph.leak_kgps
 
 
 def write_jet_noise(samples: np.ndarray, t0_s: float) -> None:

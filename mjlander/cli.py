@@ -317,6 +317,10 @@ def summary(report: dict) -> str:
     if gnc and gnc["calls"]:
         lines.append(f"flight software: {gnc['calls']} control ticks, {gnc['wall_total_s']:.2f} s wall, "
                      f"mean {1e6 * gnc['wall_mean_s']:.0f} us, max {1e3 * gnc['wall_max_s']:.1f} ms per tick")
+    for f in report.get("faults") or ():
+        when = ("not drawn" if not f["drawn"] else "never triggered" if f["onset_s"] is None
+                else f"from t = {f['onset_s']:.3f} s" + (f" to {f['end_s']:.3f} s" if f["end_s"] else ""))
+        lines.append(f"fault {f['index']}: {f['kind']} on {', '.join(f['targets'])}, {when}")
     td = report["touchdown"]
     if td is not None:
         v = td["com_velocity_surface_mps"]

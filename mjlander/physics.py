@@ -90,6 +90,17 @@ class Physics:
         self.gravity_c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
         self.gravity_s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
         self.gravity_j_n = self.gravity.j_unnormalized()
+        # faults (mjlander.faults): per-actuator thrust scale and a leak, read by the callbacks
+        self.thrust_scale = np.ones(self.model.nu)
+        self.leak_kgps = 0.0
+        self.fault_changes = 0  # plant changes made by faults so far (a step in the energy)
+        self._gear0 = self.model.actuator_gear.copy()
+        self._dynprm0 = self.model.actuator_dynprm[:, 0].copy()
+        self._lag_tau0_s = self.lag_tau_s.copy()
+        self._ipos0 = self.model.body_ipos[self.root].copy()
+        self._gimbal_dofs = [int(self.model.jnt_dofadr[self.model.actuator_trnid[a, 0]])
+                             for a in self.act_gimbal]
+        self._gimbal_armature = self.model.dof_armature[self._gimbal_dofs].copy()
 
     # ---- construction ----------------------------------------------------------------------
     def _find_names(self) -> None:
@@ -140,6 +151,8 @@ class Physics:
         self.jet_points_body = scratch.site_xpos[self.jet_sites].copy()
         self.jet_axes_body = scratch.site_xmat[self.jet_sites].reshape(-1, 3, 3)[:, :, 2].copy()
         engine_sites = [int(m.actuator_trnid[a, 0]) for a in self.act_engines]
+        self._site_rot_body = {a: scratch.site_xmat[s].reshape(3, 3).copy() for a, s in
+                               zip(self.act_engines, engine_sites)}
         self.engine_points_body = scratch.site_xpos[engine_sites].copy()
         self.engine_axes_body = scratch.site_xmat[engine_sites].reshape(-1, 3, 3)[:, :, 2].copy()
         radius = m.geom_size[self.pad_geoms, 0]
@@ -321,6 +334,53 @@ class Physics:
         self.model.dof_armature[self._strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
         if locked:
             self.data.qvel[self._strut_dofs] = 0.0
+
+    # ---- faults (scheduled by mjlander.faults) --------------------------------------------------
+    def set_thrust_scale(self, actuators: list[int], scale: float) -> None:
+        """Thrust (and its mass flow) of these engines or jets times ``scale`` from now."""
+        self.thrust_scale[actuators] = scale
+        if cb.owner() is self:
+            cb.write_faults(self)
+
+    def set_leak(self, kgps: float) -> None:
+        """An extra propellant flow [kg/s] that gives no thrust (a leak), while the tank holds."""
+        self.leak_kgps = float(kgps)
+        if cb.owner() is self:
+            cb.write_faults(self)
+
+    def set_lag_time_constant(self, actuators: list[int], tau_s: float | None) -> None:
+        """First-order lag time constant of these actuators [s] (None: back to the vehicle's)."""
+        for a in actuators:
+            self.model.actuator_dynprm[a, 0] = self._dynprm0[a] if tau_s is None else tau_s
+            if self._lag_tau0_s[a] > 0.0:  # multi-rate: advanced in closed form by the callbacks
+                self.lag_tau_s[a] = self._lag_tau0_s[a] if tau_s is None else tau_s
+
+    def set_thrust_rotation(self, actuators: list[int], rotvec_body: np.ndarray) -> None:
+        """Turn these engines' thrust axes by a rotation vector in body axes [rad] (zero: back)."""
+        turn = Rotation.from_rotvec(rotvec_body).as_matrix()
+        for a in actuators:
+            site = self._site_rot_body[a]  # site axes in body axes, gimbal at zero
+            self.model.actuator_gear[a, :3] = site.T @ turn @ site @ self._gear0[a, :3]
+
+    def lock_gimbal(self, locked: bool) -> None:
+        """Hold the gimbal hinges at their angles (the lock of `lock_gear`) or release them."""
+        dofs = self._gimbal_dofs
+        self.model.dof_armature[dofs] = GEAR_LOCK_ARMATURE if locked else self._gimbal_armature
+        if locked:
+            self.data.qvel[dofs] = 0.0
+
+    def set_com_offset(self, offset_body_m: np.ndarray) -> None:
+        """Move the vehicle's centre of mass by an offset in body axes [m] (zero: back): the root
+        body's own CoM moves by offset x (vehicle mass / root mass) at this instant."""
+        m = self.model
+        scale = m.body_subtreemass[self.root] / m.body_mass[self.root]
+        m.body_ipos[self.root] = self._ipos0 + scale * np.asarray(offset_body_m, float)
+        m.body_sameframe[self.root] = 0  # MuJoCo skips body_ipos for a body flagged "same frame"
+
+    def gimbal_angles_rad(self) -> np.ndarray:
+        """The gimbal hinges' angles [rad] (``GIMBAL_JOINTS`` order; empty without a gimbal)."""
+        return self.data.qpos[[int(self.model.jnt_qposadr[self.model.actuator_trnid[a, 0]])
+                               for a in self.act_gimbal]].copy()
 
     def bounding_radius_m(self) -> float:
         """Radius of a sphere about the CoM holding every lander geom that can touch the ground

@@ -21,7 +21,8 @@ is switched off):
 * While the lander touches the ground (``contact_rate_hz``, default 100 Hz): contact points and
   normal forces as arrows.
 * Text events: the start, changes of any telemetry value whose key names a phase, touchdown,
-  each pad's first contact, the verdict.
+  each pad's first contact, each fault's onset (`mjlander.faults`; also a marker where the lander
+  was then, ``world/faults/faults[k]``), the verdict.
 
 Frames: ``world`` is the site frame, east-north-up with its origin on the reference sphere under
 the lander at touchdown (or at the end of a run without one), so what is near the lander near
@@ -88,7 +89,8 @@ AGGREGATION = "MinMax"  # every series: many samples in a pixel are drawn as the
 
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])  # conjugate
 _COLORS = {"main": (255, 210, 90), "jet": (255, 120, 0), "contact": (0, 200, 255),
-           "trajectory": (90, 170, 255), "nozzle": (255, 140, 0), "plumb": (60, 60, 60)}
+           "trajectory": (90, 170, 255), "nozzle": (255, 140, 0), "plumb": (60, 60, 60),
+           "fault": (230, 40, 40)}
 
 
 def to_rerun_quat(q_wxyz: Any) -> np.ndarray:
@@ -310,6 +312,7 @@ class RerunRecorder(Listener):
         self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
         self._throttle = np.zeros(len(ph.act_engines))
         self._phases: dict = {}
+        self._fault_marks: list = []  # (t, planet-fixed position, text), sent once the site is known
         self._tele_keys: dict[str, str] = {}  # key -> entity path, in first-seen order
         self._tele_named: set[str] = set()
         units = getattr(sim.controller, "telemetry_units", None)
@@ -363,6 +366,11 @@ class RerunRecorder(Listener):
             self._sample_contacts(t_s)
             self._fix_site()
             self._event(t_s, name, text, "WARN")
+        elif name == "fault":
+            self._fault_marks.append((t_s, self.ph.pose_pcpf()[0], text))
+            self._event(t_s, name, text, "WARN")
+            if self.R is not None:
+                self._log_fault_marks()
         elif name == "verdict":
             outcome = text.split(":", 1)[0]
             level = {"landed": "INFO", "timeout": "WARN", "hard_landing": "WARN"}.get(outcome, "ERROR")
@@ -427,8 +435,18 @@ class RerunRecorder(Listener):
                       if {"strut_stroke_m": struts, "jet_duty": bool(self.ph.jet_names)}.get(name, True)],
             "telemetry": layout.telemetry_groups(self._tele_keys, self.telemetry_units)}
         self._log_scene(self._layout["overview"][0])
+        self._log_fault_marks()
         if self._owned:
             self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+
+    def _log_fault_marks(self) -> None:
+        """A marker where the lander was at each fault's onset (``world/faults/<k>``), from then on."""
+        for t, r, text in self._fault_marks:
+            self.rec.set_time(TIMELINE, duration=t)
+            name = rr.escape_entity_path_part(text.split(" ", 1)[0])
+            self.rec.log(f"world/faults/{name}", rr.Points3D([(r - self.origin) @ self.R.T], radii=0.5,
+                                                             colors=_COLORS["fault"], labels=[text]))
+        self._fault_marks.clear()
 
     def blueprint(self, active_tab: str = "flight") -> rrb.Blueprint:
         """The layout this recording opens with (`mjlander.rerun_layout`), once the site is

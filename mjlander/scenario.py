@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .faults import Fault, FaultSpecError, check as check_fault, parse as parse_faults
 from .fileio import read_toml
 from .paths import asset_path
 from .registry import INITIAL_STATES, SENSOR_MODELS
@@ -209,6 +210,7 @@ class Scenario:
     source: str = ""  # file the scenario came from
     reference: str = ""  # [scenario] reference: published results beside which `mjlander report` sets ours
     dispersions: tuple["Dispersion", ...] = ()  # [dispersions]: what a Monte Carlo campaign draws
+    faults: tuple[Fault, ...] = ()  # [[faults]]: failures injected into the plant or the sensors
 
     def with_overrides(self, **changes: Any) -> "Scenario":
         return dataclasses.replace(self, **changes)
@@ -259,9 +261,9 @@ def load(name_or_path: str | Path) -> Scenario:
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
-                       "touchdown", "terrain", "sensors", "dispersions"}, "", where)
+                       "touchdown", "terrain", "sensors", "dispersions", "faults"}, "", where)
     for section, table in data.items():
-        if not isinstance(table, dict):
+        if not isinstance(table, dict) and section != "faults":
             raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
     head = data.get("scenario", {})
     _check_keys(head, {"name", "description", "reference"}, "scenario", where)
@@ -298,6 +300,10 @@ def load(name_or_path: str | Path) -> Scenario:
         sensors=_build(Sensors, data.get("sensors", {}), "sensors", where),
         source=where,
     )
+    try:
+        sc = dataclasses.replace(sc, faults=parse_faults(data.get("faults", [])))
+    except FaultSpecError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
     sc = dataclasses.replace(sc, environment=_gravity_field(sc.environment, where))
     if (ref := reference_path(sc)) is not None:
@@ -418,6 +424,11 @@ def validate(sc: Scenario, where: str) -> None:
     if sc.sensors.model not in SENSOR_MODELS:
         raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of "
                             f"{SENSOR_MODELS.names()}")
+    for i, fault in enumerate(sc.faults):
+        try:
+            check_fault(fault, f"faults[{i}]")
+        except FaultSpecError as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")
@@ -768,6 +779,9 @@ def dispersible_paths(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
             out.append((path, tuple(value)))
         elif dataclasses.is_dataclass(value) or isinstance(value, dict):
             out.extend(dispersible_paths(value, path))
+        elif isinstance(value, tuple) and value and all(dataclasses.is_dataclass(v) for v in value):
+            for i, item in enumerate(value):  # [[faults]] entries
+                out.extend(dispersible_paths(item, f"{path}[{i}]"))
     return out
 
 

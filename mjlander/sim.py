@@ -27,7 +27,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import actuators, atmosphere, mujoco_log, run_report, sensors, stepping, touchdown
+from . import actuators, atmosphere, faults, mujoco_log, run_report, sensors, stepping, touchdown
 from .physics import Physics
 from .plugins import PluginError, check_allowed, make_controller
 from .scenario import Scenario, ScenarioError, keyed
@@ -99,6 +99,7 @@ class Simulation:
             seq.generate_state(1)[0])
         self.sensors = sensors.make(scenario.sensors, np.random.default_rng(seq.spawn(1)[0]))
         self._disturbance_rng = np.random.default_rng(seq.spawn(1)[0])  # gusts, engine noise
+        self.faults = self._schedule_faults(np.random.default_rng(seq.spawn(1)[0]))
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
         self.stepper: stepping.Stepper | None = None  # multi-rate stepping
         self.tick_period_s = scenario.sim.control_period_s  # how long the current command holds
@@ -123,6 +124,17 @@ class Simulation:
             return make_controller(self.controller_name, params, base)
         except PluginError as exc:
             raise PluginError(f"{where}: {exc}") from None
+
+    def _schedule_faults(self, rng: np.random.Generator) -> faults.Schedule:
+        """The scenario's faults on this plant (a target the vehicle lacks is bad input)."""
+        def announce(t_s: float, name: str, text: str) -> None:
+            for listener in self.listeners:
+                listener.on_event(t_s, name, text)
+
+        try:
+            return faults.Schedule(self.scenario.faults, self.physics, rng, announce)
+        except faults.FaultSpecError as exc:
+            raise ScenarioError(f"{self.scenario.source}: {exc}") from None
 
     def run(self) -> RunResult:
         sc, ph, init = self.scenario, self.physics, self.initial
@@ -172,7 +184,7 @@ class Simulation:
             stepping=self.stepper.report() if self.stepper is not None else None,
             gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used_kg(),
             mujoco_warnings=ph.warnings(), mujoco_warning_messages=mujoco_messages,
-            settings=self._settings())
+            settings=self._settings(), faults=self.faults.report())
         for listener in self.listeners:
             listener.on_finish(report)
         return RunResult(report, ph)
@@ -194,7 +206,7 @@ class Simulation:
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
             packet, cmd = self._command(t)
             self.tick_period_s = cp
-            edges = actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s)
+            edges = self.faults.actuate(t, cp, actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s))
             self._after_command(t, packet, cmd)
             contact, fine = stepping.near_ground(ph, 3.0 * cp, GROUND_CONTACT_MARGIN_M,
                                                  FINE_CLEARANCE_M)
@@ -222,7 +234,7 @@ class Simulation:
             period = self.tick_period_s = n * cp
             self.noise.cover(t, period)
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
-            edges = actuators.apply_command(ph, cmd, period)
+            edges = self.faults.actuate(t, period, actuators.apply_command(ph, cmd, period))
             self._after_command(t, packet, cmd)
             if self.stepper.advance(period, edges):
                 return True
@@ -243,8 +255,9 @@ class Simulation:
         return int(round(n))
 
     def _command(self, t: float) -> tuple[SensorPacket, ActuatorCommand]:
-        """Sensors, then the controller's command (timed)."""
-        packet = self.sensors.read(self.physics)
+        """Sensors (after the faults acting on them), then the controller's command (timed)."""
+        self.faults.begin_tick(t, self._telemetry)
+        packet = self.faults.sense(t, self.sensors.read(self.physics), self.physics)
         gnc0 = time.perf_counter()
         cmd = self.controller.step(t, packet)
         gnc_s = time.perf_counter() - gnc0
@@ -351,7 +364,7 @@ class Simulation:
             done = k
             for e in edges:
                 if round(e.offset_s / dt) == k:
-                    ph.data.ctrl[e.actuator] = e.value
+                    e.apply(ph)
         return False
 
     def _advance(self, n: int, monitor: TouchdownMonitor, fine: bool) -> bool:

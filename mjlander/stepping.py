@@ -231,7 +231,7 @@ class Stepper:
             done = offset
             for e in edges:
                 if e.offset_s == offset:
-                    ph.data.ctrl[e.actuator] = e.value
+                    e.apply(ph)
         return False
 
     def _must_release(self, period_s: float) -> bool:
@@ -296,13 +296,15 @@ class StateWatch:
     ENERGY_TOLERANCE of its scale plus, under semi-implicit Euler, EULER_MARGIN times the offset
     its staggered velocity gives the energy (h M g v at speed v: 1.7 J/s of apparent rise in a
     lunar free fall at 1 ms, and a 24-J step where RK4 hands over to Euler at 11 m/s; checked at
-    ticks, at most every ENERGY_CHECK_S). An instability grows past both at once."""
+    ticks, at most every ENERGY_CHECK_S). An instability grows past both at once. A fault's
+    leak (the mass falls) or step in the plant (`mjlander.faults`) starts the free flight anew."""
 
     def __init__(self, physics, error: type[Exception]):
         self.physics, self.error = physics, error
         self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in physics.struts]
         self.free_energy: tuple[float, float, float] | None = None  # energy, scale, Euler offset [J]
         self.checked_t = -math.inf
+        self.fault_changes = 0  # physics.fault_changes when the free flight began
         self.air = physics.scenario.environment.atmosphere.model != "none"
         self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
 
@@ -315,8 +317,10 @@ class StateWatch:
             if not lo - STROKE_TOLERANCE_M <= x <= hi + STROKE_TOLERANCE_M:
                 raise self.error(f"strut {name} stroke {x:.4g} m beyond its range [{lo:g}, {hi:g}] m "
                                  f"in flight at t = {t:.3f} s")
-        if self.air or d.ncon or np.max(np.abs(d.actuator_force[self.forces])) >= FREE_FORCE_N:
-            self.free_energy = None
+        if (self.air or d.ncon or np.max(np.abs(d.actuator_force[self.forces])) >= FREE_FORCE_N
+                or ph.leak_kgps > 0.0 or ph.fault_changes != self.fault_changes):
+            self.free_energy = None  # a leak changes the mass; a fault's step, the energy
+            self.fault_changes = ph.fault_changes
             return
         if t < self.checked_t + ENERGY_CHECK_S and self.free_energy is not None:
             return

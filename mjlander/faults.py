@@ -1,0 +1,421 @@
+"""Fault injection: a scenario's ``[[faults]]`` entries, checked on load, and their schedule in a run.
+
+A fault acts in the plant (the actuator layer and the compiled callbacks, through `Physics`) or in
+the sensor model, never in flight software: a controller learns of one only through what it
+senses. Kinds (``target`` names what it hits; ``magnitude``, ``vector`` how much):
+
+====================  =========================================  ====================================
+kind                  target                                     effect
+====================  =========================================  ====================================
+jet_stuck_closed      a jet (``jet_03``) or ``jets``             valve held closed, commands ignored
+jet_stuck_open        a jet or ``jets``                          valve held open (blowdown thrust)
+jet_thrust_scale      a jet or ``jets``                          thrust x magnitude (0..1)
+valve_lag             a jet or ``jets``                          valve time constant = magnitude [s]
+thrust_scale          ``engines``, ``main_engine``, ``engine_N``  thrust x magnitude (0..1)
+engine_out            an engine or ``engines``                   thrust 0 (no flow)
+throttle_stuck        an engine or ``engines``                   throttle held at its value at onset
+gimbal_stuck          ``gimbal``                                 hinges locked at their angles
+thrust_misalignment   an engine or ``engines``                   thrust axis turned by ``vector``
+                                                                 (rotation vector, body axes [rad])
+propellant_leak       ``vehicle``                                extra flow = magnitude [kg/s]
+com_offset            ``vehicle``                                CoM moved by ``vector`` (body, [m])
+sensor_frozen         ``all``                                    the last packet before onset repeated
+sensor_dropout        ``position`` | ``velocity`` | ``attitude``  the channel NaN
+                      | ``rate`` | ``all``
+sensor_bias           a channel                                  + ``vector`` (m, m/s, rotation
+                                                                 vector [rad] in body axes, rad/s)
+sensor_noise_scale    a channel or ``all``                       the error from the truth x magnitude
+====================  =========================================  ====================================
+
+Onset: at ``start_s``, or at the first control tick below ``start_altitude_m`` (the CoM above the
+reference sphere) or whose previous command reported telemetry ``phase`` = ``start_phase``; then
+after ``delay_s``. It lasts ``duration_s`` (default: the rest of the flight). A time onset and end
+inside a tick are switching edges: multi-rate stepping cuts its steps there (the fixed reference
+rounds them to its step). Sensor faults act on the packets of the ticks within [onset, end).
+
+Each run draws from its own seed whether each fault happens (``probability``) and, with ``pick_one``,
+one member of a group target; the run report's ``faults`` block says what was drawn and when each
+became active. Onset, duration and magnitude are dispersed like any scenario value
+(``[dispersions."faults[0].start_s"]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+class FaultSpecError(ValueError):
+    """A ``[[faults]]`` entry with a bad key or value (the message starts with its key)."""
+
+
+def _r(lo: float, hi: float, default: float) -> Any:
+    return field(default=default, metadata={"range": (lo, hi, False)})
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One ``[[faults]]`` entry (see the module for the kinds)."""
+
+    kind: str
+    target: str = ""
+    start_s: float = _r(0.0, 1e6, 0.0)
+    start_altitude_m: float = math.nan  # trigger: below this altitude (unset: nan)
+    start_phase: int = -1  # trigger: the controller's telemetry phase (unset: -1)
+    delay_s: float = _r(0.0, 1e6, 0.0)
+    duration_s: float = _r(0.0, math.inf, math.inf)  # default: to the end of the flight
+    magnitude: float = math.nan
+    vector: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    probability: float = _r(0.0, 1.0, 1.0)
+    pick_one: bool = False  # a group target: one member drawn per run
+
+    def __post_init__(self):
+        if not self.target and self.kind in DEFAULT_TARGET:
+            object.__setattr__(self, "target", DEFAULT_TARGET[self.kind])
+
+    @property
+    def trigger(self) -> str:
+        if not math.isnan(self.start_altitude_m):
+            return "altitude"
+        return "phase" if self.start_phase >= 0 else "time"
+
+
+JET_KINDS = ("jet_stuck_closed", "jet_stuck_open", "jet_thrust_scale", "valve_lag")
+ENGINE_KINDS = ("thrust_scale", "engine_out", "throttle_stuck", "thrust_misalignment")
+VEHICLE_KINDS = ("gimbal_stuck", "propellant_leak", "com_offset")
+SENSOR_KINDS = ("sensor_frozen", "sensor_dropout", "sensor_bias", "sensor_noise_scale")
+KINDS = JET_KINDS + ENGINE_KINDS + VEHICLE_KINDS + SENSOR_KINDS
+HOLDS = {"jet_stuck_closed": 0.0, "jet_stuck_open": 1.0, "throttle_stuck": None}  # ctrl held
+CHANNELS = {"position": "r_pci_m", "velocity": "v_pci_mps", "attitude": "q_pci_wxyz",
+            "rate": "omega_body_radps"}
+MAGNITUDE = {"jet_thrust_scale": (0.0, 1.0), "thrust_scale": (0.0, 1.0), "valve_lag": (1e-3, 10.0),
+             "propellant_leak": (0.0, 1e3), "sensor_noise_scale": (0.0, 1e3)}
+VECTOR = {"thrust_misalignment": 0.5, "com_offset": 10.0, "sensor_bias": math.inf}  # max |vector|
+DEFAULT_TARGET = {"gimbal_stuck": "gimbal", "propellant_leak": "vehicle", "com_offset": "vehicle",
+                  "sensor_frozen": "all", "sensor_dropout": "all", "sensor_noise_scale": "all"}
+_TYPES = {"kind": str, "target": str, "start_s": float, "start_altitude_m": float,
+          "start_phase": int, "delay_s": float, "duration_s": float, "magnitude": float,
+          "vector": tuple, "probability": float, "pick_one": bool}
+
+
+def parse(entries: Any) -> tuple[Fault, ...]:
+    """``[[faults]]`` (a list of tables) -> checked `Fault`s; FaultSpecError names the key
+    (``faults[1].magnitude: ...``)."""
+    if not isinstance(entries, list):
+        raise FaultSpecError("faults: expected an array of tables ([[faults]])")
+    out = []
+    for i, table in enumerate(entries):
+        name = f"faults[{i}]"
+        if not isinstance(table, dict):
+            raise FaultSpecError(f"{name}: expected a table ([[faults]])")
+        for key in table:
+            if key not in _TYPES:
+                raise FaultSpecError(f"{name}.{key}: unknown key (allowed: {', '.join(_TYPES)})")
+        if "kind" not in table:
+            raise FaultSpecError(f"{name}.kind: required key missing (one of {', '.join(KINDS)})")
+        triggers = [k for k in ("start_s", "start_altitude_m", "start_phase") if k in table]
+        if len(triggers) > 1:
+            raise FaultSpecError(f"{name}.{triggers[1]}: give one of start_s, start_altitude_m, "
+                                 f"start_phase (also given: {triggers[0]})")
+        values = {k: _typed(v, _TYPES[k], f"{name}.{k}") for k, v in table.items()}
+        fault = Fault(**values)
+        check(fault, name)
+        out.append(fault)
+    return tuple(out)
+
+
+def _typed(value: Any, typ: type, name: str) -> Any:
+    if typ is tuple:
+        if not isinstance(value, list) or len(value) != 3:
+            raise FaultSpecError(f"{name}: expected a list of 3 numbers, got {value!r}")
+        return tuple(_typed(v, float, f"{name}[{k}]") for k, v in enumerate(value))
+    if typ is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise FaultSpecError(f"{name}: expected a finite number, got {value!r}")
+        return float(value)
+    if not isinstance(value, typ) or (typ is int and isinstance(value, bool)):
+        raise FaultSpecError(f"{name}: expected {typ.__name__}, got {value!r}")
+    return value
+
+
+def check(f: Fault, name: str) -> None:
+    """What a fault's kind asks of its keys (also run on dispersed values)."""
+    if f.kind not in KINDS:
+        raise FaultSpecError(f"{name}.kind: '{f.kind}' not one of {', '.join(KINDS)}")
+    for fld in dataclasses.fields(Fault):
+        if "range" not in fld.metadata:
+            continue
+        lo, hi, _ = fld.metadata["range"]
+        value = getattr(f, fld.name)
+        if not lo <= value <= hi:
+            raise FaultSpecError(f"{name}.{fld.name}: {value} outside [{lo}, {hi}]")
+    if f.start_phase < -1 or (f.start_altitude_m < 0.0):
+        raise FaultSpecError(f"{name}.{'start_phase' if f.start_phase < -1 else 'start_altitude_m'}"
+                             ": must be >= 0")
+    if f.kind in MAGNITUDE:
+        lo, hi = MAGNITUDE[f.kind]
+        if math.isnan(f.magnitude):
+            raise FaultSpecError(f"{name}.magnitude: required for kind '{f.kind}' ([{lo}, {hi}])")
+        if not lo <= f.magnitude <= hi:
+            raise FaultSpecError(f"{name}.magnitude: {f.magnitude} outside [{lo}, {hi}] for '{f.kind}'")
+    elif not math.isnan(f.magnitude):
+        raise FaultSpecError(f"{name}.magnitude: kind '{f.kind}' takes no magnitude")
+    size = math.sqrt(sum(x * x for x in f.vector))
+    if f.kind in VECTOR:
+        if size == 0.0 or size > VECTOR[f.kind]:
+            raise FaultSpecError(f"{name}.vector: need 0 < |vector| <= {VECTOR[f.kind]} for "
+                                 f"'{f.kind}', got {list(f.vector)}")
+    elif size:
+        raise FaultSpecError(f"{name}.vector: kind '{f.kind}' takes no vector")
+    if f.kind in SENSOR_KINDS:
+        allowed = ("all",) if f.kind == "sensor_frozen" else tuple(CHANNELS) + (
+            () if f.kind == "sensor_bias" else ("all",))
+        if f.target not in allowed:
+            raise FaultSpecError(f"{name}.target: '{f.target}' not one of {', '.join(allowed)}")
+    elif f.kind in DEFAULT_TARGET and f.target != DEFAULT_TARGET[f.kind]:
+        raise FaultSpecError(f"{name}.target: '{f.target}': kind '{f.kind}' acts on "
+                             f"'{DEFAULT_TARGET[f.kind]}'")
+    elif not f.target:
+        raise FaultSpecError(f"{name}.target: required for kind '{f.kind}'")
+
+
+def members(f: Fault, physics) -> list[str]:
+    """The actuators (or channels) a fault's target names on this vehicle; FaultSpecError (key
+    ``target``) for a name the vehicle lacks."""
+    if f.kind in SENSOR_KINDS:
+        return list(CHANNELS) if f.target == "all" else [f.target]
+    if f.kind in DEFAULT_TARGET:
+        if f.kind == "gimbal_stuck" and not physics.act_gimbal:
+            raise FaultSpecError("target: 'gimbal': this vehicle's main engine has no gimbal")
+        if f.kind == "com_offset" and physics.scenario.vehicle.landing_gear == "rigid":
+            raise FaultSpecError("target: 'vehicle': com_offset needs the compliant landing gear "
+                                 "(rigid, the lander compiles to one body whose mass matrix "
+                                 "MuJoCo lays out for its CoM at the body origin)")
+        return [f.target]
+    names, group = ((physics.jet_names, "jets") if f.kind in JET_KINDS
+                    else (physics.engine_names, "engines"))
+    if f.target == group:
+        return list(names)
+    if f.target not in names:
+        raise FaultSpecError(f"target: '{f.target}' not one of {group}, {', '.join(names)}")
+    return [f.target]
+
+
+# ---- the schedule of one run ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FaultEdge:
+    """A fault's onset or end inside a tick: a switching edge like a jet's closing
+    (`mjlander.actuators.Edge`), whose action changes the plant."""
+
+    offset_s: float  # after the start of the tick [s]
+    action: Callable[[Any], None]
+
+    def apply(self, physics) -> None:
+        self.action(physics)
+
+
+class _Active:
+    """One fault in one run: what was drawn, when it acts, what it changed."""
+
+    def __init__(self, index: int, fault: Fault, targets: list[str], rng: np.random.Generator):
+        self.index, self.fault = index, fault
+        self.drawn = bool(rng.random() < fault.probability)  # both drawn whatever the entry says
+        pick = int(rng.integers(len(targets)))
+        self.targets = [targets[pick]] if fault.pick_one else targets
+        self.onset_s = (fault.start_s + fault.delay_s) if fault.trigger == "time" else None
+        self.stage = 0  # a plant fault: 0 pending, 1 its change scheduled, 2 its end scheduled
+        self.announced = False
+        self.held: dict[int, float] = {}  # throttle_stuck: the held ctrl per actuator
+        self.frozen = None  # sensor_frozen: the packet repeated
+
+    @property
+    def end_s(self) -> float | None:
+        return None if self.onset_s is None else self.onset_s + self.fault.duration_s
+
+    def acts_at(self, t: float) -> bool:
+        return self.drawn and self.onset_s is not None and self.onset_s <= t < self.end_s
+
+    def report(self) -> dict:
+        f = self.fault
+        end = self.end_s
+        return {"index": self.index, "kind": f.kind, "target": f.target, "targets": self.targets,
+                "trigger": f.trigger, "drawn": self.drawn,
+                "onset_s": self.onset_s if self.drawn else None,
+                "end_s": end if self.drawn and end is not None and math.isfinite(end) else None,
+                "magnitude": None if math.isnan(f.magnitude) else f.magnitude,
+                "vector": list(f.vector) if f.kind in VECTOR else None}
+
+
+class Schedule:
+    """The faults of one run: triggers at ticks, sensor faults on the packets, plant faults as
+    changes to the plant at their edges."""
+
+    def __init__(self, faults: tuple[Fault, ...], physics, rng: np.random.Generator,
+                 announce: Callable[[float, str, str], None]):
+        self.physics = physics
+        self.items = []
+        for i, f in enumerate(faults):
+            try:
+                targets = members(f, physics)
+            except FaultSpecError as exc:
+                raise FaultSpecError(f"faults[{i}].{exc}") from None
+            self.items.append(_Active(i, f, targets, rng))
+        self.announce = announce  # (t_s, name, text): an event for the listeners
+        self._last_packet = None
+
+    def __bool__(self) -> bool:
+        return bool(self.items)
+
+    def begin_tick(self, t: float, telemetry) -> None:
+        """Onsets of the altitude and phase triggers met at this tick (``telemetry``: the
+        previous command's)."""
+        ph = self.physics
+        for it in self.items:
+            f = it.fault
+            if it.onset_s is None and (
+                    (f.trigger == "altitude" and ph.altitude_m() < f.start_altitude_m)
+                    or (f.trigger == "phase" and telemetry.get("phase") == f.start_phase)):
+                it.onset_s = t + f.delay_s
+
+    def _announce(self, t: float, period_s: float) -> None:
+        """An event for each fault whose onset falls in this tick, at its onset."""
+        for it in self.items:
+            if it.drawn and not it.announced and it.onset_s is not None and it.onset_s < t + period_s:
+                it.announced = True
+                self.announce(max(it.onset_s, t), "fault", f"faults[{it.index}] {it.fault.kind} "
+                              f"on {', '.join(it.targets)}")
+
+    # ---- sensors ----
+    def sense(self, t: float, packet, physics):
+        """The packet flight software gets at tick t, after the sensor faults acting at t."""
+        if not self.items:
+            return packet
+        out = packet
+        for it in self.items:
+            if it.fault.kind in SENSOR_KINDS and it.acts_at(t):
+                out = self._corrupt(it, out, physics)
+        self._last_packet = out
+        return out
+
+    def _corrupt(self, it: _Active, packet, physics):
+        f = it.fault
+        if f.kind == "sensor_frozen":
+            if it.frozen is None:
+                it.frozen = self._last_packet if self._last_packet is not None else packet
+            return dataclasses.replace(it.frozen, pad_contact=packet.pad_contact)
+        changes = {}
+        truth = physics.state() if f.kind == "sensor_noise_scale" else None
+        for channel in it.targets:
+            key = CHANNELS[channel]
+            value = getattr(packet, key)
+            if f.kind == "sensor_dropout":
+                changes[key] = np.full(len(value), np.nan)
+            elif f.kind == "sensor_bias":
+                changes[key] = (_rotate(value, np.array(f.vector)) if channel == "attitude"
+                                else value + np.array(f.vector))
+            elif channel == "attitude":
+                error = (Rotation.from_quat(getattr(truth, key), scalar_first=True).inv()
+                         * Rotation.from_quat(value, scalar_first=True)).as_rotvec()
+                changes[key] = _rotate(getattr(truth, key), f.magnitude * error)
+            else:
+                changes[key] = getattr(truth, key) + f.magnitude * (value - getattr(truth, key))
+        return dataclasses.replace(packet, **changes)
+
+    # ---- the plant ----
+    def actuate(self, t: float, period_s: float, edges: list) -> list:
+        """After the tick's command is applied: the plant faults' changes now, their edges inside
+        the tick, and the command's own edges on held actuators dropped. Returns the tick's edges,
+        sorted by time (the command's before a fault's at the same time)."""
+        if not self.items:
+            return edges
+        self._announce(t, period_s)
+        commanded = self.physics.data.ctrl.copy()
+        out = list(edges)
+        for it in self.items:
+            if not it.drawn or it.onset_s is None or it.fault.kind in SENSOR_KINDS:
+                continue
+            a, b = it.onset_s - t, it.end_s - t
+            if it.fault.kind in HOLDS:
+                out = self._hold(it, a, b, period_s, commanded, edges, out)
+                continue
+            if it.stage == 0 and a < period_s:
+                it.stage = 1
+                self._at(max(a, 0.0), lambda p, it=it: self._apply(it, True), out)
+            if it.stage == 1 and b < period_s:
+                it.stage = 2
+                self._at(max(b, 0.0), lambda p, it=it: self._apply(it, False), out)
+        return sorted(out, key=lambda e: (e.offset_s, isinstance(e, FaultEdge)))
+
+    def _at(self, offset: float, action, out: list) -> None:
+        """Run an action now (offset 0) or at its edge in the tick."""
+        if offset <= 0.0:
+            action(self.physics)
+        else:
+            out.append(FaultEdge(offset, action))
+
+    def _hold(self, it: _Active, a: float, b: float, period_s: float, commanded, edges, out):
+        """A held ctrl over [a, b) of the tick: set at a, the command's edges in it dropped, the
+        command's value restored at b."""
+        acts = [self._actuator(n) for n in it.targets]
+        if a >= period_s or b <= 0.0:
+            return out
+        out = [e for e in out if isinstance(e, FaultEdge) or e.actuator not in acts
+               or not max(a, 0.0) <= e.offset_s < b]
+        for act in acts:
+            value = HOLDS[it.fault.kind]
+            if value is None:
+                value = it.held.setdefault(act, _ctrl_at(act, max(a, 0.0), commanded, edges))
+            self._at(max(a, 0.0), lambda p, act=act, v=value: _set_ctrl(p, act, v), out)
+            if b < period_s:
+                restore = _ctrl_at(act, b, commanded, edges)
+                out.append(FaultEdge(b, lambda p, act=act, v=restore: _set_ctrl(p, act, v)))
+        return out
+
+    def _actuator(self, name: str) -> int:
+        return self.physics.model.actuator(name).id
+
+    def _apply(self, it: _Active, on: bool) -> None:
+        """Put a plant fault's change in place (on) or take it back."""
+        ph, f = self.physics, it.fault
+        ph.fault_changes += 1
+        acts = [self._actuator(n) for n in it.targets if n not in ("vehicle", "gimbal")]
+        if f.kind in ("jet_thrust_scale", "thrust_scale", "engine_out"):
+            ph.set_thrust_scale(acts, (0.0 if f.kind == "engine_out" else f.magnitude) if on else 1.0)
+        elif f.kind == "valve_lag":
+            ph.set_lag_time_constant(acts, f.magnitude if on else None)
+        elif f.kind == "thrust_misalignment":
+            ph.set_thrust_rotation(acts, np.array(f.vector) if on else np.zeros(3))
+        elif f.kind == "gimbal_stuck":
+            ph.lock_gimbal(on)
+        elif f.kind == "propellant_leak":
+            ph.set_leak(f.magnitude if on else 0.0)
+        elif f.kind == "com_offset":
+            ph.set_com_offset(np.array(f.vector) if on else np.zeros(3))
+
+    def report(self) -> list[dict]:
+        return [it.report() for it in self.items]
+
+
+def _ctrl_at(act: int, offset: float, commanded, edges) -> float:
+    """The command's value of one actuator ``offset`` into the tick (its edges up to then)."""
+    value = float(commanded[act])
+    for e in edges:
+        if e.actuator == act and e.offset_s <= offset:
+            value = e.value
+    return value
+
+
+def _set_ctrl(physics, act: int, value: float) -> None:
+    physics.data.ctrl[act] = value
+
+
+def _rotate(q_wxyz, rotvec) -> np.ndarray:
+    """q * exp(rotvec): a rotation in body axes after q (the sensor models' error convention)."""
+    return (Rotation.from_quat(q_wxyz, scalar_first=True) * Rotation.from_rotvec(rotvec)).as_quat(
+        scalar_first=True)
