@@ -19,8 +19,8 @@ the worker, the backend, the number of runs or the order they finish in.
 Columns of runs.csv: ``run, seed, outcome, reason, wall_time_s, sim_time_s``, then each dispersed
 value by its scenario path (``initial_state.altitude_m``, ``initial_state.omega_body_degps[1]``,
 ``faults[0].start_s``: the value the run used, nominal plus offset), what the run drew of each
-fault (``faults[0].drawn``, ``faults[0].target``, ``faults[0].onset_s``: null if it never became
-active), then the report's terminal quantities by their JSON
+fault (``faults[0].kind``, ``faults[0].drawn``, ``faults[0].target``, ``faults[0].onset_s``: null
+if it never became active), then the report's terminal quantities by their JSON
 path (``touchdown.com_velocity_surface_mps.vertical``, ``touchdown.pads.pad_1.velocity_surface_mps.
 east``, ``final_state.mass_kg``, derived ``final_state.altitude_m``, ``engine_cutoff.tilt_deg``
 where the run has an engine cut-off), then ``worker`` (pid) and
@@ -160,7 +160,7 @@ def make_row(sc: Scenario, k: int, values: dict, report: dict) -> dict:
         else:
             row[path] = v
     for f in report.get("faults") or ():  # what the run drew of each fault
-        row.update({f"faults[{f['index']}].drawn": f["drawn"],
+        row.update({f"faults[{f['index']}].kind": f["kind"], f"faults[{f['index']}].drawn": f["drawn"],
                     f"faults[{f['index']}].target": ",".join(f["targets"]),
                     f"faults[{f['index']}].onset_s": f["onset_s"]})
     row["propellant_used_kg"] = report.get("propellant_used_kg")

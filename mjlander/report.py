@@ -1,5 +1,6 @@
 """``mjlander report DIR``: a campaign's statistics as Markdown (DIR/report.md), beside a paper's
-table where the scenario names one, with PNG plots when matplotlib is installed (extra ``plots``).
+table where the scenario names one, with PNG plots when matplotlib is installed (extra ``plots``);
+for a campaign with ``[[faults]]``, the outcomes by fault (`mjlander.fault_report`).
 
 Reference tables are TOML files (``assets/references/NAME.toml``, named by ``[scenario] reference``
 or ``--reference``)::
@@ -36,7 +37,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from . import campaign
+from . import campaign, fault_report
 from . import scenario as scenario_mod
 from .fileio import write_atomic
 from .references import ReferenceTableError, load as load_reference
@@ -156,6 +157,7 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
     for k, v in sorted(counts.items(), key=lambda kv: -kv[1]):
         md.append(f"| {k} | {v} | {100.0 * v / max(len(rows), 1):.0f} % |")
+    md += fault_report.markdown(rows)
 
     disp = config.get("dispersions") or []
     md += ["", "## Dispersions", ""]
@@ -201,6 +203,10 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
     if plots:
         pngs = _plots(out, rows, sc)
         md += ["", "## Plots", ""]
+        if pngs is not None:
+            import matplotlib.pyplot as plt
+
+            pngs += fault_report.plots(out / "plots", rows, plt, _save)
         if pngs is None:
             md.append("matplotlib is not installed (`pip install 'mjlander[plots]'`): no plots.")
         else:

@@ -530,3 +530,37 @@ high = 1.0                 # assumption
                             seed=r["seed"]).run().report
         assert replay["faults"] == report["faults"]
     assert {r["faults[0].drawn"] for r in rows} == {True, False}
+    from mjlander import report
+
+    md = report.write_report(tmp_path / "mc").read_text()
+    assert "`faults[0]` by target:" in md and "| no fault |" in md
+    assert (tmp_path / "mc" / "plots" / "faults0_landed.png").is_file()
+
+
+# ---- the outcome tables ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("k, n", [(0, 10), (5, 10), (10, 10), (3, 100), (97, 100), (1, 1)])
+def test_wilson_interval_matches_scipy(k, n):
+    from scipy.stats import binomtest
+
+    from mjlander.fault_report import wilson
+
+    ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+
+
+def test_outcome_tables_group_by_kind_target_and_onset():
+    from mjlander.fault_report import groups, markdown
+
+    rows = [{"run": i, "outcome": "landed" if i % 3 else "crashed", "faults[0].kind": "engine_out",
+             "faults[0].drawn": i < 8, "faults[0].target": f"engine_{1 + i % 2}",
+             "faults[0].onset_s": float(i) if i < 8 else None} for i in range(10)]
+    by_target = groups(rows, 0, "target")
+    assert {k: len(v) for k, v in by_target.items()} == {"engine_1": 4, "engine_2": 4, "no fault": 2}
+    by_onset = groups(rows, 0, "onset")
+    assert sum(len(v) for v in by_onset.values()) == 10 and len(by_onset) == 6  # 5 bins + no fault
+    md = "\n".join(markdown(rows))
+    assert "## Outcome by fault" in md
+    # engine_1: runs 0, 2, 4, 6; crashed: 0, 6 -> 2 of 4, Wilson [15, 85] %
+    assert "| engine_1 | 4 | 2 (50 % [15, 85]) | 2 (50 % [15, 85]) |" in md
+    assert markdown([{"run": 0, "outcome": "landed"}]) == []

@@ -15,6 +15,7 @@ import re
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -47,6 +48,7 @@ _NUMBER_LINE = re.compile(
     rf"^\s*(?P<key>[A-Za-z0-9_.-]+)\s*=\s*(?:{_NUM}|\[\s*{_NUM}(?:\s*,\s*{_NUM})*\s*,?\s*\])"
     r"\s*(?P<comment>#.*)?$")
 _HEADER = re.compile(r'^\s*\[(?P<name>(?:[A-Za-z0-9_.-]|"[^"]*")+)\]\s*(?:#.*)?$')  # quoted keys too
+_ARRAY_HEADER = re.compile(r'^\s*\[\[(?P<name>[A-Za-z0-9_.-]+)\]\]\s*(?:#.*)?$')  # [[faults]]
 
 
 def _numeric_leaves(table: dict, prefix: str = "") -> set[str]:
@@ -56,6 +58,9 @@ def _numeric_leaves(table: dict, prefix: str = "") -> set[str]:
         name = f"{prefix}.{key}" if prefix else key
         if isinstance(value, dict):
             out |= _numeric_leaves(value, name)
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            for i, item in enumerate(value):  # an array of tables: name[i]
+                out |= _numeric_leaves(item, f"{name}[{i}]")
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             out.add(name)
         elif isinstance(value, list) and any(isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -66,9 +71,12 @@ def _numeric_leaves(table: dict, prefix: str = "") -> set[str]:
 
 def _number_lines(text: str) -> dict[str, tuple[int, str | None]]:
     """Dotted name -> (line number, comment or None) of every single-line ``key = number(s)``."""
-    out, section = {}, ""
+    out, section, arrays = {}, "", {}
     for no, line in enumerate(text.splitlines(), start=1):
-        if m := _HEADER.match(line):
+        if m := _ARRAY_HEADER.match(line):
+            arrays[m["name"]] = arrays.get(m["name"], -1) + 1
+            section = f"{m['name']}[{arrays[m['name']]}]"
+        elif m := _HEADER.match(line):
             section = m["name"].replace('"', "")
         elif m := _NUMBER_LINE.match(line):
             name = f"{section}.{m['key']}" if section else m["key"]
@@ -84,10 +92,30 @@ def test_number_line_parser_sees_uncommented_numbers():
     assert [n for n, (_, c) in lines.items() if c is None] == ["a.y", "a.z"]
 
 
-@pytest.mark.parametrize("path", SCENARIOS + VEHICLE_FILES,
-                         ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_number_line_parser_reads_arrays_of_tables():
+    text = "[[faults]]\nx = 1.0  # assumption\n[[faults]]\nx = 2.0\n[d.\"faults[1].x\"]\nlow = 1\n"
+    lines = _number_lines(text)
+    assert set(lines) == _numeric_leaves(tomllib.loads(text)) == {"faults[0].x", "faults[1].x",
+                                                                  "d.faults[1].x.low"}
+    assert [n for n, (_, c) in lines.items() if c is None] == ["faults[1].x", "d.faults[1].x.low"]
+
+
+def _study_texts() -> list[tuple[str, str]]:
+    """The fault study's scenarios (benchmarks/faults_study.py: shipped files with a fault)."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "faults_study.py"
+    spec = importlib.util.spec_from_file_location("faults_study", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    return [(name, study.scenario_text(name)) for name in study.STUDY]
+
+
+@pytest.mark.parametrize("path", SCENARIOS + VEHICLE_FILES + _study_texts(),
+                         ids=lambda p: p[0] if isinstance(p, tuple) else f"{p.parent.name}/{p.name}")
 def test_every_number_is_cited(path):
-    text = path.read_text()
+    name, text = path if isinstance(path, tuple) else (path.name, path.read_text())
+    path = Path(name)
     lines = _number_lines(text)
     # every number tomllib sees sits on a 'key = number' line this checker reads (no multi-line
     # arrays or inline tables slipping numbers past it)
