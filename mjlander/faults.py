@@ -269,9 +269,6 @@ class Schedule:
         self.announce = announce  # (t_s, name, text): an event for the listeners
         self._last_packet = None
 
-    def __bool__(self) -> bool:
-        return bool(self.items)
-
     def begin_tick(self, t: float, telemetry) -> None:
         """Onsets of the altitude and phase triggers met at this tick (``telemetry``: the
         previous command's)."""
