@@ -14,20 +14,19 @@ import dataclasses
 import functools
 import math
 import re
-from dataclasses import dataclass
 from typing import Iterator
 
 import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjlander_controllers.api import JetInfo, PlanetInfo, VehicleInfo
+from mjlander_controllers.api import JetInfo, PlanetInfo, SensorPacket, VehicleInfo
 from mjlander_controllers import frames
 from mjlander_controllers.frames import enu_basis
 
 from . import atmosphere
 from . import callbacks as cb
-from .gravity import SphericalHarmonicGravity, TruncationError
+from .gravity import SphericalHarmonicGravity, load_gravity
 from .paths import asset_path
 from .planets import PLANETS, Planet, latlon
 from . import terrain as terrain_mod
@@ -42,30 +41,27 @@ INTEGRATORS = {
 }
 
 
-@dataclass(frozen=True)
-class State:
-    """Rigid-body state of the lander (its root body; origin at the vehicle's centre of mass)."""
+def _state_dict(state) -> dict:
+    """The report's STATE: lists for the vectors."""
+    return {f.name: (v.tolist() if isinstance(v := getattr(state, f.name), np.ndarray) else v)
+            for f in dataclasses.fields(state)}
 
-    t_s: float
-    r_pci_m: np.ndarray
-    v_pci_mps: np.ndarray
-    q_pci_wxyz: np.ndarray
-    omega_body_radps: np.ndarray
-    mass_kg: float
 
-    def as_dict(self) -> dict:
-        return {
-            "t_s": self.t_s,
-            "r_pci_m": self.r_pci_m.tolist(),
-            "v_pci_mps": self.v_pci_mps.tolist(),
-            "q_pci_wxyz": self.q_pci_wxyz.tolist(),
-            "omega_body_radps": self.omega_body_radps.tolist(),
-            "mass_kg": self.mass_kg,
-        }
+# Rigid-body state of the lander (its root body; origin at the vehicle's centre of mass), pci: the
+# fields of the door's SensorPacket but its pad flags, so that the two are defined once.
+State = dataclasses.make_dataclass(
+    "State", [(f.name, f.type) for f in dataclasses.fields(SensorPacket) if f.name != "pad_contact"],
+    frozen=True, namespace={"as_dict": _state_dict, "__module__": __name__})
 
 
 class Physics:
-    """One MuJoCo model and data for a scenario's vehicle and planet."""
+    """One MuJoCo model and data for a scenario's vehicle and planet.
+
+    Long on purpose: this is the one class that reads or writes MjModel/MjData (names to ids, the
+    qpos/qvel slices, the pci/pcpf conversion at its boundary), so every readout is here and no
+    other module slices MuJoCo's arrays. What is not about the model lives elsewhere: compiling it
+    (`load_model`), the gravity field (`mjlander.gravity.load_gravity`), the callbacks' context
+    (`mjlander.callbacks.write_context`), stepping policy (`mjlander.stepping`)."""
 
     def __init__(self, scenario: Scenario, gravity: SphericalHarmonicGravity | None = None):
         self.scenario = scenario
@@ -84,16 +80,16 @@ class Physics:
         with keyed(scenario, "vehicle.model"):  # a model without the named parts the plant reads
             self._find_names()
             self._configure(scenario)
-        self._mass0 = float(self.model.body_mass[self.root])
+        self.root_mass0_kg = float(self.model.body_mass[self.root])
         self._mass_fixed = float(sum(self.model.body_mass[b] for b in self.lander_bodies
                                      if b != self.root))
-        self._inertia0 = self.model.body_inertia[self.root].copy()
-        self._noise, self._noise_t0 = np.zeros((3, 0)), 0.0
-        self._gust = np.zeros((3, 0))  # wind-gust samples, planet-fixed [m/s] (set_disturbances)
-        self._engine_noise = np.zeros((len(self.act_engines), 0))
-        self._c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
-        self._s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
-        self._j_n = self.gravity.j_unnormalized()
+        self.root_inertia0_kgm2 = self.model.body_inertia[self.root].copy()
+        self.jet_noise, self.jet_noise_t0_s = np.zeros((3, 0)), 0.0
+        self.gust_pcpf_mps = np.zeros((3, 0))  # wind-gust samples, planet-fixed [m/s] (set_disturbances)
+        self.engine_noise = np.zeros((len(self.act_engines), 0))
+        self.gravity_c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
+        self.gravity_s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
+        self.gravity_j_n = self.gravity.j_unnormalized()
 
     # ---- construction ----------------------------------------------------------------------
     def _find_names(self) -> None:
@@ -184,13 +180,13 @@ class Physics:
             m.actuator_ctrllimited[a] = 1
         # multi-rate stepping: every first-order lag is advanced in closed form by the callbacks
         # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
-        self._lag = np.zeros(m.nu)  # lag state at the start of the next step
-        self._lag_tau = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
-        self._lag_a, self._lag_b = np.zeros(m.nu), np.zeros(m.nu)  # its profile over a step
+        self.lag_state = np.zeros(m.nu)  # lag state at the start of the next step
+        self.lag_tau_s = np.zeros(m.nu)  # its time constant [s]; 0: not a closed-form lag
+        self.lag_a, self.lag_b = np.zeros(m.nu), np.zeros(m.nu)  # its profile over a step
         if sc.sim.stepping == "multirate":
             lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
-            self._lag_tau[lags] = m.actuator_dynprm[lags, 0]
+            self.lag_tau_s[lags] = m.actuator_dynprm[lags, 0]
             m.actuator_dyntype[lags] = mujoco.mjtDyn.mjDYN_USER
         self._strut_dofs = [int(j.dofadr[0]) for j in self.struts]
         self._strut_armature = m.dof_armature[self._strut_dofs].copy()
@@ -207,7 +203,7 @@ class Physics:
         planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
         return VehicleInfo(
             name=veh.model, mass0_kg=float(m.body_subtreemass[self.root]),
-            inertia0_body_kgm2=tuple(self.composite_inertia_body().tolist()),
+            inertia0_body_kgm2=tuple(self.composite_inertia_body_kgm2().tolist()),
             main_thrust_N=veh.main_engine.thrust_N,
             main_exhaust_velocity_mps=veh.main_engine.exhaust_velocity_mps,
             jet_thrust0_N=veh.jets.thrust0_N, jet_blowdown_time_s=veh.jets.blowdown_time_s,
@@ -216,15 +212,15 @@ class Physics:
             engines=engines,
             despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0)
 
-    def pad_ground_gaps(self) -> np.ndarray:
+    def pad_ground_gaps_m(self) -> np.ndarray:
         """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray
         from the pad centre; inf where the ray misses)."""
         groups = np.zeros(6, np.uint8)
         groups[terrain_mod.GROUND_GROUP] = 1
         hit = np.array([-1], np.int32)
         out = np.empty(len(self.pad_geoms))
-        for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions())):
-            dist = mujoco.mj_ray(self.model, self.data, p, -self.ground_normal(p), groups, 1,
+        for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions_pcpf_m())):
+            dist = mujoco.mj_ray(self.model, self.data, p, -self.ground_normal_pcpf(p), groups, 1,
                                  self.model.geom_bodyid[g], hit)
             out[i] = dist - self.model.geom_size[g, 0] if dist >= 0 else np.inf
         return out
@@ -233,17 +229,17 @@ class Physics:
         """End stop of the struts' compression [m] (0 for rigid legs)."""
         return float(max((j.range[1] for j in self.struts), default=0.0))
 
-    def com_position(self) -> np.ndarray:
+    def com_position_pcpf_m(self) -> np.ndarray:
         """Centre of mass of the whole vehicle, planet-fixed [m]."""
         return self.data.subtree_com[self.root].copy()
 
-    def ground_normal(self, point_pcpf_m: np.ndarray) -> np.ndarray:
+    def ground_normal_pcpf(self, point_pcpf_m: np.ndarray) -> np.ndarray:
         """Upward unit normal of the ground under a point: the slope's, else the local vertical."""
         if self.ground.normal_pcpf is not None:
             return self.ground.normal_pcpf
         return point_pcpf_m / np.linalg.norm(point_pcpf_m)
 
-    def strut_strokes(self) -> np.ndarray:
+    def strut_strokes_m(self) -> np.ndarray:
         """Compression of each landing-gear strut [m] (positive: the foot pushed up)."""
         return self.data.qpos[self._strut_qpos].copy()
 
@@ -252,19 +248,16 @@ class Physics:
         """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
         noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
         while the callbacks are installed, a call with the same array just moves t0_s."""
-        if samples is self._noise and cb.owner() is self:  # the per-tick case: only t0 moves
-            self._noise_t0 = float(t0_s)
-            cb.context_arrays()[1][cb.F_NOISE_T0] = self._noise_t0
+        if samples is self.jet_noise and cb.owner() is self:  # the per-tick case: only t0 moves
+            self.jet_noise_t0_s = float(t0_s)
+            cb.write_jet_noise_start(self.jet_noise_t0_s)
             return
-        if samples is not self._noise and (samples.dtype != np.float64
+        if samples is not self.jet_noise and (samples.dtype != np.float64
                                            or not samples.flags.c_contiguous):
             raise ValueError("jet noise samples must be a C-contiguous float64 array")
-        self._noise, self._noise_t0 = samples, float(t0_s)
+        self.jet_noise, self.jet_noise_t0_s = samples, float(t0_s)
         if cb.owner() is self:
-            ci, cf = cb.context_arrays()
-            ci[cb.I_NOISE], ci[cb.I_NOISE_N] = samples.ctypes.data, samples.shape[1]
-            ci[cb.I_NOISE_CH] = samples.shape[0]
-            cf[cb.F_NOISE_T0] = self._noise_t0
+            cb.write_jet_noise(self.jet_noise, self.jet_noise_t0_s)
 
     def set_disturbances(self, gust_pcpf_mps: np.ndarray, engine_noise: np.ndarray) -> None:
         """Seeded samples for the whole run, from t = 0: wind gusts (3, n) in planet-fixed
@@ -275,117 +268,16 @@ class Physics:
                                                               len(self.act_engines))):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous or arr.shape[0] != rows:
                 raise ValueError(f"{name} samples must be a C-contiguous float64 array of {rows} rows")
-        self._gust, self._engine_noise = gust_pcpf_mps, engine_noise
+        self.gust_pcpf_mps, self.engine_noise = gust_pcpf_mps, engine_noise
 
     def site_enu_basis(self) -> np.ndarray:
         """Rows east, north, up at the initial state's site (planet-fixed components)."""
         lat, lon = _site(self.scenario)
         return enu_basis(np.array([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)]))
 
-    def wind_pcpf(self) -> np.ndarray:
+    def wind_pcpf_mps(self) -> np.ndarray:
         """Steady wind of the atmosphere at the initial site, planet-fixed components [m/s]."""
         return self.site_enu_basis().T @ np.asarray(self.scenario.environment.atmosphere.wind_enu_mps)
-
-    def _write_aero_context(self, ci: np.ndarray, cf: np.ndarray) -> int:
-        """Slots of the drag model and the engine noise; returns the flag bits they switch on."""
-        d, sc = self.data, self.scenario
-        atm, aero, eng = sc.environment.atmosphere, sc.vehicle.aero, sc.vehicle.main_engine
-        ci[cb.I_ENG_NOISE] = self._engine_noise.ctypes.data
-        ci[cb.I_ENG_NOISE_N] = self._engine_noise.shape[1]
-        ci[cb.I_ENG_NOISE_CH] = self._engine_noise.shape[0]
-        cf[cb.F_ENG_NOISE_DT] = eng.noise_sample_s
-        cf[cb.F_ENG_NOISE_FRAC] = eng.noise_fraction
-        if eng.noise_fraction > 0.0 and self._engine_noise.shape[1] > 1:
-            if len(self.act_engines) > 8:
-                raise ValueError("engine thrust noise supports at most 8 throttled engines")
-            for k, a in enumerate(self.act_engines):
-                ci[cb.I_ROLE + a] = cb.ROLE_NOISY_ENGINE + k
-        cda = aero.drag_coefficient * aero.reference_area_m2
-        if atm.model == "none" or cda == 0.0:
-            return 0
-        ci[cb.I_GUST] = self._gust.ctypes.data
-        ci[cb.I_GUST_N] = self._gust.shape[1]
-        ci[cb.I_XPOS] = d.xpos.ctypes.data
-        ci[cb.I_XMAT] = d.xmat.ctypes.data
-        cf[cb.F_RHO0] = atm.density0_kgpm3
-        cf[cb.F_HSCALE] = atm.scale_height_m
-        cf[cb.F_CDA] = cda
-        cf[cb.F_CP:cb.F_CP + 3] = aero.center_of_pressure_body_m
-        cf[cb.F_WIND:cb.F_WIND + 3] = self.wind_pcpf()
-        cf[cb.F_GUST_DT] = atm.gust_sample_s
-        cf[cb.F_SURFACE_R] = self.planet.radius_m
-        return cb.FLAG_AERO
-
-    def _write_context(self) -> None:
-        m, d, sc = self.model, self.data, self.scenario
-        ci, cf = cb.context_arrays()
-        scratch = ci[cb.I_SCRATCH]  # module-owned buffer
-        ci[:] = 0
-        ci[cb.I_SCRATCH] = scratch
-        ci[cb.I_TIME] = cb.time_address(d)
-        ci[cb.I_XIPOS] = d.xipos.ctypes.data
-        ci[cb.I_XFRC] = d.xfrc_applied.ctypes.data
-        ci[cb.I_ACT] = d.act.ctypes.data
-        ci[cb.I_NACT] = m.na
-        ci[cb.I_CTRL] = d.ctrl.ctypes.data
-        ci[cb.I_SUBCOM] = d.subtree_com.ctypes.data
-        ci[cb.I_BMASS] = m.body_mass.ctypes.data
-        ci[cb.I_GAINPRM] = m.actuator_gainprm.ctypes.data
-        ci[cb.I_BINERTIA] = m.body_inertia.ctypes.data
-        ci[cb.I_BSUBMASS] = m.body_subtreemass.ctypes.data
-        ci[cb.I_GC] = self._c_nm.ctypes.data
-        ci[cb.I_GS] = self._s_nm.ctypes.data
-        ci[cb.I_GJ] = self._j_n.ctypes.data
-        ci[cb.I_GDEG] = self.gravity.degree
-        ci[cb.I_GORD] = self.gravity.order
-        ci[cb.I_GSTRIDE] = self._c_nm.shape[0]
-        ci[cb.I_XIMAT] = d.ximat.ctypes.data
-        ci[cb.I_CVEL] = d.cvel.ctypes.data
-        ci[cb.I_ROOT] = self.root
-        ci[cb.I_PROP_ACT] = self.act_prop
-        ci[cb.I_NOISE] = self._noise.ctypes.data
-        ci[cb.I_NOISE_N] = self._noise.shape[1]
-        ci[cb.I_NOISE_CH] = self._noise.shape[0]
-        veh = sc.vehicle
-        flags = cb.FLAG_JDOT if veh.jdot_torque else 0
-        flags |= cb.FLAG_NOISE if (veh.jets.noise and self._noise.shape[1] > 1) else 0
-        flags |= cb.FLAG_GG if sc.environment.gravity_gradient_torque else 0
-        flags |= cb.FLAG_STEP_MEANS if sc.sim.stepping == "multirate" else 0
-        ci[cb.I_FLAGS] = flags
-        ci[cb.I_STAGE] = -1
-        ci[cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
-        ci[cb.I_LAG] = self._lag.ctypes.data
-        ci[cb.I_LAG_TAU] = self._lag_tau.ctypes.data
-        ci[cb.I_LAG_A], ci[cb.I_LAG_B] = self._lag_a.ctypes.data, self._lag_b.ctypes.data
-        if len(self.lander_bodies) > cb.MAX_BODIES or m.nu > cb.MAX_ACT:
-            raise ValueError("model too large for the callback context")
-        ci[cb.I_NBODY] = len(self.lander_bodies)
-        ci[cb.I_BODIES:cb.I_BODIES + len(self.lander_bodies)] = self.lander_bodies
-        ci[cb.I_NACTROLE] = m.nu
-        roles = np.zeros(m.nu, np.int64)
-        roles[self.act_engines] = 1
-        for a, ch in zip(self.act_jets, self.jet_noise_channels()):
-            roles[a] = 10 + ch
-        ci[cb.I_ROLE:cb.I_ROLE + m.nu] = roles
-        ci[cb.I_ACTADR:cb.I_ACTADR + m.nu] = m.actuator_actadr
-        cf[:] = 0.0
-        cf[cb.F_MU] = self.gravity.mu
-        cf[cb.F_RREF] = self.gravity.r_ref
-        cf[cb.F_MAIN_MASS0] = self._mass0
-        cf[cb.F_I0X:cb.F_I0Z + 1] = self._inertia0
-        cf[cb.F_PROP_CAP] = veh.propellant_kg
-        cf[cb.F_MAIN_THRUST] = veh.main_engine.thrust_N
-        cf[cb.F_C_MAIN] = veh.main_engine.exhaust_velocity_mps
-        cf[cb.F_JET_F0] = veh.jets.thrust0_N
-        cf[cb.F_JET_T0] = 0.0
-        cf[cb.F_T_CAR] = veh.jets.blowdown_time_s
-        cf[cb.F_C_JET] = veh.jets.exhaust_velocity_mps
-        cf[cb.F_NOISE_DT] = veh.jets.noise_sample_s
-        cf[cb.F_NOISE_FRAC] = veh.jets.noise_fraction
-        cf[cb.F_NOISE_T0] = self._noise_t0
-        cf[cb.F_SPIN] = self.rotation_radps
-        cf[cb.F_STEP_H] = m.opt.timestep
-        ci[cb.I_FLAGS] |= self._write_aero_context(ci, cf)
 
     def jet_noise_channels(self) -> list[int]:
         """Torque axis (0, 1, 2 = body x, y, z) of each jet: one noise sequence per jet set."""
@@ -395,7 +287,7 @@ class Physics:
     @contextlib.contextmanager
     def callbacks(self) -> Iterator["Physics"]:
         """Install the environment/engine callbacks for this model while the block runs."""
-        self._write_context()
+        cb.write_context(self)
         with cb.installed(self):
             yield self
 
@@ -406,22 +298,20 @@ class Physics:
         m.opt.integrator = INTEGRATORS[integrator]
         self.set_timestep(timestep_s)
         if cb.owner() is self:
-            cb.context_arrays()[0][cb.I_STAGES] = _STAGES.get(int(m.opt.integrator), 1)
+            cb.write_integrator(int(m.opt.integrator))
 
     def set_timestep(self, timestep_s: float) -> None:
         self.model.opt.timestep = timestep_s
         if cb.owner() is self:
-            cb.context_arrays()[1][cb.F_STEP_H] = timestep_s
+            cb.write_step_length(timestep_s)
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
         first stage of each step prepares it, see `mjlander.callbacks._prepare_step`). Under
         multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
         first-order lags' activations where they are."""
-        ci = cb.context_arrays()[0]
-        ci[cb.I_STAGE] = 0
-        mujoco.mj_step(self.model, self.data, n)
-        ci[cb.I_STAGE] = -1
+        with cb.counting_stages():
+            mujoco.mj_step(self.model, self.data, n)
 
     def lock_gear(self, locked: bool) -> None:
         """Hold the landing-gear struts rigid or release them. Locked, each strut DOF carries an
@@ -448,8 +338,8 @@ class Physics:
         """Place the lander; omega_body_radps is its rate w.r.t. pci in body components."""
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        m.body_mass[self.root] = self._mass0
-        m.body_inertia[self.root] = self._inertia0
+        m.body_mass[self.root] = self.root_mass0_kg
+        m.body_inertia[self.root] = self.root_inertia0_kgm2
         m.body_subtreemass[self.root] = sum(self.model.body_mass[b] for b in self.lander_bodies)
         d.time = t_s
         to_pcpf = self.pcpf_to_pci(t_s).T
@@ -462,7 +352,7 @@ class Physics:
         d.qpos[qa + 3:qa + 7] = rot_f.as_quat(scalar_first=True)
         d.qvel[da:da + 3] = to_pcpf @ np.asarray(v_pci_mps, float) - np.cross(spin, r_f)
         d.qvel[da + 3:da + 6] = np.asarray(omega_body_radps, float) - rot_f.inv().apply(spin)
-        self._lag[:] = 0.0  # every lag at rest (mj_resetData zeroed the activations)
+        self.lag_state[:] = 0.0  # every lag at rest (mj_resetData zeroed the activations)
         mujoco.mj_forward(m, d)
 
     def state(self) -> State:
@@ -486,17 +376,17 @@ class Physics:
                               1.0 - 2.0 * (q1 * q1 + q2 * q2)]) * w
         return State(float(d.time), np.array([c * x - s * y, s * x + c * y, z]),
                      np.array([c * vx - s * vy, s * vx + c * vy, vz]),
-                     q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass())
+                     q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass_kg())
 
-    def mass(self) -> float:
+    def mass_kg(self) -> float:
         """Current vehicle mass [kg] from the propellant state."""
-        return self._mass_fixed + self._mass0 - min(self.propellant_used(),
+        return self._mass_fixed + self.root_mass0_kg - min(self.propellant_used_kg(),
                                                     self.scenario.vehicle.propellant_kg)
 
-    def propellant_used(self) -> float:
+    def propellant_used_kg(self) -> float:
         return float(self.data.act[self._prop_adr])
 
-    def composite_inertia_body(self) -> np.ndarray:
+    def composite_inertia_body_kgm2(self) -> np.ndarray:
         """Principal-axis-frame diagonal of the lander's inertia about its CoM, body axes [kg m^2]."""
         m, d = self.model, self.data
         com = d.subtree_com[self.root]
@@ -510,25 +400,25 @@ class Physics:
         return np.diag(rot_root.T @ total @ rot_root).copy()
 
     # ---- named readouts (planet-fixed frame) --------------------------------------------------
-    def position_pcpf(self) -> np.ndarray:
+    def position_pcpf_m(self) -> np.ndarray:
         return self.data.qpos[self.root_qpos:self.root_qpos + 3].copy()
 
-    def velocity_pcpf(self) -> np.ndarray:
+    def velocity_pcpf_mps(self) -> np.ndarray:
         """Velocity of the vehicle CoM relative to the surface, planet-fixed components [m/s]."""
         return self.data.qvel[self.root_dof:self.root_dof + 3].copy()
 
-    def altitude(self) -> float:
+    def altitude_m(self) -> float:
         """Height of the vehicle CoM above the reference sphere [m]."""
         x, y, z = self.data.qpos[self.root_qpos:self.root_qpos + 3]
         return math.sqrt(x * x + y * y + z * z) - self.planet.radius_m
 
-    def speed(self) -> float:
+    def speed_mps(self) -> float:
         """Speed of the vehicle CoM relative to the surface [m/s]."""
         x, y, z = self.data.qvel[self.root_dof:self.root_dof + 3]
         return math.sqrt(x * x + y * y + z * z)
 
     @staticmethod
-    def velocity_enu(r_pcpf_m: np.ndarray, v_pcpf_mps: np.ndarray) -> np.ndarray:
+    def velocity_enu_mps(r_pcpf_m: np.ndarray, v_pcpf_mps: np.ndarray) -> np.ndarray:
         """(east, north, up) components of a surface-relative velocity at r [m/s]."""
         return enu_basis(r_pcpf_m) @ v_pcpf_mps
 
@@ -543,11 +433,11 @@ class Physics:
         up = d.xpos[self.root] / np.linalg.norm(d.xpos[self.root])
         return float(frames.tilt_deg(d.xmat[self.root].reshape(3, 3)[:, 0], up))
 
-    def pad_positions(self) -> np.ndarray:
+    def pad_positions_pcpf_m(self) -> np.ndarray:
         """(n_pads, 3) pad contact-sphere centres, planet-fixed [m]."""
         return self.data.geom_xpos[self.pad_geoms].copy()
 
-    def pad_velocities(self) -> np.ndarray:
+    def pad_velocities_pcpf_mps(self) -> np.ndarray:
         """(n_pads, 3) pad-centre velocities relative to the surface, planet-fixed [m/s]."""
         out = np.zeros((len(self.pad_geoms), 3))
         vel = np.zeros(6)
@@ -574,14 +464,14 @@ class Physics:
         else:
             self.model.opt.disableflags |= flag
 
-    def pad_touch_forces(self) -> np.ndarray:
+    def pad_touch_forces_N(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""
         return self.data.sensordata[self.pad_touch_adr].copy()
 
-    def pad_clearance(self) -> float:
+    def pad_clearance_m(self) -> float:
         """Lowest pad's height above the highest ground point (bottom of the pad sphere) [m]:
         a lower bound of the true clearance."""
-        r = np.linalg.norm(self.pad_positions(), axis=1)
+        r = np.linalg.norm(self.pad_positions_pcpf_m(), axis=1)
         return float(r.min() - self.model.geom_size[self.pad_geoms[0], 0] - self.planet.radius_m
                      - self.ground.top_m)
 
@@ -602,7 +492,7 @@ class Physics:
         q, a = self.data.qpos, self.root_qpos
         return q[a:a + 3].copy(), q[a + 3:a + 7].copy()
 
-    def engine_forces(self) -> tuple[np.ndarray, np.ndarray]:
+    def engine_forces_N(self) -> tuple[np.ndarray, np.ndarray]:
         """Each throttled engine's thrust (``engine_names`` order) and each jet's (``jet_names``
         order) [N]: MuJoCo's actuator_force (from the last step's forward pass) times the gear's
         length."""
@@ -611,7 +501,7 @@ class Physics:
         n = len(self.act_engines)
         return out[:n], out[n:]
 
-    def jet_open_thrusts(self) -> np.ndarray:
+    def jet_open_thrusts_N(self) -> np.ndarray:
         """Thrust [N] each jet gives while open (blowdown, and Eq. 60 noise on a jet commanded
         on), as the engine callback last wrote it to actuator_gainprm."""
         acts, gear = self._thrust_gear
@@ -624,20 +514,20 @@ class Physics:
         acts = np.array(self.act_engines + self.act_jets)
         return acts, np.linalg.norm(self.model.actuator_gear[acts, :3], axis=1)
 
-    def engine_force_body(self) -> np.ndarray:
+    def engine_force_body_N(self) -> np.ndarray:
         """Sum of the throttled engines' thrust on the vehicle, body components [N] (from the
         last forward pass' actuator_force; the engine sites' force axes)."""
         f = self.data.actuator_force[self.act_engines] * np.linalg.norm(
             self.model.actuator_gear[self.act_engines, :3], axis=1)
         return f @ self.engine_axes_body
 
-    def aero_force_pcpf(self) -> np.ndarray:
+    def aero_force_pcpf_N(self) -> np.ndarray:
         """The drag the plant applies now (`mjlander.atmosphere` model, evaluated in numpy at the
         CoM), planet-fixed [N]; zero without an atmosphere."""
         atm, aero = self.scenario.environment.atmosphere, self.scenario.vehicle.aero
-        wind = self.wind_pcpf()
-        if self._gust.shape[1] > 1:
-            wind = wind + atmosphere.interpolate(self._gust, atm.gust_sample_s, float(self.data.time))
+        wind = self.wind_pcpf_mps()
+        if self.gust_pcpf_mps.shape[1] > 1:
+            wind = wind + atmosphere.interpolate(self.gust_pcpf_mps, atm.gust_sample_s, float(self.data.time))
         com = self.data.subtree_com[self.root]
         v = self.data.cvel[self.root, 3:6]
         return atmosphere.drag_force(atm, aero, float(np.linalg.norm(com)) - self.planet.radius_m,
@@ -676,7 +566,6 @@ class Physics:
 
 GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
 GEAR_LOCK_ARMATURE = 1e15  # [kg] on a locked strut DOF (Physics.lock_gear)
-_STAGES = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}  # passive-callback calls per mj_step; others 1
 
 
 def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:
@@ -730,51 +619,3 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
     model.body_simple[:] = 0
     model.dof_simplenum[:] = 0
     return model, ground
-
-
-@functools.lru_cache(maxsize=8)
-def load_gravity(name: str, degree: int, order: int, planet: Planet,
-                 mu_m3ps2: float = 0.0) -> SphericalHarmonicGravity:
-    """A named field from assets/gravity: LP165P (.cof), jgmro_120d (SHADR text), or a zonal field
-    J_2..J_degree from a constants file (``mars_constants``: `zonal_from_constants`); ``none`` is
-    no gravity at all (mu = 0: free-space verification cases); ``point_mass`` is the central term
-    alone, mu = ``mu_m3ps2`` or, if 0, the planet's (degree and order ignored). Cached: fields are
-    immutable, and parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
-    if name == "none":
-        return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
-    if name == "point_mass":
-        field = SphericalHarmonicGravity.zonal(mu_m3ps2 or planet.mu_m3ps2, planet.radius_m, {})
-        return dataclasses.replace(field, source="point_mass")
-    if name.endswith("_constants"):
-        return zonal_from_constants(name, degree)
-    if name.endswith(".cof") or asset_path("gravity", f"{name}.cof").is_file():
-        return SphericalHarmonicGravity.from_cof(name, degree, order)
-    return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
-
-
-_CONSTANT_LINE = re.compile(r"^\s*(GM|R_ref|J(\d+))_\w+\s*=\s*([-+0-9.eE]+)")
-
-
-def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
-    """Zonal field J_2..J_degree from ``assets/gravity/<name>.txt``, lines ``GM_<body> = ...``
-    [m^3/s^2], ``R_ref_<body> = ...`` [m], ``J<n>_<body> = ...`` (unnormalized)."""
-    path = asset_path("gravity", f"{name}.txt")
-    values: dict[str, float] = {}
-    zonals: dict[int, float] = {}
-    for line in path.read_text().splitlines():
-        m = _CONSTANT_LINE.match(line)
-        if m:
-            if m[2]:
-                zonals[int(m[2])] = float(m[3])
-            else:
-                values[m[1]] = float(m[3])
-    for key in ("GM", "R_ref"):
-        if key not in values:
-            raise ValueError(f"{path}: no {key}")
-    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals]
-    if missing:
-        raise TruncationError(f"{path}: no {', '.join(missing[:3])}{' ...' * (len(missing) > 3)}"
-                              f" (degree {degree} asked)")
-    field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
-                                           {n: zonals[n] for n in range(2, degree + 1)})
-    return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")

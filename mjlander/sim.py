@@ -67,7 +67,11 @@ class Listener:
 
 
 class Simulation:
-    """One run of a scenario with one controller and one seed."""
+    """One run of a scenario with one controller and one seed.
+
+    A little over 300 lines: its phases (the ticks in flight, the advance between them, settling)
+    share one run's state (the monitor, the stepper, the noise windows, the flight software's
+    timing), which splitting the class would pass around instead."""
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
                  controller_name: str | None = None, listeners: Sequence[Listener] = (),
@@ -166,7 +170,7 @@ class Simulation:
             touchdown=touchdown.report(monitor, term_values, sc.touchdown),
             engine_cutoff=self.cutoff, error=error,
             stepping=self.stepper.report() if self.stepper is not None else None,
-            gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used(),
+            gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used_kg(),
             mujoco_warnings=ph.warnings(), mujoco_warning_messages=mujoco_messages,
             settings=self._settings())
         for listener in self.listeners:
@@ -316,8 +320,8 @@ class Simulation:
         elif getattr(self, "_thrusted", False) and self.cutoff is None and not any(
                 t > 0.0 for t in cmd.jet_on_time_s):
             ph = self.physics
-            self.cutoff = {**touchdown.vehicle_snapshot(ph), "altitude_m": ph.altitude(),
-                           "pad_clearance_m": ph.pad_clearance()}
+            self.cutoff = {**touchdown.vehicle_snapshot(ph), "altitude_m": ph.altitude_m(),
+                           "pad_clearance_m": ph.pad_clearance_m()}
 
     def _draw_disturbances(self) -> None:
         """Seeded wind gusts and engine thrust noise for the whole run, where the scenario has them

@@ -1,6 +1,7 @@
-"""The MJCF assets: every scene and vehicle file compiles and steps without a MuJoCo warning, and the
-Peregrine model has the mass, jets, pads, resting height and inertia the plant issue states, each
-measured from the compiled model (not read back from the XML text)."""
+"""The assets: every folder says where its files come from; every scene and vehicle file compiles and
+steps without a MuJoCo warning, and the Peregrine model has the mass, jets, pads, resting height and
+inertia the plant issue states, each measured from the compiled model (not read back from the XML
+text)."""
 
 from __future__ import annotations
 
@@ -56,6 +57,24 @@ def test_warning_capture_sees_warnings():
     assert messages and "QPOS" in messages[0]
 
 
+@pytest.mark.parametrize("folder", sorted(p for p in ASSETS.iterdir() if p.is_dir()),
+                         ids=lambda p: p.name)
+def test_every_asset_folder_says_where_each_file_comes_from(folder):
+    """Menagerie's rule: a folder's README.md gives the provenance of every file in it; a vehicle
+    folder holds its model, its numbers and a scene per planet it flies on (each scene compiles
+    and steps without a warning: `test_scene_steps_under_random_controls_without_warnings`)."""
+    readme = folder / "README.md"
+    assert readme.is_file(), f"{folder.name}/ has no README.md"
+    text = readme.read_text()
+    files = sorted(p.name for p in folder.iterdir() if p.is_file() and p.name != "README.md")
+    assert files and [f for f in files if f not in text] == [], f"{folder.name}/README.md"
+    if (folder / "vehicle.toml").is_file():
+        scenes = sorted(folder.glob("scene_*.xml"))
+        assert (folder / f"{folder.name}.xml").is_file() and scenes
+        assert set(scenes) <= set(SCENES)
+        assert {p.stem.removeprefix("scene_") for p in scenes} <= set(PLANETS)
+
+
 def test_assets_found():
     assert {p.name for p in SCENES} >= {"scene_moon.xml", "scene_mars.xml"}
     assert ASSETS / "peregrine" / "peregrine.xml" in VEHICLE_XMLS
@@ -100,18 +119,18 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
     assert np.all(lo < hi), "every commanded actuator has a control range"
     with mujoco_warning_text() as messages, phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
-        assert phys.altitude() == pytest.approx(20.0, abs=1e-6)
+        assert phys.altitude_m() == pytest.approx(20.0, abs=1e-6)
         for k in range(2000):
             if k % 50 == 0:
                 d.ctrl[commanded] = rng.uniform(lo, hi)
             phys.step()
         mujoco.mj_forward(m, d)
         assert np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
-        altitude = phys.altitude()
+        altitude = phys.altitude_m()
     assert phys.warnings() == {}
     assert messages == []
     # the callbacks were really in: engines burnt propellant and gravity/thrust moved the lander
-    assert phys.propellant_used() > 0.0
+    assert phys.propellant_used_kg() > 0.0
     assert abs(altitude - 20.0) > 0.1
     assert d.time == pytest.approx(2000 * sc.sim.timestep_s)
 
@@ -253,7 +272,7 @@ def test_composite_inertia():
     init = sc.initial_state.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
     with phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
-        inertia = phys.composite_inertia_body()
+        inertia = phys.composite_inertia_body_kgm2()
     a, b, c = inertia
     assert a <= b + c and b <= a + c and c <= a + b  # triangle inequality
     assert inertia == pytest.approx(DOCUMENTED_INERTIA, abs=0.5)

@@ -16,6 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
+from conftest import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
@@ -43,19 +44,6 @@ def _scenario(name: str, integrator=DEFAULT, **tables) -> scenario_mod.Scenario:
         flat = {k: v for k, v in fields.items() if not isinstance(v, dict)}
         changes[table] = dataclasses.replace(current, **flat, **nested)
     return sc.with_overrides(**changes)
-
-
-class Constant:
-    """A controller holding one command."""
-
-    def __init__(self, cmd: ActuatorCommand):
-        self.cmd = cmd
-
-    def reset(self, vehicle, control_period_s, seed):
-        pass
-
-    def step(self, t_s, sensors):
-        return self.cmd
 
 
 def _rz(angle: float) -> np.ndarray:
@@ -117,7 +105,7 @@ def _tumble(setting, duration_s=100.0):
                    sim={"duration_s": duration_s, "control_period_s": 0.2})
     result = Simulation(sc).run()
     ph = result.physics
-    inertia = ph.composite_inertia_body()
+    inertia = ph.composite_inertia_body_kgm2()
 
     def invariants(state):
         w = np.array(state["omega_body_radps"])
@@ -178,10 +166,10 @@ def test_spin_up_from_mass_loss_follows_eq11():
     w0 = result.report["initial_state"]["omega_body_radps"][0]
     w1 = result.report["final_state"]["omega_body_radps"][0]
     # J_total w is conserved; only the root body depletes: I_root(t) = I_root0 m_root(t) / m_root0
-    root_mass0 = ph._mass0
-    root_mass1 = root_mass0 - ph.propellant_used()
-    roll_fixed = ph.composite_inertia_body()[0] - ph.model.body_inertia[ph.root][0]
-    roll0 = ph._inertia0[0]
+    root_mass0 = ph.root_mass0_kg
+    root_mass1 = root_mass0 - ph.propellant_used_kg()
+    roll_fixed = ph.composite_inertia_body_kgm2()[0] - ph.model.body_inertia[ph.root][0]
+    roll0 = ph.root_inertia0_kgm2[0]
     expected = w0 * (roll0 + roll_fixed) / (roll0 * root_mass1 / root_mass0 + roll_fixed)
     print(f"spin-up: w1/w0 = {w1 / w0:.8f}, expected {expected / w0:.8f}, "
           f"error {abs(w1 - expected) / expected:.1e}")
