@@ -5,10 +5,13 @@ by side in one process: nominal runs, and optionally 100-run campaigns.
     python benchmarks/bench_multirate.py --cases pontani2023 --repeat 5
     python benchmarks/bench_multirate.py --cases --campaign 100   # campaigns only (2 workers)
     python benchmarks/bench_multirate.py --cases --open-loop      # step-size error, jets on every axis
+    python benchmarks/bench_multirate.py --cases cortes2021_landing --before 6c442e2  # and the old code
 
 Nominal runs alternate fixed / multi-rate ``--repeat`` times (machine noise hits both alike); the
 table gives the median CPU time of each (this process's user + system time, construction to
-report), their ratio, and the verdict and touchdown of each. Campaigns: the same runs (seed 0) at
+report), their ratio, and the verdict and touchdown of each. ``--before REV``: the tree at REV (the
+code before multi-rate stepping: 6c442e2), exported with ``git archive`` and run in a child process
+in the same alternation, timed the same way inside the child. Campaigns: the same runs (seed 0) at
 both steppings with ``--workers``, the wall time and the workers' CPU per run, the outcome counts,
 and each published quantity's mean and standard deviation at both steppings with the difference of
 the means in the paper's sigma (the scenario's [scenario] reference table). Open loop: the 377-s
@@ -21,9 +24,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import resource
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -50,28 +56,57 @@ def _touchdown(rep: dict) -> str:
             f"{v['horizontal']:.3f} m/s, tilt {td['tilt_deg']:.2f} deg")
 
 
-def nominal(name: str, repeat: int) -> None:
+# run in a child process from the exported tree: one nominal run, timed as `_run` times it
+_CHILD = """
+import json, sys, time
+import mjlander
+from mjlander import scenario
+from mjlander.sim import Simulation
+sc = scenario.load(sys.argv[1])
+c0, w0 = time.process_time(), time.perf_counter()
+rep = Simulation(sc).run().report
+print(json.dumps({"cpu": time.process_time() - c0, "wall": time.perf_counter() - w0,
+                  "report": rep, "package": mjlander.__file__}))
+"""
+
+
+def _run_before(tree: Path, name: str) -> tuple[float, float, dict]:
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    out = subprocess.run([sys.executable, "-c", _CHILD, name], env=env, cwd=tree, check=True,
+                         capture_output=True, text=True).stdout
+    got = json.loads(out.splitlines()[-1])
+    if not got["package"].startswith(str(tree)):
+        raise RuntimeError(f"the child imported {got['package']}, not the tree at {tree}")
+    return got["cpu"], got["wall"], got["report"]
+
+
+def nominal(name: str, repeat: int, before: str | None = None) -> None:
     sc = scenario.load(name)
     _run(sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=0.2)), "multirate")  # JIT
-    cpu: dict[str, list[float]] = {s: [] for s in STEPPINGS}
-    wall: dict[str, list[float]] = {s: [] for s in STEPPINGS}
+    kinds = ((f"before {before}",) if before else ()) + STEPPINGS
+    cpu: dict[str, list[float]] = {s: [] for s in kinds}
+    wall: dict[str, list[float]] = {s: [] for s in kinds}
     reports = {}
-    for _ in range(repeat):
-        for stepping in STEPPINGS:
-            c, w, rep = _run(sc, stepping)
-            cpu[stepping].append(c)
-            wall[stepping].append(w)
-            reports[stepping] = rep
-    med = {s: statistics.median(cpu[s]) for s in STEPPINGS}
+    with tempfile.TemporaryDirectory(prefix="mjl-before-") as tmp:
+        if before:
+            from robustness_report import export
+            tree = export(before, Path(tmp))
+        for _ in range(repeat):
+            for kind in kinds:
+                c, w, rep = _run(sc, kind) if kind in STEPPINGS else _run_before(tree, name)
+                cpu[kind].append(c)
+                wall[kind].append(w)
+                reports[kind] = rep
+    med = {s: statistics.median(cpu[s]) for s in kinds}
     print(f"\n{name}: {repeat} runs each, alternating (load average {os.getloadavg()[0]:.1f})")
-    print(f"{'stepping':<10}{'CPU median [s]':>16}{'wall median [s]':>17}{'ticks':>7}  verdict, touchdown")
-    for s in STEPPINGS:
+    print(f"{'stepping':<16}{'CPU median [s]':>16}{'wall median [s]':>17}{'ticks':>7}  verdict, touchdown")
+    for s in kinds:
         rep = reports[s]
-        print(f"{s:<10}{med[s]:>16.3f}{statistics.median(wall[s]):>17.3f}{rep['gnc']['calls']:>7}  "
+        print(f"{s:<16}{med[s]:>16.3f}{statistics.median(wall[s]):>17.3f}{rep['gnc']['calls']:>7}  "
               f"{_touchdown(rep)}")
-    print(f"CPU ratio fixed / multi-rate: {med['fixed'] / med['multirate']:.2f} "
-          f"(all runs [s]: fixed {' '.join(f'{c:.2f}' for c in cpu['fixed'])}; "
-          f"multirate {' '.join(f'{c:.2f}' for c in cpu['multirate'])})")
+    for s in kinds[:-1]:
+        print(f"CPU ratio {s} / multi-rate: {med[s] / med['multirate']:.2f}")
+    print("all runs [s]: " + "; ".join(f"{s} {' '.join(f'{c:.2f}' for c in cpu[s])}" for s in kinds))
     print(f"multi-rate steps: {reports['multirate']['stepping']}")
 
 
@@ -177,9 +212,10 @@ def main() -> None:
     p.add_argument("--campaign-scenario", default="pontani2023")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--open-loop", action="store_true", help="also the open-loop step-size error")
+    p.add_argument("--before", metavar="REV", help="also the nominal runs of the tree at REV")
     args = p.parse_args()
     for name in args.cases:
-        nominal(name, args.repeat)
+        nominal(name, args.repeat, args.before)
     if args.open_loop:
         open_loop()
     if args.campaign:

@@ -78,20 +78,27 @@ def cylindrical_axes_pci(theta: float) -> np.ndarray:
 
 def cylindrical_from_pci(r_pci_m, v_pci_mps) -> tuple[np.ndarray, np.ndarray]:
     """(x, r, theta) [m, m, rad] and (x', r', theta') [m/s, m/s, rad/s] of a pci state."""
-    px, py, pz = (float(a) for a in r_pci_m)
-    vx, vy, vz = (float(a) for a in v_pci_mps)
+    p, pd = cylindrical_from_pci_floats([float(a) for a in r_pci_m], [float(a) for a in v_pci_mps])
+    return np.array(p), np.array(pd)
+
+
+def cylindrical_from_pci_floats(r_pci_m, v_pci_mps) -> tuple[tuple, tuple]:
+    """`cylindrical_from_pci` of three floats each, as tuples (it runs at every tick)."""
+    px, py, pz = r_pci_m
+    vx, vy, vz = v_pci_mps
     rho2 = px * px + py * py
     rho = math.sqrt(rho2)
-    return (np.array([pz, rho, math.atan2(py, px)]),
-            np.array([vz, (px * vx + py * vy) / rho, (px * vy - py * vx) / rho2]))
+    return (pz, rho, math.atan2(py, px)), (vz, (px * vx + py * vy) / rho, (px * vy - py * vx) / rho2)
 
 
 def pci_from_cylindrical(p, p_dot) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse of `cylindrical_from_pci`: v = x' x_hat + r' r_hat + r theta' theta_hat."""
+    """Inverse of `cylindrical_from_pci`: r = x x_hat + r r_hat, v = x' x_hat + r' r_hat +
+    r theta' theta_hat."""
     x, r, theta = (float(a) for a in p)
     xd, rd, thd = (float(a) for a in p_dot)
-    axes = cylindrical_axes_pci(theta)
-    return axes @ np.array([x, r, 0.0]), axes @ np.array([xd, rd, r * thd])
+    c, s = math.cos(theta), math.sin(theta)
+    vt = r * thd
+    return np.array([r * c, r * s, x]), np.array([rd * c - vt * s, rd * s + vt * c, xd])
 
 
 # ---- the 1-2-3 Euler sequence -------------------------------------------------------------------
@@ -100,13 +107,17 @@ def euler123_matrix(a1: float, a2: float, a3: float) -> np.ndarray:
     """C = R_z(a3) R_y(a2) R_x(a1), the elementary frame-to-body matrices: rotations taken in turn
     about axes 1, 2, 3. C takes the reference frame's components to body components (C^T, body to
     reference, is X(a1) Y(a2) Z(a3) of active rotations)."""
+    return np.array(euler123_rows(a1, a2, a3))
+
+
+def euler123_rows(a1: float, a2: float, a3: float) -> list:
+    """`euler123_matrix` as a list of rows of floats (plain arithmetic: it runs at every tick)."""
     c1, s1 = math.cos(a1), math.sin(a1)
     c2, s2 = math.cos(a2), math.sin(a2)
     c3, s3 = math.cos(a3), math.sin(a3)
-    return np.array([
-        [c3 * c2, c3 * s2 * s1 + s3 * c1, -c3 * s2 * c1 + s3 * s1],
-        [-s3 * c2, -s3 * s2 * s1 + c3 * c1, s3 * s2 * c1 + c3 * s1],
-        [s2, -c2 * s1, c2 * c1]])
+    return [[c3 * c2, c3 * s2 * s1 + s3 * c1, -c3 * s2 * c1 + s3 * s1],
+            [-s3 * c2, -s3 * s2 * s1 + c3 * c1, s3 * s2 * c1 + c3 * s1],
+            [s2, -c2 * s1, c2 * c1]]
 
 
 def euler123_from_matrix(c: np.ndarray) -> tuple[float, float, float]:
@@ -124,4 +135,41 @@ def body_to_pci_cylindrical(theta: float, euler123) -> np.ndarray:
 
 def euler123_cylindrical(theta: float, rot_body_to_pci: np.ndarray) -> np.ndarray:
     """The 1-2-3 angles of a body -> pci rotation seen from the cylindrical frame at theta."""
-    return np.array(euler123_from_matrix(rot_body_to_pci.T @ cylindrical_axes_pci(theta)))
+    r = np.asarray(rot_body_to_pci, float).tolist()
+    return np.array(_euler123_cylindrical(theta, r[0][2], r[1][2], r[2][2], r[2][1], r[2][0]))
+
+
+def euler123_cylindrical_quat(theta: float, q_wxyz) -> tuple[float, float, float]:
+    """`euler123_cylindrical` of the body -> pci rotation of a scalar-first unit quaternion, from the
+    five matrix entries it needs (plain arithmetic: it runs at every tick)."""
+    w, x, y, z = q_wxyz.tolist() if isinstance(q_wxyz, np.ndarray) else q_wxyz
+    return _euler123_cylindrical(theta, 2.0 * (x * z + w * y), 2.0 * (y * z - w * x),
+                                 1.0 - 2.0 * (x * x + y * y), 2.0 * (y * z + w * x),
+                                 2.0 * (x * z - w * y))
+
+
+def _euler123_cylindrical(theta, r02, r12, r22, r21, r20):
+    """`euler123_from_matrix` of C = R^T A(theta) from the entries of R (body -> pci) it reads:
+    A's columns are (0, 0, 1), (c, s, 0), (-s, c, 0), so C[i, 0] = R[2, i],
+    C[2, 1] = c R[0, 2] + s R[1, 2] and C[2, 2] = -s R[0, 2] + c R[1, 2]."""
+    c, s = math.cos(theta), math.sin(theta)
+    return (math.atan2(-(c * r02 + s * r12), c * r12 - s * r02), math.asin(max(-1.0, min(1.0, r22))),
+            math.atan2(-r21, r20))
+
+
+def quat_cylindrical_euler123(theta: float, euler123) -> tuple[float, float, float, float]:
+    """The scalar-first quaternion (w >= 0) of `body_to_pci_cylindrical`: q_z(theta) q_A q_x(a1)
+    q_y(a2) q_z(a3), q_A = (1, -1, -1, -1)/2 the cylindrical axes at theta = 0 (x -> z, y -> x,
+    z -> y: -120 deg about (1, 1, 1)), each q_n(a) the active rotation by a about axis n (C^T = X(a1) Y(a2)
+    Z(a3), `euler123_matrix`). Plain arithmetic: it runs at every tick."""
+    a1, a2, a3 = (0.5 * float(a) for a in euler123)
+    h = 0.5 * float(theta)
+    cz, sz = math.cos(h), math.sin(h)
+    w, x, y, z = 0.5 * (cz + sz), 0.5 * (sz - cz), -0.5 * (cz + sz), 0.5 * (sz - cz)  # q_z q_A
+    c, s = math.cos(a1), math.sin(a1)
+    w, x, y, z = w * c - x * s, x * c + w * s, y * c + z * s, z * c - y * s  # * q_x(a1)
+    c, s = math.cos(a2), math.sin(a2)
+    w, x, y, z = w * c - y * s, x * c - z * s, y * c + w * s, z * c + x * s  # * q_y(a2)
+    c, s = math.cos(a3), math.sin(a3)
+    w, x, y, z = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s  # * q_z(a3)
+    return (w, x, y, z) if w >= 0.0 else (-w, -x, -y, -z)

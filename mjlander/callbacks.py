@@ -735,13 +735,13 @@ def write_step_length(timestep_s: float) -> None:
     _CTX_F[F.STEP_H] = timestep_s
 
 
-@contextlib.contextmanager
-def counting_stages() -> Iterator[None]:
-    """Count integrator stages while the block steps (multi-rate: the first stage of each step
-    prepares it, `_prepare_step`)."""
+def step_counting_stages(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
+    """``mj_step(model, data, n)``, counting integrator stages while it steps (multi-rate: the
+    first stage of each step prepares it, `_prepare_step`). A plain function, not a context
+    manager: it runs at every step taken."""
     _CTX_I[I.STAGE] = 0
     try:
-        yield
+        mujoco.mj_step(model, data, n)
     finally:
         _CTX_I[I.STAGE] = -1
 

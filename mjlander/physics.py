@@ -310,8 +310,7 @@ class Physics:
         first stage of each step prepares it, see `mjlander.callbacks._prepare_step`). Under
         multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
         first-order lags' activations where they are."""
-        with cb.counting_stages():
-            mujoco.mj_step(self.model, self.data, n)
+        cb.step_counting_stages(self.model, self.data, n)
 
     def lock_gear(self, locked: bool) -> None:
         """Hold the landing-gear struts rigid or release them. Locked, each strut DOF carries an
@@ -409,12 +408,12 @@ class Physics:
 
     def altitude_m(self) -> float:
         """Height of the vehicle CoM above the reference sphere [m]."""
-        x, y, z = self.data.qpos[self.root_qpos:self.root_qpos + 3]
+        x, y, z = self.data.qpos[self.root_qpos:self.root_qpos + 3].tolist()
         return math.sqrt(x * x + y * y + z * z) - self.planet.radius_m
 
     def speed_mps(self) -> float:
         """Speed of the vehicle CoM relative to the surface [m/s]."""
-        x, y, z = self.data.qvel[self.root_dof:self.root_dof + 3]
+        x, y, z = self.data.qvel[self.root_dof:self.root_dof + 3].tolist()
         return math.sqrt(x * x + y * y + z * z)
 
     @staticmethod

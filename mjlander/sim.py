@@ -386,11 +386,13 @@ class Simulation:
 
     def _check_finite(self) -> None:
         d = self.physics.data
-        if not (math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
+        if not (math.isfinite(sum(d.qpos.tolist())) and math.isfinite(sum(d.qvel.tolist()))):
             raise SimulationDiverged(f"state not finite at t = {d.time:.3f} s")
-        bad = d.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)].number
-        if bad:
+        if d.warning[BADQACC].number:
             raise SimulationDiverged(f"MuJoCo reported bad accelerations at t = {d.time:.3f} s")
+
+
+BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 
 def raised(exc: BaseException) -> dict:

@@ -239,10 +239,11 @@ class Stepper:
         ticks and the gear's settling time (speed and the largest acceleration allowed for)?"""
         ph = self.physics
         horizon = 3.0 * period_s + self.settle_s
-        r = ph.altitude_m() + ph.planet.radius_m
+        altitude = ph.altitude_m()
+        r = altitude + ph.planet.radius_m
         accel = ph.gravity.mu / (r * r) + self._thrust_per_kg
         reach = ph.speed_mps() * horizon + 0.5 * accel * horizon * horizon
-        clearance = ph.altitude_m() - ph.bounding_radius_m() - ph.ground.top_m
+        clearance = altitude - ph.bounding_radius_m() - ph.ground.top_m
         return clearance < FINE_CLEARANCE_M + reach
 
     def _segment(self, length_s: float, one_by_one: bool) -> bool:
@@ -304,18 +305,18 @@ class StateWatch:
         self.free_energy: tuple[float, float, float] | None = None  # energy, scale, Euler offset [J]
         self.checked_t = -math.inf
         self.air = physics.scenario.environment.atmosphere.model != "none"
-        self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
+        self.forces = np.array([a for a in range(physics.model.nu) if a != physics.act_prop], int)
 
     def check(self) -> None:
         """At a tick in flight."""
         ph = self.physics
         d = ph.data
         t = float(d.time)
-        for (name, lo, hi), x in zip(self.ranges, ph.strut_strokes_m()):
+        for (name, lo, hi), x in zip(self.ranges, ph.strut_strokes_m().tolist()):
             if not lo - STROKE_TOLERANCE_M <= x <= hi + STROKE_TOLERANCE_M:
                 raise self.error(f"strut {name} stroke {x:.4g} m beyond its range [{lo:g}, {hi:g}] m "
                                  f"in flight at t = {t:.3f} s")
-        if self.air or d.ncon or np.max(np.abs(d.actuator_force[self.forces])) >= FREE_FORCE_N:
+        if self.air or d.ncon or np.abs(d.actuator_force[self.forces]).max() >= FREE_FORCE_N:
             self.free_energy = None
             return
         if t < self.checked_t + ENERGY_CHECK_S and self.free_energy is not None:

@@ -156,7 +156,7 @@ def test_input_rate_at_zero_thrust_follows_remark_2b():
     k_t = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR) @ surface.controllable_basis()
     k1t, k1r = surface.split(surface.gamma_matrix(k_t, (5.0, 14.0, 2.0), 0.0))
     u = np.array([0.0, -0.2, 0.1])
-    theta = law.theta_matrix(k1t, k1r, 0.01, 1e4, fr.euler123_matrix(0.1, 0.05, -0.03), J, u, 1.0)
+    theta = np.array(law.theta_matrix(k1t, k1r, 0.01, 1e4, fr.euler123_matrix(0.1, 0.05, -0.03), J, u, 1.0))
     assert np.linalg.matrix_rank(theta) == 1
     for sigma in ([-30.0, 0.4, 0.1], [30.0, -0.2, 0.3]):
         rhs = 4.0 * np.array(sigma) + np.tanh(np.array(sigma) / 50.0)
@@ -167,10 +167,46 @@ def test_input_rate_at_zero_thrust_follows_remark_2b():
         assert np.sign(u_d[0]) == -np.sign(theta[:, 0] @ rhs)
     # F > 0: Eq. (44) unchanged
     u[0] = 150.0
-    theta = law.theta_matrix(k1t, k1r, 0.01, 1e4, np.eye(3), J, u, 1.0)
+    theta = np.array(law.theta_matrix(k1t, k1r, 0.01, 1e4, np.eye(3), J, u, 1.0))
     sigma = np.array([3.0, -0.2, 0.1])
     u_d = law.input_rate(theta, sigma, 4.0, 1.0, 50.0, u[0])
     assert theta @ u_d == pytest.approx(-(4.0 * sigma + np.tanh(sigma / 50.0)), rel=1e-12)
+
+
+def test_per_tick_forms_match_the_matrix_forms():
+    """The plain-arithmetic forms the controller runs at every tick against the matrix forms they
+    stand for: S, S' against Gamma X (Eq. 41), K_1T, K_1R against the columns of Gamma (Eq. 49),
+    Theta against Eq. (45) in numpy, the 3 x 3 solve against LAPACK."""
+    rng = np.random.default_rng(4)
+    k_t = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR) @ surface.controllable_basis()
+    columns = k_t[:, (surface.IRD, surface.ITHD, surface.IW1)].tolist()
+    for alpha in (0.0, 0.3, -2.0):
+        gam = surface.gamma_matrix(k_t, (5.0, 14.0, 2.0), alpha)
+        x, xd = rng.normal(size=12), rng.normal(size=12)
+        s, s_dot = surface.surface_and_rate(k_t, (5.0, 14.0, 2.0), alpha, x.tolist(), xd.tolist())
+        np.testing.assert_allclose(s, gam @ x, rtol=1e-12, atol=1e-12 * np.abs(gam).max())
+        np.testing.assert_allclose(s_dot, gam @ xd, rtol=1e-12, atol=1e-12 * np.abs(gam).max())
+        k1t, k1r = surface.input_gains(columns, (5.0, 14.0, 2.0), alpha)
+        want_t, want_r = surface.split(gam)
+        np.testing.assert_allclose(k1t, want_t, rtol=1e-14, atol=1e-14 * np.abs(want_t).max())
+        np.testing.assert_allclose(k1r, want_r, rtol=1e-14, atol=1e-14 * np.abs(want_r).max())
+        rot = fr.euler123_matrix(*rng.normal(scale=0.2, size=3))
+        u = np.array([150.0, 0.1 * alpha, -0.05])
+        jt = np.array(law.jacobian_force(u))
+        jr = np.array(law.jacobian_torque(u, 1.0))
+        trans = rot.T @ jt
+        trans[2] /= 900.0
+        want = want_t @ trans / 95.0 + want_r @ (jr / J[:, None])
+        theta = law.theta_matrix(k1t, k1r, 95.0, 900.0, rot.tolist(), J.tolist(), u.tolist(), 1.0)
+        np.testing.assert_allclose(theta, want, rtol=1e-12, atol=1e-14 * np.abs(want).max())
+        b = rng.normal(size=3)
+        np.testing.assert_allclose(law.solve3(theta, b.tolist()), np.linalg.solve(want, b),
+                                   rtol=1e-10)
+    a = [[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [3.0, 0.0, 1.0]]  # a zero first pivot: rows swap
+    np.testing.assert_allclose(law.solve3(a, [1.0, 2.0, 3.0]), np.linalg.solve(a, [1.0, 2.0, 3.0]),
+                               rtol=1e-14)
+    with pytest.raises(np.linalg.LinAlgError):
+        law.solve3([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]], [1.0, 1.0, 1.0])
 
 
 def test_thrust_cut_to_zero_does_not_end_the_flight():

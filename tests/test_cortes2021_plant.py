@@ -134,3 +134,18 @@ def test_table6_sensor_noise_statistics_and_no_rate(physics):
     assert rates[:, 2].std() == pytest.approx(math.hypot(1e-6, 2e-4), rel=0.05)
     assert eul.std(axis=0) == pytest.approx([0.1] * 3, rel=0.05)  # Phi = 0: the scale part is 0
     assert np.abs(cyl.mean(axis=0) - [1739000.0, 2500.0, 0.6435]).max() < 1.5
+
+
+def test_table6_noise_drawn_in_blocks_is_the_per_tick_stream(physics):
+    """The sensor model draws its noise BLOCK_TICKS ticks at a time: the packets are those of one
+    (2, 9) draw per tick from the same generator, bit for bit."""
+    sc = physics.scenario
+    init = sc.initial_state.build(physics.planet, physics.gravity.mu, physics.rotation_radps)
+    physics.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+    blocked = sensors.make(sc.sensors, np.random.default_rng(11))
+    per_tick = sensors.make(sc.sensors, np.random.default_rng(11))
+    per_tick.BLOCK_TICKS = 1
+    for _ in range(2 * blocked.BLOCK_TICKS + 5):
+        a, b = blocked.read(physics), per_tick.read(physics)
+        for field in ("r_pci_m", "v_pci_mps", "q_pci_wxyz"):
+            assert getattr(a, field).tolist() == getattr(b, field).tolist()

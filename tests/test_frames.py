@@ -77,6 +77,22 @@ def test_cylindrical_round_trip_and_axes():
     np.testing.assert_allclose(np.cross(axes[:, 0], axes[:, 1]), axes[:, 2], atol=1e-15)
 
 
+def test_cylindrical_euler123_quaternion_forms_match_the_matrix_forms():
+    """The per-tick quaternion forms against the matrix ones and scipy: q of
+    `body_to_pci_cylindrical` (scalar part >= 0), and the angles read back from it."""
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        theta, a = rng.uniform(-3.0, 3.0), rng.uniform(-1.2, 1.2, size=3)
+        rot = frames.body_to_pci_cylindrical(theta, a)
+        q = np.array(frames.quat_cylindrical_euler123(theta, a))
+        want = Rotation.from_matrix(rot).as_quat(scalar_first=True)
+        np.testing.assert_allclose(q, want if want[0] >= 0.0 else -want, atol=1e-15)
+        assert q[0] >= 0.0
+        np.testing.assert_allclose(frames.euler123_cylindrical_quat(theta, q), a, atol=1e-14)
+        np.testing.assert_allclose(frames.euler123_cylindrical_quat(theta, q),
+                                   frames.euler123_cylindrical(theta, rot), atol=1e-14)
+
+
 def test_euler123_is_x_then_y_then_z_and_inverts():
     rng = np.random.default_rng(1)
     for a in rng.uniform(-1.2, 1.2, size=(20, 3)):

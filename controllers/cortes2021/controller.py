@@ -17,6 +17,9 @@ Implementation choices where the paper is silent or inconsistent (reports/cortes
 * U is integrated by explicit Euler and held inside the thrust and gimbal limits (the paper gives none);
   at F = 0 the law follows Remark 2(b) (`law.input_rate`): gimbal held, F restarted by its own channel.
 
+The law runs at every 100-Hz tick in plain float arithmetic (3-vectors as tuples, 3 x 3 matrices as
+rows): numpy's cost per call exceeds the work on arrays this small; the equations are the same.
+
 Gimbal mapping: Eq. (12)'s direction [c1 c2, c1 s2, s1] is R_z(beta2) R_y(-beta1) e_x, so
 ``gimbal_rad = (-beta1, beta2)`` on the vehicle of assets/cortes2021 (outer hinge about z).
 """
@@ -26,7 +29,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames as fr
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
@@ -69,12 +71,13 @@ class Cortes2021:
         if len(initial_input) != 3:
             raise ValueError("initial_input is (F [N], beta1 [rad], beta2 [rad]) (Table 4)")
         self.mu = float(mu_m3ps2)
-        self.J = inertia
+        self.J = tuple(inertia.tolist())
         self.lever = float(lever_arm_m)
         self.eta, self.rho, self.delta, self.zeta = float(eta), float(rho), float(delta), float(zeta)
         self.k_a = tuple(float(k) for k in k_a)
         self.k_lqr = surface.lqr_gain(thrust_ref_N, design_mass_kg, r_ref_m, q_lqr, r_lqr)
         self.k_t = self.k_lqr @ surface.controllable_basis()
+        self.k_t_inputs = self.k_t[:, (surface.IRD, surface.ITHD, surface.IW1)].tolist()
         self.table2 = Table2(self.mu, float(moon_radius_m), float(descent_time_s), float(x_drop_m),
                              float(r_drop_m), float(theta_d_rad), float(reference_end_height_m))
         self.u0 = np.asarray(initial_input, float)
@@ -93,73 +96,76 @@ class Cortes2021:
         k_m, k_beta, m0, lambda_o, alpha_o, delta_o = self.obs_params
         self.mass_obs = MassObserver(k_m, k_beta, m0)
         self.rate_obs = RateObserver(self.J, lambda_o, alpha_o, delta_o)
-        self.u = self.u0.copy()
-        self.u_applied = np.zeros(3)  # the plant's filtered input starts at rest
+        self.u = tuple(self.u0.tolist())
+        self.u_applied = (0.0, 0.0, 0.0)  # the plant's filtered input starts at rest
         self.filter_gain = 1.0 - math.exp(-self.dt / self.tau_in)
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        r_pci, v_pci = sensors.r_pci_m, sensors.v_pci_mps
-        p, pd = fr.cylindrical_from_pci(r_pci, v_pci)
+        r_pci, v_pci = sensors.r_pci_m.tolist(), sensors.v_pci_mps.tolist()
         ref = self.table2.at(t_s)
         # the frame of the errors: the local cylindrical frame at theta (as printed) or, deviation C1,
         # the fixed frame (x_hat, r_hat, theta_hat) at theta_d, which does not turn (theta' = 0)
-        th_f, th_rate = (ref.p[2], 0.0) if self.fixed_frame else (p[2], pd[2])
-        axes = fr.cylindrical_axes_pci(th_f)
-        rot_bp = Rotation.from_quat(sensors.q_pci_wxyz, scalar_first=True).as_matrix()
-        euler_m = fr.euler123_cylindrical(th_f, rot_bp)
+        if self.fixed_frame:
+            th_f, th_rate = ref.p[2], 0.0
+        else:
+            p, pd = fr.cylindrical_from_pci_floats(r_pci, v_pci)
+            th_f, th_rate = p[2], pd[2]
+        axes = _Axes(th_f)
+        euler_m = fr.euler123_cylindrical_quat(th_f, sensors.q_pci_wxyz)
         torque = law.torque_body(self.u_applied, self.lever)
         self.rate_obs.update(self.dt, euler_m, th_rate, torque)
         euler, omega = self.rate_obs.euler, self.rate_obs.omega
-        rot = fr.euler123_matrix(*euler)  # frame -> body
+        rot = fr.euler123_rows(*euler)  # frame -> body
         force_body = law.thrust_body(self.u_applied)
-        u_pci = axes @ (rot.T @ force_body)
-        g_pci = -self.mu * r_pci / math.sqrt(float(r_pci @ r_pci)) ** 3
+        f_local = _transpose_times(rot, force_body)
+        u_pci = axes.to_pci(f_local)
+        rx, ry, rz = r_pci
+        k = -self.mu / math.sqrt(rx * rx + ry * ry + rz * rz) ** 3
+        g_pci = (k * rx, k * ry, k * rz)
         m_i = self.mass_obs.update(self.dt, u_pci, v_pci, g_pci)
         if self.fixed_frame:
-            x_err, x_dot = self._errors_fixed(axes, r_pci, v_pci, g_pci + m_i * u_pci, euler, omega,
-                                              ref, torque)
+            acc_pci = (g_pci[0] + m_i * u_pci[0], g_pci[1] + m_i * u_pci[1], g_pci[2] + m_i * u_pci[2])
+            x_err, x_dot = self._errors_fixed(axes, r_pci, v_pci, acc_pci, euler, omega, ref, torque)
             r_theta = self.r_ref  # K_r = diag(1, 1, 1/r_r): the theta errors are b / r_r
         else:
-            x_err, x_dot = self._errors(p, pd, euler, omega, ref, rot, force_body, m_i, torque)
+            x_err, x_dot = self._errors(p, pd, euler, omega, ref, f_local, m_i, torque)
             r_theta = p[1]  # K_r = diag(1, 1, 1/r), Eq. (45)
-        gam = surface.gamma_matrix(self.k_t, self.k_a, euler[0])
-        s, s_dot = gam @ x_err, gam @ x_dot
-        sigma = s_dot + self.zeta * s  # Eq. (48)
-        k1t, k1r = surface.split(gam)
+        s, s_dot = surface.surface_and_rate(self.k_t, self.k_a, euler[0], x_err, x_dot)
+        z = self.zeta
+        sigma = (s_dot[0] + z * s[0], s_dot[1] + z * s[1], s_dot[2] + z * s[2])  # Eq. (48)
+        k1t, k1r = surface.input_gains(self.k_t_inputs, self.k_a, euler[0])
         theta = law.theta_matrix(k1t, k1r, 1.0 / m_i, r_theta, rot, self.J, self.u, self.lever)
         u_d = law.input_rate(theta, sigma, self.eta, self.rho, self.delta, self.u[0])
-        self.u = self.u + self.dt * u_d  # Eq. (43)
-        self.u[0] = min(max(self.u[0], 0.0), self.f_max)
-        self.u[1:] = np.clip(self.u[1:], -self.beta_max, self.beta_max)
-        self.u_applied = self.u_applied + self.filter_gain * (self.u - self.u_applied)
+        (f, b1, b2), (fd, b1d, b2d), dt, bm = self.u, u_d, self.dt, self.beta_max
+        f, b1, b2 = (min(max(f + dt * fd, 0.0), self.f_max), min(max(b1 + dt * b1d, -bm), bm),
+                     min(max(b2 + dt * b2d, -bm), bm))  # Eq. (43)
+        self.u = (f, b1, b2)
+        (fa, b1a, b2a), g = self.u_applied, self.filter_gain
+        self.u_applied = (fa + g * (f - fa), b1a + g * (b1 - b1a), b2a + g * (b2 - b2a))
         return ActuatorCommand(
-            main_throttle=float(self.u[0] / self.f_max),
-            gimbal_rad=(float(-self.u[1]), float(self.u[2])),
-            telemetry={"mass_estimate_kg": 1.0 / m_i, "omega_hat_1": float(omega[0]),
-                       "omega_hat_2": float(omega[1]), "omega_hat_3": float(omega[2]),
-                       "det_theta": float(np.linalg.det(theta)),
-                       "sigma_norm": float(np.linalg.norm(sigma)), "thrust_N": float(self.u[0]),
-                       "beta1_rad": float(self.u[1]), "beta2_rad": float(self.u[2])})
+            main_throttle=f / self.f_max, gimbal_rad=(-b1, b2),
+            telemetry={"mass_estimate_kg": 1.0 / m_i, "omega_hat_1": omega[0],
+                       "omega_hat_2": omega[1], "omega_hat_3": omega[2],
+                       "det_theta": _det(theta),
+                       "sigma_norm": math.sqrt(sigma[0] ** 2 + sigma[1] ** 2 + sigma[2] ** 2),
+                       "thrust_N": f, "beta1_rad": b1, "beta2_rad": b2})
 
-    def _errors(self, p, pd, euler, omega, ref, rot, force_body, m_i, torque):
+    def _errors(self, p, pd, euler, omega, ref, f_local, m_i, torque):
         """X (Eq. 28 order) and its time derivative from the models (see the module text)."""
         x, r, th = p
         xd, rd, thd = pd
         k = self.mu / (x * x + r * r) ** 1.5
-        f_local = rot.T @ force_body
-        acc = np.array([-k * x + m_i * f_local[0],  # Eq. (3)
-                        -k * r + r * thd * thd + m_i * f_local[1],  # Eq. (4)
-                        (-2.0 * rd * thd + m_i * f_local[2]) / r])  # Eq. (5), with R^T F_a
-        acc -= ref.a
+        acc = (-k * x + m_i * f_local[0] - ref.a[0],  # Eq. (3)
+               -k * r + r * thd * thd + m_i * f_local[1] - ref.a[1],  # Eq. (4)
+               (-2.0 * rd * thd + m_i * f_local[2]) / r - ref.a[2])  # Eq. (5), with R^T F_a
         euler_dot = frames.euler_rates(euler, omega)
-        euler_dot[0] -= thd  # Eq. (6)
         omega_dot = self.rate_obs.omega_dot(omega, torque)
-        x_err = np.array([x - ref.p[0], r - ref.p[1], wrap(th - ref.p[2]), rd - ref.v[1],
+        x_err = [x - ref.p[0], r - ref.p[1], wrap(th - ref.p[2]), rd - ref.v[1],
                           thd - ref.v[2], wrap(euler[0] - ref.euler[0]), euler[1] - ref.euler[1],
-                          euler[2] - ref.euler[2], omega[0], xd - ref.v[0], omega[1], omega[2]])
-        x_dot = np.array([xd - ref.v[0], rd - ref.v[1], thd - ref.v[2], acc[1], acc[2],
+                          euler[2] - ref.euler[2], omega[0], xd - ref.v[0], omega[1], omega[2]]
+        x_dot = [xd - ref.v[0], rd - ref.v[1], thd - ref.v[2], acc[1], acc[2],
                           0.0, euler_dot[1], euler_dot[2], omega_dot[0], acc[0],
-                          omega_dot[1], omega_dot[2]])
+                          omega_dot[1], omega_dot[2]]
         return x_err, x_dot
 
     def _errors_fixed(self, axes, r_pci, v_pci, acc_pci, euler, omega, ref, torque):
@@ -167,15 +173,43 @@ class Cortes2021:
         theta -> b / r_r (the design's unit of theta, Eqs. 25 and 29, is r_r metres). The frame does
         not turn, so alpha' = omega1 (no -theta' of Eq. 26): alpha is as uncontrollable as omega1
         and its error is left out of the surface (0 in z4 = (alpha - theta)/sqrt 2)."""
-        pos, vel, acc = axes.T @ r_pci, axes.T @ v_pci, axes.T @ acc_pci
-        acc = acc - ref.a
+        pos, vel, acc = axes.to_local(r_pci), axes.to_local(v_pci), axes.to_local(acc_pci)
         euler_dot = frames.euler_rates(euler, omega)  # Eq. (6) with theta' = 0
         omega_dot = self.rate_obs.omega_dot(omega, torque)
         rr = self.r_ref
-        x_err = np.array([pos[0] - ref.p[0], pos[1] - ref.p[1], pos[2] / rr, vel[1] - ref.v[1],
+        x_err = [pos[0] - ref.p[0], pos[1] - ref.p[1], pos[2] / rr, vel[1] - ref.v[1],
                           vel[2] / rr, 0.0, euler[1] - ref.euler[1],
-                          euler[2] - ref.euler[2], omega[0], vel[0] - ref.v[0], omega[1], omega[2]])
-        x_dot = np.array([vel[0] - ref.v[0], vel[1] - ref.v[1], vel[2] / rr, acc[1], acc[2] / rr,
-                          0.0, euler_dot[1], euler_dot[2], omega_dot[0], acc[0],
-                          omega_dot[1], omega_dot[2]])
+                          euler[2] - ref.euler[2], omega[0], vel[0] - ref.v[0], omega[1], omega[2]]
+        x_dot = [vel[0] - ref.v[0], vel[1] - ref.v[1], vel[2] / rr, acc[1] - ref.a[1],
+                          (acc[2] - ref.a[2]) / rr, 0.0, euler_dot[1], euler_dot[2], omega_dot[0],
+                          acc[0] - ref.a[0], omega_dot[1], omega_dot[2]]
         return x_err, x_dot
+
+
+class _Axes:
+    """The cylindrical axes at theta (`mjlander_controllers.frames.cylindrical_axes_pci`: columns
+    x_hat = (0, 0, 1), r_hat = (c, s, 0), theta_hat = (-s, c, 0)) applied in plain arithmetic."""
+
+    def __init__(self, theta: float):
+        self.c, self.s = math.cos(theta), math.sin(theta)
+
+    def to_pci(self, v):
+        c, s = self.c, self.s
+        return c * v[1] - s * v[2], s * v[1] + c * v[2], v[0]
+
+    def to_local(self, v):
+        c, s = self.c, self.s
+        return v[2], c * v[0] + s * v[1], c * v[1] - s * v[0]
+
+
+def _transpose_times(m, v):
+    """m^T v for a 3 x 3 m given as rows."""
+    (a, b, c), (d, e, f), (g, h, i) = m
+    x, y, z = v
+    return a * x + d * y + g * z, b * x + e * y + h * z, c * x + f * y + i * z
+
+
+def _det(m) -> float:
+    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))

@@ -26,11 +26,11 @@ def rate_matrix(phi: float, gamma: float) -> np.ndarray:
     return np.array([[cg * cp, sg, 0.0], [-sg * cp, cg, 0.0], [sp, 0.0, 1.0]])
 
 
-def euler_rates(euler, omega_body) -> np.ndarray:
+def euler_rates(euler, omega_body) -> tuple[float, float, float]:
     """W^{-1} Omega = Phi' + e1 theta' (Eq. 6), closed form of the inverse of `rate_matrix`."""
     _, phi, gamma = euler
     w1, w2, w3 = omega_body
     cp, sp = math.cos(phi), math.sin(phi)
     cg, sg = math.cos(gamma), math.sin(gamma)
     a = (cg * w1 - sg * w2) / cp
-    return np.array([a, sg * w1 + cg * w2, w3 - sp * a])
+    return a, sg * w1 + cg * w2, w3 - sp * a

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from . import frames
 
 
@@ -35,24 +33,32 @@ class MassObserver:
         self.k_m, self.k_beta = float(k_m), float(k_beta)
         self.s0 = math.atanh(1.0 / (self.k_m * mass0_kg) - 1.0)  # the argument of tanh at start
         self.m_hat_i = self.s0
-        self.u_prev = np.zeros(3)
-        self.v_prev: np.ndarray | None = None
+        self.u_prev = (0.0, 0.0, 0.0)
+        self.v_prev: tuple[float, float, float] | None = None
 
-    def inverse_mass(self, u: np.ndarray, v: np.ndarray) -> float:
+    def inverse_mass(self, u, v) -> float:
         """Eq. (15)/(18): k_m [1 + tanh(m_hat_i + k_beta u^T v)] [1/kg]."""
-        return self.k_m * (1.0 + math.tanh(self.m_hat_i + self.k_beta * float(u @ v)))
+        return self.k_m * (1.0 + math.tanh(self.m_hat_i + self.k_beta * _dot(u, v)))
 
-    def update(self, dt: float, u: np.ndarray, v: np.ndarray, g: np.ndarray) -> float:
+    def update(self, dt: float, u, v, g) -> float:
         """Advance over the period just ended: u [N] the thrust that acted over it, v [m/s] the
-        velocity at its end, g [m/s^2] the gravity over it; return the new inverse-mass estimate."""
+        velocity at its end, g [m/s^2] the gravity over it (three numbers each); return the new
+        inverse-mass estimate."""
+        u, v = tuple(u), tuple(v)
         if self.v_prev is None:  # first call: start from the initial estimate
-            self.m_hat_i = self.s0 - self.k_beta * float(u @ v)
+            self.m_hat_i = self.s0 - self.k_beta * _dot(u, v)
         else:
             m_i = self.inverse_mass(self.u_prev, self.v_prev)
-            self.m_hat_i += -dt * self.k_beta * float(u @ (g + m_i * u)) \
-                - self.k_beta * float(self.v_prev @ (u - self.u_prev))
-        self.u_prev, self.v_prev = u.copy(), v.copy()
+            (u1, u2, u3), (p1, p2, p3) = u, self.u_prev
+            self.m_hat_i += -dt * self.k_beta * _dot(u, (g[0] + m_i * u1, g[1] + m_i * u2,
+                                                         g[2] + m_i * u3)) \
+                - self.k_beta * _dot(self.v_prev, (u1 - p1, u2 - p2, u3 - p3))
+        self.u_prev, self.v_prev = u, v
         return self.inverse_mass(u, v)
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 class RateObserver:
@@ -68,26 +74,29 @@ class RateObserver:
     """
 
     def __init__(self, inertia_kgm2, lambda_o: float, alpha_o: float, delta_o: float):
-        self.J = np.asarray(inertia_kgm2, float)
+        self.J = tuple(float(a) for a in inertia_kgm2)
         self.lambda_o, self.alpha_o, self.delta_o = float(lambda_o), float(alpha_o), float(delta_o)
-        self.euler: np.ndarray | None = None
-        self.omega = np.zeros(3)
+        self.euler: tuple[float, float, float] | None = None
+        self.omega = (0.0, 0.0, 0.0)
 
-    def omega_dot(self, omega: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    def omega_dot(self, omega, torque) -> tuple[float, float, float]:
         """Eq. (7) without tau_g: J^-1 (J Omega x Omega + tau_a)."""
-        return np.cross(self.J * omega, omega) / self.J + torque / self.J
+        (j1, j2, j3), (w1, w2, w3) = self.J, omega
+        return (((j2 - j3) * w2 * w3 + torque[0]) / j1, ((j3 - j1) * w3 * w1 + torque[1]) / j2,
+                ((j1 - j2) * w1 * w2 + torque[2]) / j3)
 
-    def update(self, dt: float, euler_measured: np.ndarray, theta_rate: float,
-               torque: np.ndarray) -> None:
+    def update(self, dt: float, euler_measured, theta_rate: float, torque) -> None:
         if self.euler is None:  # first measurement: Phi_hat = Phi, Omega_hat = 0 (Table 3)
-            self.euler = euler_measured.copy()
+            self.euler = tuple(float(a) for a in euler_measured)
             return
-        e = euler_measured - self.euler
-        e = (e + math.pi) % (2.0 * math.pi) - math.pi
-        sw = np.tanh(e / self.delta_o)
-        zeta1 = self.lambda_o * math.sqrt(math.sqrt(float(e @ e))) * sw
-        zeta2 = self.alpha_o * sw
-        rates = frames.euler_rates(self.euler, self.omega)
-        rates[0] -= theta_rate
-        self.euler = self.euler + dt * (rates + zeta1)
-        self.omega = self.omega + dt * (self.omega_dot(self.omega, torque) + zeta2)
+        two_pi, d = 2.0 * math.pi, self.delta_o
+        (m1, m2, m3), (h1, h2, h3) = euler_measured, self.euler
+        e1, e2, e3 = ((m1 - h1 + math.pi) % two_pi - math.pi, (m2 - h2 + math.pi) % two_pi - math.pi,
+                      (m3 - h3 + math.pi) % two_pi - math.pi)
+        s1, s2, s3 = math.tanh(e1 / d), math.tanh(e2 / d), math.tanh(e3 / d)
+        g1 = self.lambda_o * math.sqrt(math.sqrt(e1 * e1 + e2 * e2 + e3 * e3))
+        r1, r2, r3 = frames.euler_rates(self.euler, self.omega)
+        self.euler = (h1 + dt * (r1 - theta_rate + g1 * s1), h2 + dt * (r2 + g1 * s2),
+                      h3 + dt * (r3 + g1 * s3))
+        (w1, w2, w3), (d1, d2, d3), g2 = self.omega, self.omega_dot(self.omega, torque), self.alpha_o
+        self.omega = (w1 + dt * (d1 + g2 * s1), w2 + dt * (d2 + g2 * s2), w3 + dt * (d3 + g2 * s3))

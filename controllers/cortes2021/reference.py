@@ -15,16 +15,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
-import numpy as np
 
-
-@dataclass(frozen=True)
-class Reference:
-    p: np.ndarray  # (x_d, r_d, theta_d) [m, m, rad]
-    v: np.ndarray  # (x_d', r_d', theta_d') [m/s, m/s, rad/s]
-    a: np.ndarray  # (x_d'', r_d'', theta_d'')
-    euler: np.ndarray  # (alpha_d, phi_d, gamma_d) [rad]
+class Reference(NamedTuple):
+    p: tuple[float, float, float]  # (x_d, r_d, theta_d) [m, m, rad]
+    v: tuple[float, float, float]  # (x_d', r_d', theta_d') [m/s, m/s, rad/s]
+    a: tuple[float, float, float]  # (x_d'', r_d'', theta_d'')
+    euler: tuple[float, float, float]  # (alpha_d, phi_d, gamma_d) [rad]
 
 
 @dataclass(frozen=True)
@@ -50,6 +48,5 @@ class Table2:
         rdd = 0.0 if held else self.r_drop_m * w * w * s
         k = self.mu_m3ps2 / (x * x + r * r) ** 1.5
         gamma = math.atan((rdd + k * r) / (xdd + k * x))
-        return Reference(np.array([x, r, self.theta_d_rad]),
-                         np.array([-self.x_drop_m * w * c, -self.r_drop_m * w * c, 0.0]),
-                         np.array([xdd, rdd, 0.0]), np.array([0.0, 0.0, gamma]))
+        return Reference((x, r, self.theta_d_rad), (-self.x_drop_m * w * c, -self.r_drop_m * w * c, 0.0),
+                         (xdd, rdd, 0.0), (0.0, 0.0, gamma))

@@ -80,12 +80,42 @@ def gamma_matrix(k_t: np.ndarray, k_a, alpha: float) -> np.ndarray:
     g1[:, IPH] = c * k_t[:, IPH] + s * k_t[:, IGA]
     g1[:, IGA] = -s * k_t[:, IPH] + c * k_t[:, IGA]
     # R_x(alpha) = blockdiag(1, R_alpha), R_alpha = [[c, s], [-s, c]] (Eq. 34)
-    rows = g1.copy()
-    rows[1] = c * g1[1] + s * g1[2]
-    rows[2] = -s * g1[1] + c * g1[2]
-    return np.hstack([rows, np.diag(np.asarray(k_a, float))])
+    out = np.zeros((3, N_X))
+    out[0, :N_X1] = g1[0]
+    out[1, :N_X1] = c * g1[1] + s * g1[2]
+    out[2, :N_X1] = -s * g1[1] + c * g1[2]
+    out[(0, 1, 2), (IXD, IW2, IW3)] = k_a
+    return out
+
+
+def surface_and_rate(k_t: np.ndarray, k_a, alpha: float, x, x_dot) -> tuple[list, list]:
+    """S = Gamma X and S' = Gamma X' (Eq. 41) without forming Gamma: R_x(alpha) K_t L(alpha) X1 +
+    K_a X2 for both 12-vectors at once (`gamma_matrix`'s product, in plain arithmetic beside one
+    matrix product)."""
+    c, s = math.cos(alpha), math.sin(alpha)
+    x1l = []
+    for v in (x, x_dot):
+        v1 = list(v[:N_X1])
+        v1[IPH], v1[IGA] = c * v[IPH] - s * v[IGA], s * v[IPH] + c * v[IGA]  # Eq. (32)
+        x1l.append(v1)
+    (t0, t0d), (t1, t1d), (t2, t2d) = (k_t @ np.array(x1l).T).tolist()
+    k1, k2, k3 = k_a
+    return ([t0 + k1 * x[IXD], c * t1 + s * t2 + k2 * x[IW2], c * t2 - s * t1 + k3 * x[IW3]],
+            [t0d + k1 * x_dot[IXD], c * t1d + s * t2d + k2 * x_dot[IW2],
+             c * t2d - s * t1d + k3 * x_dot[IW3]])
+
+
+def input_gains(k_t_columns, k_a, alpha: float) -> tuple[list, list]:
+    """`split` of `gamma_matrix` (K_1T, K_1R of Eq. 49, as rows) from the columns of K_t it needs,
+    ``k_t[:, (IRD, ITHD, IW1)]`` as rows: those of r', theta', omega1, which L(alpha) does not
+    touch, turned by R_x(alpha) (Eq. 34)."""
+    c, s = math.cos(alpha), math.sin(alpha)
+    (a0, b0, w0), (a1, b1, w1), (a2, b2, w2) = k_t_columns
+    k1, k2, k3 = k_a
+    return ([[k1, a0, b0], [0.0, c * a1 + s * a2, c * b1 + s * b2], [0.0, c * a2 - s * a1, c * b2 - s * b1]],
+            [[w0, 0.0, 0.0], [c * w1 + s * w2, k2, 0.0], [c * w2 - s * w1, 0.0, k3]])
 
 
 def split(gamma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """K_1T = [c10, c4, c5] and K_1R = [c9, c11, c12] of Eq. (49) (the rest is K_2)."""
-    return gamma[:, [IXD, IRD, ITHD]], gamma[:, [IW1, IW2, IW3]]
+    return gamma[:, (IXD, IRD, ITHD)], gamma[:, (IW1, IW2, IW3)]

@@ -15,7 +15,6 @@ the same frames recovers the noisy values.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames
 
@@ -28,6 +27,8 @@ DEFAULTS = {"x_target_m": 1738000.0, "r_target_m": 0.0, "sigma_x_m": 1.0, "sigma
 
 
 class Cortes2021Sensors(IdealSensors):
+    BLOCK_TICKS = 1024  # ticks of noise drawn at once: the same stream as a (2, 9) draw per tick
+
     def __init__(self, spec, rng: np.random.Generator):
         super().__init__(spec, rng)
         unknown = set(spec.params) - set(DEFAULTS)
@@ -35,26 +36,33 @@ class Cortes2021Sensors(IdealSensors):
             raise ValueError(f"sensors.params: unknown key(s) {sorted(unknown)} for model "
                              f"'cortes2021' (allowed: {', '.join(DEFAULTS)})")
         self.p = {**DEFAULTS, **{k: float(v) for k, v in spec.params.items()}}
+        self._block: list = []
+
+    def _noise(self) -> list:
+        """This tick's (stationary, scale) draws for x, r, x', r', theta, theta', Phi(3): rows of a
+        (2, 9) standard normal, taken from blocks of BLOCK_TICKS ticks (Generator.normal fills an
+        array element by element from one stream, so the values are those of one draw per tick)."""
+        if not self._block:
+            self._block = self.rng.normal(size=(self.BLOCK_TICKS, 2, 9)).tolist()[::-1]
+        return self._block.pop()
 
     def read(self, physics):
-        p, rng = self.p, self.rng
+        p = self.p
         st = physics.state()
-        cyl, rates = frames.cylindrical_from_pci(st.r_pci_m, st.v_pci_mps)
-        rot = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True).as_matrix()
-        euler = frames.euler123_cylindrical(cyl[2], rot)
-        n = rng.normal(size=(2, 9))  # (stationary, scale) for x, r, x', r', theta, theta', Phi(3)
+        (x0, r0, th0), (xd0, rd0, thd0) = frames.cylindrical_from_pci_floats(st.r_pci_m.tolist(),
+                                                                             st.v_pci_mps.tolist())
+        euler = frames.euler123_cylindrical_quat(th0, st.q_pci_wxyz)
+        ns, nn = self._noise()  # stationary, scale
         sc = p["scale_sigma"]
-        dx, dr = cyl[0] - p["x_target_m"], cyl[1] - p["r_target_m"]
-        ratio = (cyl[1] - p["r_target_m"]) / cyl[1]
-        x = p["x_target_m"] + dx * (1.0 + sc * n[1, 0]) + p["sigma_x_m"] * n[0, 0]
-        r = p["r_target_m"] + dr * (1.0 + sc * n[1, 1]) + p["sigma_r_m"] * n[0, 1]
-        xd = rates[0] * (1.0 + sc * n[1, 2]) + p["sigma_x_dot_mps"] * n[0, 2]
-        rd = rates[1] * (1.0 + sc * n[1, 3]) + p["sigma_r_dot_mps"] * n[0, 3]
-        th = cyl[2] + sc * ratio * n[1, 4] + p["sigma_theta_rad"] * n[0, 4]
-        thd = rates[2] + sc * ratio / 100.0 * n[1, 5] + p["sigma_theta_dot_radps"] * n[0, 5]
-        euler_m = euler * (1.0 + sc * n[1, 6:]) + p["sigma_euler_rad"] * n[0, 6:]
+        ratio = (r0 - p["r_target_m"]) / r0
+        x = p["x_target_m"] + (x0 - p["x_target_m"]) * (1.0 + sc * nn[0]) + p["sigma_x_m"] * ns[0]
+        r = p["r_target_m"] + (r0 - p["r_target_m"]) * (1.0 + sc * nn[1]) + p["sigma_r_m"] * ns[1]
+        xd = xd0 * (1.0 + sc * nn[2]) + p["sigma_x_dot_mps"] * ns[2]
+        rd = rd0 * (1.0 + sc * nn[3]) + p["sigma_r_dot_mps"] * ns[3]
+        th = th0 + sc * ratio * nn[4] + p["sigma_theta_rad"] * ns[4]
+        thd = thd0 + sc * ratio / 100.0 * nn[5] + p["sigma_theta_dot_radps"] * ns[5]
+        euler_m = [a * (1.0 + sc * k) + p["sigma_euler_rad"] * j
+                   for a, k, j in zip(euler, nn[6:], ns[6:])]
         r_pci, v_pci = frames.pci_from_cylindrical((x, abs(r), th), (xd, rd, thd))
-        q = Rotation.from_matrix(frames.body_to_pci_cylindrical(th, euler_m)).as_quat(scalar_first=True)
-        if q[0] < 0.0:
-            q = -q
+        q = np.array(frames.quat_cylindrical_euler123(th, euler_m))
         return self.packet(physics, st.t_s, r_pci, v_pci, q, st.omega_body_radps, st.mass_kg)
