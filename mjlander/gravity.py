@@ -147,6 +147,20 @@ def _column_step(k, j, zq, rq, v, v_prev):
 
 
 @njit(**_KERNEL)
+def _column_pair_step(k, j, zq, rq, v, v_prev, w, w_prev):
+    """(Vbar_kj, Vbar_{k-1,j}, Wbar_kj, Wbar_{k-1,j}) from the two previous of each, for k > j."""
+    return (_column_step(k, j, zq, rq, v, v_prev), v, _column_step(k, j, zq, rq, w, w_prev), w)
+
+
+@njit(**_KERNEL)
+def _scaled_position(x, y, z, r_ref):
+    """r^2, r and the recursions' scaled coordinates x R/r^2, y R/r^2, z R/r^2, R^2/r^2."""
+    r2 = x * x + y * y + z * z
+    q = r_ref / r2
+    return r2, sqrt(r2), x * q, y * q, z * q, r_ref * q
+
+
+@njit(**_KERNEL)
 def sh_acceleration_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
     """Body-fixed gravitational acceleration of a spherical-harmonic field.
 
@@ -163,30 +177,19 @@ def sh_acceleration_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
             (degree < 2: point mass only); not checked here.
         out: float64 array of length 3, overwritten with the acceleration [m/s^2].
     """
-    r2 = x * x + y * y + z * z
-    r = sqrt(r2)
-    q = r_ref / r2
-    xq = x * q
-    yq = y * q
-    zq = z * q
-    rq = r_ref * q
+    r2, r, xq, yq, zq, rq = _scaled_position(x, y, z, r_ref)
     m_max = min(order, degree)
     ax = 0.0
     ay = 0.0
     az = 0.0
-    v_jj = r_ref / r
-    w_jj = 0.0
+    v_jj, w_jj = r_ref / r, 0.0  # Vbar_00, Wbar_00 in units of 1/R
     for j in range(m_max + 2):
         if j > 0:
             v_jj, w_jj = _sectoral_step(j, xq, yq, v_jj, w_jj)
-        v_prev = 0.0
-        w_prev = 0.0
-        v = v_jj
-        w = w_jj
+        v, w, v_prev, w_prev = v_jj, w_jj, 0.0, 0.0
         for k in range(j, degree + 2):
             if k > j:
-                v, v_prev = _column_step(k, j, zq, rq, v, v_prev), v
-                w, w_prev = _column_step(k, j, zq, rq, w, w_prev), w
+                v, v_prev, w, w_prev = _column_pair_step(k, j, zq, rq, v, v_prev, w, w_prev)
             n = k - 1
             if n < 2:
                 continue
@@ -255,29 +258,16 @@ def sh_potential_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order):
 
     Same field, arguments and truncation as :func:`sh_acceleration_bf`.
     """
-    r2 = x * x + y * y + z * z
-    r = sqrt(r2)
-    q = r_ref / r2
-    xq = x * q
-    yq = y * q
-    zq = z * q
-    rq = r_ref * q
+    r2, r, xq, yq, zq, rq = _scaled_position(x, y, z, r_ref)
     total = 0.0
-    v_jj = r_ref / r
-    w_jj = 0.0
-    for j in range(min(order, degree) + 1):
-        if j > 0:
-            v_jj, w_jj = _sectoral_step(j, xq, yq, v_jj, w_jj)
-        v_prev = 0.0
-        w_prev = 0.0
-        v = v_jj
-        w = w_jj
+    v_jj, w_jj = r_ref / r, 0.0  # Vbar_00, Wbar_00 in units of 1/R
+    for j in range(min(order, degree) + 1):  # column j from its sectoral term, then up to degree
+        v, w, v_prev, w_prev = v_jj, w_jj, 0.0, 0.0
         for k in range(j, degree + 1):
-            if k > j:
-                v, v_prev = _column_step(k, j, zq, rq, v, v_prev), v
-                w, w_prev = _column_step(k, j, zq, rq, w, w_prev), w
             if k >= 2:
                 total += c_nm[k, j] * v + s_nm[k, j] * w
+            v, v_prev, w, w_prev = _column_pair_step(k + 1, j, zq, rq, v, v_prev, w, w_prev)
+        v_jj, w_jj = _sectoral_step(j + 1, xq, yq, v_jj, w_jj)
     return mu / r + mu / r_ref * total
 
 
@@ -345,6 +335,14 @@ class SphericalHarmonicGravity:
     # -- constructors -------------------------------------------------------
 
     @classmethod
+    def _from_file(cls, path_or_name, suffix, reader, degree, order) -> SphericalHarmonicGravity:
+        """The field truncated at (degree, order) from a coefficient file read by ``reader``."""
+        path = _resolve(path_or_name, suffix)
+        _check_truncation(degree, order, path)
+        mu, r_ref, coeffs = reader(path, degree, order)
+        return cls(mu, r_ref, degree, order, *coeffs, source=path.name)
+
+    @classmethod
     def from_cof(
         cls, path_or_name: str | Path, degree: int, order: int
     ) -> SphericalHarmonicGravity:
@@ -353,10 +351,7 @@ class SphericalHarmonicGravity:
         ``path_or_name`` is a path, or a bare name such as ``"LP165P"`` that
         resolves to ``assets/gravity/LP165P.cof``.
         """
-        path = _resolve(path_or_name, ".cof")
-        _check_truncation(degree, order, path)
-        mu, r_ref, coeffs = _read_cof(path, degree, order)
-        return cls(mu, r_ref, degree, order, *coeffs, source=path.name)
+        return cls._from_file(path_or_name, ".cof", _read_cof, degree, order)
 
     @classmethod
     def from_shadr_txt(
@@ -368,10 +363,7 @@ class SphericalHarmonicGravity:
         (fully normalized). A bare name such as ``"jgmro_120d"`` resolves to
         ``assets/gravity/jgmro_120d.txt``.
         """
-        path = _resolve(path_or_name, ".txt")
-        _check_truncation(degree, order, path)
-        mu, r_ref, coeffs = _read_shadr_txt(path, degree, order)
-        return cls(mu, r_ref, degree, order, *coeffs, source=path.name)
+        return cls._from_file(path_or_name, ".txt", _read_shadr_txt, degree, order)
 
     @classmethod
     def zonal(
