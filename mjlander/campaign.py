@@ -518,22 +518,48 @@ def ray_results(spec: dict, todo: list[int], workers: int,
             ray.init(address=address, **kwargs)
         else:
             ray.init(num_cpus=workers, **kwargs)
-    remote = ray.remote(num_cpus=1, max_retries=1)(task)
-    refs = {remote.remote(spec, k): k for k in todo}
+    remote = ray.remote(num_cpus=1, max_retries=1, num_returns="streaming")(_streamed_task)
+    limit = spec.get("wall_limit_s")
+    runs = {remote.remote(spec, k): k for k in todo}  # a generator per run: started, then result
+    started: dict[Any, float] = {}  # generator -> when its run began (this process's clock)
     try:
-        while refs:
-            ready, _ = ray.wait(list(refs), num_returns=1)
-            for ref in ready:
-                k = refs.pop(ref)
+        while runs:
+            ready, _ = ray.wait(list(runs), num_returns=1, timeout=0.2)
+            for gen in ready:
+                k = runs[gen]
                 try:
-                    yield ray.get(ref)
+                    item = ray.get(next(gen))
                 except Exception as exc:  # the task's worker died twice, or Ray lost it
+                    runs.pop(gen), started.pop(gen, None)
                     yield (k, *failed(spec, k, f"{type(exc).__name__}: {exc}"))
+                    continue
+                if item == _STARTED:
+                    started[gen] = time.monotonic()
+                else:
+                    runs.pop(gen), started.pop(gen, None)
+                    yield item
+            for gen, t0 in list(started.items()):
+                if limit is not None and time.monotonic() - t0 > limit + workers_mod.KILL_GRACE_S:
+                    ray.cancel(gen, force=True)  # kills the worker process that holds the run
+                    k = runs.pop(gen)
+                    started.pop(gen)
+                    yield (k, *failed(spec, k, f"wall-clock limit: {limit:g} s (its Ray worker "
+                                               "killed)"))
     finally:
-        for ref in refs:
-            ray.cancel(ref, force=True)
+        for gen in runs:
+            ray.cancel(gen, force=True)
         if own:
             ray.shutdown()
+
+
+_STARTED = "started"  # the first item a Ray run yields, as it begins
+
+
+def _streamed_task(spec: dict, k: int) -> Iterator[Any]:
+    """`task` as a Ray generator: first that the run has begun (the wall-clock limit counts from
+    there), then its result."""
+    yield _STARTED
+    yield task(spec, k)
 
 
 # ---- progress --------------------------------------------------------------------------------------

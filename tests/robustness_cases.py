@@ -10,6 +10,7 @@ A probe builds its inputs under ``folder``, runs the tool (a `Tool`) and returns
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import os
 import re
@@ -614,12 +615,12 @@ def probe_concurrent_resume(folder: Path, tool: Tool) -> Seen:
                     f"{len(done)} rows for 16 runs")
 
 
-def probe_hanging_run(folder: Path, tool: Tool) -> Seen:
+def probe_hanging_run(folder: Path, tool: Tool, backend: str = "local") -> Seen:
     path = campaign_scenario(folder, "SleepsWhenHigh")
     out = folder / "c"
     p = tool("mc", str(path), "-n", "6", "--seed", "2", "--workers", "2", "--quiet",
-             "--allow-plugin-code", "--run-wall-limit", "5", "--out", str(out), cwd=folder,
-             timeout=90)
+             "--backend", backend, "--allow-plugin-code", "--run-wall-limit", "5", "--out",
+             str(out), cwd=folder, timeout=120)
     got = rows(out) if (out / "runs.csv").exists() else []
     limited = [r for r in got if r["outcome"] == "error" and "wall-clock limit" in r["reason"]]
     ok = (p.rc == 0 and sorted(int(r["run"]) for r in got) == list(range(6)) and limited
@@ -860,6 +861,9 @@ CASES = [
          "exit 2 naming the holder's PID and host; 16 rows for 16 runs", probe_concurrent_resume),
     Case("hanging-run", "3", "a controller that sleeps forever in some runs",
          "`error` rows 'wall-clock limit', worker replaced, exit 0", probe_hanging_run),
+    Case("hanging-run-ray", "3", "the same on the Ray backend",
+         "`error` rows 'wall-clock limit', the Ray worker killed, exit 0",
+         functools.partial(probe_hanging_run, backend="ray")),
     Case("parent-killed-early", "3", "the parent SIGKILLed 0.3, 1 and 2 s after it spawns workers",
          "no process of the campaign left", probe_parent_killed_early),
     Case("worker-killed-at-startup", "3", "a worker SIGKILLed while it starts",
