@@ -46,6 +46,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import enum
+import functools
 import itertools
 import threading
 from typing import Iterator
@@ -560,7 +561,6 @@ def _apply_gravity_gradient(ci, cf):
     xfrc[6 * root + 5] += scale * tz
 
 
-@cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
     if ci[I.FLAGS] & FLAG_STEP_MEANS:
@@ -580,6 +580,14 @@ def _passive(m, d):
         # MuJoCo builds the next stage's mass matrix before its passive forces: hand it the mass
         # at that stage's time (the flow is linear over a step: lags enter through their profiles)
         _update_mass(ci, cf, _next_stage_ahead(ci, cf))
+
+
+@functools.cache
+def _compiled_passive():
+    """`_passive` as a C callback, compiled on first use in the process (~0.3 s; not cached on
+    disk: the context's address is a constant of this process), so that loading a scenario, and
+    each error found while doing so, costs no compilation."""
+    return cfunc(types.void(types.voidptr, types.voidptr), cache=False)(_passive)
 
 
 # ---- installing ----------------------------------------------------------------------------------
@@ -776,7 +784,7 @@ def installed(owner: object) -> Iterator[None]:
         yield
         return
     saved = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
-    mujoco.set_mjcb_passive(_passive.ctypes)
+    mujoco.set_mjcb_passive(_compiled_passive().ctypes)
     mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
     try:
         yield

@@ -237,11 +237,15 @@ def _run(args: argparse.Namespace) -> int:
     if args.rerun_connect is not None and not viewer_listening(args.rerun_connect):
         raise ScenarioError(f"--rerun-connect: no Rerun viewer is listening at {args.rerun_connect} "
                             "(start one with `rerun`, or record to a file with --rerun FILE.rrd)")
+    from . import preflight
+
+    preflight.check_plant(sc)
+    controller = preflight.controller_for(sc, args.controller, args.allow_plugin_code)
     from .sim import Simulation
 
     sc = sc.with_duration(args.duration)
-    sim = Simulation(sc, seed=args.seed, controller_name=args.controller,  # the last checks
-                     allow_plugin_code=args.allow_plugin_code)
+    sim = Simulation(sc, seed=args.seed, controller=controller,  # the last checks
+                     controller_name=args.controller)
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
     listeners = _recorders(args, rate)

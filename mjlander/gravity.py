@@ -18,17 +18,15 @@ free of the polar singularity of the spherical-coordinate gradient.
 
 Everything is in SI units: positions [m], mu [m^3/s^2], accelerations [m/s^2].
 
-`load_gravity` gives a field by its asset name (``assets/gravity/``, parsed here, cached).
+`load_gravity` gives a field by its asset name (``assets/gravity/``, read by `mjlander.gravity_files`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from decimal import Decimal, InvalidOperation
 from math import sqrt
 from pathlib import Path
 
@@ -37,6 +35,8 @@ from numba import njit
 
 from mjlander.paths import asset_path
 
+from .gravity_files import (MAX_DEGREE, empty_coefficients, check_truncation, read_cof,
+                            read_constants, read_shadr_txt, resolve)
 from .planets import Planet
 
 __all__ = [
@@ -48,8 +48,6 @@ __all__ = [
 
 _KERNEL = {"cache": True, "nogil": True, "fastmath": False}  # pure functions: safe to cache
 
-MAX_DEGREE = 500
-"""Highest degree the kernels support (size of the square-root tables below)."""
 
 # sqrt(i) and 1/sqrt(i) for i = 0 .. 2 MAX_DEGREE + 3, frozen into the compiled
 # kernels: every recursion factor is a product of these, so the kernels do no
@@ -319,7 +317,7 @@ class SphericalHarmonicGravity:
     source: str
 
     def __post_init__(self):
-        _check_truncation(self.degree, self.order, self.source)
+        check_truncation(self.degree, self.order, self.source)
         if not (self.mu >= 0.0 and self.r_ref > 0.0):  # mu = 0: no gravity (free-space cases)
             raise ValueError(f"{self.source}: need mu >= 0 and r_ref > 0")
         for name, kind in (("mu", float), ("r_ref", float), ("degree", int), ("order", int)):
@@ -337,8 +335,7 @@ class SphericalHarmonicGravity:
     @classmethod
     def _from_file(cls, path_or_name, suffix, reader, degree, order) -> SphericalHarmonicGravity:
         """The field truncated at (degree, order) from a coefficient file read by ``reader``."""
-        path = _resolve(path_or_name, suffix)
-        _check_truncation(degree, order, path)
+        path = resolve(path_or_name, suffix)
         mu, r_ref, coeffs = reader(path, degree, order)
         return cls(mu, r_ref, degree, order, *coeffs, source=path.name)
 
@@ -351,7 +348,7 @@ class SphericalHarmonicGravity:
         ``path_or_name`` is a path, or a bare name such as ``"LP165P"`` that
         resolves to ``assets/gravity/LP165P.cof``.
         """
-        return cls._from_file(path_or_name, ".cof", _read_cof, degree, order)
+        return cls._from_file(path_or_name, ".cof", read_cof, degree, order)
 
     @classmethod
     def from_shadr_txt(
@@ -363,7 +360,7 @@ class SphericalHarmonicGravity:
         (fully normalized). A bare name such as ``"jgmro_120d"`` resolves to
         ``assets/gravity/jgmro_120d.txt``.
         """
-        return cls._from_file(path_or_name, ".txt", _read_shadr_txt, degree, order)
+        return cls._from_file(path_or_name, ".txt", read_shadr_txt, degree, order)
 
     @classmethod
     def zonal(
@@ -384,7 +381,7 @@ class SphericalHarmonicGravity:
         if any(l < 2 for l in terms):
             raise ValueError(f"zonal: degrees must be >= 2, got {sorted(terms)}")
         degree = max(terms, default=0)
-        c_nm, s_nm = _empty_coefficients(degree)
+        c_nm, s_nm = empty_coefficients(degree)
         for l, j in terms.items():
             c_nm[l, 0] = -j / sqrt(2.0 * l + 1.0)
         return cls(float(mu), float(r_ref), degree, 0, c_nm, s_nm, source="zonal")
@@ -396,7 +393,7 @@ class SphericalHarmonicGravity:
 
     def zonal_only(self) -> SphericalHarmonicGravity:
         """Copy with every m > 0 term removed (same degree, order 0)."""
-        c_nm, s_nm = _empty_coefficients(self.degree)
+        c_nm, s_nm = empty_coefficients(self.degree)
         c_nm[:, 0] = self.c_nm[:, 0]
         return SphericalHarmonicGravity(
             self.mu, self.r_ref, self.degree, 0, c_nm, s_nm, source=f"{self.source} (zonal only)"
@@ -433,181 +430,6 @@ def _as_positions(r_m, source) -> np.ndarray:
     return pos
 
 
-class TruncationError(ValueError):
-    """A degree or order (``parameter``) that the kernels or the coefficient file cannot give."""
-
-    def __init__(self, message: str, parameter: str = "degree"):
-        super().__init__(message)
-        self.parameter = parameter
-
-
-def _check_truncation(degree, order, source) -> None:
-    """Raise TruncationError unless 0 <= order <= degree <= MAX_DEGREE (integers)."""
-    if not (isinstance(degree, (int, np.integer)) and isinstance(order, (int, np.integer))):
-        raise TruncationError(f"{source}: degree and order must be integers")
-    if not 0 <= order <= degree <= MAX_DEGREE:
-        raise TruncationError(
-            f"{source}: need 0 <= order <= degree <= {MAX_DEGREE},"
-            f" got degree {degree}, order {order}", "order" if degree <= MAX_DEGREE else "degree"
-        )
-
-
-def _resolve(path_or_name, suffix) -> Path:
-    """Path of an existing coefficient file; bare names resolve to assets/gravity/<name><suffix>."""
-    path = Path(path_or_name)
-    if path.parent == Path(".") and not path.suffix:
-        path = asset_path("gravity", path.name + suffix)
-    if not path.is_file():
-        raise ValueError(f"{path}: gravity file not found")
-    return path
-
-
-def _empty_coefficients(degree):
-    """Zeroed (C, S) arrays of shape (degree + 1, degree + 1) with C_00 = 1."""
-    c_nm = np.zeros((degree + 1, degree + 1))
-    s_nm = np.zeros((degree + 1, degree + 1))
-    c_nm[0, 0] = 1.0
-    return c_nm, s_nm
-
-
-class _CoefficientTable:
-    """Collects (n, m, C, S) records of a file into truncated arrays, checking them."""
-
-    def __init__(self, path, file_degree, file_order, degree, order):
-        if degree > file_degree:
-            raise TruncationError(f"{path}: degree {degree} exceeds the file's maximum {file_degree}")
-        if order > file_order:
-            raise TruncationError(f"{path}: order {order} exceeds the file's maximum {file_order}",
-                                  "order")
-        self.path = path
-        self.file_degree = file_degree
-        self.file_order = file_order
-        self.degree = degree
-        self.order = order
-        self.c_nm, self.s_nm = _empty_coefficients(degree)
-        self.seen = np.zeros((degree + 1, degree + 1), dtype=bool)
-
-    def add(self, n, m, c, s, line_no):
-        """Store one record (normalized C, S [-]) read from line ``line_no``."""
-        if not (0 <= m <= n <= self.file_degree and m <= self.file_order):
-            raise ValueError(f"{self.path}:{line_no}: (n, m) = ({n}, {m}) outside the file's range")
-        if n == 1 and (c != 0.0 or s != 0.0):
-            raise ValueError(
-                f"{self.path}:{line_no}: nonzero degree-1 term (origin not the centre of mass)"
-            )
-        if 2 <= n <= self.degree and m <= self.order:
-            self.c_nm[n, m] = c
-            self.s_nm[n, m] = s if m > 0 else 0.0
-            self.seen[n, m] = True
-
-    def arrays(self):
-        """(C, S) arrays, after checking every kept degree-2+ term was present."""
-        n_idx, m_idx = np.nonzero(np.tril(~self.seen[:, : self.order + 1]))
-        missing = [(n, m) for n, m in zip(n_idx, m_idx) if n >= 2]
-        if missing:
-            raise ValueError(f"{self.path}: missing coefficient (n, m) = {missing[0]}")
-        return self.c_nm, self.s_nm
-
-
-_FLOAT_RE = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eEdD][+-]?\d+)?")
-
-
-def _to_float(text, where) -> float:
-    """Parse one Fortran-style real (D or E exponent)."""
-    text = text.strip()
-    if not _FLOAT_RE.fullmatch(text):
-        raise ValueError(f"{where}: cannot read a number from {text!r}")
-    return float(text.replace("D", "E").replace("d", "e"))
-
-
-def _to_int(text, where) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise ValueError(f"{where}: cannot read an integer from {text.strip()!r}") from None
-
-
-def _read_cof(path, degree, order):
-    """(mu [m^3/s^2], R [m], (C, S)) from a GMAT .cof file.
-
-    Layout (GMAT GravityFileUtil): comment lines start with 'C'; ``POTFIELD``
-    with nmax in columns 8-10, mmax in 11-13, then free-format "flag GM R
-    normalization"; ``RECOEF`` with n in 8-10, m in 11-13, C in 14-37 and S in
-    38-58 (the two reals may touch, hence the fixed columns); ``END``.
-    """
-    table = None
-    mu = r_ref = 0.0
-    with open(path, encoding="ascii", errors="replace") as lines:
-        for line_no, line in enumerate(lines, start=1):
-            line = line.rstrip("\r\n")
-            where = f"{path}:{line_no}"
-            key = line[:8].strip()
-            if line.startswith("C") or not line.strip():
-                continue
-            if key == "END":
-                break
-            if key == "POTFIELD":
-                if table is not None:
-                    raise ValueError(f"{where}: second POTFIELD record")
-                mu, r_ref, nmax, mmax = _cof_header(line, where)
-                table = _CoefficientTable(path, nmax, mmax, degree, order)
-            elif key == "RECOEF":
-                if table is None:
-                    raise ValueError(f"{where}: RECOEF before the POTFIELD record")
-                n, m = _to_int(line[8:11], where), _to_int(line[11:14], where)
-                s_text = line[38:59]
-                s = _to_float(s_text, where) if s_text.strip() else 0.0
-                table.add(n, m, _to_float(line[14:38], where), s, line_no)
-            else:
-                raise ValueError(f"{where}: unknown record {key!r}")
-    if table is None:
-        raise ValueError(f"{path}: no POTFIELD record")
-    return mu, r_ref, table.arrays()
-
-
-def _cof_header(line, where):
-    """(mu [m^3/s^2], R [m], nmax, mmax) from a POTFIELD line."""
-    fields = line[14:].split()
-    if len(fields) < 3:
-        raise ValueError(f"{where}: POTFIELD needs 'flag GM R'")
-    mu, r_ref = _to_float(fields[1], where), _to_float(fields[2], where)
-    if not (mu > 0.0 and r_ref > 0.0):
-        raise ValueError(f"{where}: GM and R must be positive")
-    return mu, r_ref, _to_int(line[8:11], where), _to_int(line[11:14], where)
-
-
-def _km_power(text, power, where) -> float:
-    """Decimal text in km^power converted exactly to SI, rounded once to float."""
-    try:
-        return float(Decimal(text.strip()).scaleb(3 * power))
-    except InvalidOperation:
-        raise ValueError(f"{where}: cannot read a number from {text.strip()!r}") from None
-
-
-def _read_shadr_txt(path, degree, order):
-    """(mu [m^3/s^2], R [m], (C, S)) from a comma-separated SHADR-style text file."""
-    with open(path, encoding="ascii", errors="replace") as lines:
-        header = next(lines, "").split(",")
-        where = f"{path}:1"
-        if len(header) != 4:
-            raise ValueError(f"{where}: header must be 'R_km,GM_km3s2,nmax,mmax'")
-        r_ref, mu = _km_power(header[0], 1, where), _km_power(header[1], 3, where)
-        nmax, mmax = _to_int(header[2], where), _to_int(header[3], where)
-        table = _CoefficientTable(path, nmax, mmax, degree, order)
-        for line_no, line in enumerate(lines, start=2):
-            if not line.strip():
-                continue
-            where = f"{path}:{line_no}"
-            fields = line.split(",")
-            if len(fields) != 4:
-                raise ValueError(f"{where}: expected 'n,m,C,S', got {line.strip()!r}")
-            n, m = _to_int(fields[0], where), _to_int(fields[1], where)
-            table.add(n, m, _to_float(fields[2], where), _to_float(fields[3], where), line_no)
-    if not (mu > 0.0 and r_ref > 0.0):
-        raise ValueError(f"{path}:1: GM and R must be positive")
-    return mu, r_ref, table.arrays()
-
-
 # ---- loading a named field (assets/gravity/) -----------------------------------------------------
 
 @functools.lru_cache(maxsize=8)
@@ -630,29 +452,8 @@ def load_gravity(name: str, degree: int, order: int, planet: Planet,
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
 
 
-_CONSTANT_LINE = re.compile(r"^\s*(GM|R_ref|J(\d+))_\w+\s*=\s*([-+0-9.eE]+)")
-
-
 def zonal_from_constants(name: str, degree: int) -> SphericalHarmonicGravity:
-    """Zonal field J_2..J_degree from ``assets/gravity/<name>.txt``, lines ``GM_<body> = ...``
-    [m^3/s^2], ``R_ref_<body> = ...`` [m], ``J<n>_<body> = ...`` (unnormalized)."""
-    path = asset_path("gravity", f"{name}.txt")
-    values: dict[str, float] = {}
-    zonals: dict[int, float] = {}
-    for line in path.read_text().splitlines():
-        m = _CONSTANT_LINE.match(line)
-        if m:
-            if m[2]:
-                zonals[int(m[2])] = float(m[3])
-            else:
-                values[m[1]] = float(m[3])
-    for key in ("GM", "R_ref"):
-        if key not in values:
-            raise ValueError(f"{path}: no {key}")
-    missing = [f"J{n}" for n in range(2, degree + 1) if n not in zonals]
-    if missing:
-        raise TruncationError(f"{path}: no {', '.join(missing[:3])}{' ...' * (len(missing) > 3)}"
-                              f" (degree {degree} asked)")
-    field = SphericalHarmonicGravity.zonal(values["GM"], values["R_ref"],
-                                           {n: zonals[n] for n in range(2, degree + 1)})
+    """Zonal field J_2..J_degree from ``assets/gravity/<name>.txt`` (`gravity_files.read_constants`)."""
+    path, gm, r_ref, zonals = read_constants(name, degree)
+    field = SphericalHarmonicGravity.zonal(gm, r_ref, zonals)
     return dataclasses.replace(field, source=f"{path.name} J2..J{degree}")

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames
 
@@ -84,6 +83,7 @@ class SurfaceRelative:
         return None
 
     def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
+        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
         r = surface_point(planet, np.radians(self.latitude_deg), np.radians(self.longitude_deg),
                           self.altitude_m)
         spin = np.array([0.0, 0.0, rotation_radps])
@@ -113,6 +113,7 @@ class Cylindrical:
         return None
 
     def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
+        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
         r, v = frames.pci_from_cylindrical(self.position_x_r_theta, self.velocity_x_r_theta)
         rot = frames.body_to_pci_cylindrical(self.position_x_r_theta[2],
                                              self.euler_alpha_phi_gamma_rad)
@@ -123,6 +124,7 @@ class Cylindrical:
 def attitude_from_euler_321(psi: float, theta: float, phi: float) -> np.ndarray:
     """3-2-1 angles [rad] from pci to the body, B^T = R1(phi) R2(theta) R3(psi) N^T (Pontani
     Eq. 59) -> q_pci (wxyz), body -> pci."""
+    from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
     return Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat(scalar_first=True)
 
 
@@ -130,6 +132,7 @@ def attitude_local_vertical(r_pci_m: np.ndarray, tilt_rad: float = 0.0,
                             azimuth_rad: float = 0.0) -> np.ndarray:
     """Body x along the local up tilted by tilt_rad toward the azimuth (from north, toward east);
     body y horizontal, normal to the tilt plane (east for azimuth 0, when body z points north)."""
+    from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
     e, n, u = frames.enu_basis(np.asarray(r_pci_m, float))
     toward = np.cos(azimuth_rad) * n + np.sin(azimuth_rad) * e
     x = np.cos(tilt_rad) * u + np.sin(tilt_rad) * toward

@@ -27,11 +27,10 @@ from mjlander_controllers.frames import enu_basis
 from . import atmosphere
 from . import callbacks as cb
 from .gravity import SphericalHarmonicGravity, load_gravity
-from .paths import asset_path
+from .model import GIMBAL_JOINTS, scenario_model, scenario_site
+from .terrain import GROUND_GROUP
 from .planets import PLANETS, Planet, latlon
-from . import terrain as terrain_mod
-from .scenario import Scenario, Terrain, keyed
-from .terrain import Ground
+from .scenario import Scenario, keyed
 
 INTEGRATORS = {
     "Euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -60,7 +59,7 @@ class Physics:
     Long on purpose: this is the one class that reads or writes MjModel/MjData (names to ids, the
     qpos/qvel slices, the pci/pcpf conversion at its boundary), so every readout is here and no
     other module slices MuJoCo's arrays. What is not about the model lives elsewhere: compiling it
-    (`load_model`), the gravity field (`mjlander.gravity.load_gravity`), the callbacks' context
+    (`mjlander.model`), the gravity field (`mjlander.gravity.load_gravity`), the callbacks' context
     (`mjlander.callbacks.write_context`), stepping policy (`mjlander.stepping`)."""
 
     def __init__(self, scenario: Scenario, gravity: SphericalHarmonicGravity | None = None):
@@ -68,11 +67,7 @@ class Physics:
         self.planet: Planet = PLANETS[scenario.environment.planet]
         env = scenario.environment
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
-        with keyed(scenario, "vehicle.model"):  # a model that does not compile is bad input
-            self.model, self.ground = load_model(scenario.vehicle.model, self.planet,
-                                                 gimbal=scenario.vehicle.main_engine.gimbal,
-                                                 rigid_gear=scenario.vehicle.landing_gear == "rigid",
-                                                 terrain=scenario.terrain, site=_site(scenario))
+        self.model, self.ground = scenario_model(scenario)
         self.data = mujoco.MjData(self.model)
         with keyed(scenario, "environment.gravity_model"):
             self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
@@ -216,7 +211,7 @@ class Physics:
         """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray
         from the pad centre; inf where the ray misses)."""
         groups = np.zeros(6, np.uint8)
-        groups[terrain_mod.GROUND_GROUP] = 1
+        groups[GROUND_GROUP] = 1
         hit = np.array([-1], np.int32)
         out = np.empty(len(self.pad_geoms))
         for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions_pcpf_m())):
@@ -272,7 +267,7 @@ class Physics:
 
     def site_enu_basis(self) -> np.ndarray:
         """Rows east, north, up at the initial state's site (planet-fixed components)."""
-        lat, lon = _site(self.scenario)
+        lat, lon = scenario_site(self.scenario)
         return enu_basis(np.array([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)]))
 
     def wind_pcpf_mps(self) -> np.ndarray:
@@ -564,7 +559,6 @@ class Physics:
         return out
 
 
-GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
 GEAR_LOCK_ARMATURE = 1e15  # [kg] on a locked strut DOF (Physics.lock_gear)
 
 
@@ -584,38 +578,3 @@ def _self_collision(m: mujoco.MjModel, bodies: list[int]) -> bool:
             if (m.geom_contype[a] & m.geom_conaffinity[b]) or (m.geom_contype[b] & m.geom_conaffinity[a]):
                 return True
     return False
-
-
-def _site(sc: Scenario) -> tuple[float, float]:
-    """Latitude and longitude [rad] of the initial state's site (0, 0 for orbital starts)."""
-    if sc.initial_state.kind != "surface_relative":
-        return 0.0, 0.0
-    return np.radians(sc.initial_state.latitude_deg), np.radians(sc.initial_state.longitude_deg)
-
-
-def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bool = False,
-               terrain: Terrain | None = None,
-               site: tuple[float, float] = (0.0, 0.0)) -> tuple[mujoco.MjModel, Ground]:
-    """Compile ``assets/<vehicle>/scene_<planet>.xml`` with the terrain patch at the site. Without
-    ``gimbal`` the engine's hinges and servos are removed; with ``rigid_gear`` the struts are; the
-    then jointless bodies fuse into the lander."""
-    spec = mujoco.MjSpec.from_file(str(asset_path(vehicle, f"scene_{planet.name}.xml")))
-    ground = terrain_mod.build(spec, terrain or Terrain(), planet, *site)
-    removed = [n for n in GIMBAL_JOINTS if not gimbal and spec.joint(n) is not None] + [
-        j.name for j in spec.joints if rigid_gear and j.name.startswith("strut_")]
-    for name in removed:
-        spec.delete(spec.joint(name))
-        if spec.actuator(name) is not None:
-            spec.delete(spec.actuator(name))
-    if removed:
-        n_left = sum(1 for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE)
-        for key in spec.keys:  # keyframes: the free joint's pose, the remaining joints at zero
-            key.qpos = list(key.qpos)[:7] + [0.0] * n_left
-        spec.compiler.fusestatic = True
-    model = spec.compile()
-    # MuJoCo takes the mass matrix of "simple" bodies (CoM at the frame origin, principal axes
-    # along the frame) from constants computed at compile time (dof_M0); the lander's mass and
-    # inertia change during the flight, so its rows must come from the current body_mass.
-    model.body_simple[:] = 0
-    model.dof_simplenum[:] = 0
-    return model, ground

@@ -29,7 +29,7 @@ from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
 from . import actuators, atmosphere, mujoco_log, run_report, sensors, stepping, touchdown
 from .physics import Physics
-from .plugins import PluginError, check_allowed, make_controller
+from .preflight import controller_for
 from .scenario import Scenario, ScenarioError, keyed
 from .stepping import FINE_CLEARANCE_M, GROUND_CONTACT_MARGIN_M
 from .touchdown import TouchdownMonitor
@@ -90,7 +90,7 @@ class Simulation:
         self.listeners = tuple(listeners)
         self.seed = int(seed)
         self.controller_name = controller_name or scenario.controller.name
-        self.controller = controller or self._make_controller(controller_name, allow_plugin_code)
+        self.controller = controller or controller_for(scenario, controller_name, allow_plugin_code)
         self.physics = Physics(scenario)
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
         self.steps_per_period = int(round(cp / dt))
@@ -110,19 +110,6 @@ class Simulation:
             self.initial = scenario.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
         for check in PREFLIGHT:
             check(self)
-
-    def _make_controller(self, given: str | None, allow_code: bool) -> Controller:
-        spec, source = self.scenario.controller, self.scenario.source
-        if given is not None:
-            where, base, allow_code = "--controller", Path.cwd(), True
-        else:
-            where, base = f"{source}: controller.name", Path(source).parent
-        params = spec.params if given in (None, spec.name) else {}
-        try:
-            check_allowed(self.controller_name, base, allow_code)
-            return make_controller(self.controller_name, params, base)
-        except PluginError as exc:
-            raise PluginError(f"{where}: {exc}") from None
 
     def run(self) -> RunResult:
         sc, ph, init = self.scenario, self.physics, self.initial
