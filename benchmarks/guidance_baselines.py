@@ -66,6 +66,8 @@ def summary(folder: Path) -> dict:
         row["solve_max_ms"] = _ms([1e3 * t["solve_time_max_s"] for t in tel])
         row["solves"] = _ms([t["solves"] for t in tel])
         row["solve_failures"] = _ms([t["solve_failures"] for t in tel])
+        row["relaxed_plans"] = _ms([t["relaxed_plans"] for t in tel])
+        row["fallback_s"] = _ms([t["fallback_s"] for t in tel])
     return row
 
 
@@ -78,10 +80,11 @@ def table(rows: list[dict]) -> str:
                    f"{r['v_hor']} | {r['tilt']} | {r['target']} | {r['propellant']} | {r['gnc_us']} |")
     lc = [r for r in rows if "solve_ms" in r]
     if lc:
-        out += ["", "| campaign | solver calls per run | failed re-solves per run | solve time per call (ms) "
-                "| longest call per run (ms) |", "|---|---|---|---|---|"]
-        out += [f"| {r['campaign']} | {r['solves']} | {r['solve_failures']} | {r['solve_ms']} | {r['solve_max_ms']} |"
-                for r in lc]
+        out += ["", "| campaign | solver calls per run | infeasible re-solves per run | relaxed plans per run "
+                "| ZEM/ZEV fallback per run (s) | solve time per call (ms) | longest call per run (ms) |",
+                "|" + "---|" * 7]
+        out += [f"| {r['campaign']} | {r['solves']} | {r['solve_failures']} | {r['relaxed_plans']} | "
+                f"{r['fallback_s']} | {r['solve_ms']} | {r['solve_max_ms']} |" for r in lc]
     return "\n".join(out)
 
 

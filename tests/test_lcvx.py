@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 pytest.importorskip("cvxpy", reason="the lcvx baseline needs the 'baselines' extra (cvxpy, clarabel)")
 pytest.importorskip("clarabel", reason="the lcvx baseline needs the 'baselines' extra (cvxpy, clarabel)")
 
-from mjlander import scenario  # noqa: E402
+from mjlander import campaign, scenario  # noqa: E402
 from mjlander.sim import Simulation  # noqa: E402
 from mjlander_controllers.baselines.lcvx import LcvxProblem  # noqa: E402
 
@@ -107,3 +107,56 @@ def test_lcvx_lands_the_vehicle(name):
     tel = report["gnc"]["telemetry_final"]
     # re-solved at its documented period (2 s) through the descent, after the final-time search
     assert tel["solves"] - tel["solve_failures"] >= report["touchdown"]["t_s"] / 2.0 * 0.5
+
+
+@pytest.fixture(scope="module")
+def canuto_problem():
+    """The controller's programme for baseline_canuto4000_lcvx, as `Lcvx.reset` builds it."""
+    sim = Simulation(scenario.load("baseline_canuto4000_lcvx"), seed=0)
+    ctrl = sim.controller
+    ctrl.reset(sim.physics.vehicle_info(), 0.1, 0)
+    return ctrl
+
+
+def _feasible(ctrl, r0, v0, m, t_fs, relaxed_N=None):
+    return [t for t in t_fs if ctrl.problem.solve(t, r0, v0, m, ctrl.aim_r, ctrl.aim_v, 3.71, relaxed_N).ok]
+
+
+def test_vehicle_behind_its_plan_is_feasible_only_with_the_relaxed_bound(canuto_problem):
+    """Run 4 of the seed-0 campaign at t = 44 s, 1 s into the most-thrust arc (measured; the
+    thrust axis lagged the switch by 50 deg): no final time from 1 to 80 s is feasible at
+    rho2 = 0.8 of the engines' most, while the relaxed programme is (the glide slope is met here,
+    so the thrust bound alone decides)."""
+    ctrl = canuto_problem
+    r0, v0, m = np.array([-420.7, -613.2, 1034.7]), np.array([45.47, 65.37, -116.25]), 3693.1
+    assert r0[2] - ctrl.aim_r[2] > np.tan(np.radians(5.0)) * np.hypot(r0[0], r0[1])
+    t_fs = np.arange(1.0, 80.0, 1.0)
+    assert _feasible(ctrl, r0, v0, m, t_fs) == []
+    assert len(_feasible(ctrl, r0, v0, m, t_fs, ctrl.relaxed_N)) > 40
+
+
+def test_state_under_the_glide_cone_is_infeasible_at_any_thrust(canuto_problem):
+    """Run 4 at t = 62 s (before the relaxed programme dropped the glide slope): 8 cm under the
+    5-deg cone near the gate; infeasible at every final time at rho2 and at the engines' most with
+    the cone, feasible without it."""
+    ctrl = canuto_problem
+    r0, v0, m = np.array([-9.8, -22.9, 13.4]), np.array([3.4, 6.21, -0.82]), 3400.0
+    assert r0[2] - ctrl.aim_r[2] < np.tan(np.radians(5.0)) * np.hypot(r0[0], r0[1])
+    t_fs = np.arange(1.0, 20.0, 1.0)
+    problem = ctrl.problem
+    full_with_cone = LcvxProblem(problem.N, problem.rho1, ctrl.relaxed_N, 1.0 / problem.alpha, problem.m_dry,
+                                 45.0, 5.0)
+    assert _feasible(ctrl, r0, v0, m, t_fs) == []
+    assert not any(full_with_cone.solve(t, r0, v0, m, ctrl.aim_r, ctrl.aim_v, 3.71).ok for t in t_fs)
+    assert len(_feasible(ctrl, r0, v0, m, t_fs, ctrl.relaxed_N)) > 10
+
+
+@pytest.mark.parametrize("name, k", [("baseline_canuto4000_lcvx", 4), ("baseline_peregrine_lcvx", 6)])
+def test_campaign_run_that_lost_its_plan_lands(name, k):
+    """Runs that did not land when a lost plan was flown open loop (canuto4000 run 4: crashed at
+    37.5 m/s; Peregrine run 6: hard landing, 41 deg tilt) land with the relaxed re-solve, which
+    each of them needs (the test is not vacuous)."""
+    report, _ = campaign.run_one(scenario.load(name), 0, k)
+    assert report["outcome"] == "landed", report["reason"]
+    tel = report["gnc"]["telemetry_final"]
+    assert tel["solve_failures"] >= 1 and tel["relaxed_plans"] >= 1

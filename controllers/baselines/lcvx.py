@@ -16,9 +16,13 @@ flat planet, constant gravity g), z_k = ln m_k, u_k = T_k / m_k and its slack si
 
 Cost: maximise z_N (least propellant). The final time is found by a golden-section search on the
 propellant (Blackmore 2010 Sec. IV), once, at the first tick; each re-solve keeps that final time
-less the time flown (if that is infeasible from the state reached, the final time is searched again from there, over
-[t_min, 1.5 t_go + 10 s]); ``solve_failures`` counts re-solves that found no feasible plan (the last plan is kept). The problem is built once with cvxpy Parameters (DPP), so a re-solve costs
-the solver's time and cvxpy's parameter update.
+less the time flown (if that is infeasible from the state reached, the final time is searched again
+from there, over [t_min, 1.5 t_go + 10 s]). A re-solve with no feasible plan is tried again with a
+relaxed programme (thrust up to the engines' most, no glide slope), and without a plan the controller flies ZEM/ZEV (`Lcvx`);
+``solve_failures`` counts the re-solves infeasible within the programme's bounds, ``relaxed_plans``
+those the relaxed programme made feasible, ``fallback_s`` the time flown without a plan. The problem is
+built once with cvxpy Parameters (DPP), so a re-solve costs the solver's time and cvxpy's parameter
+update.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .laws import zem_zev_accel, zem_zev_time_to_go
 from .terminal import TerminalDescent
 
 UP = np.array([0.0, 0.0, 1.0])
@@ -88,10 +93,10 @@ class LcvxProblem:
             ("r0", 3, {}), ("v0", 3, {}), ("z0", (), {}), ("rf", 3, {}), ("vf", 3, {}),
             ("g_dt", 3, {}), ("g_dt2", 3, {}), ("dt", (), {"nonneg": True}),
             ("dt2_6", (), {"nonneg": True}), ("a_dt_2", (), {"nonneg": True}),
-            ("zref", n, {}), ("mu1", n, {"nonneg": True}), ("mu2", n, {"nonneg": True})]}
+            ("zref", n, {}), ("mu1", n, {"nonneg": True}), ("mu2", n, {"nonneg": True}),
+            ("tan_gs", (), {"nonneg": True})]}
         r, v, z, u, s = self.r, self.v, self.z, self.u, self.sigma
         cos_p = math.cos(math.radians(pointing_max_deg))
-        tan_g = math.tan(math.radians(glide_slope_deg))
         cons = [dz == z - p["zref"], r[0] == p["r0"], v[0] == p["v0"], z[0] == p["z0"], r[-1] == p["rf"], v[-1] == p["vf"],
                 v[1:] == v[:-1] + p["dt"] / 2 * (u[:-1] + u[1:]) + np.ones((self.N, 1)) @ cp.reshape(p["g_dt"], (1, 3), order="C"),
                 r[1:] == r[:-1] + p["dt"] * v[:-1] + p["dt2_6"] * (2 * u[:-1] + u[1:])
@@ -103,21 +108,26 @@ class LcvxProblem:
                 u[:, 2] >= cos_p * s,                                         # Eq. 13
                 z >= math.log(self.m_dry)]
         if glide_slope_deg > 0.0:
-            cons.append(tan_g * cp.norm(r[:, :2] - np.ones((n, 1)) @ cp.reshape(p["rf"][:2], (1, 2), order="C"), axis=1)
-                        <= r[:, 2] - p["rf"][2])                              # Eq. 11
+            d_hor = cp.Variable((n, 2))  # r_hor - r_t,hor, a variable so that tan_gs * ||.|| stays DPP
+            cons += [d_hor == r[:, :2] - np.ones((n, 1)) @ cp.reshape(p["rf"][:2], (1, 2), order="C"),
+                     p["tan_gs"] * cp.norm(d_hor, axis=1) <= r[:, 2] - p["rf"][2]]  # Eq. 11
         self.problem = cp.Problem(cp.Maximize(z[-1]), cons)
-        self.tan_glide = tan_g if glide_slope_deg > 0.0 else 0.0
-        self.cos_pointing = cos_p
+        self.tan_glide = math.tan(math.radians(glide_slope_deg))
 
-    def solve(self, t_f_s: float, r0, v0, mass_kg: float, rf, vf, g: float) -> Solution:
+    def solve(self, t_f_s: float, r0, v0, mass_kg: float, rf, vf, g: float,
+              relaxed_N: float | None = None) -> Solution:
+        """The programme over [0, t_f_s] from (r0, v0, mass_kg); with ``relaxed_N`` the relaxed
+        programme of `Lcvx`: rho2 = relaxed_N [N] and no glide slope."""
         p, N = self.p, self.N
+        rho2 = self.rho2 if relaxed_N is None else float(relaxed_N)
         dt = t_f_s / N
         t = np.linspace(0.0, t_f_s, N + 1)
         g_vec = np.array([0.0, 0.0, -g])
-        m_ref = np.maximum(mass_kg - self.alpha * self.rho2 * t, self.m_dry)  # z0_k of Eq. 19-20
+        m_ref = np.maximum(mass_kg - self.alpha * rho2 * t, self.m_dry)  # z0_k of Eq. 19-20
         values = {"r0": r0, "v0": v0, "z0": math.log(mass_kg), "rf": rf, "vf": vf, "g_dt": g_vec * dt,
                   "g_dt2": g_vec * dt * dt / 2, "dt": dt, "dt2_6": dt * dt / 6, "a_dt_2": self.alpha * dt / 2,
-                  "zref": np.log(m_ref), "mu1": self.rho1 / m_ref, "mu2": self.rho2 / m_ref}
+                  "zref": np.log(m_ref), "mu1": self.rho1 / m_ref, "mu2": rho2 / m_ref,
+                  "tan_gs": self.tan_glide if relaxed_N is None else 0.0}
         for k, val in values.items():
             p[k].value = np.asarray(val, float) if np.ndim(val) else float(val)
         start = time.perf_counter()
@@ -133,18 +143,20 @@ class LcvxProblem:
         return Solution(status, t_f_s, t, self.r.value, self.v.value, np.exp(self.z.value), self.u.value,
                         self.sigma.value, wall)
 
-    def time_bounds(self, v0, mass_kg: float) -> tuple[float, float]:
+    def time_bounds(self, v0, mass_kg: float, relaxed_N: float | None = None) -> tuple[float, float]:
         """Blackmore 2010 Eq. 31: t_min = m_dry |v0| / rho2, t_max = (m - m_dry) / (alpha rho1)."""
+        rho2 = self.rho2 if relaxed_N is None else float(relaxed_N)
         t_max = (mass_kg - self.m_dry) / (self.alpha * max(self.rho1, 1e-9))
-        return max(self.m_dry * float(np.linalg.norm(v0)) / self.rho2, 1.0), t_max
+        return max(self.m_dry * float(np.linalg.norm(v0)) / rho2, 1.0), t_max
 
     def solve_free_time(self, r0, v0, mass_kg, rf, vf, g, t_lo: float, t_hi: float,
-                        tol_s: float = 0.5) -> tuple[Solution, list[Solution]]:
+                        tol_s: float = 0.5, relaxed_N: float | None = None
+                        ) -> tuple[Solution, list[Solution]]:
         """Golden-section search of the final time on the propellant used (infeasible: worst)."""
         tried: list[Solution] = []
 
         def cost(t_f):
-            sol = self.solve(t_f, r0, v0, mass_kg, rf, vf, g)
+            sol = self.solve(t_f, r0, v0, mass_kg, rf, vf, g, relaxed_N)
             tried.append(sol)
             return (mass_kg - sol.mass_kg[-1]) if sol.ok else math.inf
 
@@ -168,19 +180,33 @@ class LcvxProblem:
 
 class Lcvx(TerminalDescent):
     """Fuel-optimal LCvx trajectory to the aim point, re-solved every ``resolve_period_s`` over the
-    remaining time; between solves the engines follow its thrust acceleration."""
+    remaining time; between solves the engines follow its thrust acceleration.
 
-    telemetry_units = {**TerminalDescent.telemetry_units, "solves": "count", "solve_failures": "count"}
+    A re-solve that finds no feasible plan within the programme's bounds is tried again with the
+    bounds relaxed: rho2 = ``relaxed_thrust_max_fraction`` of the engines' most (the margin
+    Blackmore 2010 Sec. V keeps for a tracking loop, given up: the re-solve is this law's only
+    feedback) and no glide slope. The two ways a plan is lost, measured on the campaigns' failing
+    runs (reports/guidance_baselines.md): the vehicle falls behind a plan that rides rho2 on its
+    last, most-thrust arc (the thrust axis lags the switch to it), or navigation puts it just under
+    the glide-slope cone the plan rides near the gate (node 0 outside the cone: infeasible at any
+    thrust). When the relaxed programme too is infeasible there is no plan, and ZEM/ZEV (Guo,
+    Hawkins & Wie 2013, `laws.zem_zev_accel`) flies to the aim point until a later re-solve finds
+    one. A plan is never flown from a state it does not start from."""
+
+    telemetry_units = {**TerminalDescent.telemetry_units, "solves": "count", "solve_failures": "count",
+                       "relaxed_plans": "count", "fallback_s": "s"}
 
     def __init__(self, *, n_nodes: int = 30, resolve_period_s: float = 2.0,
                  thrust_min_fraction: float = 0.2, thrust_max_fraction: float = 0.8,
+                 relaxed_thrust_max_fraction: float = 1.0,
                  pointing_max_deg: float = 45.0, glide_slope_deg: float = 5.0,
                  time_search_tol_s: float = 0.5, propellant_kg: float, **params):
         super().__init__(**params)
-        if not 0.0 < thrust_min_fraction < thrust_max_fraction <= 1.0:
-            raise ValueError("need 0 < thrust_min_fraction < thrust_max_fraction <= 1")
+        if not 0.0 < thrust_min_fraction < thrust_max_fraction <= relaxed_thrust_max_fraction <= 1.0:
+            raise ValueError("need 0 < thrust_min_fraction < thrust_max_fraction <= relaxed_thrust_max_fraction <= 1")
         self.n_nodes, self.resolve_period = int(n_nodes), float(resolve_period_s)
         self.fractions = (float(thrust_min_fraction), float(thrust_max_fraction))
+        self.relaxed_fraction = float(relaxed_thrust_max_fraction)
         self.pointing, self.glide = float(pointing_max_deg), float(glide_slope_deg)
         self.search_tol = float(time_search_tol_s)
         self.propellant = float(propellant_kg)  # not in VehicleInfo: the scenario gives it
@@ -192,47 +218,64 @@ class Lcvx(TerminalDescent):
         lo, hi = self.fractions
         self.problem = LcvxProblem(self.n_nodes, lo * full, hi * full, vehicle.main_exhaust_velocity_mps,
                                    vehicle.mass0_kg - self.propellant, self.pointing, self.glide)
-        self.solution = None
-        self.t_plan = self.t_tried = self.t_f_abs = 0.0  # the plan's start, the last solve, its end
-        self.failures = 0
+        self.relaxed_N = self.relaxed_fraction * full
+        self.solution = None  # the plan flown; None: no feasible plan from the state reached
+        self.t_plan = self.t_f_abs = 0.0  # the plan's start and end
+        self.t_tried = -math.inf  # the last re-solve
+        self.failures = self.relaxed = 0
+        self.fallback_s = 0.0  # time flown by ZEM/ZEV for want of a plan [s]
         self.solve_times: list[float] = []  # every solver call's wall time [s]
 
     def law(self, t_s, r, v, g, mass_kg):
-        due = self.solution is None or t_s - self.t_tried >= self.resolve_period - 1e-9
-        if due:
+        if t_s - self.t_tried >= self.resolve_period - 1e-9:
             self._resolve(t_s, r, v, g, mass_kg)
+        if self.solution is None:  # no plan: ZEM/ZEV to the aim point
+            self.fallback_s += self.period
+            t_go = zem_zev_time_to_go(r, v, self.aim_r, g)
+            if t_go <= self.t_terminal:
+                return None, t_go
+            return zem_zev_accel(r, v, self.aim_r, self.aim_v, g, t_go), t_go
         t_go = self.t_f_abs - t_s
-        if self.solution is None or t_go <= self.t_terminal:
+        if t_go <= self.t_terminal:
             return None, max(t_go, 0.0)
         return self.solution.accel_at(t_s - self.t_plan), t_go
 
     def _resolve(self, t_s, r, v, g, mass_kg):
-        self.t_tried = t_s
-        if self.solution is None:
-            t_lo, t_hi = self.problem.time_bounds(v, mass_kg)
-            sol, tried = self.problem.solve_free_time(r, v, mass_kg, self.aim_r, self.aim_v, g, t_lo,
-                                                      min(t_hi, 600.0), self.search_tol)
-            self.solve_times += [s.solve_time_s for s in tried]
-        else:
-            t_go = self.t_f_abs - t_s
-            if t_go <= self.t_terminal + self.resolve_period:
-                return  # keep the last solution through to the terminal phase
-            sol = self.problem.solve(t_go, r, v, mass_kg, self.aim_r, self.aim_v, g)
-            self.solve_times.append(sol.solve_time_s)
-            if not sol.ok:  # off the plan: search the final time again, from here
-                t_lo, _ = self.problem.time_bounds(v, mass_kg)
-                sol, tried = self.problem.solve_free_time(r, v, mass_kg, self.aim_r, self.aim_v, g, t_lo,
-                                                          1.5 * t_go + 10.0, self.search_tol)
-                self.solve_times += [s.solve_time_s for s in tried]
-        if sol.ok:
-            self.solution, self.t_plan, self.t_f_abs = sol, t_s, t_s + sol.t_f_s
-        else:
+        first, self.t_tried = self.t_tried == -math.inf, t_s
+        t_go = self.t_f_abs - t_s
+        if self.solution is not None and t_go <= self.t_terminal + self.resolve_period:
+            return  # keep the plan through to the terminal phase
+        sol = self._plan(t_s, r, v, g, mass_kg, None, first)
+        if not sol.ok:
             self.failures += 1
+            sol = self._plan(t_s, r, v, g, mass_kg, self.relaxed_N, first)
+            self.relaxed += sol.ok
+        self.solution = sol if sol.ok else None
+        if sol.ok:
+            self.t_plan, self.t_f_abs = t_s, t_s + sol.t_f_s
+
+    def _plan(self, t_s, r, v, g, mass_kg, relaxed_N, first):
+        """The remaining time if the last plan still has some, else (or if that is infeasible) a
+        search of the final time: over Eq. 31's bounds at the first tick, over [t_min, 1.5 t_go +
+        10 s] after (t_go of the last plan, or ZEM/ZEV's when there is none)."""
+        P, aim = self.problem, (self.aim_r, self.aim_v, g)
+        t_go = self.t_f_abs - t_s if self.solution is not None else zem_zev_time_to_go(r, v, self.aim_r, g)
+        if self.solution is not None:
+            sol = P.solve(t_go, r, v, mass_kg, *aim, relaxed_N)
+            self.solve_times.append(sol.solve_time_s)
+            if sol.ok:
+                return sol
+        t_lo, t_hi = P.time_bounds(v, mass_kg, relaxed_N)
+        t_hi = min(t_hi, 600.0) if first else 1.5 * t_go + 10.0
+        sol, tried = P.solve_free_time(r, v, mass_kg, *aim, t_lo, t_hi, self.search_tol, relaxed_N)
+        self.solve_times += [s.solve_time_s for s in tried]
+        return sol
 
     def step(self, t_s, s):
         cmd = super().step(t_s, s)
         times = self.solve_times
         cmd.telemetry.update(solves=float(len(times)), solve_failures=float(self.failures),
+                             relaxed_plans=float(self.relaxed), fallback_s=self.fallback_s,
                              solve_time_mean_s=float(np.mean(times)) if times else 0.0,
                              solve_time_max_s=max(times, default=0.0))
         return cmd
