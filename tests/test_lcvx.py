@@ -131,7 +131,11 @@ def test_vehicle_behind_its_plan_is_feasible_only_with_the_relaxed_bound(canuto_
     r0, v0, m = np.array([-420.7, -613.2, 1034.7]), np.array([45.47, 65.37, -116.25]), 3693.1
     assert r0[2] - ctrl.aim_r[2] > np.tan(np.radians(5.0)) * np.hypot(r0[0], r0[1])
     t_fs = np.arange(1.0, 80.0, 1.0)
+    problem = ctrl.problem
+    full_with_cone = LcvxProblem(problem.N, problem.rho1, ctrl.relaxed_N, 1.0 / problem.alpha, problem.m_dry,
+                                 45.0, 5.0)
     assert _feasible(ctrl, r0, v0, m, t_fs) == []
+    assert sum(full_with_cone.solve(t, r0, v0, m, ctrl.aim_r, ctrl.aim_v, 3.71).ok for t in t_fs) > 40
     assert len(_feasible(ctrl, r0, v0, m, t_fs, ctrl.relaxed_N)) > 40
 
 
