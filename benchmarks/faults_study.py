@@ -4,6 +4,7 @@
     python benchmarks/faults_study.py write out/faults          # the study's scenario files
     python benchmarks/faults_study.py commands out/faults       # the campaigns' commands
     python benchmarks/faults_study.py table out/faults          # the outcome table (Markdown)
+    python benchmarks/faults_study.py by-drawn out/faults       # by the drawn onset or delay
 
 Each study scenario is a shipped scenario's file with one ``[[faults]]`` entry (and its
 dispersions) appended: ``write`` makes ``DIR/NAME.toml`` (the nominal campaigns fly the shipped
@@ -118,9 +119,29 @@ def table(folder: Path) -> str:
     return "\n".join(lines)
 
 
+def by_drawn(folder: Path, name: str, bins: int = 3) -> str:
+    """Outcomes of one campaign by the fault value it dispersed (onset or delay), in equal bins."""
+    rows = campaign.read_rows(folder / name)
+    column = next(c for c in rows[0] if c.startswith("faults[0].") and c.endswith(("start_s", "delay_s")))
+    values = [float(r[column]) for r in rows]
+    lo, hi = min(values), max(values)
+    lines = [f"| `{column}` | runs | landed | hard landing | tipped over | crashed | error |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    for b in range(bins):
+        a, z = lo + b * (hi - lo) / bins, lo + (b + 1) * (hi - lo) / bins
+        group = [r for r, v in zip(rows, values) if a <= v < z or (b == bins - 1 and v == z)]
+        cells = []
+        for o in ("landed", "hard_landing", "tipped_over", "crashed", "error"):
+            k = sum(r["outcome"] == o for r in group)
+            low, high = fault_report.wilson(k, len(group))
+            cells.append(f"{k} [{100 * low:.0f}-{100 * high:.0f} %]")
+        lines.append(f"| {a:.1f}-{z:.1f} s | {len(group)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("what", choices=("write", "commands", "table"))
+    ap.add_argument("what", choices=("write", "commands", "table", "by-drawn"))
     ap.add_argument("folder", type=Path)
     args = ap.parse_args()
     if args.what == "write":
@@ -130,8 +151,12 @@ def main() -> None:
         for name in STUDY:
             print(f"nice -n 10 mjlander mc {source(args.folder, name)} -n 100 --seed 0 --workers 1 "
                   f"--out {args.folder}/{name} && mjlander report {args.folder}/{name}")
-    else:
+    elif args.what == "table":
         print(table(args.folder))
+    else:
+        for name, (_, extra) in STUDY.items():
+            if extra and "[dispersions." in extra and (args.folder / name / "runs.csv").exists():
+                print(f"{name}:\n\n{by_drawn(args.folder, name)}\n")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,8 @@ def wilson(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     d = 1.0 + zz / n
     centre = (p + zz / (2.0 * n)) / d
     half = z * math.sqrt(p * (1.0 - p) / n + zz / (4.0 * n * n)) / d
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # the bound is exactly 0 at k = 0 and 1 at k = n (the sum rounds to a few ulp off)
+    return (0.0 if k == 0 else centre - half), (1.0 if k == n else centre + half)
 
 
 def fault_indices(rows: list[dict]) -> list[int]:
@@ -72,7 +73,7 @@ def markdown(rows: list[dict]) -> list[str]:
     faults = fault_indices(rows)
     if not faults:
         return []
-    seen = [o for o in OUTCOMES if any(r["outcome"] == o for r in rows)]
+    seen = [o for o in OUTCOMES if o != "timeout" or any(r["outcome"] == o for r in rows)]
     md = ["", "## Outcome by fault", "",
           "Runs by fault kind, target and onset time; each cell: runs (share [Wilson 95 % "
           "interval]). \"no fault\": the fault was not drawn or never became active."]

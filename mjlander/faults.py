@@ -242,12 +242,13 @@ class _Active:
         return self.drawn and self.onset_s is not None and self.onset_s <= t < self.end_s
 
     def report(self) -> dict:
+        """Its entry in the run report: onset and end only if the flight reached the onset."""
         f = self.fault
-        end = self.end_s
+        end = self.end_s if self.announced else None
         return {"index": self.index, "kind": f.kind, "target": f.target, "targets": self.targets,
                 "trigger": f.trigger, "drawn": self.drawn,
-                "onset_s": self.onset_s if self.drawn else None,
-                "end_s": end if self.drawn and end is not None and math.isfinite(end) else None,
+                "onset_s": self.onset_s if self.announced else None,
+                "end_s": end if end is not None and math.isfinite(end) else None,
                 "magnitude": None if math.isnan(f.magnitude) else f.magnitude,
                 "vector": list(f.vector) if f.kind in VECTOR else None}
 

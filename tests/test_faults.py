@@ -387,6 +387,9 @@ def test_altitude_and_phase_triggers_and_the_fault_event():
     block = res.report["faults"]
     assert block[0]["trigger"] == "altitude" and block[0]["onset_s"] is not None
     assert block[1]["onset_s"] is None  # hover_descent reports no phase 7
+    late = Simulation(sc.with_overrides(faults=(Fault("engine_out", "main_engine", start_s=30.0),)),
+                      seed=0).run().report
+    assert late["sim_time_s"] < 30.0 and late["faults"][0]["onset_s"] is None  # landed before
     (t, name, text), = [e for e in ev.events if e[1] == "fault"]
     assert t == block[0]["onset_s"] and "sensor_bias" in text
     validate(json.loads(json.dumps(res.report)))
@@ -547,6 +550,23 @@ def test_wilson_interval_matches_scipy(k, n):
 
     ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
     assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+    lo, hi = wilson(k, n)
+    assert lo <= k / n <= hi  # exactly: a rate of 0 or 1 sits on its bound
+
+
+def test_plots_of_a_campaign_that_never_landed(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mjlander.fault_report import plots
+    from mjlander.report import _save
+
+    rows = [{"run": i, "outcome": "crashed", "faults[0].kind": "thrust_scale", "faults[0].drawn": True,
+             "faults[0].target": "main_engine", "faults[0].onset_s": 0.0} for i in range(7)]
+    made = plots(tmp_path, rows, plt, _save)
+    assert [p.name for p in made] == ["faults0_landed.png"] and made[0].stat().st_size > 0
 
 
 def test_outcome_tables_group_by_kind_target_and_onset():
@@ -562,5 +582,6 @@ def test_outcome_tables_group_by_kind_target_and_onset():
     md = "\n".join(markdown(rows))
     assert "## Outcome by fault" in md
     # engine_1: runs 0, 2, 4, 6; crashed: 0, 6 -> 2 of 4, Wilson [15, 85] %
-    assert "| engine_1 | 4 | 2 (50 % [15, 85]) | 2 (50 % [15, 85]) |" in md
+    assert "| engine_1 | 4 | 2 (50 % [15, 85]) | 0 (0 % [0, 49]) | 0 (0 % [0, 49]) | 2 (50 % [15, 85]) | 0 (0 % [0, 49]) |" in md
+    assert "timeout" not in md  # a column only where a run timed out
     assert markdown([{"run": 0, "outcome": "landed"}]) == []
