@@ -127,9 +127,10 @@ def by_drawn(folder: Path, name: str, bins: int = 3) -> str:
     lo, hi = min(values), max(values)
     lines = [f"| `{column}` | runs | landed | hard landing | tipped over | crashed | error |",
              "|---|---:|---:|---:|---:|---:|---:|"]
+    which = [min(int((v - lo) / (hi - lo) * bins), bins - 1) for v in values]
     for b in range(bins):
         a, z = lo + b * (hi - lo) / bins, lo + (b + 1) * (hi - lo) / bins
-        group = [r for r, v in zip(rows, values) if a <= v < z or (b == bins - 1 and v == z)]
+        group = [r for r, w in zip(rows, which) if w == b]
         cells = []
         for o in ("landed", "hard_landing", "tipped_over", "crashed", "error"):
             k = sum(r["outcome"] == o for r in group)
