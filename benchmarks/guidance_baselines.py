@@ -89,7 +89,8 @@ def table(rows: list[dict]) -> str:
 
 
 class _Track(Listener):
-    """ENU at the site of the scenario's controller: (t, east, north, up) per tick, and the mass."""
+    """The true state (not the navigation's) in ENU at the site of the scenario's controller:
+    (t, east, north, up, mass) per tick."""
 
     def __init__(self, sc):
         p = sc.controller.params
@@ -99,12 +100,13 @@ class _Track(Listener):
         self.rows = []
 
     def on_start(self, sim):
-        self.w = sim.vehicle.planet.rotation_radps
+        self.w, self.physics = sim.vehicle.planet.rotation_radps, sim.physics
 
     def on_tick(self, t_s, sensors, command):
         c, s = math.cos(self.w * t_s), math.sin(self.w * t_s)
         site = np.array([c * self.site[0] - s * self.site[1], s * self.site[0] + c * self.site[1], self.site[2]])
-        self.rows.append([t_s, *(enu_basis(site) @ (sensors.r_pci_m - site)), sensors.mass_kg])
+        state = self.physics.state()
+        self.rows.append([t_s, *(enu_basis(site) @ (state.r_pci_m - site)), state.mass_kg])
 
 
 def plots(names: list[str], folders: list[Path], out_stem: Path) -> list[Path]:
@@ -122,9 +124,11 @@ def plots(names: list[str], folders: list[Path], out_stem: Path) -> list[Path]:
         axes[1].plot(a[:, 0], a[:, 4][0] - a[:, 4], label=name)
     axes[0].set(xlabel="distance to the site (m)", ylabel="height above the site (m)", title="seed 0 trajectories")
     axes[1].set(xlabel="t (s)", ylabel="propellant used (kg)", title="seed 0 propellant")
-    for folder in folders:
-        used = [r["propellant_used_kg"] for r in _runs(folder) if r.get("propellant_used_kg") is not None]
-        axes[2].hist(used, bins=20, alpha=0.5, label=folder.name)
+    used = {f.name: [r["propellant_used_kg"] for r in _runs(f) if r.get("propellant_used_kg") is not None]
+            for f in folders}
+    bins = np.linspace(min(map(min, used.values())), max(map(max, used.values())), 40)  # shared bins
+    for name, kg in used.items():
+        axes[2].hist(kg, bins=bins, alpha=0.5, label=f"{name} ({len(kg)} runs)")
     axes[2].set(xlabel="propellant used (kg)", ylabel="runs", title="campaigns")
     for ax in axes:
         ax.legend(fontsize=7)
@@ -137,14 +141,16 @@ def plots(names: list[str], folders: list[Path], out_stem: Path) -> list[Path]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("folders", nargs="+", type=Path, help="campaign folders (mjlander mc --out)")
-    ap.add_argument("--plots", type=Path, metavar="STEM", help="write STEM_<vehicle>.png per vehicle")
+    ap.add_argument("--plots", type=Path, metavar="STEM",
+                    help="write STEM_<vehicle>.png per vehicle (canuto2013's stack beside canuto4000's laws)")
     args = ap.parse_args()
     rows = [summary(f) for f in args.folders]
     print(table(rows))
     if args.plots:
-        for vehicle in ("peregrine", "canuto4000"):
-            folders = [f for f in args.folders if vehicle in f.name]
-            names = [f"baseline_{vehicle}_{law}" for law in ("zem_zev", "polynomial", "lcvx")]
+        for vehicle, paper in (("peregrine", None), ("canuto4000", "canuto2013")):
+            folders = [f for f in args.folders if vehicle in f.name or f.name == paper]
+            names = [f"baseline_{vehicle}_{law}" for law in ("zem_zev", "polynomial", "lcvx")] + (
+                [paper] if paper else [])
             if folders:
                 print(plots(names, folders, args.plots.parent / f"{args.plots.name}_{vehicle}"))
 
