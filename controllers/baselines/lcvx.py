@@ -183,15 +183,15 @@ class Lcvx(TerminalDescent):
     remaining time; between solves the engines follow its thrust acceleration.
 
     A re-solve that finds no feasible plan within the programme's bounds is tried again with the
-    bounds relaxed: rho2 = ``relaxed_thrust_max_fraction`` of the engines' most (the margin
-    Blackmore 2010 Sec. V keeps for a tracking loop, given up: the re-solve is this law's only
-    feedback) and no glide slope. The two ways a plan is lost, measured on the campaigns' failing
+    bounds relaxed: rho2 = ``relaxed_thrust_max_fraction`` of the engines' most (the margin kept
+    below them for feedback is spent when needed: the re-solve is this law's only feedback) and no
+    glide slope. The two ways a plan is lost, measured on the campaigns' failing
     runs (reports/guidance_baselines.md): the vehicle falls behind a plan that rides rho2 on its
     last, most-thrust arc (the thrust axis lags the switch to it), or navigation puts it just under
     the glide-slope cone the plan rides near the gate (node 0 outside the cone: infeasible at any
     thrust). When the relaxed programme too is infeasible there is no plan, and ZEM/ZEV (Guo,
     Hawkins & Wie 2013, `laws.zem_zev_accel`) flies to the aim point until a later re-solve finds
-    one. A plan is never flown from a state it does not start from."""
+    one. A plan that a re-solve could not renew is no longer flown on."""
 
     telemetry_units = {**TerminalDescent.telemetry_units, "solves": "count", "solve_failures": "count",
                        "relaxed_plans": "count", "fallback_s": "s"}
