@@ -27,8 +27,11 @@ import robustness_cases as rc  # noqa: E402
 
 def export(rev: str, into: Path) -> Path:
     """The tree at ``rev`` (package, assets, flight software, examples), importable from ``into``."""
-    data = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "mjlander", "assets",
-                           "controllers", "examples"], check=True, capture_output=True).stdout
+    top = subprocess.run(["git", "-C", str(ROOT), "ls-tree", "--name-only", rev], check=True,
+                         capture_output=True, text=True).stdout.split()
+    paths = [p for p in ("mjlander", "assets", "controllers", "examples") if p in top]
+    data = subprocess.run(["git", "-C", str(ROOT), "archive", rev, *paths], check=True,
+                          capture_output=True).stdout
     tarfile.open(fileobj=io.BytesIO(data)).extractall(into, filter="data")
     (into / "mjlander_controllers").symlink_to("controllers")  # as pyproject's package-dir maps it
     return into
@@ -67,8 +70,9 @@ def main() -> None:
           f"{platform.system()} {platform.machine()}). Each case is a probe in "
           "`tests/robustness_cases.py`: the `mjlander` console script in a fresh process, in a "
           "folder of its own; *before* is the same probe against the tree at "
-          f"`{args.before}`. Times are the probe's whole process, Python start-up included "
-          f"(a missing scenario file takes {floor.wall_s:.2f} s here).", "",
+          f"`{args.before}`. Times are the probe's whole process, Python start-up included: wall "
+          "clock, then CPU (user + system, which other jobs on the machine do not inflate); a "
+          f"missing scenario file takes {floor.wall_s:.2f} s, {floor.cpu_s:.2f} s CPU here.", "",
           f"Contract held now: {sum(n.ok for _, _, n in rows)} of {len(rows)}; before: "
           f"{sum(b.ok for _, b, _ in rows)} of {len(rows)}.", "",
           "| § | case | input or fault | contract | before | now | held by |",

@@ -14,6 +14,7 @@ import functools
 import json
 import os
 import re
+import resource
 import shutil
 import signal
 import socket
@@ -43,6 +44,7 @@ class Proc:
     out: str
     err: str
     wall_s: float
+    cpu_s: float = 0.0  # user + system time of the process and its children (load-independent)
 
 
 @dataclass
@@ -74,7 +76,7 @@ class Tool:
                                 start_new_session=True, **kw)
 
     def __call__(self, *args: str, cwd: Path, timeout: float = 120.0) -> Proc:
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), _children_cpu_s()
         proc = self.popen(*args, cwd=cwd)
         try:
             out, err = proc.communicate(timeout=timeout)
@@ -83,7 +85,12 @@ class Tool:
             kill_session(proc.pid)
             out, err = proc.communicate()
             rc = None
-        return Proc(rc, out, err, time.perf_counter() - t0)
+        return Proc(rc, out, err, time.perf_counter() - t0, _children_cpu_s() - cpu0)
+
+
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def session_pids(sid: int) -> list[int]:
@@ -163,7 +170,7 @@ def bad_input(p: Proc, *must: str, extra: str = "", holds: bool = True) -> Seen:
           and all(m in lines[0] for m in must) and p.out == "" and holds)
     text = describe(p) + (f"; {extra}" if extra else "")
     if ok:
-        text += f" ({p.wall_s:.2f} s)"
+        text += f" ({p.wall_s:.2f} s, {p.cpu_s:.2f} s CPU)"
     return Seen(ok, text)
 
 
