@@ -36,7 +36,7 @@ def cpu_s(case: str, tool: rc.Tool) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--before", required=True, help="the earlier commit")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
