@@ -585,6 +585,8 @@ def _passive(m, d):
 # ---- installing ----------------------------------------------------------------------------------
 _LOCK = threading.Lock()
 _owner: object | None = None
+_open = 0  # owners whose `installed` block is open (one flying, the others lent out: `lent`)
+_before: tuple = (None, None)  # the callbacks installed before the first of them
 _TIME_OFFSET: int | None = None
 
 
@@ -764,24 +766,58 @@ def time_address(data: mujoco.MjData) -> int:
 def installed(owner: object) -> Iterator[None]:
     """Install the compiled callbacks for ``owner`` (whose context is already written); restore after.
 
-    Only one owner at a time per process: the callbacks and their context are process-global.
+    Only one owner at a time per process: the callbacks and their context are process-global. An
+    owner may lend them out while its run waits (`lent`); what was installed before the first of
+    the owners whose blocks are open is restored when the last one closes.
     """
-    global _owner
+    global _owner, _open, _before
     with _LOCK:
         if _owner is not None and _owner is not owner:
             raise RuntimeError("another mjlander Physics has the MuJoCo callbacks installed")
         nested = _owner is owner
         _owner = owner
+        if not nested:
+            if _open == 0:
+                _before = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
+            _open += 1
     if nested:
         yield
         return
-    saved = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
-    mujoco.set_mjcb_passive(_passive.ctypes)
-    mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
+    _set_ours()
     try:
         yield
     finally:
-        mujoco.set_mjcb_passive(saved[0])
-        mujoco.set_mjcb_act_dyn(saved[1])
         with _LOCK:
+            _open -= 1
+            if _open == 0:
+                mujoco.set_mjcb_passive(_before[0])
+                mujoco.set_mjcb_act_dyn(_before[1])
             _owner = None
+
+
+def _set_ours() -> None:
+    mujoco.set_mjcb_passive(_passive.ctypes)
+    mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
+
+
+@contextlib.contextmanager
+def lent(owner: object) -> Iterator[None]:
+    """While the block runs, ``owner`` (inside its `installed` block, stepping nothing) lends the
+    callbacks to other owners in this process; after it, its context is back as it was, bit for
+    bit. A run flown a tick at a time from outside (`mjlander.envs`) waits in such a block, so
+    several runs can take turns in one process."""
+    global _owner
+    with _LOCK:
+        if _owner is not owner:
+            raise RuntimeError("only the owner of the MuJoCo callbacks can lend them")
+        saved = _CTX_I.copy(), _CTX_F.copy()
+        _owner = None
+    try:
+        yield
+    finally:
+        with _LOCK:
+            if _owner is not None:
+                raise RuntimeError("another mjlander Physics still has the MuJoCo callbacks")
+            _CTX_I[:], _CTX_F[:] = saved
+            _owner = owner
+        _set_ours()

@@ -1,0 +1,103 @@
+"""Environment steps per second of `mjlander.envs` beside Gymnasium's LunarLander-v3, on one machine
+in one run: a single environment, and `gymnasium.vector.AsyncVectorEnv` with 1 and 2 workers.
+
+    nice -n 10 python benchmarks/bench_envs.py [--seconds 20]
+
+Random actions (the action space's own sampler, seeded), which is what a learner starts with: the
+mjlander episodes then crash after ~700 (Peregrine) or ~500 (Mars) steps and are reset, each reset
+building the plant as a campaign run does (model compile, initial state). LunarLander needs Box2D
+(``pip install 'gymnasium[box2d]'``); without it its rows say so. After a warm-up of 200 steps
+(numba's compilation, the gravity field, worker start-up are not counted), steps are counted for
+``--seconds`` of wall time; a vector step of n workers counts n environment steps. Each
+configuration is measured ``--reps`` times, alternating; the table gives the median and the range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import mjlander.envs  # noqa: F401  (registers the ids)
+
+ENVS = ("LunarLander-v3", "mjlander/Pontani2023Terminal-v0", "mjlander/Canuto2013Mars-v0")
+WARMUP_STEPS = 200
+
+
+def single_rate(env_id: str, seconds: float) -> float:
+    env = gym.make(env_id)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    n, t_end = -WARMUP_STEPS, None
+    while True:
+        if n == 0:
+            t0 = time.perf_counter()
+            t_end = t0 + seconds
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            env.reset()
+        n += 1
+        if t_end is not None and time.perf_counter() >= t_end:
+            break
+    rate = n / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def vector_rate(env_id: str, workers: int, seconds: float) -> float:
+    envs = gym.vector.AsyncVectorEnv([lambda: gym.make(env_id)] * workers)
+    envs.action_space.seed(0)
+    envs.reset(seed=list(range(workers)))
+    for _ in range(WARMUP_STEPS // workers):
+        envs.step(envs.action_space.sample())  # autoreset: the next step after an end resets
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        envs.step(envs.action_space.sample())
+        n += workers
+    rate = n / (time.perf_counter() - t0)
+    envs.close()
+    return rate
+
+
+def available(env_id: str) -> str | None:
+    try:
+        gym.make(env_id).close()
+    except Exception as exc:  # Box2D missing: gymnasium's DependencyNotInstalled
+        return f"{type(exc).__name__}: {exc}".splitlines()[0]
+    return None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--reps", type=int, default=3)
+    args = ap.parse_args()
+    configs = [("single env", 0), ("AsyncVectorEnv, 1 worker", 1), ("AsyncVectorEnv, 2 workers", 2)]
+    missing = {e: why for e in ENVS if (why := available(e)) is not None}
+    rates: dict[tuple[str, int], list[float]] = {}
+    for _ in range(args.reps):
+        for env_id in ENVS:
+            if env_id in missing:
+                continue
+            for _, w in configs:
+                r = single_rate(env_id, args.seconds) if w == 0 else vector_rate(env_id, w, args.seconds)
+                rates.setdefault((env_id, w), []).append(r)
+    print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end; "
+          f"{args.seconds:g} s per measurement, {args.reps} repetitions")
+    print("| environment | " + " | ".join(c for c, _ in configs) + " |")
+    print("|---|" + "---|" * len(configs))
+    for env_id in ENVS:
+        if env_id in missing:
+            print(f"| `{env_id}` | not measured: {missing[env_id]} |")
+            continue
+        cells = [f"{statistics.median(rates[env_id, w]):,.0f} ({min(rates[env_id, w]):,.0f}-"
+                 f"{max(rates[env_id, w]):,.0f})" for _, w in configs]
+        print(f"| `{env_id}` | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()

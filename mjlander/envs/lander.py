@@ -1,0 +1,125 @@
+"""`LanderEnv`: a Gymnasium environment on a scenario of the sandbox.
+
+One episode is one run of the scenario (`mjlander.sim.Simulation`, flown a control tick at a time
+by `mjlander.envs.stepped`): one `step` is one control period, the action is the command held over
+it. The episode ends at the run's verdict (``terminated``: landed, hard_landing, tipped_over,
+crashed, error) or at the scenario's ``sim.duration_s`` (``truncated``: timeout).
+
+Seeds. With ``dispersions`` (the default) ``reset(seed=k)`` flies run ``k`` of the campaign
+``mjlander mc SCENARIO --seed campaign_seed``: the scenario's ``[dispersions]`` drawn as that run
+draws them and the run's simulation seed (jet noise, sensor noise, gusts, controller seed). Without,
+it flies the nominal scenario with simulation seed ``k``, as ``mjlander run SCENARIO --seed k``.
+``reset()`` without a seed draws ``k`` from the environment's generator.
+
+Spaces and reward: `mjlander.envs.spaces`, `mjlander.envs.reward`. ``info`` at reset holds what
+flight software is handed before a run (``vehicle``, ``control_period_s``, ``controller_seed``) and
+the run's ``seed``, ``run_seed`` and dispersed ``values``; at every step ``t_s`` and
+``reward_terms``; at the last step also ``outcome``, ``reason`` and the run ``report``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from .. import campaign
+from .. import scenario as scenario_mod
+from ..physics import Physics
+from ..sim import Simulation
+from .reward import Reward, Weights
+from .spaces import Layout
+from .stepped import End, SteppedRun, Tick
+
+SEED_LIMIT = 2 ** 31 - 1  # reset() without a seed draws run indices below this
+CONTROLLER_NAME = "policy"  # the run report's controller
+
+
+class LanderEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str | Path = "baseline_peregrine_zem_zev", *, dispersions: bool = True,
+                 campaign_seed: int = 0, target_latitude_deg: float | None = None,
+                 target_longitude_deg: float | None = None, duration_s: float | None = None,
+                 weights: Weights = Weights()):
+        """``scenario``: a shipped name or a ``.toml`` path (its ``[controller]`` is not flown).
+        The target defaults to the scenario's ``controller.params`` ``target_latitude_deg`` and
+        ``target_longitude_deg``. ``duration_s`` overrides ``sim.duration_s``."""
+        sc = scenario_mod.load(scenario).with_duration(duration_s)
+        if not sc.sensors.angular_rate:
+            raise ValueError(f"{sc.source}: sensors.angular_rate = false reports NaN rates, which no "
+                             "observation Box holds")
+        self.scenario, self.dispersions, self.campaign_seed = sc, dispersions, int(campaign_seed)
+        self.weights = weights
+        self.target_deg = (self._target(sc, "target_latitude_deg", target_latitude_deg),
+                           self._target(sc, "target_longitude_deg", target_longitude_deg))
+        self.layout = Layout.of(Physics(sc), sc.sim.control_period_s)
+        self.observation_space = gym.spaces.Box(*self.layout.observation_bounds(), dtype=np.float64)
+        self.action_space = gym.spaces.Box(*self.layout.action_bounds(), dtype=np.float64)
+        self._run: SteppedRun | None = None
+        self._truth = None
+        self._reward: Reward | None = None
+
+    @staticmethod
+    def _target(sc, key: str, given: float | None) -> float:
+        if given is not None:
+            return float(given)
+        if key not in sc.controller.params:
+            raise ValueError(f"{sc.source}: no controller.params.{key}: give {key}")
+        return float(sc.controller.params[key])
+
+    def episode(self, k: int) -> tuple[scenario_mod.Scenario, int, dict]:
+        """The scenario, simulation seed and dispersed values of episode ``k`` (see the module)."""
+        if not self.dispersions:
+            return self.scenario, k, {}
+        rng, sim_seed = campaign.run_seeds(self.campaign_seed, k)
+        values = campaign.draw(self.scenario, rng)
+        return scenario_mod.apply_values(self.scenario, values), sim_seed, values
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._end_run()
+        k = int(seed) if seed is not None else int(self.np_random.integers(SEED_LIMIT))
+        sc, sim_seed, values = self.episode(k)
+        self._run = SteppedRun(lambda door: Simulation(sc, seed=sim_seed, controller=door,
+                                                       controller_name=CONTROLLER_NAME))
+        first = self._run.start()
+        if isinstance(first, End):  # a run that ends before its first tick (it cannot start)
+            raise RuntimeError(f"episode {k} ended before its first tick: {first.report['reason']}")
+        door = self._run.door
+        self._truth = first.truth
+        self._reward = Reward(self._run.sim.physics.planet, *self.target_deg, door.vehicle.mass0_kg,
+                              sc.touchdown, self.weights)
+        info = {"vehicle": door.vehicle, "control_period_s": sc.sim.control_period_s,
+                "controller_seed": door.seed, "seed": k, "run_seed": sim_seed, "values": values}
+        return self.layout.observation(first.packet), info
+
+    def step(self, action):
+        if self._run is None or self._run.over:
+            raise RuntimeError("step() after the episode ended: call reset()")
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != self.action_space.shape or not np.isfinite(action).all():
+            raise ValueError(f"action must be {self.action_space.shape[0]} finite numbers, got {action!r}")
+        low, high = self.action_space.low, self.action_space.high
+        msg = self._run.send(self.layout.command(np.clip(action, low, high)))
+        before, self._truth = self._truth, msg.truth
+        if isinstance(msg, Tick):
+            terms = self._reward.step(before, msg.truth)
+            info = {"t_s": msg.truth.t_s, "reward_terms": terms}
+            return self.layout.observation(msg.packet), sum(terms.values()), False, False, info
+        report = msg.report
+        terms = self._reward.final(before, msg.truth, report)
+        info = {"t_s": msg.truth.t_s, "reward_terms": terms, "outcome": report["outcome"],
+                "reason": report["reason"], "report": report}
+        timeout = report["outcome"] == "timeout"
+        return (self.layout.observation(msg.packet), sum(terms.values()), not timeout, timeout, info)
+
+    def _end_run(self) -> None:
+        if self._run is not None:
+            self._run.abort()
+            self._run = None
+
+    def close(self) -> None:
+        self._end_run()
+        super().close()
