@@ -46,6 +46,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import enum
+import functools
 import itertools
 import threading
 from typing import Iterator
@@ -560,7 +561,6 @@ def _apply_gravity_gradient(ci, cf):
     xfrc[6 * root + 5] += scale * tz
 
 
-@cfunc(types.void(types.voidptr, types.voidptr), cache=False)
 def _passive(m, d):
     ci, cf = _ctx()
     if ci[I.FLAGS] & FLAG_STEP_MEANS:
@@ -580,6 +580,14 @@ def _passive(m, d):
         # MuJoCo builds the next stage's mass matrix before its passive forces: hand it the mass
         # at that stage's time (the flow is linear over a step: lags enter through their profiles)
         _update_mass(ci, cf, _next_stage_ahead(ci, cf))
+
+
+@functools.cache
+def _compiled_passive():
+    """`_passive` as a C callback, compiled on first use in the process (~0.3 s; not cached on
+    disk: the context's address is a constant of this process), so that loading a scenario, and
+    each error found while doing so, costs no compilation."""
+    return cfunc(types.void(types.voidptr, types.voidptr), cache=False)(_passive)
 
 
 # ---- installing ----------------------------------------------------------------------------------
@@ -737,13 +745,13 @@ def write_step_length(timestep_s: float) -> None:
     _CTX_F[F.STEP_H] = timestep_s
 
 
-@contextlib.contextmanager
-def counting_stages() -> Iterator[None]:
-    """Count integrator stages while the block steps (multi-rate: the first stage of each step
-    prepares it, `_prepare_step`)."""
+def step_counting_stages(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
+    """``mj_step(model, data, n)``, counting integrator stages while it steps (multi-rate: the
+    first stage of each step prepares it, `_prepare_step`). A plain function, not a context
+    manager: it runs at every step taken."""
     _CTX_I[I.STAGE] = 0
     try:
-        yield
+        mujoco.mj_step(model, data, n)
     finally:
         _CTX_I[I.STAGE] = -1
 
@@ -796,7 +804,7 @@ def installed(owner: object) -> Iterator[None]:
 
 
 def _set_ours() -> None:
-    mujoco.set_mjcb_passive(_passive.ctypes)
+    mujoco.set_mjcb_passive(_compiled_passive().ctypes)
     mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
 
 
