@@ -83,7 +83,7 @@ def table(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--out", type=Path, default=Path("reports/env_baselines.jsonl"))
     ap.add_argument("--only", nargs="*", help="scenario names to fly (default: all)")

@@ -97,7 +97,7 @@ def evaluate(env, policy, seeds) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--env", default="mjlander/Canuto2013Mars-v0", choices=sorted(BASELINE))
     ap.add_argument("--minutes", type=float, default=5.0, help="wall-clock training budget")
     ap.add_argument("--episodes", type=int, default=10, help="evaluation episodes")

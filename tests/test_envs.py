@@ -10,6 +10,7 @@ import math
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -165,6 +166,7 @@ def test_runs_take_turns_in_one_process_each_as_if_alone():
                 if terminated or truncated:
                     r[3] = info["report"]
                     r[0].close()
+    assert mujoco.get_mju_user_warning() is None  # MuJoCo's default handler is back
     for env, _, _, report, name, k in runs:
         alone, _ = campaign.run_one(scenario_mod.load(name), 0, k)
         _same_terminal_state(report, alone)

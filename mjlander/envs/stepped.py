@@ -8,8 +8,9 @@ the loop is written twice, so a run flown this way is a campaign run.
 MuJoCo's force callbacks are global to a process and held by one run at a time
 (`mjlander.callbacks.installed`): a run waiting for its command lends them out
 (`mjlander.callbacks.lent`), so several runs take turns in one process (a
-`gymnasium.vector.SyncVectorEnv`), each as if alone; so does MuJoCo's warning handler, each run's
-warnings going to its own report.
+`gymnasium.vector.SyncVectorEnv`), each as if alone. MuJoCo's warning handler, global too, is
+handed back the same way: a waiting run puts back the handler it found (`_Door.outer_warning`), so
+each run's warnings go to its own report and the last run to end leaves the one before them all.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class _Door:
     def __init__(self, out: queue.SimpleQueue, inbox: queue.SimpleQueue):
         self.out, self.inbox = out, inbox
         self.physics = None  # set once the simulation is built
+        self.outer_warning = mujoco.get_mju_user_warning()  # in place while no run flies
         self.vehicle: VehicleInfo | None = None
         self.seed: int | None = None
 
@@ -72,10 +74,11 @@ class _Door:
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
         self.out.put(Tick(sensors, Truth.of(self.physics)))
-        warnings = mujoco.get_mju_user_warning()
+        ours = mujoco.get_mju_user_warning()  # the run's (`mjlander.mujoco_log.capture`)
+        mujoco.set_mju_user_warning(self.outer_warning)
         with callbacks.lent(self.physics):
             cmd = self.inbox.get()
-        mujoco.set_mju_user_warning(warnings)
+        mujoco.set_mju_user_warning(ours)
         if cmd is None:
             raise Aborted("ended by the caller")
         return cmd
