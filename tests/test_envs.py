@@ -102,7 +102,7 @@ def _same_terminal_state(a: dict, b: dict) -> None:
     a, b = run_report.deterministic(a), run_report.deterministic(b)
     for key in ("outcome", "reason", "sim_time_s", "initial_state", "final_state", "touchdown",
                 "engine_cutoff", "propellant_used_kg"):
-        assert a[key] == b[key], key
+        assert a[key] == b[key], (key, a["reason"], b["reason"])
 
 
 def test_replay_without_dispersions_ends_as_mjlander_run(tmp_path):

@@ -73,10 +73,11 @@ class _Door:
         self.vehicle, self.seed = vehicle, seed
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        self.out.put(Tick(sensors, Truth.of(self.physics)))
+        tick = Tick(sensors, Truth.of(self.physics))
         ours = mujoco.get_mju_user_warning()  # the run's (`mjlander.mujoco_log.capture`)
         mujoco.set_mju_user_warning(self.outer_warning)
-        with callbacks.lent(self.physics):
+        with callbacks.lent(self.physics):  # lent before the caller hears of the tick: it may
+            self.out.put(tick)               # step another run at once
             cmd = self.inbox.get()
         mujoco.set_mju_user_warning(ours)
         if cmd is None:
