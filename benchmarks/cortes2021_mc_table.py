@@ -3,8 +3,11 @@ campaign (`mjlander mc cortes2021 ...`), their bounds beside the paper's (Sec. 4
 
     python benchmarks/cortes2021_mc_table.py out/mc/cortes2021_s0 [more campaign dirs]
 
-Errors are taken at touchdown (first pad contact), from the run's touchdown state (truth), against
-the scenario's reference at that time (`cortes2021_nominal.target_errors`).
+Errors are taken at touchdown (first pad contact), from the run's touchdown report (truth): Δx, Δy,
+Δz and r from ``touchdown.target_error_m`` against the scenario's ``[touchdown.target]`` (the pole,
+raised by the CoM's height over the pads: ``up`` is the paper's Δx, the planet-fixed x and y its Δy
+and Δz, ``horizontal`` the distance from the target axis); the angles against the scenario's
+reference at that time (`cortes2021_nominal.target_errors`).
 """
 
 from __future__ import annotations
@@ -30,10 +33,11 @@ LABELS = {"dx_m": "Δx (m)", "dy_m": "Δy (m)", "dz_m": "Δz (m)", "dphi_deg": "
           "horizontal_mps": "touchdown horizontal speed (m/s)", "tilt_deg": "tilt at touchdown (deg)"}
 
 
-def run_errors(out: Path) -> tuple[dict, list[dict], dict]:
+def run_errors(out: Path, first: int | None = None) -> tuple[dict, list[dict], dict]:
+    """The errors of each run that touched down (of runs 0 .. first - 1 only, if given)."""
     config = campaign.load_config(out)
     sc = campaign.campaign_scenario(config)
-    rows = campaign.read_rows(out)
+    rows = [r for r in campaign.read_rows(out) if first is None or int(r["run"]) < first]
     outcomes = collections.Counter(r["outcome"] for r in rows)
     errs = []
     for r in rows:
@@ -42,6 +46,8 @@ def run_errors(out: Path) -> tuple[dict, list[dict], dict]:
         if td is None:
             continue
         e = target_errors(sc, td["t_s"], td["r_pci_m"], td["q_pci_wxyz"])
+        te = td["target_error_m"]
+        e["dx_m"], e["dy_m"], e["dz_m"], e["r_m"] = te["up"], te["pcpf"][0], te["pcpf"][1], te["horizontal"]
         e["omega2_degps"], e["omega3_degps"] = td["omega_body_degps"][1], td["omega_body_degps"][2]
         e["vertical_mps"] = td["com_velocity_surface_mps"]["vertical"]
         e["horizontal_mps"] = td["com_velocity_surface_mps"]["horizontal"]

@@ -186,12 +186,25 @@ class Sensors:
 
 
 @dataclass(frozen=True)
+class Target:
+    """``[touchdown.target]``: where the vehicle's CoM should be at touchdown, for the report's
+    ``touchdown.target_error_m`` (none by default: the planet's centre stands for no target)."""
+
+    position_pcpf_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # planet-fixed (pci at t = 0)
+
+    @property
+    def given(self) -> bool:
+        return self.position_pcpf_m != (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class Touchdown:
     max_vertical_speed_mps: float = _f(0.0, default=1.0)
     max_horizontal_speed_mps: float = _f(0.0, default=1.0)
     max_tilt_deg: float = _f(0.0, 90.0, default=10.0)
     crash_vertical_speed_mps: float = _f(0.0, default=5.0)
     tipped_tilt_deg: float = _f(0.0, 180.0, default=45.0)
+    target: Target = Target()
 
 
 @dataclass(frozen=True)

@@ -120,7 +120,8 @@ class Simulation:
                           self._noise_rng, sc.vehicle.jets.noise_sample_s, sc.sim.control_period_s))
         ph.set_jet_noise(self.noise.samples)
         self._draw_disturbances()
-        monitor = TouchdownMonitor(ph.pad_names)
+        target = sc.touchdown.target
+        monitor = TouchdownMonitor(ph.pad_names, target.position_pcpf_m if target.given else None)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
         term_values, error = None, None
         with ph.callbacks(), mujoco_log.capture() as mujoco_messages, \

@@ -35,6 +35,7 @@ class TouchdownMonitor:
     """Fed once per physics step near the ground; keeps the first-contact records."""
 
     pad_names: list[str]
+    target_pcpf_m: tuple[float, float, float] | None = None  # for target_error_m
     pads: list[PadRecord] = field(init=False)
     snapshot: dict | None = None
     hull_contact: bool = False
@@ -70,6 +71,7 @@ class TouchdownMonitor:
         first = self.snapshot is None and (bool(new) or self.hull_contact)
         if first:
             self.snapshot = vehicle_snapshot(physics)
+            self.snapshot["target_error_m"] = target_error(physics, self.target_pcpf_m)
         return first
 
 
@@ -91,6 +93,19 @@ def vehicle_snapshot(physics) -> dict:
         "latitude_deg": lat,
         "longitude_deg": lon,
     }
+
+
+def target_error(physics, target_pcpf_m) -> dict | None:
+    """The CoM at touchdown less the target (None without one) [m]: planet-fixed components
+    (``pcpf``), the part along the target's local vertical (``up``: its position over the planet's
+    centre) and the distance across it (``horizontal``)."""
+    if target_pcpf_m is None:
+        return None
+    target = np.asarray(target_pcpf_m, float)
+    d = physics.position_pcpf_m() - target
+    up = float(d @ target) / float(np.linalg.norm(target))
+    return {"pcpf": d.tolist(), "up": up,
+            "horizontal": float(np.sqrt(max(float(d @ d) - up * up, 0.0)))}
 
 
 def support_margin(physics) -> float | None:
@@ -196,7 +211,7 @@ def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Threshol
     out["pads"] = [dataclasses.asdict(p) for p in monitor.pads]
     out["hull_contact"] = monitor.hull_contact
     out["terms"] = term_values
-    out["thresholds"] = dataclasses.asdict(limits)
+    out["thresholds"] = {k: v for k, v in dataclasses.asdict(limits).items() if k != "target"}
     return out
 
 

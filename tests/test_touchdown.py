@@ -91,6 +91,23 @@ def test_pad_impulses_balance_the_momentum_of_the_drop():
     assert abs(total - expected) / expected < 0.01
 
 
+def test_target_error_is_the_com_at_touchdown_less_the_target():
+    """A 2-m drop from rest at (lat 0, lon 0) aimed at the release point: at first contact the CoM
+    is 2 m (the pads' drop) below it along the local vertical and on the vertical through it
+    (Coriolis moves it ~1e-5 m in the 1.6-s fall); the planet-fixed components say the same. No
+    target, no error."""
+    assert _drop(2.0).report["touchdown"]["target_error_m"] is None
+    release = Physics(scenario_mod.load("droptest")).planet.radius_m + 2.95
+    sc = with_tables(scenario_mod.load("droptest"),
+                     touchdown={"target": scenario_mod.Target((release, 0.0, 0.0))})
+    err = Simulation(sc).run().report["touchdown"]["target_error_m"]
+    step = 2.55 * sc.sim.timestep_s  # one step's travel at the impact speed sqrt(2 g 2 m)
+    assert -2.0 - step <= err["up"] <= -2.0 + 1e-3  # the first step with a pad in contact
+    assert err["horizontal"] < 1e-3
+    assert err["pcpf"][0] == pytest.approx(err["up"], abs=1e-9)
+    assert abs(err["pcpf"][1]) < 1e-3 and abs(err["pcpf"][2]) < 1e-3
+
+
 def test_rigid_gear_lands_on_the_pads_too():
     rep = _drop(0.8, vehicle={"landing_gear": "rigid"}).report
     terms = rep["touchdown"]["terms"]
