@@ -104,6 +104,7 @@ FLOAT_SLOTS = (
     ("STEP_H", 1), ("STEP_T0", 1),  # the current mj_step call's step length, this step's start [s]
     ("NOISE_A", 3), ("NOISE_B", 3),  # Eq. (60) noise profile over the step, per jet set
     ("ENG_NOISE_A", MAX_ENG_NOISE), ("ENG_NOISE_B", MAX_ENG_NOISE),  # engine thrust noise profile
+    ("THRUST_SCALE", MAX_ACT), ("LEAK", 1),  # faults: thrust scale per actuator, a leak [kg/s]
 )
 
 
@@ -319,29 +320,31 @@ def _engine_stage(ci, cf):
         if role == 0:
             continue
         g = 0.0
+        c = cf[F.C_MAIN]
         if empty:
             g = 0.0
         elif role == 1:
             g = cf[F.MAIN_THRUST]
-            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_MAIN]
-            flow_rate += g * slope[a] / cf[F.C_MAIN]
         elif role < 10:  # a throttled engine with thrust noise
             k = role - ROLE_NOISY_ENGINE
             n = _noise_at(cf, F.ENG_NOISE_A, F.ENG_NOISE_B, k, s) if means else _interpolate(
                 ci[I.ENG_NOISE], ci[I.ENG_NOISE_CH], ci[I.ENG_NOISE_N], cf[F.ENG_NOISE_DT],
                 0.0, k, t)
             g = cf[F.MAIN_THRUST] * (1.0 + cf[F.ENG_NOISE_FRAC] * n)
-            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_MAIN]
-            flow_rate += g * slope[a] / cf[F.C_MAIN]
         else:
             g = jet
+            c = cf[F.C_JET]
             if noise_on and ctrl[a] > 0.0:  # Eq. (60): no noise on a jet commanded off
                 n = _noise_at(cf, F.NOISE_A, F.NOISE_B, role - 10, s) if means else _noise(
                     ci, cf, role - 10, t)
                 g += cf[F.JET_F0] * cf[F.NOISE_FRAC] * n
-            flow += g * act[ci[I.ACTADR + a]] / cf[F.C_JET]
-            flow_rate += g * slope[a] / cf[F.C_JET]
+        if not empty:
+            g *= cf[F.THRUST_SCALE + a]  # a fault's scale (1 nominal)
+            flow += g * act[ci[I.ACTADR + a]] / c
+            flow_rate += g * slope[a] / c
         gainprm[a * GAINPRM_STRIDE] = g
+    if not empty:
+        flow += cf[F.LEAK]  # a fault's leak: flow without thrust
     ctrl[ci[I.PROP_ACT]] = flow
     scratch = _view(ci, I.SCRATCH, 8)
     scratch[3] = flow
@@ -593,6 +596,8 @@ def _compiled_passive():
 # ---- installing ----------------------------------------------------------------------------------
 _LOCK = threading.Lock()
 _owner: object | None = None
+_open = 0  # owners whose `installed` block is open (one flying, the others lent out: `lent`)
+_before: tuple = (None, None)  # the callbacks installed before the first of them
 _TIME_OFFSET: int | None = None
 
 
@@ -721,6 +726,13 @@ def write_context(ph) -> None:
     cf[F.SPIN] = ph.rotation_radps
     cf[F.STEP_H] = m.opt.timestep
     ci[I.FLAGS] |= _write_aero(ph, ci, cf)
+    write_faults(ph)
+
+
+def write_faults(ph) -> None:
+    """The faults' thrust scale per actuator and leak flow (`mjlander.faults`)."""
+    _CTX_F[F.THRUST_SCALE:F.THRUST_SCALE + ph.model.nu] = ph.thrust_scale
+    _CTX_F[F.LEAK] = ph.leak_kgps
 
 
 def write_jet_noise(samples: np.ndarray, t0_s: float) -> None:
@@ -772,24 +784,58 @@ def time_address(data: mujoco.MjData) -> int:
 def installed(owner: object) -> Iterator[None]:
     """Install the compiled callbacks for ``owner`` (whose context is already written); restore after.
 
-    Only one owner at a time per process: the callbacks and their context are process-global.
+    Only one owner at a time per process: the callbacks and their context are process-global. An
+    owner may lend them out while its run waits (`lent`); what was installed before the first of
+    the owners whose blocks are open is restored when the last one closes.
     """
-    global _owner
+    global _owner, _open, _before
     with _LOCK:
         if _owner is not None and _owner is not owner:
             raise RuntimeError("another mjlander Physics has the MuJoCo callbacks installed")
         nested = _owner is owner
         _owner = owner
+        if not nested:
+            if _open == 0:
+                _before = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
+            _open += 1
     if nested:
         yield
         return
-    saved = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
-    mujoco.set_mjcb_passive(_compiled_passive().ctypes)
-    mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
+    _set_ours()
     try:
         yield
     finally:
-        mujoco.set_mjcb_passive(saved[0])
-        mujoco.set_mjcb_act_dyn(saved[1])
         with _LOCK:
+            _open -= 1
+            if _open == 0:
+                mujoco.set_mjcb_passive(_before[0])
+                mujoco.set_mjcb_act_dyn(_before[1])
             _owner = None
+
+
+def _set_ours() -> None:
+    mujoco.set_mjcb_passive(_compiled_passive().ctypes)
+    mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
+
+
+@contextlib.contextmanager
+def lent(owner: object) -> Iterator[None]:
+    """While the block runs, ``owner`` (inside its `installed` block, stepping nothing) lends the
+    callbacks to other owners in this process; after it, its context is back as it was, bit for
+    bit. A run flown a tick at a time from outside (`mjlander.envs`) waits in such a block, so
+    several runs can take turns in one process."""
+    global _owner
+    with _LOCK:
+        if _owner is not owner:
+            raise RuntimeError("only the owner of the MuJoCo callbacks can lend them")
+        saved = _CTX_I.copy(), _CTX_F.copy()
+        _owner = None
+    try:
+        yield
+    finally:
+        with _LOCK:
+            if _owner is not None:
+                raise RuntimeError("another mjlander Physics still has the MuJoCo callbacks")
+            _CTX_I[:], _CTX_F[:] = saved
+            _owner = owner
+        _set_ours()
