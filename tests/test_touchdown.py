@@ -48,7 +48,8 @@ def test_verdict_is_consistent_with_its_terms_over_random_term_sets():
 def test_report_carries_terms_and_thresholds():
     rep = Simulation(scenario_mod.load("droptest")).run().report
     td = rep["touchdown"]
-    assert td["thresholds"] == dataclasses.asdict(scenario_mod.load("droptest").touchdown)
+    limits = dataclasses.asdict(scenario_mod.load("droptest").touchdown)
+    assert td["thresholds"] == {k: v for k, v in limits.items() if k != "target"}  # numbers only
     assert verdict(td["terms"], scenario_mod.load("droptest").touchdown)[0] == rep["outcome"]
     for pad in td["pads"]:
         assert {"first_contact_t_s", "velocity_surface_mps", "peak_normal_force_N", "impulse_Ns",
