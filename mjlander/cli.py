@@ -110,6 +110,8 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-plots", action="store_true", help="no PNG plots even with matplotlib")
     gold = sub.add_parser("golden", help="compare the golden terminal states (tests/golden, in a checkout)")
     gold.add_argument("--update", action="store_true", help="regenerate the golden files")
+    gold.add_argument("--only", action="append", metavar="SCENARIO", default=None,
+                      help="only this scenario's cases (repeatable)")
     return p
 
 
@@ -210,12 +212,15 @@ def _golden(args: argparse.Namespace) -> int:
         raise ScenarioError(f"golden: the golden files are in a checkout's tests/golden "
                             f"({golden.GOLDEN_DIR} is not here: an installed wheel does not carry them)")
 
+    only = None if args.only is None else set(args.only)
+    if only is not None and (unknown := only - {s for s, _ in golden.cases()}):
+        raise ScenarioError(f"golden: --only: no shipped scenario {', '.join(sorted(unknown))}")
     if args.update:
-        for path in golden.update():
+        for path in golden.update(only):
             print(f"wrote {path}")
         return 0
     failed = 0
-    for scenario, seed, stepping, rows in golden.check():
+    for scenario, seed, stepping, rows in golden.check(only):
         name = scenario if stepping is None else f"{scenario} ({stepping} stepping)"
         print(f"{name} seed {seed}: {'ok' if not rows else f'{len(rows)} mismatches'}")
         if rows:

@@ -3,6 +3,7 @@ a few seeds, stored with their provenance, compared with per-quantity tolerances
 
     mjlander golden            compare, print a table of quantity, golden, actual, tolerance
     mjlander golden --update   regenerate the files (the only way they change; tests never write)
+    --only NAME                either, for one scenario's cases (repeatable)
 """
 
 from __future__ import annotations
@@ -137,10 +138,11 @@ def provenance(report: dict) -> dict:
             "command": "mjlander golden --update"}
 
 
-def update() -> list[Path]:
+def update(only: set[str] | None = None) -> list[Path]:
+    """Rewrite the golden files (only those of the scenarios in ``only``, when given)."""
     GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
     written = []
-    for scenario, seed, stepping in all_cases():
+    for scenario, seed, stepping in _selected(only):
         report = run_case(scenario, seed, stepping)
         path = path_for(scenario, seed, stepping)
         doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
@@ -180,10 +182,15 @@ def _fmt(v) -> str:
     return f"{v:.15g}" if isinstance(v, float) else str(v)
 
 
-def check() -> list[tuple[str, int, str | None, list]]:
-    """Run every case that has a golden file; (scenario, seed, stepping, mismatch rows) per case."""
+def _selected(only: set[str] | None) -> list[tuple[str, int, str | None]]:
+    return [case for case in all_cases() if only is None or case[0] in only]
+
+
+def check(only: set[str] | None = None) -> list[tuple[str, int, str | None, list]]:
+    """Run every case (of the scenarios in ``only``, when given); (scenario, seed, stepping,
+    mismatch rows) per case, a missing golden file a row of its own."""
     results = []
-    for scenario, seed, stepping in all_cases():
+    for scenario, seed, stepping in _selected(only):
         path = path_for(scenario, seed, stepping)
         if not path.is_file():
             results.append((scenario, seed, stepping, [("golden file", str(path), None, "missing")]))

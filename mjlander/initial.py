@@ -34,23 +34,38 @@ class Initial:
 
 @dataclass(frozen=True)
 class OrbitPeriapsis:
-    """At periapsis of an equatorial orbit on pci x, moving toward +y (Pontani Sec. 2.1), with
-    errors on that state (Pontani Sec. 6): radius + radius_offset_m at declination declination_deg
-    (right ascension 0), velocity + velocity_offset_pci_mps; attitude from 3-2-1 angles (Eq. 59)."""
+    """At periapsis of an orbit of any orientation, with errors on that state (Pontani Sec. 6).
+
+    The state is built in the orbit's perifocal frame P (x toward the periapsis, y along its
+    velocity, z the orbit normal; Pontani Sec. 2.1 with P = pci): radius + radius_offset_m at
+    declination_deg out of the orbit plane (from P x toward P z), velocity +
+    velocity_offset_perifocal_mps, attitude from 3-2-1 angles P -> body (Eq. 59). It is then turned
+    to pci by the classical angles, R = R3(raan) R1(inclination) R3(argument of periapsis), so the
+    Sec. 6 errors keep their meaning relative to the orbit; all three 0 is the equatorial orbit with
+    periapsis on pci x, moving toward +y. At t = 0 pci is the planet-fixed frame, so the periapsis
+    lies over latitude asin(sin i sin w), longitude raan + atan2(cos i sin w, cos w)."""
 
     kind: ClassVar[str] = "orbit_periapsis"
     periapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
     apoapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
-    euler_psi_theta_phi_deg: Vector = (0.0, 0.0, 0.0)
+    inclination_deg: float = _f(0.0, 180.0, default=0.0)  # > 90: retrograde
+    raan_deg: float = _f(-360.0, 360.0, default=0.0)  # ascending node, from pci x toward pci y
+    argument_of_periapsis_deg: float = _f(-360.0, 360.0, default=0.0)  # from the ascending node
+    euler_psi_theta_phi_deg: Vector = (0.0, 0.0, 0.0)  # perifocal -> body
     omega_body_degps: Vector = (0.0, 0.0, 0.0)  # w.r.t. pci, body axes
     radius_offset_m: float = _f(-1e5, 1e5, default=0.0)  # added to the periapsis radius
-    declination_deg: float = _f(-90.0, 90.0, default=0.0)  # position turned from pci x toward pci z
-    velocity_offset_pci_mps: Vector = (0.0, 0.0, 0.0)  # added to v_periapsis
+    declination_deg: float = _f(-90.0, 90.0, default=0.0)  # position turned from P x toward P z
+    velocity_offset_perifocal_mps: Vector = (0.0, 0.0, 0.0)  # added to v_periapsis
 
     def problem(self) -> str | None:
         if self.apoapsis_altitude_m < self.periapsis_altitude_m:
             return "apoapsis_altitude_m: below the periapsis"
         return None
+
+    def pci_from_perifocal(self) -> Rotation:
+        """R_pci<-P = R3(raan) R1(inclination) R3(argument of periapsis)."""
+        return Rotation.from_euler("ZXZ", np.radians(
+            [self.raan_deg, self.inclination_deg, self.argument_of_periapsis_deg]))
 
     def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
         r_p = planet.radius_m + self.periapsis_altitude_m
@@ -60,9 +75,13 @@ class OrbitPeriapsis:
         psi, theta, phi = np.radians(self.euler_psi_theta_phi_deg)
         decl = np.radians(self.declination_deg)
         r = (r_p + self.radius_offset_m) * np.array([np.cos(decl), 0.0, np.sin(decl)])
-        v = np.array([0.0, v_p, 0.0]) + np.asarray(self.velocity_offset_pci_mps, float)
-        return Initial(r, v, attitude_from_euler_321(psi, theta, phi),
-                       np.radians(self.omega_body_degps))
+        v = np.array([0.0, v_p, 0.0]) + np.asarray(self.velocity_offset_perifocal_mps, float)
+        q = attitude_from_euler_321(psi, theta, phi)
+        if not (self.inclination_deg or self.raan_deg or self.argument_of_periapsis_deg):
+            return Initial(r, v, q, np.radians(self.omega_body_degps))  # P = pci, bit for bit
+        turn = self.pci_from_perifocal()
+        q = (turn * Rotation.from_quat(q, scalar_first=True)).as_quat(scalar_first=True)
+        return Initial(turn.apply(r), turn.apply(v), q, np.radians(self.omega_body_degps))
 
 
 @dataclass(frozen=True)

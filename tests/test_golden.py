@@ -70,3 +70,10 @@ def test_every_shipped_scenario_has_a_golden_case():
     assert dict(golden.cases())["hover50"] == tuple(extra["hover50"])
     assert [c for c in golden.all_cases() if c[2] == "fixed"] == [
         (s, k, "fixed") for s in sorted(fixed) for k in fixed[s]]
+
+
+def test_only_selects_one_scenarios_cases():
+    """`mjlander golden --only hover50`: its three seeds and its fixed-stepping case, nothing else."""
+    assert golden._selected({"hover50"}) == [("hover50", 0, None), ("hover50", 1, None),
+                                             ("hover50", 2, None), ("hover50", 0, "fixed")]
+    assert golden._selected(None) == golden.all_cases()

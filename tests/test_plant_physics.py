@@ -95,6 +95,90 @@ def test_377s_lunar_coast_matches_dop853(setting, limit_m):
     assert err < limit_m
 
 
+POLAR_TO_SOUTH_POLE = {"inclination_deg": 90.0, "raan_deg": 30.0, "argument_of_periapsis_deg": -90.0}
+
+
+@pytest.mark.parametrize("setting", [DEFAULT, MULTIRATE], ids=["fixed-euler", "multirate"])
+def test_377s_polar_coast_matches_dop853(setting):
+    """The polar orbit from periapsis over the south pole: the zonal field is not symmetric about
+    this orbit's plane as it is about the equatorial one, so this is a coast of its own."""
+    sc = _scenario("pontani2023", setting, initial_state=POLAR_TO_SOUTH_POLE,
+                   sim={"duration_s": 377.0, "control_period_s": 0.2})
+    result = Simulation(sc).run()
+    rep = result.report
+    np.testing.assert_allclose(rep["initial_state"]["r_pci_m"], [0.0, 0.0, -(MOON.radius_m + 15e3)],
+                               atol=1e-9)
+    ref = _inertial_reference(rep, result.physics.gravity, result.physics.rotation_radps)
+    err = np.linalg.norm(np.array(rep["final_state"]["r_pci_m"]) - ref[:3])
+    print(f"polar coast {setting}: position error {err:.3e} m")
+    assert err < 1.0
+
+
+def _rx(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def test_inclined_periapsis_is_the_equatorial_state_turned_by_hand():
+    """r, v and the body axes of an inclined orbit's periapsis state, with every Sec. 6 error set,
+    equal R3(raan) R1(i) R3(w) times the equatorial state's (the matrices written out here); the
+    periapsis lies over the latitude and longitude the docstring gives."""
+    errors = {"radius_offset_m": -1500.0, "declination_deg": 0.2,
+              "velocity_offset_perifocal_mps": (10.0, -20.0, 30.0),
+              "euler_psi_theta_phi_deg": (-80.0, 20.0, 35.0), "omega_body_degps": (1.0, -2.0, 3.0)}
+    flat = dataclasses.replace(scenario_mod.load("pontani2023").initial_state, **errors)
+    raan, inc, argp = 47.0, 63.0, 111.0
+    tilted = dataclasses.replace(flat, raan_deg=raan, inclination_deg=inc,
+                                 argument_of_periapsis_deg=argp)
+    a = flat.build(MOON, MOON.mu_m3ps2, MOON.rotation_radps)
+    b = tilted.build(MOON, MOON.mu_m3ps2, MOON.rotation_radps)
+    turn = _rz(np.radians(raan)) @ _rx(np.radians(inc)) @ _rz(np.radians(argp))
+    np.testing.assert_allclose(b.r_pci_m, turn @ a.r_pci_m, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(b.v_pci_mps, turn @ a.v_pci_mps, rtol=0, atol=1e-11)
+    dcm = lambda q: Rotation.from_quat(q, scalar_first=True).as_matrix()  # noqa: E731
+    np.testing.assert_allclose(dcm(b.q_pci_wxyz), turn @ dcm(a.q_pci_wxyz), atol=1e-14)
+    assert np.array_equal(b.omega_body_radps, a.omega_body_radps)  # body axes: unchanged
+    nominal = dataclasses.replace(tilted, radius_offset_m=0.0, declination_deg=0.0)
+    r = nominal.build(MOON, MOON.mu_m3ps2, MOON.rotation_radps).r_pci_m
+    i, w = np.radians(inc), np.radians(argp)
+    assert np.degrees(np.arcsin(r[2] / np.linalg.norm(r))) == pytest.approx(
+        np.degrees(np.arcsin(np.sin(i) * np.sin(w))), abs=1e-12)
+    assert np.degrees(np.arctan2(r[1], r[0])) == pytest.approx(
+        raan + np.degrees(np.arctan2(np.cos(i) * np.sin(w), np.cos(w))), abs=1e-12)
+
+
+def test_equatorial_periapsis_is_unchanged_bit_for_bit():
+    """All three angles 0: the state pontani2023 always had (the golden files hold its runs)."""
+    spec = dataclasses.replace(scenario_mod.load("pontani2023").initial_state,
+                               euler_psi_theta_phi_deg=(-80.0, 20.0, 35.0), declination_deg=0.2)
+    got = spec.build(MOON, MOON.mu_m3ps2, MOON.rotation_radps)
+    r_p = MOON.radius_m + 15e3
+    v_p = np.sqrt(MOON.mu_m3ps2 * (2.0 / r_p - 2.0 / (2.0 * MOON.radius_m + 115e3)))
+    d = np.radians(0.2)
+    assert np.array_equal(got.r_pci_m, r_p * np.array([np.cos(d), 0.0, np.sin(d)]))
+    assert np.array_equal(got.v_pci_mps, np.array([0.0, v_p, 0.0]))
+    assert np.array_equal(got.q_pci_wxyz, Rotation.from_euler(
+        "ZYX", np.radians([-80.0, 20.0, 35.0])).as_quat(scalar_first=True))
+
+
+def test_inclined_coast_in_a_point_mass_field_is_the_equatorial_coast_turned():
+    """A point-mass field is isotropic, so the coast from the turned state ends at the turned end
+    state of the equatorial coast; the plant integrates in the rotating planet frame, where the
+    two paths are not turned copies of each other, so this checks the frames, not only the start."""
+    ends = {}
+    for name, angles in (("flat", {}), ("tilted", POLAR_TO_SOUTH_POLE)):
+        sc = _scenario("pontani2023", MULTIRATE, initial_state=angles,
+                       environment={"degree": 0, "order": 0},
+                       sim={"duration_s": 377.0, "control_period_s": 0.2})
+        rep = Simulation(sc).run().report
+        ends[name] = np.array(rep["final_state"]["r_pci_m"]), np.array(rep["final_state"]["v_pci_mps"])
+    turn = Rotation.from_euler("ZXZ", np.radians([30.0, 90.0, -90.0])).as_matrix()
+    dr = np.linalg.norm(ends["tilted"][0] - turn @ ends["flat"][0])
+    dv = np.linalg.norm(ends["tilted"][1] - turn @ ends["flat"][1])
+    print(f"point-mass coast, turned: position {dr:.2e} m, velocity {dv:.2e} m/s")
+    assert dr < 1e-6 and dv < 1e-9  # each coast is within 1e-7 m of DOP853 (the polar test)
+
+
 # ---- torque-free tumble ----------------------------------------------------------------------------
 
 def _tumble(setting, duration_s=100.0):

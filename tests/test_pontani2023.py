@@ -399,7 +399,7 @@ def test_sec6_initial_state_errors():
     spec = sc.initial_state
     import dataclasses
     err = dataclasses.replace(spec, radius_offset_m=-1500.0, declination_deg=0.2,
-                              velocity_offset_pci_mps=(10.0, -20.0, 30.0))
+                              velocity_offset_perifocal_mps=(10.0, -20.0, 30.0))
     a, b = spec.build(MOON, MU, W_M), err.build(MOON, MU, W_M)
     assert np.linalg.norm(b.r_pci_m) == pytest.approx(np.linalg.norm(a.r_pci_m) - 1500.0)
     assert math.degrees(math.asin(b.r_pci_m[2] / np.linalg.norm(b.r_pci_m))) == pytest.approx(0.2)
@@ -419,3 +419,27 @@ def test_nominal_landing():
     assert td["com_velocity_surface_mps"]["horizontal"] < 0.5 and td["tilt_deg"] < 5.0
     assert 360.0 < td["t_s"] < 390.0
     assert sim.controller.solver_failures <= 2
+
+
+def test_orbit_frame_d6_turns_the_initial_orbit_to_the_equator():
+    """D6: in the orbit frame the first position is on x and the orbit's momentum on z; the turned
+    packet keeps |r|, |v|, the body axes relative to the position and the rates; the ground's
+    velocity there is the pci one, omega_M c3 x r, turned the same way."""
+    from mjlander_controllers.pontani2023.controller import OrbitFrame
+    from mjlander_controllers.frames import rotation_matrix
+    init = scenario.load("pontani2023_polar").initial_state.build(MOON, MU, W_M)
+    frame = OrbitFrame(init.r_pci_m, init.v_pci_mps, W_M)
+    packet = SensorPacket(t_s=0.0, r_pci_m=tuple(init.r_pci_m), v_pci_mps=tuple(init.v_pci_mps),
+                          q_pci_wxyz=tuple(init.q_pci_wxyz), omega_body_radps=(0.1, 0.2, 0.3),
+                          mass_kg=1283.0, pad_contact=(False,) * 4)
+    o = frame.packet(packet)
+    np.testing.assert_allclose(o.r_pci_m, [np.linalg.norm(init.r_pci_m), 0.0, 0.0], atol=1e-9)
+    h = np.cross(o.r_pci_m, o.v_pci_mps)
+    np.testing.assert_allclose(h / np.linalg.norm(h), [0.0, 0.0, 1.0], atol=1e-15)
+    assert np.linalg.norm(o.v_pci_mps) == pytest.approx(np.linalg.norm(init.v_pci_mps), rel=1e-15)
+    body_pci = rotation_matrix(packet.q_pci_wxyz).T @ np.asarray(packet.r_pci_m)
+    body_o = rotation_matrix(o.q_pci_wxyz).T @ np.asarray(o.r_pci_m)
+    np.testing.assert_allclose(body_o, body_pci, atol=1e-8)
+    assert o.omega_body_radps == packet.omega_body_radps
+    np.testing.assert_allclose(frame.ground_velocity_mps(o.r_pci_m),
+                               frame.R_OP @ np.cross([0.0, 0.0, W_M], init.r_pci_m), atol=1e-15)

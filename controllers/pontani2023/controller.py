@@ -23,7 +23,13 @@ is retired: it worked around a jet layout that could not push along body z.
 * D4 ``main_engine_lag_s``: phase-2 step (2) lets the thrust act from t_k+1 + the engine's build-up;
 * D5 ``lowest_pad_touchdown``: phase-2 step (2) predicts the touchdown at the lowest pad's contact
   (attitude propagated at the sensed rate to the contact), not at the upright CoM height: a tilted
-  vehicle touches earlier, while still braking.
+  vehicle touches earlier, while still braking;
+* D6 ``orbit_frame``: the law runs in the frame in which the initial orbit is equatorial (x along
+  the first sensed position, z along the orbit's angular momentum), not in pci, so it flies an
+  orbit of any inclination; the ground's velocity is then the planet's spin vector in that frame
+  crossed with the position (Eq. 18's v_y,f = omega_M R_M along the flat y axis at the current
+  position; phase 2 step (4)-(5) on the velocity relative to the ground). Off as printed: the
+  paper's orbit is equatorial, where the frame is pci's.
 
 Horizontal-velocity correction (step 6 b, c) fires the pure-force jet pairs found in the layout
 (`pwm.transverse_force_pairs`), mixed by non-negative least squares (the paper does not say how).
@@ -34,13 +40,14 @@ m / ``mass0_kg``, not the plant's inertia.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
-from mjlander_controllers.frames import rotation_matrix
+from mjlander_controllers.frames import quat_mul, rotation_matrix
 
 from . import attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 
@@ -61,7 +68,7 @@ class Pontani2023:
                  touchdown_com_height_m: float = 0.95, solver_xtol: float = 1e-10,
                  solver_residual_tol: float = 1e-6, final_interval_tgo_s: float | None = None,
                  pwm_impulse_carry: bool = False, main_engine_lag_s: float = 0.0,
-                 lowest_pad_touchdown: bool = False):
+                 lowest_pad_touchdown: bool = False, orbit_frame: bool = False):
         if main_engine_lag_s < 0.0:
             raise ValueError("main_engine_lag_s must be >= 0")
         if not 0.0 < min_on_time_s <= min(duty_cycle_phase1_s, duty_cycle_phase2_s):
@@ -92,6 +99,7 @@ class Pontani2023:
         self.final_interval_tgo = (float(guidance_period_phase1_s) if final_interval_tgo_s is None
                                    else float(final_interval_tgo_s))
         self.pwm_impulse_carry = bool(pwm_impulse_carry)
+        self.orbit_frame = bool(orbit_frame)
 
     # ---- set-up ------------------------------------------------------------------------------
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
@@ -117,6 +125,7 @@ class Pontani2023:
         self.phase = 1
         self.tick = 0  # control periods since the first call
         self.t0: float | None = None  # time of the first call [s]
+        self.frame: OrbitFrame | None = None  # D6: set at the first call
         self.last_tick_s = self.period  # length of the tick that ends at this call [s]
         self.phase2_tick0 = None
         self.solution: g1.Solution | None = None
@@ -137,10 +146,14 @@ class Pontani2023:
         solves = self.solver_calls
         if self.t0 is None:
             self.t0, previous = t_s, -1
+            if self.orbit_frame:
+                self.frame = OrbitFrame(s.r_pci_m, s.v_pci_mps, self.w_M)
         else:
             previous = self.tick
         self.tick = round((t_s - self.t0) / self.period)
         self.last_tick_s = (self.tick - previous) * self.period
+        if self.frame is not None:
+            s = self.frame.packet(s)
         R_NB = rotation_matrix(s.q_pci_wxyz)
         iota = R_NB[:, 0]
         if self.phase == 1:
@@ -194,6 +207,8 @@ class Pontani2023:
         g = self.mu / r_k ** 2                                                   # Sec. 3.2
         a_T = g1.mean_thrust_acceleration(self.thrust / s.mass_kg, self.c_main, dt)  # Eq. (35)
         x_f, vy_f = self.R + self.hover_altitude, self.w_M * self.R              # Eq. (18)
+        if self.frame is not None:  # D6: the ground's velocity along the flat y axis
+            vy_f = self.frame.ground_speed_along_track_mps(s.r_pci_m, self.R)
         guess = g1.initial_guess(fs.vy_mps, vy_f, a_T, *self.theta1_guess)      # Eq. (34)
         self.solver_calls += 1
         p, ok, nfev = g1.solve(x0, a_T, g, x_f, vy_f, guess, self.solver_xtol)  # Eq. (33)
@@ -255,8 +270,11 @@ class Pontani2023:
     # ---- phase 2 -------------------------------------------------------------------------------
     def _guidance_phase2(self, s: SensorPacket, iota: np.ndarray) -> None:
         R_NB = rotation_matrix(s.q_pci_wxyz)
-        d = g2.decide(np.asarray(s.r_pci_m, float), np.asarray(s.v_pci_mps, float), iota, self.main_on,
-                      s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=self.w_M,
+        v, w_M = np.asarray(s.v_pci_mps, float), self.w_M
+        if self.frame is not None:  # D6: steps (4)-(5) on the velocity relative to the ground
+            v, w_M = v - self.frame.ground_velocity_mps(s.r_pci_m), 0.0
+        d = g2.decide(np.asarray(s.r_pci_m, float), v, iota, self.main_on,
+                      s.mass_kg, mu=self.mu, radius_m=self.R, rotation_radps=w_M,
                       thrust_N=self.thrust, touchdown_com_height_m=self.touchdown_com_height,
                       pad_drop_m=self._pad_drop(s, R_NB) if self.lowest_pad_touchdown else 0.0,
                       dt_s=self.p["guidance_period_phase2_s"], lag_s=self.main_engine_lag,
@@ -316,3 +334,31 @@ class Pontani2023:
                         on[j] = min(on[j] + t_h, dc)
             self.pulse_end = t_s + on
         return on
+
+
+class OrbitFrame:
+    """D6: the frame O in which the initial orbit is equatorial (x along r_0, z along r_0 x v_0);
+    the packet's position, velocity and attitude are turned into it, rates stay in body axes."""
+
+    def __init__(self, r_pci_m, v_pci_mps, rotation_radps: float):
+        r, v = np.asarray(r_pci_m, float), np.asarray(v_pci_mps, float)
+        x = r / np.linalg.norm(r)
+        z = np.cross(r, v)
+        z /= np.linalg.norm(z)
+        self.R_OP = np.array([x, np.cross(z, x), z])  # rows: O's axes in pci
+        self.q_OP = Rotation.from_matrix(self.R_OP).as_quat(scalar_first=True)
+        self.spin_O = rotation_radps * self.R_OP[:, 2]  # the planet's spin vector in O [rad/s]
+
+    def packet(self, s: SensorPacket) -> SensorPacket:
+        return dataclasses.replace(s, r_pci_m=self.R_OP @ np.asarray(s.r_pci_m, float),
+                                   v_pci_mps=self.R_OP @ np.asarray(s.v_pci_mps, float),
+                                   q_pci_wxyz=quat_mul(self.q_OP, s.q_pci_wxyz))
+
+    def ground_velocity_mps(self, r_O_m) -> np.ndarray:
+        return np.cross(self.spin_O, r_O_m)
+
+    def ground_speed_along_track_mps(self, r_O_m, radius_m: float) -> float:
+        """The ground's velocity at radius_m under r_O_m along O z x r_hat (the flat y axis)."""
+        r_hat = np.asarray(r_O_m, float) / np.linalg.norm(r_O_m)
+        y = np.cross([0.0, 0.0, 1.0], r_hat)
+        return float(self.ground_velocity_mps(radius_m * r_hat) @ (y / np.linalg.norm(y)))
