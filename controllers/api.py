@@ -51,6 +51,26 @@ class PlanetInfo:
 
 
 @dataclass(frozen=True)
+class TargetInfo:
+    """The landing site the scenario names (its ``[target]``), for flight software that can aim;
+    the run report measures the touchdown from it (``touchdown.target_error_m``).
+
+    Attributes:
+        name: the site's name in the shipped table (``apollo11``, ``change4``, ...), or ``""`` for
+            a latitude and longitude given in the scenario.
+        latitude_rad: planetocentric latitude [rad].
+        longitude_rad: east longitude [rad].
+        position_pcpf_m: (3,) the site on the planet's reference sphere (``PlanetInfo.radius_m``),
+            planet-fixed [m]; in pci at time t it is this turned by ``rotation_radps * t`` about z.
+    """
+
+    name: str
+    latitude_rad: float
+    longitude_rad: float
+    position_pcpf_m: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class VehicleInfo:
     """What flight software may know about the vehicle and the world before the run starts
     (handed to `Controller.reset`, read from the compiled model, not from a paper).
@@ -78,6 +98,7 @@ class VehicleInfo:
             full throttle).
         despin_torque_Nm: the despin assembly's torque about body x at full command [N m] (0: the
             vehicle has none).
+        target: the landing site (`TargetInfo`), or None when the scenario names none.
     """
 
     name: str
@@ -94,6 +115,7 @@ class VehicleInfo:
     planet: PlanetInfo
     engines: tuple[JetInfo, ...] = ()
     despin_torque_Nm: float = 0.0
+    target: TargetInfo | None = None
 
     def jet_torque_axes(self) -> np.ndarray:
         """(n_jets, 3) torque per newton of each jet about the centre of mass, body frame [m]:

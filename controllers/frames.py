@@ -125,3 +125,19 @@ def body_to_pci_cylindrical(theta: float, euler123) -> np.ndarray:
 def euler123_cylindrical(theta: float, rot_body_to_pci: np.ndarray) -> np.ndarray:
     """The 1-2-3 angles of a body -> pci rotation seen from the cylindrical frame at theta."""
     return np.array(euler123_from_matrix(rot_body_to_pci.T @ cylindrical_axes_pci(theta)))
+
+
+# ---- the landing site ---------------------------------------------------------------------------
+
+def aim_site_rad(vehicle, latitude_deg: float | None, longitude_deg: float | None
+                 ) -> tuple[float, float]:
+    """(latitude, longitude) [rad] of the site a controller aims at: the ones it was given (its
+    parameters), else the scenario's ``[target]`` (``VehicleInfo.target``)."""
+    if latitude_deg is not None and longitude_deg is not None:
+        return math.radians(latitude_deg), math.radians(longitude_deg)
+    if latitude_deg is not None or longitude_deg is not None:
+        raise ValueError("give both target_latitude_deg and target_longitude_deg, or neither")
+    if vehicle.target is None:
+        raise ValueError("no landing site: give target_latitude_deg and target_longitude_deg, "
+                         "or a [target] in the scenario")
+    return vehicle.target.latitude_rad, vehicle.target.longitude_rad

@@ -23,7 +23,8 @@ from pathlib import Path
 from mjlander_controllers import api, frames
 
 OUT = Path(__file__).resolve().parent / "api.md"
-MESSAGES = (api.SensorPacket, api.ActuatorCommand, api.VehicleInfo, api.JetInfo, api.PlanetInfo)
+MESSAGES = (api.SensorPacket, api.ActuatorCommand, api.VehicleInfo, api.JetInfo, api.PlanetInfo,
+            api.TargetInfo)
 _ENTRY = re.compile(r"^(\w+): (.*)$")
 
 

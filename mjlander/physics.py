@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from mjlander_controllers.api import JetInfo, PlanetInfo, SensorPacket, VehicleInfo
+from mjlander_controllers.api import JetInfo, PlanetInfo, SensorPacket, TargetInfo, VehicleInfo
 from mjlander_controllers import frames
 from mjlander_controllers.frames import enu_basis
 
@@ -210,7 +210,16 @@ class Physics:
             jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=jets,
             gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet,
             engines=engines,
-            despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0)
+            despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0,
+            target=self._target_info())
+
+    def _target_info(self) -> TargetInfo | None:
+        site = self.scenario.target
+        if site is None:
+            return None
+        return TargetInfo(site.name, math.radians(site.latitude_deg),
+                          math.radians(site.longitude_deg),
+                          tuple((self.planet.radius_m * site.unit_pcpf()).tolist()))
 
     def pad_ground_gaps_m(self) -> np.ndarray:
         """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray

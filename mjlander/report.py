@@ -50,6 +50,10 @@ PLOTTED = (("touchdown.com_velocity_surface_mps.vertical", "touchdown vertical v
            ("touchdown.mass_kg", "mass at touchdown [kg]"))
 
 
+TARGET_ERROR = "touchdown.target_error_m"
+TARGET_EN = ("touchdown.target_error_en_m[0]", "touchdown.target_error_en_m[1]")  # east, north
+
+
 def _num(x: Any) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
@@ -119,6 +123,43 @@ def _reference_md(ref: dict, rows: list[dict], path: Path) -> list[str]:
     return out
 
 
+def _landing_points(rows: list[dict]) -> list[tuple[float, float, float, str]]:
+    """(east, north, distance, outcome) from the target of every run that touched down."""
+    return [(float(r[TARGET_EN[0]]), float(r[TARGET_EN[1]]), float(r[TARGET_ERROR]), r["outcome"])
+            for r in rows if all(_num(r.get(c)) for c in (TARGET_ERROR, *TARGET_EN))]
+
+
+def _target_name(sc) -> str:
+    if sc is None or sc.target is None:
+        return "the target"
+    t = sc.target
+    return f"`{t.name}` ({t.latitude_deg:.5g}, {t.longitude_deg:.5g} deg)" if t.name else (
+        f"({t.latitude_deg:.5g}, {t.longitude_deg:.5g} deg)")
+
+
+def _landing_md(rows: list[dict], sc) -> list[str]:
+    """The landing points' statistics about the scenario's [target] (nothing without one)."""
+    pts = _landing_points(rows)
+    if not pts:
+        return []
+    import numpy as np
+
+    east, north, dist = (np.array([p[i] for p in pts]) for i in range(3))
+    sd = (lambda x: float(np.std(x, ddof=1))) if len(pts) > 1 else (lambda x: math.nan)
+    return ["", "## Landing points", "",
+            f"From {_target_name(sc)} to the point beneath the CoM at touchdown: the great-circle "
+            f"distance on the reference sphere and its east and north parts at the target "
+            f"(`{TARGET_ERROR}`, `touchdown.target_error_en_m`); {len(pts)} runs touched down.", "",
+            "| | east [m] | north [m] | distance [m] |", "|---|---:|---:|---:|",
+            f"| mean | {_g(float(east.mean()))} | {_g(float(north.mean()))} | {_g(float(dist.mean()))} |",
+            f"| σ | {_g(sd(east))} | {_g(sd(north))} | {_g(sd(dist))} |",
+            f"| min | {_g(float(east.min()))} | {_g(float(north.min()))} | {_g(float(dist.min()))} |",
+            f"| max | {_g(float(east.max()))} | {_g(float(north.max()))} | {_g(float(dist.max()))} |",
+            "", f"Distance quantiles: 50 % (CEP) {_g(float(np.quantile(dist, 0.5)))} m, 90 % "
+            f"{_g(float(np.quantile(dist, 0.9)))} m, 99 % {_g(float(np.quantile(dist, 0.99)))} m "
+            "(linear interpolation between order statistics)."]
+
+
 def write_report(out: str | Path, reference: str | None = None, plots: bool = True) -> Path:
     """Write DIR/report.md (and DIR/plots/*.png with matplotlib); return the report's path."""
     out = Path(out)
@@ -179,6 +220,7 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
     if ref is not None:
         md += [""] + _reference_md(ref, rows, ref_path)
 
+    md += _landing_md(rows, sc)
     md += ["", "## Terminal quantities", "", "Over the runs that have each quantity.", "",
            "| quantity | n | mean | σ | min | max |", "|---|---:|---:|---:|---:|---:|"]
     drawn = {d["path"] for d in disp}
@@ -237,9 +279,12 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
         _save(fig, p)
         plt.close(fig)
         made.append(p)
+    pts = _landing_points(rows)
+    if pts:
+        made.append(_landing_map(folder, pts, sc, plt))
     landed = [r for r in rows if _num(r.get("touchdown.latitude_deg"))
               and _num(r.get("touchdown.longitude_deg"))]
-    if landed and sc is not None:
+    if landed and sc is not None and not pts:
         from .planets import PLANETS
 
         radius = PLANETS[sc.environment.planet].radius_m
@@ -276,6 +321,31 @@ def _plots(out: Path, rows: list[dict], sc) -> list[Path] | None:
         plt.close(fig)
         made.append(p)
     return made
+
+
+def _landing_map(folder: Path, pts: list[tuple[float, float, float, str]], sc, plt) -> Path:
+    """The landing points on a local east-north map centred on the target, by outcome, with the
+    circle holding half of them (CEP)."""
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for outcome in sorted({p[3] for p in pts}):
+        sel = [p for p in pts if p[3] == outcome]
+        ax.scatter([p[0] for p in sel], [p[1] for p in sel], s=12, label=outcome)
+    ax.plot([0.0], [0.0], "k+", ms=14, mew=2, label="target")
+    cep = float(np.quantile([p[2] for p in pts], 0.5))
+    a = np.linspace(0.0, 2.0 * np.pi, 181)
+    ax.plot(cep * np.cos(a), cep * np.sin(a), "k:", lw=1, label=f"CEP {cep:.4g} m")
+    ax.set_xlabel("east of the target [m]")
+    ax.set_ylabel("north of the target [m]")
+    ax.set_title(_target_name(sc).replace("`", ""), fontsize=9)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    p = folder / "scatter_landing.png"
+    _save(fig, p)
+    plt.close(fig)
+    return p
 
 
 def _save(fig, path: Path) -> None:

@@ -26,12 +26,13 @@ def build(*, scenario: str, controller: str | None, seed: int, outcome: str, rea
           engine_cutoff: dict | None = None, error: dict | None = None,
           stepping: dict | None = None, gnc: dict | None = None,
           propellant_used_kg: float | None = None, mujoco_warnings: dict | None = None,
-          mujoco_warning_messages: list[str] | None = None, settings: dict | None = None) -> dict:
+          mujoco_warning_messages: list[str] | None = None, settings: dict | None = None,
+          target: dict | None = None) -> dict:
     """A report with every key of the schema, in its order."""
     return {"schema": SCHEMA, "scenario": scenario, "controller": controller, "seed": seed,
             "outcome": outcome, "reason": reason, "sim_time_s": sim_time_s,
             "wall_time_s": wall_time_s, "initial_state": initial_state, "final_state": final_state,
-            "touchdown": touchdown, "engine_cutoff": engine_cutoff, "error": error,
+            "target": target, "touchdown": touchdown, "engine_cutoff": engine_cutoff, "error": error,
             "stepping": stepping, "gnc": gnc, "propellant_used_kg": propellant_used_kg,
             "mujoco_warnings": mujoco_warnings, "mujoco_warning_messages": mujoco_warning_messages,
             "versions": versions(), "settings": settings}

@@ -17,9 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from . import sites
 from .fileio import read_toml
 from .paths import asset_path
 from .registry import INITIAL_STATES, SENSOR_MODELS
+from .sites import Site
 
 
 class ScenarioError(ValueError):
@@ -209,6 +211,7 @@ class Scenario:
     source: str = ""  # file the scenario came from
     reference: str = ""  # [scenario] reference: published results beside which `mjlander report` sets ours
     dispersions: tuple["Dispersion", ...] = ()  # [dispersions]: what a Monte Carlo campaign draws
+    target: Site | None = None  # [target]: the landing site the report measures the touchdown from
 
     def with_overrides(self, **changes: Any) -> "Scenario":
         return dataclasses.replace(self, **changes)
@@ -259,7 +262,7 @@ def load(name_or_path: str | Path) -> Scenario:
     data = _read_toml(path)
     where = str(path)
     _check_keys(data, {"scenario", "vehicle", "environment", "initial_state", "controller", "sim",
-                       "touchdown", "terrain", "sensors", "dispersions"}, "", where)
+                       "touchdown", "terrain", "sensors", "dispersions", "target"}, "", where)
     for section, table in data.items():
         if not isinstance(table, dict):
             raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
@@ -298,6 +301,8 @@ def load(name_or_path: str | Path) -> Scenario:
         sensors=_build(Sensors, data.get("sensors", {}), "sensors", where),
         source=where,
     )
+    if "target" in data:
+        sc = dataclasses.replace(sc, target=_target(data["target"], sc.environment.planet, where))
     sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
     sc = dataclasses.replace(sc, environment=_gravity_field(sc.environment, where))
     if (ref := reference_path(sc)) is not None:
@@ -439,6 +444,35 @@ def _initial_state(table: Any, where: str) -> InitialState:
             raise ScenarioError(f"{where}: initial_state.{key}: not a key of kind '{kind}' "
                                 f"(allowed: kind, {', '.join(keys)})")
     return _build(cls, {k: v for k, v in table.items() if k != "kind"}, "initial_state", where)
+
+
+def _target(table: dict, planet: str, where: str) -> Site:
+    """``[target]``: ``site = "NAME"`` from `mjlander.sites.table`, or ``latitude_deg`` and
+    ``longitude_deg``; the site must be on the scenario's planet."""
+    _check_keys(table, {"site", "latitude_deg", "longitude_deg"}, "target", where)
+    if "site" in table:
+        name = _typed(table["site"], str, "target.site", where)
+        if len(table) > 1:
+            raise ScenarioError(f"{where}: target.site: give a site or a latitude and longitude, "
+                                "not both")
+        site = sites.table().get(name)
+        if site is None:
+            raise ScenarioError(f"{where}: target.site: '{name}' not one of "
+                                f"{', '.join(sorted(sites.table()))} (assets/planets/sites.toml)")
+        if site.planet != planet:
+            raise ScenarioError(f"{where}: target.site: '{name}' is on {site.planet}, the scenario "
+                                f"flies over {planet}")
+        return site
+    for key in ("latitude_deg", "longitude_deg"):
+        if key not in table:
+            raise ScenarioError(f"{where}: target.{key}: required key missing (or give target.site)")
+    lat = _typed(table["latitude_deg"], float, "target.latitude_deg", where)
+    lon = _typed(table["longitude_deg"], float, "target.longitude_deg", where)
+    if not -90.0 <= lat <= 90.0:
+        raise ScenarioError(f"{where}: target.latitude_deg: {lat} outside [-90.0, 90.0]")
+    if not -360.0 <= lon <= 360.0:
+        raise ScenarioError(f"{where}: target.longitude_deg: {lon} outside [-360.0, 360.0]")
+    return Site("", planet, lat, lon)
 
 
 # ---- generic, type-driven table -> dataclass ---------------------------------------------------

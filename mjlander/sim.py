@@ -27,7 +27,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 
-from . import actuators, atmosphere, mujoco_log, run_report, sensors, stepping, touchdown
+from . import actuators, atmosphere, mujoco_log, run_report, sensors, sites, stepping, touchdown
 from .physics import Physics
 from .plugins import PluginError, check_allowed, make_controller
 from .scenario import Scenario, ScenarioError, keyed
@@ -167,7 +167,9 @@ class Simulation:
             scenario=sc.name, controller=self.controller_name, seed=self.seed, outcome=outcome,
             reason=reason, sim_time_s=float(ph.data.time), wall_time_s=time.perf_counter() - wall0,
             initial_state=initial_state, final_state=final_state,
-            touchdown=touchdown.report(monitor, term_values, sc.touchdown),
+            touchdown=touchdown.report(monitor, term_values, sc.touchdown, sc.target,
+                                       ph.planet.radius_m),
+            target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
             stepping=self.stepper.report() if self.stepper is not None else None,
             gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used_kg(),

@@ -13,7 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import sites
 from .scenario import Touchdown as Thresholds
+from .sites import Site
 
 OUTCOMES = ("landed", "hard_landing", "tipped_over", "crashed")
 STROKE_MARGIN_M = 1e-3  # a strut within this of its end stop has bottomed out
@@ -188,11 +190,18 @@ def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
                       f"{t['horizontal_speed_mps']:.2f} m/s, tilt {t['tilt_deg']:.1f} deg within limits")
 
 
-def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Thresholds) -> dict | None:
-    """The report's ``touchdown`` entry: the snapshot, per-pad records, terms and thresholds."""
+def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Thresholds,
+           target: Site | None = None, radius_m: float = 0.0) -> dict | None:
+    """The report's ``touchdown`` entry: the snapshot, the target error (null without a target),
+    per-pad records, terms and thresholds."""
     if monitor.snapshot is None:
         return None
     out = dict(monitor.snapshot)
+    out["target_error_m"] = out["target_error_en_m"] = None
+    if target is not None:
+        beneath = sites.unit_vector(out["latitude_deg"], out["longitude_deg"])
+        d, east, north = sites.target_error(target, beneath, radius_m)
+        out["target_error_m"], out["target_error_en_m"] = d, [east, north]
     out["pads"] = [dataclasses.asdict(p) for p in monitor.pads]
     out["hull_contact"] = monitor.hull_contact
     out["terms"] = term_values

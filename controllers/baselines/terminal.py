@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
-from mjlander_controllers.frames import enu_basis
+from mjlander_controllers.frames import aim_site_rad, enu_basis
 
 from .tracking import ThrustTracker
 
@@ -31,12 +31,13 @@ class TerminalDescent:
 
     telemetry_units = {"phase": "1", "main_on": "1", "accel_cmd_mps2": "m/s^2"}
 
-    def __init__(self, *, target_latitude_deg: float, target_longitude_deg: float,
+    def __init__(self, *, target_latitude_deg: float | None = None,
+                 target_longitude_deg: float | None = None,
                  gate_height_m: float = 10.0, touchdown_speed_mps: float = 0.7,
                  terminal_time_s: float = 2.0, terminal_gain_per_s: float = 1.0,
                  natural_frequency_radps: float = 2.0, damping_ratio: float = 1.0,
                  min_on_time_s: float = 0.02, max_misalignment_deg: float = 20.0):
-        self.target = (math.radians(target_latitude_deg), math.radians(target_longitude_deg))
+        self.target_deg = (target_latitude_deg, target_longitude_deg)  # None: VehicleInfo.target
         if gate_height_m <= 0.0 or touchdown_speed_mps <= 0.0 or terminal_time_s < 0.0:
             raise ValueError("gate_height_m and touchdown_speed_mps must be > 0, terminal_time_s >= 0")
         self.gate = float(gate_height_m)
@@ -50,7 +51,7 @@ class TerminalDescent:
         self.vehicle = vehicle
         self.period = control_period_s
         self.tracker = ThrustTracker(vehicle, control_period_s, *self.attitude)
-        lat, lon = self.target
+        lat, lon = aim_site_rad(vehicle, *self.target_deg)
         self.site_pcpf = vehicle.planet.radius_m * np.array(
             [math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)])
         self.pad_depth = -min(p[0] for p in vehicle.pads_body_m)  # pads below the CoM [m]

@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.frames import aim_site_rad
 
 from . import dispatch as dsp
 from .emc import HorizontalAxis, VerticalAxis
@@ -30,7 +31,8 @@ from .guidance import HorizontalSeptic, VerticalQuartic
 class Canuto2013:
     """Vertical braking guidance, horizontal Embedded Model Control, four-thruster dispatch."""
 
-    def __init__(self, *, target_latitude_deg: float, target_longitude_deg: float,
+    def __init__(self, *, target_latitude_deg: float | None = None,
+                 target_longitude_deg: float | None = None,
                  design_frequency_hz: float = 0.3, control_period_s: float = 0.1,
                  estimator_frequencies_hz=(0.8, 0.9, 1.0, 1.1, 1.2),
                  vertical_frequency_hz: float = 0.2,
@@ -42,7 +44,7 @@ class Canuto2013:
             raise ValueError(f"dispatch must be '{dsp.AS_PRINTED}' or '{dsp.CONSISTENT}', got {dispatch!r}")
         if len(tuple(estimator_frequencies_hz)) != 5 or len(tuple(vertical_estimator_frequencies_hz)) != 3:
             raise ValueError("need 5 horizontal and 3 vertical estimator frequencies")
-        self.target = (math.radians(target_latitude_deg), math.radians(target_longitude_deg))
+        self.target_deg = (target_latitude_deg, target_longitude_deg)  # None: VehicleInfo.target
         self.f_u = float(design_frequency_hz)
         self.design_period = float(control_period_s)
         self.est_freqs = tuple(float(f) for f in estimator_frequencies_hz)
@@ -61,7 +63,7 @@ class Canuto2013:
         self.vehicle = vehicle
         self.T = float(control_period_s)
         planet = vehicle.planet
-        lat, lon = self.target
+        lat, lon = aim_site_rad(vehicle, *self.target_deg)
         r_o = planet.radius_m * np.array([math.cos(lat) * math.cos(lon),
                                           math.cos(lat) * math.sin(lon), math.sin(lat)])
         self.frame = LocalFrame(r_o, planet.radius_m, planet.rotation_radps)
