@@ -61,8 +61,10 @@ class OrbitPeriapsis:
             return "apoapsis_altitude_m: below the periapsis"
         return None
 
-    def pci_from_perifocal(self) -> Rotation:
+    def pci_from_perifocal(self) -> "Rotation":
         """R_pci<-P = R3(raan) R1(inclination) R3(argument of periapsis)."""
+        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
+
         return Rotation.from_euler("ZXZ", np.radians(
             [self.raan_deg, self.inclination_deg, self.argument_of_periapsis_deg]))
 
@@ -78,6 +80,8 @@ class OrbitPeriapsis:
         q = attitude_from_euler_321(psi, theta, phi)
         if not (self.inclination_deg or self.raan_deg or self.argument_of_periapsis_deg):
             return Initial(r, v, q, np.radians(self.omega_body_degps))  # P = pci, bit for bit
+        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
+
         turn = self.pci_from_perifocal()
         q = (turn * Rotation.from_quat(q, scalar_first=True)).as_quat(scalar_first=True)
         return Initial(turn.apply(r), turn.apply(v), q, np.radians(self.omega_body_degps))
