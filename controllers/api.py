@@ -53,7 +53,7 @@ class PlanetInfo:
 @dataclass(frozen=True)
 class TargetInfo:
     """The landing site the scenario names (its ``[target]``), for flight software that can aim;
-    the run report measures the touchdown from it (``touchdown.target_error_m``).
+    the run report measures the touchdown from it (``touchdown.site_error_m``).
 
     Attributes:
         name: the site's name in the shipped table (``apollo11``, ``change4``, ...), or ``""`` for

@@ -111,13 +111,13 @@ def test_run_report_target_error_is_the_hand_great_circle_distance(tmp_path):
     td = rep["touchdown"]
     assert rep["target"] == {"site": None, "latitude_deg": 0.001, "longitude_deg": 0.001}
     d, bearing = _haversine(0.001, 0.001, td["latitude_deg"], td["longitude_deg"], MOON.radius_m)
-    assert td["target_error_m"] == pytest.approx(d, rel=1e-9)
-    np.testing.assert_allclose(td["target_error_en_m"], [d * math.sin(bearing), d * math.cos(bearing)],
+    assert td["site_error_m"] == pytest.approx(d, rel=1e-9)
+    np.testing.assert_allclose(td["site_error_en_m"], [d * math.sin(bearing), d * math.cos(bearing)],
                                rtol=1e-9)
     assert 40.0 < d < 45.0  # 0.001 deg each way: 30.33 m x sqrt(2)
     plain = Simulation(scenario.load("droptest")).run().report
-    assert plain["target"] is None and plain["touchdown"]["target_error_m"] is None
-    assert plain["touchdown"]["target_error_en_m"] is None
+    assert plain["target"] is None and plain["touchdown"]["site_error_m"] is None
+    assert plain["touchdown"]["site_error_en_m"] is None
 
 
 def test_campaign_report_shows_the_landing_points_about_the_target(tmp_path):
@@ -130,8 +130,8 @@ def test_campaign_report_shows_the_landing_points_about_the_target(tmp_path):
     md = report.write_report(out).read_text()
     assert "## Landing points" in md and (out / "plots" / "scatter_landing.png").is_file()
     reps = [json.loads(campaign.run_json_path(out, k).read_text()) for k in range(4)]
-    east = np.array([r["touchdown"]["target_error_en_m"][0] for r in reps])
-    dist = np.array([r["touchdown"]["target_error_m"] for r in reps])
+    east = np.array([r["touchdown"]["site_error_en_m"][0] for r in reps])
+    dist = np.array([r["touchdown"]["site_error_m"] for r in reps])
     row = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
     assert report._g(float(east.mean())) in row["mean"]
     assert report._g(float(np.std(dist, ddof=1))) in row["σ"]
