@@ -339,7 +339,7 @@ def summary(report: dict) -> str:
         if td["site_error_m"] is not None:
             tg, (east, north) = report["target"], td["site_error_en_m"]
             name = tg["site"] or f"lat {tg['latitude_deg']:.5f} lon {tg['longitude_deg']:.5f} deg"
-            lines.append(f"target {name}: {td["site_error_m"]:.1f} m away (east {east:+.1f} m, "
+            lines.append(f"target {name}: {td['site_error_m']:.1f} m away (east {east:+.1f} m, "
                          f"north {north:+.1f} m)")
         for pad in td["pads"]:
             if pad["first_contact_t_s"] is not None:
