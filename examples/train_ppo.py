@@ -87,13 +87,18 @@ class Trained:
 
 
 def evaluate(env, policy, seeds) -> str:
-    returns, outcomes = [], collections.Counter()
+    """Mean and spread of the return, each outcome's count, and the first reason of each outcome
+    that is not a landing."""
+    returns, outcomes, reasons = [], collections.Counter(), {}
     for k in seeds:
         ret, info = run_episode(env, policy, k)
         returns.append(ret)
         outcomes[info["outcome"]] += 1
+        if info["outcome"] != "landed":
+            reasons.setdefault(info["outcome"], f"seed {k}: {info['reason']}")
     return (f"return {np.mean(returns):8.1f} ± {np.std(returns):6.1f}  outcomes "
-            + ", ".join(f"{o} {n}" for o, n in sorted(outcomes.items())))
+            + ", ".join(f"{o} {n}" for o, n in sorted(outcomes.items()))
+            + "".join(f"\n      {o}, e.g. {r}" for o, r in sorted(reasons.items())))
 
 
 def main() -> None:
