@@ -173,3 +173,19 @@ def quat_cylindrical_euler123(theta: float, euler123) -> tuple[float, float, flo
     c, s = math.cos(a3), math.sin(a3)
     w, x, y, z = w * c - z * s, x * c + y * s, y * c - x * s, z * c + w * s  # * q_z(a3)
     return (w, x, y, z) if w >= 0.0 else (-w, -x, -y, -z)
+
+
+# ---- the landing site ---------------------------------------------------------------------------
+
+def aim_site_rad(vehicle, latitude_deg: float | None, longitude_deg: float | None
+                 ) -> tuple[float, float]:
+    """(latitude, longitude) [rad] of the site a controller aims at: the ones it was given (its
+    parameters), else the scenario's ``[target]`` (``VehicleInfo.target``)."""
+    if latitude_deg is not None and longitude_deg is not None:
+        return math.radians(latitude_deg), math.radians(longitude_deg)
+    if latitude_deg is not None or longitude_deg is not None:
+        raise ValueError("give both target_latitude_deg and target_longitude_deg, or neither")
+    if vehicle.target is None:
+        raise ValueError("no landing site: give target_latitude_deg and target_longitude_deg, "
+                         "or a [target] in the scenario")
+    return vehicle.target.latitude_rad, vehicle.target.longitude_rad
