@@ -44,8 +44,8 @@ class LanderEnv(gym.Env):
                  target_longitude_deg: float | None = None, duration_s: float | None = None,
                  weights: Weights = Weights()):
         """``scenario``: a shipped name or a ``.toml`` path (its ``[controller]`` is not flown).
-        The target defaults to the scenario's ``controller.params`` ``target_latitude_deg`` and
-        ``target_longitude_deg``. ``duration_s`` overrides ``sim.duration_s``."""
+        The target defaults to the scenario's ``[target]`` site, else its ``controller.params``
+        ``target_latitude_deg`` and ``target_longitude_deg``. ``duration_s`` overrides ``sim.duration_s``."""
         sc = scenario_mod.load(scenario).with_duration(duration_s)
         if not sc.sensors.angular_rate:
             raise ValueError(f"{sc.source}: sensors.angular_rate = false reports NaN rates, which no "
@@ -65,8 +65,10 @@ class LanderEnv(gym.Env):
     def _target(sc, key: str, given: float | None) -> float:
         if given is not None:
             return float(given)
+        if sc.target is not None:  # the scenario's [target] site
+            return float(getattr(sc.target, key.removeprefix("target_")))
         if key not in sc.controller.params:
-            raise ValueError(f"{sc.source}: no controller.params.{key}: give {key}")
+            raise ValueError(f"{sc.source}: no [target] and no controller.params.{key}: give {key}")
         return float(sc.controller.params[key])
 
     def episode(self, k: int) -> tuple[scenario_mod.Scenario, int, dict]:
