@@ -536,13 +536,15 @@ def ray_results(spec: dict, todo: list[int], workers: int,
                 try:
                     item = ray.get(next(gen))
                 except Exception as exc:  # the task's worker died twice, or Ray lost it
-                    runs.pop(gen), started.pop(gen, None)
+                    del runs[gen]
+                    started.pop(gen, None)
                     yield (k, *failed(spec, k, f"{type(exc).__name__}: {exc}"))
                     continue
                 if item == _STARTED:
                     started[gen] = time.monotonic()
                 else:
-                    runs.pop(gen), started.pop(gen, None)
+                    del runs[gen]
+                    started.pop(gen, None)
                     yield item
             for gen, t0 in list(started.items()):
                 if limit is not None and time.monotonic() - t0 > limit + workers_mod.KILL_GRACE_S:

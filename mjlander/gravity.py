@@ -33,10 +33,9 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from mjlander.paths import asset_path
 
-from .gravity_files import (MAX_DEGREE, empty_coefficients, check_truncation, read_cof,
-                            read_constants, read_shadr_txt, resolve)
+from .gravity_files import (MAX_DEGREE, check_truncation, empty_coefficients, named_format,
+                            read_cof, read_constants, read_shadr_txt, resolve)
 from .planets import Planet
 
 __all__ = [
@@ -440,14 +439,15 @@ def load_gravity(name: str, degree: int, order: int, planet: Planet,
     no gravity at all (mu = 0: free-space verification cases); ``point_mass`` is the central term
     alone, mu = ``mu_m3ps2`` or, if 0, the planet's (degree and order ignored). Cached: fields are
     immutable, and parsing LP165P takes ~0.1 s, which a campaign of short runs would pay each run."""
-    if name == "none":
+    fmt = named_format(name)
+    if fmt == "none":
         return SphericalHarmonicGravity.zonal(0.0, planet.radius_m, {})
-    if name == "point_mass":
+    if fmt == "point_mass":
         field = SphericalHarmonicGravity.zonal(mu_m3ps2 or planet.mu_m3ps2, planet.radius_m, {})
         return dataclasses.replace(field, source="point_mass")
-    if name.endswith("_constants"):
+    if fmt == "constants":
         return zonal_from_constants(name, degree)
-    if name.endswith(".cof") or asset_path("gravity", f"{name}.cof").is_file():
+    if fmt == "cof":
         return SphericalHarmonicGravity.from_cof(name, degree, order)
     return SphericalHarmonicGravity.from_shadr_txt(name, degree, order)
 

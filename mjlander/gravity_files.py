@@ -22,14 +22,25 @@ def check_named(name: str, degree: int, order: int) -> None:
     """Read the named field's file as `mjlander.gravity.load_gravity` will (cached, so it reads it
     once): a degree or order the file cannot give is a TruncationError, a malformed file a
     ValueError. ``none`` and ``point_mass`` read nothing."""
-    if name in ("none", "point_mass"):
-        return
-    if name.endswith("_constants"):
+    fmt = named_format(name)
+    if fmt == "constants":
         read_constants(name, degree)
-    elif name.endswith(".cof") or asset_path("gravity", f"{name}.cof").is_file():
+    elif fmt == "cof":
         read_cof(resolve(name, ".cof"), degree, order)
-    else:
+    elif fmt == "shadr":
         read_shadr_txt(resolve(name, ".txt"), degree, order)
+
+
+def named_format(name: str) -> str:
+    """How a named field is read: ``none`` and ``point_mass`` (no file), ``constants`` (a zonal
+    constants file), ``cof`` (GMAT) or ``shadr`` (SHADR-style text)."""
+    if name in ("none", "point_mass"):
+        return name
+    if name.endswith("_constants"):
+        return "constants"
+    if name.endswith(".cof") or asset_path("gravity", f"{name}.cof").is_file():
+        return "cof"
+    return "shadr"
 
 
 class TruncationError(ValueError):
