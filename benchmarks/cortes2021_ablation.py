@@ -1,4 +1,4 @@
-"""The cortes2021_landing variant with each of its changes C1-C5 set back to the paper, one at a
+"""The cortes2021_landing variant with each of its changes C1-C8 set back to the paper, one at a
 time.
 
     python benchmarks/cortes2021_ablation.py                       # ideal sensors, Table 3 start
@@ -33,7 +33,8 @@ from mjlander.sim import Simulation
 AS_PRINTED = {"C1": {"error_frame": '"cylindrical"'}, "C2": {"eta": "0.1"},
               "C3": {"reference_end_height_m": "0.0"}, "C4": {"delta_o": "0.01"},
               "C5": {"q_lqr": "[1e2, 1e9, 4e12, 1e3, 7e6, 7e6, 1e2]"},
-              "C6": {"settle_time_s": "3.0"}}
+              "C6": {"settle_time_s": "3.0"}, "C7": {"surface_form": '"eq39"'},
+              "C8": {"reference_at_roll": "false"}}
 NAME = "cortes2021_landing"
 
 

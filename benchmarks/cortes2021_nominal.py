@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from mjlander_controllers import frames as fr
-from mjlander_controllers.cortes2021.reference import Table2
+from mjlander_controllers.cortes2021.reference import Table2, at_roll
 from mjlander import scenario as scenario_mod
 from mjlander.fileio import strict_json
 from mjlander.sim import Listener, Simulation
@@ -53,13 +53,18 @@ def _rot(q):
 
 def target_errors(sc, t_s: float, r_pci, q_pci) -> dict:
     """The paper's errors at the target: the CoM's Cartesian (x, y, z) = (x, r cos th, r sin th) and
-    (phi, gamma) minus the scenario's reference (Table 2, or C3's) at the same time; and the CoM's
+    (phi, gamma) minus the scenario's reference (Table 2, or C3's; with C8 at the lander's roll) at
+    the same time, in the frame of the law's errors (C1: the fixed frame at theta_d); and the CoM's
     distance r from the target axis (the reference's end point, r = 0)."""
     p = sc.controller.params
     ref = Table2(p["mu_m3ps2"], p["moon_radius_m"], p["descent_time_s"], p["x_drop_m"],
                  p["r_drop_m"], p["theta_d_rad"], p.get("reference_end_height_m", 0.0)).at(t_s)
     cyl, _ = fr.cylindrical_from_pci(np.asarray(r_pci), np.zeros(3))
-    euler = fr.euler123_cylindrical(cyl[2], _rot(q_pci))
+    # the angles in the frame of the law's errors: at theta_d with C1, else at the lander's theta
+    frame_theta = ref.p[2] if p.get("error_frame") == "target_fixed" else cyl[2]
+    euler = fr.euler123_cylindrical(frame_theta, _rot(q_pci))
+    if p.get("reference_at_roll", False):  # C8: the reference attitude the law flies, at the roll
+        ref = ref._replace(euler=(0.0, *at_roll(ref.euler[2], euler[0])))
     y, z = cyl[1] * math.cos(cyl[2]), cyl[1] * math.sin(cyl[2])
     yd, zd = ref.p[1] * math.cos(ref.p[2]), ref.p[1] * math.sin(ref.p[2])
     return {"dx_m": cyl[0] - ref.p[0], "dy_m": y - yd, "dz_m": z - zd,

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames as fr
-from mjlander_controllers.cortes2021 import frames, law, surface
+from mjlander_controllers.cortes2021 import frames, law, reference, surface
 from mjlander_controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
 from mjlander_controllers.cortes2021.observers import MassObserver, RateObserver
 from mjlander_controllers.cortes2021.reference import Table2
@@ -75,6 +75,54 @@ def test_sliding_surface_reduced_model_is_hurwitz_on_the_controllable_part():
     ev = np.linalg.eigvals(a - b @ np.linalg.solve(np.diag([5.0, 14.0, 2.0]), k @ surface.controllable_basis()))
     ev = ev[np.argsort(ev.real)]
     assert np.all(ev[:7].real < -0.02) and np.abs(ev[7:]).max() < 1e-8
+
+
+def test_surface_eq38_form_gives_eq38_on_s_zero_and_eq39_does_not():
+    """C7: on S = 0 of the form "eq38", X2 = -R_x(alpha) K_lqr T_hat X1L (Eq. 38) for any alpha, and
+    its reduced loop is the LQR's: A_cl^T P + P A_cl = -(Q + K^T R K) with P of the CARE. Eq. (39) as
+    printed (K_a of Table 5 inside) leaves S != 0 there: its loop is another one."""
+    rng = np.random.default_rng(7)
+    k_a = (5.0, 14.0, 2.0)
+    k = surface.lqr_gain(160.0, 100.0, 1e4, Q_LQR, R_LQR)
+    k_t = k @ surface.controllable_basis()
+    for form, holds in (("eq38", True), ("eq39", False)):
+        inner, weights = surface.row_weights(form, k_a)
+        for alpha in (0.0, 0.7, -2.5):
+            x = np.zeros(12)
+            x[:9] = rng.normal(size=9)
+            c, s = math.cos(alpha), math.sin(alpha)
+            x1l = x[:9].copy()
+            x1l[surface.IPH], x1l[surface.IGA] = (c * x[surface.IPH] - s * x[surface.IGA],
+                                                  s * x[surface.IPH] + c * x[surface.IGA])
+            v = k_t @ x1l
+            x[[surface.IXD, surface.IW2, surface.IW3]] = -np.array([v[0], c * v[1] + s * v[2],
+                                                                    c * v[2] - s * v[1]])
+            s_rows, _ = surface.surface_and_rate(k_t, inner, alpha, x.tolist(), x.tolist())
+            weighted = np.array(weights) * np.array(s_rows)
+            assert (np.abs(weighted).max() < 1e-9 * np.abs(v).max()) == holds
+    a, b = surface.linear_model(160.0, 100.0, 1e4)
+    t = surface.controllable_basis()
+    a_c, b_c = t @ a @ t.T, t @ b
+    p = scipy.linalg.solve_continuous_are(a_c, b_c, np.diag(Q_LQR), np.diag(R_LQR))
+    a_cl = surface.reduced_loop(k, surface.row_weights("eq38", k_a)[0], 160.0, 100.0, 1e4)
+    lyap = a_cl.T @ p + p @ a_cl + np.diag(Q_LQR) + k.T @ np.diag(R_LQR) @ k
+    assert np.abs(lyap).max() < 1e-8 * np.abs(p).max()
+    a_39 = surface.reduced_loop(k, k_a, 160.0, 100.0, 1e4)
+    assert np.abs(a_39 - a_cl).max() > 1e-3
+
+
+def test_reference_at_roll_points_the_thrust_axis_as_table2_does():
+    """C8: at any roll alpha, (alpha, phi_d, gamma_d) of `reference.at_roll` put the body x axis of
+    Eq. (1)'s R (its first row, `frames.euler123_matrix`) along (cos g, sin g, 0); at alpha = 0 they
+    are Table 2's (0, g); Table 2's (0, g) at alpha = 1 rad points it elsewhere."""
+    for g in (0.0, 0.05, -0.3):
+        for alpha in (0.0, 0.4, -1.2, 2.9):
+            phi, gamma = reference.at_roll(g, alpha)
+            axis = fr.euler123_matrix(alpha, phi, gamma)[0]
+            np.testing.assert_allclose(axis, [math.cos(g), math.sin(g), 0.0], atol=1e-14)
+        assert reference.at_roll(g, 0.0) == pytest.approx((0.0, g), abs=1e-15)
+    off = fr.euler123_matrix(1.0, 0.0, 0.3)[0]
+    assert abs(off[2]) > 0.2
 
 
 def test_mass_observer_converges_to_a_constant_mass_under_a_known_thrust():
@@ -211,10 +259,11 @@ def test_per_tick_forms_match_the_matrix_forms():
 
 def test_thrust_cut_to_zero_does_not_end_the_flight():
     """cortes2021_landing started 100 m above the reference (Table 7: x0 sigma 50 m): the reaching law
-    cuts F to 0 within 0.1 s (sigma_x of +30); the flight goes on under Remark 2(b) and F comes back."""
+    cuts F to 0 within 0.1 s (sigma_x far on its positive side); the flight goes on under Remark 2(b) and F comes back
+    (at 6.5 s: with C7 the x channel falls toward x' = -0.316 (x - x_d) first)."""
     sc = scenario_mod.load("cortes2021_landing")
     sc = scenario_mod.apply_values(sc, {"initial_state.position_x_r_theta[0]": 1739100.0})
-    sc = sc.with_overrides(sim=scenario_mod.dataclasses.replace(sc.sim, duration_s=4.0),
+    sc = sc.with_overrides(sim=scenario_mod.dataclasses.replace(sc.sim, duration_s=8.0),
                            sensors=scenario_mod.dataclasses.replace(sc.sensors, model="ideal"))
     thrust = []
 
@@ -226,7 +275,7 @@ def test_thrust_cut_to_zero_does_not_end_the_flight():
     assert res.report["outcome"] == "timeout", res.report.get("reason")
     thrust = np.array(thrust)
     assert thrust[:10].min() == 0.0  # the cut of Remark 2(b) happens
-    assert thrust[-1] > 0.0  # and the thruster is back on
+    assert thrust[int(np.argmax(thrust == 0.0)):].max() > 0.0  # and the thruster comes back on
 
 
 def test_controller_flies_without_angular_rate_measurements():
@@ -244,3 +293,5 @@ def test_bad_parameters_are_rejected():
         Cortes2021(error_frame="polar")
     with pytest.raises(ValueError, match="k_a"):
         Cortes2021(k_a=(1.0, 0.0, 1.0))
+    with pytest.raises(ValueError, match="surface_form"):
+        Cortes2021(surface_form="eq40")

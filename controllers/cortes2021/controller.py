@@ -33,7 +33,7 @@ import numpy as np
 from mjlander_controllers import frames as fr
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
-from . import frames, law, surface
+from . import frames, law, reference, surface
 from .observers import MassObserver, RateObserver
 from .reference import Table2
 
@@ -60,7 +60,8 @@ class Cortes2021:
                  descent_time_s: float = 200.0, x_drop_m: float = 1000.0, r_drop_m: float = 2500.0,
                  theta_d_rad: float = 0.6435, initial_input=(160.0, -0.02, -0.001),
                  mass_estimate0_kg: float = 80.0, input_time_constant_s: float = 0.031831,
-                 error_frame: str = "cylindrical", reference_end_height_m: float = 0.0):
+                 error_frame: str = "cylindrical", reference_end_height_m: float = 0.0,
+                 surface_form: str = "eq39", reference_at_roll: bool = False):
         inertia = np.asarray(inertia_kgm2, float)
         if inertia.shape != (3,) or inertia.min() <= 0.0:
             raise ValueError("inertia_kgm2 must be three positive principal moments")
@@ -74,7 +75,7 @@ class Cortes2021:
         self.J = tuple(inertia.tolist())
         self.lever = float(lever_arm_m)
         self.eta, self.rho, self.delta, self.zeta = float(eta), float(rho), float(delta), float(zeta)
-        self.k_a = tuple(float(k) for k in k_a)
+        self.k_a, self.s_weights = surface.row_weights(surface_form, k_a)  # C7: "eq38"
         self.k_lqr = surface.lqr_gain(thrust_ref_N, design_mass_kg, r_ref_m, q_lqr, r_lqr)
         self.k_t = self.k_lqr @ surface.controllable_basis()
         self.k_t_inputs = self.k_t[:, (surface.IRD, surface.ITHD, surface.IW1)].tolist()
@@ -88,6 +89,7 @@ class Cortes2021:
             raise ValueError(f"error_frame must be one of {self.ERROR_FRAMES}, got {error_frame!r}")
         self.r_ref = float(r_ref_m)
         self.fixed_frame = error_frame == "target_fixed"
+        self.reference_at_roll = bool(reference_at_roll)  # deviation C8
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
         self.dt = float(control_period_s)
@@ -115,6 +117,8 @@ class Cortes2021:
         torque = law.torque_body(self.u_applied, self.lever)
         self.rate_obs.update(self.dt, euler_m, th_rate, torque)
         euler, omega = self.rate_obs.euler, self.rate_obs.omega
+        if self.reference_at_roll:  # C8: Table 2's thrust direction at the estimated roll
+            ref = ref._replace(euler=(0.0, *reference.at_roll(ref.euler[2], euler[0])))
         rot = fr.euler123_rows(*euler)  # frame -> body
         force_body = law.thrust_body(self.u_applied)
         f_local = _transpose_times(rot, force_body)
@@ -131,9 +135,10 @@ class Cortes2021:
             x_err, x_dot = self._errors(p, pd, euler, omega, ref, f_local, m_i, torque)
             r_theta = p[1]  # K_r = diag(1, 1, 1/r), Eq. (45)
         s, s_dot = surface.surface_and_rate(self.k_t, self.k_a, euler[0], x_err, x_dot)
-        z = self.zeta
-        sigma = (s_dot[0] + z * s[0], s_dot[1] + z * s[1], s_dot[2] + z * s[2])  # Eq. (48)
+        z, w = self.zeta, self.s_weights
+        sigma = tuple(wi * (sd + z * si) for wi, si, sd in zip(w, s, s_dot))  # Eq. (48)
         k1t, k1r = surface.input_gains(self.k_t_inputs, self.k_a, euler[0])
+        k1t, k1r = ([[wi * c for c in row] for wi, row in zip(w, k)] for k in (k1t, k1r))
         theta = law.theta_matrix(k1t, k1r, 1.0 / m_i, r_theta, rot, self.J, self.u, self.lever)
         u_d = law.input_rate(theta, sigma, self.eta, self.rho, self.delta, self.u[0])
         (f, b1, b2), (fd, b1d, b2d), dt, bm = self.u, u_d, self.dt, self.beta_max

@@ -9,6 +9,11 @@ reference holds its end point (Table 2 does not say; sin(pi t / 2D) would turn b
 Table 2's x_d ends at r_m: the CoM at the surface radius, which a lander standing on legs cannot
 reach; its pads touch when x_d is still the CoM's height above them, at Table 2's velocity there
 (r_d' = -1.09 m/s for our 1.55 m). ``end_height_m`` (deviation C3) lifts the end point.
+
+Table 2's (alpha_d, phi_d, gamma_d) = (0, 0, gamma_d) points the thrust axis along the required
+specific force only at alpha = 0; alpha (the roll about the thrust axis) is not controlled (Sec.
+3.3.1) and drifts by tens of degrees. ``at_roll`` (deviation C8) gives the (phi_d, gamma_d) that
+point the thrust axis the same way at the lander's roll alpha.
 """
 
 from __future__ import annotations
@@ -23,6 +28,18 @@ class Reference(NamedTuple):
     v: tuple[float, float, float]  # (x_d', r_d', theta_d') [m/s, m/s, rad/s]
     a: tuple[float, float, float]  # (x_d'', r_d'', theta_d'')
     euler: tuple[float, float, float]  # (alpha_d, phi_d, gamma_d) [rad]
+
+
+def at_roll(gamma_d: float, alpha: float) -> tuple[float, float]:
+    """(phi_d, gamma_d) of Eq. (1)'s angles that, at roll alpha, put the body x axis (the thrust
+    axis) along Table 2's (cos gamma_d, sin gamma_d, 0) in the frame (x_hat, r_hat, theta_hat).
+
+    Body x in the frame is the first row of Eq. (1)'s R: (c3 c2, c3 s2 s1 + s3 c1, -c3 s2 c1 +
+    s3 s1) with (a1, a2, a3) = (alpha, phi, gamma); equal to (cos g, sin g, 0) it gives sin gamma =
+    sin g cos alpha and cos gamma sin phi = sin g sin alpha (then its x component is cos g)."""
+    sg = math.sin(gamma_d)
+    gamma = math.asin(sg * math.cos(alpha))
+    return math.asin(sg * math.sin(alpha) / math.cos(gamma)), gamma
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,11 @@ ctrbf, which the printed 2^(-3/2) entries of A_uc suggest, gives such a basis).
 
 Sliding surface, Eqs. (38)-(41): S = K_a X2 + R_x(alpha) K_lqr T_hat X1L, X1L with (phi_L, gamma_L) =
 R_alpha^T (phi, gamma) (Eq. 32); Eq. (39) prints X1 where Eq. (38), from which it comes, has X1L.
+
+Eq. (39) does not give Eq. (38) on S = 0 unless K_a = I: it gives X2 = -K_a^-1 R_x K_lqr T_hat X1L,
+the LQR feedback with its rows divided by (5, 14, 2), a loop the LQR did not design (`reduced_loop`).
+``form = "eq38"`` (deviation C7) weighs the whole surface instead, S = K_a (X2 + R_x K_lqr T_hat X1L),
+on which X2 is Eq. (38)'s feedback (`row_weights`).
 """
 
 from __future__ import annotations
@@ -68,6 +73,27 @@ def lqr_gain(thrust_ref_N: float, mass_kg: float, r_ref_m: float, q_diag, r_diag
     q, r = np.diag(np.asarray(q_diag, float)), np.diag(np.asarray(r_diag, float))
     p = scipy.linalg.solve_continuous_are(a_c, b_c, q, r)
     return np.linalg.solve(r, b_c.T @ p)
+
+
+SURFACE_FORMS = ("eq39", "eq38")
+
+
+def row_weights(form: str, k_a) -> tuple[tuple, tuple]:
+    """(the K_a inside Gamma, the weights of S's rows outside it) for the surface form: "eq39" as
+    printed, S = K_a X2 + R_x K_lqr T_hat X1L; "eq38" (C7), S = K_a (X2 + R_x K_lqr T_hat X1L)."""
+    if form not in SURFACE_FORMS:
+        raise ValueError(f"surface_form must be one of {SURFACE_FORMS}, got {form!r}")
+    k_a = tuple(float(k) for k in k_a)
+    return (k_a, (1.0, 1.0, 1.0)) if form == "eq39" else ((1.0, 1.0, 1.0), k_a)
+
+
+def reduced_loop(k_lqr: np.ndarray, k_a, thrust_ref_N: float, mass_kg: float,
+                 r_ref_m: float) -> np.ndarray:
+    """The controllable part on S = 0 (alpha = 0) of the form with K_a inside: T_hat (A_11L -
+    A_12L K_a^-1 K_lqr T_hat) T_hat^T (7 x 7); K_a = I gives Eq. (38)'s loop A_c - B_c K_lqr."""
+    a, b = linear_model(thrust_ref_N, mass_kg, r_ref_m)
+    t = controllable_basis()
+    return t @ (a - b @ np.linalg.solve(np.diag(np.asarray(k_a, float)), k_lqr @ t)) @ t.T
 
 
 def gamma_matrix(k_t: np.ndarray, k_a, alpha: float) -> np.ndarray:
