@@ -4,9 +4,9 @@ campaign (`mjlander mc cortes2021 ...`), their bounds beside the paper's (Sec. 4
     python benchmarks/cortes2021_mc_table.py out/mc/cortes2021_s0 [more campaign dirs]
 
 Errors are taken at touchdown (first pad contact), from the run's touchdown report (truth): Δx, Δy,
-Δz and r from ``touchdown.target_error_m`` against the scenario's ``[touchdown.target]`` (the pole,
-raised by the CoM's height over the pads: ``up`` is the paper's Δx, the planet-fixed x and y its Δy
-and Δz, ``horizontal`` the distance from the target axis); the angles against the scenario's
+Δz and r from ``touchdown.target_error_m`` against the scenario's ``[target]`` (the pole, its aim
+point raised by the CoM's height over the pads: ``up`` is the paper's Δx, the planet-fixed x and y
+its Δy and Δz, ``surface`` the distance from the target axis); the angles against the scenario's
 reference at that time (`cortes2021_nominal.target_errors`).
 """
 
@@ -47,7 +47,7 @@ def run_errors(out: Path, first: int | None = None) -> tuple[dict, list[dict], d
             continue
         e = target_errors(sc, td["t_s"], td["r_pci_m"], td["q_pci_wxyz"])
         te = td["target_error_m"]
-        e["dx_m"], e["dy_m"], e["dz_m"], e["r_m"] = te["up"], te["pcpf"][0], te["pcpf"][1], te["horizontal"]
+        e["dx_m"], e["dy_m"], e["dz_m"], e["r_m"] = te["up"], te["pcpf"][0], te["pcpf"][1], te["surface"]
         e["omega2_degps"], e["omega3_degps"] = td["omega_body_degps"][1], td["omega_body_degps"][2]
         e["vertical_mps"] = td["com_velocity_surface_mps"]["vertical"]
         e["horizontal_mps"] = td["com_velocity_surface_mps"]["horizontal"]

@@ -53,21 +53,25 @@ class PlanetInfo:
 @dataclass(frozen=True)
 class TargetInfo:
     """The landing site the scenario names (its ``[target]``), for flight software that can aim;
-    the run report measures the touchdown from it (``touchdown.site_error_m``).
+    the run report measures the touchdown from it (``touchdown.target_error_m``).
 
     Attributes:
         name: the site's name in the shipped table (``apollo11``, ``change4``, ...), or ``""`` for
             a latitude and longitude given in the scenario.
         latitude_rad: planetocentric latitude [rad].
         longitude_rad: east longitude [rad].
-        position_pcpf_m: (3,) the site on the planet's reference sphere (``PlanetInfo.radius_m``),
-            planet-fixed [m]; in pci at time t it is this turned by ``rotation_radps * t`` about z.
+        position_pcpf_m: (3,) the aim point, ``height_m`` over the site on the planet's reference
+            sphere (``PlanetInfo.radius_m``), planet-fixed [m]; in pci at time t it is this turned
+            by ``rotation_radps * t`` about z.
+        height_m: the aim point's height over the reference sphere [m] (the scenario's
+            ``target.height_m``, 0 unless given).
     """
 
     name: str
     latitude_rad: float
     longitude_rad: float
     position_pcpf_m: tuple[float, float, float]
+    height_m: float = 0.0
 
 
 @dataclass(frozen=True)

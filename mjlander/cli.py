@@ -336,11 +336,11 @@ def summary(report: dict) -> str:
         lines.append(f"touchdown at t = {td['t_s']:.3f} s: vertical {v['vertical']:+.3f} m/s, "
                      f"horizontal {v['horizontal']:.3f} m/s, tilt {td['tilt_deg']:.2f} deg, "
                      f"lat {td['latitude_deg']:.5f} lon {td['longitude_deg']:.5f} deg")
-        if td["site_error_m"] is not None:
-            tg, (east, north) = report["target"], td["site_error_en_m"]
+        if (err := td["target_error_m"]) is not None:
+            tg = report["target"]
             name = tg["site"] or f"lat {tg['latitude_deg']:.5f} lon {tg['longitude_deg']:.5f} deg"
-            lines.append(f"target {name}: {td['site_error_m']:.1f} m away (east {east:+.1f} m, "
-                         f"north {north:+.1f} m)")
+            lines.append(f"target {name}: {err['surface']:.2f} m away (east {err['east']:+.2f} m, "
+                         f"north {err['north']:+.2f} m; CoM {err['up']:+.2f} m over the aim point)")
         for pad in td["pads"]:
             if pad["first_contact_t_s"] is not None:
                 lines.append(f"  {pad['name']}: t = {pad['first_contact_t_s']:.3f} s, vertical "

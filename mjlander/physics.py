@@ -227,7 +227,7 @@ class Physics:
             return None
         return TargetInfo(site.name, math.radians(site.latitude_deg),
                           math.radians(site.longitude_deg),
-                          tuple((self.planet.radius_m * site.unit_pcpf()).tolist()))
+                          tuple(site.aim_point_pcpf_m(self.planet.radius_m).tolist()), site.height_m)
 
     def pad_ground_gaps_m(self) -> np.ndarray:
         """Distance [m] from each pad's lowest point to the ground along the ground normal (a ray

@@ -51,8 +51,8 @@ PLOTTED = (("touchdown.com_velocity_surface_mps.vertical", "touchdown vertical v
            ("touchdown.mass_kg", "mass at touchdown [kg]"))
 
 
-TARGET_ERROR = "touchdown.site_error_m"
-TARGET_EN = ("touchdown.site_error_en_m[0]", "touchdown.site_error_en_m[1]")  # east, north
+TARGET_ERROR = "touchdown.target_error_m.surface"
+TARGET_EN = ("touchdown.target_error_m.east", "touchdown.target_error_m.north")
 
 
 def _num(x: Any) -> bool:
@@ -150,7 +150,7 @@ def _landing_md(rows: list[dict], sc) -> list[str]:
     return ["", "## Landing points", "",
             f"From {_target_name(sc)} to the point beneath the CoM at touchdown: the great-circle "
             f"distance on the reference sphere and its east and north parts at the target "
-            f"(`{TARGET_ERROR}`, `touchdown.site_error_en_m`); {len(pts)} runs touched down.", "",
+            f"(`{TARGET_ERROR}`, `.east`, `.north`); {len(pts)} runs touched down.", "",
             "| | east [m] | north [m] | distance [m] |", "|---|---:|---:|---:|",
             f"| mean | {_g(float(east.mean()))} | {_g(float(north.mean()))} | {_g(float(dist.mean()))} |",
             f"| σ | {_g(sd(east))} | {_g(sd(north))} | {_g(sd(dist))} |",

@@ -189,25 +189,12 @@ class Sensors:
 
 
 @dataclass(frozen=True)
-class Target:
-    """``[touchdown.target]``: where the vehicle's CoM should be at touchdown, for the report's
-    ``touchdown.target_error_m`` (none by default: the planet's centre stands for no target)."""
-
-    position_pcpf_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # planet-fixed (pci at t = 0)
-
-    @property
-    def given(self) -> bool:
-        return self.position_pcpf_m != (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
 class Touchdown:
     max_vertical_speed_mps: float = _f(0.0, default=1.0)
     max_horizontal_speed_mps: float = _f(0.0, default=1.0)
     max_tilt_deg: float = _f(0.0, 90.0, default=10.0)
     crash_vertical_speed_mps: float = _f(0.0, default=5.0)
     tipped_tilt_deg: float = _f(0.0, 180.0, default=45.0)
-    target: Target = Target()
 
 
 @dataclass(frozen=True)
@@ -473,11 +460,15 @@ def _initial_state(table: Any, where: str) -> InitialState:
 
 def _target(table: dict, planet: str, where: str) -> Site:
     """``[target]``: ``site = "NAME"`` from `mjlander.sites.table`, or ``latitude_deg`` and
-    ``longitude_deg``; the site must be on the scenario's planet."""
-    _check_keys(table, {"site", "latitude_deg", "longitude_deg"}, "target", where)
+    ``longitude_deg``; the site must be on the scenario's planet. ``height_m`` (default 0) puts the
+    aim point over the reference sphere (`mjlander.sites.target_error`)."""
+    _check_keys(table, {"site", "latitude_deg", "longitude_deg", "height_m"}, "target", where)
+    height = _typed(table.get("height_m", 0.0), float, "target.height_m", where)
+    if not -1.0e4 <= height <= 1.0e5:
+        raise ScenarioError(f"{where}: target.height_m: {height} outside [-10000.0, 100000.0]")
     if "site" in table:
         name = _typed(table["site"], str, "target.site", where)
-        if len(table) > 1:
+        if set(table) - {"site", "height_m"}:
             raise ScenarioError(f"{where}: target.site: give a site or a latitude and longitude, "
                                 "not both")
         site = sites.table().get(name)
@@ -487,7 +478,7 @@ def _target(table: dict, planet: str, where: str) -> Site:
         if site.planet != planet:
             raise ScenarioError(f"{where}: target.site: '{name}' is on {site.planet}, the scenario "
                                 f"flies over {planet}")
-        return site
+        return dataclasses.replace(site, height_m=height)
     for key in ("latitude_deg", "longitude_deg"):
         if key not in table:
             raise ScenarioError(f"{where}: target.{key}: required key missing (or give target.site)")
@@ -497,7 +488,7 @@ def _target(table: dict, planet: str, where: str) -> Site:
         raise ScenarioError(f"{where}: target.latitude_deg: {lat} outside [-90.0, 90.0]")
     if not -360.0 <= lon <= 360.0:
         raise ScenarioError(f"{where}: target.longitude_deg: {lon} outside [-360.0, 360.0]")
-    return Site("", planet, lat, lon)
+    return Site("", planet, lat, lon, height_m=height)
 
 
 # ---- generic, type-driven table -> dataclass ---------------------------------------------------

@@ -133,8 +133,7 @@ class Simulation:
                           self._noise_rng, sc.vehicle.jets.noise_sample_s, sc.sim.control_period_s))
         ph.set_jet_noise(self.noise.samples)
         self._draw_disturbances()
-        target = sc.touchdown.target
-        monitor = TouchdownMonitor(ph.pad_names, target.position_pcpf_m if target.given else None)
+        monitor = TouchdownMonitor(ph.pad_names, sc.target, ph.planet.radius_m)
         outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
         term_values, error = None, None
         with ph.callbacks(), mujoco_log.capture() as mujoco_messages, \
@@ -168,8 +167,7 @@ class Simulation:
             scenario=sc.name, controller=self.controller_name, seed=self.seed, outcome=outcome,
             reason=reason, sim_time_s=float(ph.data.time), wall_time_s=time.perf_counter() - wall0,
             initial_state=initial_state, final_state=final_state,
-            touchdown=touchdown.report(monitor, term_values, sc.touchdown, sc.target,
-                                       ph.planet.radius_m),
+            touchdown=touchdown.report(monitor, term_values, sc.touchdown),
             target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
             stepping=self.stepper.report() if self.stepper is not None else None,

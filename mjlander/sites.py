@@ -1,10 +1,12 @@
 """Landing sites: the scenario's ``[target]`` (a named site from ``assets/planets/sites.toml`` or a
-latitude and longitude) and the target error of a touchdown point.
+latitude and longitude, with an optional height of the aim point over the reference sphere) and the
+target error of a touchdown.
 
-The target error is the great-circle distance on the planet's reference sphere from the target to
-the point beneath the touchdown, with its east and north components in the target's local
-horizontal plane: the distance along the initial bearing from the target, d (sin a, cos a).
-Pure numpy; the frames are the planet-fixed ones (`mjlander.planets`).
+The target error (`target_error`) is one record: the great-circle distance on the planet's reference
+sphere from the site to the point beneath the CoM (``surface``), its east and north components in
+the site's local horizontal plane (the distance along the initial bearing from the site,
+d (sin a, cos a)), and the CoM less the aim point, planet-fixed (``pcpf``) and along the site's
+vertical (``up``). Pure numpy; the frames are the planet-fixed ones (`mjlander.planets`).
 """
 
 from __future__ import annotations
@@ -29,10 +31,15 @@ class Site:
     latitude_deg: float  # planetocentric
     longitude_deg: float  # east
     description: str = ""
+    height_m: float = 0.0  # the aim point over the reference sphere (e.g. the CoM's height on its pads)
 
     def unit_pcpf(self) -> np.ndarray:
         """The site's direction from the planet's centre, planet-fixed."""
         return unit_vector(self.latitude_deg, self.longitude_deg)
+
+    def aim_point_pcpf_m(self, radius_m: float) -> np.ndarray:
+        """The aim point, ``height_m`` over the site on the sphere of ``radius_m``, planet-fixed."""
+        return (radius_m + self.height_m) * self.unit_pcpf()
 
 
 def unit_vector(latitude_deg: float, longitude_deg: float) -> np.ndarray:
@@ -53,10 +60,20 @@ def table() -> dict[str, Site]:
 def report(site: Site) -> dict:
     """The run report's ``target`` entry."""
     return {"site": site.name or None, "latitude_deg": site.latitude_deg,
-            "longitude_deg": site.longitude_deg}
+            "longitude_deg": site.longitude_deg, "height_m": site.height_m}
 
 
-def target_error(site: Site, r_pcpf_m, radius_m: float) -> tuple[float, float, float]:
+def target_error(site: Site, com_pcpf_m, radius_m: float) -> dict:
+    """The run report's ``touchdown.target_error_m`` for the CoM at ``com_pcpf_m`` [m]: the surface
+    distance and its east, north parts (`surface_error`), the CoM less the aim point (``pcpf``) and
+    its part along the site's vertical (``up``)."""
+    d_m, east_m, north_m = surface_error(site, com_pcpf_m, radius_m)
+    off = np.asarray(com_pcpf_m, float) - site.aim_point_pcpf_m(radius_m)
+    return {"surface": d_m, "east": east_m, "north": north_m, "up": float(off @ site.unit_pcpf()),
+            "pcpf": off.tolist()}
+
+
+def surface_error(site: Site, r_pcpf_m, radius_m: float) -> tuple[float, float, float]:
     """(distance, east, north) [m] on the sphere of ``radius_m`` from the site to the point
     beneath ``r_pcpf_m``: the central angle times the radius, split along the initial bearing."""
     s = site.unit_pcpf()

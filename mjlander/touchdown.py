@@ -37,7 +37,8 @@ class TouchdownMonitor:
     """Fed once per physics step near the ground; keeps the first-contact records."""
 
     pad_names: list[str]
-    target_pcpf_m: tuple[float, float, float] | None = None  # for target_error_m
+    target: Site | None = None  # the scenario's [target], for target_error_m
+    radius_m: float = 0.0  # the planet's reference sphere
     pads: list[PadRecord] = field(init=False)
     snapshot: dict | None = None
     hull_contact: bool = False
@@ -73,7 +74,9 @@ class TouchdownMonitor:
         first = self.snapshot is None and (bool(new) or self.hull_contact)
         if first:
             self.snapshot = vehicle_snapshot(physics)
-            self.snapshot["target_error_m"] = target_error(physics, self.target_pcpf_m)
+            self.snapshot["target_error_m"] = (
+                None if self.target is None
+                else sites.target_error(self.target, physics.position_pcpf_m(), self.radius_m))
         return first
 
 
@@ -95,19 +98,6 @@ def vehicle_snapshot(physics) -> dict:
         "latitude_deg": lat,
         "longitude_deg": lon,
     }
-
-
-def target_error(physics, target_pcpf_m) -> dict | None:
-    """The CoM at touchdown less the target (None without one) [m]: planet-fixed components
-    (``pcpf``), the part along the target's local vertical (``up``: its position over the planet's
-    centre) and the distance across it (``horizontal``)."""
-    if target_pcpf_m is None:
-        return None
-    target = np.asarray(target_pcpf_m, float)
-    d = physics.position_pcpf_m() - target
-    up = float(d @ target) / float(np.linalg.norm(target))
-    return {"pcpf": d.tolist(), "up": up,
-            "horizontal": float(np.sqrt(max(float(d @ d) - up * up, 0.0)))}
 
 
 def support_margin(physics) -> float | None:
@@ -205,22 +195,16 @@ def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
                       f"{t['horizontal_speed_mps']:.2f} m/s, tilt {t['tilt_deg']:.1f} deg within limits")
 
 
-def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Thresholds,
-           target: Site | None = None, radius_m: float = 0.0) -> dict | None:
-    """The report's ``touchdown`` entry: the snapshot, the target error (null without a target),
-    per-pad records, terms and thresholds."""
+def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Thresholds) -> dict | None:
+    """The report's ``touchdown`` entry: the snapshot (with the target error, null without a
+    target), per-pad records, terms and thresholds."""
     if monitor.snapshot is None:
         return None
     out = dict(monitor.snapshot)
-    out["site_error_m"] = out["site_error_en_m"] = None
-    if target is not None:
-        beneath = sites.unit_vector(out["latitude_deg"], out["longitude_deg"])
-        d, east, north = sites.target_error(target, beneath, radius_m)
-        out["site_error_m"], out["site_error_en_m"] = d, [east, north]
     out["pads"] = [dataclasses.asdict(p) for p in monitor.pads]
     out["hull_contact"] = monitor.hull_contact
     out["terms"] = term_values
-    out["thresholds"] = {k: v for k, v in dataclasses.asdict(limits).items() if k != "target"}
+    out["thresholds"] = dataclasses.asdict(limits)
     return out
 
 

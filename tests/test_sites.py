@@ -39,7 +39,7 @@ def _haversine(lat1, lon1, lat2, lon2, radius):
 def test_target_error_matches_the_haversine_distance_and_bearing(site, point):
     r = MOON.radius_m
     d_hand, bearing = _haversine(*site, *point, r)
-    got = sites.target_error(sites.Site("", "moon", *site), sites.unit_vector(*point), r)
+    got = sites.surface_error(sites.Site("", "moon", *site), sites.unit_vector(*point), r)
     assert got[0] == pytest.approx(d_hand, rel=1e-9, abs=1e-6)
     assert got[1] == pytest.approx(d_hand * math.sin(bearing), rel=1e-9, abs=1e-6)
     assert got[2] == pytest.approx(d_hand * math.cos(bearing), rel=1e-9, abs=1e-6)
@@ -51,12 +51,12 @@ def test_target_at_the_south_pole_takes_north_toward_longitude_0():
     east along pci +y, north along pci +x at the south pole."""
     pole = sites.table()["shackleton_rim"]
     r = MOON.radius_m
-    d, east, north = sites.target_error(pole, sites.unit_vector(-89.9, 0.0), r)
+    d, east, north = sites.surface_error(pole, sites.unit_vector(-89.9, 0.0), r)
     assert d == pytest.approx(r * math.radians(0.1), rel=1e-12)
     assert north == pytest.approx(d, rel=1e-12) and abs(east) < 1e-6
-    d, east, north = sites.target_error(pole, sites.unit_vector(-89.9, 90.0), r)
+    d, east, north = sites.surface_error(pole, sites.unit_vector(-89.9, 90.0), r)
     assert east == pytest.approx(d, rel=1e-12) and abs(north) < 1e-6
-    assert sites.target_error(pole, sites.unit_vector(-90.0, 0.0), r) == pytest.approx((0, 0, 0), abs=1e-6)
+    assert sites.surface_error(pole, sites.unit_vector(-90.0, 0.0), r) == pytest.approx((0, 0, 0), abs=1e-6)
 
 
 def test_the_shipped_table_cites_every_site():
@@ -83,6 +83,8 @@ def _scenario_with(tmp_path, target: str, name="t.toml"):
     ('site = "apollo11"\nlatitude_deg = 1.0', "give a site or a latitude and longitude, not both"),
     ("latitude_deg = 1.0", "target.longitude_deg: required key missing"),
     ("latitude_deg = 91.0\nlongitude_deg = 0.0", "target.latitude_deg: 91.0 outside"),
+    ("latitude_deg = 1.0\nlongitude_deg = 0.0\nheight_m = 2e5", "target.height_m: 200000.0 outside"),
+    ('site = "apollo11"\nheight_m = "high"', "target.height_m: expected a number"),
     ('latitude_deg = "north"\nlongitude_deg = 0.0', "target.latitude_deg: expected a number"),
     ("altitude_m = 3.0", "target.altitude_m: unknown key"),
 ])
@@ -109,15 +111,16 @@ def test_run_report_target_error_is_the_hand_great_circle_distance(tmp_path):
     path = _scenario_with(tmp_path, "latitude_deg = 0.001\nlongitude_deg = 0.001")
     rep = Simulation(scenario.load(path)).run().report
     td = rep["touchdown"]
-    assert rep["target"] == {"site": None, "latitude_deg": 0.001, "longitude_deg": 0.001}
+    assert rep["target"] == {"site": None, "latitude_deg": 0.001, "longitude_deg": 0.001,
+                             "height_m": 0.0}
     d, bearing = _haversine(0.001, 0.001, td["latitude_deg"], td["longitude_deg"], MOON.radius_m)
-    assert td["site_error_m"] == pytest.approx(d, rel=1e-9)
-    np.testing.assert_allclose(td["site_error_en_m"], [d * math.sin(bearing), d * math.cos(bearing)],
-                               rtol=1e-9)
+    err = td["target_error_m"]
+    assert err["surface"] == pytest.approx(d, rel=1e-9)
+    np.testing.assert_allclose([err["east"], err["north"]],
+                               [d * math.sin(bearing), d * math.cos(bearing)], rtol=1e-9)
     assert 40.0 < d < 45.0  # 0.001 deg each way: 30.33 m x sqrt(2)
     plain = Simulation(scenario.load("droptest")).run().report
-    assert plain["target"] is None and plain["touchdown"]["site_error_m"] is None
-    assert plain["touchdown"]["site_error_en_m"] is None
+    assert plain["target"] is None and plain["touchdown"]["target_error_m"] is None
 
 
 def test_campaign_report_shows_the_landing_points_about_the_target(tmp_path):
@@ -130,8 +133,8 @@ def test_campaign_report_shows_the_landing_points_about_the_target(tmp_path):
     md = report.write_report(out).read_text()
     assert "## Landing points" in md and (out / "plots" / "scatter_landing.png").is_file()
     reps = [json.loads(campaign.run_json_path(out, k).read_text()) for k in range(4)]
-    east = np.array([r["touchdown"]["site_error_en_m"][0] for r in reps])
-    dist = np.array([r["touchdown"]["site_error_m"] for r in reps])
+    east = np.array([r["touchdown"]["target_error_m"]["east"] for r in reps])
+    dist = np.array([r["touchdown"]["target_error_m"]["surface"] for r in reps])
     row = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
     assert report._g(float(east.mean())) in row["mean"]
     assert report._g(float(np.std(dist, ddof=1))) in row["σ"]

@@ -10,6 +10,8 @@ import pytest
 from conftest import with_tables
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
+from mjlander.planets import MOON
+from mjlander.sites import Site
 from mjlander.sim import Simulation
 from mjlander.terrain import heightmap
 from mjlander.touchdown import OUTCOMES, static_tipover_angle_deg, verdict
@@ -92,21 +94,25 @@ def test_pad_impulses_balance_the_momentum_of_the_drop():
     assert abs(total - expected) / expected < 0.01
 
 
-def test_target_error_is_the_com_at_touchdown_less_the_target():
-    """A 2-m drop from rest at (lat 0, lon 0) aimed at the release point: at first contact the CoM
-    is 2 m (the pads' drop) below it along the local vertical and on the vertical through it
-    (Coriolis moves it ~1e-5 m in the 1.6-s fall); the planet-fixed components say the same. No
-    target, no error."""
+def test_target_error_is_the_com_at_touchdown_less_the_aim_point():
+    """A 2-m drop from rest at (lat 0, lon 0) aimed at its release point (a [target] there,
+    ``height_m`` the release height): at first contact the CoM is 2 m (the pads' drop) below it
+    along the local vertical and on the vertical through it (Coriolis moves it ~1e-5 m in the
+    1.6-s fall); the planet-fixed components and the surface distance say the same. No target, no
+    error."""
     assert _drop(2.0).report["touchdown"]["target_error_m"] is None
-    release = Physics(scenario_mod.load("droptest")).planet.radius_m + 2.95
-    sc = with_tables(scenario_mod.load("droptest"),
-                     touchdown={"target": scenario_mod.Target((release, 0.0, 0.0))})
-    err = Simulation(sc).run().report["touchdown"]["target_error_m"]
+    sc = scenario_mod.load("droptest")
+    site = Site("", "moon", 0.0, 0.0, height_m=2.95)  # droptest's CoM 0.95 m over its pads + 2 m
+    err = Simulation(sc.with_overrides(target=site)).run().report["touchdown"]["target_error_m"]
     step = 2.55 * sc.sim.timestep_s  # one step's travel at the impact speed sqrt(2 g 2 m)
     assert -2.0 - step <= err["up"] <= -2.0 + 1e-3  # the first step with a pad in contact
-    assert err["horizontal"] < 1e-3
     assert err["pcpf"][0] == pytest.approx(err["up"], abs=1e-9)
     assert abs(err["pcpf"][1]) < 1e-3 and abs(err["pcpf"][2]) < 1e-3
+    assert err["surface"] < 1e-3 and err["surface"] == pytest.approx(
+        np.hypot(err["east"], err["north"]), rel=1e-12)
+    # the surface distance is the angle the CoM is off the site's vertical, on the sphere
+    angle = np.arctan2(np.hypot(err["pcpf"][1], err["pcpf"][2]), err["pcpf"][0] + MOON.radius_m + 2.95)
+    assert err["surface"] == pytest.approx(MOON.radius_m * angle, rel=1e-6, abs=1e-9)
 
 
 def test_rigid_gear_lands_on_the_pads_too():
