@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjlander import scenario
+from mjlander import scenario, sites
 from mjlander.planets import PLANETS
 from mjlander.sim import Listener, Simulation
 from mjlander_controllers.frames import enu_basis
@@ -35,10 +35,10 @@ def _target_error_m(report: dict, sc) -> float | None:
     td, params = report.get("touchdown"), sc.controller.params
     if not td or "target_latitude_deg" not in params:
         return None
-    lat0, lon0 = math.radians(params["target_latitude_deg"]), math.radians(params["target_longitude_deg"])
-    lat, lon = math.radians(td["latitude_deg"]), math.radians(td["longitude_deg"])
-    c = math.sin(lat0) * math.sin(lat) + math.cos(lat0) * math.cos(lat) * math.cos(lon - lon0)
-    return PLANETS[sc.environment.planet].radius_m * math.acos(min(1.0, c))
+    site = sites.Site("", sc.environment.planet, params["target_latitude_deg"],
+                      params["target_longitude_deg"])
+    beneath = sites.unit_vector(td["latitude_deg"], td["longitude_deg"])
+    return sites.surface_error(site, beneath, PLANETS[sc.environment.planet].radius_m)[0]
 
 
 def _ms(xs) -> str:
@@ -94,9 +94,8 @@ class _Track(Listener):
 
     def __init__(self, sc):
         p = sc.controller.params
-        lat, lon = math.radians(p["target_latitude_deg"]), math.radians(p["target_longitude_deg"])
-        self.site = PLANETS[sc.environment.planet].radius_m * np.array(
-            [math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)])
+        self.site = PLANETS[sc.environment.planet].radius_m * sites.unit_vector(
+            p["target_latitude_deg"], p["target_longitude_deg"])
         self.rows = []
 
     def on_start(self, sim):
