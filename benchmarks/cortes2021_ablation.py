@@ -4,6 +4,7 @@ time.
     python benchmarks/cortes2021_ablation.py                       # ideal sensors, Table 3 start
     python benchmarks/cortes2021_ablation.py --campaign 50         # 50-run campaigns, Table 6/7
     python benchmarks/cortes2021_ablation.py --campaign 50 --shipped out/mc/cortes2021_landing_s0
+    python benchmarks/cortes2021_ablation.py --campaign 50 --changes C7,C8   # these only, in order
 
 Without ``--campaign``: one run each with ideal sensors (no Table 6 noise, still no angular rate)
 from Table 3. With ``--campaign N``: an N-run campaign (seed 0, one worker) of the scenario as
@@ -38,9 +39,10 @@ AS_PRINTED = {"C1": {"error_frame": '"cylindrical"'}, "C2": {"eta": "0.1"},
 NAME = "cortes2021_landing"
 
 
-def single_runs() -> None:
+def single_runs(changes: list[str]) -> None:
     with tempfile.TemporaryDirectory(prefix="mjl-ablation-") as tmp:
-        for change, params in AS_PRINTED.items():
+        for change in changes:
+            params = AS_PRINTED[change]
             sc = scenario_mod.load(variant_file(params, Path(tmp), change))
             sc = sc.with_overrides(sensors=Sensors(model="ideal", angular_rate=False))
             rep = Simulation(sc).run().report
@@ -62,11 +64,11 @@ def variant_file(params: dict, folder: Path, tag: str) -> Path:
     return path
 
 
-def campaigns(n: int, shipped: Path | None) -> None:
+def campaigns(n: int, shipped: Path | None, changes: list[str]) -> None:
     rows = []
     with tempfile.TemporaryDirectory(prefix="mjl-ablation-") as tmp:
         tmp = Path(tmp)
-        for change, params in {"none": {}, **AS_PRINTED}.items():
+        for change, params in {"none": {}, **{c: AS_PRINTED[c] for c in changes}}.items():
             out = tmp / f"out_{change}"
             if change == "none" and shipped is not None:
                 out = shipped
@@ -99,11 +101,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--campaign", type=int, metavar="N", help="N-run campaigns instead")
     ap.add_argument("--shipped", type=Path, metavar="DIR", help="campaign folder of the shipped scenario")
+    ap.add_argument("--changes", default=",".join(AS_PRINTED), metavar="C7,C8,...",
+                    help="which changes to set back, in this order (default: all)")
     args = ap.parse_args()
+    changes = args.changes.split(",")
+    unknown = sorted(set(changes) - set(AS_PRINTED))
+    if unknown:
+        ap.error(f"--changes: unknown {', '.join(unknown)} (known: {', '.join(AS_PRINTED)})")
     if args.campaign:
-        campaigns(args.campaign, args.shipped)
+        campaigns(args.campaign, args.shipped, changes)
     else:
-        single_runs()
+        single_runs(changes)
 
 
 if __name__ == "__main__":

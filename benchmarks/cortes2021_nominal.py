@@ -109,6 +109,7 @@ def main() -> None:
         for k, v in err.items():
             print(f"  {k:24s} ours {v:10.4f}   paper {PAPER_NOMINAL.get(k, float('nan')):8.3f}")
     write_estimates(hist.rows, args.out / "estimates_1s.csv")
+    print_estimation_windows(hist.rows)
     if args.png:
         plot(hist.rows, args.out / "estimates.png")
 
@@ -124,6 +125,24 @@ def write_estimates(rows: list[dict], path: Path, every_s: float = 1.0) -> None:
                 w.writerow([f"{r['t_s']:.2f}", f"{r['mass_kg'] - r['mass_estimate_kg']:.6g}"]
                            + [f"{r[f'omega_{i}'] - r[f'omega_hat_{i}']:.6g}" for i in (1, 2, 3)])
                 next_t += every_s
+
+
+WINDOWS_S = ((0.0, 1.0), (1.0, 5.0), (5.0, 10.0), (10.0, 50.0), (50.0, 150.0), (150.0, 200.0))
+
+
+def print_estimation_windows(rows: list[dict]) -> None:
+    """Figs. 14-15 in windows of time: max and rms of |m - m_hat| [kg] and of each Omega - Omega_hat
+    [rad/s], over every control tick in the window."""
+    t = np.array([r["t_s"] for r in rows])
+    err = np.array([[r["mass_kg"] - r["mass_estimate_kg"]]
+                    + [r[f"omega_{i}"] - r[f"omega_hat_{i}"] for i in (1, 2, 3)] for r in rows])
+    print("window (s) | max |m - m_hat| (kg), |e_Omega1..3| (rad/s) | rms of the same")
+    for lo, hi in WINDOWS_S:
+        e = np.abs(err[(t >= lo) & (t < hi)])
+        if len(e):
+            mx, rms = e.max(axis=0), np.sqrt((e ** 2).mean(axis=0))
+            print(f"{lo:g}-{hi:g} | " + " / ".join(f"{v:.2g}" for v in mx) + " | "
+                  + " / ".join(f"{v:.2g}" for v in rms))
 
 
 def plot(rows: list[dict], path: Path) -> None:
