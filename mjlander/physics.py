@@ -196,8 +196,8 @@ class Physics:
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
             self.lag_tau_s[lags] = m.actuator_dynprm[lags, 0]
             m.actuator_dyntype[lags] = mujoco.mjtDyn.mjDYN_USER
-        self._strut_dofs = [int(j.dofadr[0]) for j in self.struts]
-        self._strut_armature = m.dof_armature[self._strut_dofs].copy()
+        self.strut_dofs = [int(j.dofadr[0]) for j in self.struts]
+        self._strut_armature = m.dof_armature[self.strut_dofs].copy()
 
     def vehicle_info(self) -> VehicleInfo:
         """Static description handed to flight software at reset (from the model, not the paper)."""
@@ -334,9 +334,9 @@ class Physics:
         armature of GEAR_LOCK_ARMATURE: its acceleration under the loads of a flight (a foot's weight
         under thrust, ~10 N) is ~1e-14 m/s^2, so the feet ride with the hull and the struts' stiffness no longer bounds the
         step; their velocity is zeroed (lock them at rest). Released, the state goes on unchanged."""
-        self.model.dof_armature[self._strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
+        self.model.dof_armature[self.strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
         if locked:
-            self.data.qvel[self._strut_dofs] = 0.0
+            self.data.qvel[self.strut_dofs] = 0.0
 
     # ---- faults (scheduled by mjlander.faults) --------------------------------------------------
     def set_thrust_scale(self, actuators: list[int], scale: float) -> None:

@@ -18,7 +18,8 @@ Guards: `check_stability` refuses, at load, a step beyond its integrator's stabi
 model's stiffest compliant element (strut springs and dampers, servo loops, first-order lags that
 the integrator integrates), from each element's stiffness, damping and effective mass and the
 integrator's own amplification matrix. `StateWatch` ends a run in ``error`` when a strut leaves its
-range in flight or the energy of a free flight rises.
+range in flight by more than its soft end stop yields under the loads (`SoftStop`) or the energy
+of a free flight rises.
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ from .scenario import ScenarioError
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
 GROUND_CONTACT_MARGIN_M = 100.0  # [m] collision detection against the ground below this
 SETTLE_TIME_CONSTANTS = 5.0  # the gear is released this many slowest-mode time constants early
-STROKE_TOLERANCE_M = 1e-3  # in flight a strut beyond its range by more than this is an error
 ENERGY_TOLERANCE = 1e-9  # free flight: energy may rise by this fraction of |potential| + kinetic
 EULER_MARGIN = 10.0  # ... and by this many times the Euler step's offset, h M g v (see StateWatch)
 FREE_FORCE_N = 1e-6  # [N or N m] every actuator below this: free flight (a lag tail has decayed)
@@ -290,10 +290,50 @@ class Stepper:
 
 # ---- run-time guards ----------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class SoftStop:
+    """How far MuJoCo's soft joint limit lets a strut past its range under a load.
+
+    Past the limit by r, MuJoCo's constraint gives the constraint-space acceleration
+    a1 = (1 - d) a0 - d (b v + k r) (MuJoCo's "Solver parameters": a0 the unconstrained
+    acceleration into the stop, v the speed into it, d the impedance of ``solimp``), with, for
+    ``solref = (timeconst, dampratio)``, b = 2 / (dmax timeconst) and k = d / (dmax timeconst
+    dampratio)^2, timeconst at least twice the step (MuJoCo's ``refsafe``); a negative solref gives
+    k and b directly. Beyond solimp's width d = dmax, and the stop is the oscillator
+    r'' + beta r' + kappa r = (1 - dmax) a0, kappa = dmax k, beta = dmax b."""
+
+    width_m: float  # solimp width: the impedance reaches dmax this far past the limit [m]
+    static_s2: float  # (1 - dmax) / kappa: steady deflection per m/s^2 of load [s^2]
+    step_peak: float  # largest deflection of a step load over its steady one (1 for zeta >= 1)
+    entry_s: float  # 1 / sqrt(kappa): a stop entered at speed v goes at most v / sqrt(kappa) in [s]
+
+    @classmethod
+    def of_joint(cls, model: mujoco.MjModel, joint: int, timestep_s: float) -> "SoftStop":
+        solref, solimp = model.jnt_solref[joint], model.jnt_solimp[joint]
+        dmax = float(min(max(solimp[1], 1e-4), 0.9999))  # MuJoCo's clamp of the impedance
+        if solref[0] > 0.0:
+            refsafe = not model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
+            tc = max(float(solref[0]), 2.0 * timestep_s) if refsafe else float(solref[0])
+            kappa, beta = 1.0 / (tc * float(solref[1])) ** 2, 2.0 / tc
+        else:
+            kappa, beta = -dmax * float(solref[0]), -dmax * float(solref[1])
+        zeta = beta / (2.0 * math.sqrt(kappa))
+        peak = 1.0 if zeta >= 1.0 else 1.0 + math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta * zeta))
+        return cls(float(solimp[2]), (1.0 - dmax) / kappa, peak, 1.0 / math.sqrt(kappa))
+
+    def allowance_m(self, load_mps2: float, speed_mps: float) -> float:
+        """How far past the limit the stop may be [m] with this acceleration and speed into it:
+        the width, the deflection of the load applied at once, and the overshoot of the speed."""
+        return (self.width_m + self.step_peak * self.static_s2 * max(load_mps2, 0.0)
+                + self.entry_s * max(speed_mps, 0.0))
+
+
 class StateWatch:
-    """Ends a run (`SimulationDiverged`) whose state leaves the physically possible: a strut beyond
-    its range in flight, or the energy of a free flight (every actuator's force below FREE_FORCE_N,
-    no ground contact, no atmosphere) rising since the free flight began by more than
+    """Ends a run (`SimulationDiverged`) whose state leaves the physically possible: a strut past
+    its range in flight by more than its soft stop allows under the loads of the moment (the
+    strut's unconstrained acceleration and speed into the stop, `SoftStop`), or the energy of a free flight (every actuator's force below FREE_FORCE_N,
+    no active constraint: a contact or a strut on its stop, whose soft constraint stores and
+    returns energy that the integral does not count; no atmosphere) rising since the free flight began by more than
     ENERGY_TOLERANCE of its scale plus, under semi-implicit Euler, EULER_MARGIN times the offset
     its staggered velocity gives the energy (h M g v at speed v: 1.7 J/s of apparent rise in a
     lunar free fall at 1 ms, and a 24-J step where RK4 hands over to Euler at 11 m/s; checked at
@@ -303,6 +343,8 @@ class StateWatch:
     def __init__(self, physics, error: type[Exception]):
         self.physics, self.error = physics, error
         self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in physics.struts]
+        self.stops = [SoftStop.of_joint(physics.model, int(j.id), physics.scenario.sim.timestep_s)
+                      for j in physics.struts]
         self.free_energy: tuple[float, float, float] | None = None  # energy, scale, Euler offset [J]
         self.checked_t = -math.inf
         self.fault_changes = 0  # physics.fault_changes when the free flight began
@@ -314,11 +356,10 @@ class StateWatch:
         ph = self.physics
         d = ph.data
         t = float(d.time)
-        for (name, lo, hi), x in zip(self.ranges, ph.strut_strokes_m().tolist()):
-            if not lo - STROKE_TOLERANCE_M <= x <= hi + STROKE_TOLERANCE_M:
-                raise self.error(f"strut {name} stroke {x:.4g} m beyond its range [{lo:g}, {hi:g}] m "
-                                 f"in flight at t = {t:.3f} s")
-        if (self.air or d.ncon or np.abs(d.actuator_force[self.forces]).max() >= FREE_FORCE_N
+        strokes = ph.strut_strokes_m().tolist()
+        if any(not lo <= x <= hi for (_, lo, hi), x in zip(self.ranges, strokes)):
+            self._check_stops(strokes)
+        if (self.air or d.nefc or np.abs(d.actuator_force[self.forces]).max() >= FREE_FORCE_N
                 or ph.leak_kgps > 0.0 or ph.fault_changes != self.fault_changes):
             self.free_energy = None  # a leak changes the mass; a fault's step, the energy
             self.fault_changes = ph.fault_changes
@@ -334,6 +375,35 @@ class StateWatch:
         if energy - self.free_energy[0] > bound:
             raise self.error(f"energy rose by {energy - self.free_energy[0]:.4g} J in free flight "
                              f"(bound {bound:.3g} J) at t = {t:.3f} s")
+
+    def _check_stops(self, strokes: list[float]) -> None:
+        """Some struts are past their range: an error where one is past by more than its soft stop
+        allows under the loads now. The load each stop holds in the steady state is diag(A) times
+        A^-1 a0 over the struts on their stops (a0: MuJoCo's unconstrained acceleration into each
+        stop, qacc_smooth of the last forward pass; A: the struts' block of the inverse mass
+        matrix, which couples stops through the hull; diag(A): MuJoCo's dof_invweight0 in the
+        constraint's regularisation)."""
+        ph = self.physics
+        m, d = ph.model, ph.data
+        past = [(k, 1.0 if x > self.ranges[k][2] else -1.0) for k, x in enumerate(strokes)
+                if not self.ranges[k][1] <= x <= self.ranges[k][2]]
+        dofs = [ph.strut_dofs[k] for k, _ in past]
+        sign = np.array([s for _, s in past])  # into the stop: compression past hi, extension past lo
+        unit = np.zeros((len(dofs), m.nv))
+        unit[np.arange(len(dofs)), dofs] = 1.0
+        minv = np.zeros_like(unit)
+        mujoco.mj_solveM(m, d, minv, unit)
+        a_block = minv[:, dofs] * np.outer(sign, sign)
+        loads = m.dof_invweight0[dofs] * np.linalg.solve(a_block, sign * d.qacc_smooth[dofs])
+        for (k, s), load, v in zip(past, loads.tolist(), (sign * d.qvel[dofs]).tolist()):
+            name, lo, hi = self.ranges[k]
+            x = strokes[k]
+            allowance = self.stops[k].allowance_m(load, v)
+            beyond = x - hi if s > 0 else lo - x
+            if beyond > allowance:
+                raise self.error(f"strut {name} stroke {x:.4g} m beyond its range [{lo:g}, {hi:g}] m "
+                                 f"in flight at t = {float(d.time):.3f} s: {beyond * 1e3:.3g} mm past "
+                                 f"its stop, where the stop's softness allows {allowance * 1e3:.3g} mm")
 
     def euler_offset(self) -> float:
         """h M g v under semi-implicit Euler (its velocity is half a step off), else 0 [J]."""

@@ -344,6 +344,61 @@ def test_an_unstable_strut_ends_the_run_in_error(monkeypatch):
     assert rep["sim_time_s"] < 10.0
 
 
+def _spinning_canuto(omega_radps: float, duration_s: float = 3.0) -> scenario_mod.Scenario:
+    """canuto4000 in free space (no gravity, no air), its gear compliant from the start (the fixed
+    reference), tumbling about body y: the feet are flung outward onto their extension stops."""
+    return _scenario("canuto2013", sim={**FIXED, "duration_s": duration_s},
+                     environment={"gravity_model": "none", "rotation": False,
+                                  "atmosphere": {"model": "none"}},
+                     initial_state={"omega_body_degps": [0.0, math.degrees(omega_radps), 0.0]})
+
+
+def test_a_strut_held_on_its_stop_by_the_loads_is_no_error():
+    """A tumble at 30 rad/s (what the PPO policy of the README's Gymnasium section did) holds each
+    foot on its extension stop with ~3.6 kN: MuJoCo's soft limit yields 7.3 mm, seven times what
+    a fixed 1-mm tolerance allowed, and the run is not an error. The yield is the soft stop's
+    steady deflection, (1 - dmax) (timeconst dampratio)^2 times the force it holds over the strut's
+    effective mass (MuJoCo's constraint law with solref (0.02, 1), solimp dmax 0.95), the force from
+    the foot's circular motion written out: m_f w^2 |x_f| less the spring's k (0.05 + yield)."""
+    result = Simulation(_spinning_canuto(30.0)).run()
+    rep, ph = result.report, result.physics
+    assert rep["outcome"] == "timeout", rep["reason"]
+    m, d = ph.model, ph.data
+    strut = ph.struts[0]
+    past = float(strut.range[0]) - float(ph.strut_strokes_m()[0])
+    assert 5e-3 < past < 1e-2  # several mm past the stop, in the steady state of the tumble
+    w = np.linalg.norm(rep["final_state"]["omega_body_radps"])
+    foot = m.body("foot_1").id
+    com = d.subtree_com[ph.root]
+    axis = d.xmat[ph.root].reshape(3, 3)[:, 0]  # the strut axis, body x (all four alike)
+    x_foot = float(axis @ (d.xipos[foot] - com))  # < 0: below the CoM along the axis
+    force = m.body_mass[foot] * w * w * abs(x_foot) - m.jnt_stiffness[strut.id] * (0.05 + past)
+    solref, solimp = m.jnt_solref[strut.id], m.jnt_solimp[strut.id]
+    expected = (1.0 - solimp[1]) * (solref[0] * solref[1]) ** 2 * force * m.dof_invweight0[ph.strut_dofs[0]]
+    print(f"past the stop {past * 1e3:.4f} mm, steady deflection {expected * 1e3:.4f} mm, w {w:.3f}")
+    assert past == pytest.approx(expected, rel=2e-3)
+
+
+def test_a_strut_past_its_stop_without_a_load_is_an_error():
+    """The same plant at rest with a strut 3 cm past its extension stop: no load holds it there and
+    it is not moving into the stop, so the soft stop allows its width (1 mm) only: an error. The
+    same strut 0.5 mm past is within the width."""
+    ph = Physics(_free_space())
+    ph.set_state([1e8, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    watch = stepping.StateWatch(ph, SimulationDiverged)
+    lo = float(ph.struts[1].range[0])
+    q = int(ph.struts[1].qposadr[0])
+    for beyond, raises in ((5e-4, False), (3e-2, True)):
+        ph.data.qpos[q] = lo - beyond
+        with ph.callbacks():
+            mujoco.mj_forward(ph.model, ph.data)
+            if raises:
+                with pytest.raises(SimulationDiverged, match="strut_2 stroke .* mm past its stop"):
+                    watch.check()
+            else:
+                watch.check()
+
+
 def test_energy_rising_in_free_flight_ends_the_run(monkeypatch):
     """StateWatch: a coast is quiet; the same coast with 1 mm/s added to the velocity (about 1e-6 of
     the energy scale) between two checks is an error."""
