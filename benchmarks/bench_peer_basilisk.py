@@ -10,6 +10,11 @@ about the spin axis, so the Moon's rotation (on in mjlander, whose world turns w
 Basilisk) does not change the motion. CPU: the process's user + system time of construction and
 run, median of ``--repeat`` interleaved runs.
 
+Per step: the CPU of one 50-ms RK4 step of the coast's plant (gear locked, no ground contact),
+with every pipeline stage on and with the stages that cannot act in coarse flight off
+(`Physics.quiet_pipeline`, the default), with the struts removed, and MuJoCo's mj_step without
+the compiled callbacks: the floor of a step, beside each simulator's CPU per step all in.
+
 Powered: 200 s at full thrust from rest in free space, 4730 N at c = 3000 m/s from 1283 kg; each
 simulator's velocity gain against Tsiolkovsky with its own propellant use (mjlander's engine builds
 up over its 10-ms lag; Basilisk's thruster switches on at once) and its propellant against the
@@ -19,6 +24,7 @@ analytic mass flow.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import statistics
@@ -165,6 +171,45 @@ def coast(repeat: int) -> dict:
     return out
 
 
+def _coarse_plant(sc: scenario.Scenario, quiet: bool, callbacks: bool):
+    """The plant as a coast flies it far from the ground: gear locked, RK4 at 50 ms, no ground
+    contact, the pipeline quieted or not; the compiled callbacks installed or not."""
+    ph = Physics(sc)
+    init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
+    ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+    ph.lock_gear(True)
+    ph.set_integration("RK4", 0.05)
+    ph.set_ground_contact(False)
+    ph.quiet_pipeline(quiet)
+    return ph, ph.callbacks() if callbacks else contextlib.nullcontext()
+
+
+def per_step(repeat: int, nstep: int = 2000) -> dict[str, float]:
+    """CPU per 50-ms RK4 step of the coast's plant [us], median of 5 x repeat interleaved runs of
+    nstep steps: with and without the quieted pipeline, with the struts removed (rigid gear), and
+    MuJoCo's mj_step without the callbacks (gravity, thrust, frame terms)."""
+    base = coast_scenario()
+    rigid = base.with_overrides(vehicle=dataclasses.replace(base.vehicle, landing_gear="rigid"))
+    cases = {"coarse step, every stage on": (base, False, True),
+             "coarse step, quiet pipeline (the default)": (base, True, True),
+             "coarse step, quiet, struts removed (rigid gear)": (rigid, True, True),
+             "mj_step alone, quiet, no callbacks": (base, True, False)}
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    for _ in range(5 * repeat):
+        for name, (sc, quiet, callbacks) in cases.items():
+            ph, installed = _coarse_plant(sc, quiet, callbacks)
+            with installed:
+                c0 = time.process_time()
+                ph.step(nstep)
+                times[name].append((time.process_time() - c0) / nstep * 1e6)
+    out = {k: statistics.median(v) for k, v in times.items()}
+    print(f"\nCPU per 50-ms RK4 step of the coast's plant ({5 * repeat} interleaved runs of {nstep})")
+    print("| plant | CPU per step |\n|---|---:|")
+    for name, us in out.items():
+        print(f"| {name} | {us:.2f} us |")
+    return out
+
+
 def plot(rows: dict, path: str) -> None:
     """Work-precision: position error against CPU, one marker per setting (matplotlib)."""
     import matplotlib
@@ -291,6 +336,11 @@ def main() -> None:
     p.add_argument("--plot", metavar="PNG", help="also the work-precision plot (matplotlib)")
     args = p.parse_args()
     rows = coast(args.repeat)
+    steps = per_step(args.repeat)
+    for (name, h), (_, cpu) in rows.items():
+        if h == 0.05 and ("Basilisk" in name or "default" in name):
+            print(f"{name}, 50 ms: {cpu / (COAST_S / h) * 1e6:.1f} us per step all in (the "
+                  f"plant's step alone: {steps['coarse step, quiet pipeline (the default)']:.1f} us)")
     burn(args.repeat)
     if args.plot:
         plot(rows, args.plot)

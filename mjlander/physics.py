@@ -108,6 +108,7 @@ class Physics:
         self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
                              for g in self.ground_geoms]
         self._ground_contact: bool | None = None  # as compiled: on, collision detection on
+        self._quieted = 0  # disable bits set by quiet_pipeline
         self.engine_names = (["main_engine"] if _has(m, "actuator", "main_engine") else []) + sorted(
             (m.actuator(i).name for i in range(m.nu) if re.fullmatch(r"engine_\d+", m.actuator(i).name)),
             key=lambda n: int(n.split("_")[1]))
@@ -337,6 +338,31 @@ class Physics:
         self.model.dof_armature[self.strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
         if locked:
             self.data.qvel[self.strut_dofs] = 0.0
+
+    def quiet_pipeline(self, quiet: bool) -> None:
+        """Switch off (True) the parts of MuJoCo's pipeline that cannot act in coarse flight, far
+        from the ground with the gear locked (`mjlander.stepping.Stepper`), or back on, exactly as
+        they were (False): the sensors (the pads' touch sensors, which read nothing without
+        contact, are read only near the ground) and, where no constraint can act (no
+        self-collision, no equality, no limited joint or tendon but the locked struts), the
+        constraint stage. The numbers of a step do not change (bit for bit, tests/test_stepping.py)."""
+        opt = self.model.opt
+        if quiet:
+            self._quieted = self._quiet_bits & ~opt.disableflags
+            opt.disableflags |= self._quieted
+        else:
+            opt.disableflags &= ~self._quieted
+            self._quieted = 0
+
+    @functools.cached_property
+    def _quiet_bits(self) -> int:
+        m = self.model
+        struts = {int(j.id) for j in self.struts}
+        limited = [j for j in range(m.njnt) if m.jnt_limited[j] and j not in struts]
+        bits = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        if not (self.self_collision or m.neq or limited or (m.ntendon and m.tendon_limited.any())):
+            bits |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        return bits
 
     # ---- faults (scheduled by mjlander.faults) --------------------------------------------------
     def set_thrust_scale(self, actuators: list[int], scale: float) -> None:

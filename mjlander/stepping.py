@@ -210,6 +210,7 @@ class Stepper:
         ph.lock_gear(True)
         ph.set_integration(self.sim.coarse_integrator, self.coarse_h)
         ph.set_ground_contact(False)
+        ph.quiet_pipeline(True)
 
     def advance(self, period_s: float, edges) -> bool:
         """Step through one tick of length period_s, applying each edge at its time. True at
@@ -217,6 +218,7 @@ class Stepper:
         ph = self.physics
         if self.coarse and self._must_release(period_s):
             self.coarse, self.released_t_s = False, float(ph.data.time)
+            ph.quiet_pipeline(False)
             ph.lock_gear(False)
             ph.set_integration(self.sim.integrator, self.sim.timestep_s)
         one_by_one = False

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import actuators, stepping
+from mjlander import actuators, run_report, stepping
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
 from mjlander.scenario import ScenarioError
@@ -289,6 +289,38 @@ def test_gear_is_locked_in_flight_and_released_in_time_to_settle():
     before = strokes[t < td][-1]
     print(f"strokes before contact {before}, quasi-static {-foot * g / k:.3e} m")
     np.testing.assert_allclose(before, -foot * g / k, rtol=0.05)
+
+
+class _Flags(_Strokes):
+    """MuJoCo's disable flags at every tick and at every step taken one at a time (a Listener)."""
+
+    def on_tick(self, t_s, sensors, command):
+        super().on_tick(t_s, sensors, command)
+        self.flags = getattr(self, "flags", []) + [(t_s, int(self.sim.physics.model.opt.disableflags))]
+
+
+@pytest.mark.parametrize("name, constraint_off", [("hover50", True), ("cortes2021_landing", False)])
+def test_the_quiet_pipeline_of_the_coarse_flight_changes_no_number(name, constraint_off, monkeypatch):
+    """The coarse flight switches MuJoCo's sensors off, and its constraint stage where no constraint
+    can act (not on cortes2021's limited gimbal hinges), and the release restores the flags exactly:
+    a whole run (coarse flight, release, fine steps, touchdown, settling) gives the same report and
+    the same final state, bit for bit, as with every stage on."""
+    sc = scenario_mod.load(name)
+    sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, **MULTIRATE))
+    D = mujoco.mjtDisableBit
+    rec = _Flags()
+    quiet = Simulation(sc, listeners=[rec]).run()
+    released = quiet.report["stepping"]["released_t_s"]
+    compiled = int(Physics(sc).model.opt.disableflags)
+    coarse = {f for t, f in rec.flags if t < released}
+    assert all(f & D.mjDSBL_SENSOR for f in coarse)
+    assert all(bool(f & D.mjDSBL_CONSTRAINT) == constraint_off for f in coarse)
+    assert int(quiet.physics.model.opt.disableflags) == compiled  # settled on the ground: all on
+    monkeypatch.setattr(Physics, "quiet_pipeline", lambda self, on: None)
+    loud = Simulation(sc).run()
+    assert run_report.deterministic(quiet.report) == run_report.deterministic(loud.report)
+    for field in ("qpos", "qvel", "act"):
+        assert np.array_equal(getattr(quiet.physics.data, field), getattr(loud.physics.data, field))
 
 
 # ---- stability guard ------------------------------------------------------------------------------
