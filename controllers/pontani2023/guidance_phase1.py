@@ -144,17 +144,22 @@ class ClosedForm:
 
     def state(self, x0: np.ndarray, t: float) -> np.ndarray:
         """(x, y, z, v_x, v_y, v_z) at t from the flat state x0 at t = 0 (Eqs. 65-67, 71-73)."""
+        return np.array(self.state_floats(x0, t))
+
+    def state_floats(self, x0, t: float) -> tuple[float, float, float, float, float, float]:
+        """`state` as a tuple of floats (the residuals' inner loop: no array built)."""
         a, g = self.a, self.g
         m1, m2, m3, n1, n2, n3 = self.m_n(t)
         m10, m20, m30, n10, n20, n30 = self._at0
-        return np.array([
-            x0[0] + (x0[3] - a * m10) * t - 0.5 * g * t * t + a * (n1 - n10),  # Eq. (71), t0 = 0
-            x0[1] + (x0[4] - a * m20) * t + a * (n2 - n20),                    # Eq. (72)
-            x0[2] + (x0[5] - a * m30) * t + a * (n3 - n30),                    # Eq. (73)
-            x0[3] - g * t + a * (m1 - m10),                                    # Eq. (65)
-            x0[4] + a * (m2 - m20),                                            # Eq. (66)
-            x0[5] + a * (m3 - m30),                                            # Eq. (67)
-        ])
+        x00, x01, x02, x03, x04, x05 = x0
+        return (
+            x00 + (x03 - a * m10) * t - 0.5 * g * t * t + a * (n1 - n10),  # Eq. (71), t0 = 0
+            x01 + (x04 - a * m20) * t + a * (n2 - n20),                    # Eq. (72)
+            x02 + (x05 - a * m30) * t + a * (n3 - n30),                    # Eq. (73)
+            x03 - g * t + a * (m1 - m10),                                  # Eq. (65)
+            x04 + a * (m2 - m20),                                          # Eq. (66)
+            x05 + a * (m3 - m30),                                          # Eq. (67)
+        )
 
     @property
     def _at0(self) -> tuple[float, ...]:
@@ -184,9 +189,14 @@ def thrust_angles(lam: tuple[float, float, float, float], t: float) -> tuple[flo
 def residuals(p: np.ndarray, x0: np.ndarray, a_T: float, g: float, x_f: float, vy_f: float
               ) -> np.ndarray:
     """Eq. (33) at p = (t_f, l1, l3, l4, l6): [x - (R_M + h_i), z, v_x, v_y - w_M R_M, v_z] at t_f."""
+    return np.array(_residual_floats(p, x0, a_T, g, x_f, vy_f))
+
+
+def _residual_floats(p, x0, a_T: float, g: float, x_f: float, vy_f: float
+                     ) -> tuple[float, float, float, float, float]:
     tf = float(p[0])
-    s = ClosedForm((p[1], p[2], p[3], p[4]), a_T, g).state(x0, tf)
-    return np.array([s[0] - x_f, s[2], s[3], s[4] - vy_f, s[5]])
+    x, _, z, v_x, v_y, v_z = ClosedForm((p[1], p[2], p[3], p[4]), a_T, g).state_floats(x0, tf)
+    return x - x_f, z, v_x, v_y - vy_f, v_z
 
 
 def initial_guess(vy0: float, vy_f: float, a_T: float, theta10_rad: float, theta1f_rad: float
@@ -220,20 +230,23 @@ def solve(x0: np.ndarray, a_T: float, g: float, x_f: float, vy_f: float, guess: 
     a_T T^2 (positions) and a_T T (velocities), so that every entry is of order one."""
     T = max(abs(float(guess[0])), 1e-3)
     pos, vel = a_T * T * T, a_T * T
-    scale_p = np.array([T, 1.0 / T, 1.0 / T, 1.0, 1.0])
-    scale_r = np.array([pos, pos, vel, vel, vel])
+    scale_p = (T, 1.0 / T, 1.0 / T, 1.0, 1.0)
+    scale_r = (pos, pos, vel, vel, vel)
+    x0 = np.asarray(x0, float).tolist()  # float arithmetic in the loop, the same numbers
     nfev = 0
 
     def fun(q: np.ndarray) -> np.ndarray:
         nonlocal nfev
         nfev += 1
         try:
-            return residuals(q * scale_p, x0, a_T, g, x_f, vy_f) / scale_r
+            r = _residual_floats([a * b for a, b in zip(q.tolist(), scale_p)], x0, a_T, g, x_f, vy_f)
+            return np.array([a / b for a, b in zip(r, scale_r)])
         except (ValueError, ZeroDivisionError, OverflowError):
             return np.full(5, 1e6)
 
-    sol = root(fun, np.asarray(guess, float) / scale_p, method="hybr", options={"xtol": xtol})
-    p = sol.x * scale_p
+    sol = root(fun, np.asarray(guess, float) / np.array(scale_p), method="hybr",
+               options={"xtol": xtol})
+    p = sol.x * np.array(scale_p)
     ok = bool(sol.success) and np.all(np.isfinite(p)) and p[0] > 0.0
     return p, ok, nfev
 
