@@ -28,7 +28,7 @@ from . import atmosphere
 from . import callbacks as cb
 from .gravity import SphericalHarmonicGravity, load_gravity
 from .model import GIMBAL_JOINTS, scenario_model, scenario_site
-from .terrain import GROUND_GROUP
+from .terrain import GROUND_GROUP, Patch
 from .planets import PLANETS, Planet, latlon
 from .scenario import Scenario, keyed
 
@@ -69,6 +69,7 @@ class Physics:
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
         self.model, self.ground = scenario_model(scenario)
         self.data = mujoco.MjData(self.model)
+        self.patch = Patch(self.model, self.data, self.ground) if self.ground.terrain else None
         with keyed(scenario, "environment.gravity_model"):
             self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
                                                    self.planet, env.mu_m3ps2)
@@ -108,6 +109,7 @@ class Physics:
         self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
                              for g in self.ground_geoms]
         self._ground_contact: bool | None = None  # as compiled: on, collision detection on
+        self.rock_geoms = set(self.ground_geoms[1:]) if self.ground.terrain else set()
         self.engine_names = (["main_engine"] if _has(m, "actuator", "main_engine") else []) + sorted(
             (m.actuator(i).name for i in range(m.nu) if re.fullmatch(r"engine_\d+", m.actuator(i).name)),
             key=lambda n: int(n.split("_")[1]))
@@ -526,6 +528,51 @@ class Physics:
             self.model.opt.disableflags &= ~flag
         else:
             self.model.opt.disableflags |= flag
+
+    def follow_terrain(self, reach_s: float) -> bool:
+        """Load the planet terrain's patch (`mjlander.terrain.Patch`) under the vehicle once a pad
+        could come within ``terrain.load_altitude_m`` of the ground in ``reach_s``, and again
+        whenever the CoM's sub-point is more than a quarter of the patch from its centre and
+        nothing touches the ground. True when it moved."""
+        patch = self.patch
+        if patch is None:
+            return False
+        com = self.position_pcpf_m()
+        if patch.centre is None:
+            from .stepping import near_ground  # local: stepping is the loop's policy module
+
+            if not near_ground(self, reach_s, self.scenario.terrain.load_altitude_m)[0]:
+                return False
+        elif (np.linalg.norm(com / np.linalg.norm(com) - patch.centre) * self.planet.radius_m
+              <= 0.5 * patch.half_m or self._touches_ground()):
+            return False
+        if not patch.load(com):
+            return False
+        self.ground = dataclasses.replace(self.ground, top_m=patch.top_m)
+        self._ground_bits = patch.contact_bits()
+        if self._ground_contact is not False:  # collision detection on: the new bits now
+            for g, bits in zip(self.ground_geoms, self._ground_bits):
+                self.model.geom_contype[g], self.model.geom_conaffinity[g] = bits
+        mujoco.mj_kinematics(self.model, self.data)
+        return True
+
+    def _touches_ground(self) -> bool:
+        d, ground = self.data, set(self.ground_geoms)
+        return any(int(d.contact.geom1[i]) in ground or int(d.contact.geom2[i]) in ground
+                   for i in range(d.ncon))
+
+    def rock_contacts(self) -> tuple[list[int], bool]:
+        """Pads (their indices) and whether any other lander geom touch a rock now."""
+        d, pads = self.data, self.pad_geoms
+        out, hull = [], False
+        for i in range(d.ncon if self.rock_geoms else 0):
+            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+            other = g2 if g1 in self.rock_geoms else g1 if g2 in self.rock_geoms else -1
+            if other in pads:
+                out.append(pads.index(other))
+            elif other >= 0:
+                hull = True
+        return out, hull
 
     def pad_touch_forces_N(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""

@@ -156,9 +156,11 @@ class Sim:
 
 @dataclass(frozen=True)
 class Terrain:
-    """The ground at the site of a ``surface_relative`` initial state (see `mjlander.terrain`)."""
+    """The ground: at the site of a ``surface_relative`` initial state (``slope``, ``heightfield``:
+    `mjlander.terrain`), or over the whole planet under any descent (``planet``:
+    `mjlander.planet_terrain`, its patch loaded under the vehicle)."""
 
-    kind: str = "flat"  # flat | slope | heightfield
+    kind: str = "flat"  # flat | slope | heightfield | planet
     size_m: float = _f(1.0, 1000.0, default=40.0)  # side of the square patch
     friction: float = _f(0.0, 10.0, default=0.6)
     slope_deg: float = _f(0.0, 80.0, default=0.0)
@@ -170,6 +172,15 @@ class Terrain:
     crater_depth_ratio: float = _f(0.0, 1.0, default=0.15)  # depth / diameter
     rock_count: int = 20
     rock_max_height_m: float = _f(0.0, 5.0, default=0.4)
+    # planet: the size-frequency distributions and their ranges (see mjlander.planet_terrain)
+    crater_density_scale: float = _f(0.0, 10.0, default=1.0)  # x the Trask (1966) equilibrium
+    crater_diameter_min_m: float = _f(0.5, 1000.0, default=2.0)
+    crater_diameter_max_m: float = _f(0.5, 1000.0, default=40.0)
+    rock_abundance: float = _f(0.0, 0.5, default=0.0)  # k of Golombek & Rapp (1997)
+    rock_diameter_min_m: float = _f(0.05, 10.0, default=0.2)
+    rock_diameter_max_m: float = _f(0.05, 10.0, default=2.0)
+    slope_wavelength_m: float = _f(1.0, 1e5, default=100.0)  # period of the mean-slope ramps
+    load_altitude_m: float = _f(100.0, 1e5, default=300.0)  # the patch is loaded below this
 
 
 @dataclass(frozen=True)
@@ -251,7 +262,7 @@ def check_duration(duration_s: float, where: str = "--duration") -> float:
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 MULTIRATE_INTEGRATORS = ("Euler", "RK4")  # the callbacks count their stages (one, four per step)
 STEPPINGS = ("multirate", "fixed")
-TERRAINS = ("flat", "slope", "heightfield")
+TERRAINS = ("flat", "slope", "heightfield", "planet")
 ATMOSPHERES = ("none", "exponential")
 
 
@@ -435,11 +446,16 @@ def validate(sc: Scenario, where: str) -> None:
     ter = sc.terrain
     if ter.kind not in TERRAINS:
         raise ScenarioError(f"{where}: terrain.kind: '{ter.kind}' not one of {TERRAINS}")
-    if ter.kind != "flat" and sc.initial_state.kind != "surface_relative":
+    if ter.kind in ("slope", "heightfield") and sc.initial_state.kind != "surface_relative":
         raise ScenarioError(f"{where}: terrain.kind: a '{ter.kind}' patch needs a surface_relative "
                             "initial state (the patch is laid at its site)")
     if not 3 <= ter.resolution <= 2001 or ter.crater_count < 0 or ter.rock_count < 0:
         raise ScenarioError(f"{where}: terrain.resolution: need 3..2001 samples and counts >= 0")
+    if ter.kind == "planet":
+        from .planet_terrain import problem as terrain_problem  # local: numpy and scipy only
+
+        if (problem := terrain_problem(ter)) is not None:
+            raise ScenarioError(f"{where}: terrain.{problem}")
     if sc.sensors.model not in SENSOR_MODELS:
         raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of "
                             f"{SENSOR_MODELS.names()}")

@@ -140,6 +140,7 @@ class Simulation:
         with ph.callbacks(), mujoco_log.capture() as mujoco_messages, \
                 _sigint_watch() as user_interrupt:
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+            ph.follow_terrain(3.0 * sc.sim.control_period_s)
             initial_state = ph.state().as_dict()
             self.vehicle = ph.vehicle_info()
             try:
@@ -169,7 +170,7 @@ class Simulation:
             reason=reason, sim_time_s=float(ph.data.time), wall_time_s=time.perf_counter() - wall0,
             initial_state=initial_state, final_state=final_state,
             touchdown=touchdown.report(monitor, term_values, sc.touchdown, sc.target,
-                                       ph.planet.radius_m),
+                                       ph.planet.radius_m, rocks=bool(ph.rock_geoms)),
             target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
             stepping=self.stepper.report() if self.stepper is not None else None,
@@ -199,6 +200,7 @@ class Simulation:
             self.tick_period_s = cp
             edges = self.faults.actuate(t, cp, actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s))
             self._after_command(t, packet, cmd)
+            ph.follow_terrain(3.0 * cp)
             contact, fine = stepping.near_ground(ph, 3.0 * cp, GROUND_CONTACT_MARGIN_M,
                                                  FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
@@ -227,6 +229,7 @@ class Simulation:
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
             edges = self.faults.actuate(t, period, actuators.apply_command(ph, cmd, period))
             self._after_command(t, packet, cmd)
+            ph.follow_terrain(3.0 * period)
             if self.stepper.advance(period, edges):
                 return True
             self._check_finite()

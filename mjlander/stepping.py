@@ -46,7 +46,7 @@ def near_ground(physics, reach_s: float, *clearances_m: float) -> list[bool]:
     """For each clearance: could a pad come within it of the ground in ``reach_s`` at the current
     speed?"""
     reach = reach_s * physics.speed_mps()
-    above = physics.altitude_m() - physics.pad_depth_m
+    above = physics.altitude_m() - physics.pad_depth_m - physics.ground.top_m
     lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
     out = []
     for clearance in clearances_m:

@@ -1,9 +1,15 @@
-"""The landing site's ground: the planet sphere, a slope, or a seeded heightfield with craters and
-rocks. A patch is static geometry in the planet-fixed world, so it turns with the planet.
+"""The ground: the planet sphere, a slope or a seeded heightfield at the landing site, or the
+planet's own terrain (`mjlander.planet_terrain`) loaded under the vehicle. A patch is static
+geometry in the planet-fixed world, so it turns with the planet.
 
 A slope or heightfield patch replaces the sphere as the ground (the sphere's collisions are switched
-off): outside the patch there is no ground, so patches are for landing-site studies, not for flights
-that may come down anywhere.
+off): outside the patch there is no ground, so those patches are for landing-site studies, not for
+flights that may come down anywhere. The ``planet`` kind compiles a heightfield of fixed size and
+resolution and a pool of rock spheres, each in a mocap body of its own (MuJoCo's collision tree of
+a body holding many geoms is built at compile time, so a geom moved within the world body is no
+longer found; a mocap body's pose is read at every step), and `Patch` fills them from the terrain
+function where the vehicle comes low (``model.hfield_data``, the bodies' poses, the rocks' sizes
+with their bounding radius and box).
 """
 
 from __future__ import annotations
@@ -15,10 +21,12 @@ import numpy as np
 
 from mjlander_controllers.frames import enu_basis
 
+from .planet_terrain import PlanetTerrain, rock_pool_size
 from .planets import Planet, surface_point
 from .scenario import Terrain
 
 SLAB_HALF_THICKNESS_M = 1.0
+HFIELD_MARGIN_M = 0.01  # [m] the planet heightfield's range beyond the terrain's relief (curvature)
 GROUND_GROUP = 0  # geom group of the collision ground (what `Physics.pad_ground_gaps_m` rays hit)
 
 
@@ -29,6 +37,7 @@ class Ground:
     geoms: tuple[str, ...]  # collision geoms of the ground
     top_m: float  # highest point above the reference sphere [m]
     normal_pcpf: np.ndarray | None  # fixed upward normal (slope), or None: the local vertical
+    terrain: PlanetTerrain | None = None  # the planet's terrain (kind "planet"), loaded by Patch
 
 
 def heightmap(cfg: Terrain, n: int) -> np.ndarray:
@@ -58,6 +67,8 @@ def build(spec: mujoco.MjSpec, cfg: Terrain, planet: Planet, lat_rad: float, lon
     """Add the terrain patch of ``cfg`` at the site to the world of ``spec``."""
     if cfg.kind == "flat":
         return Ground(("surface",), 0.0, None)
+    if cfg.kind == "planet":
+        return _build_planet(spec, cfg, planet)
     site = surface_point(planet, lat_rad, lon_rad, 0.0)
     east, north, up = enu_basis(site)
     surface = spec.geom("surface")
@@ -90,6 +101,138 @@ def build(spec: mujoco.MjSpec, cfg: Terrain, planet: Planet, lat_rad: float, lon
     geom.quat = _quat_from_axes(east, north, up)
     _ground_material(geom, cfg)
     return Ground(("terrain",), hi, None)
+
+
+def _build_planet(spec: mujoco.MjSpec, cfg: Terrain, planet: Planet) -> Ground:
+    """The heightfield and the rock pool of the ``planet`` kind, parked at the planet's centre with
+    their collisions off until `Patch` places them."""
+    surface = spec.geom("surface")
+    surface.contype, surface.conaffinity = 0, 0
+    surface.group = 2
+    terrain = PlanetTerrain(cfg, planet.radius_m)
+    half = 0.5 * cfg.size_m
+    span = 2.0 * (terrain.relief_m + HFIELD_MARGIN_M)
+    field = spec.add_hfield(name="terrain", nrow=cfg.resolution, ncol=cfg.resolution,
+                            size=[half, half, span, SLAB_HALF_THICKNESS_M])
+    field.userdata = [0.0] * (cfg.resolution * cfg.resolution)
+    body = spec.worldbody.add_body(name="terrain", mocap=True)
+    geom = body.add_geom(name="terrain", type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain")
+    _ground_material(geom, cfg)
+    names = ["terrain"]
+    rocks = spec.worldbody.add_body(name="rocks", mocap=True)
+    rocks.explicitinertial = True  # its inertial frame is its own (the collision tree's frame)
+    rocks.mass, rocks.inertia = 1.0, [1.0, 1.0, 1.0]
+    for k in range(rock_pool_size(cfg)):
+        rock = rocks.add_geom(name=f"rock_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                              size=[0.1, 0.0, 0.0], pos=[0.0, 0.0, 0.2 * k])
+        _ground_material(rock, cfg)
+        names.append(f"rock_{k}")
+    for name in names:  # meet the lander's geoms (contype 1), never each other
+        g = spec.geom(name)
+        g.contype, g.conaffinity, g.group = 0, 1, GROUND_GROUP
+    return Ground(tuple(names), terrain.top_bound_m, None, terrain)
+
+
+class Patch:
+    """Loads the window of the planet's terrain under a point into the compiled model: the
+    heightfield centred on the patch-grid node nearest the point (`PlanetTerrain.snap`), in that
+    node's east-north-up frame, each sample the terrain's height at the sphere point beneath it,
+    and the rocks whose centres lie on it (the largest first, as many as the pool holds)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, ground: Ground):
+        self.model, self.data, self.terrain = model, data, ground.terrain
+        cfg = self.terrain.cfg
+        self.half_m, self.n = 0.5 * cfg.size_m, cfg.resolution
+        self.hfield = model.hfield("terrain").id
+        self.body = model.body("terrain").id
+        self.rock_geoms = [model.geom(n).id for n in ground.geoms[1:]]
+        self.rock_body = model.body("rocks").id
+        model.geom_sameframe[self.rock_geoms] = 0  # else MuJoCo skips geom_pos of a geom at 0
+        self.base_m = -(self.terrain.relief_m + HFIELD_MARGIN_M)  # the heightfield's zero
+        self.span_m = float(model.hfield_size[self.hfield, 2])
+        self.centre: np.ndarray | None = None  # unit vector of the loaded patch's centre
+        self.rocks = np.zeros((0, 4))  # the placed rocks: centre unit vectors, diameters [m]
+        self.top_m = self.terrain.top_bound_m
+
+    def nodes(self, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The heightfield's samples for a patch centre: unit vectors of the sphere points beneath
+        them (rows south to north, columns west to east), the east-north-up basis, and each
+        sample's distance from the planet's centre over R (|c R + x e + y n| / R)."""
+        east, north, up = enu_basis(centre)
+        axis = np.linspace(-self.half_m, self.half_m, self.n)
+        x, y = np.meshgrid(axis, axis)
+        pts = (self.terrain.radius_m * centre + x.reshape(-1, 1) * east + y.reshape(-1, 1) * north)
+        norm = np.linalg.norm(pts, axis=1)
+        return pts / norm[:, None], np.array([east, north, up]), norm / self.terrain.radius_m
+
+    def load(self, point_pcpf_m: np.ndarray) -> bool:
+        """Place the patch on the grid node nearest the point's direction; False if it is there."""
+        centre = self.terrain.snap(np.asarray(point_pcpf_m, float) / np.linalg.norm(point_pcpf_m))
+        if self.centre is not None and np.array_equal(centre, self.centre):
+            return False
+        m, R = self.model, self.terrain.radius_m
+        units, basis, stretch = self.nodes(centre)
+        h = self.terrain.height_m(units)
+        z = (R + h) / stretch - R  # the ground point's height over the tangent plane at the centre
+        adr = int(m.hfield_adr[self.hfield])
+        m.hfield_data[adr:adr + self.n * self.n] = np.clip((z - self.base_m) / self.span_m, 0.0, 1.0)
+        self._pose(self.body, R * centre + self.base_m * basis[2], _quat_from_axes(*basis))
+        self.centre = centre
+        self._place_rocks(centre)
+        self.top_m = float(max(h.max(), ((self.rocks[:, 3] * 0.5) + self._rock_ground).max()
+                               if len(self.rocks) else -np.inf))
+        return True
+
+    def _place_rocks(self, centre: np.ndarray) -> None:
+        """The rocks as spheres of the one ``rocks`` body, placed at the patch centre; the unused
+        ones shrunk to 1 mm below the deepest ground (their collisions off: `contact_bits`)."""
+        m, R = self.model, self.terrain.radius_m
+        rocks = self.terrain.rocks_in(centre, self.half_m)
+        rocks = rocks[np.argsort(-rocks[:, 3], kind="stable")][:len(self.rock_geoms)]
+        self.rocks = rocks
+        self._rock_ground = self.terrain.height_m(rocks[:, :3]) if len(rocks) else np.zeros(0)
+        if not self.rock_geoms:
+            return
+        origin = R * centre
+        self._pose(self.rock_body, origin)
+        pos = np.tile(-(self.terrain.relief_m + 1.0) * centre, (len(self.rock_geoms), 1))
+        radius = np.full(len(self.rock_geoms), 1e-3)
+        pos[:len(rocks)] = (R + self._rock_ground)[:, None] * rocks[:, :3] - origin
+        radius[:len(rocks)] = 0.5 * rocks[:, 3]
+        g = np.array(self.rock_geoms, int)
+        m.geom_pos[g], m.geom_size[g, 0], m.geom_rbound[g] = pos, radius, radius
+        m.geom_aabb[g] = np.column_stack([np.zeros((len(g), 3)), np.repeat(radius[:, None], 3, 1)])
+        self._refit_tree(pos, radius)
+
+    def _refit_tree(self, pos: np.ndarray, radius: np.ndarray) -> None:
+        """The rocks body's collision tree (bounding boxes in its frame, built at compile) fitted
+        to the moved spheres: each leaf its sphere's box, each inner node its children's union,
+        deepest first. The tree's shape is kept; every node still holds its subtree."""
+        m = self.model
+        a, n = int(m.body_bvhadr[self.rock_body]), int(m.body_bvhnum[self.rock_body])
+        child, depth = m.bvh_child[a:a + n], m.bvh_depth[a:a + n]
+        leaf = m.bvh_nodeid[a:a + n]  # the geom's id; -1 for inner nodes
+        index = {g: j for j, g in enumerate(self.rock_geoms)}
+        lo, hi = np.zeros((n, 3)), np.zeros((n, 3))
+        for k in np.argsort(-depth, kind="stable"):
+            if leaf[k] >= 0:
+                j = index[int(leaf[k])]
+                lo[k], hi[k] = pos[j] - radius[j], pos[j] + radius[j]
+            else:
+                c1, c2 = child[k]
+                lo[k], hi[k] = np.minimum(lo[c1], lo[c2]), np.maximum(hi[c1], hi[c2])
+        m.bvh_aabb[a:a + n] = np.column_stack([0.5 * (lo + hi), 0.5 * (hi - lo)])
+
+    def _pose(self, body: int, pos: np.ndarray, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
+        """A mocap body's pose, in the model (what mj_resetData restores) and in the data."""
+        k = int(self.model.body_mocapid[body])
+        self.model.body_pos[body] = self.data.mocap_pos[k] = pos
+        self.model.body_quat[body] = self.data.mocap_quat[k] = quat
+
+    def contact_bits(self) -> list[tuple[int, int]]:
+        """(contype, conaffinity) of the ground geoms with the patch placed: the unused rocks off."""
+        n_rocks = len(self.rocks)
+        return [(0, 1)] + [(0, 1) if k < n_rocks else (0, 0) for k in range(len(self.rock_geoms))]
 
 
 def _ground_material(geom, cfg: Terrain) -> None:

@@ -41,6 +41,8 @@ class TouchdownMonitor:
     pads: list[PadRecord] = field(init=False)
     snapshot: dict | None = None
     hull_contact: bool = False
+    rock_pads: set = field(default_factory=set)  # pads that have touched a rock
+    hull_rock_contact: bool = False  # a lander geom other than a pad has touched a rock
 
     def __post_init__(self) -> None:
         self.pads = [PadRecord(n) for n in self.pad_names]
@@ -55,6 +57,9 @@ class TouchdownMonitor:
         strokes = physics.strut_strokes_m()
         dt = physics.model.opt.timestep
         self.hull_contact |= physics.hull_contact()
+        pads_on_rock, hull_on_rock = physics.rock_contacts()
+        self.rock_pads.update(pads_on_rock)
+        self.hull_rock_contact |= hull_on_rock
         new = [i for i, f in enumerate(forces) if f > 0.0 and self.pads[i].first_contact_t_s is None]
         t = float(physics.data.time)
         if new:
@@ -169,6 +174,7 @@ def terms(monitor: TouchdownMonitor, physics) -> dict:
         "final_tilt_deg": physics.tilt_deg(),
         "support_margin_m": support_margin(physics),
         "hull_contact": monitor.hull_contact,
+        "hull_rock_contact": monitor.hull_rock_contact,
     }
 
 
@@ -187,7 +193,8 @@ def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
                                if t["support_margin_m"] is not None
                                else "fewer than three pads on the ground after settling")
     if t["hull_contact"]:
-        return "crashed", "the hull touched the ground"
+        return "crashed", ("the hull touched a rock" if t.get("hull_rock_contact")
+                           else "the hull touched the ground")
     reasons = []
     if t["vertical_speed_mps"] > limits.max_vertical_speed_mps:
         reasons.append(f"vertical speed {t['vertical_speed_mps']:.2f} m/s > "
@@ -206,9 +213,9 @@ def verdict(t: dict, limits: Thresholds) -> tuple[str, str]:
 
 
 def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Thresholds,
-           target: Site | None = None, radius_m: float = 0.0) -> dict | None:
+           target: Site | None = None, radius_m: float = 0.0, rocks: bool = False) -> dict | None:
     """The report's ``touchdown`` entry: the snapshot, the target error (null without a target),
-    per-pad records, terms and thresholds."""
+    per-pad records, the rocks touched (null on ground without rocks), terms and thresholds."""
     if monitor.snapshot is None:
         return None
     out = dict(monitor.snapshot)
@@ -219,6 +226,9 @@ def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Threshol
         out["site_error_m"], out["site_error_en_m"] = d, [east, north]
     out["pads"] = [dataclasses.asdict(p) for p in monitor.pads]
     out["hull_contact"] = monitor.hull_contact
+    out["rock_contact"] = None if not rocks else {
+        "pads": [monitor.pads[i].name for i in sorted(monitor.rock_pads)],
+        "hull": monitor.hull_rock_contact}
     out["terms"] = term_values
     out["thresholds"] = {k: v for k, v in dataclasses.asdict(limits).items() if k != "target"}
     return out

@@ -1,0 +1,180 @@
+"""The terrain study of reports/terrain.md: pontani2023 and canuto2013 with their papers'
+dispersions, on the smooth sphere and on the planet's terrain (mjlander/planet_terrain.py) at two
+roughness levels and on a 10-degree mean slope.
+
+    python benchmarks/terrain_study.py write out/terrain       # the study's scenario files
+    python benchmarks/terrain_study.py commands out/terrain    # the campaigns' commands
+    python benchmarks/terrain_study.py table out/terrain       # outcomes, pad loads, tilt, rocks
+
+Each study scenario is a shipped scenario's file with a ``[terrain]`` table of kind ``planet``
+appended (the smooth campaigns fly the shipped files); the campaigns run one at a time
+(``nice -n 10 mjlander mc DIR/NAME.toml -n 100 --seed 0 --workers 1 --out DIR/NAME``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from mjlander import campaign, fault_report, scenario
+from mjlander.planet_terrain import PlanetTerrain
+from mjlander.planets import PLANETS
+from mjlander.sites import unit_vector
+
+TERRAIN = """
+[terrain]
+kind = "planet"
+seed = 1                         # assumption: the planet's terrain draw
+crater_density_scale = {craters} # assumption: x the Trask (1966) lunar steady state N(>D) = 10^-1.1 D^-2 per m^2 (on Mars too)
+crater_diameter_min_m = 2.0      # assumption: 8 heightfield cells across
+crater_diameter_max_m = 40.0     # assumption: larger craters are the site selection's business
+crater_depth_ratio = 0.1         # assumption: depth/diameter of degraded small craters
+rock_abundance = {rocks}         # assumption: Golombek & Rapp (1997) k, the area fraction covered by rocks
+rock_diameter_min_m = 0.2        # assumption: smaller rocks stand below 0.1 m
+rock_diameter_max_m = 2.0        # assumption
+slope_deg = {slope}              # assumption: the mean slope of the study
+slope_wavelength_m = 100.0       # assumption: 50-m ramps up and down
+size_m = 24.0                    # assumption: the loaded patch's side
+resolution = 97                  # assumption: 0.25-m cells
+load_altitude_m = 300.0          # assumption: the patch is loaded below 300 m
+friction = 0.6                   # assumption: footpad on regolith
+"""
+
+LEVELS = {  # name -> (crater_density_scale, rock_abundance, slope_deg); None: the smooth sphere
+    "smooth": None,
+    "rough_low": (0.25, 0.02, 0.0),
+    "rough_high": (1.0, 0.10, 0.0),
+    "slope10": (0.0, 0.0, 10.0),
+}
+BASES = ("pontani2023", "canuto2013")
+STUDY = {f"{base}_{level}": (base, level) for base in BASES for level in LEVELS}
+
+
+def scenario_text(name: str) -> str:
+    """A study scenario: the shipped file, renamed, with its [terrain] table appended."""
+    base, level = STUDY[name]
+    craters, rocks, slope = LEVELS[level]
+    text = scenario.scenario_path(base).read_text()
+    return (text.replace(f'name = "{base}"', f'name = "{name}"', 1)
+            + TERRAIN.format(craters=craters, rocks=rocks, slope=slope))
+
+
+def source(folder: Path, name: str) -> str:
+    base, level = STUDY[name]
+    return base if LEVELS[level] is None else f"{folder}/{name}.toml"
+
+
+def write(folder: Path) -> list[Path]:
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, (_, level) in STUDY.items():
+        if LEVELS[level] is not None:
+            path = folder / f"{name}.toml"
+            path.write_text(scenario_text(name))
+            paths.append(path)
+    return paths
+
+
+def reports(folder: Path, name: str) -> list[dict]:
+    return [json.loads(p.read_text()) for p in sorted((folder / name / "runs").glob("run_*.json"))]
+
+
+def ground_heights(folder: Path, name: str, runs: list[dict]) -> np.ndarray:
+    """The terrain's height [m] under each touchdown's CoM (0 on the smooth sphere)."""
+    if LEVELS[STUDY[name][1]] is None:
+        return np.zeros(len(runs))
+    sc = scenario.load(source(folder, name))
+    terrain = PlanetTerrain(sc.terrain, PLANETS[sc.environment.planet].radius_m)
+    return np.array([terrain.height_m(unit_vector(r["touchdown"]["latitude_deg"],
+                                                  r["touchdown"]["longitude_deg"])[None])[0]
+                     for r in runs])
+
+
+def outcome_table(folder: Path) -> str:
+    """Outcomes per campaign, each rate with its Wilson 95 % interval."""
+    lines = ["| campaign | runs | " + " | ".join(o.replace("_", " ") for o in fault_report.OUTCOMES)
+             + " |", "|---|---:|" + "---:|" * len(fault_report.OUTCOMES)]
+    for name in STUDY:
+        if not (folder / name / "runs.csv").exists():
+            continue
+        rows = campaign.read_rows(folder / name)
+        n, cells = len(rows), []
+        for o in fault_report.OUTCOMES:
+            k = sum(r["outcome"] == o for r in rows)
+            lo, hi = fault_report.wilson(k, n)
+            cells.append(f"{k} [{100 * lo:.0f}-{100 * hi:.0f} %]")
+        lines.append(f"| {name} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def touchdown_table(folder: Path) -> str:
+    """Per campaign (runs with a touchdown): pad loads, vertical speed, tilt after settling, the
+    ground under the touchdown, rock contacts: median and maximum (minimum for the ground)."""
+    lines = ["| campaign | touchdowns | peak pad load, median / max [kN] | vertical speed, median / "
+             "max [m/s] | tilt after settling, median / max [deg] | ground under the CoM, "
+             "min / median / max [m] | runs with a pad on a rock | runs with the hull on a rock |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for name in STUDY:
+        if not (folder / name / "runs").is_dir():
+            continue
+        runs = [r for r in reports(folder, name) if r["touchdown"] is not None]
+        if not runs:
+            continue
+        load = np.array([max(p["peak_normal_force_N"] for p in r["touchdown"]["pads"]) for r in runs]) / 1e3
+        vz = np.array([-r["touchdown"]["com_velocity_surface_mps"]["vertical"] for r in runs])
+        tilt = np.array([r["touchdown"]["terms"]["final_tilt_deg"] for r in runs])
+        h = ground_heights(folder, name, runs)
+        rock = [r["touchdown"]["rock_contact"] for r in runs]
+        pads = sum(bool(c and c["pads"]) for c in rock)
+        hull = sum(bool(c and c["hull"]) for c in rock)
+        rocks_cell = (f"{pads}", f"{hull}") if any(c is not None for c in rock) else ("-", "-")
+        lines.append(
+            f"| {name} | {len(runs)} | {np.median(load):.1f} / {load.max():.1f} | "
+            f"{np.median(vz):.2f} / {vz.max():.2f} | {np.median(tilt):.1f} / {tilt.max():.1f} | "
+            f"{h.min():+.2f} / {np.median(h):+.2f} / {h.max():+.2f} | {rocks_cell[0]} | {rocks_cell[1]} |")
+    return "\n".join(lines)
+
+
+def by_ground(folder: Path, name: str) -> str:
+    """One campaign's outcomes by the ground height under the touchdown, in three bins."""
+    runs = [r for r in reports(folder, name) if r["touchdown"] is not None]
+    h = ground_heights(folder, name, runs)
+    edges = [-math.inf, -0.25, 0.25, math.inf]
+    lines = ["| ground under the CoM | runs | landed | hard landing | tipped over | crashed |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for a, b in zip(edges[:-1], edges[1:]):
+        group = [r for r, x in zip(runs, h) if a <= x < b]
+        label = (f"below {b:+.2f} m" if a == -math.inf else f"above {a:+.2f} m" if b == math.inf
+                 else f"{a:+.2f} to {b:+.2f} m")
+        cells = [str(sum(r["outcome"] == o for r in group))
+                 for o in ("landed", "hard_landing", "tipped_over", "crashed")]
+        lines.append(f"| {label} | {len(group)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("what", choices=("write", "commands", "table"))
+    ap.add_argument("folder", type=Path)
+    ap.add_argument("-n", type=int, default=100, help="runs per campaign (commands)")
+    args = ap.parse_args()
+    if args.what == "write":
+        for p in write(args.folder):
+            print(p)
+    elif args.what == "commands":
+        for name in STUDY:
+            print(f"nice -n 10 mjlander mc {source(args.folder, name)} -n {args.n} --seed 0 "
+                  f"--workers 1 --out {args.folder}/{name}")
+    else:
+        print(outcome_table(args.folder) + "\n\n" + touchdown_table(args.folder))
+        for name, (_, level) in STUDY.items():
+            if LEVELS[level] is not None and (args.folder / name / "runs").is_dir():
+                print(f"\n{name}, by the ground under the touchdown:\n\n{by_ground(args.folder, name)}")
+
+
+if __name__ == "__main__":
+    main()
