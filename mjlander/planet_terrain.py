@@ -48,6 +48,8 @@ SNAP_PER_TILE = 50  # patch centres lie on a grid this many times finer than the
 TRASK_N1_PER_M2 = 10.0 ** -1.1  # Trask 1966: N(>D) = 10^10.9 D^-2 per 10^6 km^2, D in m
 RIM_FRACTION = 0.2  # assumption: rim crest height over the bowl depth
 MAX_ROCKS = 2000  # rock spheres the model may carry (the patch's expected count + 6 sigma)
+MIN_ROCK_ABUNDANCE = 1e-6  # below it q(k) = 0.152 / k overflows the arithmetic of the law
+MAX_RESOLUTION = 401  # heightfield samples per side of the planet's patch
 CRATER_STREAM, ROCK_STREAM = 0, 1
 _AXES = ((0, 1, 2), (1, 2, 0), (2, 0, 1))  # per major axis: (major, alpha's axis, beta's axis)
 
@@ -84,6 +86,12 @@ def problem(cfg) -> str | None:
     if cfg.rock_diameter_min_m >= cfg.rock_diameter_max_m:
         return (f"rock_diameter_min_m: {cfg.rock_diameter_min_m} must be below "
                 f"rock_diameter_max_m {cfg.rock_diameter_max_m}")
+    if 0.0 < cfg.rock_abundance < MIN_ROCK_ABUNDANCE:
+        return (f"rock_abundance: 0 (no rocks) or {MIN_ROCK_ABUNDANCE:g} to 0.5, got "
+                f"{cfg.rock_abundance}")
+    if cfg.resolution > MAX_RESOLUTION:
+        return (f"resolution: at most {MAX_RESOLUTION} samples per side for the planet's patch "
+                f"(it is refilled as the vehicle moves), got {cfg.resolution}")
     if cfg.size_m > TILE_M:
         return f"size_m: the loaded patch is at most one {TILE_M:g}-m tile across, got {cfg.size_m}"
     if (n := rock_pool_size(cfg)) > MAX_ROCKS:

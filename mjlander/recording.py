@@ -550,10 +550,11 @@ class RerunRecorder(Listener):
         ph, m, rec = self.ph, self.ph.model, self.rec
         rec.log("world/planet", rr.Transform3D(translation=-(self.R @ self.origin),
                                                quaternion=to_rerun_quat(self.q_site)), static=True)
-        ground = set(getattr(ph, "ground_geoms", ()))
+        patch = getattr(ph, "patch", None)
+        ground = set(getattr(ph, "ground_geoms", ())) - set(patch.unused_rocks() if patch else ())
         sphere_ground = None  # the planet's colour, when the sphere is the ground
         for g in range(m.ngeom):
-            if m.geom_bodyid[g] != 0:
+            if m.geom_bodyid[g] != 0 and g not in ground:
                 continue
             name = m.geom(g).name or f"geom_{g}"
             if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE and m.geom_size[g, 0] > 1e5:
@@ -572,9 +573,14 @@ class RerunRecorder(Listener):
             mesh = geom_mesh(m, g)
             if mesh is None:
                 continue
-            # a ground patch near the site: its pose in the site frame, in float64 here
-            pos = self.R @ (m.geom_pos[g] - self.origin)
-            quat = quat_mul(self.q_site, m.geom_quat[g])
+            # a ground patch near the site: its pose in the site frame, in float64 here (a patch
+            # in a body of its own, the planet terrain's: where the data has it now)
+            world_pos, world_quat = m.geom_pos[g], m.geom_quat[g]
+            if m.geom_bodyid[g] != 0:
+                world_pos, world_quat = ph.data.geom_xpos[g], np.empty(4)
+                mujoco.mju_mat2Quat(world_quat, ph.data.geom_xmat[g])
+            pos = self.R @ (world_pos - self.origin)
+            quat = quat_mul(self.q_site, world_quat)
             rec.log(f"world/ground/{name}", rr.Transform3D(translation=pos,
                                                           quaternion=to_rerun_quat(quat)), static=True)
             rec.log(f"world/ground/{name}", _mesh3d(mesh, m.geom_rgba[g]), static=True)

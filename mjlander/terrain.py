@@ -229,6 +229,10 @@ class Patch:
         self.model.body_pos[body] = self.data.mocap_pos[k] = pos
         self.model.body_quat[body] = self.data.mocap_quat[k] = quat
 
+    def unused_rocks(self) -> list[int]:
+        """Geom ids of the pool's rocks the placed patch does not use."""
+        return self.rock_geoms[len(self.rocks):]
+
     def contact_bits(self) -> list[tuple[int, int]]:
         """(contype, conaffinity) of the ground geoms with the patch placed: the unused rocks off."""
         n_rocks = len(self.rocks)

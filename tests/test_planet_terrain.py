@@ -248,6 +248,8 @@ def test_smooth_ground_reports_no_rock_block():
     ("rock_diameter_min_m", 0.05, "terrain.rock_abundance: 0.05 puts up to"),
     ("size_m", 150.0, "terrain.size_m: the loaded patch is at most"),
     ("seed", -1, "terrain.seed: must be >= 0"),
+    ("rock_abundance", 1e-300, "terrain.rock_abundance: 0 (no rocks) or 1e-06 to 0.5"),
+    ("resolution", 1001, "terrain.resolution: at most 401 samples"),
     ("load_altitude_m", 50.0, "terrain.load_altitude_m"),
 ])
 def test_bad_planet_terrain_is_one_line(tmp_path, key, value, message):
