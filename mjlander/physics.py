@@ -110,6 +110,7 @@ class Physics:
                              for g in self.ground_geoms]
         self._ground_contact: bool | None = None  # as compiled: on, collision detection on
         self.rock_geoms = set(self.ground_geoms[1:]) if self.ground.terrain else set()
+        self._quieted = 0  # disable bits set by quiet_pipeline
         self.engine_names = (["main_engine"] if _has(m, "actuator", "main_engine") else []) + sorted(
             (m.actuator(i).name for i in range(m.nu) if re.fullmatch(r"engine_\d+", m.actuator(i).name)),
             key=lambda n: int(n.split("_")[1]))
@@ -198,8 +199,8 @@ class Physics:
                                                  int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
             self.lag_tau_s[lags] = m.actuator_dynprm[lags, 0]
             m.actuator_dyntype[lags] = mujoco.mjtDyn.mjDYN_USER
-        self._strut_dofs = [int(j.dofadr[0]) for j in self.struts]
-        self._strut_armature = m.dof_armature[self._strut_dofs].copy()
+        self.strut_dofs = [int(j.dofadr[0]) for j in self.struts]
+        self._strut_armature = m.dof_armature[self.strut_dofs].copy()
 
     def vehicle_info(self) -> VehicleInfo:
         """Static description handed to flight software at reset (from the model, not the paper)."""
@@ -336,9 +337,34 @@ class Physics:
         armature of GEAR_LOCK_ARMATURE: its acceleration under the loads of a flight (a foot's weight
         under thrust, ~10 N) is ~1e-14 m/s^2, so the feet ride with the hull and the struts' stiffness no longer bounds the
         step; their velocity is zeroed (lock them at rest). Released, the state goes on unchanged."""
-        self.model.dof_armature[self._strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
+        self.model.dof_armature[self.strut_dofs] = GEAR_LOCK_ARMATURE if locked else self._strut_armature
         if locked:
-            self.data.qvel[self._strut_dofs] = 0.0
+            self.data.qvel[self.strut_dofs] = 0.0
+
+    def quiet_pipeline(self, quiet: bool) -> None:
+        """Switch off (True) the parts of MuJoCo's pipeline that cannot act in coarse flight, far
+        from the ground with the gear locked (`mjlander.stepping.Stepper`), or back on, exactly as
+        they were (False): the sensors (the pads' touch sensors, which read nothing without
+        contact, are read only near the ground) and, where no constraint can act (no
+        self-collision, no equality, no limited joint or tendon but the locked struts), the
+        constraint stage. The numbers of a step do not change (bit for bit, tests/test_stepping.py)."""
+        opt = self.model.opt
+        if quiet:
+            self._quieted = self._quiet_bits & ~opt.disableflags
+            opt.disableflags |= self._quieted
+        else:
+            opt.disableflags &= ~self._quieted
+            self._quieted = 0
+
+    @functools.cached_property
+    def _quiet_bits(self) -> int:
+        m = self.model
+        struts = {int(j.id) for j in self.struts}
+        limited = [j for j in range(m.njnt) if m.jnt_limited[j] and j not in struts]
+        bits = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        if not (self.self_collision or m.neq or limited or (m.ntendon and m.tendon_limited.any())):
+            bits |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        return bits
 
     # ---- faults (scheduled by mjlander.faults) --------------------------------------------------
     def set_thrust_scale(self, actuators: list[int], scale: float) -> None:
