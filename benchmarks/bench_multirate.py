@@ -6,6 +6,7 @@ by side in one process: nominal runs, and optionally 100-run campaigns.
     python benchmarks/bench_multirate.py --cases --campaign 100   # campaigns only (2 workers)
     python benchmarks/bench_multirate.py --cases --open-loop      # step-size error, jets on every axis
     python benchmarks/bench_multirate.py --cases cortes2021_landing --before 6c442e2  # and the old code
+    python benchmarks/bench_multirate.py --cases pontani2023 --breakdown   # and where its CPU goes
 
 Nominal runs alternate fixed / multi-rate ``--repeat`` times (machine noise hits both alike); the
 table gives the median CPU time of each (this process's user + system time, construction to
@@ -108,6 +109,70 @@ def nominal(name: str, repeat: int, before: str | None = None) -> None:
         print(f"CPU ratio {s} / multi-rate: {med[s] / med['multirate']:.2f}")
     print("all runs [s]: " + "; ".join(f"{s} {' '.join(f'{c:.2f}' for c in cpu[s])}" for s in kinds))
     print(f"multi-rate steps: {reports['multirate']['stepping']}")
+
+
+class _Timers:
+    """CPU time spent in some of a run's functions (process time), each wrapped while the block
+    runs and put back after it."""
+
+    def __init__(self):
+        self.cpu: dict[str, float] = {}
+        self.wrapped: list[tuple[object, str, object]] = []
+
+    def wrap(self, owner, attr: str, name: str) -> None:
+        inner = getattr(owner, attr)
+
+        def timed(*args, **kwargs):
+            c0 = time.process_time()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
+
+        self.wrapped.append((owner, attr, owner.__dict__.get(attr)))
+        setattr(owner, attr, timed)
+
+    def __enter__(self) -> "_Timers":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for owner, attr, before in reversed(self.wrapped):
+            if before is None:
+                delattr(owner, attr)  # an instance's bound method: the class's shows again
+            else:
+                setattr(owner, attr, before)
+
+
+def breakdown(name: str, repeat: int) -> None:
+    """Where a multi-rate run's CPU goes: the flight software's step, the sensor model, the
+    physics steps in flight (coarse and fine, each tick's segments), settling on the pads, and the
+    rest of the loop; medians of ``repeat`` runs, each part timed around its own calls."""
+    from mjlander import sim as sim_mod, stepping
+
+    sc = scenario.load(name)
+    sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping="multirate"))
+    _run(sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=0.2)), "multirate")  # JIT
+    parts: dict[str, list[float]] = {}
+    for _ in range(repeat):
+        run = Simulation(sc)
+        with _Timers() as timers:
+            timers.wrap(run.controller, "step", "flight software")
+            timers.wrap(run.sensors, "read", "sensor model")
+            timers.wrap(stepping.Stepper, "_segment", "physics in flight")  # the pad monitor too
+            timers.wrap(sim_mod.Simulation, "_settle", "settling")
+            c0 = time.process_time()
+            rep = run.run().report
+            total = time.process_time() - c0
+        timers.cpu["loop (the rest)"] = total - sum(timers.cpu.values())
+        timers.cpu["run"] = total
+        for k, v in timers.cpu.items():
+            parts.setdefault(k, []).append(v)
+    steps = rep["stepping"]
+    print(f"\n{name}: where a multi-rate run's CPU goes ({repeat} runs, medians; {rep['gnc']['calls']} "
+          f"ticks, {steps['coarse']} coarse and {steps['fine']} fine steps in flight, "
+          f"{round(sc.sim.settle_time_s / sc.sim.timestep_s)} settling)")
+    for k, v in parts.items():
+        print(f"  {k:<20}{statistics.median(v):>8.3f} s")
 
 
 def _scenario_file(name: str, stepping: str, folder: Path) -> Path:
@@ -213,9 +278,12 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--open-loop", action="store_true", help="also the open-loop step-size error")
     p.add_argument("--before", metavar="REV", help="also the nominal runs of the tree at REV")
+    p.add_argument("--breakdown", action="store_true", help="also where each case's CPU goes")
     args = p.parse_args()
     for name in args.cases:
         nominal(name, args.repeat, args.before)
+        if args.breakdown:
+            breakdown(name, args.repeat)
     if args.open_loop:
         open_loop()
     if args.campaign:

@@ -12,7 +12,8 @@ run, median of ``--repeat`` interleaved runs.
 
 Per step: the CPU of one 50-ms RK4 step of the coast's plant (gear locked, no ground contact),
 with every pipeline stage on and with the stages that cannot act in coarse flight off
-(`Physics.quiet_pipeline`, the default), with the struts removed, and MuJoCo's mj_step without
+(`Physics.quiet_pipeline` and, nothing acting in a coast, `quiet_actuation`: the default), with the
+struts removed, and MuJoCo's mj_step without
 the compiled callbacks: the floor of a step, beside each simulator's CPU per step all in.
 
 Powered: 200 s at full thrust from rest in free space, 4730 N at c = 3000 m/s from 1283 kg; each
@@ -173,7 +174,8 @@ def coast(repeat: int) -> dict:
 
 def _coarse_plant(sc: scenario.Scenario, quiet: bool, callbacks: bool):
     """The plant as a coast flies it far from the ground: gear locked, RK4 at 50 ms, no ground
-    contact, the pipeline quieted or not; the compiled callbacks installed or not."""
+    contact, the pipeline quieted (sensors, constraints and, nothing acting, actuation off) or
+    not; the compiled callbacks installed or not."""
     ph = Physics(sc)
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
@@ -181,13 +183,14 @@ def _coarse_plant(sc: scenario.Scenario, quiet: bool, callbacks: bool):
     ph.set_integration("RK4", 0.05)
     ph.set_ground_contact(False)
     ph.quiet_pipeline(quiet)
+    ph.quiet_actuation(quiet and ph.actuation_idle())
     return ph, ph.callbacks() if callbacks else contextlib.nullcontext()
 
 
 def per_step(repeat: int, nstep: int = 2000) -> dict[str, float]:
     """CPU per 50-ms RK4 step of the coast's plant [us], median of 5 x repeat interleaved runs of
-    nstep steps: with and without the quieted pipeline, with the struts removed (rigid gear), and
-    MuJoCo's mj_step without the callbacks (gravity, thrust, frame terms)."""
+    nstep steps: with and without the quieted pipeline, with the struts removed as well (rigid
+    gear), and MuJoCo's mj_step without the callbacks (gravity, thrust, frame terms)."""
     base = coast_scenario()
     rigid = base.with_overrides(vehicle=dataclasses.replace(base.vehicle, landing_gear="rigid"))
     cases = {"coarse step, every stage on": (base, False, True),

@@ -109,6 +109,7 @@ class Physics:
                              for g in self.ground_geoms]
         self._ground_contact: bool | None = None  # as compiled: on, collision detection on
         self._quieted = 0  # disable bits set by quiet_pipeline
+        self._actuation_off = False  # set by quiet_actuation
         self.engine_names = (["main_engine"] if _has(m, "actuator", "main_engine") else []) + sorted(
             (m.actuator(i).name for i in range(m.nu) if re.fullmatch(r"engine_\d+", m.actuator(i).name)),
             key=lambda n: int(n.split("_")[1]))
@@ -351,8 +352,44 @@ class Physics:
             self._quieted = self._quiet_bits & ~opt.disableflags
             opt.disableflags |= self._quieted
         else:
+            self.quiet_actuation(False)
             opt.disableflags &= ~self._quieted
             self._quieted = 0
+
+    def quiet_actuation(self, idle: bool) -> None:
+        """Switch MuJoCo's actuation stage off while no actuator can act (`actuation_idle`: a
+        coast), or back on. Off, no actuator force is computed and no activation integrated; idle,
+        every one of them is zero either way, so the numbers do not change (bit for bit)."""
+        bit = int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        if idle == self._actuation_off or (idle and self.model.opt.disableflags & bit):
+            return
+        self._actuation_off = idle
+        if idle:
+            self.model.opt.disableflags |= bit
+        else:
+            self.model.opt.disableflags &= ~bit
+
+    def actuation_idle(self) -> bool:
+        """Can no actuator act until the controls change? Every control and every first-order lag
+        (state and activation) zero, so no thrust and no mass flow; no leak; and no servo (a
+        biased actuator pushes its joint at zero control). Under multi-rate stepping only."""
+        d = self.data
+        return (self._no_servo and self.leak_kgps == 0.0 and not self.lag_state.any()
+                and not d.ctrl[self._acting].any() and not d.act[self._acting_act].any())
+
+    @functools.cached_property
+    def _acting(self) -> list[int]:
+        """Every actuator but the propellant integrator (whose control the callbacks write)."""
+        return [a for a in range(self.model.nu) if a != self.act_prop]
+
+    @functools.cached_property
+    def _acting_act(self) -> list[int]:
+        m = self.model
+        return [int(m.actuator_actadr[a]) for a in self._acting if m.actuator_actadr[a] >= 0]
+
+    @functools.cached_property
+    def _no_servo(self) -> bool:
+        return not (self.model.actuator_biastype != int(mujoco.mjtBias.mjBIAS_NONE)).any()
 
     @functools.cached_property
     def _quiet_bits(self) -> int:
@@ -457,15 +494,16 @@ class Physics:
         vx, vy = vx - w * y, vy + w * x  # + W x r: inertial velocity, planet-fixed components
         q0, q1, q2, q3 = d.qpos[qa + 3:qa + 7].tolist()
         ch, sh = math.cos(0.5 * angle), math.sin(0.5 * angle)
-        q_pci = np.array([ch * q0 - sh * q3, ch * q1 - sh * q2, ch * q2 + sh * q1, ch * q3 + sh * q0])
+        q_pci = [ch * q0 - sh * q3, ch * q1 - sh * q2, ch * q2 + sh * q1, ch * q3 + sh * q0]
         if q_pci[0] < 0.0:
-            q_pci = -q_pci  # one sign convention: scalar part >= 0
+            q_pci = [-e for e in q_pci]  # one sign convention: scalar part >= 0
         # W in body axes: W times the world z axis in body components (third row of R_body->world)
-        spin_body = np.array([2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1),
-                              1.0 - 2.0 * (q1 * q1 + q2 * q2)]) * w
+        wx, wy, wz = d.qvel[da + 3:da + 6].tolist()
+        omega = [wx + 2.0 * (q1 * q3 - q0 * q2) * w, wy + 2.0 * (q2 * q3 + q0 * q1) * w,
+                 wz + (1.0 - 2.0 * (q1 * q1 + q2 * q2)) * w]
         return State(float(d.time), np.array([c * x - s * y, s * x + c * y, z]),
                      np.array([c * vx - s * vy, s * vx + c * vy, vz]),
-                     q_pci, d.qvel[da + 3:da + 6] + spin_body, self.mass_kg())
+                     np.array(q_pci), np.array(omega), self.mass_kg())
 
     def mass_kg(self) -> float:
         """Current vehicle mass [kg] from the propellant state."""

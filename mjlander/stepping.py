@@ -222,7 +222,9 @@ class Stepper:
             ph.lock_gear(False)
             ph.set_integration(self.sim.integrator, self.sim.timestep_s)
         one_by_one = False
-        if not self.coarse:
+        if self.coarse:  # a coast: MuJoCo's actuation stage off until a command or edge acts
+            ph.quiet_actuation(not edges and ph.actuation_idle())
+        else:
             contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
                                               FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
@@ -351,17 +353,19 @@ class StateWatch:
         self.checked_t = -math.inf
         self.fault_changes = 0  # physics.fault_changes when the free flight began
         self.air = physics.scenario.environment.atmosphere.model != "none"
-        self.forces = np.array([a for a in range(physics.model.nu) if a != physics.act_prop], int)
+        self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
+        self.stroke_qpos = [int(j.qposadr[0]) for j in physics.struts]
 
     def check(self) -> None:
         """At a tick in flight."""
         ph = self.physics
         d = ph.data
         t = float(d.time)
-        strokes = ph.strut_strokes_m().tolist()
+        strokes = d.qpos[self.stroke_qpos].tolist()
         if any(not lo <= x <= hi for (_, lo, hi), x in zip(self.ranges, strokes)):
             self._check_stops(strokes)
-        if (self.air or d.nefc or np.abs(d.actuator_force[self.forces]).max() >= FREE_FORCE_N
+        force = d.actuator_force.tolist()  # plain floats: numpy costs more on a dozen numbers
+        if (self.air or d.nefc or any(abs(force[a]) >= FREE_FORCE_N for a in self.forces)
                 or ph.leak_kgps > 0.0 or ph.fault_changes != self.fault_changes):
             self.free_energy = None  # a leak changes the mass; a fault's step, the energy
             self.fault_changes = ph.fault_changes

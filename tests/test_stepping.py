@@ -298,6 +298,9 @@ class _Flags(_Strokes):
         super().on_tick(t_s, sensors, command)
         self.flags = getattr(self, "flags", []) + [(t_s, int(self.sim.physics.model.opt.disableflags))]
 
+    def on_step(self, t_s):
+        self.step_flags = getattr(self, "step_flags", []) + [(t_s, int(self.sim.physics.model.opt.disableflags))]
+
 
 @pytest.mark.parametrize("name, constraint_off", [("hover50", True), ("cortes2021_landing", False)])
 def test_the_quiet_pipeline_of_the_coarse_flight_changes_no_number(name, constraint_off, monkeypatch):
@@ -318,6 +321,31 @@ def test_the_quiet_pipeline_of_the_coarse_flight_changes_no_number(name, constra
     assert int(quiet.physics.model.opt.disableflags) == compiled  # settled on the ground: all on
     monkeypatch.setattr(Physics, "quiet_pipeline", lambda self, on: None)
     loud = Simulation(sc).run()
+    assert run_report.deterministic(quiet.report) == run_report.deterministic(loud.report)
+    for field in ("qpos", "qvel", "act"):
+        assert np.array_equal(getattr(quiet.physics.data, field), getattr(loud.physics.data, field))
+
+
+def test_a_coast_with_the_actuation_stage_off_changes_no_number(monkeypatch):
+    """A pontani2023 coast broken by a roll pulse at t = 2 s and a main-engine burn from 4 to 5 s:
+    MuJoCo's actuation stage is off over the ticks where nothing can act (before the pulse, and
+    once the lags have decayed to zero), on while anything does, and the run's report and final
+    state are the same, bit for bit, as with the stage always on."""
+    sc = _scenario("pontani2023", sim={**MULTIRATE, "duration_s": 40.0})
+    ph_probe = Simulation(sc).physics
+    on = [0.0] * len(ph_probe.jet_names)
+    for j in _jet_pair_x(ph_probe):
+        on[j] = 0.03
+    commands = ([ActuatorCommand()] * 40 + [ActuatorCommand(jet_on_time_s=tuple(on))]
+                + [ActuatorCommand()] * 39 + [ActuatorCommand(main_throttle=1.0)] * 20)
+    rec = _Flags()
+    quiet = Simulation(sc, controller=Script(commands), listeners=[rec]).run()
+    off = [t for t, f in rec.step_flags if f & mujoco.mjtDisableBit.mjDSBL_ACTUATION]
+    print(f"actuation off in {len(off)} of {len(rec.step_flags)} steps, from {off[0]:.2f} s")
+    assert off[0] == pytest.approx(0.05) and not [t for t in off if 2.0 + 1e-6 < t <= 5.05]
+    assert len(off) > len(rec.step_flags) / 2
+    monkeypatch.setattr(Physics, "quiet_actuation", lambda self, idle: None)
+    loud = Simulation(sc, controller=Script(commands)).run()
     assert run_report.deterministic(quiet.report) == run_report.deterministic(loud.report)
     for field in ("qpos", "qvel", "act"):
         assert np.array_equal(getattr(quiet.physics.data, field), getattr(loud.physics.data, field))
