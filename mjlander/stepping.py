@@ -427,11 +427,10 @@ class StateWatch:
         m, d = ph.model, ph.data
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
-        bodies = ph.lander_bodies
-        mass = m.body_mass[bodies]
-        com = d.subtree_com[ph.root]
-        potential = float(ph.gravity.potential(com)) * float(mass.sum())
-        xy = d.xipos[bodies, :2]
-        centrifugal = 0.5 * ph.rotation_radps ** 2 * float(mass @ (xy * xy).sum(axis=1))
-        kinetic = float(d.energy[1])
-        return kinetic + float(d.energy[0]) - potential - centrifugal, abs(potential) + kinetic
+        body_mass, xipos = m.body_mass.tolist(), d.xipos.tolist()  # floats: a handful of bodies
+        mass = [body_mass[b] for b in ph.lander_bodies]
+        potential = float(ph.gravity.potential(d.subtree_com[ph.root])) * sum(mass)
+        centrifugal = 0.5 * ph.rotation_radps ** 2 * sum(
+            mb * (xipos[b][0] ** 2 + xipos[b][1] ** 2) for mb, b in zip(mass, ph.lander_bodies))
+        potential_pos, kinetic = d.energy.tolist()
+        return kinetic + potential_pos - potential - centrifugal, abs(potential) + kinetic
