@@ -342,8 +342,10 @@ def main() -> None:
     steps = per_step(args.repeat)
     for (name, h), (_, cpu) in rows.items():
         if h == 0.05 and ("Basilisk" in name or "default" in name):
-            print(f"{name}, 50 ms: {cpu / (COAST_S / h) * 1e6:.1f} us per step all in (the "
-                  f"plant's step alone: {steps['coarse step, quiet pipeline (the default)']:.1f} us)")
+            print(f"{name}, 50 ms: {cpu / (COAST_S / h) * 1e6:.1f} us per step all in")
+    print(f"(mjlander's plant step alone: {steps['coarse step, quiet pipeline (the default)']:.1f} us; "
+          f"1.5x faster than Basilisk's 50-ms coast would need "
+          f"{rows[('Basilisk RK4', 0.05)][1] / 1.5 / (COAST_S / 0.05) * 1e6:.1f} us per step all in)")
     burn(args.repeat)
     if args.plot:
         plot(rows, args.plot)
