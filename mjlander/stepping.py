@@ -335,13 +335,14 @@ class SoftStop:
 class StateWatch:
     """Ends a run (`SimulationDiverged`) whose state leaves the physically possible: a strut past
     its range in flight by more than its soft stop allows under the loads of the moment (the
-    strut's unconstrained acceleration and speed into the stop, `SoftStop`), or the energy of a free flight (every actuator's force below FREE_FORCE_N,
-    no active constraint: a contact or a strut on its stop, whose soft constraint stores and
-    returns energy that the integral does not count; no atmosphere) rising since the free flight began by more than
-    ENERGY_TOLERANCE of its scale plus, under semi-implicit Euler, EULER_MARGIN times the offset
-    its staggered velocity gives the energy (h M g v at speed v: 1.7 J/s of apparent rise in a
-    lunar free fall at 1 ms, and a 24-J step where RK4 hands over to Euler at 11 m/s; checked at
-    ticks, at most every ENERGY_CHECK_S). An instability grows past both at once. A fault's
+    strut's unconstrained acceleration and speed into the stop, `SoftStop`), or the energy of a
+    free flight rising since the free flight began by more than ENERGY_TOLERANCE of its scale
+    plus, under semi-implicit Euler, EULER_MARGIN times the offset its staggered velocity gives
+    the energy (h M g v at speed v: 1.7 J/s of apparent rise in a lunar free fall at 1 ms, and a
+    24-J step where RK4 hands over to Euler at 11 m/s; checked at ticks, at most every
+    ENERGY_CHECK_S). A free flight: every actuator's force below FREE_FORCE_N, no atmosphere and
+    no active constraint (a contact, or a strut on its stop: a soft constraint stores and returns
+    energy that the integral does not count). An instability grows past both at once. A fault's
     leak (the mass falls) or step in the plant (`mjlander.faults`) starts the free flight anew."""
 
     def __init__(self, physics, error: type[Exception]):
