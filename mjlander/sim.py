@@ -139,6 +139,7 @@ class Simulation:
         with ph.callbacks(), mujoco_log.capture() as mujoco_messages, \
                 _sigint_watch() as user_interrupt:
             ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+            ph.follow_terrain(3.0 * sc.sim.control_period_s)
             initial_state = ph.state().as_dict()
             self.vehicle = ph.vehicle_info()
             try:
@@ -167,7 +168,8 @@ class Simulation:
             scenario=sc.name, controller=self.controller_name, seed=self.seed, outcome=outcome,
             reason=reason, sim_time_s=float(ph.data.time), wall_time_s=time.perf_counter() - wall0,
             initial_state=initial_state, final_state=final_state,
-            touchdown=touchdown.report(monitor, term_values, sc.touchdown),
+            touchdown=touchdown.report(monitor, term_values, sc.touchdown,
+                                       rocks=bool(ph.rock_geoms)),
             target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
             stepping=self.stepper.report() if self.stepper is not None else None,
@@ -197,6 +199,7 @@ class Simulation:
             self.tick_period_s = cp
             edges = self.faults.actuate(t, cp, actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s))
             self._after_command(t, packet, cmd)
+            ph.follow_terrain(3.0 * cp)
             contact, fine = stepping.near_ground(ph, 3.0 * cp, GROUND_CONTACT_MARGIN_M,
                                                  FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
@@ -225,6 +228,7 @@ class Simulation:
             ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
             edges = self.faults.actuate(t, period, actuators.apply_command(ph, cmd, period))
             self._after_command(t, packet, cmd)
+            ph.follow_terrain(3.0 * period)
             if self.stepper.advance(period, edges):
                 return True
             self._check_finite()
