@@ -222,7 +222,9 @@ class Stepper:
             ph.lock_gear(False)
             ph.set_integration(self.sim.integrator, self.sim.timestep_s)
         one_by_one = False
-        if not self.coarse:
+        if self.coarse:  # a coast: MuJoCo's actuation stage off until a command or edge acts
+            ph.quiet_actuation(not edges and ph.actuation_idle())
+        else:
             contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
                                               FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
@@ -333,13 +335,14 @@ class SoftStop:
 class StateWatch:
     """Ends a run (`SimulationDiverged`) whose state leaves the physically possible: a strut past
     its range in flight by more than its soft stop allows under the loads of the moment (the
-    strut's unconstrained acceleration and speed into the stop, `SoftStop`), or the energy of a free flight (every actuator's force below FREE_FORCE_N,
-    no active constraint: a contact or a strut on its stop, whose soft constraint stores and
-    returns energy that the integral does not count; no atmosphere) rising since the free flight began by more than
-    ENERGY_TOLERANCE of its scale plus, under semi-implicit Euler, EULER_MARGIN times the offset
-    its staggered velocity gives the energy (h M g v at speed v: 1.7 J/s of apparent rise in a
-    lunar free fall at 1 ms, and a 24-J step where RK4 hands over to Euler at 11 m/s; checked at
-    ticks, at most every ENERGY_CHECK_S). An instability grows past both at once. A fault's
+    strut's unconstrained acceleration and speed into the stop, `SoftStop`), or the energy of a
+    free flight rising since the free flight began by more than ENERGY_TOLERANCE of its scale
+    plus, under semi-implicit Euler, EULER_MARGIN times the offset its staggered velocity gives
+    the energy (h M g v at speed v: 1.7 J/s of apparent rise in a lunar free fall at 1 ms, and a
+    24-J step where RK4 hands over to Euler at 11 m/s; checked at ticks, at most every
+    ENERGY_CHECK_S). A free flight: every actuator's force below FREE_FORCE_N, no atmosphere and
+    no active constraint (a contact, or a strut on its stop: a soft constraint stores and returns
+    energy that the integral does not count). An instability grows past both at once. A fault's
     leak (the mass falls) or step in the plant (`mjlander.faults`) starts the free flight anew."""
 
     def __init__(self, physics, error: type[Exception]):
@@ -351,17 +354,19 @@ class StateWatch:
         self.checked_t = -math.inf
         self.fault_changes = 0  # physics.fault_changes when the free flight began
         self.air = physics.scenario.environment.atmosphere.model != "none"
-        self.forces = np.array([a for a in range(physics.model.nu) if a != physics.act_prop], int)
+        self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
+        self.stroke_qpos = [int(j.qposadr[0]) for j in physics.struts]
 
     def check(self) -> None:
         """At a tick in flight."""
         ph = self.physics
         d = ph.data
         t = float(d.time)
-        strokes = ph.strut_strokes_m().tolist()
+        strokes = d.qpos[self.stroke_qpos].tolist()
         if any(not lo <= x <= hi for (_, lo, hi), x in zip(self.ranges, strokes)):
             self._check_stops(strokes)
-        if (self.air or d.nefc or np.abs(d.actuator_force[self.forces]).max() >= FREE_FORCE_N
+        force = d.actuator_force.tolist()  # plain floats: numpy costs more on a dozen numbers
+        if (self.air or d.nefc or any(abs(force[a]) >= FREE_FORCE_N for a in self.forces)
                 or ph.leak_kgps > 0.0 or ph.fault_changes != self.fault_changes):
             self.free_energy = None  # a leak changes the mass; a fault's step, the energy
             self.fault_changes = ph.fault_changes
@@ -423,11 +428,10 @@ class StateWatch:
         m, d = ph.model, ph.data
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
-        bodies = ph.lander_bodies
-        mass = m.body_mass[bodies]
-        com = d.subtree_com[ph.root]
-        potential = float(ph.gravity.potential(com)) * float(mass.sum())
-        xy = d.xipos[bodies, :2]
-        centrifugal = 0.5 * ph.rotation_radps ** 2 * float(mass @ (xy * xy).sum(axis=1))
-        kinetic = float(d.energy[1])
-        return kinetic + float(d.energy[0]) - potential - centrifugal, abs(potential) + kinetic
+        body_mass, xipos = m.body_mass.tolist(), d.xipos.tolist()  # floats: a handful of bodies
+        mass = [body_mass[b] for b in ph.lander_bodies]
+        potential = float(ph.gravity.potential(d.subtree_com[ph.root])) * sum(mass)
+        centrifugal = 0.5 * ph.rotation_radps ** 2 * sum(
+            mb * (xipos[b][0] ** 2 + xipos[b][1] ** 2) for mb, b in zip(mass, ph.lander_bodies))
+        potential_pos, kinetic = d.energy.tolist()
+        return kinetic + potential_pos - potential - centrifugal, abs(potential) + kinetic
