@@ -50,28 +50,42 @@ LEVELS = {  # name -> (crater_density_scale, rock_abundance, slope_deg); None: t
     "rough_high": (1.0, 0.10, 0.0),
     "slope10": (0.0, 0.0, 10.0),
 }
+SITES = """
+[dispersions.target.latitude_deg]
+kind = "uniform"
+low = -0.002                     # assumption: site O anywhere within +/- 119 m north-south, so the runs sample the terrain
+high = 0.002                     # assumption: see above
+[dispersions.target.longitude_deg]
+kind = "uniform"
+low = -0.002                     # assumption: +/- 112 m east-west at latitude 18.38 deg
+high = 0.002                     # assumption: see above
+"""
 BASES = ("pontani2023", "canuto2013")
-STUDY = {f"{base}_{level}": (base, level) for base in BASES for level in LEVELS}
+# name -> (shipped scenario, terrain level, what else is appended); canuto2013 lands within 5 m of
+# its site O, so its "_sites" campaigns also disperse the site to sample the terrain
+STUDY = {**{f"{base}_{level}": (base, level, "") for base in BASES for level in LEVELS},
+         **{f"canuto2013_{level}_sites": ("canuto2013", level, SITES)
+            for level in LEVELS if LEVELS[level] is not None}}
 
 
 def scenario_text(name: str) -> str:
     """A study scenario: the shipped file, renamed, with its [terrain] table appended."""
-    base, level = STUDY[name]
+    base, level, extra = STUDY[name]
     craters, rocks, slope = LEVELS[level]
     text = scenario.scenario_path(base).read_text()
     return (text.replace(f'name = "{base}"', f'name = "{name}"', 1)
-            + TERRAIN.format(craters=craters, rocks=rocks, slope=slope))
+            + TERRAIN.format(craters=craters, rocks=rocks, slope=slope) + extra)
 
 
 def source(folder: Path, name: str) -> str:
-    base, level = STUDY[name]
+    base, level, _ = STUDY[name]
     return base if LEVELS[level] is None else f"{folder}/{name}.toml"
 
 
 def write(folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, (_, level) in STUDY.items():
+    for name, (_, level, _) in STUDY.items():
         if LEVELS[level] is not None:
             path = folder / f"{name}.toml"
             path.write_text(scenario_text(name))
@@ -156,6 +170,35 @@ def by_ground(folder: Path, name: str) -> str:
     return "\n".join(lines)
 
 
+def by_rock(folder: Path, name: str) -> str:
+    """One campaign's outcomes for the runs with and without a pad on a rock."""
+    runs = [r for r in reports(folder, name) if r["touchdown"] is not None]
+    lines = ["| pads on rocks | runs | landed | hard landing | tipped over | crashed | "
+             "peak pad load, median [kN] | tilt after settling, median [deg] |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for label, on in (("none", False), ("one or more", True)):
+        group = [r for r in runs if bool(r["touchdown"]["rock_contact"]["pads"]) == on]
+        if not group:
+            continue
+        cells = [str(sum(r["outcome"] == o for r in group))
+                 for o in ("landed", "hard_landing", "tipped_over", "crashed")]
+        load = np.median([max(p["peak_normal_force_N"] for p in r["touchdown"]["pads"]) for r in group])
+        tilt = np.median([r["touchdown"]["terms"]["final_tilt_deg"] for r in group])
+        lines.append(f"| {label} | {len(group)} | " + " | ".join(cells)
+                     + f" | {load / 1e3:.1f} | {tilt:.1f} |")
+    return "\n".join(lines)
+
+
+def wall_table(folder: Path) -> str:
+    """Wall time per run of each campaign (one worker, one after the other on a shared machine)."""
+    lines = ["| campaign | wall per run, mean / max [s] |", "|---|---:|"]
+    for name in STUDY:
+        if (folder / name / "runs.csv").exists():
+            wall = np.array([float(r["wall_time_s"]) for r in campaign.read_rows(folder / name)])
+            lines.append(f"| {name} | {wall.mean():.2f} / {wall.max():.2f} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("what", choices=("write", "commands", "table"))
@@ -170,10 +213,13 @@ def main() -> None:
             print(f"nice -n 10 mjlander mc {source(args.folder, name)} -n {args.n} --seed 0 "
                   f"--workers 1 --out {args.folder}/{name}")
     else:
-        print(outcome_table(args.folder) + "\n\n" + touchdown_table(args.folder))
-        for name, (_, level) in STUDY.items():
+        print(outcome_table(args.folder) + "\n\n" + touchdown_table(args.folder) + "\n\n"
+              + wall_table(args.folder))
+        for name, (_, level, _) in STUDY.items():
             if LEVELS[level] is not None and (args.folder / name / "runs").is_dir():
                 print(f"\n{name}, by the ground under the touchdown:\n\n{by_ground(args.folder, name)}")
+                if LEVELS[level][1] > 0.0:
+                    print(f"\n{name}, by rock contact:\n\n{by_rock(args.folder, name)}")
 
 
 if __name__ == "__main__":
