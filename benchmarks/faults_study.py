@@ -103,20 +103,8 @@ def write(folder: Path) -> list[Path]:
 
 def table(folder: Path) -> str:
     """Outcomes per campaign, each rate with its Wilson 95 % interval."""
-    lines = ["| campaign | runs | " + " | ".join(o.replace("_", " ") for o in fault_report.OUTCOMES)
-             + " |", "|---|---:|" + "---:|" * len(fault_report.OUTCOMES)]
-    for name in STUDY:
-        if not (folder / name / "runs.csv").exists():
-            continue
-        rows = campaign.read_rows(folder / name)
-        n = len(rows)
-        cells = []
-        for o in fault_report.OUTCOMES:
-            k = sum(r["outcome"] == o for r in rows)
-            lo, hi = fault_report.wilson(k, n)
-            cells.append(f"{k} [{100 * lo:.0f}-{100 * hi:.0f} %]" if k else f"0 [0-{100 * hi:.0f} %]")
-        lines.append(f"| {name} | {n} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return fault_report.outcomes_table({name: campaign.read_rows(folder / name) for name in STUDY
+                                         if (folder / name / "runs.csv").exists()})
 
 
 def by_drawn(folder: Path, name: str, bins: int = 3) -> str:

@@ -68,6 +68,20 @@ def _cell(k: int, n: int) -> str:
     return f"{k} ({100.0 * k / n:.0f} % [{100.0 * lo:.0f}, {100.0 * hi:.0f}])"
 
 
+def outcomes_table(campaigns: dict[str, list[dict]]) -> str:
+    """The outcomes of several campaigns (name: its runs.csv rows) as a Markdown table, each count
+    with its Wilson 95 % interval (the studies in benchmarks/)."""
+    lines = ["| campaign | runs | " + " | ".join(o.replace("_", " ") for o in OUTCOMES) + " |",
+             "|---|---:|" + "---:|" * len(OUTCOMES)]
+    for name, rows in campaigns.items():
+        cells = []
+        for o in OUTCOMES:
+            lo, hi = wilson(k := sum(r["outcome"] == o for r in rows), len(rows))
+            cells.append(f"{k} [{100 * lo:.0f}-{100 * hi:.0f} %]")
+        lines.append(f"| {name} | {len(rows)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def markdown(rows: list[dict]) -> list[str]:
     """The section's lines (none when the campaign has no faults)."""
     faults = fault_indices(rows)

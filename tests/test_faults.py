@@ -554,6 +554,25 @@ def test_wilson_interval_matches_scipy(k, n):
     assert lo <= k / n <= hi  # exactly: a rate of 0 or 1 sits on its bound
 
 
+def test_outcomes_table_counts_each_campaign_with_scipy_wilson_bounds():
+    from scipy.stats import binomtest
+
+    from mjlander.fault_report import OUTCOMES, outcomes_table
+
+    campaigns = {"a": [{"outcome": "landed"}] * 97 + [{"outcome": "crashed"}] * 3,
+                 "b": [{"outcome": "error"}] * 2}
+    lines = outcomes_table(campaigns).splitlines()
+    assert len(lines) == 4 and lines[0].split("|")[3:-1] == [
+        f" {o.replace('_', ' ')} " for o in OUTCOMES]
+    cells = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]] for line in lines[2:]}
+    ci = binomtest(3, 100).proportion_ci(method="wilson")
+    assert cells["a"][0] == "100" and cells["a"][1 + OUTCOMES.index("crashed")] == (
+        f"3 [{100 * ci.low:.0f}-{100 * ci.high:.0f} %]")
+    none = binomtest(0, 2).proportion_ci(method="wilson")
+    assert cells["b"][1 + OUTCOMES.index("error")].startswith("2 [")
+    assert cells["b"][1] == f"0 [0-{100 * none.high:.0f} %]"
+
+
 def test_plots_of_a_campaign_that_never_landed(tmp_path):
     import matplotlib
 
