@@ -109,6 +109,7 @@ class Physics:
         self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
                              for g in self.ground_geoms]
         self._ground_contact: bool | None = None  # as compiled: on, collision detection on
+        self._ground_set = frozenset(self.ground_geoms)  # for the per-step contact scans
         self.rock_geoms = set(self.ground_geoms[1:]) if self.ground.terrain else set()
         self._quieted = 0  # disable bits set by quiet_pipeline
         self._actuation_off = False  # set by quiet_actuation
@@ -131,6 +132,7 @@ class Physics:
                                 if m.site(i).name.startswith("pad_"))
         self.pad_sites = [m.site(n).id for n in self.pad_names]
         self.pad_geoms = [m.geom(n).id for n in self.pad_names]
+        self._pad_set = frozenset(self.pad_geoms)
         self.pad_touch_adr = [int(m.sensor_adr[m.sensor(f"{n}_touch").id]) for n in self.pad_names]
         self.jet_sites = [m.site(n).id for n in self.jet_names]
         self.self_collision = _self_collision(m, self.lander_bodies)
@@ -621,7 +623,7 @@ class Physics:
         return True
 
     def _touches_ground(self) -> bool:
-        d, ground = self.data, set(self.ground_geoms)
+        d, ground = self.data, self._ground_set
         return any(int(d.contact.geom1[i]) in ground or int(d.contact.geom2[i]) in ground
                    for i in range(d.ncon))
 
@@ -652,7 +654,7 @@ class Physics:
     def hull_contact(self) -> bool:
         """True if any lander geom other than a pad touches the ground."""
         d = self.data
-        pads, ground = set(self.pad_geoms), set(self.ground_geoms)
+        pads, ground = self._pad_set, self._ground_set
         for i in range(d.ncon):
             g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
             other = g2 if g1 in ground else g1 if g2 in ground else -1
@@ -714,7 +716,7 @@ class Physics:
         n = d.ncon
         if n == 0:
             return []
-        ground = set(getattr(self, "ground_geoms", ()))
+        ground = getattr(self, "_ground_set", frozenset())
         con = d.contact
         geom1, geom2, frame, pos = con.geom1[:n], con.geom2[:n], con.frame[:n], con.pos[:n]
         out, force = [], np.zeros(6)
