@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planets import surface_point
+from ..sites import Site, surface_error, unit_vector
 from .stepped import Truth
 
 TERMS = ("shaping", "propellant", "outcome", "touchdown_vertical", "touchdown_horizontal",
@@ -55,6 +56,7 @@ class Reward:
     def __init__(self, planet, target_lat_deg: float, target_lon_deg: float, mass0_kg: float,
                  limits, weights: Weights = Weights()):
         self.planet, self.mass0_kg, self.limits, self.w = planet, mass0_kg, limits, weights
+        self.site = Site("", planet.name, target_lat_deg, target_lon_deg)
         self.target_pcpf_m = surface_point(planet, math.radians(target_lat_deg),
                                            math.radians(target_lon_deg), 0.0)
 
@@ -86,7 +88,5 @@ class Reward:
 
     def distance_m(self, touchdown: dict) -> float:
         """Great-circle distance from the first-contact point to the target [m]."""
-        p = surface_point(self.planet, math.radians(touchdown["latitude_deg"]),
-                          math.radians(touchdown["longitude_deg"]), 0.0)
-        u, v = p / np.linalg.norm(p), self.target_pcpf_m / np.linalg.norm(self.target_pcpf_m)
-        return self.planet.radius_m * math.atan2(float(np.linalg.norm(np.cross(u, v))), float(u @ v))
+        beneath = unit_vector(touchdown["latitude_deg"], touchdown["longitude_deg"])
+        return surface_error(self.site, beneath, self.planet.radius_m)[0]
