@@ -56,7 +56,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-from . import run_report
+from . import environment, run_report
 from . import scenario as scenario_mod
 from . import workers as workers_mod
 from .fileio import check_folder, write_atomic, write_json
@@ -164,6 +164,7 @@ def make_row(sc: Scenario, k: int, values: dict, report: dict) -> dict:
                     f"faults[{f['index']}].target": ",".join(f["targets"]),
                     f"faults[{f['index']}].onset_s": f["onset_s"]})
     row["propellant_used_kg"] = report.get("propellant_used_kg")
+    row["environment"] = environment.label(report["environment"])  # of the process that ran it
     fs = report.get("final_state")
     if fs:
         from .planets import PLANETS
@@ -744,9 +745,7 @@ def _settle(out: Path, spec: dict, resume: bool) -> None:
         raise CampaignError(f"--resume: no campaign in {out} (campaign.json missing)")
     else:
         spec["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-    from . import __version__
-
-    spec["versions"] = {"mjlander": __version__, "python": sys.version.split()[0]}
+    spec["environment"] = environment.fingerprint()  # of the process that started it
 
 
 

@@ -108,10 +108,26 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--reference", help="reference table: name (assets/references/NAME.toml) or "
                                          "path (default: the scenario's [scenario] reference)")
     rep.add_argument("--no-plots", action="store_true", help="no PNG plots even with matplotlib")
-    gold = sub.add_parser("golden", help="compare the golden terminal states (tests/golden, in a checkout)")
-    gold.add_argument("--update", action="store_true", help="regenerate the golden files")
-    gold.add_argument("--only", action="append", metavar="SCENARIO", default=None,
-                      help="only this scenario's cases (repeatable)")
+    gold = sub.add_parser(
+        "golden", help="regression on terminal states: compare runs with their golden files",
+        description="Run golden cases and compare their terminal states with the golden files: "
+        "exactly where the environment (python, platform, mujoco, numpy, scipy, numba, ...) is the "
+        "golden's, against the golden's reference ensemble where it differs.\nexit codes: 0 every "
+        "case passed or was skipped, 1 a case failed, 2 bad input",
+        formatter_class=raw)
+    gold.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                      help="only these scenarios' cases (shipped goldens), or the scenarios whose "
+                           "goldens DIR holds (--dir; default: every golden file in DIR)")
+    gold.add_argument("--dir", type=Path, metavar="DIR",
+                      help="a golden folder of your own (default: the shipped scenarios' goldens)")
+    gold.add_argument("--seed", type=int, action="append", default=None, metavar="N",
+                      help="with --dir and SCENARIO: the seeds (repeatable; default 0)")
+    gold.add_argument("--update", action="store_true",
+                      help="run the cases and their reference ensembles and (re)write the files")
+    gold.add_argument("--members", type=int, metavar="N",
+                      help="ensemble members per case written by --update (default 20)")
+    gold.add_argument("--jobs", type=int, default=1, metavar="N",
+                      help="processes to run the cases in (default 1)")
     return p
 
 
@@ -208,25 +224,28 @@ def _replay(args: argparse.Namespace) -> int:
 def _golden(args: argparse.Namespace) -> int:
     from . import golden
 
-    if not golden.GOLDEN_DIR.parent.is_dir():
-        raise ScenarioError(f"golden: the golden files are in a checkout's tests/golden "
-                            f"({golden.GOLDEN_DIR} is not here: an installed wheel does not carry them)")
-
-    only = None if args.only is None else set(args.only)
-    if only is not None and (unknown := only - {s for s, _ in golden.cases()}):
-        raise ScenarioError(f"golden: --only: no shipped scenario {', '.join(sorted(unknown))}")
-    if args.update:
-        for path in golden.update(only):
-            print(f"wrote {path}")
-        return 0
-    failed = 0
-    for scenario, seed, stepping, rows in golden.check(only):
-        name = scenario if stepping is None else f"{scenario} ({stepping} stepping)"
-        print(f"{name} seed {seed}: {'ok' if not rows else f'{len(rows)} mismatches'}")
-        if rows:
-            failed += 1
-            print(golden.table(rows))
-    return 1 if failed else 0
+    for option, value in (("--jobs", args.jobs), ("--members", args.members)):
+        if value is not None and value < 1:
+            raise ScenarioError(f"golden: {option}: must be >= 1, got {value}")
+    if args.seed is not None and (args.dir is None or not args.scenarios):
+        raise ScenarioError("golden: --seed: only with --dir DIR SCENARIO ...")
+    if args.seed is not None and min(args.seed) < 0:
+        raise ScenarioError(f"golden: --seed: must be >= 0, got {min(args.seed)}")
+    try:
+        selected = golden.select(args.scenarios, args.dir, args.seed or ())
+        if args.update:
+            golden.update(selected, args.dir, args.members or golden.MEMBERS, args.jobs,
+                          say=lambda line: print(escape(line)))
+            return 0
+        results = golden.check(selected, args.dir, args.jobs)
+    except golden.GoldenError as exc:
+        raise ScenarioError(str(exc)) from None
+    for r in results:
+        print(escape(f"{r.case.label}: {r.status}: {r.text}"))
+        if r.comparison is not None and r.comparison.rows:
+            print(golden.table(r.comparison.rows))
+    print(golden.summary(results))
+    return 1 if any(r.status == "failed" for r in results) else 0
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -1,78 +1,192 @@
-"""Golden terminal states: the run report's touchdown and final-state quantities for every scenario at
-a few seeds, stored with their provenance, compared with per-quantity tolerances.
+"""Golden terminal states: regression tests on the run report's touchdown and final-state
+quantities, built for a simulator whose terminal state is decided by discrete events.
 
-    mjlander golden            compare, print a table of quantity, golden, actual, tolerance
-    mjlander golden --update   regenerate the files (the only way they change; tests never write)
-    --only NAME                either, for one scenario's cases (repeatable)
+A golden file holds one case (a scenario at a seed, at its own stepping or the fixed reference):
+the nominal run's quantities, the environment that wrote it (`mjlander.environment`), and a
+reference ensemble: the same case re-run ``members`` times with the initial position moved by
+`PERTURBATION_M` along a seeded random direction (member k: ``numpy.random.default_rng(k)``).
+1e-9 m is a few units in the last place of a lunar radius: the ensemble samples the spread that a
+change of round-off alone gives the terminal state, once the flight's discrete events (which
+control tick cuts the engine, which pad touches first, a jet pulse's width) have amplified it.
+
+Comparison:
+* the environment equals the golden's: every quantity exactly, bit for bit;
+* it differs (another mujoco, numpy, CPU, ...): the ensemble consistency test. Each quantity's
+  distance from the ensemble mean in ensemble standard deviations (with a floor: one fine step
+  for event times, `REL_FLOOR` of the value otherwise) must be at most `K_SIGMA`. By the sample
+  Chebyshev inequality (Saw, Yang & Mo 1984) a run drawn from the ensemble's distribution, whatever
+  that distribution (bimodal ones included), exceeds it with probability below ~1/K_SIGMA^2 per
+  quantity; the rate per suite run is measured (benchmarks/golden_consistency.py). A
+  categorical quantity (the outcome) must be one the ensemble produced.
+
+    mjlander golden [SCENARIO ...]             compare the shipped goldens (all, or these scenarios')
+    mjlander golden --update [SCENARIO ...]    regenerate them (in a checkout)
+    mjlander golden --dir DIR SCENARIO ...     the same for your own scenarios' goldens in DIR
 """
 
 from __future__ import annotations
 
 import datetime
 import json
-import math
+import os
+import re
+import stat
 import subprocess
 import tomllib
-from dataclasses import dataclass
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable, Iterable
 
-import mujoco
+import numpy as np
 
-from . import __version__
-from .fileio import strict_json
-from .paths import asset_path, project_root
+from . import environment
+from .fileio import strict_json, write_atomic
+from .paths import asset_path, in_checkout, project_root
 
-GOLDEN_DIR = project_root() / "tests" / "golden"
-SCHEMA = "mjlander.golden/1"
-
-SEEDS_FILE = GOLDEN_DIR / "seeds.toml"  # scenario = [seeds], where a case runs more than seed 0
+SHIPPED_DIR = asset_path("golden")
+SEEDS_FILE = SHIPPED_DIR / "seeds.toml"  # scenario = [seeds], where a case runs more than seed 0
 FIXED_TABLE = "fixed_stepping"  # [fixed_stepping] scenario = [seeds]: cases at the fixed reference
+SCHEMA = "mjlander.golden/2"
 
+PERTURBATION_M = 1e-9  # [m] initial position offset of each ensemble member
+MEMBERS = 20  # ensemble members written by --update (benchmarks/golden_consistency.py: why 20)
+K_SIGMA = 10.0  # ensemble standard deviations a quantity may lie from the ensemble mean
+REL_FLOOR = 1e-9  # the spread's floor, relative to the value, where the ensemble barely moves
+
+
+class GoldenError(ValueError):
+    """A golden folder or file that cannot be used (bad input: exit 2)."""
+
+
+class MissingExtra(RuntimeError):
+    """The case's controller needs an optional extra that is not installed."""
+
+
+@dataclass(frozen=True)
+class Case:
+    scenario: str  # a shipped scenario's name, or a path (relative to the golden folder)
+    seed: int = 0
+    stepping: str | None = None  # None: the scenario's own; "fixed": the fixed reference
+
+    @property
+    def stem(self) -> str:
+        return (f"{Path(self.scenario).stem}{'' if self.stepping is None else '_' + self.stepping}"
+                f"_seed{self.seed}")
+
+    @property
+    def label(self) -> str:
+        step = "" if self.stepping is None else f" ({self.stepping} stepping)"
+        return f"{self.scenario}{step} seed {self.seed}"
+
+
+# ---- which cases ---------------------------------------------------------------------------------
 
 def _seeds_file() -> dict:
     return tomllib.loads(SEEDS_FILE.read_text()) if SEEDS_FILE.is_file() else {}
 
 
 def cases() -> tuple[tuple[str, tuple[int, ...]], ...]:
-    """(scenario, seeds): every shipped scenario (assets/scenarios/), at seed 0 unless
-    `SEEDS_FILE` lists its seeds."""
+    """(scenario, seeds): every shipped scenario at seed 0 unless `SEEDS_FILE` lists its seeds."""
+    from .scenario import shipped
+
     seeds = _seeds_file()
-    names = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
-    return tuple((name, tuple(seeds.get(name, (0,)))) for name in names)
+    return tuple((name, tuple(seeds.get(name, (0,)))) for name in sorted(shipped()))
 
 
-def all_cases() -> list[tuple[str, int, str | None]]:
-    """(scenario, seed, stepping) of every golden file: each of `cases` at the scenario's own
-    stepping (None), then those `SEEDS_FILE` lists under [fixed_stepping] at the fixed reference
-    stepping (the setting of every scenario before multi-rate stepping)."""
+def all_cases() -> list[Case]:
+    """The shipped cases: each of `cases` at the scenario's own stepping, then those
+    `SEEDS_FILE` lists under [fixed_stepping] at the fixed reference stepping."""
     fixed = _seeds_file().get(FIXED_TABLE, {})
-    return ([(s, k, None) for s, seeds in cases() for k in seeds]
-            + [(s, k, "fixed") for s, seeds in sorted(fixed.items()) for k in seeds])
+    return ([Case(s, k) for s, seeds in cases() for k in seeds]
+            + [Case(s, k, "fixed") for s, seeds in sorted(fixed.items()) for k in seeds])
 
 
-@dataclass(frozen=True)
-class Tolerance:
-    rel: float
-    abs: float
-    why: str
+def select(scenarios: Iterable[str] = (), directory: Path | None = None,
+           seeds: Iterable[int] = ()) -> list[Case]:
+    """The cases a command names. Shipped goldens (``directory`` None): every case, or those of
+    ``scenarios``. A folder of one's own: ``scenarios`` at ``seeds`` (default 0), or, with no
+    scenario named, the case of every golden file in it."""
+    scenarios, seeds = list(scenarios), list(seeds) or [0]
+    if directory is None:
+        known = all_cases()
+        if unknown := sorted(set(scenarios) - {c.scenario for c in known}):
+            raise GoldenError(f"golden: no shipped scenario {', '.join(unknown)}")
+        return [c for c in known if not scenarios or c.scenario in scenarios]
+    if scenarios:
+        return [Case(_relative(s, directory), k) for s in scenarios for k in seeds]
+    if not directory.is_dir():
+        raise GoldenError(f"golden: --dir {directory}: not a folder")
+    return [Case(**load(p)["case"]) for p in sorted(directory.glob("*_seed*.json"))]
 
-    def allows(self, golden: float, actual: float) -> bool:
-        return abs(actual - golden) <= self.abs + self.rel * abs(golden)
+
+def _relative(scenario: str, directory: Path) -> str:
+    """A scenario path as the golden folder records it: relative to that folder."""
+    from .scenario import _is_path
+
+    if not _is_path(scenario):
+        return scenario
+    return os.path.relpath(Path(scenario).resolve(), directory.resolve())
 
 
-# The same build on the same machine reproduces every number bit for bit (tests/test_golden.py
-# checks that too). The tolerances cover another CPU or compiler (libm, SIMD, fused multiply-add:
-# ~1e-16 per operation), amplified by what lies between the start and the quantity.
-FLIGHT = Tolerance(1e-7, 1e-9, "smooth flight dynamics: round-off grows slowly (coast: ~1e-12 s^-1)")
-CONTACT = Tolerance(1e-3, 1e-6, "contact solves amplify round-off; pad-force peaks are sampled")
-SETTLED = Tolerance(1e-3, 1e-4, "after settling on the pads: contact-dominated")
-TIMES = Tolerance(0.0, 2e-3, "event times are quantised to the 1-ms step: one step either way")
+def path_for(case: Case, directory: Path | None = None) -> Path:
+    return (SHIPPED_DIR if directory is None else directory) / f"{case.stem}.json"
 
 
-def quantities(report: dict) -> dict[str, float | str]:
+# ---- running a case --------------------------------------------------------------------------------
+
+def direction(member: int) -> np.ndarray:
+    """Member k's unit offset direction (pci): a seeded Gaussian draw, normalised."""
+    u = np.random.default_rng(member).normal(size=3)
+    return u / np.linalg.norm(u)
+
+
+def run_case(case: Case, member: int | None = None, directory: Path | None = None,
+             plant: Callable | None = None) -> dict:
+    """The run report of a case: nominal (``member`` None) or ensemble member k, its initial
+    position moved by PERTURBATION_M along `direction` (k). ``plant`` (the simulation, before it
+    runs) makes a deliberate change (benchmarks/golden_consistency.py). A controller that needs a
+    missing extra raises `MissingExtra`."""
+    from . import scenario as scenario_mod
+    from .sim import Simulation
+
+    source = case.scenario
+    if directory is not None and scenario_mod._is_path(source):
+        source = str(directory / source)
+    sc = scenario_mod.load(source)
+    if case.stepping is not None:
+        sc = sc.with_overrides(sim=replace(sc.sim, stepping=case.stepping))
+    try:
+        sim = Simulation(sc, seed=case.seed)
+    except Exception as exc:  # noqa: BLE001 - a missing extra is told apart, the rest re-raised
+        if (extra := _missing_extra(exc)) is not None:
+            raise MissingExtra(extra) from None
+        raise
+    if member is not None:
+        sim.initial = replace(sim.initial, r_pci_m=sim.initial.r_pci_m + PERTURBATION_M * direction(member))
+    if plant is not None:
+        plant(sim)
+    return sim.run().report
+
+
+def _missing_extra(exc: BaseException) -> str | None:
+    """'name the extra: the message' where ``exc`` (or what caused it) says a module is missing."""
+    chain, e = [], exc
+    while e is not None and len(chain) < 8:
+        chain.append(e)
+        e = e.__cause__ or e.__context__
+    text = " ".join(str(e) for e in chain)
+    if not any(isinstance(e, ImportError) for e in chain) and "pip install" not in text:
+        return None
+    extra = re.search(r"mjlander\[(\w+)\]", text)
+    return f"needs the '{extra.group(1) if extra else '?'}' extra ({text.strip()})"
+
+
+def quantities(report: dict) -> dict[str, float | str | None]:
     """The compared quantities of a run report, flattened to name -> value."""
-    out: dict[str, float | str] = {"outcome": report["outcome"], "sim_time_s": report["sim_time_s"],
-                                   "propellant_used_kg": report["propellant_used_kg"]}
+    out: dict[str, float | str | None] = {
+        "outcome": report["outcome"], "sim_time_s": report["sim_time_s"],
+        "propellant_used_kg": report["propellant_used_kg"]}
     for key in ("r_pci_m", "v_pci_mps", "q_pci_wxyz", "omega_body_radps"):
         for i, v in enumerate(report["final_state"][key]):
             out[f"final.{key}[{i}]"] = v
@@ -91,90 +205,192 @@ def quantities(report: dict) -> dict[str, float | str]:
                     out[f"touchdown.{name}.velocity.{k}"] = v
             out[f"touchdown.{name}.peak_normal_force_N"] = pad["peak_normal_force_N"]
             out[f"touchdown.{name}.max_stroke_m"] = pad["max_stroke_m"]
-    return out
+    return json.loads(strict_json(out))  # as a file holds them: non-finite numbers are null
 
 
-def tolerance(name: str, report: dict) -> Tolerance | None:
-    """None: compared exactly (the outcome)."""
-    if name == "outcome":
-        return None
-    if name.endswith("t_s"):
-        return TIMES
-    if name.startswith("final.") and report["touchdown"] is not None:
-        return SETTLED
-    if name.startswith("touchdown.") and any(k in name for k in ("peak_normal_force", "max_stroke")):
-        return CONTACT
-    if name.startswith("touchdown.pad_"):
-        return CONTACT  # a pad's first contact may come after others have touched
-    return FLIGHT
+def _member(job: tuple[Case, int | None, Path | None]) -> tuple[dict, dict]:
+    """(quantities, settings) of one run: the process pool's unit of work."""
+    report = run_case(*job)
+    return quantities(report), report["settings"]
 
 
-def path_for(scenario: str, seed: int, stepping: str | None = None) -> Path:
-    return GOLDEN_DIR / f"{scenario}{'' if stepping is None else '_' + stepping}_seed{seed}.json"
+def _parallel(fn: Callable, work: list, jobs: int) -> Iterable:
+    """``fn`` over ``work``, results in order, in ``jobs`` spawned processes (1: in this one)."""
+    if jobs <= 1:
+        return map(fn, work)
+    import multiprocessing
+
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"))
+    return _closing(pool, pool.map(fn, work))
 
 
-def run_case(scenario: str, seed: int, stepping: str | None = None) -> dict:
-    """The run of a case; ``stepping`` replaces the scenario's [sim] stepping."""
-    import dataclasses
-
-    from . import scenario as scenario_mod
-    from .sim import Simulation
-
-    sc = scenario_mod.load(scenario)
-    if stepping is not None:
-        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping=stepping))
-    return Simulation(sc, seed=seed).run().report
+def _closing(pool: ProcessPoolExecutor, results: Iterable) -> Iterable:
+    with pool:
+        yield from results
 
 
-def provenance(report: dict) -> dict:
+# ---- writing -------------------------------------------------------------------------------------
+
+def _commit() -> str:
     try:
-        commit = subprocess.run(["git", "-C", str(project_root()), "rev-parse", "HEAD"],
-                                capture_output=True, text=True, check=True).stdout.strip()
+        return subprocess.run(["git", "-C", str(project_root()), "rev-parse", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    return {"mjlander": __version__, "commit": commit, "mujoco": mujoco.__version__,
-            "settings": report["settings"],
-            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "command": "mjlander golden --update"}
+        return "unknown"
 
 
-def update(only: set[str] | None = None) -> list[Path]:
-    """Rewrite the golden files (only those of the scenarios in ``only``, when given)."""
-    GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+def update(selected: list[Case], directory: Path | None = None, members: int = MEMBERS,
+           jobs: int = 1, say: Callable[[str], None] = print) -> list[Path]:
+    """Run each case and its ``members`` ensemble members; write its golden file atomically."""
+    target = SHIPPED_DIR if directory is None else directory
+    if directory is None and not in_checkout():
+        raise GoldenError("golden --update: the shipped goldens are written in a checkout "
+                          "(assets/golden); for your own scenarios: mjlander golden --update "
+                          "--dir DIR SCENARIO ...")
+    target.mkdir(parents=True, exist_ok=True)
     written = []
-    for scenario, seed, stepping in _selected(only):
-        report = run_case(scenario, seed, stepping)
-        path = path_for(scenario, seed, stepping)
-        doc = {"schema": SCHEMA, "provenance": provenance(report), "scenario": scenario,
-               "seed": seed, "quantities": quantities(report)}
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(strict_json(doc, indent=1) + "\n")
-        tmp.replace(path)
+    for case in selected:
+        try:
+            runs = list(_parallel(_member, [(case, m, directory) for m in [None, *range(1, members + 1)]], jobs))
+        except MissingExtra as exc:
+            say(f"{case.label}: skipped: {exc}")
+            continue
+        (nominal, settings), ensemble = runs[0], [q for q, _ in runs]
+        names = sorted({n for q in ensemble for n in q})
+        doc = {"schema": SCHEMA, "case": {"scenario": case.scenario, "seed": case.seed,
+                                          "stepping": case.stepping},
+               "environment": environment.fingerprint(),
+               "provenance": {"commit": _commit(), "settings": settings,
+                              "date": datetime.datetime.now(datetime.timezone.utc).isoformat(
+                                  timespec="seconds"),
+                              "command": "mjlander golden --update"},
+               "quantities": nominal,
+               "ensemble": {"perturbation_m": PERTURBATION_M, "members": members,
+                            "note": "member 0 is the nominal run; member k moves the initial "
+                                    "position by perturbation_m along default_rng(k)'s unit draw",
+                            "quantities": {n: [q.get(n) for q in ensemble] for n in names}}}
+        path = path_for(case, target)
+        write_atomic(path, strict_json(doc, indent=1))
+        say(f"wrote {path}")
         written.append(path)
     return written
 
 
-def compare(golden: dict, report: dict) -> list[tuple[str, object, object, str]]:
-    """Mismatches as (quantity, golden, actual, tolerance) rows; empty when all agree."""
+# ---- reading and comparing -------------------------------------------------------------------------
+
+def load(path: Path) -> dict:
+    """A golden file, checked: a regular file (not a link, FIFO or folder) holding this schema."""
+    try:
+        mode = os.lstat(path).st_mode
+    except OSError as exc:
+        raise GoldenError(f"{path}: no golden file ({exc.strerror}): run mjlander golden --update") from None
+    if not stat.S_ISREG(mode):
+        raise GoldenError(f"{path}: not a regular file")
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise GoldenError(f"{path}: not a golden file (not JSON: {exc})") from None
+    ok = (isinstance(doc, dict) and doc.get("schema") == SCHEMA
+          and isinstance(doc.get("case"), dict) and isinstance(doc.get("environment"), dict)
+          and isinstance(doc.get("quantities"), dict)
+          and isinstance(doc.get("ensemble"), dict)
+          and isinstance(doc["ensemble"].get("quantities"), dict))
+    if not ok:
+        raise GoldenError(f"{path}: not a {SCHEMA} golden file (regenerate it: mjlander golden --update)")
+    return doc
+
+
+@dataclass
+class Comparison:
+    mode: str  # "exact" or "ensemble"
+    environment_changes: list[str]  # `environment.differences` from the golden's to this one
+    rows: list[tuple[str, object, object, str]]  # (quantity, golden, actual, why it fails)
+
+    @property
+    def ok(self) -> bool:
+        return not self.rows
+
+    def note(self) -> str:
+        if self.mode == "exact":
+            return "same environment as the golden's: compared exactly"
+        return ("environment differs from the golden's: " + ", ".join(self.environment_changes)
+                + "; comparing against the reference ensemble")
+
+
+def compare(doc: dict, report: dict, env: dict | None = None) -> Comparison:
+    """The report against a golden file: exact where ``env`` (this process's) equals the
+    golden's, the ensemble consistency test where it does not."""
+    changes = environment.differences(doc["environment"], env or environment.fingerprint())
     actual = quantities(report)
+    if not changes:
+        return Comparison("exact", [], _exact_rows(doc["quantities"], actual))
+    timestep_s = float((doc.get("provenance") or {}).get("settings", {}).get("timestep_s") or 0.0)
+    return Comparison("ensemble", changes,
+                      ensemble_rows(doc["ensemble"]["quantities"], actual, timestep_s))
+
+
+def _exact_rows(golden: dict, actual: dict) -> list[tuple[str, object, object, str]]:
+    return [(n, golden.get(n), actual.get(n), "exact" if n in golden and n in actual else "present in both")
+            for n in sorted(set(golden) | set(actual))
+            if n not in golden or n not in actual or golden[n] != actual[n]]
+
+
+def spread_floor(name: str, mean: float, timestep_s: float) -> float:
+    """The smallest spread a quantity is measured against: one fine step for an event time (they
+    are quantised to it), `REL_FLOOR` of the value (and of 1) otherwise."""
+    if name.endswith("t_s"):
+        return max(timestep_s, REL_FLOOR)
+    return REL_FLOOR * max(abs(mean), 1.0)
+
+
+def score(values: list, actual: float, name: str, timestep_s: float) -> float:
+    """|actual - mean| over max(standard deviation, `spread_floor`), of the ensemble's values."""
+    x = np.asarray(values, float)
+    mean = float(x.mean())
+    sd = float(x.std(ddof=1)) if x.size > 1 else 0.0
+    return abs(actual - mean) / max(sd, spread_floor(name, mean, timestep_s))
+
+
+def ensemble_rows(ensemble: dict, actual: dict, timestep_s: float,
+                  k_sigma: float = K_SIGMA) -> list[tuple[str, object, object, str]]:
+    """The quantities of ``actual`` that the ensemble (name -> members' values) does not explain:
+    a number more than ``k_sigma`` spreads from the members' mean, a category no member gave, a
+    quantity every member had and the run lacks (or the reverse)."""
     rows = []
-    for name in sorted(set(golden) | set(actual)):
-        g, a = golden.get(name), actual.get(name)
-        tol = tolerance(name, report)
-        if g is None or a is None:
-            rows.append((name, g, a, "present in both"))
-        elif tol is None:
-            if g != a:
-                rows.append((name, g, a, "exact"))
-        elif not (isinstance(a, float) and math.isfinite(a) and tol.allows(g, a)):
-            rows.append((name, g, a, f"{tol.abs:g} + {tol.rel:g}|golden|"))
+    for name in sorted(set(ensemble) | set(actual)):
+        members = ensemble.get(name, [])
+        values = [v for v in members if v is not None]
+        a = actual.get(name)
+        if a is None:
+            if values and len(values) == len(members):
+                rows.append((name, _summary(values), a, "every member has it"))
+            continue
+        if not values:
+            rows.append((name, "absent", a, "no member has it"))
+            continue
+        if isinstance(a, str) or any(isinstance(v, str) for v in values):
+            if a not in values:
+                rows.append((name, _summary(values), a, "a value of the ensemble"))
+            continue
+        z = score(values, float(a), name, timestep_s)
+        if not z <= k_sigma:
+            rows.append((name, _summary(values), a, f"{z:.1f} spreads from the mean > {k_sigma:g}"))
     return rows
 
 
+def _summary(values: list) -> str:
+    if not values:
+        return "absent"
+    if any(isinstance(v, str) for v in values):
+        return "{" + ", ".join(sorted({str(v) for v in values})) + "}"
+    x = np.asarray(values, float)
+    return f"{x.mean():.10g} +/- {x.std(ddof=1) if x.size > 1 else 0.0:.3g} (n {x.size})"
+
+
 def table(rows: list[tuple[str, object, object, str]]) -> str:
-    lines = [f"{'quantity':<44} {'golden':>22} {'actual':>22}  tolerance"]
-    for name, g, a, tol in rows:
-        lines.append(f"{name:<44} {_fmt(g):>22} {_fmt(a):>22}  {tol}")
+    lines = [f"{'quantity':<44} {'golden':>34} {'actual':>22}  test"]
+    for name, g, a, why in rows:
+        lines.append(f"{name:<44} {_fmt(g):>34} {_fmt(a):>22}  {why}")
     return "\n".join(lines)
 
 
@@ -182,19 +398,42 @@ def _fmt(v) -> str:
     return f"{v:.15g}" if isinstance(v, float) else str(v)
 
 
-def _selected(only: set[str] | None) -> list[tuple[str, int, str | None]]:
-    return [case for case in all_cases() if only is None or case[0] in only]
+@dataclass
+class Result:
+    case: Case
+    status: str  # "ok", "failed", "skipped"
+    text: str  # the one-line reason (skipped), the comparison's note, or what is wrong
+    comparison: Comparison | None = None
 
 
-def check(only: set[str] | None = None) -> list[tuple[str, int, str | None, list]]:
-    """Run every case (of the scenarios in ``only``, when given); (scenario, seed, stepping,
-    mismatch rows) per case, a missing golden file a row of its own."""
-    results = []
-    for scenario, seed, stepping in _selected(only):
-        path = path_for(scenario, seed, stepping)
-        if not path.is_file():
-            results.append((scenario, seed, stepping, [("golden file", str(path), None, "missing")]))
+def check(selected: list[Case], directory: Path | None = None, jobs: int = 1) -> list[Result]:
+    """Each case run and compared with its golden file; a missing or damaged file, and a case
+    whose controller needs a missing extra, are results of their own."""
+    results, runnable = [], []
+    for case in selected:
+        try:
+            runnable.append((case, load(path_for(case, directory))))
+        except GoldenError as exc:
+            results.append(Result(case, "failed", str(exc)))
+    for (case, doc), report in zip(runnable, _parallel(_report_or_missing, [(c, directory) for c, _ in runnable], jobs)):
+        if isinstance(report, MissingExtra):
+            results.append(Result(case, "skipped", str(report)))
             continue
-        golden = json.loads(path.read_text())["quantities"]
-        results.append((scenario, seed, stepping, compare(golden, run_case(scenario, seed, stepping))))
-    return results
+        cmp = compare(doc, report)
+        results.append(Result(case, "ok" if cmp.ok else "failed", cmp.note(), cmp))
+    order = {c: i for i, c in enumerate(selected)}
+    return sorted(results, key=lambda r: order[r.case])
+
+
+def _report_or_missing(job: tuple[Case, Path | None]) -> dict | MissingExtra:
+    try:
+        return run_case(job[0], directory=job[1])
+    except MissingExtra as exc:
+        return exc
+
+
+def summary(results: list[Result]) -> str:
+    n = {s: sum(r.status == s for r in results) for s in ("ok", "failed", "skipped")}
+    modes = sorted({r.comparison.mode for r in results if r.comparison is not None})
+    return (f"golden: {n['ok']} passed, {n['failed']} failed, {n['skipped']} skipped"
+            + (f" ({' and '.join(modes)} comparison)" if modes else ""))

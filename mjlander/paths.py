@@ -21,3 +21,8 @@ def asset_path(*parts: str) -> Path:
 def project_root() -> Path:
     """The checkout's top folder (parent of ``assets/``); examples and user plugins resolve from it."""
     return assets_root().parent
+
+
+def in_checkout() -> bool:
+    """Whether the data files are a checkout's ``assets/`` (not an installed package's)."""
+    return assets_root() == _CHECKOUT_ASSETS

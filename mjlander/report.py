@@ -37,7 +37,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from . import campaign, fault_report
+from . import campaign, environment, fault_report
 from . import scenario as scenario_mod
 from .fileio import write_atomic
 from .references import ReferenceTableError, load as load_reference
@@ -161,6 +161,16 @@ def _landing_md(rows: list[dict], sc) -> list[str]:
             "(linear interpolation between order statistics)."]
 
 
+def _environments(rows: list[dict]) -> list[str]:
+    """A warning where the runs came from more than one environment (`mjlander.environment`)."""
+    seen = sorted({r["environment"] for r in rows if r.get("environment")})
+    if len(seen) < 2:
+        return []
+    envs = [dict(part.split(" ", 1) for part in label.split("; ")) for label in seen]
+    return [f"**The runs came from {len(seen)} different environments** ({'; '.join(environment.mixed(envs))}): "
+            "runs of one seed agree bit for bit only within one environment.", ""]
+
+
 def write_report(out: str | Path, reference: str | None = None, plots: bool = True) -> Path:
     """Write DIR/report.md (and DIR/plots/*.png with matplotlib); return the report's path."""
     out = Path(out)
@@ -190,9 +200,10 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
            f"{len(rows)} of {config['n']} runs recorded"
            f"{'' if len(rows) >= config['n'] else ' (incomplete: finish with --resume)'}; "
            f"campaign seed {config['seed']}; scenario content hash `{config['scenario_hash']}`; "
-           f"mjlander {config.get('versions', {}).get('mjlander', '?')}; started "
-           f"{config.get('created', '?')}.", "", "## Outcomes", "", "| outcome | runs | share |",
-           "|---|---:|---:|"]
+           f"mjlander {(config.get('environment') or {}).get('mjlander', '?')}; started "
+           f"{config.get('created', '?')}.", ""]
+    md += _environments(rows)
+    md += ["## Outcomes", "", "| outcome | runs | share |", "|---|---:|---:|"]
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1

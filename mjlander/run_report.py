@@ -11,9 +11,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-import mujoco
-
-from . import __version__
+from . import environment
 
 SCHEMA = "mjlander.run/1"
 SCHEMA_FILE = Path(__file__).with_name("run.schema.json")
@@ -35,7 +33,7 @@ def build(*, scenario: str, controller: str | None, seed: int, outcome: str, rea
             "target": target, "touchdown": touchdown, "engine_cutoff": engine_cutoff, "error": error,
             "stepping": stepping, "gnc": gnc, "propellant_used_kg": propellant_used_kg,
             "mujoco_warnings": mujoco_warnings, "mujoco_warning_messages": mujoco_warning_messages,
-            "versions": versions(), "settings": settings, "faults": faults}
+            "environment": environment.fingerprint(), "settings": settings, "faults": faults}
 
 
 def error(scenario: str, controller: str | None, seed: int, reason: str,
@@ -43,10 +41,6 @@ def error(scenario: str, controller: str | None, seed: int, reason: str,
     """The report of a run that did not fly: outcome ``error``, nothing measured."""
     return build(scenario=scenario, controller=controller, seed=seed, outcome="error",
                  reason=reason, wall_time_s=wall_time_s)
-
-
-def versions() -> dict:
-    return {"mjlander": __version__, "mujoco": mujoco.__version__}
 
 
 def deterministic(report: dict) -> dict:

@@ -512,3 +512,29 @@ def test_scenario_hash_ignores_fields_left_at_their_default_and_sees_every_chang
     assert scenario_hash(dc.replace(sc, sim=dc.replace(sc.sim, duration_s=sc.sim.duration_s + 1))) != h
     params = {**sc.controller.params, "pwm_impulse_carry": False}
     assert scenario_hash(dc.replace(sc, controller=dc.replace(sc.controller, params=params))) != h
+
+
+def test_the_environment_is_recorded_once_per_campaign_and_per_run_and_a_mix_is_reported(local, tmp_path):
+    """campaign.json holds the environment of the process that started the campaign; every row
+    that of the process that ran it; `mjlander report` says when the rows' environments differ."""
+    import shutil
+
+    from mjlander import environment
+    from mjlander.report import write_report
+
+    _, out, _, _ = local
+    assert json.loads((out / "campaign.json").read_text())["environment"] == environment.fingerprint()
+    rows = _rows(out)
+    assert {r["environment"] for r in rows} == {environment.label(environment.fingerprint())}
+    mixed = tmp_path / "mixed"
+    shutil.copytree(out, mixed)
+    assert "different environments" not in write_report(mixed, plots=False).read_text()
+    rows[0]["environment"] = rows[0]["environment"].replace(
+        f"mujoco {environment.fingerprint()['mujoco']}", "mujoco 0.0.0")
+    with open(mixed / "runs.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    md = write_report(mixed, plots=False).read_text()
+    assert (f"The runs came from 2 different environments** (mujoco: 0.0.0, "
+            f"{environment.fingerprint()['mujoco']})") in md

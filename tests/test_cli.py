@@ -71,12 +71,14 @@ def test_viewer_probe_sees_a_listening_port():
     assert not cli.viewer_listening("rerun+http://127.0.0.1:notaport/proxy")
 
 
-def test_golden_outside_a_checkout_says_so(monkeypatch, tmp_path, capsys):
+def test_golden_update_outside_a_checkout_says_so(monkeypatch, capsys):
+    """An installed package reads its goldens but does not rewrite them."""
     from mjlander import golden
 
-    monkeypatch.setattr(golden, "GOLDEN_DIR", tmp_path / "site-packages" / "tests" / "golden")
-    assert cli.main(["golden"]) == 2
-    assert "an installed wheel does not carry them" in capsys.readouterr().err
+    monkeypatch.setattr(golden, "in_checkout", lambda: False)
+    assert cli.main(["golden", "--update", "droptest"]) == 2
+    err = capsys.readouterr().err
+    assert "the shipped goldens are written in a checkout" in err and err.count("\n") == 1
 
 
 

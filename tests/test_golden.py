@@ -1,47 +1,229 @@
-"""Regression on terminal states: every golden case agrees with its file within the per-quantity
-tolerances (regenerate only with `mjlander golden --update`), and runs are deterministic, in one
-process and across processes, bit for bit."""
+"""Regression on terminal states: every golden case agrees with its file (bit for bit where the
+environment is the golden's, consistent with its reference ensemble where it is not); the
+ensemble test flags what it should; runs are deterministic, in one process and across processes.
+
+With MJLANDER_GOLDEN_LOCKED=1 (CI's locked lane, requirements/) the package versions must be the
+goldens' own, so every case is compared exactly, unless the platform itself (C library, CPU)
+differs from the one that wrote them."""
 
 from __future__ import annotations
 
+import copy
 import json
+import os
 import subprocess
 import sys
 import tomllib
+import warnings
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
-from mjlander import golden, run_report
-from mjlander.paths import asset_path
+from mjlander import cli, environment, golden, run_report
+from mjlander import scenario as scenario_mod
 from mjlander.run_report import deterministic
 from mjlander.sim import Simulation
-from mjlander import scenario as scenario_mod
 
 CASES = golden.all_cases()
+PLATFORM_FIELDS = ("libc", "cpu")  # what a lock file cannot pin
 
 
-@pytest.mark.parametrize("scenario, seed, stepping", CASES,
-                         ids=[f"{s}-seed{k}" + (f"-{st}" if st else "") for s, k, st in CASES])
-def test_terminal_state_matches_golden(scenario, seed, stepping):
-    path = golden.path_for(scenario, seed, stepping)
-    assert path.is_file(), f"no golden file {path}: run `mjlander golden --update`"
-    doc = json.loads(path.read_text())
-    assert doc["schema"] == golden.SCHEMA and {"commit", "mujoco", "date", "settings"} <= set(doc["provenance"])
-    report = golden.run_case(scenario, seed, stepping)
+class GoldenEnvironmentDiffers(UserWarning):
+    """The goldens were written in another environment: compared against their ensembles."""
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
+def test_terminal_state_matches_golden(case):
+    doc = golden.load(golden.path_for(case))
+    assert doc["case"] == {"scenario": case.scenario, "seed": case.seed, "stepping": case.stepping}
+    try:
+        report = golden.run_case(case)
+    except golden.MissingExtra as exc:
+        pytest.skip(f"{case.label}: {exc}")
     run_report.validate(report)
-    rows = golden.compare(doc["quantities"], report)
-    assert not rows, "\n" + golden.table(rows)
+    cmp = golden.compare(doc, report)
+    if os.environ.get("MJLANDER_GOLDEN_LOCKED"):
+        pinned = [c for c in cmp.environment_changes if c.split()[0] not in PLATFORM_FIELDS]
+        assert not pinned, ("the locked environment is not the goldens': "
+                            f"{', '.join(pinned)} (regenerate the lock or the goldens)")
+    if cmp.mode == "ensemble":
+        warnings.warn(cmp.note(), GoldenEnvironmentDiffers)
+    assert cmp.ok, f"{case.label}: {cmp.note()}\n" + golden.table(cmp.rows)
 
 
-def test_compare_reports_a_changed_quantity():
-    report = golden.run_case("droptest", 0)
-    q = golden.quantities(report)
-    q["touchdown.com_velocity.vertical"] += 1e-3
-    q["outcome"] = "landed"
-    rows = golden.compare(q, report)
-    names = [r[0] for r in rows]
-    assert names == ["outcome", "touchdown.com_velocity.vertical"]
-    assert "touchdown.com_velocity.vertical" in golden.table(rows)
+def _other_environment() -> dict:
+    return {**environment.fingerprint(), "mujoco": "0.0.0"}
+
+
+@pytest.fixture(scope="module")
+def hover50():
+    """The hover50 golden file and its nominal run's report."""
+    case = golden.Case("hover50")
+    return golden.load(golden.path_for(case)), golden.run_case(case)
+
+
+def test_an_exact_comparison_names_a_changed_quantity(hover50):
+    doc, report = hover50
+    doc = copy.deepcopy(doc)
+    doc["quantities"]["touchdown.com_velocity.vertical"] += 1e-15
+    doc["quantities"]["outcome"] = "crashed"
+    cmp = golden.compare(doc, report)
+    assert cmp.mode == "exact" and [r[0] for r in cmp.rows] == ["outcome", "touchdown.com_velocity.vertical"]
+    assert "touchdown.com_velocity.vertical" in golden.table(cmp.rows)
+
+
+def test_another_environment_is_compared_against_the_ensemble_and_says_so(hover50):
+    doc, report = hover50
+    cmp = golden.compare(doc, report, _other_environment())
+    assert cmp.mode == "ensemble" and cmp.ok, golden.table(cmp.rows)
+    assert cmp.note() == (f"environment differs from the golden's: mujoco {doc['environment']['mujoco']} "
+                          "-> 0.0.0; comparing against the reference ensemble")
+
+
+def _thrust(scale: float):
+    def plant(sim):
+        me = sim.scenario.vehicle.main_engine
+        sim.scenario = sim.scenario.with_overrides(vehicle=replace(
+            sim.scenario.vehicle, main_engine=replace(me, thrust_N=me.thrust_N * scale)))
+    return plant
+
+
+def test_a_planted_physics_change_fails_the_ensemble_test_and_names_the_quantities(hover50):
+    """hover50 with its engine 0.5 % stronger (a new Physics from the changed scenario) is not a
+    run of the ensemble's distribution: the test names the quantities that moved."""
+    doc, _ = hover50
+    case = golden.Case("hover50")
+    sc = scenario_mod.load("hover50")
+    me = sc.vehicle.main_engine
+    stronger = sc.with_overrides(vehicle=replace(sc.vehicle, main_engine=replace(me, thrust_N=me.thrust_N * 1.005)))
+    report = Simulation(stronger, seed=case.seed).run().report
+    cmp = golden.compare(doc, report, _other_environment())
+    names = [r[0] for r in cmp.rows]
+    assert not cmp.ok and "propellant_used_kg" in names, golden.table(cmp.rows)
+    assert all("spreads from the mean" in r[3] or "value of the ensemble" in r[3] for r in cmp.rows)
+
+
+def test_the_ensemble_test_on_drawn_samples():
+    """A draw from the ensemble's own (bimodal) distribution passes; a value 20 spreads out, an
+    unseen category and a missing quantity do not."""
+    rng = np.random.default_rng(0)
+    draws = lambda n: np.where(rng.random(n) < 0.8, rng.normal(-0.4, 0.02, n), rng.normal(-0.85, 0.02, n))
+    ensemble = {"v": list(draws(21)), "outcome": ["landed"] * 21, "t_s": [375.2] * 21,
+                "pad": [1.0] * 21}
+    x = np.asarray(ensemble["v"])
+    flagged = sum(bool(golden.ensemble_rows({"v": ensemble["v"]}, {"v": float(v)}, 1e-3))
+                  for v in draws(2000))
+    assert flagged <= 2000 / golden.K_SIGMA**2  # the sample Chebyshev bound, on this distribution
+    far = float(x.mean() + 20 * x.std(ddof=1))
+    rows = golden.ensemble_rows(ensemble, {"v": far, "outcome": "crashed", "t_s": 375.2005}, 1e-3)
+    assert [r[0] for r in rows] == ["outcome", "pad", "v"]
+    assert golden.ensemble_rows(ensemble, {"v": -0.4, "outcome": "landed", "t_s": 375.201, "pad": 1.0}, 1e-3) == []
+    assert golden.ensemble_rows(ensemble, {"v": -0.4, "outcome": "landed", "t_s": 375.22, "pad": 1.0}, 1e-3)
+
+
+def test_a_member_starts_the_perturbation_away_from_the_nominal_run():
+    case = golden.Case("droptest")
+    nominal = golden.run_case(case)["initial_state"]["r_pci_m"]
+    starts = [np.subtract(golden.run_case(case, member=k)["initial_state"]["r_pci_m"], nominal)
+              for k in (1, 2)]
+    ulp = np.spacing(np.linalg.norm(nominal))  # each component rounds to the lunar radius's ulp
+    for offset in starts:
+        assert abs(np.linalg.norm(offset) - golden.PERTURBATION_M) <= 2 * ulp
+    assert np.linalg.norm(starts[0] - starts[1]) > golden.PERTURBATION_M / 2
+
+
+def test_every_shipped_scenario_has_a_golden_case_and_file():
+    shipped = sorted(scenario_mod.shipped())
+    assert shipped and [s for s, _ in golden.cases()] == shipped
+    extra = tomllib.loads(golden.SEEDS_FILE.read_text())  # more seeds only for shipped scenarios
+    fixed = extra.pop(golden.FIXED_TABLE)
+    assert extra and set(extra) <= set(shipped) and fixed and set(fixed) <= set(shipped)
+    assert [c.seed for c in CASES if c.scenario == "hover50" and c.stepping is None] == extra["hover50"]
+    assert sorted(p.name for p in golden.SHIPPED_DIR.glob("*.json")) == sorted(
+        f"{c.stem}.json" for c in CASES)
+    for case in CASES:
+        doc = golden.load(golden.path_for(case))
+        members = doc["ensemble"]["quantities"]["sim_time_s"]
+        assert len(members) == doc["ensemble"]["members"] + 1 >= golden.MEMBERS + 1
+
+
+def test_select_names_cases():
+    assert golden.select(["hover50"]) == [golden.Case("hover50", 0), golden.Case("hover50", 1),
+                                          golden.Case("hover50", 2), golden.Case("hover50", 0, "fixed")]
+    assert golden.select() == CASES
+    with pytest.raises(golden.GoldenError, match="no shipped scenario nonesuch"):
+        golden.select(["nonesuch"])
+
+
+def test_damaged_golden_files_are_refused_in_one_line(tmp_path):
+    good = golden.path_for(golden.Case("droptest")).read_text()
+    (tmp_path / "target.json").write_text(good)
+    os.symlink(tmp_path / "target.json", tmp_path / "link.json")
+    os.mkfifo(tmp_path / "fifo.json")
+    (tmp_path / "cut.json").write_text(good[: len(good) // 2])
+    (tmp_path / "array.json").write_text("[1, 2]")
+    (tmp_path / "old.json").write_text(json.dumps({"schema": "mjlander.golden/1", "quantities": {}}))
+    for name, what in (("link", "not a regular file"), ("fifo", "not a regular file"),
+                       ("cut", "not JSON"), ("array", "not a mjlander.golden/2"),
+                       ("old", "not a mjlander.golden/2"), ("absent", "no golden file")):
+        with pytest.raises(golden.GoldenError, match=what) as info:
+            golden.load(tmp_path / f"{name}.json")
+        assert "\n" not in str(info.value)
+
+
+def test_missing_extras_are_told_apart():
+    try:
+        try:
+            raise ImportError("the lcvx controller needs cvxpy and clarabel: pip install 'mjlander[baselines]'")
+        except ImportError as inner:
+            raise RuntimeError("controller.name: lcvx") from inner
+    except RuntimeError as exc:
+        assert golden._missing_extra(exc).startswith("needs the 'baselines' extra")
+    assert golden._missing_extra(ValueError("bad")) is None
+
+
+def test_golden_for_ones_own_scenario(tmp_path, capsys, monkeypatch):
+    """`mjlander golden --update --dir DIR SCENARIO`, then a check of DIR: exact, exit 0; a file
+    from another environment: the ensemble, said so; a changed quantity: exit 1, named. A link
+    planted where a file goes is refused, never followed."""
+    mine = tmp_path / "mine.toml"  # a scenario of one's own, by path
+    mine.write_text(scenario_mod.scenario_path("droptest").read_text())
+    gd = tmp_path / "goldens"
+    gd.mkdir()
+    outside = tmp_path / "outside.json"
+    outside.write_text("keep")
+    os.symlink(outside, gd / "mine_seed0.json")
+    argv = ["golden", "--update", "--dir", str(gd), "--members", "2", str(mine)]
+    assert cli.main(argv) == 2 and outside.read_text() == "keep"  # a planted link: refused
+    (gd / "mine_seed0.json").unlink()
+    assert cli.main(argv) == 0
+    assert [p.name for p in gd.iterdir()] == ["mine_seed0.json"]  # no temporary left
+    assert json.loads((gd / "mine_seed0.json").read_text())["case"]["scenario"] == "../mine.toml"
+    capsys.readouterr()
+    assert cli.main(["golden", "--dir", str(gd)]) == 0
+    out = capsys.readouterr().out
+    assert "../mine.toml seed 0: ok: same environment as the golden's: compared exactly" in out
+    assert out.strip().endswith("golden: 1 passed, 0 failed, 0 skipped (exact comparison)")
+    monkeypatch.chdir(tmp_path)  # the file's scenario path is the folder's, wherever one runs
+    doc = json.loads((gd / "mine_seed0.json").read_text())
+    doc["environment"]["numpy"] = "0.0.0"
+    (gd / "mine_seed0.json").write_text(json.dumps(doc))
+    assert cli.main(["golden", "--dir", str(gd)]) == 0
+    assert "environment differs from the golden's: numpy 0.0.0 -> " in capsys.readouterr().out
+    doc["ensemble"]["quantities"]["sim_time_s"] = [v + 1.0 for v in doc["ensemble"]["quantities"]["sim_time_s"]]
+    (gd / "mine_seed0.json").write_text(json.dumps(doc))
+    assert cli.main(["golden", "--dir", str(gd)]) == 1
+    out = capsys.readouterr().out
+    assert "../mine.toml seed 0: failed" in out and "sim_time_s" in out and "1 failed" in out
+
+
+def test_golden_bad_options_exit_2(capsys):
+    for argv in (["golden", "nonesuch"], ["golden", "--jobs", "0"], ["golden", "--seed", "1"],
+                 ["golden", "--dir", "/nonexistent/folder"]):
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("mjlander: ") and err.count("\n") == 1, err
 
 
 _CHILD = """
@@ -59,21 +241,3 @@ def test_runs_are_bit_identical_in_one_process_and_across_processes():
                                        check=True).stdout) for _ in range(2)]
     assert here[0] == here[1]
     assert json.loads(json.dumps(here[0])) == there[0] == there[1]  # floats round-trip exactly
-
-
-def test_every_shipped_scenario_has_a_golden_case():
-    shipped = sorted(p.stem for p in asset_path("scenarios").glob("*.toml"))
-    assert shipped and [s for s, _ in golden.cases()] == shipped
-    extra = tomllib.loads(golden.SEEDS_FILE.read_text())  # more seeds only for shipped scenarios
-    fixed = extra.pop(golden.FIXED_TABLE)
-    assert extra and set(extra) <= set(shipped) and fixed and set(fixed) <= set(shipped)
-    assert dict(golden.cases())["hover50"] == tuple(extra["hover50"])
-    assert [c for c in golden.all_cases() if c[2] == "fixed"] == [
-        (s, k, "fixed") for s in sorted(fixed) for k in fixed[s]]
-
-
-def test_only_selects_one_scenarios_cases():
-    """`mjlander golden --only hover50`: its three seeds and its fixed-stepping case, nothing else."""
-    assert golden._selected({"hover50"}) == [("hover50", 0, None), ("hover50", 1, None),
-                                             ("hover50", 2, None), ("hover50", 0, "fixed")]
-    assert golden._selected(None) == golden.all_cases()

@@ -69,6 +69,6 @@ def test_the_schema_refuses_what_the_builder_would_not_make():
         with pytest.raises(jsonschema.ValidationError):
             run_report.validate(report)
     copy_ = copy.deepcopy(good)
-    copy_["versions"]["mujoco"] = 3
+    copy_["environment"]["mujoco"] = 3
     with pytest.raises(jsonschema.ValidationError):
         run_report.validate(copy_)

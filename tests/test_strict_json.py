@@ -67,7 +67,7 @@ def test_jq_reads_every_file(written):
 
 
 def test_golden_files_parse_strictly():
-    files = sorted(golden.GOLDEN_DIR.glob("*.json"))
+    files = sorted(golden.SHIPPED_DIR.glob("*.json"))
     assert len(files) >= 13
     for path in files:
         strict_load(path)
