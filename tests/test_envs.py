@@ -47,7 +47,7 @@ except ImportError as exc:
         "timeout", "envs: mjlander.envs needs Gymnasium: pip install 'mjlander[gym]'"]
 
 
-gym = pytest.importorskip("gymnasium")
+gym = pytest.importorskip("gymnasium", reason="the environments need the 'gym' extra (pip install 'mjlander[gym]')")
 import mjlander.envs  # noqa: E402  (registers the ids)
 from mjlander.envs.policy import ControllerPolicy, run_episode  # noqa: E402
 

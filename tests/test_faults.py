@@ -5,6 +5,8 @@ changing only what flight software sees, the [[faults]] schema's bad input, same
 
 from __future__ import annotations
 
+import importlib.util
+
 import dataclasses
 import json
 import subprocess
@@ -537,7 +539,10 @@ high = 1.0                 # assumption
 
     md = report.write_report(tmp_path / "mc").read_text()
     assert "`faults[0]` by target:" in md and "| no fault |" in md
-    assert (tmp_path / "mc" / "plots" / "faults0_landed.png").is_file()
+    if importlib.util.find_spec("matplotlib") is not None:  # the plots extra
+        assert (tmp_path / "mc" / "plots" / "faults0_landed.png").is_file()
+    else:
+        assert "matplotlib is not installed" in md
 
 
 # ---- the outcome tables ------------------------------------------------------------------------
@@ -574,7 +579,7 @@ def test_outcomes_table_counts_each_campaign_with_scipy_wilson_bounds():
 
 
 def test_plots_of_a_campaign_that_never_landed(tmp_path):
-    import matplotlib
+    matplotlib = pytest.importorskip("matplotlib", reason="the plots need the 'plots' extra (matplotlib)")
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

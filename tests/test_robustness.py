@@ -5,12 +5,19 @@ run's ``error``, or survives it (campaigns)."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import pytest
 
 from robustness_cases import CASES, Tool
 
 
+NEEDS = {"hanging-run-ray": ("ray", "ray")}  # case -> (module, the extra that installs it)
+
+
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_case(case, tmp_path):
+    if case.id in NEEDS and importlib.util.find_spec(NEEDS[case.id][0]) is None:
+        pytest.skip(f"needs the '{NEEDS[case.id][1]}' extra (pip install 'mjlander[{NEEDS[case.id][1]}]')")
     seen = case.probe(tmp_path, Tool())
     assert seen.ok, f"{case.fault}: want {case.contract}; saw {seen.text}"

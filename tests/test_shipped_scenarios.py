@@ -21,7 +21,10 @@ def test_the_scenario_folder_is_not_empty():
 @pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_scenario_flies_a_few_seconds(name, tmp_path, capsys):
     out = tmp_path / f"{name}.json"
-    assert cli.main(["run", name, "--duration", str(SHORT_S), "--json", str(out)]) == 0
+    rc = cli.main(["run", name, "--duration", str(SHORT_S), "--json", str(out)])
+    if rc == 2 and "pip install 'mjlander[" in (err := capsys.readouterr().err):
+        pytest.skip(f"{name}: its controller needs an optional extra: {err.strip().rsplit(': ', 1)[-1]}")
+    assert rc == 0
     report = json.loads(out.read_text())
     assert report["scenario"] == name and report["outcome"] != "error", report["reason"]
     assert 0.0 < report["sim_time_s"] <= SHORT_S + report["settings"]["control_period_s"] + 5.0

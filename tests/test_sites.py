@@ -4,6 +4,8 @@ run report, and a campaign's landing-point statistics and map."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import json
 import math
 import tomllib
@@ -131,7 +133,9 @@ def test_campaign_report_shows_the_landing_points_about_the_target(tmp_path):
     out = tmp_path / "mc"
     campaign.run_campaign(path, 4, seed=3, out=out, workers=1, progress=False)
     md = report.write_report(out).read_text()
-    assert "## Landing points" in md and (out / "plots" / "scatter_landing.png").is_file()
+    assert "## Landing points" in md
+    if importlib.util.find_spec("matplotlib") is not None:  # the plots extra
+        assert (out / "plots" / "scatter_landing.png").is_file()
     reps = [json.loads(campaign.run_json_path(out, k).read_text()) for k in range(4)]
     east = np.array([r["touchdown"]["target_error_m"]["east"] for r in reps])
     dist = np.array([r["touchdown"]["target_error_m"]["surface"] for r in reps])
