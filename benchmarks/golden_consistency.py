@@ -5,10 +5,10 @@ power against deliberate changes of the physics and the flight software (reports
     python benchmarks/golden_consistency.py power [--jobs N] [--raw FILE]
                                                               planted changes, every shipped case
 
-``loo`` uses only the shipped golden files: each member is in turn a run "from another
-environment" and is tested against the ensemble without it (the nominal run and the other
-members), so member j of every case makes one suite run. It repeats this on random sub-ensembles
-of 5, 10 and 15 members to show what the ensemble's size buys.
+``loo`` uses only the shipped golden files: in each resampled suite run, 5 runs of every case's
+ensemble play the runs of another environment (the nominal run and its 4 re-runs) and are tested
+against the others, and against random sub-ensembles of 8, 12 and 16 of them, to show what the
+ensemble's size buys.
 
 ``power`` re-runs each case with one change planted (in its worker process) and compares it as
 `mjlander golden` would in another environment: with the ensemble test.
@@ -51,35 +51,42 @@ def wilson_upper(k: int, n: int, z: float = 1.959964) -> float:
     return centre + half
 
 
-def loo(sizes=(5, 10, 15, None), repeats: int = 20, seed: int = 0) -> None:
+def loo(sizes=(8, 12, 16, None), suites: int = 400, seed: int = 0) -> None:
+    """False alarms by resampling (as Baker et al. 2015 estimate theirs): a suite run takes, for
+    every case, 5 of its ensemble's runs at random as the runs of "another environment" (the
+    nominal run and its 4 re-runs, `golden.CONFIRM_MEMBERS`) and tests them against the rest:
+    ``size`` of them drawn at random, or all that remain (the file's members + 1 - 5)."""
     docs = _docs()
     rng = np.random.default_rng(seed)
-    print("| ensemble members | suite runs | suite runs flagged | rate (95 % upper) | case runs flagged | largest score (case) |")
-    print("|---:|---:|---:|---|---:|---|")
+    held_n = 1 + len(golden.CONFIRM_MEMBERS)
+    print("| reference runs per case | suite runs | flagged, nominal run alone | flagged, "
+          f"{golden.CONFIRM_FAILS} of {held_n} runs (the test) | case runs flagged (the test) | largest score (case) |")
+    print("|---:|---:|---|---|---:|---|")
     for size in sizes:
-        suites = flagged_suites = flagged_cases = 0
+        single = confirmed = cases_flagged = 0
         worst = (0.0, "")
-        for _ in range(1 if size is None else repeats):
-            n_all = len(next(iter(docs[0][1]["ensemble"]["quantities"].values())))
-            members = list(range(n_all))
-            pool = members if size is None else sorted(rng.choice(n_all, size + 1, replace=False))
-            for j in pool:  # suite run j: member j of every case against the rest of the pool
-                hit = False
-                for case, doc in docs:
-                    ens = doc["ensemble"]["quantities"]
-                    ts = doc["provenance"]["settings"]["timestep_s"]
-                    rest = _without(ens, [i for i in pool if i != j])
-                    run = _member(ens, j)
-                    rows = golden.ensemble_rows(rest, run, ts)
-                    worst = max(worst, (_largest(rest, run, ts), case.stem))
-                    flagged_cases += bool(rows)
-                    hit |= bool(rows)
-                suites += 1
-                flagged_suites += hit
-        n = "all " + str(n_all - 1) if size is None else str(size)
-        print(f"| {n} | {suites} | {flagged_suites} | {flagged_suites / suites:.3f} "
-              f"(<= {wilson_upper(flagged_suites, suites):.3f}) | {flagged_cases} of {suites * len(docs)} "
-              f"| {worst[0]:.1f} ({worst[1]}) |")
+        for _ in range(suites):
+            hit_single = hit = False
+            for case, doc in docs:
+                ens = doc["ensemble"]["quantities"]
+                ts = doc["provenance"]["settings"]["timestep_s"]
+                n_all = len(ens["sim_time_s"])
+                pool = rng.permutation(n_all)[: n_all if size is None else size + held_n]
+                held, reference = pool[:held_n], _without(ens, sorted(pool[held_n:]))
+                if not golden.ensemble_rows(reference, _member(ens, held[0]), ts):
+                    continue
+                worst = max(worst, (_largest(reference, _member(ens, held[0]), ts), case.stem))
+                fails = 1 + sum(bool(golden.ensemble_rows(reference, _member(ens, j), ts)) for j in held[1:])
+                hit_single = True
+                flagged = fails >= golden.CONFIRM_FAILS
+                cases_flagged += flagged
+                hit |= flagged
+            single += hit_single
+            confirmed += hit
+        n = "all but the 5 held out" if size is None else str(size)
+        print(f"| {n} | {suites} | {single} = {single / suites:.3f} "
+              f"| {confirmed} = {confirmed / suites:.3f} (95 % upper {wilson_upper(confirmed, suites):.3f}) "
+              f"| {cases_flagged} of {suites * len(docs)} | {worst[0]:.3g} ({worst[1]}) |")
 
 
 def _largest(ensemble: dict, run: dict, timestep_s: float) -> float:
@@ -227,21 +234,25 @@ def power(jobs: int, raw: str | None) -> None:
             Path(raw).write_text(json.dumps({f"{n} | {c.stem}": q for (n, c), q in zip(work, results)}))
     got = {(name, case.stem): q for (name, case), q in zip(work, results)}
     docs = _docs()
-    print("| change | cases flagged | cases not flagged | largest score: quantity (case) |")
-    print("|---|---:|---|---|")
+    print("| change | cases it changes | flagged (one run) | changed, not flagged | largest score: quantity (case) |")
+    print("|---|---:|---:|---|---|")
     for name in PLANTS:
-        hit, missed, best = [], [], (0.0, "", "")
+        changed, hit, missed, best = 0, 0, [], (0.0, "", "")
         for case, doc in docs:
             q = got[(name, case.stem)]
-            if q is None:
-                continue
+            if q is None or not golden._exact_rows(doc["quantities"], q):
+                continue  # skipped, or the change does not reach this case (bit for bit the same)
+            changed += 1
             ens, ts = doc["ensemble"]["quantities"], doc["provenance"]["settings"]["timestep_s"]
-            (hit if golden.ensemble_rows(ens, q, ts) else missed).append(case.stem)
+            if golden.ensemble_rows(ens, q, ts):
+                hit += 1
+            else:
+                missed.append(case.stem)
             for n, v in ens.items():
                 vals = [x for x in v if x is not None]
                 if isinstance(q.get(n), (int, float)) and vals and not isinstance(vals[0], str):
                     best = max(best, (golden.score(vals, float(q[n]), n, ts), n, case.stem))
-        print(f"| {name} | {len(hit)} of {len(hit) + len(missed)} | {', '.join(missed) or '-'} "
+        print(f"| {name} | {changed} of {len(docs)} | {hit} of {changed} | {', '.join(missed) or '-'} "
               f"| {best[0]:.3g}: {best[1]} ({best[2]}) |")
 
 

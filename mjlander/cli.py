@@ -124,6 +124,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="with --dir and SCENARIO: the seeds (repeatable; default 0)")
     gold.add_argument("--update", action="store_true",
                       help="run the cases and their reference ensembles and (re)write the files")
+    gold.add_argument("--extend", action="store_true",
+                      help="with --update: keep the members of files this environment wrote (their "
+                           "nominal run reproduced exactly) and add the members they lack")
     gold.add_argument("--members", type=int, metavar="N",
                       help="ensemble members per case written by --update (default 20)")
     gold.add_argument("--jobs", type=int, default=1, metavar="N",
@@ -227,6 +230,8 @@ def _golden(args: argparse.Namespace) -> int:
     for option, value in (("--jobs", args.jobs), ("--members", args.members)):
         if value is not None and value < 1:
             raise ScenarioError(f"golden: {option}: must be >= 1, got {value}")
+    if args.extend and not args.update:
+        raise ScenarioError("golden: --extend: only with --update")
     if args.seed is not None and (args.dir is None or not args.scenarios):
         raise ScenarioError("golden: --seed: only with --dir DIR SCENARIO ...")
     if args.seed is not None and min(args.seed) < 0:
@@ -235,7 +240,7 @@ def _golden(args: argparse.Namespace) -> int:
         selected = golden.select(args.scenarios, args.dir, args.seed or ())
         if args.update:
             golden.update(selected, args.dir, args.members or golden.MEMBERS, args.jobs,
-                          say=lambda line: print(escape(line)))
+                          say=lambda line: print(escape(line)), extend=args.extend)
             return 0
         results = golden.check(selected, args.dir, args.jobs)
     except golden.GoldenError as exc:

@@ -52,6 +52,8 @@ SCHEMA = "mjlander.golden/2"
 PERTURBATION_M = 1e-9  # [m] initial position offset of each ensemble member
 MEMBERS = 20  # ensemble members written by --update (benchmarks/golden_consistency.py: why 20)
 K_SIGMA = 10.0  # ensemble standard deviations a quantity may lie from the ensemble mean
+CONFIRM_MEMBERS = (1001, 1002, 1003, 1004)  # re-runs of a case whose nominal run fails the test
+CONFIRM_FAILS = 3  # of the 5 runs (nominal and re-runs) outside the ensemble: the case fails
 REL_FLOOR = 1e-9  # the spread's floor, relative to the value, where the ensemble barely moves
 
 
@@ -240,8 +242,10 @@ def _commit() -> str:
 
 
 def update(selected: list[Case], directory: Path | None = None, members: int = MEMBERS,
-           jobs: int = 1, say: Callable[[str], None] = print) -> list[Path]:
-    """Run each case and its ``members`` ensemble members; write its golden file atomically."""
+           jobs: int = 1, say: Callable[[str], None] = print, extend: bool = False) -> list[Path]:
+    """Run each case and its ``members`` ensemble members; write its golden file atomically.
+    ``extend``: keep the members of a file this environment wrote, once its nominal run is
+    reproduced bit for bit, and run only the members it lacks."""
     target = SHIPPED_DIR if directory is None else directory
     if directory is None and not in_checkout():
         raise GoldenError("golden --update: the shipped goldens are written in a checkout "
@@ -250,30 +254,53 @@ def update(selected: list[Case], directory: Path | None = None, members: int = M
     target.mkdir(parents=True, exist_ok=True)
     written = []
     for case in selected:
+        path = path_for(case, target)
         try:
-            runs = list(_parallel(_member, [(case, m, directory) for m in [None, *range(1, members + 1)]], jobs))
+            old = _kept(case, path, directory) if extend else None
+            have = len(old["ensemble"]["quantities"]["sim_time_s"]) - 1 if old else 0
+            todo = list(range(have + 1, members + 1)) if old else [None, *range(1, members + 1)]
+            runs = list(_parallel(_member, [(case, m, directory) for m in todo], jobs))
         except MissingExtra as exc:
             say(f"{case.label}: skipped: {exc}")
             continue
-        (nominal, settings), ensemble = runs[0], [q for q, _ in runs]
-        names = sorted({n for q in ensemble for n in q})
+        if old:
+            nominal, settings = old["quantities"], old["provenance"]["settings"]
+        else:
+            nominal, settings = runs[0]
+        kept = old["ensemble"]["quantities"] if old else {}
+        fresh = [q for q, _ in runs]
+        names = sorted(set(kept) | {n for q in fresh for n in q})
+        ensemble = {n: kept.get(n, [None] * (have + 1) if old else []) + [q.get(n) for q in fresh]
+                    for n in names}
         doc = {"schema": SCHEMA, "case": {"scenario": case.scenario, "seed": case.seed,
                                           "stepping": case.stepping},
                "environment": environment.fingerprint(),
                "provenance": {"commit": _commit(), "settings": settings,
                               "date": datetime.datetime.now(datetime.timezone.utc).isoformat(
                                   timespec="seconds"),
-                              "command": "mjlander golden --update"},
+                              "command": "mjlander golden --update" + (" --extend" if extend else "")},
                "quantities": nominal,
-               "ensemble": {"perturbation_m": PERTURBATION_M, "members": members,
+               "ensemble": {"perturbation_m": PERTURBATION_M, "members": max(members, have),
                             "note": "member 0 is the nominal run; member k moves the initial "
                                     "position by perturbation_m along default_rng(k)'s unit draw",
-                            "quantities": {n: [q.get(n) for q in ensemble] for n in names}}}
-        path = path_for(case, target)
+                            "quantities": ensemble}}
         write_atomic(path, strict_json(doc, indent=1))
-        say(f"wrote {path}")
+        say(f"wrote {path}" + (f" (members {have + 1}-{members} added)" if old else ""))
         written.append(path)
     return written
+
+
+def _kept(case: Case, path: Path, directory: Path | None) -> dict:
+    """The golden file at ``path``, to extend, if this environment wrote it and reproduces its
+    nominal run exactly; a GoldenError otherwise."""
+    doc = load(path)
+    if changes := environment.differences(doc["environment"], environment.fingerprint()):
+        raise GoldenError(f"{path}: --extend: written in another environment ({', '.join(changes)}): "
+                          "run --update without --extend")
+    if _exact_rows(doc["quantities"], quantities(run_case(case, None, directory))):
+        raise GoldenError(f"{path}: --extend: the nominal run no longer reproduces the file's: "
+                          "run --update without --extend")
+    return doc
 
 
 # ---- reading and comparing -------------------------------------------------------------------------
@@ -305,16 +332,26 @@ class Comparison:
     mode: str  # "exact" or "ensemble"
     environment_changes: list[str]  # `environment.differences` from the golden's to this one
     rows: list[tuple[str, object, object, str]]  # (quantity, golden, actual, why it fails)
+    confirmations: list[bool] | None = None  # ensemble mode, rows found: each re-run passed?
 
     @property
     def ok(self) -> bool:
-        return not self.rows
+        """Exact: no row. Ensemble: no row, or fewer than `CONFIRM_FAILS` of the runs (nominal
+        and the `CONFIRM_MEMBERS` re-runs) outside the ensemble."""
+        if not self.rows:
+            return True
+        return self.mode == "ensemble" and self.confirmations is not None and (
+            1 + self.confirmations.count(False) < CONFIRM_FAILS)
 
     def note(self) -> str:
         if self.mode == "exact":
             return "same environment as the golden's: compared exactly"
+        runs = "" if self.confirmations is None else (
+            f"; the nominal run outside it, and {self.confirmations.count(False)} of "
+            f"{len(self.confirmations)} re-runs (members "
+            f"{', '.join(map(str, CONFIRM_MEMBERS[:len(self.confirmations)]))})")
         return ("environment differs from the golden's: " + ", ".join(self.environment_changes)
-                + "; comparing against the reference ensemble")
+                + "; comparing against the reference ensemble" + runs)
 
 
 def compare(doc: dict, report: dict, env: dict | None = None) -> Comparison:
@@ -327,6 +364,24 @@ def compare(doc: dict, report: dict, env: dict | None = None) -> Comparison:
     timestep_s = float((doc.get("provenance") or {}).get("settings", {}).get("timestep_s") or 0.0)
     return Comparison("ensemble", changes,
                       ensemble_rows(doc["ensemble"]["quantities"], actual, timestep_s))
+
+
+def confirmed(case: Case, doc: dict, report: dict, directory: Path | None = None,
+              env: dict | None = None) -> Comparison:
+    """`compare`, and where the nominal run fails the ensemble test, the `CONFIRM_MEMBERS`
+    re-runs of the case compared too: the case fails when `CONFIRM_FAILS` of the 5 runs do (as
+    Baker et al. 2015 confirm a failure over several runs), so that a run landing by chance in a
+    rare mode of the flight (an engine cut one tick later, a pad's hard bounce) that the ensemble
+    did not sample is not a failure, while a change of the simulator, which moves every run, is."""
+    cmp = compare(doc, report, env)
+    if cmp.mode == "ensemble" and cmp.rows:
+        cmp.confirmations = []
+        for m in CONFIRM_MEMBERS:  # until the verdict is decided
+            cmp.confirmations.append(compare(doc, run_case(case, m, directory), env).ok)
+            fails, left = 1 + cmp.confirmations.count(False), len(CONFIRM_MEMBERS) - len(cmp.confirmations)
+            if fails >= CONFIRM_FAILS or fails + left < CONFIRM_FAILS:
+                break
+    return cmp
 
 
 def _exact_rows(golden: dict, actual: dict) -> list[tuple[str, object, object, str]]:
@@ -419,7 +474,7 @@ def check(selected: list[Case], directory: Path | None = None, jobs: int = 1) ->
         if isinstance(report, MissingExtra):
             results.append(Result(case, "skipped", str(report)))
             continue
-        cmp = compare(doc, report)
+        cmp = confirmed(case, doc, report, directory)
         results.append(Result(case, "ok" if cmp.ok else "failed", cmp.note(), cmp))
     order = {c: i for i, c in enumerate(selected)}
     return sorted(results, key=lambda r: order[r.case])

@@ -42,7 +42,7 @@ def test_terminal_state_matches_golden(case):
     except golden.MissingExtra as exc:
         pytest.skip(f"{case.label}: {exc}")
     run_report.validate(report)
-    cmp = golden.compare(doc, report)
+    cmp = golden.confirmed(case, doc, report)
     if os.environ.get("MJLANDER_GOLDEN_LOCKED"):
         pinned = [c for c in cmp.environment_changes if c.split()[0] not in PLATFORM_FIELDS]
         assert not pinned, ("the locked environment is not the goldens': "
@@ -81,27 +81,36 @@ def test_another_environment_is_compared_against_the_ensemble_and_says_so(hover5
                           "-> 0.0.0; comparing against the reference ensemble")
 
 
-def _thrust(scale: float):
-    def plant(sim):
-        me = sim.scenario.vehicle.main_engine
-        sim.scenario = sim.scenario.with_overrides(vehicle=replace(
-            sim.scenario.vehicle, main_engine=replace(me, thrust_N=me.thrust_N * scale)))
-    return plant
-
-
-def test_a_planted_physics_change_fails_the_ensemble_test_and_names_the_quantities(hover50):
-    """hover50 with its engine 0.5 % stronger (a new Physics from the changed scenario) is not a
-    run of the ensemble's distribution: the test names the quantities that moved."""
+def test_a_planted_physics_change_fails_the_ensemble_test_and_names_the_quantities(hover50, monkeypatch):
+    """hover50 with its engine 0.5 % stronger is not a run of the ensemble's distribution: its
+    nominal run and every re-run fail, and the test names the quantities that moved."""
     doc, _ = hover50
+    load = scenario_mod.load
+
+    def stronger(source):
+        sc = load(source)
+        me = sc.vehicle.main_engine
+        return sc.with_overrides(vehicle=replace(sc.vehicle, main_engine=replace(me, thrust_N=me.thrust_N * 1.005)))
+
+    monkeypatch.setattr(scenario_mod, "load", stronger)
     case = golden.Case("hover50")
-    sc = scenario_mod.load("hover50")
-    me = sc.vehicle.main_engine
-    stronger = sc.with_overrides(vehicle=replace(sc.vehicle, main_engine=replace(me, thrust_N=me.thrust_N * 1.005)))
-    report = Simulation(stronger, seed=case.seed).run().report
-    cmp = golden.compare(doc, report, _other_environment())
+    cmp = golden.confirmed(case, doc, golden.run_case(case), env=_other_environment())
     names = [r[0] for r in cmp.rows]
-    assert not cmp.ok and "propellant_used_kg" in names, golden.table(cmp.rows)
-    assert all("spreads from the mean" in r[3] or "value of the ensemble" in r[3] for r in cmp.rows)
+    assert not cmp.ok and cmp.confirmations == [False, False], golden.table(cmp.rows)  # decided
+    assert "propellant_used_kg" in names and all("spreads from the mean" in r[3] for r in cmp.rows)
+    assert "the nominal run outside it, and 2 of 2 re-runs (members 1001, 1002)" in cmp.note()
+
+
+def test_one_run_outside_the_ensemble_is_confirmed_by_re_runs():
+    """Only 3 of 5 runs outside fail a case: a nominal run in a mode the ensemble missed, with
+    most re-runs inside, passes; exact comparisons take no re-run."""
+    cmp = golden.Comparison("ensemble", ["mujoco a -> b"], [("x", 1.0, 2.0, "why")])
+    assert not cmp.ok  # not yet confirmed
+    cmp.confirmations = [True, False, True, True]
+    assert cmp.ok
+    cmp.confirmations = [False, True, False, True]
+    assert not cmp.ok
+    assert not golden.Comparison("exact", [], [("x", 1.0, 2.0, "exact")], [True, True]).ok
 
 
 def test_the_ensemble_test_on_drawn_samples():
