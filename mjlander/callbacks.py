@@ -1,8 +1,14 @@
 """Environment forces and engine models evaluated inside MuJoCo, at every integrator stage.
 
-MuJoCo's ``mjcb_*`` callbacks are global to the process, so this module owns one context block and
-one compiled C callback (a numba ``cfunc``), and installs them with `installed()`, a context
-manager that restores whatever was there before. No Python runs per physics step.
+MuJoCo's ``mjcb_*`` callbacks are global to the process; the state they read is not. One compiled
+C callback (a numba ``cfunc``) serves every plant: it finds the plant's `Context` (integer and
+float slots) from the ``MjData`` it is called with, through the address the plant binds into the
+data's ``userdata`` (`Context.bind`). A MuJoCo call on any other data (a model being compiled, a
+copy, a user's own model) gets no force and touches no plant's memory, so any number of plants
+fly in one process, in any order, from any thread (one call at a time per plant). The callback
+holds no address of this process, so numba caches it on disk: it is compiled once per install.
+`installed()` puts it in place while any plant flies and restores what was there after the last.
+No Python runs per physics step.
 
 Per stage, in MuJoCo's order:
 
@@ -47,8 +53,11 @@ import contextlib
 import ctypes
 import enum
 import functools
+import hashlib
 import itertools
 import threading
+import weakref
+from pathlib import Path
 from typing import Iterator
 
 import mujoco
@@ -57,6 +66,7 @@ from numba import carray, cfunc, njit, types
 from numba.extending import intrinsic
 
 from .gravity import sh_acceleration_bf, zonal_acceleration_bf
+from .model import USERDATA_SLOTS
 
 # ---- the context block: a named record of integer slots (addresses, indices, counts, flags) and
 # float slots (parameters), each laid out from the one table below: (name, length), in order ---------
@@ -122,12 +132,12 @@ FLAG_JDOT, FLAG_NOISE, FLAG_GG, FLAG_AERO, FLAG_STEP_MEANS = 2, 4, 8, 16, 32
 ROLE_NOISY_ENGINE = 2  # roles 2 .. 9: a throttled engine whose thrust noise is channel role - 2
 GAINPRM_STRIDE = mujoco.mjNGAIN
 
-_CTX_I = np.zeros(N_I, np.int64)
-_CTX_F = np.zeros(N_F, np.float64)
-_SCRATCH = np.zeros(8, np.float64)
-_ADDR_I = _CTX_I.ctypes.data
-_ADDR_F = _CTX_F.ctypes.data
-_CTX_I[I.SCRATCH] = _SCRATCH.ctypes.data
+# Each plant's context (`Context`) is found from its MjData: the last USERDATA_SLOTS of the data's
+# ``userdata`` (the model reserves them, `mjlander.model`) hold a marker, the address of the MjData
+# they belong to (a copy of the data is bound to nothing), and the addresses of the plant's integer
+# and float slots. So any number of plants fly in one process, each with its own context.
+MARKER = 0x6D6A6C616E646572  # "mjlander"
+SCRATCH_LEN = 8
 
 
 def _pointer(dtype):
@@ -148,36 +158,42 @@ _f64_ptr = _pointer(types.float64)
 _i64_ptr = _pointer(types.int64)
 
 
+@intrinsic
+def _address(typingctx, ptr):
+    """A ``void*`` as an int64 address."""
+    sig = types.int64(types.voidptr)
+
+    def codegen(context, builder, signature, args):
+        return builder.ptrtoint(args[0], context.get_value_type(types.int64))
+
+    return sig, codegen
+
+
 @njit(inline="always")
-def _ctx():
-    return carray(_i64_ptr(_ADDR_I), N_I), carray(_f64_ptr(_ADDR_F), N_F)
-
-
-@njit(inline="always", cache=True)
 def _view(ci, slot, n):
     return carray(_f64_ptr(ci[slot]), n)
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always")
 def _bodies(ci):
     """The lander's body count, its root body, and the number of bodies up to its last one."""
     nb = ci[I.NBODY]
     return nb, ci[I.ROOT], ci[I.BODIES + nb - 1] + 1
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _propellant_used(ci):
     return _view(ci, I.ACT, ci[I.ACTADR + ci[I.PROP_ACT]] + 1)[ci[I.ACTADR + ci[I.PROP_ACT]]]
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _noise(ci, cf, channel, t):
     """Eq. (60): samples r_n,j every F.NOISE_DT, linearly interpolated; fraction of F0."""
     return _interpolate(ci[I.NOISE], ci[I.NOISE_CH], ci[I.NOISE_N], cf[F.NOISE_DT],
                         cf[F.NOISE_T0], channel, t)
 
 
-@njit(cache=True)
+@njit
 def _interpolate(address, n_channels, n, dt, t0, channel, t):
     """Channel ``channel`` of an (n_channels, n) sample array (one sample every dt from t0) at
     time t, linearly interpolated and held at both ends; 0 without samples."""
@@ -194,7 +210,7 @@ def _interpolate(address, n_channels, n, dt, t0, channel, t):
     return (1.0 - w) * buf[channel, k] + w * buf[channel, k + 1]
 
 
-@njit(cache=True)
+@njit
 def _moments(address, n_channels, n, dt, t0, channel, a, b):
     """Exact integrals over [a, b] (a <= b) of the interpolant r(t) of `_interpolate` and of
     r(t) (t - a) [unit s, unit s^2]: piecewise, r linear between samples and held past both ends."""
@@ -222,7 +238,7 @@ def _moments(address, n_channels, n, dt, t0, channel, a, b):
     return m0 * dt, m1 * dt * dt
 
 
-@njit(cache=True)
+@njit
 def _profile(m0, m1, h, linear):
     """(a, b) of a + b s on [0, h] with mean m0 and first moment m1 = (1/h^2) int x s ds (linear),
     or (m0, 0)."""
@@ -231,7 +247,7 @@ def _profile(m0, m1, h, linear):
     return 4.0 * m0 - 6.0 * m1, 12.0 * (m1 - 0.5 * m0) / h
 
 
-@njit(cache=True)
+@njit
 def _lag_moments(x, u, z):
     """Mean and first moment over [0, h] of x(s) = u + (x - u) exp(-s/tau), z = h/tau."""
     if z < 1e-3:  # series: the closed forms cancel
@@ -243,7 +259,7 @@ def _lag_moments(x, u, z):
     return u + (x - u) * f0, 0.5 * u + (x - u) * f1
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _prepare_step(ci, cf):
     """First stage of a step of length h = F.STEP_H from t0: each noise channel's profile over
     [t0, t0 + h] from its samples; each first-order lag x' = (u - x) / tau (u = ctrl, constant over
@@ -274,7 +290,7 @@ def _prepare_step(ci, cf):
             lag[a] = u + (x - u) * np.exp(-z)
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _count_stage(ci, cf):
     """Stages of the current mj_step call: the first of every step prepares it; every stage sets
     the lags' activations from their profiles at its time."""
@@ -293,12 +309,12 @@ def _count_stage(ci, cf):
             act[ci[I.ACTADR + a]] = lag_a[a] + lag_b[a] * s
 
 
-@njit(cache=True)
+@njit
 def _noise_at(cf, slot_a, slot_b, channel, s):
     return cf[slot_a + channel] + cf[slot_b + channel] * s
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _engine_stage(ci, cf):
     """Thrust [N] at full command of every engine -> actuator_gainprm[:, 0], and the propellant
     mass flow [kg/s] (Eq. 1) -> ctrl of the propellant integrator."""
@@ -351,7 +367,7 @@ def _engine_stage(ci, cf):
     scratch[4] = flow_rate if means else 0.0
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _update_mass(ci, cf, ahead_s):
     """Homogeneous depletion: root-body mass and inertia follow the propellant used, ``ahead_s``
     after this stage at this stage's mass flow (0: now)."""
@@ -373,7 +389,7 @@ def _update_mass(ci, cf, ahead_s):
     bsub[0] += delta
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _next_stage_ahead(ci, cf):
     """Time from this stage to the next one of the current mj_step call [s]: RK4's stages sit at
     0, h/2, h/2, h of each step (the next step's first at h), Euler's at 0 of each step."""
@@ -383,7 +399,7 @@ def _next_stage_ahead(ci, cf):
     return 0.5 * cf[F.STEP_H] if k == 0 or k == 2 else 0.0
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _apply_gravity(ci, cf):
     """Spherical-harmonic gravity at the lander's centre of mass, as m_b g on every lander body.
 
@@ -408,12 +424,12 @@ def _apply_gravity(ci, cf):
             xfrc[6 * b + 3 + i] = 0.0
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always")
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _rates_world(ci, b):
     """Body b's angular velocity relative to the world (planet-fixed) frame, world components
     (the angular half of MuJoCo's com-based velocity cvel, computed before passive forces)."""
@@ -421,7 +437,7 @@ def _rates_world(ci, b):
     return cvel[6 * b], cvel[6 * b + 1], cvel[6 * b + 2]
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _inertia_world_times(ci, b, vx, vy, vz):
     """J_b v for body b's inertia about its CoM (principal frame ximat), world components."""
     ximat = _view(ci, I.XIMAT, 9 * b + 9)
@@ -439,7 +455,7 @@ def _inertia_world_times(ci, b, vx, vy, vz):
     return out0, out1, out2
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _apply_frame_terms(ci, cf):
     """Rotating-frame (planet-fixed world) terms, spin W along world z, on every lander body b.
 
@@ -476,7 +492,7 @@ def _apply_frame_terms(ci, cf):
             xfrc[6 * b + 3 + i] += -t1[i] - t2[i] - t3[i] + t4[i]
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _apply_jdot_torque(ci, cf):
     """-J'w of Pontani Eq. (11), J' = J mdot / m (homogeneous depletion), w the inertial rate."""
     root = ci[I.ROOT]
@@ -490,7 +506,7 @@ def _apply_jdot_torque(ci, cf):
     xfrc[6 * root + 5] -= rate * jz
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always")
 def _arm_world(xpos, xipos, xmat, b, px, py, pz):
     """World components of the vector from body b's CoM to its body-frame point (px, py, pz)."""
     r = 9 * b
@@ -501,7 +517,7 @@ def _arm_world(xpos, xipos, xmat, b, px, py, pz):
             + xmat[r + 8] * pz)
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _apply_aero(ci, cf):
     """Drag -1/2 rho C_D A |v_air| v_air on the lander's root body, applied at the centre of
     pressure: rho of the exponential atmosphere at the CoM's height above the surface sphere,
@@ -534,7 +550,7 @@ def _apply_aero(ci, cf):
     xfrc[6 * root + 5] += t2
 
 
-@njit(cache=True)  # takes the context as arguments: no process-specific constant
+@njit
 def _apply_gravity_gradient(ci, cf):
     """Cortes-Martinez 2021 Eq. (11) (Hughes, Spacecraft Attitude Dynamics): tau = 3 mu / |p|^5
     p x (J p), p the lander's CoM from the planet's centre and J the composite inertia about it
@@ -564,8 +580,9 @@ def _apply_gravity_gradient(ci, cf):
     xfrc[6 * root + 5] += scale * tz
 
 
-def _passive(m, d):
-    ci, cf = _ctx()
+@njit
+def _forces(ci, cf):
+    """One stage's forces and engine state, from one plant's context."""
     if ci[I.FLAGS] & FLAG_STEP_MEANS:
         _count_stage(ci, cf)
     _engine_stage(ci, cf)
@@ -585,50 +602,211 @@ def _passive(m, d):
         _update_mass(ci, cf, _next_stage_ahead(ci, cf))
 
 
+def _make_passive(build: tuple):
+    """The ``mjcb_passive`` callback for this MuJoCo build: ``build`` is (byte offset of
+    mjModel.nuserdata, of mjData.userdata, USERDATA_SLOTS, a stamp of the other sources it is
+    compiled from). A closure over them, so that numba's on-disk cache, which keys a closure by
+    its variables, keeps one entry per build and never hands one build another's code."""
+
+    def _passive(m, d):
+        n = _i64_ptr(_address(m) + build[0])[0]
+        if n < build[2]:
+            return  # not an mjlander model
+        head = carray(_i64_ptr(_i64_ptr(_address(d) + build[1])[0] + 8 * (n - build[2])), 4)
+        if head[0] != MARKER or head[1] != _address(d):
+            return  # no plant bound to this MjData (a compile's, a copy's, a user's)
+        _forces(carray(_i64_ptr(head[2]), N_I), carray(_f64_ptr(head[3]), N_F))
+
+    return _passive
+
+
+def _sources_stamp() -> int:
+    """A hash of what the compiled callback is built from beyond this file (numba's cache
+    watches only the file of the function it caches): the gravity kernels' source, MuJoCo's
+    version (its constants, e.g. mjNGAIN), numba's."""
+    import numba
+
+    from . import gravity
+
+    text = Path(gravity.__file__).read_bytes() + f"{mujoco.__version__} {numba.__version__}".encode()
+    return int.from_bytes(hashlib.sha256(text).digest()[:7], "little")
+
+
+_COMPILE_LOCK = threading.Lock()
+
+
 @functools.cache
 def _compiled_passive():
-    """`_passive` as a C callback, compiled on first use in the process (~0.3 s; not cached on
-    disk: the context's address is a constant of this process), so that loading a scenario, and
-    each error found while doing so, costs no compilation."""
-    return cfunc(types.void(types.voidptr, types.voidptr), cache=False)(_passive)
+    """The C callback, compiled on first use after an install (about a second) and cached on
+    disk by numba: later processes load it (`_make_passive`)."""
+    with _COMPILE_LOCK:
+        offsets = struct_offsets()
+        build = (offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS, _sources_stamp())
+        return cfunc(types.void(types.voidptr, types.voidptr), cache=True)(_make_passive(build))
+
+
+# ---- the MuJoCo build's struct layout -------------------------------------------------------------
+_PROBE_XML = """<mujoco><size nuserdata="{n}"/><worldbody><body><joint name="j" type="slide"/>
+<geom size="0.1"/></body></worldbody><actuator><general joint="j" dyntype="filter"
+dynprm="0.1"/></actuator></mujoco>"""
+
+
+@functools.cache
+def struct_offsets() -> dict[str, int]:
+    """Byte offsets of ``mjModel.nuserdata`` (an int64), ``mjData.time`` and the
+    ``mjData.userdata`` pointer in this MuJoCo's structs, found from probe models (sentinel
+    values; version-proof). A RuntimeError where they cannot be told apart."""
+    values = (7919, 104729, 1299709)
+    models = [mujoco.MjModel.from_xml_string(_PROBE_XML.format(n=n)) for n in values]
+    heads = [np.frombuffer(ctypes.string_at(m._address, 2048), np.int64) for m in models]
+    found = set(np.flatnonzero(heads[0] == values[0]).tolist())
+    for head, n in zip(heads[1:], values[1:]):
+        found &= set(np.flatnonzero(head == n).tolist())
+    data = mujoco.MjData(models[0])
+    saved = data.time
+    raw = []
+    for sentinel in (-7.123456789e30, 3.3219876e-29):  # the first place each shows up
+        data.time = sentinel
+        raw.append(ctypes.string_at(data._address, 1 << 20).find(np.float64(sentinel).tobytes()))
+    data.time = saved
+    time = raw[0] if raw[0] == raw[1] and raw[0] >= 0 and raw[0] % 8 == 0 else None
+    userdata = -1  # the pointer follows time and the data's other header fields
+    if time is not None:
+        after = ctypes.string_at(data._address + time, 4096)
+        userdata = after.find(np.int64(data.userdata.ctypes.data).tobytes())
+    if len(found) != 1 or time is None or userdata < 0 or userdata % 8:
+        raise RuntimeError("cannot locate mjModel.nuserdata, mjData.time and mjData.userdata for "
+                           "the compiled callbacks in this MuJoCo build")
+    return {"nuserdata": 8 * found.pop(), "time": time, "userdata": time + userdata}
 
 
 # ---- installing ----------------------------------------------------------------------------------
 _LOCK = threading.Lock()
-_owner: object | None = None
-_open = 0  # owners whose `installed` block is open (one flying, the others lent out: `lent`)
+_holders = 0  # open `installed` blocks, all plants together
 _before: tuple = (None, None)  # the callbacks installed before the first of them
-_TIME_OFFSET: int | None = None
 
 
-def _time_offset(data: mujoco.MjData) -> int:
-    """Byte offset of ``mjData.time`` in the struct, found by two sentinel writes (version-proof)."""
-    global _TIME_OFFSET
-    if _TIME_OFFSET is None:
-        saved = data.time
-        size = 1 << 20
-        offsets = []
-        for sentinel in (-7.123456789e30, 3.3219876e-29):
-            data.time = sentinel
-            raw = ctypes.string_at(data._address, size)
-            offsets.append(raw.find(np.float64(sentinel).tobytes()))
-        data.time = saved
-        if offsets[0] < 0 or offsets[0] != offsets[1] or offsets[0] % 8:
-            raise RuntimeError("cannot locate mjData.time for the compiled callbacks")
-        _TIME_OFFSET = offsets[0]
-    return _TIME_OFFSET
+def _ours_installed() -> bool:
+    current = mujoco.get_mjcb_passive()
+    return current is not None and ctypes.cast(current, ctypes.c_void_p).value == (
+        _compiled_passive().address)
 
 
-# ---- writing the context (the plant's side) -------------------------------------------------------
+@contextlib.contextmanager
+def installed() -> Iterator[None]:
+    """The compiled callback installed as MuJoCo's ``mjcb_passive`` while the block runs (no
+    ``mjcb_act_dyn``: user-dynamics activations, the step means, are held); what was installed
+    before the first of the open blocks is restored when the last one closes. Blocks may open
+    and close in any order, from any thread: the callback serves every plant bound to its MjData
+    (`Context.bind`) and leaves any other MjData alone."""
+    global _holders, _before
+    callback = _compiled_passive()
+    with _LOCK:
+        if _holders == 0:
+            _before = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
+        _holders += 1
+        mujoco.set_mjcb_passive(callback.ctypes)
+        mujoco.set_mjcb_act_dyn(None)
+    try:
+        yield
+    finally:
+        with _LOCK:
+            _holders -= 1
+            if _holders == 0:
+                mujoco.set_mjcb_passive(_before[0])
+                mujoco.set_mjcb_act_dyn(_before[1])
+                _before = (None, None)
+
+
+def check_installed() -> None:
+    """RuntimeError unless the callback is MuJoCo's ``mjcb_passive`` now (a bound plant stepped
+    without it would fly without gravity or thrust)."""
+    if not _ours_installed():
+        raise RuntimeError("MuJoCo's mjcb_passive was replaced while an mjlander run was open: "
+                           "its forces would be missing")
+
+
+# ---- one plant's context (the plant's side) --------------------------------------------------------
+
+class Context:
+    """The integer and float slots the callback reads for one plant (`mjlander.physics.Physics`),
+    bound to its MjData. It holds every array whose address a slot holds, so none is freed while
+    the slots point at it; when it goes, its data is unbound."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
+        n = model.nuserdata
+        if n < USERDATA_SLOTS:
+            raise ValueError(f"the model reserves {n} userdata slots; the callbacks need "
+                             f"{USERDATA_SLOTS} (`mjlander.model.reserve_userdata`)")
+        self.model, self.data = model, data
+        self.ints = np.zeros(N_I, np.int64)
+        self.floats = np.zeros(N_F, np.float64)
+        self.scratch = np.zeros(SCRATCH_LEN, np.float64)
+        self.head = data.userdata[n - USERDATA_SLOTS:].view(np.int64)
+        self.kept: dict[int, np.ndarray] = {}  # slot -> the array whose address it holds
+        weakref.finalize(self, _unbind, self.head)
+
+    def bind(self) -> None:
+        """From now the callback serves this plant's MjData (again after ``mj_resetData``, which
+        zeroes ``userdata``)."""
+        self.head[:] = (MARKER, self.data._address, self.ints.ctypes.data, self.floats.ctypes.data)
+
+    def unbind(self) -> None:
+        _unbind(self.head)
+
+    @property
+    def bound(self) -> bool:
+        return int(self.head[0]) == MARKER and int(self.head[1]) == self.data._address
+
+    def address(self, slot: int, array: np.ndarray) -> None:
+        """Point integer slot ``slot`` at ``array`` (kept alive while it does)."""
+        self.ints[slot] = array.ctypes.data
+        self.kept[slot] = array
+
+    def write_faults(self, ph) -> None:
+        """The faults' thrust scale per actuator and leak flow (`mjlander.faults`)."""
+        self.floats[F.THRUST_SCALE:F.THRUST_SCALE + ph.model.nu] = ph.thrust_scale
+        self.floats[F.LEAK] = ph.leak_kgps
+
+    def write_jet_noise(self, samples: np.ndarray, t0_s: float) -> None:
+        """Eq. (60) samples (channels, n), one every noise_sample_s from t0_s (used in place)."""
+        self.address(I.NOISE, samples)
+        self.ints[I.NOISE_N], self.ints[I.NOISE_CH] = samples.shape[1], samples.shape[0]
+        self.write_jet_noise_start(t0_s)
+
+    def write_jet_noise_start(self, t0_s: float) -> None:
+        self.floats[F.NOISE_T0] = t0_s
+
+    def write_integrator(self, integrator: int) -> None:
+        """Integrator of the next steps (a mjtIntegrator): the stages each step calls back."""
+        self.ints[I.STAGES] = _STAGES.get(integrator, 1)
+
+    def write_step_length(self, timestep_s: float) -> None:
+        self.floats[F.STEP_H] = timestep_s
+
+    def step(self, model: mujoco.MjModel, n: int) -> None:
+        """``mj_step(model, data, n)``, counting integrator stages while it steps (multi-rate: the
+        first stage of each step prepares it, `_prepare_step`). A plain method, not a context
+        manager: it runs at every step taken."""
+        self.ints[I.STAGE] = 0
+        try:
+            mujoco.mj_step(model, self.data, n)
+        finally:
+            self.ints[I.STAGE] = -1
+
+
+def _unbind(head: np.ndarray) -> None:
+    head[:] = 0
+
 
 _STAGES = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}  # passive-callback calls per mj_step; others 1
 
 
-def _write_aero(ph, ci: np.ndarray, cf: np.ndarray) -> int:
+def _write_aero(ph, ctx: Context) -> int:
     """Slots of the drag model and the engine noise; returns the flag bits they switch on."""
-    d, sc = ph.data, ph.scenario
+    d, sc, ci, cf = ph.data, ph.scenario, ctx.ints, ctx.floats
     atm, aero, eng = sc.environment.atmosphere, sc.vehicle.aero, sc.vehicle.main_engine
-    ci[I.ENG_NOISE] = ph.engine_noise.ctypes.data
+    ctx.address(I.ENG_NOISE, ph.engine_noise)
     ci[I.ENG_NOISE_N] = ph.engine_noise.shape[1]
     ci[I.ENG_NOISE_CH] = ph.engine_noise.shape[0]
     cf[F.ENG_NOISE_DT] = eng.noise_sample_s
@@ -641,7 +819,7 @@ def _write_aero(ph, ci: np.ndarray, cf: np.ndarray) -> int:
     cda = aero.drag_coefficient * aero.reference_area_m2
     if atm.model == "none" or cda == 0.0:
         return 0
-    ci[I.GUST] = ph.gust_pcpf_mps.ctypes.data
+    ctx.address(I.GUST, ph.gust_pcpf_mps)
     ci[I.GUST_N] = ph.gust_pcpf_mps.shape[1]
     ci[I.XPOS] = d.xpos.ctypes.data
     ci[I.XMAT] = d.xmat.ctypes.data
@@ -655,14 +833,14 @@ def _write_aero(ph, ci: np.ndarray, cf: np.ndarray) -> int:
     return FLAG_AERO
 
 def write_context(ph) -> None:
-    """Fill the context block from a `mjlander.physics.Physics` (its model, data, scenario and
-    sample arrays), before the callbacks are installed for it."""
-    m, d, sc = ph.model, ph.data, ph.scenario
-    ci, cf = (_CTX_I, _CTX_F)
-    scratch = ci[I.SCRATCH]  # module-owned buffer
+    """Fill a `mjlander.physics.Physics`'s context (``ph.context``) from its model, data,
+    scenario and sample arrays."""
+    m, d, sc, ctx = ph.model, ph.data, ph.scenario, ph.context
+    ci, cf = ctx.ints, ctx.floats
     ci[:] = 0
-    ci[I.SCRATCH] = scratch
-    ci[I.TIME] = time_address(d)
+    ctx.kept.clear()
+    ctx.address(I.SCRATCH, ctx.scratch)
+    ci[I.TIME] = d._address + struct_offsets()["time"]
     ci[I.XIPOS] = d.xipos.ctypes.data
     ci[I.XFRC] = d.xfrc_applied.ctypes.data
     ci[I.ACT] = d.act.ctypes.data
@@ -673,9 +851,9 @@ def write_context(ph) -> None:
     ci[I.GAINPRM] = m.actuator_gainprm.ctypes.data
     ci[I.BINERTIA] = m.body_inertia.ctypes.data
     ci[I.BSUBMASS] = m.body_subtreemass.ctypes.data
-    ci[I.GC] = ph.gravity_c_nm.ctypes.data
-    ci[I.GS] = ph.gravity_s_nm.ctypes.data
-    ci[I.GJ] = ph.gravity_j_n.ctypes.data
+    ctx.address(I.GC, ph.gravity_c_nm)
+    ctx.address(I.GS, ph.gravity_s_nm)
+    ctx.address(I.GJ, ph.gravity_j_n)
     ci[I.GDEG] = ph.gravity.degree
     ci[I.GORD] = ph.gravity.order
     ci[I.GSTRIDE] = ph.gravity_c_nm.shape[0]
@@ -683,7 +861,7 @@ def write_context(ph) -> None:
     ci[I.CVEL] = d.cvel.ctypes.data
     ci[I.ROOT] = ph.root
     ci[I.PROP_ACT] = ph.act_prop
-    ci[I.NOISE] = ph.jet_noise.ctypes.data
+    ctx.address(I.NOISE, ph.jet_noise)
     ci[I.NOISE_N] = ph.jet_noise.shape[1]
     ci[I.NOISE_CH] = ph.jet_noise.shape[0]
     veh = sc.vehicle
@@ -694,9 +872,10 @@ def write_context(ph) -> None:
     ci[I.FLAGS] = flags
     ci[I.STAGE] = -1
     ci[I.STAGES] = _STAGES.get(int(m.opt.integrator), 1)
-    ci[I.LAG] = ph.lag_state.ctypes.data
-    ci[I.LAG_TAU] = ph.lag_tau_s.ctypes.data
-    ci[I.LAG_A], ci[I.LAG_B] = ph.lag_a.ctypes.data, ph.lag_b.ctypes.data
+    ctx.address(I.LAG, ph.lag_state)
+    ctx.address(I.LAG_TAU, ph.lag_tau_s)
+    ctx.address(I.LAG_A, ph.lag_a)
+    ctx.address(I.LAG_B, ph.lag_b)
     if len(ph.lander_bodies) > MAX_BODIES or m.nu > MAX_ACT:
         raise ValueError("model too large for the callback context")
     ci[I.NBODY] = len(ph.lander_bodies)
@@ -725,117 +904,5 @@ def write_context(ph) -> None:
     cf[F.NOISE_T0] = ph.jet_noise_t0_s
     cf[F.SPIN] = ph.rotation_radps
     cf[F.STEP_H] = m.opt.timestep
-    ci[I.FLAGS] |= _write_aero(ph, ci, cf)
-    write_faults(ph)
-
-
-def write_faults(ph) -> None:
-    """The faults' thrust scale per actuator and leak flow (`mjlander.faults`)."""
-    _CTX_F[F.THRUST_SCALE:F.THRUST_SCALE + ph.model.nu] = ph.thrust_scale
-    _CTX_F[F.LEAK] = ph.leak_kgps
-
-
-def write_jet_noise(samples: np.ndarray, t0_s: float) -> None:
-    """Eq. (60) samples (channels, n), one every noise_sample_s from t0_s (used in place)."""
-    _CTX_I[I.NOISE], _CTX_I[I.NOISE_N], _CTX_I[I.NOISE_CH] = (samples.ctypes.data, samples.shape[1],
-                                                              samples.shape[0])
-    write_jet_noise_start(t0_s)
-
-
-def write_jet_noise_start(t0_s: float) -> None:
-    _CTX_F[F.NOISE_T0] = t0_s
-
-
-def write_integrator(integrator: int) -> None:
-    """Integrator of the next steps (a mjtIntegrator): the stages each step calls back."""
-    _CTX_I[I.STAGES] = _STAGES.get(integrator, 1)
-
-
-def write_step_length(timestep_s: float) -> None:
-    _CTX_F[F.STEP_H] = timestep_s
-
-
-def step_counting_stages(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
-    """``mj_step(model, data, n)``, counting integrator stages while it steps (multi-rate: the
-    first stage of each step prepares it, `_prepare_step`). A plain function, not a context
-    manager: it runs at every step taken."""
-    _CTX_I[I.STAGE] = 0
-    try:
-        mujoco.mj_step(model, data, n)
-    finally:
-        _CTX_I[I.STAGE] = -1
-
-
-def owner() -> object | None:
-    """Whoever has the callbacks installed now (None if nobody)."""
-    return _owner
-
-
-def context_arrays() -> tuple[np.ndarray, np.ndarray]:
-    """The integer and float context blocks the callbacks read (for `mjlander.physics`)."""
-    return _CTX_I, _CTX_F
-
-
-def time_address(data: mujoco.MjData) -> int:
-    return data._address + _time_offset(data)
-
-
-@contextlib.contextmanager
-def installed(owner: object) -> Iterator[None]:
-    """Install the compiled callbacks for ``owner`` (whose context is already written); restore after.
-
-    Only one owner at a time per process: the callbacks and their context are process-global. An
-    owner may lend them out while its run waits (`lent`); what was installed before the first of
-    the owners whose blocks are open is restored when the last one closes.
-    """
-    global _owner, _open, _before
-    with _LOCK:
-        if _owner is not None and _owner is not owner:
-            raise RuntimeError("another mjlander Physics has the MuJoCo callbacks installed")
-        nested = _owner is owner
-        _owner = owner
-        if not nested:
-            if _open == 0:
-                _before = mujoco.get_mjcb_passive(), mujoco.get_mjcb_act_dyn()
-            _open += 1
-    if nested:
-        yield
-        return
-    _set_ours()
-    try:
-        yield
-    finally:
-        with _LOCK:
-            _open -= 1
-            if _open == 0:
-                mujoco.set_mjcb_passive(_before[0])
-                mujoco.set_mjcb_act_dyn(_before[1])
-            _owner = None
-
-
-def _set_ours() -> None:
-    mujoco.set_mjcb_passive(_compiled_passive().ctypes)
-    mujoco.set_mjcb_act_dyn(None)  # user-dynamics activations (the step means) are held: act_dot 0
-
-
-@contextlib.contextmanager
-def lent(owner: object) -> Iterator[None]:
-    """While the block runs, ``owner`` (inside its `installed` block, stepping nothing) lends the
-    callbacks to other owners in this process; after it, its context is back as it was, bit for
-    bit. A run flown a tick at a time from outside (`mjlander.envs`) waits in such a block, so
-    several runs can take turns in one process."""
-    global _owner
-    with _LOCK:
-        if _owner is not owner:
-            raise RuntimeError("only the owner of the MuJoCo callbacks can lend them")
-        saved = _CTX_I.copy(), _CTX_F.copy()
-        _owner = None
-    try:
-        yield
-    finally:
-        with _LOCK:
-            if _owner is not None:
-                raise RuntimeError("another mjlander Physics still has the MuJoCo callbacks")
-            _CTX_I[:], _CTX_F[:] = saved
-            _owner = owner
-        _set_ours()
+    ci[I.FLAGS] |= _write_aero(ph, ctx)
+    ctx.write_faults(ph)

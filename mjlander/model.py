@@ -14,6 +14,9 @@ from .scenario import Scenario, Terrain, keyed
 from .terrain import Ground
 
 GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
+# the last userdata slots of every compiled model: where the compiled callbacks find the plant's
+# context from its MjData (`mjlander.callbacks.Context`)
+USERDATA_SLOTS = 4
 
 
 def scenario_model(sc: Scenario) -> tuple[mujoco.MjModel, Ground]:
@@ -52,6 +55,7 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
         for key in spec.keys:  # keyframes: the free joint's pose, the remaining joints at zero
             key.qpos = list(key.qpos)[:7] + [0.0] * n_left
         spec.compiler.fusestatic = True
+    spec.nuserdata += USERDATA_SLOTS  # the plant's context, after any the scene uses
     model = spec.compile()
     # MuJoCo takes the mass matrix of "simple" bodies (CoM at the frame origin, principal axes
     # along the frame) from constants computed at compile time (dof_M0); the lander's mass and

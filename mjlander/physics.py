@@ -69,6 +69,7 @@ class Physics:
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
         self.model, self.ground = scenario_model(scenario)
         self.data = mujoco.MjData(self.model)
+        self.context = cb.Context(self.model, self.data)  # what the compiled callbacks read
         self.patch = Patch(self.model, self.data, self.ground) if self.ground.terrain else None
         with keyed(scenario, "environment.gravity_model"):
             self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
@@ -271,16 +272,15 @@ class Physics:
         """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
         noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
         while the callbacks are installed, a call with the same array just moves t0_s."""
-        if samples is self.jet_noise and cb.owner() is self:  # the per-tick case: only t0 moves
+        if samples is self.jet_noise:  # the per-tick case: only t0 moves
             self.jet_noise_t0_s = float(t0_s)
-            cb.write_jet_noise_start(self.jet_noise_t0_s)
+            self.context.write_jet_noise_start(self.jet_noise_t0_s)
             return
         if samples is not self.jet_noise and (samples.dtype != np.float64
                                            or not samples.flags.c_contiguous):
             raise ValueError("jet noise samples must be a C-contiguous float64 array")
         self.jet_noise, self.jet_noise_t0_s = samples, float(t0_s)
-        if cb.owner() is self:
-            cb.write_jet_noise(self.jet_noise, self.jet_noise_t0_s)
+        self.context.write_jet_noise(self.jet_noise, self.jet_noise_t0_s)
 
     def set_disturbances(self, gust_pcpf_mps: np.ndarray, engine_noise: np.ndarray) -> None:
         """Seeded samples for the whole run, from t = 0: wind gusts (3, n) in planet-fixed
@@ -309,10 +309,16 @@ class Physics:
 
     @contextlib.contextmanager
     def callbacks(self) -> Iterator["Physics"]:
-        """Install the environment/engine callbacks for this model while the block runs."""
+        """The environment/engine forces act on this plant's steps while the block runs: its
+        context written and bound to its MjData, the compiled callback installed. Blocks of any
+        number of plants may be open at once, each plant stepped as if alone."""
         cb.write_context(self)
-        with cb.installed(self):
-            yield self
+        self.context.bind()
+        try:
+            with cb.installed():
+                yield self
+        finally:
+            self.context.unbind()
 
     # ---- stepping (driven by mjlander.stepping) -------------------------------------------------
     def set_integration(self, integrator: str, timestep_s: float) -> None:
@@ -320,20 +326,18 @@ class Physics:
         m = self.model
         m.opt.integrator = INTEGRATORS[integrator]
         self.set_timestep(timestep_s)
-        if cb.owner() is self:
-            cb.write_integrator(int(m.opt.integrator))
+        self.context.write_integrator(int(m.opt.integrator))
 
     def set_timestep(self, timestep_s: float) -> None:
         self.model.opt.timestep = timestep_s
-        if cb.owner() is self:
-            cb.write_step_length(timestep_s)
+        self.context.write_step_length(timestep_s)
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
         first stage of each step prepares it, see `mjlander.callbacks._prepare_step`). Under
         multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
         first-order lags' activations where they are."""
-        cb.step_counting_stages(self.model, self.data, n)
+        self.context.step(self.model, n)
 
     def lock_gear(self, locked: bool) -> None:
         """Hold the landing-gear struts rigid or release them. Locked, each strut DOF carries an
@@ -409,14 +413,12 @@ class Physics:
     def set_thrust_scale(self, actuators: list[int], scale: float) -> None:
         """Thrust (and its mass flow) of these engines or jets times ``scale`` from now."""
         self.thrust_scale[actuators] = scale
-        if cb.owner() is self:
-            cb.write_faults(self)
+        self.context.write_faults(self)
 
     def set_leak(self, kgps: float) -> None:
         """An extra propellant flow [kg/s] that gives no thrust (a leak), while the tank holds."""
         self.leak_kgps = float(kgps)
-        if cb.owner() is self:
-            cb.write_faults(self)
+        self.context.write_faults(self)
 
     def set_lag_time_constant(self, actuators: list[int], tau_s: float | None) -> None:
         """First-order lag time constant of these actuators [s] (None: back to the vehicle's)."""
@@ -467,7 +469,10 @@ class Physics:
     def set_state(self, r_pci_m, v_pci_mps, q_pci_wxyz, omega_body_radps, t_s: float = 0.0) -> None:
         """Place the lander; omega_body_radps is its rate w.r.t. pci in body components."""
         m, d = self.model, self.data
-        mujoco.mj_resetData(m, d)
+        bound = self.context.bound
+        mujoco.mj_resetData(m, d)  # zeroes userdata too: the context is bound again
+        if bound:
+            self.context.bind()
         m.body_mass[self.root] = self.root_mass0_kg
         m.body_inertia[self.root] = self.root_inertia0_kgm2
         m.body_subtreemass[self.root] = sum(self.model.body_mass[b] for b in self.lander_bodies)

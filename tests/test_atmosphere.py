@@ -52,7 +52,7 @@ def test_compiled_drag_force_and_torque_equal_the_numpy_model():
         ph.set_state(r, rng.normal(size=3) * 30.0 + [0, 0, -90.0], q / np.linalg.norm(q),
                      rng.normal(size=3) * 0.1)
         ph.data.time = 12.34  # between gust samples
-        ci, _ = cb.context_arrays()
+        ci = ph.context.ints
         assert ci[cb.I.FLAGS] & cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
         with_aero = ph.data.xfrc_applied[ph.root].copy()

@@ -180,7 +180,7 @@ def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
     with ph.callbacks():
         ph.set_state([2e6, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])
         ph.data.ctrl[ph.act_jets[jet]] = 1.0
-        cf = cb.context_arrays()[1]
+        cf = ph.context.floats
         if stepping == "multirate":
             ph.set_integration("RK4", 0.05)
             for w in range(windows):

@@ -24,7 +24,6 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
-from .. import callbacks
 
 
 @dataclass(frozen=True)
@@ -76,9 +75,8 @@ class _Door:
         tick = Tick(sensors, Truth.of(self.physics))
         ours = mujoco.get_mju_user_warning()  # the run's (`mjlander.mujoco_log.capture`)
         mujoco.set_mju_user_warning(self.outer_warning)
-        with callbacks.lent(self.physics):  # lent before the caller hears of the tick: it may
-            self.out.put(tick)               # step another run at once
-            cmd = self.inbox.get()
+        self.out.put(tick)  # the run's forces stay bound to its own MjData while it waits
+        cmd = self.inbox.get()
         mujoco.set_mju_user_warning(ours)
         if cmd is None:
             raise Aborted("ended by the caller")
