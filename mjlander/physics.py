@@ -320,6 +320,14 @@ class Physics:
         finally:
             self.context.unbind()
 
+    def check_forces(self) -> None:
+        """RuntimeError unless the forces act on this plant's next steps: its context bound to its
+        MjData (``mj_resetData`` unbinds it) and the compiled callback installed (another
+        ``mjcb_passive`` would silently take its place)."""
+        if not self.context.bound:
+            raise RuntimeError("the plant's MjData lost its force context (mj_resetData?)")
+        cb.check_installed()
+
     # ---- stepping (driven by mjlander.stepping) -------------------------------------------------
     def set_integration(self, integrator: str, timestep_s: float) -> None:
         """Integrator and step for the next `step` calls (the callbacks' stage count follows)."""

@@ -1,5 +1,12 @@
 """The loop: physics steps, control ticks, touchdown monitoring, and the JSON run report.
 
+The primitive is one control tick: `Simulation.reset` gives the first sensor packet, each
+`Simulation.step(command)` flies one tick and gives the next, until the run has its verdict
+(`Simulation.done`, `Simulation.report`). `Simulation.run` is the driver over them with the
+scenario's controller (the CLI, campaigns, the golden runs); `mjlander.envs` calls `step` itself.
+Nothing is process-global between two steps (each plant's forces are bound to its own MjData,
+`mjlander.callbacks`), so simulations step in any order, interleaved, in one process.
+
 Between control ticks MuJoCo is stepped in whole chunks (``mj_step(m, d, n)``) cut only at jet
 switching edges, so no Python runs per physics step in flight. Near the ground (a pad could come
 within `FINE_CLEARANCE_M` of it in three ticks at the current speed) the loop steps one at a time
@@ -68,11 +75,12 @@ class Listener:
 
 
 class Simulation:
-    """One run of a scenario with one controller and one seed.
+    """One run of a scenario with one controller and one seed, flown by `run` or tick by tick
+    (`reset`, `step`).
 
-    A little over 300 lines: its phases (the ticks in flight, the advance between them, settling)
-    share one run's state (the monitor, the stepper, the noise windows, the flight software's
-    timing), which splitting the class would pass around instead."""
+    A little over 300 lines: its phases (the ticks in flight, settling, the verdict) share one
+    run's state (the monitor, the stepper, the noise windows, the flight software's timing),
+    which splitting the class would pass around instead."""
 
     def __init__(self, scenario: Scenario, seed: int = 0, controller: Controller | None = None,
                  controller_name: str | None = None, listeners: Sequence[Listener] = (),
@@ -102,11 +110,18 @@ class Simulation:
         self._disturbance_rng = np.random.default_rng(seq.spawn(1)[0])  # gusts, engine noise
         self.faults = self._schedule_faults(np.random.default_rng(seq.spawn(1)[0]))
         self.cutoff: dict | None = None  # the vehicle when every engine was last commanded off
-        self.stepper: stepping.Stepper | None = None  # multi-rate stepping
+        self.stepper: stepping.Stepper | None = None  # lays out each tick's steps
         self.tick_period_s = scenario.sim.control_period_s  # how long the current command holds
         self._gnc_wall = [0, 0.0, 0.0]  # controller.step calls, total and longest wall time [s]
         self.gnc_wall_s = 0.0  # the last controller.step's wall time [s]
         self._telemetry: dict = {}  # the last command's numeric telemetry
+        self._phase = "built"  # then "flying" (reset), "over" (a verdict or close)
+        self.report: dict | None = None  # the run report, once the run has its verdict
+        self._log = mujoco_log.Capture()  # MuJoCo's warnings during the run's own calls
+        self._user_interrupt: Callable[[BaseException], bool] = _keyboard_interrupt
+        self._packet: SensorPacket | None = None
+        self._term_values = None
+        self._initial_state: dict | None = None
         with keyed(scenario, "initial_state"):
             ph = self.physics
             self.initial = scenario.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
@@ -124,117 +139,201 @@ class Simulation:
         except faults.FaultSpecError as exc:
             raise ScenarioError(f"{self.scenario.source}: {exc}") from None
 
-    def run(self) -> RunResult:
+    # ---- the primitive: reset, then step until done ---------------------------------------------
+    def reset(self) -> SensorPacket | None:
+        """Start the run: the initial state, the forces bound, the listeners started. Returns the
+        sensor packet of the first control tick, or None when the run ended before it (`done`,
+        its `report` says why). A Simulation flies once; the next run is another Simulation."""
+        if self._phase != "built":
+            raise RuntimeError("a Simulation flies once: build another for the next run")
+        self._phase = "flying"
         sc, ph, init = self.scenario, self.physics, self.initial
-        wall0 = self._wall0 = time.perf_counter()
+        self._wall0 = time.perf_counter()
         self.multirate = sc.sim.stepping == "multirate"
         self.noise = (actuators.BlockedJetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s)
                       if self.multirate else actuators.JetNoise(
                           self._noise_rng, sc.vehicle.jets.noise_sample_s, sc.sim.control_period_s))
         ph.set_jet_noise(self.noise.samples)
         self._draw_disturbances()
-        monitor = TouchdownMonitor(ph.pad_names, sc.target, ph.planet.radius_m)
-        outcome, reason = "timeout", f"no touchdown within {sc.sim.duration_s} s"
-        term_values, error = None, None
-        with ph.callbacks(), mujoco_log.capture() as mujoco_messages, \
-                _sigint_watch() as user_interrupt:
-            ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
-            ph.follow_terrain(3.0 * sc.sim.control_period_s)
-            initial_state = ph.state().as_dict()
-            self.vehicle = ph.vehicle_info()
+        self.monitor = TouchdownMonitor(ph.pad_names, sc.target, ph.planet.radius_m)
+        self._open = contextlib.ExitStack()
+        self._open.enter_context(ph.callbacks())
+        return self._guarded(self._begin)
+
+    def step(self, command: ActuatorCommand, *, gnc_wall_s: float = 0.0) -> SensorPacket | None:
+        """One control tick: ``command`` (the flight software's answer to the last packet) held
+        for its tick (one control period, or under multi-rate stepping its ``tick_period_s``), the
+        plant stepped through it with the touchdown monitor. Returns the next tick's sensor packet,
+        or None once the run has its verdict (`done`; `report`). ``gnc_wall_s``: the wall time
+        the command took to compute (the report's ``gnc``, the listeners' ``sim.gnc_wall_s``)."""
+        if self._phase != "flying":
+            raise RuntimeError("step() before reset()" if self._phase == "built" else
+                               "step() after the run ended: its report is .report")
+        return self._guarded(self._tick, command, gnc_wall_s)
+
+    @property
+    def done(self) -> bool:
+        """Has the run ended (a verdict, or `close`)?"""
+        return self._phase == "over"
+
+    @property
+    def controller_seed(self) -> int:
+        """The seed the run's flight software is reset with (drawn from the run's seed)."""
+        return self._controller_seed
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time [s]."""
+        return float(self.physics.data.time)
+
+    def fail(self, exc: BaseException) -> None:
+        """End the run in ``error`` for an exception its driver caught (the flight software's):
+        a plugin's bug ends the run, not the program. The user's Ctrl-C is raised again."""
+        self._end(self._ending(exc))
+
+    def close(self) -> None:
+        """End the run now without a verdict (`done`, no report): the forces unbound."""
+        if self._phase == "flying":
+            self._open.close()
+        self._phase = "over"
+
+    def run(self) -> RunResult:
+        """The whole run: `reset`, then the controller's command for each packet to `step`."""
+        cp = self.scenario.sim.control_period_s
+        with _sigint_watch() as user_interrupt:
+            self._user_interrupt = lambda exc: user_interrupt()
+            packet = self.reset()
+            if packet is not None:
+                try:
+                    self.controller.reset(self.vehicle, cp, self._controller_seed)
+                except BaseException as exc:
+                    self.fail(exc)
+            while not self.done:
+                gnc0 = time.perf_counter()
+                try:
+                    cmd = self.controller.step(self.t_s, packet)
+                except BaseException as exc:
+                    self.fail(exc)
+                    break
+                packet = self.step(cmd, gnc_wall_s=time.perf_counter() - gnc0)
+        return RunResult(self.report, self.physics)
+
+    # ---- inside the primitive ---------------------------------------------------------------
+    def _guarded(self, phase, *args) -> SensorPacket | None:
+        """Run a phase with the run's MuJoCo warning handler in place: its packet, or None once
+        it ended the run (an error it raised ends it in ``error``)."""
+        saved = self._log.install()
+        try:
             try:
-                for listener in self.listeners:
-                    listener.on_start(self)
-                self.controller.reset(self.vehicle, sc.sim.control_period_s, self._controller_seed)
-                self.watch = stepping.StateWatch(ph, SimulationDiverged)
-                touched = self._fly_multirate(monitor) if self.multirate else self._fly(monitor)
-                if touched:
-                    self._event("touchdown", f"first pad contact at t = {ph.data.time:.3f} s")
-                    self._settle(monitor)
-                    term_values = touchdown.terms(monitor, ph)
-                    outcome, reason = touchdown.verdict(term_values, sc.touchdown)
-            except (actuators.CommandError, SimulationDiverged, WallClockLimit) as exc:
-                outcome, reason = "error", str(exc)
-            except BaseException as exc:  # a plugin's bug, sys.exit or KeyboardInterrupt ends
-                if user_interrupt():      # the run, not the program; the user's Ctrl-C does
-                    raise
-                error = raised(exc)
-                where = error["traceback"][-1] if error["traceback"] else None
-                outcome, reason = "error", f"{type(exc).__name__}: {exc}" + (
-                    f" ({where['file']}:{where['line']} in {where['function']})" if where else "")
-            final_state = ph.state().as_dict()
+                ending = phase(*args)
+            except BaseException as exc:
+                ending = self._ending(exc)
+            if ending is None:
+                return self._packet
+            self._end(ending)
+            return None
+        finally:
+            self._log.restore(saved)
+
+    def _ending(self, exc: BaseException) -> tuple[str, str, dict | None]:
+        """(outcome, reason, error) of a run that an exception ends; the user's Ctrl-C is raised
+        again (the run closed)."""
+        if isinstance(exc, (actuators.CommandError, SimulationDiverged, WallClockLimit)):
+            return "error", str(exc), None
+        if self._user_interrupt(exc):
+            self.close()
+            raise exc
+        error = raised(exc)
+        where = error["traceback"][-1] if error["traceback"] else None
+        return "error", f"{type(exc).__name__}: {exc}" + (
+            f" ({where['file']}:{where['line']} in {where['function']})" if where else ""), error
+
+    def _begin(self) -> None:
+        sc, ph, init = self.scenario, self.physics, self.initial
+        ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+        ph.follow_terrain(3.0 * sc.sim.control_period_s)
+        self._initial_state = ph.state().as_dict()
+        self.vehicle = ph.vehicle_info()
+        for listener in self.listeners:
+            listener.on_start(self)
+        self.watch = stepping.StateWatch(ph, SimulationDiverged)
+        self.stepper = stepping.Stepper(ph, self._fine_step_done,
+                                        self._coarse_step_done if self.listeners else None)
+        self.stepper.start()
+        self._periods, cp = 0, sc.sim.control_period_s
+        self._n_periods = int(math.floor(sc.sim.duration_s / cp + 1e-9))
+        return self._next_tick()
+
+    def _next_tick(self) -> tuple[str, str, None] | None:
+        """The next tick's packet (sensors after the faults acting on them), or the timeout."""
+        if self._periods >= self._n_periods:
+            return "timeout", f"no touchdown within {self.scenario.sim.duration_s} s", None
+        t = self.t_s
+        self.faults.begin_tick(t, self._telemetry)
+        self._packet = self.faults.sense(t, self.sensors.read(self.physics), self.physics)
+        return None
+
+    def _tick(self, cmd: ActuatorCommand, gnc_wall_s: float) -> tuple | None:
+        """One tick (see `step`): None, or how the run ended."""
+        ph, sc = self.physics, self.scenario
+        ph.check_forces()
+        t = self.t_s
+        self._accept(cmd, gnc_wall_s)
+        cp = sc.sim.control_period_s
+        if self.multirate:
+            n = min(self._tick_periods(cmd), self._n_periods - self._periods)
+            self.noise.cover(t, n * cp)
+        else:  # the fixed reference: one control period, on-times in whole steps
+            n = 1
+            self.noise.slide_to(t)
+        period = self.tick_period_s = n * cp
+        ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
+        edges = self.faults.actuate(t, period, actuators.apply_command(
+            ph, cmd, period, None if self.multirate else sc.sim.timestep_s))
+        self._check_wall_clock(t)
+        self._watch_cutoff(cmd)
+        for listener in self.listeners:
+            listener.on_tick(t, self._packet, cmd)
+        ph.follow_terrain(3.0 * period)
+        if self.stepper.advance(period, edges):
+            return self._touchdown()
+        self._check_finite()
+        self.watch.check()
+        self._periods += n
+        return self._next_tick()
+
+    def _touchdown(self) -> tuple[str, str, None]:
+        self._event("touchdown", f"first pad contact at t = {self.t_s:.3f} s")
+        self._settle()
+        self._term_values = touchdown.terms(self.monitor, self.physics)
+        return (*touchdown.verdict(self._term_values, self.scenario.touchdown), None)
+
+    def _end(self, ending: tuple[str, str, dict | None]) -> None:
+        """The verdict: the forces unbound, the report built and handed to the listeners."""
+        outcome, reason, error = ending
+        sc, ph = self.scenario, self.physics
+        final_state = ph.state().as_dict()
+        self.close()
         self._event("verdict", f"{outcome}: {reason}")
-        report = run_report.build(
+        stepper = self.stepper if self.multirate else None
+        self.report = run_report.build(
             scenario=sc.name, controller=self.controller_name, seed=self.seed, outcome=outcome,
-            reason=reason, sim_time_s=float(ph.data.time), wall_time_s=time.perf_counter() - wall0,
-            initial_state=initial_state, final_state=final_state,
-            touchdown=touchdown.report(monitor, term_values, sc.touchdown,
+            reason=reason, sim_time_s=self.t_s, wall_time_s=time.perf_counter() - self._wall0,
+            initial_state=self._initial_state, final_state=final_state,
+            touchdown=touchdown.report(self.monitor, self._term_values, sc.touchdown,
                                        rocks=bool(ph.rock_geoms)),
             target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
-            stepping=self.stepper.report() if self.stepper is not None else None,
+            stepping=stepper.report() if stepper is not None else None,
             gnc=self._gnc_report(), propellant_used_kg=ph.propellant_used_kg(),
-            mujoco_warnings=ph.warnings(), mujoco_warning_messages=mujoco_messages,
+            mujoco_warnings=ph.warnings(), mujoco_warning_messages=self._log.messages,
             settings=self._settings(), faults=self.faults.report())
         for listener in self.listeners:
-            listener.on_finish(report)
-        return RunResult(report, ph)
+            listener.on_finish(self.report)
 
     def _event(self, name: str, text: str) -> None:
         for listener in self.listeners:
-            listener.on_event(float(self.physics.data.time), name, text)
-
-    # ---- phases -----------------------------------------------------------------------------
-    def _fly(self, monitor: TouchdownMonitor) -> bool:
-        """The fixed reference: a tick every control period, every step timestep_s. Until
-        touchdown (True) or the duration runs out (False)."""
-        ph, sc = self.physics, self.scenario
-        cp = sc.sim.control_period_s
-        n_ticks = int(math.floor(sc.sim.duration_s / cp + 1e-9))
-        for _ in range(n_ticks):
-            t = float(ph.data.time)
-            self.noise.slide_to(t)
-            ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
-            packet, cmd = self._command(t)
-            self.tick_period_s = cp
-            edges = self.faults.actuate(t, cp, actuators.apply_command(ph, cmd, cp, sc.sim.timestep_s))
-            self._after_command(t, packet, cmd)
-            ph.follow_terrain(3.0 * cp)
-            contact, fine = stepping.near_ground(ph, 3.0 * cp, GROUND_CONTACT_MARGIN_M,
-                                                 FINE_CLEARANCE_M)
-            ph.set_ground_contact(contact)
-            if self._advance_period(edges, monitor, fine=fine):
-                return True
-            self._check_finite()
-            self.watch.check()
-        return False
-
-    def _fly_multirate(self, monitor: TouchdownMonitor) -> bool:
-        """Ticks of the command's own period, the steps laid out by `stepping.Stepper`. Until
-        touchdown (True) or the duration runs out (False)."""
-        ph, sc = self.physics, self.scenario
-        cp = sc.sim.control_period_s
-        n_total = int(math.floor(sc.sim.duration_s / cp + 1e-9))
-        self.stepper = stepping.Stepper(ph, lambda: self._fine_step_done(monitor),
-                                        self._coarse_step_done if self.listeners else None)
-        self.stepper.start()
-        k = 0  # control periods flown
-        while k < n_total:
-            t = float(ph.data.time)
-            packet, cmd = self._command(t)
-            n = min(self._tick_periods(cmd), n_total - k)
-            period = self.tick_period_s = n * cp
-            self.noise.cover(t, period)
-            ph.set_jet_noise(self.noise.samples, self.noise.t0_s)
-            edges = self.faults.actuate(t, period, actuators.apply_command(ph, cmd, period))
-            self._after_command(t, packet, cmd)
-            ph.follow_terrain(3.0 * period)
-            if self.stepper.advance(period, edges):
-                return True
-            self._check_finite()
-            self.watch.check()
-            k += n
-        return False
+            listener.on_event(self.t_s, name, text)
 
     def _tick_periods(self, cmd: ActuatorCommand) -> int:
         """Control periods until the next tick: the command's tick_period_s (default one)."""
@@ -247,34 +346,21 @@ class Simulation:
                                          f"number of control periods ({cp} s)")
         return int(round(n))
 
-    def _command(self, t: float) -> tuple[SensorPacket, ActuatorCommand]:
-        """Sensors (after the faults acting on them), then the controller's command (timed)."""
-        self.faults.begin_tick(t, self._telemetry)
-        packet = self.faults.sense(t, self.sensors.read(self.physics), self.physics)
-        gnc0 = time.perf_counter()
-        cmd = self.controller.step(t, packet)
-        gnc_s = time.perf_counter() - gnc0
+    def _accept(self, cmd: ActuatorCommand, gnc_wall_s: float) -> None:
         if not isinstance(cmd, ActuatorCommand):
             raise actuators.CommandError(f"controller returned {type(cmd).__name__}, "
                                          "not ActuatorCommand")
         if not isinstance(cmd.telemetry, Mapping):
             raise actuators.CommandError(f"telemetry must be a mapping of names to numbers, got "
                                          f"{type(cmd.telemetry).__name__}")
-        self._time_gnc(gnc_s, cmd.telemetry)
-        return packet, cmd
-
-    def _after_command(self, t: float, packet: SensorPacket, cmd: ActuatorCommand) -> None:
-        self._check_wall_clock(t)
-        self._watch_cutoff(cmd)
-        for listener in self.listeners:
-            listener.on_tick(t, packet, cmd)
+        self._time_gnc(gnc_wall_s, cmd.telemetry)
 
     def _coarse_step_done(self) -> None:
         t = float(self.physics.data.time)
         for listener in self.listeners:
             listener.on_step(t)
 
-    def _fine_step_done(self, monitor: TouchdownMonitor) -> bool:
+    def _fine_step_done(self) -> bool:
         """After a step taken one at a time: forward pass, checks, listeners, the pads. True at
         touchdown (the engines are then cut)."""
         ph = self.physics
@@ -282,7 +368,7 @@ class Simulation:
         self._check_finite()
         for listener in self.listeners:
             listener.on_step(float(ph.data.time))
-        if monitor.update(ph):
+        if self.monitor.update(ph):
             actuators.cut_engines(ph)
             return True
         return False
@@ -345,50 +431,18 @@ class Simulation:
                                                    eng.noise_sample_s, horizon)
         ph.set_disturbances(gust, noise)
 
-    def _advance_period(self, edges: list[actuators.Edge], monitor: TouchdownMonitor,
-                        fine: bool) -> bool:
-        """The fixed reference over one control period, edges at whole steps."""
-        ph = self.physics
-        dt = self.scenario.sim.timestep_s
-        done = 0
-        for k in sorted({round(e.offset_s / dt) for e in edges}) + [self.steps_per_period]:
-            if self._advance(k - done, monitor, fine):
-                return True
-            done = k
-            for e in edges:
-                if round(e.offset_s / dt) == k:
-                    e.apply(ph)
-        return False
-
-    def _advance(self, n: int, monitor: TouchdownMonitor, fine: bool) -> bool:
-        """Step n physics steps: in one call, or near the ground one at a time reading the pads.
-        True at touchdown."""
-        ph = self.physics
-        m, d = ph.model, ph.data
-        if not fine:
-            mujoco.mj_step(m, d, n)
-            return False
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-            if self._fine_step_done(monitor):
-                return True
-        return False
-
-    def _settle(self, monitor: TouchdownMonitor) -> None:
+    def _settle(self) -> None:
         """Engines off for settle_time_s, the pads still monitored."""
         ph = self.physics
         m, d = ph.model, ph.data
         ph.set_ground_contact(True)
         for _ in range(int(round(self.scenario.sim.settle_time_s / self.scenario.sim.timestep_s))):
-            if self.multirate:
-                ph.step(1)
-            else:
-                mujoco.mj_step(m, d)
+            ph.step(1)
             mujoco.mj_forward(m, d)
             self._check_finite()
             for listener in self.listeners:
                 listener.on_step(float(d.time))
-            monitor.update(ph)
+            self.monitor.update(ph)
 
     def _check_finite(self) -> None:
         d = self.physics.data
@@ -405,8 +459,8 @@ def raised(exc: BaseException) -> dict:
     """The report's ``error`` entry for an exception that ended a run: its type, message and the
     frames from the flight software's entry point down to where it was raised (file, line)."""
     frames = traceback.extract_tb(exc.__traceback__)
-    here = Path(__file__).resolve()
-    frames = [f for f in frames if Path(f.filename).resolve() != here]  # the loop's own frames
+    loop = {Path(__file__).resolve(), Path(stepping.__file__).resolve()}
+    frames = [f for f in frames if Path(f.filename).resolve() not in loop]  # the loop's own frames
     return {"type": type(exc).__name__, "message": str(exc),
             "traceback": [{"file": f.filename, "line": f.lineno, "function": f.name,
                            "code": f.line or ""} for f in frames]}
@@ -418,6 +472,11 @@ class SimulationDiverged(RuntimeError):
 
 class WallClockLimit(RuntimeError):
     """The run took longer than its wall-clock limit."""
+
+
+def _keyboard_interrupt(exc: BaseException) -> bool:
+    """Stepped from outside (a notebook, an environment), a KeyboardInterrupt is the user's."""
+    return isinstance(exc, KeyboardInterrupt)
 
 
 @contextlib.contextmanager

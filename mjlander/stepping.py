@@ -187,7 +187,9 @@ def gear_settle_time_s(physics) -> float:
 # ---- the multi-rate stepper ---------------------------------------------------------------------
 
 class Stepper:
-    """Advances the plant through a tick: coarse with the gear locked, then fine (see the module)."""
+    """Advances the plant through a tick, cut at its switching edges. Multi-rate stepping: coarse
+    with the gear locked, then fine (see the module). The fixed reference (``sim.stepping =
+    "fixed"``): fine from the start, the edges moved to whole steps."""
 
     def __init__(self, physics, on_fine_step: Callable[[], bool],
                  on_coarse_step: Callable[[], None] | None = None):
@@ -195,10 +197,11 @@ class Stepper:
         self.sim = physics.scenario.sim
         self.on_fine_step = on_fine_step  # after each one-at-a-time step; True at touchdown
         self.on_coarse_step = on_coarse_step  # given: coarse steps one at a time, this after each
-        self.coarse = True
+        self.fixed = self.sim.stepping != "multirate"
+        self.coarse = not self.fixed
         self.released_t_s: float | None = None  # when the gear was released
         self.steps = {"coarse": 0, "fine": 0}
-        self.settle_s = gear_settle_time_s(physics)
+        self.settle_s = 0.0 if self.fixed else gear_settle_time_s(physics)
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
         veh = physics.scenario.vehicle
         self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
@@ -206,6 +209,8 @@ class Stepper:
 
     def start(self) -> None:
         """At the initial state, with the callbacks installed: coarse, gear locked."""
+        if self.fixed:
+            return
         ph = self.physics
         ph.lock_gear(True)
         ph.set_integration(self.sim.coarse_integrator, self.coarse_h)
@@ -228,13 +233,17 @@ class Stepper:
             contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
                                               FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
+        timed, end = [(e.offset_s, e) for e in edges], period_s
+        if self.fixed:  # each edge at its nearest whole step
+            dt = self.sim.timestep_s
+            timed, end = [(round(o / dt) * dt, e) for o, e in timed], round(period_s / dt) * dt
         done = 0.0
-        for offset in sorted({e.offset_s for e in edges}) + [period_s]:
+        for offset in sorted({o for o, _ in timed}) + [end]:
             if self._segment(offset - done, one_by_one):
                 return True
             done = offset
-            for e in edges:
-                if e.offset_s == offset:
+            for o, e in timed:
+                if o == offset:
                     e.apply(ph)
         return False
 

@@ -150,8 +150,8 @@ def test_seeds_fly_different_runs_and_repeat():
 
 def test_runs_take_turns_in_one_process_each_as_if_alone():
     """Two episodes stepped in turn in one process (a Peregrine and a Mars run: different models,
-    gravity fields, atmospheres) end exactly as their campaign runs: each waiting run lends the
-    MuJoCo callbacks out and gets its own context back."""
+    gravity fields, atmospheres) end exactly as their campaign runs: each plant's forces are bound
+    to its own MjData."""
     runs = []
     for env_id, name, k in ((PEREGRINE, "baseline_peregrine_zem_zev", 4), (MARS, "canuto2013", 2)):
         env = make(env_id)

@@ -1,8 +1,8 @@
 """`LanderEnv`: a Gymnasium environment on a scenario of the sandbox.
 
-One episode is one run of the scenario (`mjlander.sim.Simulation`, flown a control tick at a time
-by `mjlander.envs.stepped`): one `step` is one control period, the action is the command held over
-it. The episode ends at the run's verdict (``terminated``: landed, hard_landing, tipped_over,
+One episode is one run of the scenario (`mjlander.sim.Simulation`, its `step` called with each
+action's command, in the caller's thread): one `step` is one control period, the action is the
+command held over it. The episode ends at the run's verdict (``terminated``: landed, hard_landing, tipped_over,
 crashed, error) or at the scenario's ``sim.duration_s`` (``truncated``: timeout).
 
 Seeds. With ``dispersions`` (the default) ``reset(seed=k)`` flies run ``k`` of the campaign
@@ -24,13 +24,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+
 from .. import campaign
 from .. import scenario as scenario_mod
 from ..physics import Physics
 from ..sim import Simulation
-from .reward import Reward, Weights
+from .reward import Reward, Truth, Weights
 from .spaces import Layout
-from .stepped import End, SteppedRun, Tick
 
 SEED_LIMIT = 2 ** 31 - 1  # reset() without a seed draws run indices below this
 CONTROLLER_NAME = "policy"  # the run report's controller
@@ -57,8 +58,8 @@ class LanderEnv(gym.Env):
         self.layout = Layout.of(Physics(sc), sc.sim.control_period_s)
         self.observation_space = gym.spaces.Box(*self.layout.observation_bounds(), dtype=np.float64)
         self.action_space = gym.spaces.Box(*self.layout.action_bounds(), dtype=np.float64)
-        self._run: SteppedRun | None = None
-        self._truth = None
+        self._sim: Simulation | None = None
+        self._truth: Truth | None = None
         self._reward: Reward | None = None
 
     @staticmethod
@@ -84,44 +85,56 @@ class LanderEnv(gym.Env):
         self._end_run()
         k = int(seed) if seed is not None else int(self.np_random.integers(SEED_LIMIT))
         sc, sim_seed, values = self.episode(k)
-        self._run = SteppedRun(lambda door: Simulation(sc, seed=sim_seed, controller=door,
-                                                       controller_name=CONTROLLER_NAME))
-        first = self._run.start()
-        if isinstance(first, End):  # a run that ends before its first tick (it cannot start)
-            raise RuntimeError(f"episode {k} ended before its first tick: {first.report['reason']}")
-        door = self._run.door
-        self._truth = first.truth
-        self._reward = Reward(self._run.sim.physics.planet, *self.target_deg, door.vehicle.mass0_kg,
+        sim = Simulation(sc, seed=sim_seed, controller=_Actions(), controller_name=CONTROLLER_NAME)
+        packet = sim.reset()
+        if packet is None:  # a run that ends before its first tick (it cannot start)
+            raise RuntimeError(f"episode {k} ended before its first tick: {sim.report['reason']}")
+        self._sim, self._truth = sim, Truth.of(sim.physics)
+        self._reward = Reward(sim.physics.planet, *self.target_deg, sim.vehicle.mass0_kg,
                               sc.touchdown, self.weights)
-        info = {"vehicle": door.vehicle, "control_period_s": sc.sim.control_period_s,
-                "controller_seed": door.seed, "seed": k, "run_seed": sim_seed, "values": values}
-        return self.layout.observation(first.packet), info
+        info = {"vehicle": sim.vehicle, "control_period_s": sc.sim.control_period_s,
+                "controller_seed": sim.controller_seed, "seed": k, "run_seed": sim_seed,
+                "values": values}
+        return self.layout.observation(packet), info
 
     def step(self, action):
-        if self._run is None or self._run.over:
+        sim = self._sim
+        if sim is None or sim.done:
             raise RuntimeError("step() after the episode ended: call reset()")
         action = np.asarray(action, dtype=np.float64)
         if action.shape != self.action_space.shape or not np.isfinite(action).all():
             raise ValueError(f"action must be {self.action_space.shape[0]} finite numbers, got {action!r}")
         low, high = self.action_space.low, self.action_space.high
-        msg = self._run.send(self.layout.command(np.clip(action, low, high)))
-        before, self._truth = self._truth, msg.truth
-        if isinstance(msg, Tick):
-            terms = self._reward.step(before, msg.truth)
-            info = {"t_s": msg.truth.t_s, "reward_terms": terms}
-            return self.layout.observation(msg.packet), sum(terms.values()), False, False, info
-        report = msg.report
-        terms = self._reward.final(before, msg.truth, report)
-        info = {"t_s": msg.truth.t_s, "reward_terms": terms, "outcome": report["outcome"],
+        packet = sim.step(self.layout.command(np.clip(action, low, high)))
+        before, self._truth = self._truth, Truth.of(sim.physics)
+        if packet is not None:
+            terms = self._reward.step(before, self._truth)
+            info = {"t_s": self._truth.t_s, "reward_terms": terms}
+            return self.layout.observation(packet), sum(terms.values()), False, False, info
+        report = sim.report
+        terms = self._reward.final(before, self._truth, report)
+        info = {"t_s": self._truth.t_s, "reward_terms": terms, "outcome": report["outcome"],
                 "reason": report["reason"], "report": report}
         timeout = report["outcome"] == "timeout"
-        return (self.layout.observation(msg.packet), sum(terms.values()), not timeout, timeout, info)
+        obs = self.layout.observation(sim.sensors.read(sim.physics))  # the sensors at the end
+        return obs, sum(terms.values()), not timeout, timeout, info
 
     def _end_run(self) -> None:
-        if self._run is not None:
-            self._run.abort()
-            self._run = None
+        if self._sim is not None:
+            self._sim.close()  # mid-episode: the run ends without a verdict
+            self._sim = None
 
     def close(self) -> None:
         self._end_run()
         super().close()
+
+
+class _Actions:
+    """The run's controller, in name only: the environment's caller commands each tick (the
+    run is stepped, never `run`)."""
+
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        pass
+
+    def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
+        raise RuntimeError("an environment's run is flown by its step() actions")

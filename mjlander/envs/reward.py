@@ -30,7 +30,21 @@ import numpy as np
 
 from ..planets import surface_point
 from ..sites import Site, surface_error, unit_vector
-from .stepped import Truth
+
+@dataclass(frozen=True)
+class Truth:
+    """The true state at a tick, planet-fixed (what the reward reads; the packet may be noisy)."""
+
+    t_s: float
+    r_pcpf_m: np.ndarray  # centre of mass [m]
+    v_pcpf_mps: np.ndarray  # centre-of-mass velocity relative to the ground [m/s]
+    propellant_used_kg: float
+
+    @classmethod
+    def of(cls, physics) -> "Truth":
+        return cls(float(physics.data.time), physics.position_pcpf_m(), physics.velocity_pcpf_mps(),
+                   physics.propellant_used_kg())
+
 
 TERMS = ("shaping", "propellant", "outcome", "touchdown_vertical", "touchdown_horizontal",
          "touchdown_tilt", "touchdown_distance")

@@ -1,0 +1,118 @@
+"""Simulations stepped tick by tick (`Simulation.reset`, `Simulation.step`) in one process, in any
+order and from several threads at once, with unrelated MuJoCo models compiled and stepped between
+their ticks: each run ends bit for bit as the same run alone, and the unrelated models get no
+mjlander force (each plant's forces are bound to its own MjData, `mjlander.callbacks`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+
+import mujoco
+import numpy as np
+
+from mjlander import callbacks, run_report
+from mjlander import scenario as scenario_mod
+from mjlander.sim import Simulation
+
+# 4 runs of 3 scenarios: the Moon with a degree-30 field and PWM jets, Mars with an atmosphere,
+# gusts and navigation noise, and a 50-m hover at both steppings (multi-rate and the fixed reference)
+RUNS = (("baseline_peregrine_zem_zev", 3, None, 8.0), ("canuto2013", 1, None, 8.0),
+        ("hover50", 0, None, None), ("hover50", 2, "fixed", 12.0))
+
+# an unrelated model: a free body under MuJoCo's own gravity, with userdata slots of its own (the
+# last four hold mjlander's marker with no plant behind it), compiled between the runs' ticks
+UNRELATED = """<mujoco><size nuserdata="6"/><option timestep="0.002"/><worldbody>
+<body pos="0 0 10"><freejoint/><geom size="0.1" mass="2"/></body></worldbody></mujoco>"""
+
+
+def _scenario(name: str, stepping: str | None, duration_s: float | None):
+    sc = scenario_mod.load(name).with_duration(duration_s)
+    if stepping is not None:
+        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping=stepping))
+    return sc
+
+
+def _build(run):
+    name, seed, stepping, duration_s = run
+    return Simulation(_scenario(name, stepping, duration_s), seed=seed)
+
+
+def _alone(run) -> dict:
+    return run_report.deterministic(_build(run).run().report)
+
+
+def _unrelated_state(steps: int = 25) -> np.ndarray:
+    """Compile the unrelated model, mark its userdata as mjlander's would be, step it."""
+    m = mujoco.MjModel.from_xml_string(UNRELATED)
+    d = mujoco.MjData(m)
+    d.userdata.view(np.int64)[-4:] = (callbacks.MARKER, 12345, 0, 0)  # bound to no plant
+    mujoco.mj_step(m, d, steps)
+    return np.concatenate([d.qpos, d.qvel, d.qfrc_passive, d.xfrc_applied.ravel()])
+
+
+class _Driver:
+    """One run flown a tick at a time by its scenario's controller."""
+
+    def __init__(self, run):
+        self.sim = _build(run)
+        self.packet = self.sim.reset()
+        self.sim.controller.reset(self.sim.vehicle, self.sim.scenario.sim.control_period_s,
+                                  self.sim.controller_seed)
+
+    def tick(self) -> None:
+        self.packet = self.sim.step(self.sim.controller.step(self.sim.t_s, self.packet))
+
+
+def test_runs_interleaved_tick_by_tick_end_as_alone_and_leave_other_models_alone():
+    free_fall = _unrelated_state()  # no mjlander callback installed yet
+    assert mujoco.get_mjcb_passive() is None
+    drivers = [_Driver(run) for run in RUNS]
+    rng = np.random.default_rng(7)
+    unrelated = []
+    while not all(d.sim.done for d in drivers):
+        flying = [d for d in drivers if not d.sim.done]
+        flying[int(rng.integers(len(flying)))].tick()  # any order
+        if rng.random() < 0.1:  # a compile and a user's steps between ticks
+            unrelated.append(_unrelated_state())
+    assert len(unrelated) > 20
+    for state in unrelated:
+        np.testing.assert_array_equal(state, free_fall)
+    assert mujoco.get_mjcb_passive() is None  # put back once the last run ended
+    assert mujoco.get_mju_user_warning() is None
+    for d, run in zip(drivers, RUNS):
+        assert run_report.deterministic(d.sim.report) == _alone(run), run
+
+
+def test_runs_in_threads_at_once_end_as_alone():
+    """Each run in a thread of its own (its MuJoCo calls one at a time), all at once, and a fifth
+    thread compiling and stepping unrelated models meanwhile."""
+    reports, errors, free_fall = {}, [], _unrelated_state()
+    stop = threading.Event()
+
+    def fly(k, run):
+        try:
+            d = _Driver(run)
+            while not d.sim.done:
+                d.tick()
+            reports[k] = run_report.deterministic(d.sim.report)
+        except BaseException as exc:  # reported below, with the run
+            errors.append((run, exc))
+
+    def meddle():
+        while not stop.is_set():
+            if not np.array_equal(_unrelated_state(), free_fall):
+                errors.append(("unrelated model", "felt a force"))
+
+    threads = [threading.Thread(target=fly, args=(k, run)) for k, run in enumerate(RUNS)]
+    other = threading.Thread(target=meddle)
+    other.start()
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    stop.set()
+    other.join()
+    assert not errors, errors
+    for k, run in enumerate(RUNS):
+        assert reports[k] == _alone(run), run
