@@ -45,8 +45,16 @@ def rotation_matrix(q_wxyz: np.ndarray) -> np.ndarray:
 
 
 def quat_rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """v rotated by the unit quaternion(s) q, broadcast over leading axes."""
+    """v rotated by the unit quaternion(s) q, broadcast over leading axes:
+    v + 2 u x (u x v + w v), u the vector part. One quaternion and one vector (every control
+    tick) in plain floats, the same operations in the same order as the broadcast form."""
     q, v = np.asarray(q_wxyz, float), np.asarray(v, float)
+    if q.shape == (4,) and v.shape == (3,):
+        w, ux, uy, uz = q.tolist()
+        vx, vy, vz = v.tolist()
+        tx, ty, tz = uy * vz - uz * vy + w * vx, uz * vx - ux * vz + w * vy, ux * vy - uy * vx + w * vz
+        return np.array([vx + 2.0 * (uy * tz - uz * ty), vy + 2.0 * (uz * tx - ux * tz),
+                         vz + 2.0 * (ux * ty - uy * tx)])
     u, w = q[..., 1:], q[..., :1]
     return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 

@@ -47,7 +47,6 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 class FaultSpecError(ValueError):
@@ -318,6 +317,8 @@ class Schedule:
                 changes[key] = (_rotate(value, np.array(f.vector)) if channel == "attitude"
                                 else value + np.array(f.vector))
             elif channel == "attitude":
+                from scipy.spatial.transform import Rotation  # local: a second to import
+
                 error = (Rotation.from_quat(getattr(truth, key), scalar_first=True).inv()
                          * Rotation.from_quat(value, scalar_first=True)).as_rotvec()
                 changes[key] = _rotate(getattr(truth, key), f.magnitude * error)
@@ -415,5 +416,7 @@ def _set_ctrl(physics, act: int, value: float) -> None:
 
 def _rotate(q_wxyz, rotvec) -> np.ndarray:
     """q * exp(rotvec): a rotation in body axes after q (the sensor models' error convention)."""
+    from scipy.spatial.transform import Rotation
+
     return (Rotation.from_quat(q_wxyz, scalar_first=True) * Rotation.from_rotvec(rotvec)).as_quat(
         scalar_first=True)

@@ -39,7 +39,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import exp1
 
 from mjlander_controllers.frames import enu_basis
 
@@ -66,6 +65,8 @@ def rock_cumulative_per_m2(k: float, d_m):
         return np.zeros_like(np.asarray(d_m, float))
     q = golombek_q(k)
     d = np.asarray(d_m, float)
+    from scipy.special import exp1  # local: scipy.special takes a third of a second to import
+
     return 4.0 * k * q / math.pi * (np.exp(-q * d) / d - q * exp1(q * d))
 
 

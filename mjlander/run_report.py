@@ -11,7 +11,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import mujoco
 
 from . import __version__
 
@@ -46,6 +45,8 @@ def error(scenario: str, controller: str | None, seed: int, reason: str,
 
 
 def versions() -> dict:
+    import mujoco  # local: the CLI imports this module before it knows it runs anything
+
     return {"mjlander": __version__, "mujoco": mujoco.__version__}
 
 

@@ -65,6 +65,37 @@ def test_check_env_passes(env_id):
     env.close()
 
 
+@pytest.mark.parametrize("env_id", [PEREGRINE, MARS])
+def test_stable_baselines3_check_env_passes(env_id):
+    """Stable-Baselines3's checker (the ``sb3`` extra; it needs PyTorch)."""
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    import warnings
+
+    env = gym.make(env_id)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_checker.check_env(env, warn=True)
+    env.close()
+    # its only remarks, advice both: the action Box is neither symmetric nor normalised, and
+    # float64 (the packet's own precision) rather than float32
+    unexpected = [str(w.message) for w in caught if not any(k in str(w.message) for k in (
+        "symmetric and normalized", "we recommend using np.float32"))]
+    assert not unexpected, unexpected
+
+
+def test_make_by_module_id_in_a_fresh_process():
+    """Gymnasium's documented form for a third-party environment, ``module:id``, imports the
+    registering module itself: nothing of mjlander imported first."""
+    code = ("import sys, gymnasium\n"
+            "assert 'mjlander' not in sys.modules\n"
+            f"env = gymnasium.make('mjlander.envs:{PEREGRINE}')\n"
+            "obs, info = env.reset(seed=0)\n"
+            "print(type(env.unwrapped).__name__, obs.shape)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["LanderEnv", "(19,)"]
+
+
 def test_spaces_are_the_vehicles_actuators_and_the_packet():
     env = make(PEREGRINE)  # a fixed-thrust main engine, 12 side jets, 0.05 s control period
     assert env.action_space.dtype == np.float64 and env.observation_space.dtype == np.float64

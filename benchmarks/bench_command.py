@@ -1,0 +1,119 @@
+"""Whole commands against their floors, side by side in one run (wall time of each process, from
+start to exit; medians of ``--reps``, alternating):
+
+* ``mjlander run SCENARIO --quiet`` against the floor: a bare script that imports mujoco, compiles
+  the same vehicle's scene (contacts off) and calls ``mj_step`` as many times as the run steps
+  (four per coarse RK4 step, one per fine or settling step, the counts from the run's report);
+* the same run cold: numba's on-disk cache of the compiled callback removed first, as after
+  ``pip install`` (``--cold``);
+* ``mjlander --help`` against ``python -c "import mujoco"``.
+
+Each mjlander command runs as ``python -m mjlander.cli ...`` (what the ``mjlander`` script runs).
+``--before DIR``: the same commands from another source tree too (``git archive REV | tar -x -C
+DIR``, with ``DIR/mjlander_controllers`` a link to ``DIR/controllers`` and ``DIR/mjlander/_assets``
+to ``DIR/assets``), on PYTHONPATH, in the same alternation.
+
+    nice -n 10 python benchmarks/bench_command.py [--scenario hover50] [--reps 5] [--cold] [--before DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+FLOOR = """
+import sys, mujoco
+path, n = sys.argv[1], int(sys.argv[2])
+m = mujoco.MjModel.from_xml_path(path)
+m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+d = mujoco.MjData(m)
+mujoco.mj_step(m, d, n)
+"""
+
+
+def wall(cmd: list[str], tree: str | None = None) -> float:
+    env = dict(os.environ, PYTHONPATH=tree) if tree else None
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    return time.perf_counter() - t0
+
+
+def steps_of(scenario: str) -> tuple[str, int]:
+    """The scene file and the mj_step calls of one run of the scenario."""
+    from mjlander import scenario as scenario_mod
+    from mjlander.paths import asset_path
+    from mjlander.planets import PLANETS
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run.json"
+        subprocess.run([sys.executable, "-m", "mjlander.cli", "run", scenario, "--quiet", "--json",
+                        str(out)], check=True, stdout=subprocess.DEVNULL)
+        rep = json.loads(out.read_text())
+    sc = scenario_mod.load(scenario)
+    st = rep["stepping"] or {"coarse": 0, "fine": round(rep["sim_time_s"] / sc.sim.timestep_s)}
+    stages = 4 if sc.sim.coarse_integrator == "RK4" else 1
+    settle = round(sc.sim.settle_time_s / sc.sim.timestep_s) if rep["touchdown"] else 0
+    scene = asset_path(sc.vehicle.model, f"scene_{PLANETS[sc.environment.planet].name}.xml")
+    return str(scene), stages * st["coarse"] + st["fine"] + settle
+
+
+def numba_cache_files() -> list[Path]:
+    import mjlander
+
+    return sorted(Path(mjlander.__file__).parent.glob("__pycache__/callbacks.*.nb[ic]"))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--scenario", default="hover50")
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--cold", action="store_true", help="also the run with no numba cache")
+    ap.add_argument("--before", metavar="DIR", help="also the commands from this source tree")
+    args = ap.parse_args()
+    scene, n = steps_of(args.scenario)
+    cli = [sys.executable, "-m", "mjlander.cli"]
+    with tempfile.NamedTemporaryFile("w", suffix=".py", delete=False) as f:
+        f.write(FLOOR)
+    run = f"mjlander run {args.scenario} (warm)"
+    cases = {  # name: (command, source tree)
+        "floor: import mujoco, compile, mj_step": ([sys.executable, f.name, scene, str(n)], None),
+        run: (cli + ["run", args.scenario, "--quiet"], None),
+        'python -c "import mujoco"': ([sys.executable, "-c", "import mujoco"], None),
+        "mjlander --help": (cli + ["--help"], None),
+    }
+    if args.cold:
+        cases[f"mjlander run {args.scenario} (cold: no numba cache)"] = cases[run]
+    if args.before:
+        cases[f"before: {run}"] = (cases[run][0], args.before)
+        cases["before: mjlander --help"] = (cases["mjlander --help"][0], args.before)
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    for cmd, tree in {(tuple(c), t) for c, t in cases.values()}:
+        wall(list(cmd), tree)  # caches written, files in the OS cache
+    for _ in range(args.reps):
+        for name, (cmd, tree) in cases.items():
+            if "cold" in name:
+                for p in numba_cache_files():
+                    p.unlink()
+            times[name].append(wall(cmd, tree))
+    os.unlink(f.name)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    floor, imp = med["floor: import mujoco, compile, mj_step"], med['python -c "import mujoco"']
+    print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end; {args.reps} "
+          f"repetitions, alternating; {n} mj_step calls in the floor")
+    print("| command | wall, median (range) [s] | ratio |")
+    print("|---|---|---|")
+    for name, v in times.items():
+        base = imp if name.endswith("mjlander --help") else floor
+        ratio = "1.00 (floor)" if name.startswith(("floor", "python")) else f"{med[name] / base:.2f}x"
+        print(f"| {name} | {med[name]:.3f} ({min(v):.3f}-{max(v):.3f}) | {ratio} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,110 @@
+"""A stress test of `mjlander.envs` in one process, repeated (on demand; minutes):
+
+* each round, in a fresh ``python -X faulthandler`` process: both environments through
+  Gymnasium's ``check_env`` and, where installed, Stable-Baselines3's, then ``--steps`` random
+  steps on each (reset at every episode's end), all in that one process; a round passes when
+  the process exits 0 (no signal: a segfault or an abort is a negative code) and its stderr holds
+  no "Exception ignored" and no faulthandler dump;
+* then ``--vector-workers`` environments in one ``gymnasium.vector.SyncVectorEnv`` through
+  ``--resets`` environment resets (vector resets of all workers), with a step between each.
+
+    python benchmarks/stress_envs.py [--rounds 20] [--steps 1000] [--vector-workers 8] [--resets 1000]
+
+Exit 0 when every round and the vector run pass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+ROUND = """
+import sys
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
+try:
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+except ImportError:
+    sb3_check_env = None
+steps = int(sys.argv[1])
+for env_id in ("mjlander.envs:mjlander/Pontani2023Terminal-v0",
+               "mjlander.envs:mjlander/Canuto2013Mars-v0"):
+    check_env(gym.make(env_id).unwrapped, skip_render_check=True)
+    if sb3_check_env is not None:
+        sb3_check_env(gym.make(env_id), warn=False)
+    env = gym.make(env_id)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        if term or trunc:
+            env.reset()
+    env.close()
+print("round done", "sb3" if sb3_check_env is not None else "no sb3")
+"""
+
+VECTOR = """
+import sys
+import gymnasium as gym
+import numpy as np
+workers, resets = int(sys.argv[1]), int(sys.argv[2])
+envs = gym.vector.SyncVectorEnv([lambda: gym.make("mjlander.envs:mjlander/Canuto2013Mars-v0")] * workers)
+envs.action_space.seed(0)
+done = 0
+k = 0
+while done < resets:
+    envs.reset(seed=list(range(k, k + workers)))
+    k += workers
+    done += workers
+    envs.step(envs.action_space.sample())
+envs.close()
+print("vector done", done)
+"""
+
+
+def failed(proc: subprocess.CompletedProcess) -> str | None:
+    if proc.returncode != 0:
+        return f"exit {proc.returncode}" + (" (a signal)" if proc.returncode < 0 else "")
+    for marker in ("Exception ignored", "Fatal Python error", "Segmentation fault"):
+        if marker in proc.stderr:
+            return f"stderr has {marker!r}"
+    return None
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--rounds", type=int, default=20)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--vector-workers", type=int, default=8)
+    ap.add_argument("--resets", type=int, default=1000)
+    args = ap.parse_args()
+    bad = 0
+    for k in range(args.rounds):
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-X", "faulthandler", "-c", ROUND, str(args.steps)],
+                              capture_output=True, text=True)
+        why = failed(proc)
+        bad += why is not None
+        print(f"round {k + 1}/{args.rounds}: {why or 'clean'} ({time.perf_counter() - t0:.0f} s; "
+              f"{proc.stdout.strip()})", flush=True)
+        if why:
+            print(proc.stderr[-4000:], file=sys.stderr)
+    if args.resets:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-X", "faulthandler", "-c", VECTOR,
+                               str(args.vector_workers), str(args.resets)],
+                              capture_output=True, text=True)
+        why = failed(proc)
+        bad += why is not None
+        print(f"SyncVectorEnv of {args.vector_workers} through {args.resets} resets: "
+              f"{why or 'clean'} ({time.perf_counter() - t0:.0f} s)", flush=True)
+        if why:
+            print(proc.stderr[-4000:], file=sys.stderr)
+    print("all clean" if not bad else f"{bad} failed")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
