@@ -1,5 +1,7 @@
 """Environment steps per second of `mjlander.envs` beside Gymnasium's LunarLander-v3, on one machine
-in one run: a single environment, and `gymnasium.vector.AsyncVectorEnv` with 1 and 2 workers.
+in one run: a single environment, a `gymnasium.vector.SyncVectorEnv` of 8 and an
+`gymnasium.vector.AsyncVectorEnv` of 2 workers; and the memory of 64 environments in one process
+(the resident set after each is built and reset, less before, over 64).
 
     nice -n 10 python benchmarks/bench_envs.py [--seconds 20]
 
@@ -48,8 +50,9 @@ def single_rate(env_id: str, seconds: float) -> float:
     return rate
 
 
-def vector_rate(env_id: str, workers: int, seconds: float) -> float:
-    envs = gym.vector.AsyncVectorEnv([lambda: gym.make(env_id)] * workers)
+def vector_rate(env_id: str, workers: int, seconds: float, sync: bool = False) -> float:
+    kind = gym.vector.SyncVectorEnv if sync else gym.vector.AsyncVectorEnv
+    envs = kind([lambda: gym.make(env_id)] * workers)
     envs.action_space.seed(0)
     envs.reset(seed=list(range(workers)))
     for _ in range(WARMUP_STEPS // workers):
@@ -61,6 +64,26 @@ def vector_rate(env_id: str, workers: int, seconds: float) -> float:
     rate = n / (time.perf_counter() - t0)
     envs.close()
     return rate
+
+
+def rss_kib() -> int:
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+
+
+def memory_per_env_mib(env_id: str, n: int = 64) -> float:
+    """Resident memory per environment of n built and reset in this process [MiB]."""
+    import gc
+
+    gc.collect()
+    before = rss_kib()
+    envs = [gym.make(env_id) for _ in range(n)]
+    for k, env in enumerate(envs):
+        env.reset(seed=k)
+    per = (rss_kib() - before) / n / 1024.0
+    for env in envs:
+        env.close()
+    return per
 
 
 def available(env_id: str) -> str | None:
@@ -76,7 +99,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--reps", type=int, default=3)
     args = ap.parse_args()
-    configs = [("single env", 0), ("AsyncVectorEnv, 1 worker", 1), ("AsyncVectorEnv, 2 workers", 2)]
+    configs = [("single env", 0), ("SyncVectorEnv, 8", -8), ("AsyncVectorEnv, 2 workers", 2)]
     missing = {e: why for e in ENVS if (why := available(e)) is not None}
     rates: dict[tuple[str, int], list[float]] = {}
     for _ in range(args.reps):
@@ -84,19 +107,21 @@ def main() -> None:
             if env_id in missing:
                 continue
             for _, w in configs:
-                r = single_rate(env_id, args.seconds) if w == 0 else vector_rate(env_id, w, args.seconds)
+                r = (single_rate(env_id, args.seconds) if w == 0 else
+                     vector_rate(env_id, abs(w), args.seconds, sync=w < 0))
                 rates.setdefault((env_id, w), []).append(r)
     print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end; "
           f"{args.seconds:g} s per measurement, {args.reps} repetitions")
-    print("| environment | " + " | ".join(c for c, _ in configs) + " |")
-    print("|---|" + "---|" * len(configs))
+    memory = {e: memory_per_env_mib(e) for e in ENVS if e not in missing}
+    print("| environment | " + " | ".join(c for c, _ in configs) + " | RSS per env of 64 [MiB] |")
+    print("|---|" + "---|" * (len(configs) + 1))
     for env_id in ENVS:
         if env_id in missing:
             print(f"| `{env_id}` | not measured: {missing[env_id]} |")
             continue
         cells = [f"{statistics.median(rates[env_id, w]):,.0f} ({min(rates[env_id, w]):,.0f}-"
                  f"{max(rates[env_id, w]):,.0f})" for _, w in configs]
-        print(f"| `{env_id}` | " + " | ".join(cells) + " |")
+        print(f"| `{env_id}` | " + " | ".join(cells) + f" | {memory[env_id]:.1f} |")
 
 
 if __name__ == "__main__":

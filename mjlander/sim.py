@@ -189,6 +189,8 @@ class Simulation:
     def fail(self, exc: BaseException) -> None:
         """End the run in ``error`` for an exception its driver caught (the flight software's):
         a plugin's bug ends the run, not the program. The user's Ctrl-C is raised again."""
+        if self._phase != "flying":
+            raise RuntimeError("fail() of a run that is not flying")
         self._end(self._ending(exc))
 
     def close(self) -> None:
@@ -248,7 +250,9 @@ class Simulation:
         return "error", f"{type(exc).__name__}: {exc}" + (
             f" ({where['file']}:{where['line']} in {where['function']})" if where else ""), error
 
-    def _begin(self) -> None:
+    def _begin(self) -> tuple[str, str, None] | None:
+        """The initial state, the listeners started, the guards and the stepper built; then the
+        first tick's packet (None), or how the run ended."""
         sc, ph, init = self.scenario, self.physics, self.initial
         ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
         ph.follow_terrain(3.0 * sc.sim.control_period_s)
