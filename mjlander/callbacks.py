@@ -633,16 +633,21 @@ def _sources_stamp() -> int:
 
 
 _COMPILE_LOCK = threading.Lock()
+_CALLBACK: list = []  # the one compiled callback of this process, once built
 
 
-@functools.cache
 def _compiled_passive():
     """The C callback, compiled on first use after an install (about a second) and cached on
-    disk by numba: later processes load it (`_make_passive`)."""
-    with _COMPILE_LOCK:
-        offsets = struct_offsets()
-        build = (offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS, _sources_stamp())
-        return cfunc(types.void(types.voidptr, types.voidptr), cache=True)(_make_passive(build))
+    disk by numba: later processes load it (`_make_passive`). One per process, whichever thread
+    asks first."""
+    if not _CALLBACK:
+        with _COMPILE_LOCK:
+            if not _CALLBACK:
+                offsets = struct_offsets()
+                build = (offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS, _sources_stamp())
+                _CALLBACK.append(cfunc(types.void(types.voidptr, types.voidptr), cache=True)(
+                    _make_passive(build)))
+    return _CALLBACK[0]
 
 
 # ---- the MuJoCo build's struct layout -------------------------------------------------------------
