@@ -39,10 +39,14 @@ mujoco.mj_step(m, d, n)
 
 
 def wall(cmd: list[str], tree: str | None = None) -> float:
+    """Seconds from start to exit, run from an empty folder (as a user would: ``python -m`` puts
+    the working folder first on sys.path, before PYTHONPATH)."""
     env = dict(os.environ, PYTHONPATH=tree) if tree else None
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-    return time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as cwd:
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       env=env, cwd=cwd)
+        return time.perf_counter() - t0
 
 
 def steps_of(scenario: str) -> tuple[str, int]:

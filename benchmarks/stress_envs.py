@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
+import tempfile
 import time
 
 ROUND = """
@@ -64,6 +65,14 @@ print("vector done", done)
 """
 
 
+def python(*args: str) -> subprocess.CompletedProcess:
+    """``python -X faulthandler ARGS`` from an empty folder (``-c`` puts the working folder first
+    on sys.path: a checkout there would shadow the installed package or PYTHONPATH)."""
+    with tempfile.TemporaryDirectory() as cwd:
+        return subprocess.run([sys.executable, "-X", "faulthandler", *args], capture_output=True,
+                              text=True, cwd=cwd)
+
+
 def failed(proc: subprocess.CompletedProcess) -> str | None:
     if proc.returncode != 0:
         return f"exit {proc.returncode}" + (" (a signal)" if proc.returncode < 0 else "")
@@ -83,8 +92,7 @@ def main() -> int:
     bad = 0
     for k in range(args.rounds):
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-X", "faulthandler", "-c", ROUND, str(args.steps)],
-                              capture_output=True, text=True)
+        proc = python("-c", ROUND, str(args.steps))
         why = failed(proc)
         bad += why is not None
         print(f"round {k + 1}/{args.rounds}: {why or 'clean'} ({time.perf_counter() - t0:.0f} s; "
@@ -93,9 +101,7 @@ def main() -> int:
             print(proc.stderr[-4000:], file=sys.stderr)
     if args.resets:
         t0 = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-X", "faulthandler", "-c", VECTOR,
-                               str(args.vector_workers), str(args.resets)],
-                              capture_output=True, text=True)
+        proc = python("-c", VECTOR, str(args.vector_workers), str(args.resets))
         why = failed(proc)
         bad += why is not None
         print(f"SyncVectorEnv of {args.vector_workers} through {args.resets} resets: "

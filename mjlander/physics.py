@@ -270,8 +270,8 @@ class Physics:
     # ---- callbacks -------------------------------------------------------------------------
     def set_jet_noise(self, samples: np.ndarray, t0_s: float = 0.0) -> None:
         """Eq. (60) samples r_n,j / (F0 noise_fraction) per torque axis, shape (3, n), one every
-        noise_sample_s from t0_s. The array is used in place (it must stay alive and C-ordered);
-        while the callbacks are installed, a call with the same array just moves t0_s."""
+        noise_sample_s from t0_s. The array is used in place (C-ordered; the plant's context keeps
+        it alive); a call with the same array just moves t0_s."""
         if samples is self.jet_noise:  # the per-tick case: only t0 moves
             self.jet_noise_t0_s = float(t0_s)
             self.context.write_jet_noise_start(self.jet_noise_t0_s)
