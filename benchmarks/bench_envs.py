@@ -72,18 +72,24 @@ def rss_kib() -> int:
 
 
 def memory_per_env_mib(env_id: str, n: int = 64) -> float:
-    """Resident memory per environment of n built and reset in this process [MiB]."""
-    import gc
+    """Resident memory per environment of n built and reset in a fresh process [MiB] (one env
+    built and reset first: the imports and the compiled code are not counted)."""
+    import subprocess
+    import sys
 
-    gc.collect()
+    out = subprocess.run([sys.executable, __file__, "--memory-of", env_id, "--n", str(n)],
+                         capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
+
+
+def _memory_here(env_id: str, n: int) -> None:
+    first = gym.make(env_id)
+    first.reset(seed=0)
     before = rss_kib()
     envs = [gym.make(env_id) for _ in range(n)]
     for k, env in enumerate(envs):
         env.reset(seed=k)
-    per = (rss_kib() - before) / n / 1024.0
-    for env in envs:
-        env.close()
-    return per
+    print((rss_kib() - before) / n / 1024.0)
 
 
 def available(env_id: str) -> str | None:
@@ -98,7 +104,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--memory-of", metavar="ENV_ID", help=argparse.SUPPRESS)
+    ap.add_argument("--n", type=int, default=64, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.memory_of:
+        return _memory_here(args.memory_of, args.n)
     configs = [("single env", 0), ("SyncVectorEnv, 8", -8), ("AsyncVectorEnv, 2 workers", 2)]
     missing = {e: why for e in ENVS if (why := available(e)) is not None}
     rates: dict[tuple[str, int], list[float]] = {}
