@@ -33,7 +33,7 @@ from .workers import WorkersFailed
 DESCRIPTION = """\
 A MuJoCo 6-DOF sandbox for powered descent and landing on the Moon and Mars.
 
-  mjlander run hover50                  a 50-m hover to touchdown, in about a second
+  mjlander run hover50                  a 50-m hover to touchdown, in a few seconds
   mjlander run SCENARIO --json FILE     one run: its verdict, and its report in FILE
   mjlander mc SCENARIO -n N             a Monte Carlo campaign over the scenario's [dispersions]
   mjlander report DIR                   DIR/report.md for a campaign
