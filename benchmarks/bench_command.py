@@ -1,5 +1,7 @@
-"""Whole commands against their floors, side by side in one run (wall time of each process, from
-start to exit; medians of ``--reps``, alternating):
+"""Whole commands against their floors, side by side in one run: the wall time of each process from
+start to exit, medians of ``--reps``, alternating.
+
+The commands and their floors:
 
 * ``mjlander run SCENARIO --quiet`` against the floor: a bare script that imports mujoco, compiles
   the same vehicle's scene (contacts off) and calls ``mj_step`` as many times as the run steps

@@ -1,4 +1,7 @@
-"""A stress test of `mjlander.envs` in one process, repeated (on demand; minutes):
+"""A stress test of `mjlander.envs`, run on demand (minutes): many environments, checkers and steps in
+one process, in fresh processes in a row.
+
+What it runs:
 
 * each round, in a fresh ``python -X faulthandler`` process: both environments through
   Gymnasium's ``check_env`` and, where installed, Stable-Baselines3's, then ``--steps`` random
