@@ -33,6 +33,26 @@ after ``delay_s``. It lasts ``duration_s`` (default: the rest of the flight). A 
 inside a tick are switching edges: multi-rate stepping cuts its steps there (the fixed reference
 rounds them to its step). Sensor faults act on the packets of the ticks within [onset, end).
 
+Faults compose. Any number may act on one target at once, and each onset or end sets the
+target's value again from every fault acting then, never back to the nominal value while another
+still acts:
+
+- thrust: the factors multiply (``jet_thrust_scale``, ``thrust_scale``; ``engine_out`` is a factor
+  0, so an engine out stays out whatever else starts or ends);
+- ``valve_lag``: the slowest valve, the largest time constant acting;
+- ``thrust_misalignment``: the turns one after another, in onset order;
+- ``gimbal_stuck``: locked while any acts; ``propellant_leak``: the flows add; ``com_offset``: the
+  offsets add;
+- held commands (``jet_stuck_closed``, ``jet_stuck_open``, ``throttle_stuck``): a stuck valve
+  overrides the command; among holds on one actuator the latest onset rules (the later entry on a
+  tie) and, when it ends, the hold that ruled before it if it still acts, else the command.
+  ``throttle_stuck`` holds the value the throttle had at its onset, another hold's included;
+- a held command and a factor on one actuator act on different things (the valve, the thrust) and
+  both hold: stuck open at thrust scale 0.5 gives half the blowdown thrust;
+- sensor faults act on each packet in a fixed order whatever the entries' order: the freeze
+  (overlapping freezes are one, repeating the packet before the first), the noise scales (they
+  multiply), the biases (they add), the dropouts (NaN wins).
+
 Each run draws from its own seed whether each fault happens (``probability``) and, with ``pick_one``,
 one member of a group target; the run report's ``faults`` block says what was drawn and when each
 became active. Onset, duration and magnitude are dispersed like any scenario value
@@ -231,8 +251,8 @@ class _Active:
         self.onset_s = (fault.start_s + fault.delay_s) if fault.trigger == "time" else None
         self.stage = 0  # a plant fault: 0 pending, 1 its change scheduled, 2 its end scheduled
         self.announced = False
+        self.on = False  # a plant fault: its change in place
         self.held: dict[int, float] = {}  # throttle_stuck: the held ctrl per actuator
-        self.frozen = None  # sensor_frozen: the packet repeated
 
     @property
     def end_s(self) -> float | None:
@@ -268,7 +288,10 @@ class Schedule:
                 raise FaultSpecError(f"faults[{i}].{exc}") from None
             self.items.append(_Active(i, f, targets, rng))
         self.announce = announce  # (t_s, name, text): an event for the listeners
-        self._last_packet = None
+        self._last_raw = None  # the previous tick's packet before the faults
+        self._frozen = None  # the packet a freeze repeats
+        self._gimbal_locked = False
+        self._tick_t, self._held_acts = 0.0, set()
 
     def begin_tick(self, t: float, telemetry) -> None:
         """Onsets of the altitude and phase triggers met at this tick (``telemetry``: the
@@ -295,18 +318,20 @@ class Schedule:
         if not self.items:
             return packet
         out = packet
-        for it in self.items:
-            if it.fault.kind in SENSOR_KINDS and it.acts_at(t):
-                out = self._corrupt(it, out, physics)
-        self._last_packet = out
+        acting = [it for it in self.items if it.fault.kind in SENSOR_KINDS and it.acts_at(t)]
+        if not any(it.fault.kind == "sensor_frozen" for it in acting):
+            self._frozen = None  # overlapping freezes are one: the packet before the first
+        elif self._frozen is None:
+            self._frozen = self._last_raw if self._last_raw is not None else packet
+        for it in sorted(acting, key=lambda it: (SENSOR_ORDER.index(it.fault.kind), it.index)):
+            out = self._corrupt(it, out, physics)
+        self._last_raw = packet
         return out
 
     def _corrupt(self, it: _Active, packet, physics):
         f = it.fault
         if f.kind == "sensor_frozen":
-            if it.frozen is None:
-                it.frozen = self._last_packet if self._last_packet is not None else packet
-            return dataclasses.replace(it.frozen, pad_contact=packet.pad_contact)
+            return dataclasses.replace(self._frozen, pad_contact=packet.pad_contact)
         changes = {}
         truth = physics.state() if f.kind == "sensor_noise_scale" else None
         for channel in it.targets:
@@ -333,6 +358,7 @@ class Schedule:
         if not self.items:
             return edges
         self._announce(t, period_s)
+        self._tick_t, self._held_acts = t, set()
         commanded = self.physics.data.ctrl.copy()
         out = list(edges)
         for it in self.items:
@@ -358,46 +384,119 @@ class Schedule:
             out.append(FaultEdge(offset, action))
 
     def _hold(self, it: _Active, a: float, b: float, period_s: float, commanded, edges, out):
-        """A held ctrl over [a, b) of the tick: set at a, the command's edges in it dropped, the
-        command's value restored at b."""
-        acts = [self._actuator(n) for n in it.targets]
+        """The held ctrl of every actuator this hold targets, over the tick, composed with the
+        other holds on it (`compose_holds`); the command's edges where a hold rules dropped."""
         if a >= period_s or b <= 0.0:
             return out
-        out = [e for e in out if isinstance(e, FaultEdge) or e.actuator not in acts
-               or not max(a, 0.0) <= e.offset_s < b]
-        for act in acts:
-            value = HOLDS[it.fault.kind]
-            if value is None:
-                value = it.held.setdefault(act, _ctrl_at(act, max(a, 0.0), commanded, edges))
-            self._at(max(a, 0.0), lambda p, act=act, v=value: _set_ctrl(p, act, v), out)
-            if b < period_s:
-                restore = _ctrl_at(act, b, commanded, edges)
-                out.append(FaultEdge(b, lambda p, act=act, v=restore: _set_ctrl(p, act, v)))
+        for act in (self._actuator(n) for n in it.targets):
+            if act in self._held_acts:
+                continue  # laid out already this tick, with every hold on it
+            self._held_acts.add(act)
+            out = self._lay_out_holds(act, period_s, commanded, edges, out)
+        return out
+
+    def _lay_out_holds(self, act: int, period_s: float, commanded, edges, out):
+        t = self._tick_t
+        holds = sorted((h for h in self.items if h.drawn and h.onset_s is not None
+                        and h.fault.kind in HOLDS and self._actuator_name(act) in h.targets
+                        and h.onset_s - t < period_s and h.end_s - t > 0.0),
+                       key=lambda h: (h.onset_s, h.index))
+        spans = []  # (start, end, value) in the tick, in rising priority
+        for h in holds:
+            a, b = max(h.onset_s - t, 0.0), min(h.end_s - t, period_s)
+            value = HOLDS[h.fault.kind]
+            if value is None:  # throttle_stuck: what the valve was at its onset, holds included
+                value = h.held.setdefault(act, compose_holds(
+                    a, spans, lambda x: _ctrl_at(act, x, commanded, edges)))
+            spans.append((a, b, value))
+        points = sorted({0.0, *(x for a, b, _ in spans for x in (a, b) if x < period_s)})
+        ruled = [(x, compose_holds(x, spans, None)) for x in points]
+        out = [e for e in out if isinstance(e, FaultEdge) or e.actuator != act
+               or compose_holds(e.offset_s, spans, None) is None]
+        for x, value in ruled:
+            if value is None:  # no hold from here: the command's value at x
+                if x == 0.0:
+                    continue
+                value = _ctrl_at(act, x, commanded, edges)
+            self._at(x, lambda p, act=act, v=value: _set_ctrl(p, act, v), out)
         return out
 
     def _actuator(self, name: str) -> int:
         return self.physics.model.actuator(name).id
 
+    def _actuator_name(self, act: int) -> str:
+        return self.physics.model.actuator(act).name
+
     def _apply(self, it: _Active, on: bool) -> None:
-        """Put a plant fault's change in place (on) or take it back."""
+        """A plant fault's onset (on) or end: its actuators' (or the vehicle's) value composed
+        again from every plant fault acting on them then (`compose`)."""
         ph, f = self.physics, it.fault
         ph.fault_changes += 1
+        it.on = on
+        acting = [x for x in self.items if x.on]
         acts = [self._actuator(n) for n in it.targets if n not in ("vehicle", "gimbal")]
         if f.kind in ("jet_thrust_scale", "thrust_scale", "engine_out"):
-            ph.set_thrust_scale(acts, (0.0 if f.kind == "engine_out" else f.magnitude) if on else 1.0)
+            for act, name in zip(acts, it.targets):
+                ph.set_thrust_scale([act], compose("thrust_scale", acting, name))
         elif f.kind == "valve_lag":
-            ph.set_lag_time_constant(acts, f.magnitude if on else None)
+            for act, name in zip(acts, it.targets):
+                ph.set_lag_time_constant([act], compose("valve_lag", acting, name))
         elif f.kind == "thrust_misalignment":
-            ph.set_thrust_rotation(acts, np.array(f.vector) if on else np.zeros(3))
+            for act, name in zip(acts, it.targets):
+                ph.set_thrust_rotation([act], compose("thrust_misalignment", acting, name))
         elif f.kind == "gimbal_stuck":
-            ph.lock_gimbal(on)
+            locked = compose("gimbal_stuck", acting, "gimbal")
+            if locked != self._gimbal_locked:
+                self._gimbal_locked = locked
+                ph.lock_gimbal(locked)
         elif f.kind == "propellant_leak":
-            ph.set_leak(f.magnitude if on else 0.0)
+            ph.set_leak(compose("propellant_leak", acting, "vehicle"))
         elif f.kind == "com_offset":
-            ph.set_com_offset(np.array(f.vector) if on else np.zeros(3))
+            ph.set_com_offset(compose("com_offset", acting, "vehicle"))
 
     def report(self) -> list[dict]:
         return [it.report() for it in self.items]
+
+
+SCALE_KINDS = ("jet_thrust_scale", "thrust_scale", "engine_out")
+SENSOR_ORDER = ("sensor_frozen", "sensor_noise_scale", "sensor_bias", "sensor_dropout")
+
+
+def compose(channel: str, acting: list, target: str):
+    """The value of one plant channel on one target (an actuator's name, ``gimbal`` or
+    ``vehicle``) with these faults acting (`_Active`s, any kinds): the composition rule of the
+    module's docstring. ``channel``: thrust_scale (a factor), valve_lag (a time constant [s] or
+    None: the vehicle's), thrust_misalignment (a rotation vector, body axes [rad]), gimbal_stuck
+    (locked or not), propellant_leak [kg/s], com_offset (body axes [m])."""
+    kinds = SCALE_KINDS if channel == "thrust_scale" else (channel,)
+    on = sorted((x for x in acting if x.fault.kind in kinds and target in x.targets),
+                key=lambda x: (x.onset_s, x.index))
+    if channel == "thrust_scale":  # scales multiply; an engine out is a factor 0
+        return math.prod(0.0 if x.fault.kind == "engine_out" else x.fault.magnitude for x in on)
+    if channel == "valve_lag":  # the slowest valve
+        return max((x.fault.magnitude for x in on), default=None)
+    if channel == "thrust_misalignment":  # the turns one after another, in onset order
+        turn = Rotation.identity()
+        for x in on:
+            turn = Rotation.from_rotvec(x.fault.vector) * turn
+        return turn.as_rotvec()
+    if channel == "gimbal_stuck":
+        return bool(on)
+    if channel == "propellant_leak":  # the flows add
+        return float(sum(x.fault.magnitude for x in on))
+    if channel == "com_offset":  # the offsets add
+        return np.sum([x.fault.vector for x in on], axis=0) if on else np.zeros(3)
+    raise ValueError(f"no plant channel '{channel}'")
+
+
+def compose_holds(x: float, spans: list, fallback: Callable[[float], float] | None):
+    """The held ctrl at ``x`` into a tick: that of the hold with the latest onset (later entry on
+    a tie) among ``spans`` ((start, end, value) in rising priority) acting at x; where none
+    acts, ``fallback(x)`` (the command) or None."""
+    for a, b, value in reversed(spans):
+        if a <= x < b:
+            return value
+    return None if fallback is None else fallback(x)
 
 
 def _ctrl_at(act: int, offset: float, commanded, edges) -> float:
