@@ -17,6 +17,44 @@ import numpy as np
 from mjlander_controllers.api import ActuatorCommand
 
 
+# A fault's edge (`mjlander.faults.FaultEdge`, from an absolute time less the tick's start) closer
+# than this fraction of the tick to another edge is at that edge, and this close to the tick's start
+# or end is at it: edges at one instant computed from different sums differ by round-off, and
+# stepping the gap between them (a step of one ulp of the time, 1.7e-18 s at t = 0.011 s) made
+# MuJoCo report bad accelerations (tests/test_stepping.py, many edges). A command's own edges
+# (on-times from the tick's start) keep their exact times.
+EDGE_RESOLUTION = 1e-9
+
+
+def snap(offset_s: float, period_s: float) -> float:
+    """An offset into a tick with its round-off taken out: 0 or period_s within
+    EDGE_RESOLUTION x period_s of either, else unchanged."""
+    tol = EDGE_RESOLUTION * period_s
+    if abs(offset_s) < tol:
+        return 0.0
+    if abs(offset_s - period_s) < tol:
+        return period_s
+    return offset_s
+
+
+def edge_times(edges, period_s: float) -> list[tuple[float, list]]:
+    """The tick's edges grouped by time: (time into the tick, edges then, in their order), the
+    end of the tick last. A command's edges at their exact times; a fault's edge (no
+    ``actuator``) snapped (`snap`) and joined to a time within EDGE_RESOLUTION x period_s."""
+    tol = EDGE_RESOLUTION * period_s
+    at: dict[float, list] = {}
+    for e in edges:
+        if hasattr(e, "actuator"):
+            at.setdefault(e.offset_s, []).append(e)
+    for e in edges:
+        if not hasattr(e, "actuator"):
+            x = min(snap(e.offset_s, period_s), period_s)
+            near = [y for y in at if abs(y - x) < tol]
+            at.setdefault(min(near, key=lambda y: abs(y - x)) if near else x, []).append(e)
+    at.setdefault(period_s, [])
+    return sorted(at.items())
+
+
 class CommandError(ValueError):
     """A controller returned a command the plant cannot take."""
 

@@ -69,6 +69,8 @@ from typing import Any, Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .actuators import snap
+
 
 class FaultSpecError(ValueError):
     """A ``[[faults]]`` entry with a bad key or value (the message starts with its key)."""
@@ -364,7 +366,7 @@ class Schedule:
         for it in self.items:
             if not it.drawn or it.onset_s is None or it.fault.kind in SENSOR_KINDS:
                 continue
-            a, b = it.onset_s - t, it.end_s - t
+            a, b = snap(it.onset_s - t, period_s), snap(it.end_s - t, period_s)
             if it.fault.kind in HOLDS:
                 out = self._hold(it, a, b, period_s, commanded, edges, out)
                 continue
@@ -399,11 +401,13 @@ class Schedule:
         t = self._tick_t
         holds = sorted((h for h in self.items if h.drawn and h.onset_s is not None
                         and h.fault.kind in HOLDS and self._actuator_name(act) in h.targets
-                        and h.onset_s - t < period_s and h.end_s - t > 0.0),
+                        and snap(h.onset_s - t, period_s) < period_s
+                        and snap(h.end_s - t, period_s) > 0.0),
                        key=lambda h: (h.onset_s, h.index))
         spans = []  # (start, end, value) in the tick, in rising priority
         for h in holds:
-            a, b = max(h.onset_s - t, 0.0), min(h.end_s - t, period_s)
+            a = max(snap(h.onset_s - t, period_s), 0.0)
+            b = min(snap(h.end_s - t, period_s), period_s)
             value = HOLDS[h.fault.kind]
             if value is None:  # throttle_stuck: what the valve was at its onset, holds included
                 value = h.held.setdefault(act, compose_holds(

@@ -31,6 +31,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
+from .actuators import edge_times
 from .scenario import ScenarioError
 
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
@@ -229,13 +230,12 @@ class Stepper:
                                               FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
         done = 0.0
-        for offset in sorted({e.offset_s for e in edges}) + [period_s]:
+        for offset, now in edge_times(edges, period_s):
             if self._segment(offset - done, one_by_one):
                 return True
             done = offset
-            for e in edges:
-                if e.offset_s == offset:
-                    e.apply(ph)
+            for e in now:
+                e.apply(ph)
         return False
 
     def _must_release(self, period_s: float) -> bool:

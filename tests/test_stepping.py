@@ -520,3 +520,61 @@ def test_the_basilisk_benchmark_says_so_without_basilisk():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert "Basilisk is not installed (pip install 'mjlander[peers]'); skipped" in done.stdout
+
+
+# ---- many, coincident and near-tick edges ---------------------------------------------------------
+
+def _scale_one(starts, duration_s=0.01):
+    from mjlander.faults import Fault
+    return tuple(Fault("jet_thrust_scale", "jets", start_s=s, duration_s=duration_s, magnitude=1.0)
+                 for s in starts)
+
+
+EDGE_CLASSES = {  # jet_thrust_scale at 1.0 (the plant unchanged), hover50 ticks every 0.05 s
+    "many-1e-4-apart": [float(f"{i * 1e-4:.6g}") for i in range(450)],  # ends meet later onsets
+    "coincident": [0.0113] * 30 + [0.0013 + 0.01] * 30,
+    "at-a-tick": [0.05, 0.1, 0.15],
+    "1e-12-after-a-tick": [0.05 + 1e-12, 0.1 + 1e-12, 0.15 - 1e-12],
+    "sums-that-round": [0.1 * k + 0.01 * j for k in range(3) for j in range(10)],
+}
+
+
+@pytest.mark.parametrize("case", EDGE_CLASSES)
+def test_fault_edges_that_change_nothing_change_nothing(case):
+    """Edges that meet (a fault's end at another's onset, computed from different sums), coincide,
+    or fall on a tick or within round-off of one: the flight at thrust scale 1.0 is the flight
+    without them. Before edges closer than `actuators.EDGE_RESOLUTION` of a tick were one edge,
+    round-off cut steps of one ulp of the time (1.7e-18 s at 0.011 s), MuJoCo's arithmetic failed
+    on them (bad accelerations) and 200 such faults ended in 'state not finite'."""
+    base = _scenario("hover50", sim={"duration_s": 0.3})
+    steps = []
+    real_step = Physics.step
+
+    def counting(self, n=1):
+        steps.append(self.model.opt.timestep)
+        real_step(self, n)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Physics, "step", counting)
+        faulted = Simulation(base.with_overrides(faults=_scale_one(EDGE_CLASSES[case])), seed=0).run()
+    plain = Simulation(base, seed=0).run()
+    print(f"{case}: {len(steps)} step calls, shortest {min(steps):.3g} s; outcome "
+          f"{faulted.report['outcome']}")
+    assert faulted.report["outcome"] == plain.report["outcome"], faulted.report.get("reason")
+    assert min(steps) > actuators.EDGE_RESOLUTION * base.sim.control_period_s
+    for key in ("r_pci_m", "v_pci_mps"):
+        got, want = (np.array(r.report["final_state"][key]) for r in (faulted, plain))
+        # the steps cut differently: Euler's local error at these steps, far below a micrometre
+        assert np.linalg.norm(got - want) < 1e-6, (key, got - want)
+
+
+def test_edge_times_merge_a_faults_round_off_and_keep_a_commands_times():
+    from mjlander.faults import FaultEdge
+    E, noop = actuators.Edge, (lambda p: None)
+    f = [FaultEdge(0.02 + 1e-14, noop), FaultEdge(0.05 - 1e-14, noop), FaultEdge(1e-15, noop),
+         FaultEdge(0.03, noop), FaultEdge(0.03 + 1e-13, noop)]
+    edges = [E(0.02, 0, 1.0), E(0.05 - 1e-14, 1, 0.0)] + f
+    groups = actuators.edge_times(edges, 0.05)
+    assert [(t, [edges.index(e) for e in now]) for t, now in groups] == [
+        (0.0, [4]), (0.02, [0, 2]), (0.03, [5, 6]), (0.05 - 1e-14, [1, 3]), (0.05, [])]
+    assert actuators.edge_times([], 0.05) == [(0.05, [])]
