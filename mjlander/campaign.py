@@ -50,6 +50,7 @@ import io
 import json
 import math
 import os
+import stat
 import sys
 import tempfile
 import time
@@ -59,7 +60,7 @@ from typing import Any, Callable, Iterator
 from . import run_report
 from . import scenario as scenario_mod
 from . import workers as workers_mod
-from .fileio import check_folder, write_atomic, write_json
+from .fileio import check_folder, read_regular, write_atomic, write_json
 from .plugins import check_scenario
 from .scenario import Scenario, ScenarioError
 from .terminal import escape
@@ -226,11 +227,13 @@ def _explicit(obj: Any) -> Any:
 
 def load_config(out: Path) -> dict:
     path = Path(out) / "campaign.json"
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise CampaignError(f"{out}: no campaign here (campaign.json missing)")
     try:
-        config = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
+        config = json.loads(read_regular(path, CampaignError))
+    except RecursionError:
+        raise CampaignError(f"{path}: not valid JSON: nested too deeply") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CampaignError(f"{path}: not valid JSON: {exc}") from None
     if config.get("schema") != SCHEMA:
         raise CampaignError(f"{path}: schema {config.get('schema')!r}, expected {SCHEMA!r}")
@@ -277,15 +280,24 @@ class RunStore:
         for path in (self.out / "runs", self.csv, self.out / "runs.parquet"):  # written in,
             if path.is_symlink():  # never through: a campaign folder is data
                 raise CampaignError(f"{path}: a symlink; not written through")
+        runs = self.out / "runs"
+        if os.path.lexists(runs) and not runs.is_dir():
+            raise CampaignError(f"{runs}: not a directory (the runs' reports go there); move it "
+                                "away")
         if repair:
-            (self.out / "runs").mkdir(parents=True, exist_ok=True)
+            runs.mkdir(parents=True, exist_ok=True)
+            for entry in os.scandir(runs):  # written in: refused before any run, not after one
+                if entry.name.startswith("run_") and not entry.is_file(follow_symlinks=False):
+                    raise CampaignError(f"{entry.path}: not a regular file (a symlink, FIFO or "
+                                        "folder); not written through; move it away")
         self.header: list[str] = []
         self.rows: dict[int, dict] = {}
         if self.csv.exists():
             self._load(repair)
 
     def _load(self, repair: bool) -> None:
-        lines = self.csv.read_bytes().decode(errors="replace").splitlines(keepends=True)
+        lines = read_regular(self.csv, CampaignError).decode(errors="replace").splitlines(
+            keepends=True)
         if not lines:
             return
         self.header = next(csv.reader([lines[0]]), [])
@@ -314,8 +326,8 @@ class RunStore:
         if isinstance(k, bool) or not isinstance(k, int) or k < 0 or not isinstance(outcome, str):
             return None
         try:
-            report = json.loads(run_json_path(self.out, k).read_text())
-        except (OSError, ValueError):
+            report = json.loads(read_regular(run_json_path(self.out, k)))
+        except (OSError, ValueError, RecursionError):
             return None
         if not (isinstance(report, dict) and report.get("outcome") == outcome
                 and (report.get("campaign") or {}).get("run") == k):
@@ -340,8 +352,10 @@ class RunStore:
             write_atomic(self.csv, text, newline=False)
         else:
             line = _csv_lines([[_fmt(row.get(c)) for c in self.header]])
-            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW)
+            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_NONBLOCK)
             try:
+                if not stat.S_ISREG(os.fstat(fd).st_mode):  # a FIFO put there since it was read
+                    raise CampaignError(f"{self.csv}: not a regular file; not written")
                 os.write(fd, line.encode())
                 os.fsync(fd)
             finally:

@@ -13,6 +13,7 @@ import json
 import math
 import os
 import stat
+import sys
 import tempfile
 import tomllib
 from pathlib import Path
@@ -41,21 +42,62 @@ def write_json(path: str | Path, obj: Any) -> None:
     write_atomic(path, strict_json(obj))
 
 
+def _kind(mode: int) -> str:
+    return ("a directory" if stat.S_ISDIR(mode) else "a symlink" if stat.S_ISLNK(mode)
+            else "a FIFO" if stat.S_ISFIFO(mode) else "a device or socket")
+
+
+def _open_regular(path: Path, error: type[Exception]) -> int:
+    """A descriptor on a regular file, opened without blocking and checked on the descriptor
+    (no race): a FIFO, a device or a directory is refused (``error``, one line naming it)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise error(f"{path}: file not found") from None
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise error(f"{path} is {_kind(mode)}, not a regular file; not read")
+    os.set_blocking(fd, True)
+    return fd
+
+
+def read_regular(path: str | Path, error: type[Exception] = OSError) -> bytes:
+    """The bytes of a regular file (symlinks followed); ``error`` naming it otherwise. A FIFO is
+    never read: that would wait for a writer for ever."""
+    path = Path(path)
+    fd = _open_regular(path, error)
+    try:
+        with os.fdopen(fd, "rb") as fh:
+            return fh.read()
+    except OSError as exc:
+        raise error(f"{path}: cannot read: {exc.strerror}") from None
+
+
+def check_regular(path: str | Path, error: type[Exception]) -> None:
+    """Refuse (``error``) a path that is not a regular file, without reading or blocking on it
+    (for files another library opens: MuJoCo's includes and meshes)."""
+    os.close(_open_regular(Path(path), error))
+
+
 def read_toml(path: str | Path, error: type[Exception]) -> dict:
     """The tables of a TOML file; ``error`` with one line naming the file if it cannot be read."""
     path = Path(path)
-    if not path.is_file():
-        raise error(f"{path}: file not found")
+    data = read_regular(path, error)
     try:
-        with open(path, "rb") as fh:
-            return tomllib.loads(fh.read().decode("utf-8"))
+        return tomllib.loads(data.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise error(f"{path}: not UTF-8 text (byte {exc.start}: {exc.object[exc.start]:#04x})") \
             from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: TOML syntax error: {exc}") from None
-    except OSError as exc:
-        raise error(f"{path}: cannot read: {exc.strerror}") from None
+    except RecursionError:
+        raise error(f"{path}: TOML nested too deeply (arrays or tables more than "
+                    f"{sys.getrecursionlimit()} levels in)") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit for str -> int
+        raise error(f"{path}: TOML value out of range: {str(exc).split(';')[0]}") from None
 
 
 class OutputError(ValueError):
@@ -74,9 +116,7 @@ def check_output(path: str | Path, option: str) -> None:
     except OSError as exc:
         raise OutputError(f"{option}: {path}: {exc.strerror}") from None
     if mode is not None and not stat.S_ISREG(mode):
-        kind = ("a directory" if stat.S_ISDIR(mode) else "a symlink" if stat.S_ISLNK(mode)
-                else "a FIFO" if stat.S_ISFIFO(mode) else "a device or socket")
-        raise OutputError(f"{option}: {path} is {kind}, not a regular file (give a new path)")
+        raise OutputError(f"{option}: {path} is {_kind(mode)}, not a regular file (give a new path)")
     _check_writable(path.parent, path, option)
 
 
@@ -127,3 +167,47 @@ def write_atomic(path: str | Path, text: str | bytes, newline: bool = True) -> N
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def mjcf_files(scene: str | Path, error: type[Exception], inside: Path | None = None) -> list[Path]:
+    """Every file an MJCF scene names (its ``<include>`` tree, meshes, textures, height fields),
+    each checked before MuJoCo opens it: a regular file (a FIFO would hang the compiler), and,
+    with ``inside``, under that folder once symlinks are followed. A name is looked up beside
+    the file naming it and beside the scene (MuJoCo resolves includes from the scene's folder,
+    assets from ``<compiler meshdir | texturedir | assetdir>``); one found at neither is left to
+    MuJoCo's own error."""
+    import xml.etree.ElementTree as ET
+
+    top = Path(scene).parent
+    seen: list[Path] = []
+    todo = [Path(scene)]
+    while todo:
+        path = todo.pop()
+        if inside is not None and not path.resolve().is_relative_to(inside):
+            raise error(f"{path}: outside {inside} once symlinks are followed; not read")
+        try:
+            root = ET.fromstring(read_regular(path, error))
+        except ET.ParseError:
+            seen.append(path)
+            continue  # MuJoCo says what is wrong with it
+        seen.append(path)
+        dirs = {top / (el.get(k) or "") for el in root.iter("compiler")
+                for k in ("meshdir", "texturedir", "assetdir")}
+        for el in root.iter():
+            name = el.get("file")
+            if not name:
+                continue
+            here = [path.parent / name, top / name] + [d / name for d in dirs]
+            found = next((p for p in here if os.path.lexists(p)), None)
+            if found is None or found in seen or found in todo:
+                continue
+            if el.tag == "include":
+                todo.append(found)
+            else:
+                if inside is not None and not found.resolve().is_relative_to(inside):
+                    raise error(f"{found}: outside {inside} once symlinks are followed; not read")
+                check_regular(found, error)
+                seen.append(found)
+        if len(seen) > 10_000:
+            raise error(f"{scene}: more than 10000 files named; not read")
+    return seen

@@ -6,12 +6,14 @@ numpy (no compiled kernels), so that a scenario's field is checked before the si
 from __future__ import annotations
 
 import functools
+import io
 import re
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
 
 import numpy as np
 
+from .fileio import read_regular
 from .paths import asset_path
 
 MAX_DEGREE = 500
@@ -149,7 +151,7 @@ def read_cof(path, degree, order):
     check_truncation(degree, order, path)
     table = None
     mu = r_ref = 0.0
-    with open(path, encoding="ascii", errors="replace") as lines:
+    with io.StringIO(read_regular(path, ValueError).decode("ascii", errors="replace")) as lines:
         for line_no, line in enumerate(lines, start=1):
             line = line.rstrip("\r\n")
             where = f"{path}:{line_no}"
@@ -200,7 +202,7 @@ def _km_power(text, power, where) -> float:
 def read_shadr_txt(path, degree, order):
     """(mu [m^3/s^2], R [m], (C, S)) from a comma-separated SHADR-style text file."""
     check_truncation(degree, order, path)
-    with open(path, encoding="ascii", errors="replace") as lines:
+    with io.StringIO(read_regular(path, ValueError).decode("ascii", errors="replace")) as lines:
         header = next(lines, "").split(",")
         where = f"{path}:1"
         if len(header) != 4:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
+import os
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +20,7 @@ from typing import Any
 
 from . import sites
 from .faults import Fault, FaultSpecError, check as check_fault, parse as parse_faults
-from .fileio import read_toml
+from .fileio import mjcf_files, read_toml
 from .paths import asset_path
 from .registry import INITIAL_STATES, SENSOR_MODELS
 from .sites import Site
@@ -289,8 +290,11 @@ def load(name_or_path: str | Path) -> Scenario:
     if _is_path(model):  # a vehicle folder of the scenario's own
         vehicle_table["model"] = model = str(local_path(where, "vehicle.model", model))
     vehicle_file = asset_path(model, "vehicle.toml")
-    if not vehicle_file.is_file():
+    if not os.path.lexists(vehicle_file):
         raise ScenarioError(f"{where}: vehicle.model: no vehicle '{model}' ({vehicle_file} missing)")
+    if not vehicle_file.resolve().is_relative_to(vehicle_file.parent.resolve()):
+        raise ScenarioError(f"{where}: vehicle.model: {vehicle_file} is a symlink out of its "
+                            "folder; not read")
     base = _read_toml(vehicle_file).get("vehicle", {})
     if not isinstance(base, dict):
         raise ScenarioError(f"{vehicle_file}: vehicle: expected a table ([vehicle])")
@@ -454,6 +458,12 @@ def validate(sc: Scenario, where: str) -> None:
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")
+    local = _is_path(sc.vehicle.model)
+    try:
+        mjcf_files(scene, ScenarioError, inside=Path(where).resolve().parent if local
+                   else asset_path().resolve())
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: vehicle.model: {exc}") from None
 
 
 def _initial_state(table: Any, where: str) -> InitialState:

@@ -763,6 +763,93 @@ def probe_worker_base_exception(folder: Path, tool: Tool) -> Seen:
     return Seen(ok, f"{describe(p)}; {len(got)}/8 rows, error reasons {sorted(reasons)}")
 
 
+# ---- 4. the second round (issue 30): faults, FIFOs, campaigns, the newer surfaces ----------------
+
+HOVER = (SCENARIOS / "hover50.toml").read_text()
+
+
+def faults_toml(*tables: dict) -> str:
+    """``[[faults]]`` tables, written out."""
+    return "".join("\n[[faults]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in t.items())
+                   for t in tables)
+
+
+def _flown(folder: Path, tool: Tool, name: str, text: str, *args: str) -> tuple[Proc, dict]:
+    path = scenario(folder, text, name=f"{name}.toml")
+    report = folder / f"{name}.json"
+    p = tool("run", str(path), "--json", str(report), *args, cwd=folder)
+    try:
+        return p, strict_json(report)
+    except (OSError, ValueError):
+        return p, {}
+
+
+def _apart_m(a: dict, b: dict) -> float:
+    try:
+        return float(sum((x - y) ** 2 for x, y in zip(a["final_state"]["r_pci_m"],
+                                                     b["final_state"]["r_pci_m"])) ** 0.5)
+    except (KeyError, TypeError):
+        return float("inf")
+
+
+ENGINE_OUT = {"kind": "engine_out", "target": "main_engine"}
+
+
+def probe_faults_compose(folder: Path, tool: Tool) -> Seen:
+    """engine_out all flight plus thrust_scale 0.9 over [0.5, 1.0) s: the engine stays out, so
+    the flight is the engine_out-only one (the step cuts at 0.5 and 1.0 s aside)."""
+    scale = {"kind": "thrust_scale", "target": "engines", "start_s": 0.5, "duration_s": 0.5,
+             "magnitude": 0.9}
+    both = _flown(folder, tool, "both", HOVER + faults_toml(ENGINE_OUT, scale), "--duration", "2")
+    alone = _flown(folder, tool, "alone", HOVER + faults_toml(ENGINE_OUT), "--duration", "2")
+    apart = _apart_m(both[1], alone[1])
+    used = [r[1].get("propellant_used_kg", float("nan")) for r in (both, alone)]
+    ok = both[0].rc == 0 and alone[0].rc == 0 and apart < 1e-6 and abs(used[0] - used[1]) < 1e-9
+    return Seen(ok, f"{describe(both[0])}; final positions {apart:.3g} m apart, propellant "
+                    f"{used[0]:.6f} vs {used[1]:.6f} kg")
+
+
+def probe_many_fault_edges(folder: Path, tool: Tool) -> Seen:
+    """450 jet_thrust_scale faults at 1.0 (they change nothing), 1e-4 s apart, 0.01 s each."""
+    many = [{"kind": "jet_thrust_scale", "target": "jets", "start_s": float(f"{i * 1e-4:.6g}"),
+             "duration_s": 0.01, "magnitude": 1.0} for i in range(450)]
+    faulted = _flown(folder, tool, "many", HOVER + faults_toml(*many), "--duration", "0.3")
+    plain = _flown(folder, tool, "plain", HOVER, "--duration", "0.3")
+    apart = _apart_m(faulted[1], plain[1])
+    ok = faulted[0].rc == 0 and faulted[1].get("outcome") == plain[1].get("outcome") and apart < 1e-6
+    return Seen(ok, f"{describe(faulted[0])}; outcome {faulted[1].get('outcome')} "
+                    f"({shown(str(faulted[1].get('reason')), 50)}), {apart:.3g} m from the "
+                    "flight without them")
+
+
+def _fifo_in_campaign(name: str):
+    """A finished campaign with one of its files replaced by a FIFO: `report`, then `--resume`."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        out, args = _finished_campaign(folder, tool)
+        (out / name).unlink()
+        os.mkfifo(out / name)
+        rep = tool("report", str(out), "--no-plots", cwd=folder, timeout=30)
+        resumed = tool(*args, "--resume", cwd=folder, timeout=30)
+        kept = stat.S_ISFIFO(os.lstat(out / name).st_mode)
+        md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+        if name == "runs.csv":  # nothing to count without it: refused
+            ok = bad_input(rep, name).ok and bad_input(resumed, name).ok
+        else:  # one run's report unreadable: the others counted; the resume refuses to write it
+            ok = rep.rc == 0 and "2 of 3 runs" in md and bad_input(resumed, name).ok
+        return Seen(ok and kept, f"report {describe(rep)}; resume {describe(resumed)}; FIFO "
+                                 f"{'kept' if kept else 'replaced'}")
+    return probe
+
+
+def _fifo_mjcf(veh: Path) -> None:
+    (veh / "peregrine.xml").unlink()
+    os.mkfifo(veh / "peregrine.xml")
+
+
+def _deep(text: str) -> Callable[[Path], Path]:
+    return lambda folder: scenario(folder, text + DROPTEST)
+
+
 # ---- the catalogue --------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -882,6 +969,26 @@ CASES = [
     Case("campaign-folder-symlinks", "3", "a campaign folder whose report.md and runs.csv are "
          "symlinks to a file elsewhere; `report`, `--resume -n 5`", "exit 2 each, the file "
          "elsewhere untouched", probe_campaign_symlinks),
+    # 4. the second round (issue 30)
+    Case("faults-compose", "4", "`engine_out` on main_engine all flight plus `thrust_scale` 0.9 "
+         "from 0.5 s for 0.5 s (hover50)", "the engine stays out: the flight of engine_out alone",
+         probe_faults_compose),
+    Case("many-fault-edges", "4", "450 `jet_thrust_scale` faults at 1.0, 1e-4 s apart, 0.01 s "
+         "each (hover50)", "the flight without them (exit 0, same outcome, < 1 um apart)",
+         probe_many_fault_edges),
+    Case("fifo-runs-csv", "4", "`runs.csv` replaced by a FIFO; `report`, `--resume`",
+         "exit 2 each naming it, no hang, the FIFO kept", _fifo_in_campaign("runs.csv")),
+    Case("fifo-run-json", "4", "`runs/run_00001.json` replaced by a FIFO; `report`, `--resume`",
+         "report counts 2 of 3; resume exit 2 naming it before any run; no hang",
+         _fifo_in_campaign("runs/run_00001.json")),
+    Case("fifo-mjcf-include", "4", "a vehicle whose included MJCF is a FIFO", EXIT2,
+         _bad_scenario(_vehicle_copy(_fifo_mjcf), "FIFO", key="vehicle.model")),
+    Case("toml-deep-table", "4", "a 5000-deep inline table", EXIT2,
+         _bad_scenario(_deep("x = " + "{a = " * 5000 + "1" + "}" * 5000 + "\n"), "nested")),
+    Case("toml-deep-array", "4", "a 100000-deep array", EXIT2,
+         _bad_scenario(_deep("x = " + "[" * 100000 + "]" * 100000 + "\n"), "nested")),
+    Case("toml-5000-digits", "4", "a 5000-digit integer", EXIT2,
+         _bad_scenario(_deep("x = " + "9" * 5000 + "\n"), "digits")),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]
