@@ -696,6 +696,10 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     workers = workers or os.cpu_count() or 1
     sc = scenario_mod.load(scenario)
     check_scenario(sc, allow_plugin_code)
+    from . import preflight  # what `mjlander run` checks before its first step
+
+    preflight.check_plant(sc)
+    preflight.check_faults(sc)
     out = Path(out) if out is not None else default_out(sc, seed)
     spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
             "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),

@@ -221,6 +221,9 @@ def members(f: Fault, physics) -> list[str]:
         return [f.target]
     names, group = ((physics.jet_names, "jets") if f.kind in JET_KINDS
                     else (physics.engine_names, "engines"))
+    if not names:
+        raise FaultSpecError(f"target: '{f.target}': this vehicle has no "
+                             f"{'side jets' if group == 'jets' else 'engines'}")
     if f.target == group:
         return list(names)
     if f.target not in names:

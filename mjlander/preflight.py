@@ -13,7 +13,7 @@ from mjlander_controllers.api import Controller
 from .gravity_files import check_named
 from .model import scenario_model
 from .plugins import PluginError, check_allowed, make_controller
-from .scenario import Scenario, keyed
+from .scenario import Scenario, ScenarioError, keyed
 
 
 def controller_for(sc: Scenario, given: str | None, allow_code: bool) -> Controller:
@@ -40,3 +40,20 @@ def check_plant(sc: Scenario) -> None:
     env = sc.environment
     with keyed(sc, "environment.gravity_model"):
         check_named(env.gravity_model, env.degree, env.order)
+
+
+def check_faults(sc: Scenario) -> None:
+    """Each ``[[faults]]`` target is on the vehicle (a jet fault on a vehicle without jets, a
+    gimbal fault without a gimbal): the plant built as a run builds it, a ScenarioError naming
+    the entry's key otherwise (`mjlander.faults.members`)."""
+    if not sc.faults:
+        return
+    from .faults import FaultSpecError, members
+    from .physics import Physics
+
+    physics = Physics(sc)
+    for i, fault in enumerate(sc.faults):
+        try:
+            members(fault, physics)
+        except FaultSpecError as exc:
+            raise ScenarioError(f"{sc.source}: faults[{i}].{exc}") from None

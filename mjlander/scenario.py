@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from . import sites
-from .faults import Fault, FaultSpecError, check as check_fault, parse as parse_faults
+from .faults import VECTOR as FAULT_VECTOR, Fault, FaultSpecError, check as check_fault, \
+    parse as parse_faults
 from .fileio import mjcf_files, read_toml
 from .paths import asset_path
 from .registry import INITIAL_STATES, SENSOR_MODELS
@@ -416,6 +417,8 @@ def validate(sc: Scenario, where: str) -> None:
     problem = sc.initial_state.problem()
     if problem:
         raise ScenarioError(f"{where}: initial_state.{problem}")
+    if sc.target is not None:
+        check_target(sc.target, where)
     from .planets import PLANETS  # local: planets is cheap, keeps this module's imports minimal
 
     if sc.environment.planet not in PLANETS:
@@ -490,8 +493,9 @@ def _target(table: dict, planet: str, where: str) -> Site:
     aim point over the reference sphere (`mjlander.sites.target_error`)."""
     _check_keys(table, {"site", "latitude_deg", "longitude_deg", "height_m"}, "target", where)
     height = _typed(table.get("height_m", 0.0), float, "target.height_m", where)
-    if not -1.0e4 <= height <= 1.0e5:
-        raise ScenarioError(f"{where}: target.height_m: {height} outside [-10000.0, 100000.0]")
+    lo, hi = TARGET_RANGES["height_m"]
+    if not lo <= height <= hi:
+        raise ScenarioError(f"{where}: target.height_m: {height} outside [{lo}, {hi}]")
     if "site" in table:
         name = _typed(table["site"], str, "target.site", where)
         if set(table) - {"site", "height_m"}:
@@ -510,11 +514,21 @@ def _target(table: dict, planet: str, where: str) -> Site:
             raise ScenarioError(f"{where}: target.{key}: required key missing (or give target.site)")
     lat = _typed(table["latitude_deg"], float, "target.latitude_deg", where)
     lon = _typed(table["longitude_deg"], float, "target.longitude_deg", where)
-    if not -90.0 <= lat <= 90.0:
-        raise ScenarioError(f"{where}: target.latitude_deg: {lat} outside [-90.0, 90.0]")
-    if not -360.0 <= lon <= 360.0:
-        raise ScenarioError(f"{where}: target.longitude_deg: {lon} outside [-360.0, 360.0]")
-    return Site("", planet, lat, lon, height_m=height)
+    site = Site("", planet, lat, lon, height_m=height)
+    check_target(site, where)
+    return site
+
+
+TARGET_RANGES = {"latitude_deg": (-90.0, 90.0), "longitude_deg": (-360.0, 360.0),
+                 "height_m": (-1.0e4, 1.0e5)}
+
+
+def check_target(site: Site, where: str) -> None:
+    """``[target]``'s numbers within `TARGET_RANGES` (written or dispersed)."""
+    for key, (lo, hi) in TARGET_RANGES.items():
+        value = getattr(site, key)
+        if not lo <= value <= hi:  # NaN fails too
+            raise ScenarioError(f"{where}: target.{key}: {value} outside [{lo}, {hi}]")
 
 
 # ---- generic, type-driven table -> dataclass ---------------------------------------------------
@@ -694,7 +708,7 @@ def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Di
             raise ScenarioError(f"{where}: {name}.low: truncation [{low}, {high}] holds no "
                                 f"probability of normal(mean {mean}, sigma {sigma})")
     try:
-        value, typ, _ = locate(sc, path)
+        value, typ, fld = locate(sc, path)
     except ValueError as exc:
         raise ScenarioError(f"{where}: {name}: {exc}") from None
     if _is_number(value, typ):
@@ -708,7 +722,43 @@ def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Di
     if kind == "sphere" and size != 3:
         raise ScenarioError(f"{where}: {name}.kind: 'sphere' needs a 3-vector, '{path}' has "
                             f"{size} component(s)")
+    if (problem := _no_effect(sc, path, value)) is not None:
+        raise ScenarioError(f"{where}: {name}: {problem}")
+    if fld is not None and "range" in fld.metadata:
+        bounds = fld.metadata["range"]
+    elif path.startswith("target.") and path[7:] in TARGET_RANGES:
+        bounds = (*TARGET_RANGES[path[7:]], False)
+    else:
+        bounds = None
+    if bounds is not None and kind != "sphere":  # a bounded space: nominal + low, + high in range
+        lo, hi, lo_open = bounds
+        for key, offset in (("low", low), ("high", high)):
+            for x in (value if isinstance(value, (tuple, list)) else (value,)):
+                y = x + offset
+                if math.isfinite(offset) and (y < lo or y > hi or (lo_open and y == lo)):
+                    raise ScenarioError(f"{where}: {name}.{key}: nominal {x} + {offset} = {y} "
+                                        f"outside '{path}''s range "
+                                        f"{'(' if lo_open else '['}{lo}, {hi}]")
     return Dispersion(path, kind, sigma, mean, low, high, size)
+
+
+def _no_effect(sc: "Scenario", path: str, value: Any) -> str | None:
+    """Why a dispersion of ``path`` (nominal ``value``) could not change the flight, or None: a
+    value that is not set (NaN: a fault key its kind does not take, a trigger not chosen), a
+    fault's onset time under an altitude or phase trigger, a vector of a kind without one."""
+    values = value if isinstance(value, tuple) else (value,)
+    if not all(math.isfinite(x) for x in values):
+        return (f"'{path}' is {value!r} here, not set: nothing to disperse (see `mjlander mc "
+                "SCENARIO --paths`)")
+    head, _, key = path.partition("].")
+    if head.startswith("faults[") and head[7:].isdigit():
+        fault = sc.faults[int(head[7:])]
+        if key == "start_s" and fault.trigger != "time":
+            return (f"faults[{head[7:]}] starts on its {fault.trigger} trigger, so its start_s "
+                    "does not take effect")
+        if key.startswith("vector") and fault.kind not in FAULT_VECTOR:
+            return f"kind '{fault.kind}' takes no vector"
+    return None
 
 
 def _components(d: Dispersion) -> list[tuple[str, int | None]]:
@@ -825,7 +875,8 @@ def apply_values(sc: "Scenario", values: dict[str, Any]) -> "Scenario":
 
 
 def dispersible_paths(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
-    """Every path a ``[dispersions]`` table may name, with its nominal value."""
+    """Every path a ``[dispersions]`` table may name, with its nominal value (set, finite, and
+    one whose change takes effect: `_no_effect`)."""
     out: list[tuple[str, Any]] = []
     if dataclasses.is_dataclass(obj):
         hints = _hints(type(obj))
@@ -838,15 +889,19 @@ def dispersible_paths(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
     for name, value, typ in items:
         path = f"{prefix}.{name}" if prefix else name
         if _is_number(value, typ):
-            out.append((path, value))
+            if math.isfinite(value):  # NaN: not set (a fault key its kind does not take)
+                out.append((path, value))
         elif isinstance(value, (tuple, list)) and value and all(
                 _is_number(x, a) for x, a in zip(value, _element_types(typ, len(value)))):
-            out.append((path, tuple(value)))
+            if all(math.isfinite(x) for x in value):
+                out.append((path, tuple(value)))
         elif dataclasses.is_dataclass(value) or isinstance(value, dict):
             out.extend(dispersible_paths(value, path))
         elif isinstance(value, tuple) and value and all(dataclasses.is_dataclass(v) for v in value):
             for i, item in enumerate(value):  # [[faults]] entries
                 out.extend(dispersible_paths(item, f"{path}[{i}]"))
+    if isinstance(obj, Scenario):  # what a dispersion could not change is not dispersible
+        out = [(p, v) for p, v in out if _no_effect(obj, p, v) is None]
     return out
 
 

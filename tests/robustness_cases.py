@@ -850,6 +850,54 @@ def _deep(text: str) -> Callable[[Path], Path]:
     return lambda folder: scenario(folder, text + DROPTEST)
 
 
+CANUTO = (SCENARIOS / "canuto2013.toml").read_text()
+
+
+def _run_and_mc(text: str, *must: str):
+    """The same scenario to `run` and to `mc`: each exits 2 naming the file and ``must``, before
+    any run (no campaign folder made)."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        path = scenario(folder, text)
+        ran = tool("run", str(path), "--duration", "0.1", cwd=folder)
+        mc = tool("mc", str(path), "-n", "2", "--workers", "1", "--quiet", "--duration", "0.1",
+                  "--out", str(folder / "c"), cwd=folder)
+        r, m = bad_input(ran, str(path), *must), bad_input(mc, str(path), *must)
+        made = (folder / "c").exists()
+        return Seen(r.ok and m.ok and not made, f"run {r.text}; mc {m.text}"
+                    + ("; campaign folder made" if made else ""))
+    return probe
+
+
+def _dispersion(key: str, table: str) -> str:
+    return f'\n[dispersions."{key}"]\n{table}\n'
+
+
+def probe_paths_listed_are_set(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, DROPTEST + faults_toml(ENGINE_OUT))
+    p = tool("mc", str(path), "--paths", cwd=folder)
+    bad = [x.strip() for x in p.out.splitlines() if x.strip().startswith("faults[")
+           and any(w in x for w in ("nan", "inf", "magnitude", "vector"))]
+    return Seen(p.rc == 0 and not bad, f"{describe(p)}; fault paths that cannot take effect "
+                                       f"listed: {bad}")
+
+
+def probe_target_tails(folder: Path, tool: Tool) -> Seen:
+    """An unbounded normal on target.latitude_deg: a draw beyond +-90 deg is that run's error
+    (the written value's check), never a flight."""
+    text = (DROPTEST + '\n[target]\nlatitude_deg = 10.0\nlongitude_deg = 0.0\n'
+            + _dispersion("target.latitude_deg", 'kind = "normal"\nsigma = 100.0'))
+    path = scenario(folder, text)
+    out = folder / "c"
+    p = tool("mc", str(path), "-n", "8", "--workers", "1", "--quiet", "--duration", "0.1",
+             "--out", str(out), cwd=folder)
+    got = rows(out) if (out / "runs.csv").exists() else []
+    flown = [float(r["target.latitude_deg"]) for r in got if r["outcome"] != "error"]
+    refused = [r for r in got if r["outcome"] == "error" and "target.latitude_deg" in r["reason"]]
+    ok = p.rc == 0 and len(got) == 8 and refused and all(-90.0 <= x <= 90.0 for x in flown)
+    return Seen(ok, f"{describe(p)}; flown latitudes {[round(x) for x in flown]}, "
+                    f"{len(refused)} draws refused as the file's check refuses them")
+
+
 # ---- the catalogue --------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -989,6 +1037,33 @@ CASES = [
          _bad_scenario(_deep("x = " + "[" * 100000 + "]" * 100000 + "\n"), "nested")),
     Case("toml-5000-digits", "4", "a 5000-digit integer", EXIT2,
          _bad_scenario(_deep("x = " + "9" * 5000 + "\n"), "digits")),
+    Case("jet-fault-no-jets", "4", "`jet_stuck_open` on `jets` of canuto4000 (no side jets), "
+         "`run` and `mc`", "exit 2 each naming `faults[0].target`, no campaign started",
+         _run_and_mc(CANUTO + faults_toml({"kind": "jet_stuck_open", "target": "jets"}),
+                     "faults[0].target")),
+    Case("mc-gimbal-stuck", "4", "`gimbal_stuck` on the Peregrine (no gimbal), `run` and `mc`",
+         "exit 2 each naming `faults[0].target`, no campaign started",
+         _run_and_mc(DROPTEST + faults_toml({"kind": "gimbal_stuck"}), "faults[0].target")),
+    Case("mc-disperse-unset-key", "4", "`faults[0].magnitude` dispersed on `engine_out`",
+         "exit 2 naming the dispersion, no campaign started",
+         _run_and_mc(DROPTEST + faults_toml(ENGINE_OUT) + _dispersion(
+             "faults[0].magnitude", 'kind = "normal"\nsigma = 0.1'),
+             "dispersions.faults[0].magnitude")),
+    Case("mc-disperse-start-under-altitude", "4", "`faults[0].start_s` dispersed on an "
+         "altitude-triggered fault", "exit 2 naming the dispersion, no campaign started",
+         _run_and_mc(DROPTEST + faults_toml({**ENGINE_OUT, "start_altitude_m": 1.0}) + _dispersion(
+             "faults[0].start_s", 'kind = "uniform"\nlow = 0.0\nhigh = 1.0'),
+             "dispersions.faults[0].start_s")),
+    Case("mc-target-latitude-bounds", "4", "`target.latitude_deg` 10 dispersed uniform on "
+         "[-100, 100]", "exit 2 naming the dispersion's bound",
+         _run_and_mc(DROPTEST + '\n[target]\nlatitude_deg = 10.0\nlongitude_deg = 0.0\n'
+                     + _dispersion("target.latitude_deg", 'kind = "uniform"\nlow = -100.0\n'
+                                   'high = 100.0'), "dispersions.target.latitude_deg.high")),
+    Case("mc-target-latitude-tails", "4", "`target.latitude_deg` dispersed normal, sigma 100 deg",
+         "no run flies beyond +-90 deg: those draws are error rows naming the key; exit 0",
+         probe_target_tails),
+    Case("mc-paths-unset", "4", "`mc --paths` with an `engine_out` fault",
+         "lists no NaN or inf value, no key the fault does not take", probe_paths_listed_are_set),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]
