@@ -213,3 +213,54 @@ def test_async_vector_env_steps_two_workers_and_autoresets():
                              [False, False]]
     finally:
         envs.close()
+
+
+# ---- what the environment refuses (issue 30) ------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, key", [
+    ({"target_latitude_deg": math.nan}, "target_latitude_deg"),
+    ({"target_latitude_deg": 500.0}, "target_latitude_deg"),
+    ({"target_latitude_deg": 1e308}, "target_latitude_deg"),
+    ({"target_longitude_deg": -math.inf}, "target_longitude_deg"),
+    ({"campaign_seed": -3}, "campaign_seed"),
+    ({"duration_s": math.nan}, "duration_s"),
+    ({"dispersions": "no"}, "dispersions"),
+])
+def test_bad_keywords_are_refused_at_construction_naming_them(kwargs, key):
+    gym = pytest.importorskip("gymnasium")
+    import mjlander.envs  # noqa: F401
+
+    with pytest.raises(ValueError, match=f"^{key}: "):
+        gym.make(PEREGRINE, **kwargs)
+
+
+def test_a_sensor_dropout_fault_is_refused_its_nans_fit_no_box(tmp_path):
+    gym = pytest.importorskip("gymnasium")
+    import mjlander.envs  # noqa: F401
+
+    text = (scenario_mod.asset_path("scenarios", "baseline_peregrine_zem_zev.toml").read_text()
+            + '\n[[faults]]\nkind = "sensor_dropout"\ntarget = "rate"\nstart_s = 1.0\n')
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=r"faults\[0\]\.kind: sensor_dropout"):
+        gym.make(PEREGRINE, scenario=str(path))
+
+
+def test_an_env_dropped_without_close_leaves_no_thread():
+    gym = pytest.importorskip("gymnasium")
+    import gc
+    import threading
+
+    import mjlander.envs  # noqa: F401
+
+    def runs():
+        return [t for t in threading.enumerate() if t.name == "mjlander-run" and t.is_alive()]
+
+    before = len(runs())
+    env = gym.make(PEREGRINE, duration_s=5.0)
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    assert len(runs()) == before + 1  # the episode's run waits for its next command
+    del env
+    gc.collect()
+    assert len(runs()) == before

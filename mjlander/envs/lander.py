@@ -45,11 +45,22 @@ class LanderEnv(gym.Env):
                  weights: Weights = Weights()):
         """``scenario``: a shipped name or a ``.toml`` path (its ``[controller]`` is not flown).
         The target defaults to the scenario's ``[target]`` site, else its ``controller.params``
-        ``target_latitude_deg`` and ``target_longitude_deg``. ``duration_s`` overrides ``sim.duration_s``."""
+        ``target_latitude_deg`` and ``target_longitude_deg``. ``duration_s`` overrides ``sim.duration_s``.
+
+        Every keyword is checked as a scenario key is (type, range: the target within
+        `mjlander.scenario.TARGET_RANGES`); a scenario whose observations could leave the
+        observation space (NaN: no rate gyro, a ``sensor_dropout`` fault) is refused. ValueError,
+        one line naming the keyword or the scenario's key."""
+        _check_kwargs(dispersions, campaign_seed, target_latitude_deg, target_longitude_deg,
+                      duration_s, weights)
         sc = scenario_mod.load(scenario).with_duration(duration_s)
         if not sc.sensors.angular_rate:
             raise ValueError(f"{sc.source}: sensors.angular_rate = false reports NaN rates, which no "
                              "observation Box holds")
+        for i, fault in enumerate(sc.faults):
+            if fault.kind == "sensor_dropout":
+                raise ValueError(f"{sc.source}: faults[{i}].kind: sensor_dropout reports NaN, which "
+                                 "no observation Box holds")
         self.scenario, self.dispersions, self.campaign_seed = sc, dispersions, int(campaign_seed)
         self.weights = weights
         self.target_deg = (self._target(sc, "target_latitude_deg", target_latitude_deg),
@@ -125,3 +136,32 @@ class LanderEnv(gym.Env):
     def close(self) -> None:
         self._end_run()
         super().close()
+
+    def __del__(self) -> None:  # dropped without close(): its run's thread ends with it
+        try:
+            self._end_run()
+        except Exception:  # noqa: BLE001 - interpreter shutdown: nothing left to end it for
+            pass
+
+
+def _check_kwargs(dispersions, campaign_seed, lat, lon, duration_s, weights) -> None:
+    """The constructor's keywords, each checked as a scenario key is (ValueError naming it)."""
+    if not isinstance(dispersions, bool):
+        raise ValueError(f"dispersions: expected True or False, got {dispersions!r}")
+    if isinstance(campaign_seed, bool) or not isinstance(campaign_seed, (int, np.integer)) or not (
+            0 <= campaign_seed < 2 ** 63):
+        raise ValueError(f"campaign_seed: expected an integer in [0, 2**63), got {campaign_seed!r}")
+    for key, value in (("latitude_deg", lat), ("longitude_deg", lon)):
+        if value is None:
+            continue
+        lo, hi = scenario_mod.TARGET_RANGES[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                or not lo <= float(value) <= hi:
+            raise ValueError(f"target_{key}: expected a number in [{lo}, {hi}], got {value!r}")
+    if duration_s is not None and (isinstance(duration_s, bool)
+                                   or not isinstance(duration_s, (int, float, np.floating))):
+        raise ValueError(f"duration_s: expected a number of seconds, got {duration_s!r}")
+    if duration_s is not None:
+        scenario_mod.check_duration(float(duration_s), "duration_s")
+    if not isinstance(weights, Weights):
+        raise ValueError(f"weights: expected mjlander.envs.reward.Weights, got {weights!r}")
