@@ -52,7 +52,6 @@ import math
 import os
 import stat
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -235,9 +234,59 @@ def load_config(out: Path) -> dict:
         raise CampaignError(f"{path}: not valid JSON: nested too deeply") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CampaignError(f"{path}: not valid JSON: {exc}") from None
+    if not isinstance(config, dict):
+        raise CampaignError(f"{path}: expected a JSON object, got {type(config).__name__}")
     if config.get("schema") != SCHEMA:
-        raise CampaignError(f"{path}: schema {config.get('schema')!r}, expected {SCHEMA!r}")
+        raise CampaignError(f"{path}: schema {escape(repr(config.get('schema')))[:80]}, expected "
+                            f"{SCHEMA!r}")
+    for key, (types, required, ok, want) in CONFIG_KEYS.items():
+        if key not in config:
+            if required:
+                raise CampaignError(f"{path}: {key}: required key missing")
+            continue
+        value = config[key]
+        if isinstance(value, bool) and bool not in types or not isinstance(value, types) or (
+                value is not None and not ok(value)):
+            raise CampaignError(f"{path}: {key}: expected {want}, got {escape(repr(value))[:80]}")
     return config
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _is_dispersion(d: Any) -> bool:
+    """A `scenario.Dispersion` as campaign.json holds it (an infinite bound written as null)."""
+    def number(x: Any, none_ok: bool = False) -> bool:
+        return (x is None and none_ok) or (isinstance(x, (int, float)) and not isinstance(x, bool))
+
+    return (isinstance(d, dict) and isinstance(d.get("path"), str)
+            and d.get("kind") in scenario_mod.DISPERSION_KINDS and number(d.get("sigma"))
+            and number(d.get("mean")) and number(d.get("low"), True)
+            and number(d.get("high"), True) and _is_int(d.get("size")) and 1 <= d["size"] <= 10 ** 6)
+
+
+# campaign.json's keys: (types, required, check of a value that is not None, what is expected)
+CONFIG_KEYS: dict[str, tuple[tuple[type, ...], bool, Callable[[Any], bool], str]] = {
+    "scenario": ((str,), True, lambda x: bool(x), "the scenario's path"),
+    "scenario_name": ((str,), True, lambda x: True, "a string"),
+    "scenario_hash": ((str,), True, lambda x: len(x) == 16 and all(c in "0123456789abcdef"
+                                                                   for c in x),
+                      "16 hex digits"),
+    "seed": ((int,), True, lambda x: 0 <= x < 2 ** 63, "an integer >= 0"),
+    "n": ((int,), True, lambda x: 1 <= x <= 10 ** 9, "a number of runs >= 1"),
+    "duration_s": ((int, float, type(None)), False, lambda x: 0.0 < x <= 1e6,
+                   "null or a duration in (0, 1e6] s"),
+    "wall_limit_s": ((int, float, type(None)), False, lambda x: 0.0 < x < math.inf,
+                     "null or a positive number of seconds"),
+    "dispersions": ((list,), False, lambda x: all(_is_dispersion(d) for d in x),
+                    "a list of dispersions (path, kind, sigma, mean, low, high, size)"),
+    "rerun_dir": ((str, type(None)), False, lambda x: True, "null or a folder"),
+    "rerun_runs": ((list, type(None)), False, lambda x: all(_is_int(k) and k >= 0 for k in x),
+                   "null or a list of run indices"),
+    "created": ((str, type(None)), False, lambda x: True, "a time stamp"),
+    "versions": ((dict,), False, lambda x: True, "an object"),
+}
 
 
 def campaign_scenario(config: dict, name_or_path: str | Path | None = None) -> Scenario:
@@ -377,10 +426,9 @@ class RunStore:
         rows = [self.rows[k] for k in sorted(self.rows)]
         table = pa.table({c: _arrow_column(pa, [r.get(c) for r in rows]) for c in self.header})
         path = self.out / "runs.parquet"
-        fd, tmp = tempfile.mkstemp(dir=self.out, prefix=f".{path.name}.")  # a new file, not a link
-        os.close(fd)
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink)
+        write_atomic(path, sink.getvalue().to_pybytes())  # the other files' mode, never a link
         return path
 
 

@@ -26,7 +26,7 @@ from .plugins import PluginError, check_scenario
 from .references import ReferenceTableError
 from .registry import CONTROLLERS
 from .scenario import ScenarioError, check_duration
-from .terminal import escape
+from .terminal import clip, escape
 from .workers import WorkersFailed
 
 
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         args.seed = 0 if args.seed is None else args.seed
         return _run(args)
     except (ScenarioError, PluginError, CampaignError, OutputError, ReferenceTableError) as exc:
-        print(f"mjlander: error: {escape(str(exc))}", file=sys.stderr)
+        print(f"mjlander: error: {clip(escape(str(exc)))}", file=sys.stderr)
         return 2
     except CampaignInterrupted as exc:
         print(f"\nmjlander: {escape(str(exc))}", file=sys.stderr)

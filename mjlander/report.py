@@ -40,6 +40,7 @@ from typing import Any
 from . import campaign, fault_report
 from . import scenario as scenario_mod
 from .fileio import write_atomic
+from .terminal import escape
 from .references import ReferenceTableError, load as load_reference
 from .references import named as reference_file
 
@@ -170,6 +171,9 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
         sc = scenario_mod.load(config["scenario"])
     except scenario_mod.ScenarioError:
         sc = None  # moved or changed since: the report still stands on the recorded results
+    unlike = sc is not None and campaign.scenario_hash(sc) != config["scenario_hash"]
+    if unlike:
+        sc = None  # not the scenario the campaign ran (edited, or campaign.json's path edited)
     ref_path = None
     if reference:
         ref_path = reference_file(reference, sc.source if sc else None)
@@ -184,6 +188,10 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
     if config.get("duration_s") is not None:
         cmd += f" --duration {config['duration_s']}"
     md = [f"# Monte Carlo campaign: {config['scenario_name']}", ""]
+    if unlike:
+        md += [f"The scenario file {config['scenario']} is not the one this campaign ran (its "
+               f"content hash is not `{config['scenario_hash']}`): its description and reference "
+               "tables are left out.", ""]
     if sc is not None and sc.description:
         md += [sc.description, ""]
     md += [f"Made by `{cmd} --out {out}`, then `mjlander report {out}`.", "",
@@ -254,7 +262,7 @@ def write_report(out: str | Path, reference: str | None = None, plots: bool = Tr
         else:
             md += [f"![{p.stem}](plots/{p.name})" for p in pngs]
     path = out / "report.md"
-    write_atomic(path, "\n".join(md))
+    write_atomic(path, "\n".join(escape(line) for line in md))  # user strings: no raw controls
     return path
 
 

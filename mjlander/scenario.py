@@ -185,6 +185,9 @@ class Terrain:
     load_altitude_m: float = _f(100.0, 1e5, default=300.0)  # the patch is loaded below this
 
 
+HEIGHTFIELD_ONLY = ("crater_count", "crater_max_radius_m", "rock_count", "rock_max_height_m")
+
+
 @dataclass(frozen=True)
 class Sensors:
     """What flight software is told (see `mjlander.sensors`): ``ideal`` is the true state;
@@ -320,6 +323,12 @@ def load(name_or_path: str | Path) -> Scenario:
         sensors=_build(Sensors, data.get("sensors", {}), "sensors", where),
         source=where,
     )
+    if sc.terrain.kind == "planet":
+        for key in HEIGHTFIELD_ONLY:
+            if key in data.get("terrain", {}):
+                raise ScenarioError(f"{where}: terrain.{key}: not a key of kind 'planet' (it draws "
+                                    "craters and rocks from crater_density_scale, rock_abundance "
+                                    "and their diameter ranges)")
     try:
         sc = dataclasses.replace(sc, faults=parse_faults(data.get("faults", [])))
     except FaultSpecError as exc:

@@ -898,6 +898,150 @@ def probe_target_tails(folder: Path, tool: Tool) -> Seen:
                     f"{len(refused)} draws refused as the file's check refuses them")
 
 
+def _campaign_json(edit_config: Callable[[dict], object]):
+    """A finished campaign whose campaign.json is edited, then `report`: exit 2 naming it (a
+    schema break), or a report that does not take the tables of a scenario it did not run."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        out, _ = _finished_campaign(folder, tool)
+        config = strict_json(out / "campaign.json")
+        (out / "campaign.json").write_text(json.dumps(edit_config(config)))
+        before = (out / "report.md").read_text() if (out / "report.md").exists() else None
+        p = tool("report", str(out), "--no-plots", cwd=folder)
+        after = (out / "report.md").read_text() if (out / "report.md").exists() else None
+        return bad_input(p, "campaign.json", holds=after == before,
+                         extra="" if after == before else "report.md written")
+    return probe
+
+
+def probe_campaign_scenario_edited(folder: Path, tool: Tool) -> Seen:
+    """campaign.json's scenario pointed at pontani2023 (a reference table of its own)."""
+    out, _ = _finished_campaign(folder, tool)
+    config = strict_json(out / "campaign.json")
+    config["scenario"] = str(SCENARIOS / "pontani2023.toml")
+    (out / "campaign.json").write_text(json.dumps(config))
+    p = tool("report", str(out), "--no-plots", cwd=folder)
+    md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+    borrowed = "Pontani" in md
+    ok = p.rc == 0 and not borrowed and "is not the one this campaign ran" in md
+    return Seen(ok, f"{describe(p)}; report {'with' if borrowed else 'without'} Pontani's "
+                    "tables" + ("; the mismatch said" if "is not the one" in md else ""))
+
+
+def probe_runs_folder_a_file(folder: Path, tool: Tool) -> Seen:
+    out, args = _finished_campaign(folder, tool)
+    shutil.rmtree(out / "runs")
+    (out / "runs").write_text("not a folder\n")
+    p = tool(*args, "--resume", cwd=folder)
+    return bad_input(p, "runs")
+
+
+def probe_symlinked_run(folder: Path, tool: Tool) -> Seen:
+    """runs/run_00001.json a symlink (to a file elsewhere): refused before any run, not after."""
+    out, args = _finished_campaign(folder, tool)
+    (folder / "elsewhere.json").write_text((out / "runs" / "run_00001.json").read_text())
+    (out / "runs" / "run_00001.json").unlink()
+    (out / "runs" / "run_00001.json").symlink_to(folder / "elsewhere.json")
+    before = (out / "runs.csv").read_text(), (folder / "elsewhere.json").read_text()
+    p = tool(*args, "--resume", cwd=folder)
+    kept = before == ((out / "runs.csv").read_text(), (folder / "elsewhere.json").read_text())
+    return bad_input(p, "run_00001.json", holds=kept, extra="" if kept else "files changed")
+
+
+def probe_parquet_mode(folder: Path, tool: Tool) -> Seen:
+    out, _ = _finished_campaign(folder, tool)
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in out.iterdir() if p.is_file()}
+    ok = "runs.parquet" in modes and len(set(modes.values())) == 1
+    return Seen(ok, "modes " + ", ".join(f"{k} {v:o}" for k, v in sorted(modes.items())))
+
+
+def probe_error_line_clipped(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, edit(DROPTEST, "altitude_m = 2.95",
+                                 "altitude_m = [" + ",".join(["1"] * 1_000_000) + "]"))
+    p = tool("run", str(path), cwd=folder)
+    seen = bad_input(p, str(path), "initial_state.altitude_m", holds=len(p.err) < 5000)
+    return Seen(seen.ok, f"{seen.text[:120]}; error line {len(p.err)} characters")
+
+
+def probe_line_separators(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, '"a\u2028b\u2029c" = 1\n' + DROPTEST)
+    p = tool("run", str(path), cwd=folder)
+    raw = "\u2028" in p.err or "\u2029" in p.err
+    return bad_input(p, str(path), "unknown key", holds=not raw,
+                     extra="raw U+2028/U+2029 in the line" if raw else "")
+
+
+def probe_report_name_escaped(folder: Path, tool: Tool) -> Seen:
+    plugin(folder, source=MISBEHAVING)
+    text = edit(with_controller(DROPTEST, "ctl.py:Base", x=0.0), 'name = "droptest"',
+                'name = "x\\u001b[31my"')
+    path = scenario(folder, text)
+    out = folder / "c"
+    p = tool("mc", str(path), "-n", "1", "--workers", "1", "--quiet", "--allow-plugin-code",
+             "--out", str(out), cwd=folder)
+    rep = tool("report", str(out), "--no-plots", cwd=folder) if p.rc == 0 else p
+    md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+    raw = "\x1b" in md
+    ok = rep.rc == 0 and bool(md) and not raw
+    return Seen(ok, f"{describe(rep)}; report.md {'holds raw ESC' if raw else 'escaped'}")
+
+
+def probe_crater_count_planet(folder: Path, tool: Tool) -> Seen:
+    text = edit((SCENARIOS / "droptest_planet.toml").read_text(), 'kind = "planet"',
+                'kind = "planet"\ncrater_count = 50')
+    path = scenario(folder, text)
+    return bad_input(tool("run", str(path), "--duration", "0.1", cwd=folder), str(path),
+                     "terrain.crater_count")
+
+
+def probe_env_kwargs(folder: Path, tool: Tool) -> Seen:
+    """`gymnasium.make` with bad keywords, a sensor_dropout fault, and an env dropped unclosed
+    (a fresh Python with the tool's tree)."""
+    code = r'''
+import gc, json, math, threading, pathlib
+import gymnasium as gym
+import mjlander.envs
+from mjlander import paths
+seen = {}
+for key, value in (("target_latitude_deg", math.nan), ("target_latitude_deg", 500.0),
+                   ("target_latitude_deg", 1e308)):
+    try:
+        gym.make("mjlander/Pontani2023Terminal-v0", **{key: value}, duration_s=1.0)
+        seen[f"{key}={value}"] = "accepted"
+    except ValueError as exc:
+        seen[f"{key}={value}"] = "refused" if str(exc).startswith(key) else f"refused: {exc}"
+text = paths.asset_path("scenarios", "baseline_peregrine_zem_zev.toml").read_text()
+pathlib.Path("d.toml").write_text(text + '\n[[faults]]\nkind = "sensor_dropout"\ntarget = "all"\nstart_s = 0.0\n')
+try:
+    env = gym.make("mjlander/Pontani2023Terminal-v0", scenario="d.toml", duration_s=5.0)
+    obs, _ = env.reset(seed=0)
+    bad = 0
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+        bad += not env.observation_space.contains(obs)
+    env.close()
+    seen["sensor_dropout"] = f"{bad} of 5 observations outside the space"
+except ValueError as exc:
+    seen["sensor_dropout"] = "refused"
+env = gym.make("mjlander/Pontani2023Terminal-v0", duration_s=5.0)
+env.reset(seed=0)
+del env
+gc.collect()
+seen["threads left"] = sum(t.name == "mjlander-run" and t.is_alive() for t in threading.enumerate())
+print(json.dumps(seen))
+'''
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code], cwd=folder, env=tool.env(), text=True,
+                          capture_output=True, timeout=300)
+    try:
+        seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        return Seen(False, f"exit {proc.returncode}: {shown(proc.stderr.strip()[-100:])}")
+    ok = all(v == "refused" for k, v in seen.items() if k != "threads left") and \
+        seen["threads left"] == 0
+    return Seen(ok, shown(", ".join(f"{k}: {v}" for k, v in seen.items()), 200)
+                + f" ({time.perf_counter() - t0:.1f} s)")
+
+
 # ---- the catalogue --------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -1064,6 +1208,35 @@ CASES = [
          probe_target_tails),
     Case("mc-paths-unset", "4", "`mc --paths` with an `engine_out` fault",
          "lists no NaN or inf value, no key the fault does not take", probe_paths_listed_are_set),
+    Case("campaign-json-array", "4", "campaign.json a top-level array; `report`",
+         "exit 2 naming it, report.md kept", _campaign_json(lambda c: [c])),
+    Case("campaign-json-n-negative", "4", "`n = -3` in campaign.json; `report`",
+         "exit 2 naming it (not '0 of -3 runs')", _campaign_json(lambda c: {**c, "n": -3})),
+    Case("campaign-json-wrong-type", "4", "`seed` a string in campaign.json; `report`",
+         "exit 2 naming it", _campaign_json(lambda c: {**c, "seed": "0"})),
+    Case("campaign-json-key-missing", "4", "`scenario_hash` removed from campaign.json; `report`",
+         "exit 2 naming it", _campaign_json(lambda c: {k: v for k, v in c.items()
+                                                       if k != "scenario_hash"})),
+    Case("campaign-json-scenario-edited", "4", "campaign.json's `scenario` pointed at "
+         "pontani2023; `report`", "exit 0: the report says the file is not the one run, and "
+         "takes none of its tables", probe_campaign_scenario_edited),
+    Case("runs-folder-a-file", "4", "`runs/` replaced by a plain file; `--resume`",
+         "exit 2 naming it", probe_runs_folder_a_file),
+    Case("symlinked-run-json", "4", "`runs/run_00001.json` a symlink; `--resume`",
+         "exit 2 naming it, before any run", probe_symlinked_run),
+    Case("parquet-mode", "4", "the files of a campaign folder", "runs.parquet with the others' "
+         "mode (0666 less the umask)", probe_parquet_mode),
+    Case("error-line-1e6-list", "4", "`altitude_m` a list of 10^6 numbers", "exit 2, one line "
+         "under 5000 characters", probe_error_line_clipped),
+    Case("line-separators", "4", "a TOML key holding U+2028 and U+2029",
+         "the error line escaped", probe_line_separators),
+    Case("report-md-escaped", "4", "scenario name holding an ESC; `mc`, `report`",
+         "report.md holds no raw control character", probe_report_name_escaped),
+    Case("crater-count-planet", "4", "`crater_count` under `kind = \"planet\"`", EXIT2,
+         probe_crater_count_planet),
+    Case("env-kwargs", "4", "`gymnasium.make` with a NaN, 500 or 1e308 target latitude; a "
+         "`sensor_dropout` scenario; an env dropped without `close()`", "each refused at "
+         "construction (ValueError naming it); no thread left", probe_env_kwargs),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]
