@@ -466,3 +466,32 @@ def _initial_state_finite(sim: Simulation) -> None:
             raise ScenarioError(f"{sim.scenario.source}: initial_state: the initial {name} is not "
                                 f"finite ({getattr(init, name).tolist()})")
 
+
+
+GROUND_OVERLAP_M = 0.01  # [m] a lander geom this far inside the ground at t = 0 is refused
+
+
+@preflight
+def _starts_clear_of_the_ground(sim: Simulation) -> None:
+    """No lander geom starts inside the ground (the planet, the slope or heightfield, the planet
+    terrain's patch): an overlap would be thrown out by the contact solver at the first step
+    (mega-newtons on the pads), not flown."""
+    ph, init = sim.physics, sim.initial
+    d = ph.data
+    saved = d.qpos.copy(), d.qvel.copy(), ph._ground_contact
+    try:
+        ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
+        ph.follow_terrain(3.0 * sim.scenario.sim.control_period_s)  # as the run places it
+        ph.set_ground_contact(True)
+        mujoco.mj_fwdPosition(ph.model, d)
+        ground = ph._ground_set
+        depth = max((-float(d.contact.dist[i]) for i in range(d.ncon)
+                     if (int(d.contact.geom1[i]) in ground) != (int(d.contact.geom2[i]) in ground)),
+                    default=0.0)
+    finally:
+        ph.set_ground_contact(saved[2])
+        d.qpos[:], d.qvel[:] = saved[0], saved[1]
+        mujoco.mj_forward(ph.model, d)
+    if depth > GROUND_OVERLAP_M:
+        raise ScenarioError(f"{sim.scenario.source}: initial_state: the lander starts {depth:.3f} m "
+                            "inside the ground (raise altitude_m)")

@@ -1237,6 +1237,14 @@ CASES = [
     Case("env-kwargs", "4", "`gymnasium.make` with a NaN, 500 or 1e308 target latitude; a "
          "`sensor_dropout` scenario; an env dropped without `close()`", "each refused at "
          "construction (ValueError naming it); no thread left", probe_env_kwargs),
+    Case("starts-inside-terrain", "4", "droptest_rough with `altitude_m = 0.5` (pads 0.4 m into "
+         "the heightfield)", EXIT2, _bad_scenario(lambda folder: scenario(folder, edit(
+             (SCENARIOS / "droptest_rough.toml").read_text(), "altitude_m = 2.5 ",
+             "altitude_m = 0.5 ")), "inside the ground", key="initial_state")),
+    Case("starts-inside-planet-terrain", "4", "droptest_planet with `altitude_m = 0.5`", EXIT2,
+         _bad_scenario(lambda folder: scenario(folder, edit(
+             (SCENARIOS / "droptest_planet.toml").read_text(), "altitude_m = 2.95 ",
+             "altitude_m = 0.5 ")), "inside the ground", key="initial_state")),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]
