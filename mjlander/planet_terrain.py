@@ -50,6 +50,10 @@ RIM_FRACTION = 0.2  # assumption: rim crest height over the bowl depth
 MAX_ROCKS = 2000  # rock spheres the model may carry (the patch's expected count + 6 sigma)
 MIN_ROCK_ABUNDANCE = 1e-6  # below it q(k) = 0.152 / k overflows the arithmetic of the law
 MAX_RESOLUTION = 401  # heightfield samples per side of the planet's patch
+# crater-samples one patch fill may evaluate (`crater_sample_pairs`): about 1 s at the ~85 ns a
+# pair measured (3.2e3 craters on 97^2 samples: 2.5 s); droptest_planet's own settings: 1.3e5; the
+# keys' ranges alone allowed 8e9 (339 s for a 2-s drop)
+CRATER_SAMPLE_BUDGET = 1e7
 CRATER_STREAM, ROCK_STREAM = 0, 1
 _AXES = ((0, 1, 2), (1, 2, 0), (2, 0, 1))  # per major axis: (major, alpha's axis, beta's axis)
 
@@ -94,10 +98,32 @@ def problem(cfg) -> str | None:
                 f"(it is refilled as the vehicle moves), got {cfg.resolution}")
     if cfg.size_m > TILE_M:
         return f"size_m: the loaded patch is at most one {TILE_M:g}-m tile across, got {cfg.size_m}"
+    if (pairs := crater_sample_pairs(cfg)) > CRATER_SAMPLE_BUDGET:
+        return (f"crater_density_scale: {cfg.crater_density_scale} with craters of "
+                f"{cfg.crater_diameter_min_m}-{cfg.crater_diameter_max_m} m puts "
+                f"{crater_reach_count(cfg):.3g} craters over the {cfg.size_m:g}-m patch of "
+                f"{cfg.resolution}^2 samples: {pairs:.3g} crater-samples a patch, at most "
+                f"{CRATER_SAMPLE_BUDGET:.0e} (fewer or larger craters, a smaller patch or a coarser "
+                "resolution)")
     if (n := rock_pool_size(cfg)) > MAX_ROCKS:
         return (f"rock_abundance: {cfg.rock_abundance} puts up to {n} rocks of "
                 f">= {cfg.rock_diameter_min_m} m on the {cfg.size_m:g}-m patch (at most {MAX_ROCKS})")
     return None
+
+
+def crater_reach_count(cfg) -> float:
+    """Expected craters that reach a patch (`PlanetTerrain.height_m` evaluates each at every
+    sample): centres within r + D of its centre, r the patch's half diagonal, over the size law,
+    2 pi s N1 [r^2 (lo^-2 - hi^-2) / 2 + 2 r (1/lo - 1/hi) + ln(hi / lo)] (the integral of
+    pi (r + D)^2 dN(>D))."""
+    r, lo, hi = cfg.size_m / math.sqrt(2.0), cfg.crater_diameter_min_m, cfg.crater_diameter_max_m
+    return 2.0 * math.pi * cfg.crater_density_scale * TRASK_N1_PER_M2 * (
+        0.5 * r * r * (lo ** -2 - hi ** -2) + 2.0 * r * (1.0 / lo - 1.0 / hi) + math.log(hi / lo))
+
+
+def crater_sample_pairs(cfg) -> float:
+    """The work of filling one patch: craters reaching it times its samples."""
+    return crater_reach_count(cfg) * cfg.resolution ** 2
 
 
 def rock_pool_size(cfg) -> int:

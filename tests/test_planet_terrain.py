@@ -268,3 +268,39 @@ def test_load_altitude_floor_is_the_contact_margin():
 
     field = {f.name: f for f in dataclasses.fields(Terrain)}["load_altitude_m"]
     assert field.metadata["range"][0] == GROUND_CONTACT_MARGIN_M
+
+
+def test_craters_reaching_a_patch_match_the_estimate_the_budget_uses():
+    """`crater_reach_count` (the integral of pi (r + D)^2 dN(>D)) against the craters
+    `PlanetTerrain.height_m` evaluates, counted at 40 patch centres: Poisson, two-sided test."""
+    from mjlander.planet_terrain import crater_reach_count
+
+    cfg = planet_cfg(crater_density_scale=5.0, crater_diameter_min_m=1.0, rock_abundance=0.0)
+    terrain = PlanetTerrain(cfg, MOON_R)
+    rng = np.random.default_rng(5)
+    reach = cfg.size_m / math.sqrt(2.0)
+    counted = 0
+    for u in rng.normal(size=(40, 3)):
+        centre = u / np.linalg.norm(u)
+        craters, _ = terrain.features_near(centre, reach + cfg.crater_diameter_max_m)
+        counted += int(np.sum(np.linalg.norm(craters[:, :3] - centre, axis=1) * MOON_R
+                              <= reach + craters[:, 3]))
+    expected = 40 * crater_reach_count(cfg)
+    p = 2.0 * min(stats.poisson.cdf(counted, expected), stats.poisson.sf(counted - 1, expected))
+    print(f"craters reaching 40 patches: {counted}, estimate {expected:.1f} (p = {p:.2f})")
+    assert p > ALPHA
+
+
+def test_a_terrain_beyond_the_work_budget_is_refused_at_load(tmp_path):
+    """The issue's case: density 10, craters 0.5-100 m, a 100-m patch of 401^2 samples took 339 s
+    for a 2-s drop; refused, naming the key, with the figures."""
+    text = scenario.scenario_path("droptest_planet").read_text()
+    for key, value in (("crater_density_scale", 10.0), ("crater_diameter_min_m", 0.5),
+                       ("crater_diameter_max_m", 100.0), ("size_m", 100.0), ("resolution", 401)):
+        text = "\n".join(f"{key} = {value}" if line.split("=")[0].strip() == key else line
+                         for line in text.splitlines())
+    path = tmp_path / "dense.toml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=r"terrain\.crater_density_scale: .* crater-samples a "
+                                            r"patch, at most 1e\+07"):
+        scenario.load(path)
