@@ -160,3 +160,81 @@ def test_any_scenario_file_exits_0_1_or_2_with_a_whole_report_or_none(raw, capsy
             assert sorted(p.name for p in folder.iterdir()) == ["r.json", "s.toml"]
             assert json.loads(report.read_text())["outcome"] in (
                 "landed", "hard_landing", "crashed", "tipped_over", "timeout", "error")
+
+
+# ---- the newer tables: [[faults]], [terrain] of kind planet, [target], dispersion specs ----------
+
+from mjlander.faults import KINDS as FAULT_KINDS  # noqa: E402
+
+EXTENDED_EXAMPLES = 200
+FAULT_TARGETS = ["jets", "jet_01", "jet_12", "jet_99", "engines", "main_engine", "engine_2",
+                 "gimbal", "vehicle", "all", "position", "velocity", "attitude", "rate", "", "x"]
+FAULT_KEYS = ["target", "start_s", "start_altitude_m", "start_phase", "delay_s", "duration_s",
+              "magnitude", "vector", "probability", "pick_one", "bogus"]
+PLANET_TERRAIN = {  # key -> values (in range, out of it, of the wrong type); cost-bounded sets
+    "kind": ["planet", "planet", "flat", "heightfield", "slope", "moon"],
+    "crater_density_scale": [0.0, 0.5, 10.0, 10.5, -1.0, math.nan, "1"],
+    "crater_diameter_min_m": [2.0, 0.5, 40.0, 0.1, 1e4],
+    "crater_diameter_max_m": [40.0, 100.0, 1.0, 101.0, math.inf],
+    "rock_abundance": [0.0, 0.05, 0.5, 1e-300, 0.6],
+    "size_m": [24.0, 1.0, 100.0, 101.0],
+    "resolution": [3, 51, 97, 401, 402, 2],
+    "seed": [0, 1, -1, 2 ** 70],
+    "crater_count": [6, 50],
+    "load_altitude_m": [300.0, 50.0, 1e6],
+}
+DISPERSED = ["initial_state.altitude_m", "faults[0].start_s", "faults[0].magnitude",
+             "faults[0].vector", "faults[1].duration_s", "target.latitude_deg",
+             "target.longitude_deg", "terrain.crater_density_scale", "sim.duration_s", "x.y"]
+fault_values = st.one_of(st.sampled_from([0.0, 0.5, 1.0, 2.0, -1.0, 1e6, math.inf, math.nan]),
+                         st.floats(-10.0, 10.0), st.integers(-2, 5),
+                         st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+                         st.booleans(), st.sampled_from(FAULT_TARGETS), values)
+
+
+@st.composite
+def fault_tables(draw) -> list:
+    out = []
+    for _ in range(draw(st.integers(0, 3))):
+        table = {"kind": draw(st.sampled_from(list(FAULT_KINDS) + ["bogus"]))}
+        for k in draw(st.lists(st.sampled_from(FAULT_KEYS), max_size=4, unique=True)):
+            table[k] = draw(st.sampled_from(FAULT_TARGETS)) if k == "target" else draw(fault_values)
+        if draw(st.integers(0, 9)) == 0:
+            table = draw(values)  # not a table at all
+        out.append(table)
+    return out
+
+
+@st.composite
+def extended_scenarios(draw) -> bytes:
+    data = json.loads(json.dumps(BASE))
+    if draw(st.booleans()):
+        data["faults"] = draw(fault_tables())
+    if draw(st.booleans()):
+        data["target"] = draw(st.one_of(
+            st.fixed_dictionaries({"site": st.sampled_from(["jezero", "shackleton", "x", ""])}),
+            st.fixed_dictionaries({"latitude_deg": numbers, "longitude_deg": numbers},
+                                  optional={"height_m": numbers, "site": text})))
+    if draw(st.booleans()):
+        terrain = data.setdefault("terrain", {})
+        for k in draw(st.lists(st.sampled_from(sorted(PLANET_TERRAIN)), max_size=5, unique=True)):
+            terrain[k] = draw(st.sampled_from(PLANET_TERRAIN[k]))
+    if draw(st.booleans()):
+        disp = data.setdefault("dispersions", {})
+        for path in draw(st.lists(st.sampled_from(DISPERSED), min_size=1, max_size=3, unique=True)):
+            spec = {"kind": draw(st.sampled_from(["normal", "uniform", "sphere", "beta"]))}
+            for k in draw(st.lists(st.sampled_from(["sigma", "mean", "low", "high", "bogus"]),
+                                   max_size=4, unique=True)):
+                spec[k] = draw(st.one_of(st.sampled_from([0.0, 1.0, -1.0, 100.0, math.nan,
+                                                          math.inf, -math.inf]), numbers))
+            disp[path] = spec
+    return to_toml(data).encode()
+
+
+@settings(max_examples=EXTENDED_EXAMPLES, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                 HealthCheck.function_scoped_fixture])
+@given(raw=extended_scenarios())
+def test_faults_terrain_target_and_dispersions_exit_0_1_or_2(raw, capsys):
+    test_any_scenario_file_exits_0_1_or_2_with_a_whole_report_or_none.hypothesis.inner_test(
+        raw=raw, capsys=capsys)
