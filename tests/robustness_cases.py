@@ -58,8 +58,9 @@ class Tool:
     def argv(self, args: tuple[str, ...]) -> list[str]:
         args = list(args)
         if self.source is not None:  # drop what the earlier tree does not know
+            cli = (self.source / "mjlander" / "cli.py").read_text()
             for opt, nvalues in NEW_OPTIONS.items():
-                while opt in args:
+                while opt in args and f'"{opt}"' not in cli:
                     i = args.index(opt)
                     del args[i:i + 1 + nvalues]
         return [str(self.script), *args]
