@@ -40,7 +40,8 @@ def export(rev: str, into: Path) -> Path:
 def probe(case: rc.Case, tool: rc.Tool) -> rc.Seen:
     with tempfile.TemporaryDirectory(prefix=f"mjl-{case.id}-") as tmp:
         try:
-            return case.probe(Path(tmp), tool)
+            seen = case.probe(Path(tmp), tool)
+            return rc.Seen(bool(seen.ok), seen.text)  # a probe's `ok` may be a truthy list
         except Exception as exc:  # a probe that cannot even set up says so in the table
             return rc.Seen(False, f"probe failed: {type(exc).__name__}: {rc.shown(str(exc), 80)}")
 
@@ -82,7 +83,8 @@ def main() -> None:
                   f"{'✓' if before.ok else '✗'} {before.text} | {'✓' if now.ok else '✗'} "
                   f"{now.text} | `{case.holder}` |")
     md += ["", "The fuzz test `tests/test_fuzz_scenarios.py` adds generated scenario files "
-               "(values and structure): exit 0, 1 or 2 only, never a traceback, never a partial "
+               "(values and structure; and `[[faults]]`, `[target]`, planet `[terrain]` and "
+               "dispersion specs): exit 0, 1 or 2 only, never a traceback, never a partial "
                "file."]
     if not args.only:
         args.out.write_text("\n".join(md) + "\n")

@@ -894,7 +894,7 @@ def probe_target_tails(folder: Path, tool: Tool) -> Seen:
     got = rows(out) if (out / "runs.csv").exists() else []
     flown = [float(r["target.latitude_deg"]) for r in got if r["outcome"] != "error"]
     refused = [r for r in got if r["outcome"] == "error" and "target.latitude_deg" in r["reason"]]
-    ok = p.rc == 0 and len(got) == 8 and refused and all(-90.0 <= x <= 90.0 for x in flown)
+    ok = p.rc == 0 and len(got) == 8 and bool(refused) and all(-90.0 <= x <= 90.0 for x in flown)
     return Seen(ok, f"{describe(p)}; flown latitudes {[round(x) for x in flown]}, "
                     f"{len(refused)} draws refused as the file's check refuses them")
 
