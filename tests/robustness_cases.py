@@ -1254,10 +1254,11 @@ CASES = [
              (SCENARIOS / "droptest_planet.toml").read_text(), "altitude_m = 2.95 ",
              "altitude_m = 0.5 ")), "inside the ground", key="initial_state")),
     Case("terrain-work-budget", "4", "droptest_planet with `crater_density_scale = 10`, craters "
-         "0.5-100 m, `size_m = 100`, `resolution = 401` (each inside its range)", EXIT2,
+         "0.5-100 m, `size_m = 100`, `resolution = 401`, no rocks (each inside its range)", EXIT2,
          _bad_scenario(lambda folder: scenario(folder, _planet_terrain(
              crater_density_scale=10.0, crater_diameter_min_m=0.5, crater_diameter_max_m=100.0,
-             size_m=100.0, resolution=401)), "crater-samples", key="terrain.crater_density_scale")),
+             size_m=100.0, resolution=401, rock_abundance=0.0)), "crater-samples",
+             key="terrain.crater_density_scale")),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]

@@ -296,7 +296,8 @@ def test_a_terrain_beyond_the_work_budget_is_refused_at_load(tmp_path):
     for a 2-s drop; refused, naming the key, with the figures."""
     text = scenario.scenario_path("droptest_planet").read_text()
     for key, value in (("crater_density_scale", 10.0), ("crater_diameter_min_m", 0.5),
-                       ("crater_diameter_max_m", 100.0), ("size_m", 100.0), ("resolution", 401)):
+                       ("crater_diameter_max_m", 100.0), ("size_m", 100.0), ("resolution", 401),
+                       ("rock_abundance", 0.0)):
         text = "\n".join(f"{key} = {value}" if line.split("=")[0].strip() == key else line
                          for line in text.splitlines())
     path = tmp_path / "dense.toml"
