@@ -31,6 +31,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
+from .actuators import edge_times
 from .scenario import ScenarioError
 
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
@@ -233,18 +234,22 @@ class Stepper:
             contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
                                               FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
-        timed, end = [(e.offset_s, e) for e in edges], period_s
-        if self.fixed:  # each edge at its nearest whole step
+        if self.fixed:  # each edge at its nearest whole step, in the order given
             dt = self.sim.timestep_s
-            timed, end = [(round(o / dt) * dt, e) for o, e in timed], round(period_s / dt) * dt
+            at: dict[float, list] = {}
+            for e in edges:
+                at.setdefault(round(e.offset_s / dt) * dt, []).append(e)
+            at.setdefault(round(period_s / dt) * dt, [])
+            schedule = sorted(at.items())
+        else:
+            schedule = edge_times(edges, period_s)
         done = 0.0
-        for offset in sorted({o for o, _ in timed}) + [end]:
+        for offset, now in schedule:
             if self._segment(offset - done, one_by_one):
                 return True
             done = offset
-            for o, e in timed:
-                if o == offset:
-                    e.apply(ph)
+            for e in now:
+                e.apply(ph)
         return False
 
     def _must_release(self, period_s: float) -> bool:
