@@ -50,8 +50,8 @@ import io
 import json
 import math
 import os
+import stat
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
@@ -59,7 +59,7 @@ from typing import Any, Callable, Iterator
 from . import environment, run_report
 from . import scenario as scenario_mod
 from . import workers as workers_mod
-from .fileio import check_folder, write_atomic, write_json
+from .fileio import check_folder, read_regular, write_atomic, write_json
 from .plugins import check_scenario
 from .scenario import Scenario, ScenarioError
 from .terminal import escape
@@ -227,15 +227,67 @@ def _explicit(obj: Any) -> Any:
 
 def load_config(out: Path) -> dict:
     path = Path(out) / "campaign.json"
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise CampaignError(f"{out}: no campaign here (campaign.json missing)")
     try:
-        config = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
+        config = json.loads(read_regular(path, CampaignError))
+    except RecursionError:
+        raise CampaignError(f"{path}: not valid JSON: nested too deeply") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CampaignError(f"{path}: not valid JSON: {exc}") from None
+    if not isinstance(config, dict):
+        raise CampaignError(f"{path}: expected a JSON object, got {type(config).__name__}")
     if config.get("schema") != SCHEMA:
-        raise CampaignError(f"{path}: schema {config.get('schema')!r}, expected {SCHEMA!r}")
+        raise CampaignError(f"{path}: schema {escape(repr(config.get('schema')))[:80]}, expected "
+                            f"{SCHEMA!r}")
+    for key, (types, required, ok, want) in CONFIG_KEYS.items():
+        if key not in config:
+            if required:
+                raise CampaignError(f"{path}: {key}: required key missing")
+            continue
+        value = config[key]
+        if isinstance(value, bool) and bool not in types or not isinstance(value, types) or (
+                value is not None and not ok(value)):
+            raise CampaignError(f"{path}: {key}: expected {want}, got {escape(repr(value))[:80]}")
     return config
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _is_dispersion(d: Any) -> bool:
+    """A `scenario.Dispersion` as campaign.json holds it (an infinite bound written as null)."""
+    def number(x: Any, none_ok: bool = False) -> bool:
+        return (x is None and none_ok) or (isinstance(x, (int, float)) and not isinstance(x, bool))
+
+    return (isinstance(d, dict) and isinstance(d.get("path"), str)
+            and d.get("kind") in scenario_mod.DISPERSION_KINDS and number(d.get("sigma"))
+            and number(d.get("mean")) and number(d.get("low"), True)
+            and number(d.get("high"), True) and _is_int(d.get("size")) and 1 <= d["size"] <= 10 ** 6)
+
+
+# campaign.json's keys: (types, required, check of a value that is not None, what is expected)
+CONFIG_KEYS: dict[str, tuple[tuple[type, ...], bool, Callable[[Any], bool], str]] = {
+    "scenario": ((str,), True, lambda x: bool(x), "the scenario's path"),
+    "scenario_name": ((str,), True, lambda x: True, "a string"),
+    "scenario_hash": ((str,), True, lambda x: len(x) == 16 and all(c in "0123456789abcdef"
+                                                                   for c in x),
+                      "16 hex digits"),
+    "seed": ((int,), True, lambda x: 0 <= x < 2 ** 63, "an integer >= 0"),
+    "n": ((int,), True, lambda x: 1 <= x <= 10 ** 9, "a number of runs >= 1"),
+    "duration_s": ((int, float, type(None)), False, lambda x: 0.0 < x <= 1e6,
+                   "null or a duration in (0, 1e6] s"),
+    "wall_limit_s": ((int, float, type(None)), False, lambda x: 0.0 < x < math.inf,
+                     "null or a positive number of seconds"),
+    "dispersions": ((list,), False, lambda x: all(_is_dispersion(d) for d in x),
+                    "a list of dispersions (path, kind, sigma, mean, low, high, size)"),
+    "rerun_dir": ((str, type(None)), False, lambda x: True, "null or a folder"),
+    "rerun_runs": ((list, type(None)), False, lambda x: all(_is_int(k) and k >= 0 for k in x),
+                   "null or a list of run indices"),
+    "created": ((str, type(None)), False, lambda x: True, "a time stamp"),
+    "versions": ((dict,), False, lambda x: True, "an object"),
+}
 
 
 def campaign_scenario(config: dict, name_or_path: str | Path | None = None) -> Scenario:
@@ -278,15 +330,24 @@ class RunStore:
         for path in (self.out / "runs", self.csv, self.out / "runs.parquet"):  # written in,
             if path.is_symlink():  # never through: a campaign folder is data
                 raise CampaignError(f"{path}: a symlink; not written through")
+        runs = self.out / "runs"
+        if os.path.lexists(runs) and not runs.is_dir():
+            raise CampaignError(f"{runs}: not a directory (the runs' reports go there); move it "
+                                "away")
         if repair:
-            (self.out / "runs").mkdir(parents=True, exist_ok=True)
+            runs.mkdir(parents=True, exist_ok=True)
+            for entry in os.scandir(runs):  # written in: refused before any run, not after one
+                if entry.name.startswith("run_") and not entry.is_file(follow_symlinks=False):
+                    raise CampaignError(f"{entry.path}: not a regular file (a symlink, FIFO or "
+                                        "folder); not written through; move it away")
         self.header: list[str] = []
         self.rows: dict[int, dict] = {}
         if self.csv.exists():
             self._load(repair)
 
     def _load(self, repair: bool) -> None:
-        lines = self.csv.read_bytes().decode(errors="replace").splitlines(keepends=True)
+        lines = read_regular(self.csv, CampaignError).decode(errors="replace").splitlines(
+            keepends=True)
         if not lines:
             return
         self.header = next(csv.reader([lines[0]]), [])
@@ -315,8 +376,8 @@ class RunStore:
         if isinstance(k, bool) or not isinstance(k, int) or k < 0 or not isinstance(outcome, str):
             return None
         try:
-            report = json.loads(run_json_path(self.out, k).read_text())
-        except (OSError, ValueError):
+            report = json.loads(read_regular(run_json_path(self.out, k)))
+        except (OSError, ValueError, RecursionError):
             return None
         if not (isinstance(report, dict) and report.get("outcome") == outcome
                 and (report.get("campaign") or {}).get("run") == k):
@@ -341,8 +402,10 @@ class RunStore:
             write_atomic(self.csv, text, newline=False)
         else:
             line = _csv_lines([[_fmt(row.get(c)) for c in self.header]])
-            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW)
+            fd = os.open(self.csv, os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_NONBLOCK)
             try:
+                if not stat.S_ISREG(os.fstat(fd).st_mode):  # a FIFO put there since it was read
+                    raise CampaignError(f"{self.csv}: not a regular file; not written")
                 os.write(fd, line.encode())
                 os.fsync(fd)
             finally:
@@ -364,10 +427,9 @@ class RunStore:
         rows = [self.rows[k] for k in sorted(self.rows)]
         table = pa.table({c: _arrow_column(pa, [r.get(c) for r in rows]) for c in self.header})
         path = self.out / "runs.parquet"
-        fd, tmp = tempfile.mkstemp(dir=self.out, prefix=f".{path.name}.")  # a new file, not a link
-        os.close(fd)
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink)
+        write_atomic(path, sink.getvalue().to_pybytes())  # the other files' mode, never a link
         return path
 
 
@@ -683,6 +745,10 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     workers = workers or os.cpu_count() or 1
     sc = scenario_mod.load(scenario)
     check_scenario(sc, allow_plugin_code)
+    from . import preflight  # what `mjlander run` checks before its first step
+
+    preflight.check_plant(sc)
+    preflight.check_faults(sc)
     out = Path(out) if out is not None else default_out(sc, seed)
     spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
             "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),

@@ -26,14 +26,14 @@ from .plugins import PluginError, check_scenario
 from .references import ReferenceTableError
 from .registry import CONTROLLERS
 from .scenario import ScenarioError, check_duration
-from .terminal import escape
+from .terminal import clip, escape
 from .workers import WorkersFailed
 
 
 DESCRIPTION = """\
 A MuJoCo 6-DOF sandbox for powered descent and landing on the Moon and Mars.
 
-  mjlander run hover50                  a 50-m hover to touchdown, in about a second
+  mjlander run hover50                  a 50-m hover to touchdown, in a few seconds
   mjlander run SCENARIO --json FILE     one run: its verdict, and its report in FILE
   mjlander mc SCENARIO -n N             a Monte Carlo campaign over the scenario's [dispersions]
   mjlander report DIR                   DIR/report.md for a campaign
@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         args.seed = 0 if args.seed is None else args.seed
         return _run(args)
     except (ScenarioError, PluginError, CampaignError, OutputError, ReferenceTableError) as exc:
-        print(f"mjlander: error: {escape(str(exc))}", file=sys.stderr)
+        print(f"mjlander: error: {clip(escape(str(exc)))}", file=sys.stderr)
         return 2
     except CampaignInterrupted as exc:
         print(f"\nmjlander: {escape(str(exc))}", file=sys.stderr)

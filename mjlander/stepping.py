@@ -31,6 +31,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
+from .actuators import edge_times
 from .scenario import ScenarioError
 
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
@@ -187,7 +188,9 @@ def gear_settle_time_s(physics) -> float:
 # ---- the multi-rate stepper ---------------------------------------------------------------------
 
 class Stepper:
-    """Advances the plant through a tick: coarse with the gear locked, then fine (see the module)."""
+    """Advances the plant through a tick, cut at its switching edges. Multi-rate stepping: coarse
+    with the gear locked, then fine (see the module). The fixed reference (``sim.stepping =
+    "fixed"``): fine from the start, the edges moved to whole steps."""
 
     def __init__(self, physics, on_fine_step: Callable[[], bool],
                  on_coarse_step: Callable[[], None] | None = None):
@@ -195,10 +198,11 @@ class Stepper:
         self.sim = physics.scenario.sim
         self.on_fine_step = on_fine_step  # after each one-at-a-time step; True at touchdown
         self.on_coarse_step = on_coarse_step  # given: coarse steps one at a time, this after each
-        self.coarse = True
+        self.fixed = self.sim.stepping != "multirate"
+        self.coarse = not self.fixed
         self.released_t_s: float | None = None  # when the gear was released
         self.steps = {"coarse": 0, "fine": 0}
-        self.settle_s = gear_settle_time_s(physics)
+        self.settle_s = 0.0 if self.fixed else gear_settle_time_s(physics)
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
         veh = physics.scenario.vehicle
         self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
@@ -206,6 +210,8 @@ class Stepper:
 
     def start(self) -> None:
         """At the initial state, with the callbacks installed: coarse, gear locked."""
+        if self.fixed:
+            return
         ph = self.physics
         ph.lock_gear(True)
         ph.set_integration(self.sim.coarse_integrator, self.coarse_h)
@@ -228,14 +234,22 @@ class Stepper:
             contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
                                               FINE_CLEARANCE_M)
             ph.set_ground_contact(contact)
+        if self.fixed:  # each edge at its nearest whole step, in the order given
+            dt = self.sim.timestep_s
+            at: dict[float, list] = {}
+            for e in edges:
+                at.setdefault(round(e.offset_s / dt) * dt, []).append(e)
+            at.setdefault(round(period_s / dt) * dt, [])
+            schedule = sorted(at.items())
+        else:
+            schedule = edge_times(edges, period_s)
         done = 0.0
-        for offset in sorted({e.offset_s for e in edges}) + [period_s]:
+        for offset, now in schedule:
             if self._segment(offset - done, one_by_one):
                 return True
             done = offset
-            for e in edges:
-                if e.offset_s == offset:
-                    e.apply(ph)
+            for e in now:
+                e.apply(ph)
         return False
 
     def _must_release(self, period_s: float) -> bool:

@@ -58,8 +58,9 @@ class Tool:
     def argv(self, args: tuple[str, ...]) -> list[str]:
         args = list(args)
         if self.source is not None:  # drop what the earlier tree does not know
+            cli = (self.source / "mjlander" / "cli.py").read_text()
             for opt, nvalues in NEW_OPTIONS.items():
-                while opt in args:
+                while opt in args and f'"{opt}"' not in cli:
                     i = args.index(opt)
                     del args[i:i + 1 + nvalues]
         return [str(self.script), *args]
@@ -763,6 +764,292 @@ def probe_worker_base_exception(folder: Path, tool: Tool) -> Seen:
     return Seen(ok, f"{describe(p)}; {len(got)}/8 rows, error reasons {sorted(reasons)}")
 
 
+# ---- 4. the second round (issue 30): faults, FIFOs, campaigns, the newer surfaces ----------------
+
+HOVER = (SCENARIOS / "hover50.toml").read_text()
+
+
+def faults_toml(*tables: dict) -> str:
+    """``[[faults]]`` tables, written out."""
+    return "".join("\n[[faults]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in t.items())
+                   for t in tables)
+
+
+def _flown(folder: Path, tool: Tool, name: str, text: str, *args: str) -> tuple[Proc, dict]:
+    path = scenario(folder, text, name=f"{name}.toml")
+    report = folder / f"{name}.json"
+    p = tool("run", str(path), "--json", str(report), *args, cwd=folder)
+    try:
+        return p, strict_json(report)
+    except (OSError, ValueError):
+        return p, {}
+
+
+def _apart_m(a: dict, b: dict) -> float:
+    try:
+        return float(sum((x - y) ** 2 for x, y in zip(a["final_state"]["r_pci_m"],
+                                                     b["final_state"]["r_pci_m"])) ** 0.5)
+    except (KeyError, TypeError):
+        return float("inf")
+
+
+ENGINE_OUT = {"kind": "engine_out", "target": "main_engine"}
+
+
+def probe_faults_compose(folder: Path, tool: Tool) -> Seen:
+    """engine_out all flight plus thrust_scale 0.9 over [0.5, 1.0) s: the engine stays out, so
+    the flight is the engine_out-only one (the step cuts at 0.5 and 1.0 s aside)."""
+    scale = {"kind": "thrust_scale", "target": "engines", "start_s": 0.5, "duration_s": 0.5,
+             "magnitude": 0.9}
+    both = _flown(folder, tool, "both", HOVER + faults_toml(ENGINE_OUT, scale), "--duration", "2")
+    alone = _flown(folder, tool, "alone", HOVER + faults_toml(ENGINE_OUT), "--duration", "2")
+    apart = _apart_m(both[1], alone[1])
+    used = [r[1].get("propellant_used_kg", float("nan")) for r in (both, alone)]
+    ok = both[0].rc == 0 and alone[0].rc == 0 and apart < 1e-6 and abs(used[0] - used[1]) < 1e-9
+    return Seen(ok, f"{describe(both[0])}; final positions {apart:.3g} m apart, propellant "
+                    f"{used[0]:.6f} vs {used[1]:.6f} kg")
+
+
+def probe_many_fault_edges(folder: Path, tool: Tool) -> Seen:
+    """450 jet_thrust_scale faults at 1.0 (they change nothing), 1e-4 s apart, 0.01 s each."""
+    many = [{"kind": "jet_thrust_scale", "target": "jets", "start_s": float(f"{i * 1e-4:.6g}"),
+             "duration_s": 0.01, "magnitude": 1.0} for i in range(450)]
+    faulted = _flown(folder, tool, "many", HOVER + faults_toml(*many), "--duration", "0.3")
+    plain = _flown(folder, tool, "plain", HOVER, "--duration", "0.3")
+    apart = _apart_m(faulted[1], plain[1])
+    ok = faulted[0].rc == 0 and faulted[1].get("outcome") == plain[1].get("outcome") and apart < 1e-6
+    return Seen(ok, f"{describe(faulted[0])}; outcome {faulted[1].get('outcome')} "
+                    f"({shown(str(faulted[1].get('reason')), 50)}), {apart:.3g} m from the "
+                    "flight without them")
+
+
+def _fifo_in_campaign(name: str):
+    """A finished campaign with one of its files replaced by a FIFO: `report`, then `--resume`."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        out, args = _finished_campaign(folder, tool)
+        (out / name).unlink()
+        os.mkfifo(out / name)
+        rep = tool("report", str(out), "--no-plots", cwd=folder, timeout=30)
+        resumed = tool(*args, "--resume", cwd=folder, timeout=30)
+        kept = stat.S_ISFIFO(os.lstat(out / name).st_mode)
+        md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+        if name == "runs.csv":  # nothing to count without it: refused
+            ok = bad_input(rep, name).ok and bad_input(resumed, name).ok
+        else:  # one run's report unreadable: the others counted; the resume refuses to write it
+            ok = rep.rc == 0 and "2 of 3 runs" in md and bad_input(resumed, name).ok
+        return Seen(ok and kept, f"report {describe(rep)}; resume {describe(resumed)}; FIFO "
+                                 f"{'kept' if kept else 'replaced'}")
+    return probe
+
+
+def _fifo_mjcf(veh: Path) -> None:
+    (veh / "peregrine.xml").unlink()
+    os.mkfifo(veh / "peregrine.xml")
+
+
+def _deep(text: str) -> Callable[[Path], Path]:
+    return lambda folder: scenario(folder, text + DROPTEST)
+
+
+CANUTO = (SCENARIOS / "canuto2013.toml").read_text()
+
+
+def _run_and_mc(text: str, *must: str):
+    """The same scenario to `run` and to `mc`: each exits 2 naming the file and ``must``, before
+    any run (no campaign folder made)."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        path = scenario(folder, text)
+        ran = tool("run", str(path), "--duration", "0.1", cwd=folder)
+        mc = tool("mc", str(path), "-n", "2", "--workers", "1", "--quiet", "--duration", "0.1",
+                  "--out", str(folder / "c"), cwd=folder)
+        r, m = bad_input(ran, str(path), *must), bad_input(mc, str(path), *must)
+        made = (folder / "c").exists()
+        return Seen(r.ok and m.ok and not made, f"run {r.text}; mc {m.text}"
+                    + ("; campaign folder made" if made else ""))
+    return probe
+
+
+def _dispersion(key: str, table: str) -> str:
+    return f'\n[dispersions."{key}"]\n{table}\n'
+
+
+def probe_paths_listed_are_set(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, DROPTEST + faults_toml(ENGINE_OUT))
+    p = tool("mc", str(path), "--paths", cwd=folder)
+    bad = [x.strip() for x in p.out.splitlines() if x.strip().startswith("faults[")
+           and any(w in x for w in ("nan", "inf", "magnitude", "vector"))]
+    return Seen(p.rc == 0 and not bad, f"{describe(p)}; fault paths that cannot take effect "
+                                       f"listed: {bad}")
+
+
+def probe_target_tails(folder: Path, tool: Tool) -> Seen:
+    """An unbounded normal on target.latitude_deg: a draw beyond +-90 deg is that run's error
+    (the written value's check), never a flight."""
+    text = (DROPTEST + '\n[target]\nlatitude_deg = 10.0\nlongitude_deg = 0.0\n'
+            + _dispersion("target.latitude_deg", 'kind = "normal"\nsigma = 100.0'))
+    path = scenario(folder, text)
+    out = folder / "c"
+    p = tool("mc", str(path), "-n", "8", "--workers", "1", "--quiet", "--duration", "0.1",
+             "--out", str(out), cwd=folder)
+    got = rows(out) if (out / "runs.csv").exists() else []
+    flown = [float(r["target.latitude_deg"]) for r in got if r["outcome"] != "error"]
+    refused = [r for r in got if r["outcome"] == "error" and "target.latitude_deg" in r["reason"]]
+    ok = p.rc == 0 and len(got) == 8 and bool(refused) and all(-90.0 <= x <= 90.0 for x in flown)
+    return Seen(ok, f"{describe(p)}; flown latitudes {[round(x) for x in flown]}, "
+                    f"{len(refused)} draws refused as the file's check refuses them")
+
+
+def _campaign_json(edit_config: Callable[[dict], object]):
+    """A finished campaign whose campaign.json is edited, then `report`: exit 2 naming it (a
+    schema break), or a report that does not take the tables of a scenario it did not run."""
+    def probe(folder: Path, tool: Tool) -> Seen:
+        out, _ = _finished_campaign(folder, tool)
+        config = strict_json(out / "campaign.json")
+        (out / "campaign.json").write_text(json.dumps(edit_config(config)))
+        before = (out / "report.md").read_text() if (out / "report.md").exists() else None
+        p = tool("report", str(out), "--no-plots", cwd=folder)
+        after = (out / "report.md").read_text() if (out / "report.md").exists() else None
+        return bad_input(p, "campaign.json", holds=after == before,
+                         extra="" if after == before else "report.md written")
+    return probe
+
+
+def probe_campaign_scenario_edited(folder: Path, tool: Tool) -> Seen:
+    """campaign.json's scenario pointed at pontani2023 (a reference table of its own)."""
+    out, _ = _finished_campaign(folder, tool)
+    config = strict_json(out / "campaign.json")
+    config["scenario"] = str(SCENARIOS / "pontani2023.toml")
+    (out / "campaign.json").write_text(json.dumps(config))
+    p = tool("report", str(out), "--no-plots", cwd=folder)
+    md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+    borrowed = "Pontani" in md
+    ok = p.rc == 0 and not borrowed and "is not the one this campaign ran" in md
+    return Seen(ok, f"{describe(p)}; report {'with' if borrowed else 'without'} Pontani's "
+                    "tables" + ("; the mismatch said" if "is not the one" in md else ""))
+
+
+def probe_runs_folder_a_file(folder: Path, tool: Tool) -> Seen:
+    out, args = _finished_campaign(folder, tool)
+    shutil.rmtree(out / "runs")
+    (out / "runs").write_text("not a folder\n")
+    p = tool(*args, "--resume", cwd=folder)
+    return bad_input(p, "runs")
+
+
+def probe_symlinked_run(folder: Path, tool: Tool) -> Seen:
+    """runs/run_00001.json a symlink (to a file elsewhere): refused before any run, not after."""
+    out, args = _finished_campaign(folder, tool)
+    (folder / "elsewhere.json").write_text((out / "runs" / "run_00001.json").read_text())
+    (out / "runs" / "run_00001.json").unlink()
+    (out / "runs" / "run_00001.json").symlink_to(folder / "elsewhere.json")
+    before = (out / "runs.csv").read_text(), (folder / "elsewhere.json").read_text()
+    p = tool(*args, "--resume", cwd=folder)
+    kept = before == ((out / "runs.csv").read_text(), (folder / "elsewhere.json").read_text())
+    return bad_input(p, "run_00001.json", holds=kept, extra="" if kept else "files changed")
+
+
+def probe_parquet_mode(folder: Path, tool: Tool) -> Seen:
+    out, _ = _finished_campaign(folder, tool)
+    modes = {p.name: stat.S_IMODE(p.stat().st_mode) for p in out.iterdir() if p.is_file()}
+    ok = "runs.parquet" in modes and len(set(modes.values())) == 1
+    return Seen(ok, "modes " + ", ".join(f"{k} {v:o}" for k, v in sorted(modes.items())))
+
+
+def probe_error_line_clipped(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, edit(DROPTEST, "altitude_m = 2.95",
+                                 "altitude_m = [" + ",".join(["1"] * 1_000_000) + "]"))
+    p = tool("run", str(path), cwd=folder)
+    seen = bad_input(p, str(path), "initial_state.altitude_m", holds=len(p.err) < 5000)
+    return Seen(seen.ok, f"{seen.text[:120]}; error line {len(p.err)} characters")
+
+
+def probe_line_separators(folder: Path, tool: Tool) -> Seen:
+    path = scenario(folder, '"a\u2028b\u2029c" = 1\n' + DROPTEST)
+    p = tool("run", str(path), cwd=folder)
+    raw = "\u2028" in p.err or "\u2029" in p.err
+    return bad_input(p, str(path), "unknown key", holds=not raw,
+                     extra="raw U+2028/U+2029 in the line" if raw else "")
+
+
+def probe_report_name_escaped(folder: Path, tool: Tool) -> Seen:
+    plugin(folder, source=MISBEHAVING)
+    text = edit(with_controller(DROPTEST, "ctl.py:Base", x=0.0), 'name = "droptest"',
+                'name = "x\\u001b[31my"')
+    path = scenario(folder, text)
+    out = folder / "c"
+    p = tool("mc", str(path), "-n", "1", "--workers", "1", "--quiet", "--allow-plugin-code",
+             "--out", str(out), cwd=folder)
+    rep = tool("report", str(out), "--no-plots", cwd=folder) if p.rc == 0 else p
+    md = (out / "report.md").read_text() if (out / "report.md").exists() else ""
+    raw = "\x1b" in md
+    ok = rep.rc == 0 and bool(md) and not raw
+    return Seen(ok, f"{describe(rep)}; report.md {'holds raw ESC' if raw else 'escaped'}")
+
+
+def probe_crater_count_planet(folder: Path, tool: Tool) -> Seen:
+    text = edit((SCENARIOS / "droptest_planet.toml").read_text(), 'kind = "planet"',
+                'kind = "planet"\ncrater_count = 50')
+    path = scenario(folder, text)
+    return bad_input(tool("run", str(path), "--duration", "0.1", cwd=folder), str(path),
+                     "terrain.crater_count")
+
+
+def probe_env_kwargs(folder: Path, tool: Tool) -> Seen:
+    """`gymnasium.make` with bad keywords, a sensor_dropout fault, and an env dropped unclosed
+    (a fresh Python with the tool's tree)."""
+    code = r'''
+import gc, json, math, threading, pathlib
+import gymnasium as gym
+import mjlander.envs
+from mjlander import paths
+seen = {}
+for key, value in (("target_latitude_deg", math.nan), ("target_latitude_deg", 500.0),
+                   ("target_latitude_deg", 1e308)):
+    try:
+        gym.make("mjlander/Pontani2023Terminal-v0", **{key: value}, duration_s=1.0)
+        seen[f"{key}={value}"] = "accepted"
+    except ValueError as exc:
+        seen[f"{key}={value}"] = "refused" if str(exc).startswith(key) else f"refused: {exc}"
+text = paths.asset_path("scenarios", "baseline_peregrine_zem_zev.toml").read_text()
+pathlib.Path("d.toml").write_text(text + '\n[[faults]]\nkind = "sensor_dropout"\ntarget = "all"\nstart_s = 0.0\n')
+try:
+    env = gym.make("mjlander/Pontani2023Terminal-v0", scenario="d.toml", duration_s=5.0)
+    obs, _ = env.reset(seed=0)
+    bad = 0
+    for _ in range(5):
+        obs, *_ = env.step(env.action_space.sample())
+        bad += not env.observation_space.contains(obs)
+    env.close()
+    seen["sensor_dropout"] = f"{bad} of 5 observations outside the space"
+except ValueError as exc:
+    seen["sensor_dropout"] = "refused"
+env = gym.make("mjlander/Pontani2023Terminal-v0", duration_s=5.0)
+env.reset(seed=0)
+del env
+gc.collect()
+seen["threads left"] = sum(t.name == "mjlander-run" and t.is_alive() for t in threading.enumerate())
+print(json.dumps(seen))
+'''
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code], cwd=folder, env=tool.env(), text=True,
+                          capture_output=True, timeout=300)
+    try:
+        seen = json.loads(proc.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        return Seen(False, f"exit {proc.returncode}: {shown(proc.stderr.strip()[-100:])}")
+    ok = all(v == "refused" for k, v in seen.items() if k != "threads left") and \
+        seen["threads left"] == 0
+    return Seen(ok, shown(", ".join(f"{k}: {v}" for k, v in seen.items()), 200)
+                + f" ({time.perf_counter() - t0:.1f} s)")
+
+
+def _planet_terrain(**values) -> str:
+    text = (SCENARIOS / "droptest_planet.toml").read_text()
+    return "\n".join(f"{line.split('=')[0].strip()} = {values[line.split('=')[0].strip()]}"
+                     if line.split("=")[0].strip() in values else line
+                     for line in text.splitlines()) + "\n"
+
+
 # ---- the catalogue --------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -882,6 +1169,96 @@ CASES = [
     Case("campaign-folder-symlinks", "3", "a campaign folder whose report.md and runs.csv are "
          "symlinks to a file elsewhere; `report`, `--resume -n 5`", "exit 2 each, the file "
          "elsewhere untouched", probe_campaign_symlinks),
+    # 4. the second round (issue 30)
+    Case("faults-compose", "4", "`engine_out` on main_engine all flight plus `thrust_scale` 0.9 "
+         "from 0.5 s for 0.5 s (hover50)", "the engine stays out: the flight of engine_out alone",
+         probe_faults_compose),
+    Case("many-fault-edges", "4", "450 `jet_thrust_scale` faults at 1.0, 1e-4 s apart, 0.01 s "
+         "each (hover50)", "the flight without them (exit 0, same outcome, < 1 um apart)",
+         probe_many_fault_edges),
+    Case("fifo-runs-csv", "4", "`runs.csv` replaced by a FIFO; `report`, `--resume`",
+         "exit 2 each naming it, no hang, the FIFO kept", _fifo_in_campaign("runs.csv")),
+    Case("fifo-run-json", "4", "`runs/run_00001.json` replaced by a FIFO; `report`, `--resume`",
+         "report counts 2 of 3; resume exit 2 naming it before any run; no hang",
+         _fifo_in_campaign("runs/run_00001.json")),
+    Case("fifo-mjcf-include", "4", "a vehicle whose included MJCF is a FIFO", EXIT2,
+         _bad_scenario(_vehicle_copy(_fifo_mjcf), "FIFO", key="vehicle.model")),
+    Case("toml-deep-table", "4", "a 5000-deep inline table", EXIT2,
+         _bad_scenario(_deep("x = " + "{a = " * 5000 + "1" + "}" * 5000 + "\n"), "nested")),
+    Case("toml-deep-array", "4", "a 100000-deep array", EXIT2,
+         _bad_scenario(_deep("x = " + "[" * 100000 + "]" * 100000 + "\n"), "nested")),
+    Case("toml-5000-digits", "4", "a 5000-digit integer", EXIT2,
+         _bad_scenario(_deep("x = " + "9" * 5000 + "\n"), "digits")),
+    Case("jet-fault-no-jets", "4", "`jet_stuck_open` on `jets` of canuto4000 (no side jets), "
+         "`run` and `mc`", "exit 2 each naming `faults[0].target`, no campaign started",
+         _run_and_mc(CANUTO + faults_toml({"kind": "jet_stuck_open", "target": "jets"}),
+                     "faults[0].target")),
+    Case("mc-gimbal-stuck", "4", "`gimbal_stuck` on the Peregrine (no gimbal), `run` and `mc`",
+         "exit 2 each naming `faults[0].target`, no campaign started",
+         _run_and_mc(DROPTEST + faults_toml({"kind": "gimbal_stuck"}), "faults[0].target")),
+    Case("mc-disperse-unset-key", "4", "`faults[0].magnitude` dispersed on `engine_out`",
+         "exit 2 naming the dispersion, no campaign started",
+         _run_and_mc(DROPTEST + faults_toml(ENGINE_OUT) + _dispersion(
+             "faults[0].magnitude", 'kind = "normal"\nsigma = 0.1'),
+             "dispersions.faults[0].magnitude")),
+    Case("mc-disperse-start-under-altitude", "4", "`faults[0].start_s` dispersed on an "
+         "altitude-triggered fault", "exit 2 naming the dispersion, no campaign started",
+         _run_and_mc(DROPTEST + faults_toml({**ENGINE_OUT, "start_altitude_m": 1.0}) + _dispersion(
+             "faults[0].start_s", 'kind = "uniform"\nlow = 0.0\nhigh = 1.0'),
+             "dispersions.faults[0].start_s")),
+    Case("mc-target-latitude-bounds", "4", "`target.latitude_deg` 10 dispersed uniform on "
+         "[-100, 100]", "exit 2 naming the dispersion's bound",
+         _run_and_mc(DROPTEST + '\n[target]\nlatitude_deg = 10.0\nlongitude_deg = 0.0\n'
+                     + _dispersion("target.latitude_deg", 'kind = "uniform"\nlow = -100.0\n'
+                                   'high = 100.0'), "dispersions.target.latitude_deg.high")),
+    Case("mc-target-latitude-tails", "4", "`target.latitude_deg` dispersed normal, sigma 100 deg",
+         "no run flies beyond +-90 deg: those draws are error rows naming the key; exit 0",
+         probe_target_tails),
+    Case("mc-paths-unset", "4", "`mc --paths` with an `engine_out` fault",
+         "lists no NaN or inf value, no key the fault does not take", probe_paths_listed_are_set),
+    Case("campaign-json-array", "4", "campaign.json a top-level array; `report`",
+         "exit 2 naming it, report.md kept", _campaign_json(lambda c: [c])),
+    Case("campaign-json-n-negative", "4", "`n = -3` in campaign.json; `report`",
+         "exit 2 naming it (not '0 of -3 runs')", _campaign_json(lambda c: {**c, "n": -3})),
+    Case("campaign-json-wrong-type", "4", "`seed` a string in campaign.json; `report`",
+         "exit 2 naming it", _campaign_json(lambda c: {**c, "seed": "0"})),
+    Case("campaign-json-key-missing", "4", "`scenario_hash` removed from campaign.json; `report`",
+         "exit 2 naming it", _campaign_json(lambda c: {k: v for k, v in c.items()
+                                                       if k != "scenario_hash"})),
+    Case("campaign-json-scenario-edited", "4", "campaign.json's `scenario` pointed at "
+         "pontani2023; `report`", "exit 0: the report says the file is not the one run, and "
+         "takes none of its tables", probe_campaign_scenario_edited),
+    Case("runs-folder-a-file", "4", "`runs/` replaced by a plain file; `--resume`",
+         "exit 2 naming it", probe_runs_folder_a_file),
+    Case("symlinked-run-json", "4", "`runs/run_00001.json` a symlink; `--resume`",
+         "exit 2 naming it, before any run", probe_symlinked_run),
+    Case("parquet-mode", "4", "the files of a campaign folder", "runs.parquet with the others' "
+         "mode (0666 less the umask)", probe_parquet_mode),
+    Case("error-line-1e6-list", "4", "`altitude_m` a list of 10^6 numbers", "exit 2, one line "
+         "under 5000 characters", probe_error_line_clipped),
+    Case("line-separators", "4", "a TOML key holding U+2028 and U+2029",
+         "the error line escaped", probe_line_separators),
+    Case("report-md-escaped", "4", "scenario name holding an ESC; `mc`, `report`",
+         "report.md holds no raw control character", probe_report_name_escaped),
+    Case("crater-count-planet", "4", "`crater_count` under `kind = \"planet\"`", EXIT2,
+         probe_crater_count_planet),
+    Case("env-kwargs", "4", "`gymnasium.make` with a NaN, 500 or 1e308 target latitude; a "
+         "`sensor_dropout` scenario; an env dropped without `close()`", "each refused at "
+         "construction (ValueError naming it); no thread left", probe_env_kwargs),
+    Case("starts-inside-terrain", "4", "droptest_rough with `altitude_m = 0.5` (pads 0.4 m into "
+         "the heightfield)", EXIT2, _bad_scenario(lambda folder: scenario(folder, edit(
+             (SCENARIOS / "droptest_rough.toml").read_text(), "altitude_m = 2.5 ",
+             "altitude_m = 0.5 ")), "inside the ground", key="initial_state")),
+    Case("starts-inside-planet-terrain", "4", "droptest_planet with `altitude_m = 0.5`", EXIT2,
+         _bad_scenario(lambda folder: scenario(folder, edit(
+             (SCENARIOS / "droptest_planet.toml").read_text(), "altitude_m = 2.95 ",
+             "altitude_m = 0.5 ")), "inside the ground", key="initial_state")),
+    Case("terrain-work-budget", "4", "droptest_planet with `crater_density_scale = 10`, craters "
+         "0.5-100 m, `size_m = 100`, `resolution = 401`, no rocks (each inside its range)", EXIT2,
+         _bad_scenario(lambda folder: scenario(folder, _planet_terrain(
+             crater_density_scale=10.0, crater_diameter_min_m=0.5, crater_diameter_max_m=100.0,
+             size_m=100.0, resolution=401, rock_abundance=0.0)), "crater-samples",
+             key="terrain.crater_density_scale")),
     Case("worker-base-exception", "3", "`SystemExit` / `KeyboardInterrupt` from a controller in a "
          "worker", "that run's `error` row; exit 0", probe_worker_base_exception),
 ]
