@@ -128,7 +128,7 @@ def _parser() -> argparse.ArgumentParser:
                       help="with --update: keep the members of files this environment wrote (their "
                            "nominal run reproduced exactly) and add the members they lack")
     gold.add_argument("--members", type=int, metavar="N",
-                      help="ensemble members per case written by --update (default 20)")
+                      help="ensemble members per case written by --update (default 40)")
     gold.add_argument("--jobs", type=int, default=1, metavar="N",
                       help="processes to run the cases in (default 1)")
     return p

@@ -11,16 +11,19 @@ control tick cuts the engine, which pad touches first, a jet pulse's width) have
 
 Comparison:
 * the environment equals the golden's: every quantity exactly, bit for bit;
-* it differs (another mujoco, numpy, CPU, ...): the ensemble consistency test. Each quantity's
-  distance from the ensemble mean in ensemble standard deviations (with a floor: one fine step
-  for event times, `REL_FLOOR` of the value otherwise) must be at most `K_SIGMA`. By the sample
-  Chebyshev inequality (Saw, Yang & Mo 1984) a run drawn from the ensemble's distribution, whatever
-  that distribution (bimodal ones included), exceeds it with probability below ~1/K_SIGMA^2 per
-  quantity; the rate per suite run is measured (benchmarks/golden_consistency.py). A
-  categorical quantity (the outcome) must be one the ensemble produced.
+* it differs (another mujoco, numpy, CPU, ...): the ensemble consistency test (after Baker et al.
+  2015, GMD 8:2829). Each quantity's distance from the ensemble mean in ensemble standard
+  deviations (with a floor: one fine step for event times, `REL_FLOOR` of the value otherwise)
+  must be at most `K_SIGMA`; a categorical quantity (the outcome) must be one the ensemble
+  produced. By the sample Chebyshev inequality (Saw, Yang & Mo 1984) a run of the ensemble's own
+  distribution, whatever its shape, exceeds `K_SIGMA` with probability below ~1/K_SIGMA^2 per
+  quantity; what dominates a suite's false alarms is a run landing in a rare mode of the flight
+  that the ensemble did not sample, so a case whose nominal run fails is re-run
+  (`CONFIRM_MEMBERS`) and fails only when `CONFIRM_FAILS` of its runs do. The false-alarm rate
+  and the power are measured in reports/golden.md (benchmarks/golden_consistency.py).
 
     mjlander golden [SCENARIO ...]             compare the shipped goldens (all, or these scenarios')
-    mjlander golden --update [SCENARIO ...]    regenerate them (in a checkout)
+    mjlander golden --update [SCENARIO ...]    regenerate them (in a checkout; --extend: add members)
     mjlander golden --dir DIR SCENARIO ...     the same for your own scenarios' goldens in DIR
 """
 
@@ -50,7 +53,7 @@ FIXED_TABLE = "fixed_stepping"  # [fixed_stepping] scenario = [seeds]: cases at 
 SCHEMA = "mjlander.golden/2"
 
 PERTURBATION_M = 1e-9  # [m] initial position offset of each ensemble member
-MEMBERS = 20  # ensemble members written by --update (benchmarks/golden_consistency.py: why 20)
+MEMBERS = 40  # ensemble members written by --update (reports/golden.md: what the size buys)
 K_SIGMA = 10.0  # ensemble standard deviations a quantity may lie from the ensemble mean
 CONFIRM_MEMBERS = (1001, 1002, 1003, 1004)  # re-runs of a case whose nominal run fails the test
 CONFIRM_FAILS = 3  # of the 5 runs (nominal and re-runs) outside the ensemble: the case fails
