@@ -4,15 +4,17 @@
                                [--out docs/screenshots] [--size 1600x900] [--min-s 8] [--max-s 60]
 
 For each scenario: fly it with a `RerunRecorder` into a temporary .rrd, write one blueprint file
-(.rbl) per plot tab (`RerunRecorder.blueprint(active_tab)`: the layout the recording opens with,
+(.rbl) per plot tab (`RerunRecorder.tab_names`, `RerunRecorder.blueprint(active_tab)`: the layout the recording opens with,
 that tab in front; the .rrd itself is written without one, since the viewer keeps a recording's
 own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun --serve-web``) and
 the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and
 ``chromedriver``, WebGL on SwiftShader), and save ``OUT/NAME_TAB.png`` once the page stops
-changing. The time cursor is where the layout opens it: the end of the run (the lander on its
-pads, the whole trajectory drawn); ``NAME@SECONDS`` cuts a run there to show the lander in
-flight (``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the
-report's peaks, the touchdown time).
+changing (``TAB`` the tab's name, spaces as ``_``). The time cursor is put at touchdown (at the
+end of a run without one) by a click on the time panel's bar (`put_cursor`; within a pixel of it:
+0.35 s on pontani2023): the lander on its pads, the trajectory drawn up to there;
+``NAME@SECONDS`` cuts a run there to show the lander in flight
+(``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the report's
+peaks, the touchdown time, the engine cut-off).
 
 A development tool, not a test: it needs ``apt-get install chromium chromium-driver`` and about a
 minute per screenshot on two busy cores. Chromium is driven through chromedriver's WebDriver
@@ -26,6 +28,7 @@ import base64
 import dataclasses
 import functools
 import http.server
+import io
 import json
 import os
 import shutil
@@ -45,7 +48,6 @@ import rerun as rr
 
 from mjlander import scenario
 from mjlander.recording import APPLICATION_ID, RerunRecorder
-from mjlander.rerun_layout import TABS
 from mjlander.sim import Simulation
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -132,6 +134,24 @@ class Browser:
     def open(self, url: str) -> None:
         self._call("POST", f"/session/{self.session}/url", {"url": url})
 
+    def actions(self, *steps: dict) -> None:
+        """W3C actions: ``{"click": (x, y)}`` [CSS px] or ``{"keys": "text"}`` (``\ue007``: Enter)."""
+        pointer, keys = [], []
+        for step in steps:
+            if "click" in step:
+                x, y = step["click"]
+                pointer += [{"type": "pointerMove", "duration": 0, "x": int(x), "y": int(y)},
+                            {"type": "pointerDown", "button": 0}, {"type": "pause", "duration": 60},
+                            {"type": "pointerUp", "button": 0}, {"type": "pause", "duration": 300}]
+                keys += [{"type": "pause", "duration": 0}] * 5
+            else:
+                for ch in step["keys"]:
+                    keys += [{"type": "keyDown", "value": ch}, {"type": "keyUp", "value": ch}]
+                    pointer += [{"type": "pause", "duration": 0}] * 2
+        self._call("POST", f"/session/{self.session}/actions", {"actions": [
+            {"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": pointer},
+            {"type": "key", "id": "keyboard", "actions": keys}]})
+
     def png(self) -> bytes:
         return base64.b64decode(self._call("GET", f"/session/{self.session}/screenshot"))
 
@@ -154,6 +174,11 @@ def flight(spec: str) -> tuple[str, scenario.Scenario]:
     return f"{name}_{float(cut):g}s", sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=float(cut)))
 
 
+def slug(tab: str) -> str:
+    """A tab's name in a file name: ``telemetry 365-375 s`` -> ``telemetry_365-375_s``."""
+    return "_".join(tab.replace("(", "").replace(")", "").split())
+
+
 def record(spec: str, folder: Path) -> tuple[str, dict]:
     """Fly ``spec`` (see `flight`) into NAME.rrd, without a blueprint: NAME_TAB.rbl holds one per
     tab (the viewer keeps a recording's own blueprint over one loaded beside it)."""
@@ -165,20 +190,55 @@ def record(spec: str, folder: Path) -> tuple[str, dict]:
     report = Simulation(sc, listeners=[rec]).run().report
     stream.flush()
     stream.disconnect()
-    report["tabs"] = []
-    for tab in TABS:
-        try:
-            bp = rec.blueprint(active_tab=tab)
-        except ValueError:  # no such tab in this recording (no telemetry)
-            continue
-        bp.save(APPLICATION_ID, folder / f"{name}_{tab}.rbl")
-        report["tabs"].append(tab)
+    report["tabs"] = rec.tab_names()
+    for tab in report["tabs"]:
+        rec.blueprint(active_tab=tab).save(APPLICATION_ID, folder / f"{name}_{slug(tab)}.rbl")
     return name, report
 
 
 def viewer_url(viewer: str, files: str, name: str, tab: str) -> str:
-    data = [f"{files}{name}.rrd", f"{files}{name}_{tab}.rbl"]
+    """The page that opens recording NAME with tab's blueprint."""
+    data = [f"{files}{name}.rrd", f"{files}{name}_{slug(tab)}.rbl"]
     return viewer + "?" + urllib.parse.urlencode([("url", u) for u in data])
+
+
+def timeline_bar(png: bytes, y_px: int) -> tuple[int, int] | None:
+    """The x extent [px] of the collapsed time panel's bar (its longest dark run on row y_px),
+    None while it is not drawn."""
+    from PIL import Image  # matplotlib's dependency ([plots])
+
+    image = Image.open(io.BytesIO(png)).convert("L")
+    row = [image.getpixel((x, y_px)) for x in range(image.width)]
+    runs, start = [], None
+    for x, value in enumerate(list(row) + [255]):
+        if value < 120 and start is None:
+            start = x
+        elif value >= 120 and start is not None:
+            runs.append((start, x - 1))
+            start = None
+    best = max(runs, key=lambda r: r[1] - r[0], default=None)
+    return best if best is not None and best[1] - best[0] > len(row) // 3 else None
+
+
+def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeout_s: float = 60.0) -> float:
+    """Pause the playback (the viewer plays a loaded file from its start) and click the time
+    panel's bar at ``t_s`` (its blueprint has no field for the cursor; a ``#when=`` fragment on a
+    file URL is not read by this viewer): one pixel to the right, so that the cursor is at or just
+    after ``t_s``. Returns the cursor's resolution [s per px]."""
+    y = height - 15  # the collapsed time panel's row
+    t0 = time.perf_counter()
+    while (bar := timeline_bar(browser.png(), y)) is None:
+        if time.perf_counter() - t0 > timeout_s:
+            Path(tempfile.gettempdir(), "mjlander-no-time-bar.png").write_bytes(browser.png())
+            raise RuntimeError("the time panel's bar did not appear (the page: mjlander-no-time-bar.png "
+                               "in the temporary folder)")
+        time.sleep(2.0)
+    browser.actions({"click": (300, height - 200)})  # focus on the page (the event log), then pause
+    browser.actions({"keys": " "})
+    time.sleep(1.0)
+    x0, x1 = bar
+    browser.actions({"click": (x0 + (x1 - x0) * t_s / t_end_s + 1, y)})
+    return t_end_s / (x1 - x0)
 
 
 def settled_screenshot(browser: Browser, path: Path, min_s: float, max_s: float) -> float:
@@ -201,7 +261,8 @@ def main() -> None:
     ap.add_argument("--scenarios", nargs="+", metavar="NAME[@SECONDS]",
                     default=["hover50", "pontani2023", "canuto2013", "pontani2023@300"],
                     help="scenarios; NAME@SECONDS cuts the run there (its flight tab only)")
-    ap.add_argument("--tabs", nargs="+", default=list(TABS), choices=TABS)
+    ap.add_argument("--tabs", nargs="+", metavar="TAB", help="these tabs only (default: every tab; "
+                    "a name's start picks each tab it begins: telemetry)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
     ap.add_argument("--size", default="1600x900", help="viewport WIDTHxHEIGHT [px]")
     ap.add_argument("--min-s", type=float, default=8.0, help="wait at least this long for a page [s]")
@@ -211,23 +272,29 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        tabs = {}
+        tabs, cursor = {}, {}
         for spec in args.scenarios:
             name, report = record(spec, folder)
-            tabs[name] = [tab for tab in args.tabs if tab in report["tabs"] and ("@" not in spec or tab == "flight")]
+            tabs[name] = [tab for tab in report["tabs"] if ("@" not in spec or tab == "flight") and (
+                not args.tabs or any(tab.startswith(t) for t in args.tabs))]
             td = report["touchdown"] or {}
+            cursor[name] = (td.get("t_s", report["sim_time_s"]), report["sim_time_s"])
             peaks = ", ".join(f"{p['name']} {p['peak_normal_force_N']:.0f} N" for p in td.get("pads", []))
+            cut = report.get("engine_cutoff") or {}
             print(f"{name}: {report['outcome']}, touchdown t = {td.get('t_s')}, end t = "
-                  f"{report['sim_time_s']:.3f} s; peaks {peaks}", flush=True)
+                  f"{report['sim_time_s']:.3f} s; peaks {peaks}; engine cut-off t = {cut.get('t_s')}, "
+                  f"pad clearance {cut.get('pad_clearance_m')} m; tabs {report['tabs']}", flush=True)
         with served(folder) as (viewer, files):
             browser = Browser(width, height)
             try:
                 for name, shown in tabs.items():
                     for tab in shown:
                         browser.open(viewer_url(viewer, files, name, tab))
-                        out = args.out / f"{name}_{tab}.png"
+                        out = args.out / f"{name}_{slug(tab)}.png"
+                        px = put_cursor(browser, *cursor[name], height)
                         took = settled_screenshot(browser, out, args.min_s, args.max_s)
-                        print(f"wrote {out} ({took:.0f} s)", flush=True)
+                        print(f"wrote {out} ({took:.0f} s; cursor at t = {cursor[name][0]:.3f} s "
+                              f"+ up to {px:.3f} s)", flush=True)
             finally:
                 browser.close()
 

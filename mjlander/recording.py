@@ -90,7 +90,11 @@ AGGREGATION = "MinMax"  # every series: many samples in a pixel are drawn as the
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])  # conjugate
 _COLORS = {"main": (255, 210, 90), "jet": (255, 120, 0), "contact": (0, 200, 255),
            "trajectory": (90, 170, 255), "nozzle": (255, 140, 0), "plumb": (60, 60, 60),
-           "fault": (230, 40, 40)}
+           "fault": (230, 40, 40), "axes": [(230, 60, 60), (60, 180, 60), (70, 110, 240)],
+           "touchdown": (255, 255, 255), "target": (40, 220, 120), "touchdown_line": (140, 140, 140)}
+SITE_AXES_RADII = 3.0  # the site's east-north-up arrows: this many lander radii long
+SUN_FROM_EYE = 0.5  # the planet's baked shading: the sun at the site's zenith, tilted this much
+# towards the overview's eye (the site brightest, the limb dark: a depth cue at planet scale)
 
 
 def to_rerun_quat(q_wxyz: Any) -> np.ndarray:
@@ -223,6 +227,19 @@ def site_patch(radius_m: float, rgba=(0.55, 0.55, 0.55, 1.0)) -> rr.Mesh3D:
                      vertex_colors=np.repeat(colors.round().astype(np.uint8), 4, axis=0))
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    return np.asarray(v, float) / np.linalg.norm(v)
+
+
+def shaded(normals: np.ndarray, rgba, sun: np.ndarray, ambient: float = 0.3) -> np.ndarray:
+    """Vertex colours (uint8 RGBA) of a surface lit by a sun in direction ``sun`` (Lambert's
+    cosine law over an ambient share): the viewer lights from the eye, so a sphere seen from afar
+    is one flat disc without this."""
+    light = ambient + (1.0 - ambient) * np.clip(normals @ _unit(sun), 0.0, 1.0)
+    rgb = np.asarray(_rgba8(rgba[:3]), float)[None, :] * light[:, None]
+    return np.column_stack([rgb.round(), np.full(len(normals), 255.0)]).astype(np.uint8)
+
+
 def _seen_faces(verts: np.ndarray, faces: np.ndarray, eye: np.ndarray) -> np.ndarray:
     """Which faces of a unit sphere's mesh reach into the cap seen from ``eye`` (in sphere radii
     from the centre; the cap's angular radius is acos(1/|eye|)). The planet is drawn this part
@@ -311,6 +328,9 @@ class RerunRecorder(Listener):
         self._last_key: dict[str, np.ndarray] = {}
         self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
         self._throttle = np.zeros(len(ph.act_engines))
+        self._engine_off_t: list[float | None] = [None] * len(ph.act_engines)  # last on -> off
+        self._lines_pending = True  # the touchdown lines: with the first flush after touchdown
+        self._line_values: dict[str, list[np.ndarray]] = {}
         self._phases: dict = {}
         self._fault_marks: list = []  # (t, planet-fixed position, text), sent once the site is known
         self._tele_keys: dict[str, str] = {}  # key -> entity path, in first-seen order
@@ -323,6 +343,9 @@ class RerunRecorder(Listener):
         self._reset_buffers()
         self._event(0.0, "start", f"{sim.scenario.name} | controller {sim.controller_name} | "
                     f"seed {sim.seed} | logging {self.rate_hz:g} Hz", "INFO")
+        self._event(0.0, "arrows", f"along the exhaust: 1 m per {1.0 / ARROW_M_PER_N['main']:g} N "
+                    f"(engines), {1.0 / ARROW_M_PER_N['jet']:g} N (jets); ground on pads: "
+                    f"{1.0 / ARROW_M_PER_N['contact']:g} N", "INFO")
         self._poses.due(float(ph.data.time))
         self._sample(float(ph.data.time))
 
@@ -332,11 +355,17 @@ class RerunRecorder(Listener):
             self._on_fraction = np.minimum(np.asarray(on, dtype=float) / self.sim.tick_period_s, 1.0)
         else:
             self._on_fraction = self._no_jets
+        was_on = self._throttle > 0.0
         if len(command.engine_throttle):
             self._throttle = np.asarray(command.engine_throttle, dtype=float)
         else:  # main_throttle drives the first engine, the others are off
             self._throttle = np.zeros(len(self.ph.act_engines))
             self._throttle[0] = float(command.main_throttle)
+        for e, (before, now) in enumerate(zip(was_on, self._throttle > 0.0)):
+            if now:
+                self._engine_off_t[e] = None
+            elif before:
+                self._engine_off_t[e] = t_s
         for key, value in command.telemetry.items():
             if "phase" in key.lower() and self._phases.get(key) != value:
                 old = self._phases.get(key)
@@ -381,6 +410,7 @@ class RerunRecorder(Listener):
     def on_finish(self, report: dict) -> None:
         t = float(report.get("sim_time_s", self.ph.data.time))
         self._sample(t)
+        self._cutoff_events(report.get("engine_cutoff"))
         td = report.get("touchdown") or {}
         for pad in td.get("pads", []) or []:
             t_pad = pad.get("first_contact_t_s")
@@ -390,6 +420,22 @@ class RerunRecorder(Listener):
                 self._event(t_pad, "pad_contact", f"{pad.get('name')}: first contact, vertical "
                             f"{v:+.3f} m/s, peak {peak:.0f} N", "INFO")
         self.close()
+
+    def _cutoff_events(self, cutoff: dict | None) -> None:
+        """The engine cut-off: the report's (every engine and jet commanded off, the last time),
+        with the pads' clearance then; and, with several engines, each one's last shutdown."""
+        if len(self._engine_off_t) > 1:  # one line per shutdown time
+            off: dict[float, list[str]] = {}
+            for name, t_off in zip(self.ph.engine_names, self._engine_off_t):
+                if t_off is not None:
+                    off.setdefault(t_off, []).append(name)
+            for t_off, names in off.items():
+                self._event(t_off, "engine_cutoff", f"{', '.join(names)} off", "INFO")
+        if cutoff:
+            v = cutoff["com_velocity_surface_mps"]
+            self._event(cutoff["t_s"], "engine_cutoff", f"all off, pad clearance "
+                        f"{cutoff['pad_clearance_m']:.2f} m, vertical {v['vertical']:+.2f} m/s, "
+                        f"horizontal {v['horizontal']:.2f} m/s", "INFO")
 
     def close(self) -> None:
         """Send what is buffered and finish the recording (the file gets its footer)."""
@@ -427,14 +473,15 @@ class RerunRecorder(Listener):
         points = (np.array([row[1] for row in self._rows]) - self.origin) @ self.R.T
         t_end = float(t[-1]) if self.t_touchdown is None else (
             self.t_touchdown + self.sim.scenario.sim.settle_time_s)
-        struts = bool(getattr(self.ph, "struts", None))
-        self._layout = {
-            "lander_radius_m": self.lander_radius_m, "overview": layout.overview_eye(points),
+        self._tabs = {
             "t_start_s": float(t[0]), "t_end_s": t_end, "t_touchdown_s": self.t_touchdown,
-            "plots": [name for _, name in layout.FLIGHT_PLOTS + layout.TOUCHDOWN_PLOTS
-                      if {"strut_stroke_m": struts, "jet_duty": bool(self.ph.jet_names)}.get(name, True)],
-            "telemetry": layout.telemetry_groups(self._tele_keys, self.telemetry_units)}
+            "plots": self.plot_entities, "jet_names": list(self.ph.jet_names),
+            "telemetry": layout.telemetry_groups(self._tele_keys, self.telemetry_units),
+            "telemetry_spans": {k: (min(ts), max(ts)) for k, (ts, _) in self._b_tele.items()}}
+        self._layout = {"lander_radius_m": self.lander_radius_m, "overview": layout.overview_eye(points),
+                        **self._tabs}
         self._log_scene(self._layout["overview"][0])
+        self._log_markers()
         self._log_fault_marks()
         if self._owned:
             self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
@@ -448,12 +495,47 @@ class RerunRecorder(Listener):
                                                              colors=_COLORS["fault"], labels=[text]))
         self._fault_marks.clear()
 
+    def _log_markers(self) -> None:
+        """Static, in the site frame: its east-north-up axes at the origin, the touchdown point
+        (the origin: the reference sphere under the root body at touchdown) and the scenario's
+        target, labelled with its distance from there."""
+        rec, axis_m = self.rec, SITE_AXES_RADII * self.lander_radius_m
+        rec.log("world/site_axes", rr.Arrows3D(vectors=np.eye(3) * axis_m, colors=_COLORS["axes"],
+                                               labels=["east", "north", "up"], radii=0.02 * axis_m),
+                static=True)
+        if self.t_touchdown is not None:
+            rec.log("world/touchdown", rr.Points3D([[0.0, 0.0, 0.0]], radii=rr.Radius.ui_points(7.0),
+                                                   colors=_COLORS["touchdown"],
+                                                   labels=[f"touchdown {self.t_touchdown:.2f} s"]), static=True)
+        target = self.sim.scenario.target
+        if target is not None:
+            p = (target.aim_point_pcpf_m(self.radius_m) - self.origin) @ self.R.T
+            rec.log("world/target", rr.Points3D([p], radii=rr.Radius.ui_points(7.0), colors=_COLORS["target"],
+                                                labels=[f"target {math.hypot(p[0], p[1]):.2f} m away"]),
+                    static=True)
+
+    @property
+    def plot_entities(self) -> list[str]:
+        """The ``plots/`` entities this recording has (`rerun_layout.plot_tabs`)."""
+        struts = bool(getattr(self.ph, "struts", None))
+        names = ["altitude_m", "pad_clearance_m", "speed_mps", "tilt_deg", "rate_degps", "thrust_N",
+                 "throttle", "mass_kg", "pad_force_N"] + (["strut_stroke_m"] if struts else [])
+        return names + [entity for entity, _ in layout.jet_groups(self.ph.jet_names)]
+
+    def tab_names(self) -> list[str]:
+        """The plot tabs of the layout, in order (once the site is known)."""
+        self._need_site()
+        return [name for name, _ in layout.plot_tabs(**self._tabs)]
+
     def blueprint(self, active_tab: str = "flight") -> rrb.Blueprint:
         """The layout this recording opens with (`mjlander.rerun_layout`), once the site is
-        known (at touchdown, or at the end); ``active_tab``: flight, touchdown or telemetry."""
+        known (at touchdown, or at the end); ``active_tab``: one of `tab_names`."""
+        self._need_site()
+        return layout.blueprint(**self._layout, active_tab=active_tab)
+
+    def _need_site(self) -> None:
         if self.R is None:
             raise RuntimeError("the layout is known once the site is: at touchdown or at the end of the run")
-        return layout.blueprint(**self._layout, active_tab=active_tab)
 
     # ---- static geometry ------------------------------------------------------------------------
     def _log_lander(self) -> None:
@@ -532,16 +614,24 @@ class RerunRecorder(Listener):
                 static=True)
         rec.log("world/contacts/points", rr.Points3D.from_fields(radii=0.05, colors=_COLORS["contact"]),
                 static=True)
+        rec.log(self.engine_paths[0], rr.Arrows3D.from_fields(labels=["exhaust"], show_labels=True),
+                static=True)  # which way the arrows point (the start event says the scales)
         engines = ["main"] if ph.engine_names == ["main_engine"] else list(ph.engine_names)
-        names = {"altitude_m": ["altitude"], "speed_mps": ["vertical", "horizontal"],
-                 "tilt_deg": ["tilt"], "rate_degps": ["x", "y", "z"],
-                 "thrust_N": engines + ["jets (sum)"], "throttle": engines,
-                 "jet_duty": list(ph.jet_names), "mass_kg": ["mass"], "pad_force_N": list(ph.pad_names)}
+        names = {"altitude_m": ["root body altitude"], "pad_clearance_m": ["pad clearance"],
+                 "speed_mps": ["vertical", "horizontal"], "tilt_deg": ["tilt"],
+                 "rate_degps": ["x", "y", "z"], "thrust_N": engines + (["jets (sum)"] if ph.jet_names else []),
+                 "throttle": engines, "mass_kg": ["mass"], "pad_force_N": list(ph.pad_names),
+                 **{entity: jets for entity, jets in layout.jet_groups(ph.jet_names)}}
         if getattr(ph, "struts", None):
             names["strut_stroke_m"] = [j.name for j in ph.struts]
         for name, series in names.items():
             rec.log(f"plots/{name}", rr.SeriesLines(names=series, aggregation_policy=AGGREGATION),
                     static=True)
+        for p in layout.FLIGHT_PLOTS:
+            if p.touchdown_line:
+                rec.log(f"plots/{p.entities[0]}/{layout.TOUCHDOWN_LINE}", rr.SeriesLines(
+                    names=["touchdown"], colors=_COLORS["touchdown_line"], widths=1.0,
+                    aggregation_policy=AGGREGATION), static=True)
 
     def _log_scene(self, eye_site_m: np.ndarray) -> None:
         """The planet and the ground in the site frame (static): the part of the planet sphere
@@ -564,9 +654,11 @@ class RerunRecorder(Listener):
                     - m.geom_pos[g]) / m.geom_size[g, 0])]
                 rec.log(f"world/planet/{name}", rr.Transform3D(
                     translation=m.geom_pos[g], quaternion=to_rerun_quat(m.geom_quat[g])), static=True)
+                sun = quat_rotate(m.geom_quat[g] * _CONJ, self.R.T @ _unit(
+                    np.array([0.0, 0.0, 1.0]) + SUN_FROM_EYE * _unit(eye_site_m)))
                 rec.log(f"world/planet/{name}", rr.Mesh3D(
                     vertex_positions=verts * (m.geom_size[g, 0] - PLANET_BELOW_M), triangle_indices=faces,
-                    vertex_normals=normals, albedo_factor=_rgba8(m.geom_rgba[g])), static=True)
+                    vertex_normals=normals, vertex_colors=shaded(normals, m.geom_rgba[g], sun)), static=True)
                 if g in ground or not ground:
                     sphere_ground = m.geom_rgba[g]
                 continue
@@ -590,7 +682,7 @@ class RerunRecorder(Listener):
     # ---- samples (raw readouts here; frames and conversions in bulk at flush) -------------------
     def _reset_buffers(self) -> None:
         self._rows: list[tuple] = []  # one tuple of raw readouts per pose sample, see _sample
-        self._b_impact: dict[str, list] = {"t": [], "force": [], "stroke": [], "rate": []}
+        self._b_impact: dict[str, list] = {"t": [], "force": [], "stroke": [], "rate": [], "clear": []}
         self._b_contact: dict[str, list] = {"t": [], "n": [], "pos": [], "vec": []}
         self._b_tele: dict[str, tuple[list, list]] = {}
 
@@ -631,6 +723,7 @@ class RerunRecorder(Listener):
         b["t"].append(t)
         b["force"].append(self.ph.pad_touch_forces_N() if forces is None else forces)
         b["rate"].append(self.ph.state().omega_body_radps)
+        b["clear"].append(self.ph.pad_clearance_m())
         if getattr(self.ph, "struts", None):
             b["stroke"].append(self.ph.strut_strokes_m())
 
@@ -667,6 +760,8 @@ class RerunRecorder(Listener):
                                   rr.Points3D.columns(positions=pos).partition(lengths))
             self.rec.send_columns("world/contacts/forces", idx,
                                   rr.Arrows3D.columns(origins=pos, vectors=vec).partition(lengths))
+        if self._lines_pending and self.t_touchdown is not None:
+            self._send_touchdown_lines()
         self._reset_buffers()
 
     def _send_poses(self) -> None:
@@ -712,9 +807,34 @@ class RerunRecorder(Listener):
         scalars = {
             "altitude_m": radius - self.radius_m, "speed_mps": np.column_stack([v_up, v_hor]),
             "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up),
-            "thrust_N": np.column_stack([main, jets.sum(axis=1)]), "jet_duty": duty, "mass_kg": mass, "throttle": throttle}
+            "thrust_N": np.column_stack([main] + ([jets.sum(axis=1)] if self.jet_paths else [])),
+            "mass_kg": mass, "throttle": throttle}
+        for k, (entity, _) in enumerate(layout.jet_groups(self.ph.jet_names)):
+            scalars[entity] = duty[:, k * layout.JETS_PER_PLOT:(k + 1) * layout.JETS_PER_PLOT]
         for name, values in scalars.items():
-            rec.send_columns(f"plots/{name}", idx, rr.Scalars.columns(scalars=values))
+            self._send_scalars(name, t, values)
+
+    def _send_scalars(self, name: str, t: np.ndarray, values: np.ndarray) -> None:
+        """Series ``plots/<name>``; until the touchdown lines are drawn, their values up to
+        touchdown are kept for their height."""
+        self.rec.send_columns(f"plots/{name}", [rr.TimeColumn(TIMELINE, duration=t)],
+                              rr.Scalars.columns(scalars=values))
+        if self._lines_pending and self.t_touchdown is not None:
+            self._line_values.setdefault(name, []).append(np.asarray(values)[t <= self.t_touchdown + 1e-9])
+
+    def _send_touchdown_lines(self) -> None:
+        """A vertical line at touchdown on each flight plot (`rerun_layout.FLIGHT_PLOTS`): two
+        rows at the touchdown time, the lowest and the highest value the plot shows up to then."""
+        self._lines_pending = False
+        for p in layout.FLIGHT_PLOTS:
+            values = [v.ravel() for e in p.entities for v in self._line_values.get(e, [])]
+            values = np.concatenate(values) if values else np.empty(0)
+            values = values[np.isfinite(values)]
+            if p.touchdown_line and len(values):
+                self.rec.send_columns(f"plots/{p.entities[0]}/{layout.TOUCHDOWN_LINE}",
+                                      [rr.TimeColumn(TIMELINE, duration=np.full(2, self.t_touchdown))],
+                                      rr.Scalars.columns(scalars=[values.min(), values.max()]))
+        self._line_values.clear()
 
     def _send_series(self) -> None:
         """Telemetry (each key's name and unit, static, the first time) and the impact rows."""
@@ -730,13 +850,12 @@ class RerunRecorder(Listener):
                              rr.Scalars.columns(scalars=np.asarray(vs)))
         b = self._b_impact
         if b["t"]:
-            idx = [rr.TimeColumn(TIMELINE, duration=np.asarray(b["t"]))]
-            rec.send_columns("plots/pad_force_N", idx, rr.Scalars.columns(scalars=np.asarray(b["force"])))
-            rec.send_columns("plots/rate_degps", idx,
-                             rr.Scalars.columns(scalars=np.degrees(np.asarray(b["rate"]))))
+            t = np.asarray(b["t"])
+            self._send_scalars("pad_force_N", t, np.asarray(b["force"]))
+            self._send_scalars("rate_degps", t, np.degrees(np.asarray(b["rate"])))
+            self._send_scalars("pad_clearance_m", t, np.asarray(b["clear"]))
             if b["stroke"]:
-                rec.send_columns("plots/strut_stroke_m", idx,
-                                 rr.Scalars.columns(scalars=np.asarray(b["stroke"])))
+                self._send_scalars("strut_stroke_m", t, np.asarray(b["stroke"]))
 
     def _changed(self, path: str, scaled: np.ndarray) -> np.ndarray:
         """Rows whose value, rounded to the unit of ``scaled``, differs from the row before (the

@@ -1,16 +1,25 @@
 """The layout a recording opens with (its Rerun blueprint), and the units of telemetry.
 
-What a person sees first, left to right:
+What a person sees first, left to right, at the default window size (1600 x 900 px; checked in a
+real browser by ``docs/screenshots.py``): the 3-D views and the event log on the left half, the
+plots on the right half, in tabs of at most `MAX_PLOTS_PER_TAB` plots, two plots a row (each about
+400 x 250 px, so that its time and value labels, its title and its legend stay whole).
+
+The blueprint has no field for the time cursor (rerun-sdk 0.47; the viewer plays a file from its
+start): ``docs/screenshots.py`` pauses it and puts the cursor at touchdown.
 
 * **lander**: a 3-D view whose origin is ``world/follow``, the lander's position with the site's
   east-north-up axes; its eye sits a few vehicle sizes away in that frame, so the camera follows
   the vehicle through the whole flight, level with the ground, and zooms towards it.
-* **overview**: the trajectory over the planet in the site frame, the eye framing the whole path;
-  beside it the event log.
-* Plot tabs: **flight** (altitude, speeds, tilt, body rates, thrust, throttle, jet duty, mass over
-  the whole flight), **touchdown** (pad forces, strut strokes, speeds, rates, tilt, altitude over
-  the last seconds), **telemetry** (a controller's values: a panel per kind of value and unit,
-  `telemetry_groups`; no tab without telemetry).
+* **overview**: beside it, the trajectory over the planet in the site frame, the eye framing the
+  whole path. Below both, the event log.
+* Plot tabs (`plot_tabs`): **flight** (height of the root body and the pads' clearance, speeds,
+  tilt, body rates over the whole flight, a grey line at touchdown), **propulsion** (thrust,
+  throttle, mass, jet duty cycles, at most `JETS_PER_PLOT` jets a plot), **touchdown** (pad forces,
+  strut strokes, speeds, rates, tilt, height over the last seconds), **telemetry** (a controller's
+  values: a panel per kind of value and unit, `telemetry_groups`, each panel opened on the span of
+  its data; the panels whose data cover part of the flight, a guidance phase, in tabs of their own
+  named by that span; no tab without telemetry).
 
 Every series is drawn with min/max aggregation (`recording.RerunRecorder` sets it on each series):
 where a pixel holds many samples the line spans their range, so a peak stays a peak at any zoom.
@@ -18,7 +27,7 @@ where a pixel holds many samples the line spans their range, so a peak stays a p
 
 from __future__ import annotations
 
-import inspect
+import dataclasses
 import re
 from typing import Iterable, Mapping, Sequence
 
@@ -30,13 +39,40 @@ TIMELINE = "sim_time"  # the one timeline: simulated time
 LANDER_EYE = np.array([-3.0, -4.0, 1.6])  # lander view eye, in vehicle radii from its origin
 LANDER_LOOK = np.array([0.0, 0.0, -0.3])  # and the point it looks at (a little below: the legs)
 TOUCHDOWN_BEFORE_S = 3.0  # the touchdown tab starts this long before first contact
-FLIGHT_PLOTS = (("altitude [m]", "altitude_m"), ("speed [m/s]", "speed_mps"), ("tilt [deg]", "tilt_deg"),
-                ("body rates [deg/s]", "rate_degps"), ("thrust [N]", "thrust_N"),
-                ("throttle", "throttle"), ("jet duty", "jet_duty"), ("mass [kg]", "mass_kg"))
-TOUCHDOWN_PLOTS = (("pad force [N]", "pad_force_N"), ("strut stroke [m]", "strut_stroke_m"),
-                   ("speed [m/s]", "speed_mps"), ("body rates [deg/s]", "rate_degps"),
-                   ("tilt [deg]", "tilt_deg"), ("altitude [m]", "altitude_m"))
-TABS = ("flight", "touchdown", "telemetry")
+MAX_PLOTS_PER_TAB = 6  # three rows of two: ~400 x 250 px a plot in a 1600 x 900 window
+GRID_COLUMNS = 2
+JETS_PER_PLOT = 4  # a legend of four lines fits a 250-px plot beside its traces
+FULL_SPAN = 0.9  # telemetry whose data span this share of the flight is drawn on the flight's axis
+OVERVIEW_FOV_Y_DEG = 55.0  # assumption: the viewer's default vertical field of view
+OVERVIEW_FILL = 0.7  # the path's height fills this share of the overview's height
+
+
+@dataclasses.dataclass(frozen=True)
+class Plot:
+    """A time-series panel: its title, the ``plots/`` entities it shows, where its legend goes
+    (None: hidden, the title names its one series) and whether it gets the touchdown line."""
+
+    title: str
+    entities: tuple[str, ...]
+    legend: str | None = "RightTop"
+    touchdown_line: bool = False
+
+
+HEIGHT = ("altitude_m", "pad_clearance_m")
+FLIGHT_PLOTS = (Plot("height [m]", HEIGHT, "RightTop", True),
+                Plot("speed [m/s]", ("speed_mps",), "RightTop", True),
+                Plot("tilt [deg]", ("tilt_deg",), None, True),
+                Plot("body rates [deg/s]", ("rate_degps",), "LeftTop", True))
+PROPULSION_PLOTS = (Plot("thrust [N]", ("thrust_N",), "LeftBottom"),
+                    Plot("throttle", ("throttle",), "LeftBottom"),
+                    Plot("mass [kg]", ("mass_kg",), None))
+TOUCHDOWN_PLOTS = (Plot("pad force [N]", ("pad_force_N",), "RightTop"),
+                   Plot("strut stroke [m]", ("strut_stroke_m",), "RightBottom"),
+                   Plot("speed [m/s]", ("speed_mps",), "RightBottom"),
+                   Plot("body rates [deg/s]", ("rate_degps",), "RightTop"),
+                   Plot("tilt [deg]", ("tilt_deg",), None),
+                   Plot("height [m]", HEIGHT, "RightTop"))
+TOUCHDOWN_LINE = "touchdown"  # the line's entity under a plot's first entity: plots/tilt_deg/touchdown
 
 # unit of a telemetry key from its suffix (the project's naming: tilt_deg, t_go_s, ...); longest
 # first, so that _mps2 is not read as _s
@@ -45,11 +81,16 @@ UNIT_SUFFIXES = (("_radps", "rad/s"), ("_degps", "deg/s"), ("_mps2", "m/s^2"), (
                  ("_rad", "rad"), ("_Hz", "Hz"), ("_N", "N"), ("_m", "m"), ("_s", "s"))
 
 
+def jet_groups(jet_names: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """(entity name under ``plots/``, jets) for the jet-duty plots, `JETS_PER_PLOT` jets each:
+    ``jet_duty/jet_01-jet_04`` ..."""
+    out = []
+    for k in range(0, len(jet_names), JETS_PER_PLOT):
+        names = list(jet_names[k:k + JETS_PER_PLOT])
+        label = names[0] if len(names) == 1 else f"{names[0]}-{names[-1]}"
+        out.append((f"jet_duty/{rr.escape_entity_path_part(label)}", names))
+    return out
 
-# The time panel opens following the newest data (the cursor at the end of the run); rerun-sdk
-# 0.46 dropped TimePanel's play_state (there the viewer's own default play state applies).
-_FOLLOWING = ({"play_state": "following"}
-              if "play_state" in inspect.signature(rrb.TimePanel.__init__).parameters else {})
 
 def telemetry_unit(key: str, declared: Mapping[str, str]) -> str | None:
     """The unit of telemetry value ``key``: the controller's declaration
@@ -87,22 +128,95 @@ def telemetry_groups(keys: Iterable[str], declared: Mapping[str, str]) -> list[t
 
 def overview_eye(points_m: np.ndarray, min_extent_m: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
     """(eye position, look target) framing a path, site frame (z up): from the side of the
-    ground track, raised 25 degrees, a little farther than the path is long."""
+    ground track, raised 25 degrees, a little farther than the path is long, and far enough that
+    the path's height fills at most `OVERVIEW_FILL` of the view's (a vertical descent is all
+    height)."""
     lo, hi = points_m.min(axis=0), points_m.max(axis=0)
     centre = 0.5 * (lo + hi)
     extent = max(float(np.linalg.norm(hi - lo)), min_extent_m)
     track = points_m[-1, :2] - points_m[0, :2]
     along = track / np.linalg.norm(track) if np.linalg.norm(track) > 1e-3 * extent else np.array([1.0, 0.0])
     side = np.array([along[1], -along[0], 0.0])  # to the right of the direction of travel
-    direction = np.cos(np.radians(25.0)) * side + np.array([0.0, 0.0, np.sin(np.radians(25.0))])
-    return centre + 1.1 * extent * direction, centre
+    elevation = np.radians(25.0)
+    direction = np.cos(elevation) * side + np.array([0.0, 0.0, np.sin(elevation)])
+    # the path's height as the eye sees it: its vertical extent and its depth along the track
+    seen_height = (hi[2] - lo[2]) * np.cos(elevation) + float(np.ptp(points_m[:, :2] @ along)) * np.sin(elevation)
+    fit = 0.5 * seen_height / (OVERVIEW_FILL * np.tan(np.radians(0.5 * OVERVIEW_FOV_Y_DEG)))
+    return centre + max(1.1 * extent, fit) * direction, centre
+
+
+def data_span(spans: Iterable[tuple[float, float]]) -> tuple[float, float]:
+    """The union [s] of (first, last) sample times."""
+    spans = list(spans)
+    return min(a for a, _ in spans), max(b for _, b in spans)
+
+
+def shown_range(span: tuple[float, float], min_width_s: float = 0.1) -> tuple[float, float]:
+    """A time axis [s] for data over ``span``: 2 % of margin either side, at least ``min_width_s``
+    wide (a handful of samples still gets an axis with labels)."""
+    a, b = span
+    pad = max(0.02 * (b - a), 0.5 * max(min_width_s - (b - a), 0.0))
+    return a - pad, b + pad
+
+
+def _span_label(span: tuple[float, float]) -> str:
+    a, b = span
+    digits = 0 if b - a >= 10.0 else 1 if b - a >= 1.0 else 2
+    return f"{a:.{digits}f}-{b:.{digits}f} s"
+
+
+def telemetry_tabs(telemetry: Sequence[tuple[str | None, list[str]]],
+                   spans: Mapping[str, tuple[float, float]], flight: tuple[float, float]
+                   ) -> list[tuple[str, list[tuple[str, list[str], tuple[float, float]]]]]:
+    """(tab name, [(title, keys, span)]) for the telemetry panels: the panels over most of the
+    flight (`FULL_SPAN`) in ``telemetry``, ``telemetry 2`` ...; the others grouped by their span
+    (to 0.1 s), each group in tabs named by it (``telemetry 365-375 s``); at most
+    `MAX_PLOTS_PER_TAB` panels a tab."""
+    full, partial = [], {}
+    length = max(flight[1] - flight[0], 1e-9)
+    for unit, keys in telemetry:
+        span = data_span(spans[k] for k in keys)
+        panel = (_telemetry_title(unit, keys), keys, span)
+        if span[1] - span[0] >= FULL_SPAN * length:
+            full.append(panel)
+        else:
+            partial.setdefault((round(span[0], 1), round(span[1], 1)), []).append(panel)
+    tabs = []
+    for name, panels in [("telemetry", full)] + [(f"telemetry {_span_label(s)}", p) for s, p in partial.items()]:
+        chunks = [panels[k:k + MAX_PLOTS_PER_TAB] for k in range(0, len(panels), MAX_PLOTS_PER_TAB)]
+        tabs += [(name if i == 0 else f"{name} ({i + 1})", chunk) for i, chunk in enumerate(chunks)]
+    return tabs
+
+
+def plot_tabs(*, t_start_s: float, t_end_s: float, t_touchdown_s: float | None, plots: Sequence[str],
+              telemetry: Sequence[tuple[str | None, list[str]]] = (),
+              telemetry_spans: Mapping[str, tuple[float, float]] | None = None,
+              jet_names: Sequence[str] = ()) -> list[tuple[str, list[rrb.TimeSeriesView]]]:
+    """(name, plots) of each plot tab, in order (see the module text). ``plots``: the ``plots/``
+    entities the recording has; ``telemetry``: `telemetry_groups`; ``telemetry_spans``: each
+    key's first and last sample time [s]."""
+    have = set(plots)
+    flight = (t_start_s, t_end_s)
+    t_zoom = max((t_touchdown_s if t_touchdown_s is not None else t_end_s) - TOUCHDOWN_BEFORE_S, t_start_s)
+    line = t_touchdown_s is not None
+    jets = [Plot("jet duty", (entity,), "LeftBottom") for entity, _ in jet_groups(jet_names)]
+    tabs = [("flight", [_plot(p, flight, line) for p in FLIGHT_PLOTS if p.entities[0] in have]),
+            ("propulsion", [_plot(p, flight) for p in PROPULSION_PLOTS + tuple(jets) if p.entities[0] in have]),
+            ("touchdown", [_plot(p, (t_zoom, t_end_s)) for p in TOUCHDOWN_PLOTS if p.entities[0] in have])]
+    spans = telemetry_spans or {}
+    for name, panels in telemetry_tabs(telemetry, {k: spans.get(k, flight) for _, keys in telemetry
+                                                   for k in keys}, flight):
+        tabs.append((name, [_telemetry_plot(title, keys, span, flight) for title, keys, span in panels]))
+    return [(name, views) for name, views in tabs if views]
 
 
 def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray], t_start_s: float,
               t_end_s: float, t_touchdown_s: float | None, plots: Sequence[str],
-              telemetry: Sequence[tuple[str | None, list[str]]], active_tab: str = "flight") -> rrb.Blueprint:
-    """The recording's layout (see the module text). ``plots``: the ``plots/`` entities the
-    recording has; ``telemetry``: `telemetry_groups`."""
+              telemetry: Sequence[tuple[str | None, list[str]]],
+              telemetry_spans: Mapping[str, tuple[float, float]] | None = None,
+              jet_names: Sequence[str] = (), active_tab: str = "flight") -> rrb.Blueprint:
+    """The recording's layout (see the module text); ``active_tab``: the name of a `plot_tabs`
+    tab."""
     grow = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
         TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))
     scene = {"contents": ["+ /world/**", "- /world/**/collision/**"],
@@ -112,44 +226,57 @@ def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray]
                                                               look_target=LANDER_LOOK * lander_radius_m,
                                                               eye_up=[0.0, 0.0, 1.0]))
     eye, target = overview
-    wide = rrb.Spatial3DView(name="overview", origin="/world", **scene,
+    wide = rrb.Spatial3DView(name="overview", origin="/world", contents=scene["contents"],
+                             overrides={**scene["overrides"],  # at planet scale the axes are a dot
+                                        "/world/site_axes": rr.Arrows3D.from_fields(show_labels=False)},
                              eye_controls=rrb.EyeControls3D(position=eye, look_target=target,
                                                             eye_up=[0.0, 0.0, 1.0]))
-    t_zoom = (t_touchdown_s if t_touchdown_s is not None else t_end_s) - TOUCHDOWN_BEFORE_S
-    flight = [_plot(title, f"/plots/{name}", t_start_s, t_end_s) for title, name in FLIGHT_PLOTS
-              if name in plots]
-    landing = [_plot(title, f"/plots/{name}", max(t_zoom, t_start_s), t_end_s)
-               for title, name in TOUCHDOWN_PLOTS if name in plots]
-    tele = [_plot(_telemetry_title(unit, keys), [f"/telemetry/{rr.escape_entity_path_part(k)}" for k in keys],
-                  t_start_s, t_end_s) for unit, keys in telemetry]
-    grids = {"flight": flight, "touchdown": landing, "telemetry": tele}
-    names = [name for name in TABS if grids[name]]
+    events = rrb.TextLogView(name="events", origin="/events", columns=rrb.archetypes.TextLogColumns(
+        text_log_columns=[rrb.components.TextLogColumn("EntityPath", visible=False),
+                          rrb.components.TextLogColumn("LogLevel"), rrb.components.TextLogColumn("Body")]))
+    tabs = plot_tabs(t_start_s=t_start_s, t_end_s=t_end_s, t_touchdown_s=t_touchdown_s, plots=plots,
+                     telemetry=telemetry, telemetry_spans=telemetry_spans, jet_names=jet_names)
+    names = [name for name, _ in tabs]
     if active_tab not in names:
         raise ValueError(f"active_tab: {active_tab!r} is not one of this recording's tabs {names}")
-    tabs = rrb.Tabs(*(rrb.Grid(*grids[name], name=name) for name in names),
-                    active_tab=names.index(active_tab))
+    grids = rrb.Tabs(*(rrb.Grid(*views, name=name, grid_columns=GRID_COLUMNS) for name, views in tabs),
+                     active_tab=names.index(active_tab))
     return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(lander, rrb.Horizontal(wide, rrb.TextLogView(name="events", origin="/events")),
+        rrb.Horizontal(rrb.Vertical(rrb.Horizontal(lander, wide, column_shares=[3, 2]), events,
                                     row_shares=[3, 2]),
-                       tabs, column_shares=[3, 2]),
+                       grids, column_shares=[1, 1]),
         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE, **_FOLLOWING))
+        rrb.TimePanel(state="collapsed", timeline=TIMELINE))
 
 
-def _plot(title: str, contents: str | list[str], t0_s: float, t1_s: float) -> rrb.TimeSeriesView:
-    """A plot of everything logged, opened on [t0_s, t1_s]."""
+def _view(title: str, contents: list[str], shown: tuple[float, float], legend: str | None) -> rrb.TimeSeriesView:
+    """A plot of everything logged, opened on ``shown`` [s]."""
     everything = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
                                       end=rrb.TimeRangeBoundary.infinite())
-    shown = rr.encodings.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=t0_s),
-                                   end=rrb.TimeRangeBoundary.absolute(seconds=t1_s))
-    origin = contents if isinstance(contents, str) else "/telemetry"
-    return rrb.TimeSeriesView(name=title, origin=origin, contents=contents if isinstance(contents, list)
-                              else "$origin/**", time_ranges=everything,
-                              axis_x=rrb.TimeAxis(view_range=shown))
+    axis = rr.encodings.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=shown[0]),
+                                  end=rrb.TimeRangeBoundary.absolute(seconds=shown[1]))
+    return rrb.TimeSeriesView(name=title, origin="/", contents=contents, time_ranges=everything,
+                              axis_x=rrb.TimeAxis(view_range=axis),
+                              plot_legend=rrb.PlotLegend(visible=False) if legend is None
+                              else rrb.PlotLegend(corner=legend, visible=True))
+
+
+def _plot(p: Plot, shown: tuple[float, float], line: bool = False) -> rrb.TimeSeriesView:
+    contents = [f"/plots/{e}" for e in p.entities]
+    if line and p.touchdown_line:
+        contents.append(f"/plots/{p.entities[0]}/{TOUCHDOWN_LINE}")
+    return _view(p.title, contents, shown, p.legend)
+
+
+def _telemetry_plot(title: str, keys: list[str], span: tuple[float, float],
+                    flight: tuple[float, float]) -> rrb.TimeSeriesView:
+    """A telemetry panel: on the flight's axis, or on its data's span when that is part of it."""
+    length = flight[1] - flight[0]
+    shown = flight if span[1] - span[0] >= FULL_SPAN * length else shown_range(span)
+    return _view(title, [f"/telemetry/{rr.escape_entity_path_part(k)}" for k in keys], shown,
+                 "RightTop" if len(keys) > 1 else None)
 
 
 def _telemetry_title(unit: str | None, keys: list[str]) -> str:
-    if unit is None:
-        return keys[0] if len(keys) == 1 else telemetry_kind(keys[0], unit)
     label = keys[0] if len(keys) == 1 else telemetry_kind(keys[0], unit)
-    return f"{label} [{unit or '1'}]"
+    return label if unit is None else f"{label} [{unit or '1'}]"

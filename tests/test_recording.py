@@ -170,7 +170,9 @@ def test_entity_paths_follow_the_model_frames(hover):
     for p in ["/world", "/world/planet", "/world/planet/surface", "/world/lander", "/world/follow",
               "/world/lander/geoms/hull", "/world/lander/geoms/nozzle", "/world/lander/main_engine",
               "/world/trajectory", "/world/contacts/forces", "/world/contacts/points",
-              "/world/ground/site_patch", "/events", "/plots/altitude_m", "/plots/jet_duty"]:
+              "/world/ground/site_patch", "/events", "/plots/altitude_m", "/plots/pad_clearance_m",
+              "/plots/jet_duty/jet_01-jet_04", "/plots/jet_duty/jet_09-jet_12", "/world/site_axes",
+              "/world/touchdown"]:
         assert p in paths, p
     for name in ph.jet_names:
         assert f"/world/lander/jets/{name}" in paths
@@ -398,8 +400,9 @@ def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
     plots = [v for v in views if v["class"] == "TimeSeries"]
     ranges = collections.Counter(v["x_range_s"] for v in plots)
     flight, zoom = (0.0, pytest.approx(t_end)), (pytest.approx(t_td - 3.0), pytest.approx(t_end))
-    assert sum(n for r, n in ranges.items() if r == flight) == 8  # altitude ... mass
-    assert sum(n for r, n in ranges.items() if r == zoom) == 6  # pad force ... altitude
+    # height ... rates, thrust, throttle, mass, three plots of four jets' duty
+    assert sum(n for r, n in ranges.items() if r == flight) == 10
+    assert sum(n for r, n in ranges.items() if r == zoom) == 6  # pad force ... height
 
 
 def test_every_telemetry_series_is_in_a_view_of_its_own_unit(flights):
@@ -588,4 +591,160 @@ def test_every_throttled_engine_gets_its_arrow_and_thrust_series(tmp_path):
         assert any(len(v) for v in vectors), f"engine_{i} never drawn"
     _, thrust = temporal(rrd, "/plots/thrust_N", "Scalars:scalars")
     _, throttle = temporal(rrd, "/plots/throttle", "Scalars:scalars")
-    assert len(thrust[-1]) == 5 and len(throttle[-1]) == 4  # four engines (+ the jets' sum)
+    assert len(thrust[-1]) == 4 and len(throttle[-1]) == 4  # four engines (no jets: no jets' sum)
+
+
+# ---- what an engineer looks for (issue 33) ----------------------------------------------------------
+def _events(rrd) -> list[tuple[float, str]]:
+    t, text = temporal(rrd, "/events", "TextLog:text")
+    return [(ti, x[0]) for ti, x in zip(t, text)]
+
+
+@pytest.mark.parametrize("name", ["pontani2023", "canuto2013"])
+def test_engine_cutoff_is_an_event_with_the_pads_clearance(name, flights):
+    """The report's engine cut-off (every engine and jet commanded off, the last time) is in the
+    event log at its time, with the pad clearance then; canuto2013's four engines each have
+    their shutdown (one line for those that stop at the same tick)."""
+    flight = flights(name)
+    cut = flight["report"]["engine_cutoff"]
+    assert cut["t_s"] < flight["report"]["touchdown"]["t_s"]
+    events = _events(flight["rrd"])
+    found = [(t, x) for t, x in events if x.startswith("[engine_cutoff] all off")]
+    assert len(found) == 1
+    t, text = found[0]
+    assert t == pytest.approx(cut["t_s"], abs=1e-9)
+    assert f"pad clearance {cut['pad_clearance_m']:.2f} m" in text
+    assert f"vertical {cut['com_velocity_surface_mps']['vertical']:+.2f} m/s" in text
+    engines = [x for _, x in events if x.startswith("[engine_cutoff]") and x.endswith(" off")]
+    if name == "canuto2013":
+        named = [e for x in engines for e in x.removeprefix("[engine_cutoff] ").removesuffix(" off").split(", ")]
+        assert sorted(named) == [f"engine_{i}" for i in range(1, 5)]
+    else:
+        assert engines == []  # one engine: the report's line says it
+
+
+def test_no_cutoff_event_where_the_loop_cuts_the_engine_at_touchdown(hover):
+    """hover50 flies on its engine down to the pads (no engine_cutoff in the report)."""
+    assert hover["report"]["engine_cutoff"] is None
+    assert not [x for _, x in _events(hover["rrd"]) if x.startswith("[engine_cutoff]")]
+
+
+def test_target_and_touchdown_markers_and_site_axes(hover, flights):
+    """canuto2013's target: a marker in the site frame whose offset from the touchdown point
+    (the origin) is minus the report's target error (east, north) and whose label gives its
+    distance; the touchdown marker at the origin; east-north-up arrows there. hover50 has no
+    target, so no marker."""
+    flight = flights("canuto2013")
+    rrd, err = flight["rrd"], flight["report"]["touchdown"]["target_error_m"]
+    p = np.asarray(static(rrd, "/world/target", "Points3D:positions")[0], float)
+    np.testing.assert_allclose(p[:2], [-err["east"], -err["north"]], atol=1e-3)
+    assert abs(p[2]) < 1e-3  # on the reference sphere (the aim point's height is 0)
+    assert static(rrd, "/world/target", "Points3D:labels") == [f"target {err['surface']:.2f} m away"]
+    np.testing.assert_allclose(static(rrd, "/world/touchdown", "Points3D:positions"), [[0.0, 0.0, 0.0]])
+    axes = np.asarray(static(rrd, "/world/site_axes", "Arrows3D:vectors"), float)
+    np.testing.assert_allclose(axes / np.linalg.norm(axes, axis=1, keepdims=True), np.eye(3), atol=1e-6)
+    assert static(rrd, "/world/site_axes", "Arrows3D:labels") == ["east", "north", "up"]
+    assert "/world/target" not in hover["rrd"] and "/world/touchdown" in hover["rrd"]
+
+
+@pytest.mark.parametrize("name", ["hover50", "canuto2013"])
+def test_pad_clearance_reaches_zero_at_first_contact(name, hover, flights):
+    """The pad-clearance series (the lowest pad's height above the ground) is positive until
+    the first pad touches and within a step's travel of zero then (contact begins at zero
+    clearance), while the root body's altitude stays ~1 m up; it equals the report's clearance
+    at the engine cut-off where there is one."""
+    flight = hover if name == "hover50" else flights(name)
+    rrd, report = flight["rrd"], flight["report"]
+    t_td = report["touchdown"]["t_s"]
+    t, clear = temporal(rrd, "/plots/pad_clearance_m", "Scalars:scalars")
+    clear = np.asarray([c[0] for c in clear])
+    before, at = clear[t < t_td - 1e-9], clear[np.isclose(t, t_td, atol=1e-9)]
+    assert np.all(before > 0.0) and len(at) == 1
+    v = abs(report["touchdown"]["pads"][0]["velocity_surface_mps"]["vertical"])
+    assert -v * 1e-3 - 1e-4 <= at[0] <= 1e-4  # within one 1-ms step's travel
+    ta, alt = temporal(rrd, "/plots/altitude_m", "Scalars:scalars")
+    assert 0.5 < alt[int(np.flatnonzero(np.isclose(ta, t_td, atol=1e-9))[0])][0] < 2.5
+    cut = report["engine_cutoff"]
+    if cut:  # the cut-off tick is not a sample: between the samples around it
+        i = np.searchsorted(t, cut["t_s"])
+        assert min(clear[i - 1], clear[i]) - 1e-9 <= cut["pad_clearance_m"] <= max(clear[i - 1], clear[i]) + 1e-9
+    views = read_views(flight["path"])
+    height = [v for v in views if v["name"] == "height [m]"]
+    assert len(height) == 2  # the flight tab and the touchdown tab
+    for view in height:
+        assert shown_entities(view, list(rrd)) == ["/plots/altitude_m", "/plots/pad_clearance_m"] + (
+            ["/plots/altitude_m/touchdown"] if view["x_range_s"][0] == 0.0 else [])
+
+
+def test_touchdown_line_on_the_flight_plots(hover):
+    """Each flight plot has a vertical line at touchdown: two rows at the touchdown time, from
+    the lowest to the highest value the plot shows before it."""
+    rrd, t_td = hover["rrd"], hover["report"]["touchdown"]["t_s"]
+    for entity in ("altitude_m", "speed_mps", "tilt_deg", "rate_degps"):
+        t, line = temporal(rrd, f"/plots/{entity}/touchdown", "Scalars:scalars")
+        np.testing.assert_allclose(t, [t_td, t_td], atol=1e-12)
+        shown = [f"/plots/{entity}"] + (["/plots/pad_clearance_m"] if entity == "altitude_m" else [])
+        values = np.concatenate([np.asarray(v, float).ravel() for e in shown
+                                 for ts, v in [temporal(rrd, e, "Scalars:scalars")]
+                                 for v in [np.asarray(v, float)[ts <= t_td + 1e-9]]])
+        assert [line[0][0], line[1][0]] == pytest.approx([values.min(), values.max()], rel=1e-6, abs=1e-9)
+
+
+def test_tabs_hold_at_most_six_plots_with_whole_legends():
+    """The default layout at 1600 x 900: plots on half the window, two a row, at most six a tab;
+    a legend is shown where a plot has several series and has room for them (jets in fours)."""
+    lay = rerun_layout
+    tabs = lay.plot_tabs(t_start_s=0.0, t_end_s=100.0, t_touchdown_s=97.0,
+                         plots=["altitude_m", "pad_clearance_m", "speed_mps", "tilt_deg", "rate_degps",
+                                "thrust_N", "throttle", "mass_kg", "pad_force_N", "strut_stroke_m"]
+                         + [e for e, _ in lay.jet_groups([f"jet_{i:02d}" for i in range(1, 13)])],
+                         telemetry=[(None, [f"k{i}"]) for i in range(9)] + [("s", ["late_s"])],
+                         telemetry_spans={**{f"k{i}": (0.0, 96.9) for i in range(9)}, "late_s": (90.0, 96.9)})
+    assert [name for name, _ in tabs] == ["flight", "propulsion", "touchdown", "telemetry",
+                                          "telemetry (2)", "telemetry 90.0-96.9 s"]
+    assert all(1 <= len(plots) <= lay.MAX_PLOTS_PER_TAB for _, plots in tabs)
+    assert all(len(g) <= lay.JETS_PER_PLOT for _, g in lay.jet_groups([f"jet_{i:02d}" for i in range(1, 13)]))
+    bp = lay.blueprint(lander_radius_m=2.0, overview=(np.ones(3), np.zeros(3)), t_start_s=0.0,
+                       t_end_s=100.0, t_touchdown_s=97.0, plots=["altitude_m"], telemetry=[])
+    root = bp.root_container
+    assert root.column_shares == [1, 1] and root.contents[1].contents[0].grid_columns == lay.GRID_COLUMNS
+
+
+def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
+    """A telemetry panel whose data cover part of the flight (pontani2023's phase 2, 365-375 s;
+    canuto2013's `cutoff`, 89.6-89.9 s) opens on that span, in a tab of its own; the others on
+    the whole flight."""
+    for name in ("pontani2023", "canuto2013"):
+        flight = flights(name)
+        rrd, report = flight["rrd"], flight["report"]
+        tele = [e for e in rrd if e.startswith("/telemetry/")]
+        partial = 0
+        for view in read_views(flight["path"]):
+            shown = shown_entities(view, tele) if view["class"] == "TimeSeries" else []
+            if not shown:
+                continue
+            t = np.concatenate([temporal(rrd, e, "Scalars:scalars")[0] for e in shown])
+            a, b = view["x_range_s"]
+            assert a <= t.min() + 1e-6 and t.max() - 1e-6 <= b, view["name"]  # all its data
+            if t.max() - t.min() < 0.9 * report["sim_time_s"]:
+                partial += 1
+                assert b - a < 1.1 * max(t.max() - t.min(), 0.1), view["name"]  # and no more
+            else:
+                assert (a, b) == (0.0, pytest.approx(report["sim_time_s"]))
+        assert partial >= {"pontani2023": 6, "canuto2013": 1}[name], name
+
+
+def test_planet_is_shaded_towards_its_limb(hover):
+    """The planet's vertex colours: brightest near the site, darker away from it (a depth cue
+    the viewer's light from the eye does not give a sphere seen from afar)."""
+    rrd = hover["rrd"]
+    colors = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_colors"), dtype=np.uint32)
+    rgba = np.stack([(colors >> s) & 0xFF for s in (24, 16, 8, 0)], axis=1).astype(float)
+    assert rgba[:, 3].min() == 255
+    verts = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_positions"), float)
+    q = static(rrd, "/world/planet", "Transform3D:quaternion")[0]
+    up_site = Rotation.from_quat(q).inv().apply([0.0, 0.0, 1.0])  # the site's vertical, planet-fixed
+    near = verts @ up_site / np.linalg.norm(verts, axis=1)
+    brightness = rgba[:, :3].sum(axis=1)
+    assert np.corrcoef(near, brightness)[0, 1] > 0.5
+    assert brightness.max() > 2.0 * brightness.min()
