@@ -4,7 +4,8 @@
                                [--out docs/screenshots] [--size 1600x900] [--min-s 8] [--max-s 60]
 
 For each scenario: fly it with a `RerunRecorder` into a temporary .rrd, write one blueprint file
-(.rbl) per plot tab (`RerunRecorder.tab_names`, `RerunRecorder.blueprint(active_tab)`: the layout the recording opens with,
+(.rbl) per plot tab (`RerunRecorder.tab_names`; `RerunRecorder.blueprint(active_tab)`: the
+layout the recording opens with,
 that tab in front; the .rrd itself is written without one, since the viewer keeps a recording's
 own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun --serve-web``) and
 the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and

@@ -12,15 +12,23 @@ is switched off):
   fall on a control tick, so the effective rate is at most the control rate): the lander's pose
   and the poses of its jointed bodies (struts, gimbal); the trajectory, one segment per sample,
   which the blueprint shows from the start up to the time cursor; the main engine's thrust and
-  each jet's force as arrows along the exhaust; scalars (altitude, vertical and horizontal speed
-  relative to the surface, tilt, mass, thrust, throttle, jet duty cycles) and every numeric
+  each jet's force as arrows along the exhaust; scalars (the root body's altitude, vertical and
+  horizontal speed relative to the surface, tilt, mass, thrust, throttle, jet duty cycles in
+  groups of `rerun_layout.JETS_PER_PLOT`) and every numeric
   ``ActuatorCommand.telemetry`` value under ``telemetry/``, named with its unit
   (`rerun_layout.telemetry_unit`).
-* Pad forces, strut strokes and body rates: at the logging rate, and at every physics step from
-  the first pad contact on, so their recorded peaks are the report's.
+* Pad forces, strut strokes, body rates and the pad clearance (`Physics.pad_clearance_m`: the
+  lowest pad above the ground): at the logging rate, and at every physics step from the first pad
+  contact on, so their recorded peaks are the report's.
+* Static markers in the site frame: its east-north-up axes (``world/site_axes``), the touchdown
+  point (``world/touchdown``, the origin) and the scenario's target (``world/target``); on each
+  flight plot a line at touchdown (``plots/<entity>/touchdown``: two rows at the touchdown time
+  spanning the plot's values up to then).
 * While the lander touches the ground (``contact_rate_hz``, default 100 Hz): contact points and
   normal forces as arrows.
-* Text events: the start, changes of any telemetry value whose key names a phase, touchdown,
+* Text events: the start (and what the arrows show), changes of any telemetry value whose key
+  names a phase, the engine cut-off (the report's ``engine_cutoff``, with the pad clearance then;
+  with several engines, also each one's last shutdown), touchdown,
   each pad's first contact, each fault's onset (`mjlander.faults`; also a marker where the lander
   was then, ``world/faults/faults[k]``), the verdict.
 

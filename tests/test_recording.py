@@ -154,10 +154,20 @@ def test_quaternion_conversion_is_the_one_reordering():
 
 
 # ---- a sink -----------------------------------------------------------------------------------------
+def _without_wall_times(report):
+    """A report less its wall-clock figures (the GNC's timing), which no two runs share."""
+    if isinstance(report, dict):
+        return {k: _without_wall_times(v) for k, v in report.items() if "wall" not in k}
+    if isinstance(report, list):
+        return [_without_wall_times(x) for x in report]
+    return report
+
+
 def test_recording_does_not_change_the_run(hover):
     plain = Simulation(scenario.load("hover50"), seed=0).run().report
     rec = hover["report"]
     assert plain["final_state"] == rec["final_state"]  # bit for bit (JSON floats round-trip)
+    assert _without_wall_times(json.loads(json.dumps(plain))) == _without_wall_times(rec)  # all of it
     assert plain["outcome"] == rec["outcome"] == "landed"
     assert plain["touchdown"]["t_s"] == rec["touchdown"]["t_s"]
 
