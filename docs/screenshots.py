@@ -11,8 +11,8 @@ own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun -
 the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and
 ``chromedriver``, WebGL on SwiftShader), and save ``OUT/NAME_TAB.png`` once the page stops
 changing (``TAB`` the tab's name, spaces as ``_``). The time cursor is put at touchdown (at the
-end of a run without one) by a click on the time panel's bar (`put_cursor`; within a pixel of it:
-0.35 s on pontani2023): the lander on its pads, the trajectory drawn up to there;
+end of a run without one) by a click on the time panel's bar (`put_cursor`; within two pixels
+after it: 0.7 s on pontani2023): the lander on its pads, the trajectory drawn up to there;
 ``NAME@SECONDS`` cuts a run there to show the lander in flight
 (``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the report's
 peaks, the touchdown time, the engine cut-off).
@@ -224,7 +224,7 @@ def timeline_bar(png: bytes, y_px: int) -> tuple[int, int] | None:
 def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeout_s: float = 60.0) -> float:
     """Pause the playback (the viewer plays a loaded file from its start) and click the time
     panel's bar at ``t_s`` (its blueprint has no field for the cursor; a ``#when=`` fragment on a
-    file URL is not read by this viewer): one pixel to the right, so that the cursor is at or just
+    file URL is not read by this viewer): two pixels to the right, so that the cursor is at or just
     after ``t_s``. Returns the cursor's resolution [s per px]."""
     y = height - 15  # the collapsed time panel's row
     t0 = time.perf_counter()
@@ -238,7 +238,7 @@ def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeou
     browser.actions({"keys": " "})
     time.sleep(1.0)
     x0, x1 = bar
-    browser.actions({"click": (x0 + (x1 - x0) * t_s / t_end_s + 1, y)})
+    browser.actions({"click": (x0 + (x1 - x0) * t_s / t_end_s + 2, y)})
     return t_end_s / (x1 - x0)
 
 

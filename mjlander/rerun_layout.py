@@ -199,7 +199,8 @@ def plot_tabs(*, t_start_s: float, t_end_s: float, t_touchdown_s: float | None, 
     flight = (t_start_s, t_end_s)
     t_zoom = max((t_touchdown_s if t_touchdown_s is not None else t_end_s) - TOUCHDOWN_BEFORE_S, t_start_s)
     line = t_touchdown_s is not None
-    jets = [Plot("jet duty", (entity,), "LeftBottom") for entity, _ in jet_groups(jet_names)]
+    jets = [Plot(f"jet duty {names[0]}" + (f"-{names[-1]}" if len(names) > 1 else ""), (entity,), "LeftBottom")
+            for entity, names in jet_groups(jet_names)]
     tabs = [("flight", [_plot(p, flight, line) for p in FLIGHT_PLOTS if p.entities[0] in have]),
             ("propulsion", [_plot(p, flight) for p in PROPULSION_PLOTS + tuple(jets) if p.entities[0] in have]),
             ("touchdown", [_plot(p, (t_zoom, t_end_s)) for p in TOUCHDOWN_PLOTS if p.entities[0] in have])]

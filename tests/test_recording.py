@@ -704,16 +704,19 @@ def test_tabs_hold_at_most_six_plots_with_whole_legends():
     """The default layout at 1600 x 900: plots on half the window, two a row, at most six a tab;
     a legend is shown where a plot has several series and has room for them (jets in fours)."""
     lay = rerun_layout
-    tabs = lay.plot_tabs(t_start_s=0.0, t_end_s=100.0, t_touchdown_s=97.0,
+    jets = [f"jet_{i:02d}" for i in range(1, 13)]
+    tabs = lay.plot_tabs(t_start_s=0.0, t_end_s=100.0, t_touchdown_s=97.0, jet_names=jets,
                          plots=["altitude_m", "pad_clearance_m", "speed_mps", "tilt_deg", "rate_degps",
                                 "thrust_N", "throttle", "mass_kg", "pad_force_N", "strut_stroke_m"]
-                         + [e for e, _ in lay.jet_groups([f"jet_{i:02d}" for i in range(1, 13)])],
+                         + [e for e, _ in lay.jet_groups(jets)],
                          telemetry=[(None, [f"k{i}"]) for i in range(9)] + [("s", ["late_s"])],
                          telemetry_spans={**{f"k{i}": (0.0, 96.9) for i in range(9)}, "late_s": (90.0, 96.9)})
     assert [name for name, _ in tabs] == ["flight", "propulsion", "touchdown", "telemetry",
                                           "telemetry (2)", "telemetry 90.0-96.9 s"]
     assert all(1 <= len(plots) <= lay.MAX_PLOTS_PER_TAB for _, plots in tabs)
-    assert all(len(g) <= lay.JETS_PER_PLOT for _, g in lay.jet_groups([f"jet_{i:02d}" for i in range(1, 13)]))
+    assert [str(v.name) for v in dict(tabs)["propulsion"]] == [
+        "thrust [N]", "throttle", "mass [kg]", "jet duty jet_01-jet_04", "jet duty jet_05-jet_08",
+        "jet duty jet_09-jet_12"]  # twelve jets, four a legend
     bp = lay.blueprint(lander_radius_m=2.0, overview=(np.ones(3), np.zeros(3)), t_start_s=0.0,
                        t_end_s=100.0, t_touchdown_s=97.0, plots=["altitude_m"], telemetry=[])
     root = bp.root_container
