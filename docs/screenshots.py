@@ -56,6 +56,9 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars"]
 
 
+FOCUS_X_PX = 1150  # an empty stretch of the viewer's top bar (right of its search box at 1600 px)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -136,10 +139,14 @@ class Browser:
         self._call("POST", f"/session/{self.session}/url", {"url": url})
 
     def actions(self, *steps: dict) -> None:
-        """W3C actions: ``{"click": (x, y)}`` [CSS px] or ``{"keys": "text"}`` (``\ue007``: Enter)."""
+        """W3C actions: ``{"click": (x, y)}``, ``{"move": (x, y)}`` [CSS px] or ``{"keys": "text"}``."""
         pointer, keys = [], []
         for step in steps:
-            if "click" in step:
+            if "move" in step:
+                x, y = step["move"]
+                pointer.append({"type": "pointerMove", "duration": 0, "x": int(x), "y": int(y)})
+                keys.append({"type": "pause", "duration": 0})
+            elif "click" in step:
                 x, y = step["click"]
                 pointer += [{"type": "pointerMove", "duration": 0, "x": int(x), "y": int(y)},
                             {"type": "pointerDown", "button": 0}, {"type": "pause", "duration": 60},
@@ -204,42 +211,62 @@ def viewer_url(viewer: str, files: str, name: str, tab: str) -> str:
 
 
 def timeline_bar(png: bytes, y_px: int) -> tuple[int, int] | None:
-    """The x extent [px] of the collapsed time panel's bar (its longest dark run on row y_px),
-    None while it is not drawn."""
+    """The x extent [px] of the collapsed time panel's bar (the longest run of dark pixels on the
+    rows around y_px: a thick bar where the data are dense, a grey line elsewhere), None while
+    it is not drawn."""
     from PIL import Image  # matplotlib's dependency ([plots])
 
     image = Image.open(io.BytesIO(png)).convert("L")
-    row = [image.getpixel((x, y_px)) for x in range(image.width)]
-    runs, start = [], None
-    for x, value in enumerate(list(row) + [255]):
-        if value < 120 and start is None:
-            start = x
-        elif value >= 120 and start is not None:
-            runs.append((start, x - 1))
-            start = None
-    best = max(runs, key=lambda r: r[1] - r[0], default=None)
-    return best if best is not None and best[1] - best[0] > len(row) // 3 else None
+    best = (0, -1)
+    for y in range(y_px - 3, y_px + 4):
+        start = None
+        for x in range(image.width + 1):
+            dark = x < image.width and image.getpixel((x, y)) < 200
+            if dark and start is None:
+                start = x
+            elif not dark and start is not None:
+                best = max(best, (start, x - 1), key=lambda r: r[1] - r[0])
+                start = None
+    return best if best[1] - best[0] > image.width // 3 else None
 
 
-def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeout_s: float = 60.0) -> float:
+def playhead_x(png: bytes, y_px: int, bar: tuple[int, int]) -> float | None:
+    """The x [px] of the time cursor's marker, the triangle above the bar (row y_px), or None."""
+    from PIL import Image
+
+    image = Image.open(io.BytesIO(png)).convert("L")
+    dark = [x for x in range(bar[0], bar[1] + 1) if image.getpixel((x, y_px)) < 120]
+    return sum(dark) / len(dark) if dark and dark[-1] - dark[0] < 20 else None
+
+
+def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeout_s: float = 240.0) -> float:
     """Pause the playback (the viewer plays a loaded file from its start) and click the time
     panel's bar at ``t_s`` (its blueprint has no field for the cursor; a ``#when=`` fragment on a
     file URL is not read by this viewer): two pixels to the right, so that the cursor is at or just
-    after ``t_s``. Returns the cursor's resolution [s per px]."""
+    after ``t_s``; again until the cursor's marker is there (a click while the file is still
+    loading lands on a shorter timeline). Returns the cursor's resolution [s per px]."""
     y = height - 15  # the collapsed time panel's row
     t0 = time.perf_counter()
-    while (bar := timeline_bar(browser.png(), y)) is None:
+    paused = False
+    while True:
+        bar = timeline_bar(browser.png(), y)
+        if bar is not None:
+            x = bar[0] + (bar[1] - bar[0]) * t_s / t_end_s + 2
+            if not paused:  # focus on the page (an empty stretch of its top bar), then pause
+                browser.actions({"click": (FOCUS_X_PX, 16)})
+                browser.actions({"keys": " "})
+                paused = True
+                time.sleep(1.0)
+            browser.actions({"click": (x, y)}, {"move": (FOCUS_X_PX, 16)})  # and the pointer away
+            time.sleep(2.0)
+            mark = playhead_x(browser.png(), y - 9, bar)
+            if mark is not None and abs(mark - x) <= 3.0:
+                return t_end_s / (bar[1] - bar[0])
         if time.perf_counter() - t0 > timeout_s:
             Path(tempfile.gettempdir(), "mjlander-no-time-bar.png").write_bytes(browser.png())
-            raise RuntimeError("the time panel's bar did not appear (the page: mjlander-no-time-bar.png "
+            raise RuntimeError("the time cursor could not be put (the page: mjlander-no-time-bar.png "
                                "in the temporary folder)")
-        time.sleep(2.0)
-    browser.actions({"click": (300, height - 200)})  # focus on the page (the event log), then pause
-    browser.actions({"keys": " "})
-    time.sleep(1.0)
-    x0, x1 = bar
-    browser.actions({"click": (x0 + (x1 - x0) * t_s / t_end_s + 2, y)})
-    return t_end_s / (x1 - x0)
+        time.sleep(3.0)
 
 
 def settled_screenshot(browser: Browser, path: Path, min_s: float, max_s: float) -> float:

@@ -351,9 +351,9 @@ class RerunRecorder(Listener):
         self._reset_buffers()
         self._event(0.0, "start", f"{sim.scenario.name} | controller {sim.controller_name} | "
                     f"seed {sim.seed} | logging {self.rate_hz:g} Hz", "INFO")
-        self._event(0.0, "arrows", f"along the exhaust: 1 m per {1.0 / ARROW_M_PER_N['main']:g} N "
-                    f"(engines), {1.0 / ARROW_M_PER_N['jet']:g} N (jets); ground on pads: "
-                    f"{1.0 / ARROW_M_PER_N['contact']:g} N", "INFO")
+        self._event(0.0, "arrows", f"along the exhaust: 1 m = {1.0 / ARROW_M_PER_N['main']:g} N "
+                    f"(engines), {1.0 / ARROW_M_PER_N['jet']:g} N (jets), "
+                    f"{1.0 / ARROW_M_PER_N['contact']:g} N (pads)", "INFO")
         self._poses.due(float(ph.data.time))
         self._sample(float(ph.data.time))
 
@@ -441,9 +441,8 @@ class RerunRecorder(Listener):
                 self._event(t_off, "engine_cutoff", f"{', '.join(names)} off", "INFO")
         if cutoff:
             v = cutoff["com_velocity_surface_mps"]
-            self._event(cutoff["t_s"], "engine_cutoff", f"all off, pad clearance "
-                        f"{cutoff['pad_clearance_m']:.2f} m, vertical {v['vertical']:+.2f} m/s, "
-                        f"horizontal {v['horizontal']:.2f} m/s", "INFO")
+            self._event(cutoff["t_s"], "engine_cutoff", f"all off: pad clearance "
+                        f"{cutoff['pad_clearance_m']:.2f} m, vertical {v['vertical']:+.2f} m/s", "INFO")
 
     def close(self) -> None:
         """Send what is buffered and finish the recording (the file gets its footer)."""

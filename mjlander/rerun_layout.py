@@ -1,9 +1,9 @@
 """The layout a recording opens with (its Rerun blueprint), and the units of telemetry.
 
 What a person sees first, left to right, at the default window size (1600 x 900 px; checked in a
-real browser by ``docs/screenshots.py``): the 3-D views and the event log on the left half, the
-plots on the right half, in tabs of at most `MAX_PLOTS_PER_TAB` plots, two plots a row (each about
-400 x 250 px, so that its time and value labels, its title and its legend stay whole).
+real browser by ``docs/screenshots.py``): the 3-D views and the event log on the left, the plots on
+the right (`COLUMN_SHARES`), in tabs of at most `MAX_PLOTS_PER_TAB` plots, two plots a row (each
+about 470 x 250 px, so that its time and value labels, its title and its legend stay whole).
 
 The blueprint has no field for the time cursor (rerun-sdk 0.47; the viewer plays a file from its
 start): ``docs/screenshots.py`` pauses it and puts the cursor at touchdown.
@@ -39,8 +39,10 @@ TIMELINE = "sim_time"  # the one timeline: simulated time
 LANDER_EYE = np.array([-3.0, -4.0, 1.6])  # lander view eye, in vehicle radii from its origin
 LANDER_LOOK = np.array([0.0, 0.0, -0.3])  # and the point it looks at (a little below: the legs)
 TOUCHDOWN_BEFORE_S = 3.0  # the touchdown tab starts this long before first contact
-MAX_PLOTS_PER_TAB = 6  # three rows of two: ~400 x 250 px a plot in a 1600 x 900 window
+MAX_PLOTS_PER_TAB = 6  # three rows of two: ~470 x 250 px a plot in a 1600 x 900 window
 GRID_COLUMNS = 2
+COLUMN_SHARES = (2, 3)  # 3-D views and events | plots: two plots of ~470 px a row, so that a
+# 6-minute flight's time axis still gets a label a minute (Rerun's labels need ~70 px apart)
 JETS_PER_PLOT = 4  # a legend of four lines fits a 250-px plot beside its traces
 FULL_SPAN = 0.9  # telemetry whose data span this share of the flight is drawn on the flight's axis
 OVERVIEW_FOV_Y_DEG = 55.0  # assumption: the viewer's default vertical field of view
@@ -245,7 +247,7 @@ def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray]
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(rrb.Horizontal(lander, wide, column_shares=[3, 2]), events,
                                     row_shares=[3, 2]),
-                       grids, column_shares=[1, 1]),
+                       grids, column_shares=list(COLUMN_SHARES)),
         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
         rrb.TimePanel(state="collapsed", timeline=TIMELINE))
 

@@ -701,7 +701,7 @@ def test_touchdown_line_on_the_flight_plots(hover):
 
 
 def test_tabs_hold_at_most_six_plots_with_whole_legends():
-    """The default layout at 1600 x 900: plots on half the window, two a row, at most six a tab;
+    """The default layout at 1600 x 900: plots on 3/5 of the window, two a row, at most six a tab;
     a legend is shown where a plot has several series and has room for them (jets in fours)."""
     lay = rerun_layout
     jets = [f"jet_{i:02d}" for i in range(1, 13)]
@@ -720,7 +720,7 @@ def test_tabs_hold_at_most_six_plots_with_whole_legends():
     bp = lay.blueprint(lander_radius_m=2.0, overview=(np.ones(3), np.zeros(3)), t_start_s=0.0,
                        t_end_s=100.0, t_touchdown_s=97.0, plots=["altitude_m"], telemetry=[])
     root = bp.root_container
-    assert root.column_shares == [1, 1] and root.contents[1].contents[0].grid_columns == lay.GRID_COLUMNS
+    assert root.column_shares == [2, 3] and root.contents[1].contents[0].grid_columns == lay.GRID_COLUMNS
 
 
 def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
