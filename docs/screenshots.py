@@ -251,7 +251,7 @@ def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeou
     while True:
         bar = timeline_bar(browser.png(), y)
         if bar is not None:
-            x = bar[0] + (bar[1] - bar[0]) * t_s / t_end_s + 2
+            x = min(bar[0] + (bar[1] - bar[0]) * t_s / t_end_s + 2, bar[1])  # the end: at most
             if not paused:  # focus on the page (an empty stretch of its top bar), then pause
                 browser.actions({"click": (FOCUS_X_PX, 16)})
                 browser.actions({"keys": " "})
