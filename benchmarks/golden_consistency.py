@@ -205,7 +205,7 @@ def _late():
 
 PLANTS = {
     "main-engine thrust +0.5 %": lambda: _scenario_change(_thrust),
-    "lunar J2 +1 %": _j2,
+    "J2 +1 % (the Moon's and Mars' fields)": _j2,
     "strut stiffness x1.2": lambda: _model_change(_stiffer_struts),
     "flight software one control tick late": _late,
     "ground friction x0.75": lambda: _model_change(_less_friction),
