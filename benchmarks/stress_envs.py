@@ -85,6 +85,18 @@ def failed(proc: subprocess.CompletedProcess) -> str | None:
     return None
 
 
+def _round(label: str, *argv: str) -> bool:
+    """One child process: its verdict printed (its stderr's tail where it failed); True if it failed."""
+    t0 = time.perf_counter()
+    proc = python(*argv)
+    why = failed(proc)
+    out = proc.stdout.strip()
+    print(f"{label}: {why or 'clean'} ({time.perf_counter() - t0:.0f} s{'; ' + out if out else ''})", flush=True)
+    if why:
+        print(proc.stderr[-4000:], file=sys.stderr)
+    return why is not None
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--rounds", type=int, default=20)
@@ -94,23 +106,10 @@ def main() -> int:
     args = ap.parse_args()
     bad = 0
     for k in range(args.rounds):
-        t0 = time.perf_counter()
-        proc = python("-c", ROUND, str(args.steps))
-        why = failed(proc)
-        bad += why is not None
-        print(f"round {k + 1}/{args.rounds}: {why or 'clean'} ({time.perf_counter() - t0:.0f} s; "
-              f"{proc.stdout.strip()})", flush=True)
-        if why:
-            print(proc.stderr[-4000:], file=sys.stderr)
+        bad += _round(f"round {k + 1}/{args.rounds}", "-c", ROUND, str(args.steps))
     if args.resets:
-        t0 = time.perf_counter()
-        proc = python("-c", VECTOR, str(args.vector_workers), str(args.resets))
-        why = failed(proc)
-        bad += why is not None
-        print(f"SyncVectorEnv of {args.vector_workers} through {args.resets} resets: "
-              f"{why or 'clean'} ({time.perf_counter() - t0:.0f} s)", flush=True)
-        if why:
-            print(proc.stderr[-4000:], file=sys.stderr)
+        bad += _round(f"SyncVectorEnv of {args.vector_workers} through {args.resets} resets", "-c",
+                      VECTOR, str(args.vector_workers), str(args.resets))
     print("all clean" if not bad else f"{bad} failed")
     return 1 if bad else 0
 
