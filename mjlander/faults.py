@@ -484,6 +484,8 @@ def compose(channel: str, acting: list, target: str):
     if channel == "valve_lag":  # the slowest valve
         return max((x.fault.magnitude for x in on), default=None)
     if channel == "thrust_misalignment":  # the turns one after another, in onset order
+        from scipy.spatial.transform import Rotation  # local: a second to import
+
         turn = Rotation.identity()
         for x in on:
             turn = Rotation.from_rotvec(x.fault.vector) * turn

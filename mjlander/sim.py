@@ -39,7 +39,6 @@ from . import (actuators, atmosphere, faults, mujoco_log, run_report, sensors, s
 from .physics import Physics
 from .preflight import controller_for
 from .scenario import Scenario, ScenarioError, keyed
-from .stepping import FINE_CLEARANCE_M, GROUND_CONTACT_MARGIN_M
 from .touchdown import TouchdownMonitor
 
 
@@ -147,7 +146,7 @@ class Simulation:
         if self._phase != "built":
             raise RuntimeError("a Simulation flies once: build another for the next run")
         self._phase = "flying"
-        sc, ph, init = self.scenario, self.physics, self.initial
+        sc, ph = self.scenario, self.physics
         self._wall0 = time.perf_counter()
         self.multirate = sc.sim.stepping == "multirate"
         self.noise = (actuators.BlockedJetNoise(self._noise_rng, sc.vehicle.jets.noise_sample_s)
