@@ -257,7 +257,7 @@ def power(jobs: int, raw: str | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     p.add_argument("what", choices=("loo", "power"))
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--raw", help="power: keep the planted runs' quantities in this JSON file "

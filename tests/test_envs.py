@@ -278,20 +278,19 @@ def test_a_sensor_dropout_fault_is_refused_its_nans_fit_no_box(tmp_path):
 
 
 def test_an_env_dropped_without_close_leaves_no_thread():
+    """The env steps its run itself: no thread is started by reset or step, and none is left
+    when it is dropped mid-episode without close()."""
     gym = pytest.importorskip("gymnasium")
     import gc
     import threading
 
     import mjlander.envs  # noqa: F401
 
-    def runs():
-        return [t for t in threading.enumerate() if t.name == "mjlander-run" and t.is_alive()]
-
-    before = len(runs())
+    before = set(threading.enumerate())
     env = gym.make(PEREGRINE, duration_s=5.0)
     env.reset(seed=0)
     env.step(env.action_space.sample())
-    assert len(runs()) == before + 1  # the episode's run waits for its next command
+    assert set(threading.enumerate()) == before
     del env
     gc.collect()
-    assert len(runs()) == before
+    assert set(threading.enumerate()) == before
