@@ -68,7 +68,7 @@ def test_check_env_passes(env_id):
 @pytest.mark.parametrize("env_id", [PEREGRINE, MARS])
 def test_stable_baselines3_check_env_passes(env_id):
     """Stable-Baselines3's checker (the ``sb3`` extra; it needs PyTorch)."""
-    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker", reason="needs the 'sb3' extra (pip install torch==2.13.0 'mjlander[sb3]')")
     import warnings
 
     env = gym.make(env_id)
