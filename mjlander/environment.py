@@ -49,9 +49,12 @@ def fingerprint() -> dict[str, str | None]:
 
 
 def differences(before: dict, after: dict) -> list[str]:
-    """``name before -> after`` for every field that differs (a field one side lacks reads None)."""
+    """``name before -> after`` for every field that differs. A package one side lacks is no
+    difference: it computed nothing there (a run that needs it cannot run without it)."""
     return [f"{key} {before.get(key)} -> {after.get(key)}"
-            for key in sorted(set(before) | set(after)) if before.get(key) != after.get(key)]
+            for key in sorted(set(before) | set(after))
+            if before.get(key) is not None and after.get(key) is not None
+            and before.get(key) != after.get(key)]
 
 
 def mixed(environments: list[dict]) -> list[str]:

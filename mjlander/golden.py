@@ -180,9 +180,10 @@ def _missing_extra(exc: BaseException) -> str | None:
     while e is not None and len(chain) < 8:
         chain.append(e)
         e = e.__cause__ or e.__context__
-    text = " ".join(str(e) for e in chain)
-    if not any(isinstance(e, ImportError) for e in chain) and "pip install" not in text:
+    said = [str(e) for e in chain if "pip install" in str(e)]
+    if not said and not any(isinstance(e, ImportError) for e in chain):
         return None
+    text = min(said, key=len) if said else str(chain[-1])  # the most direct account
     extra = re.search(r"mjlander\[(\w+)\]", text)
     return f"needs the '{extra.group(1) if extra else '?'}' extra ({text.strip()})"
 

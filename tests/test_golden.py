@@ -251,3 +251,10 @@ def test_runs_are_bit_identical_in_one_process_and_across_processes():
                                        check=True).stdout) for _ in range(2)]
     assert here[0] == here[1]
     assert json.loads(json.dumps(here[0])) == there[0] == there[1]  # floats round-trip exactly
+
+
+def test_a_package_one_side_lacks_is_no_difference_of_environment():
+    """Without the baselines extra (no cvxpy) the other cases are still compared exactly."""
+    here = environment.fingerprint()
+    assert environment.differences({**here, "cvxpy": "1.9.4"}, {**here, "cvxpy": None}) == []
+    assert environment.differences({**here, "numpy": "1.0"}, here) == [f"numpy 1.0 -> {here['numpy']}"]

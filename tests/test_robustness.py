@@ -12,7 +12,7 @@ import pytest
 from robustness_cases import CASES, Tool
 
 
-NEEDS = {"hanging-run-ray": ("ray", "ray")}  # case -> (module, the extra that installs it)
+NEEDS = {"hanging-run-ray": ("ray", "ray"), "env-kwargs": ("gymnasium", "gym")}  # case -> (module, extra)
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
