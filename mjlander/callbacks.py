@@ -6,7 +6,7 @@ float slots) from the ``MjData`` it is called with, through the address the plan
 data's ``userdata`` (`Context.bind`). A MuJoCo call on any other data (a model being compiled, a
 copy, a user's own model) gets no force and touches no plant's memory, so any number of plants
 fly in one process, in any order, from any thread (one call at a time per plant). The callback
-holds no address of this process, so numba caches it on disk: it is compiled once per install.
+holds no address of this process, but it is compiled in each process (`_compiled_passive`).
 `installed()` puts it in place while any plant flies and restores what was there after the last.
 No Python runs per physics step.
 
@@ -637,15 +637,15 @@ _CALLBACK: list = []  # the one compiled callback of this process, once built
 
 
 def _compiled_passive():
-    """The C callback, compiled on first use after an install (about a second) and cached on
-    disk by numba: later processes load it (`_make_passive`). One per process, whichever thread
-    asks first."""
+    """The C callback, compiled on first use in each process (about a second), whichever thread
+    asks first. Not cached on disk: a cached callback loaded in a new process from an installed
+    wheel crashed there (a segmentation fault in .ci/wheel_smoke), so it is compiled afresh."""
     if not _CALLBACK:
         with _COMPILE_LOCK:
             if not _CALLBACK:
                 offsets = struct_offsets()
                 build = (offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS, _sources_stamp())
-                _CALLBACK.append(cfunc(types.void(types.voidptr, types.voidptr), cache=True)(
+                _CALLBACK.append(cfunc(types.void(types.voidptr, types.voidptr), cache=False)(
                     _make_passive(build)))
     return _CALLBACK[0]
 

@@ -118,19 +118,6 @@ def test_runs_in_threads_at_once_end_as_alone():
         assert reports[k] == _alone(run), run
 
 
-def test_the_compiled_callback_is_loaded_from_numba_cache_in_a_new_process():
-    """Compiled once per install: it holds no address of the process that compiled it, so a
-    second process loads it from numba's on-disk cache instead of compiling it again."""
-    import subprocess
-    import sys
-
-    code = "from mjlander import callbacks; print(callbacks._compiled_passive().cache_hits)"
-    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           timeout=600) for _ in range(2)]
-    assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
-    assert runs[1].stdout.strip() == "1"  # the first may have compiled it (a fresh checkout)
-
-
 def test_struct_offsets_locate_the_fields_the_callback_reads():
     import ctypes
 
