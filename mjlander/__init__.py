@@ -4,4 +4,16 @@ Importing the package is cheap and does not import MuJoCo; the plant lives in su
 (`mjlander.physics`, `mjlander.sim`), the flight-software door in `mjlander_controllers.api`.
 """
 
-__version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """``__version__``, read on use from the installed distribution's metadata (pyproject.toml's
+    ``version`` is the one place it is written)."""
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("mjlander")
+        except PackageNotFoundError:  # a source tree on sys.path, not installed
+            return "0+unknown"
+    raise AttributeError(f"module 'mjlander' has no attribute {name!r}")

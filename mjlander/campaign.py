@@ -120,13 +120,14 @@ def draw(sc: Scenario, rng: Any) -> dict[str, float | tuple[float, ...]]:
 
 
 def run_one(sc: Scenario, campaign_seed: int, k: int, rerun_dir: str | None = None,
-            wall_limit_s: float | None = None, allow_plugin_code: bool = False
-            ) -> tuple[dict, dict]:
+            wall_limit_s: float | None = None, allow_plugin_code: bool = False,
+            controller: str | None = None) -> tuple[dict, dict]:
     """Run k of a campaign over ``sc``: (its report, its runs.csv row). Whatever goes wrong in the
     run (a drawn value out of range, a plugin that fails to load, a controller that raises) is an
     ``error`` report, never an exception. With ``rerun_dir`` the run is recorded to
     ``rerun_dir/run_0000k.rrd`` under the campaign's shared application id (a sink: the run's
-    results do not change)."""
+    results do not change). ``controller`` (``mjlander mc --controller``) flies the run in place of
+    the scenario's, as ``mjlander run --controller`` does."""
     rng, sim_seed = run_seeds(campaign_seed, k)
     values = draw(sc, rng)
     wall0 = time.perf_counter()
@@ -140,9 +141,10 @@ def run_one(sc: Scenario, campaign_seed: int, k: int, rerun_dir: str | None = No
 
             listeners.append(for_run(rerun_dir, k))
         report = Simulation(run_sc, seed=sim_seed, listeners=listeners, wall_limit_s=wall_limit_s,
-                            allow_plugin_code=allow_plugin_code).run().report
+                            allow_plugin_code=allow_plugin_code,
+                            controller_name=controller).run().report
     except Exception as exc:  # one run's failure is a result, not the campaign's end
-        report = run_report.error(sc.name, sc.controller.name, sim_seed,
+        report = run_report.error(sc.name, controller or sc.controller.name, sim_seed,
                                   f"{type(exc).__name__}: {exc}", time.perf_counter() - wall0)
     report["campaign"] = {"run": k, "campaign_seed": campaign_seed,
                           "values": {p: list(v) if isinstance(v, tuple) else v
@@ -280,6 +282,8 @@ CONFIG_KEYS: dict[str, tuple[tuple[type, ...], bool, Callable[[Any], bool], str]
                    "null or a duration in (0, 1e6] s"),
     "wall_limit_s": ((int, float, type(None)), False, lambda x: 0.0 < x < math.inf,
                      "null or a positive number of seconds"),
+    "controller": ((str, type(None)), False, lambda x: bool(x),
+                   "null or a controller name (mjlander mc --controller)"),
     "dispersions": ((list,), False, lambda x: all(_is_dispersion(d) for d in x),
                     "a list of dispersions (path, kind, sigma, mean, low, high, size)"),
     "rerun_dir": ((str, type(None)), False, lambda x: True, "null or a folder"),
@@ -309,7 +313,8 @@ def replay(config: dict, k: int, name_or_path: str | Path | None = None,
         raise CampaignError(f"--run: {k} not in 0..{config['n'] - 1}")
     sc = campaign_scenario(config, name_or_path)
     check_scenario(sc, allow_plugin_code)
-    return run_one(sc, config["seed"], k, allow_plugin_code=allow_plugin_code)[0]
+    return run_one(sc, config["seed"], k, allow_plugin_code=allow_plugin_code,
+                   controller=config.get("controller"))[0]
 
 
 def run_json_path(out: Path, k: int) -> Path:
@@ -539,7 +544,7 @@ def task(spec: dict, k: int) -> tuple[int, dict, dict]:
             spec.get("rerun_runs") is None or k in spec["rerun_runs"])
         report, row = run_one(_SCENARIOS[key], spec["seed"], k,
                               spec["rerun_dir"] if record else None, spec.get("wall_limit_s"),
-                              spec.get("allow_plugin_code", False))
+                              spec.get("allow_plugin_code", False), spec.get("controller"))
     except Exception as exc:  # the scenario file changed or vanished under the campaign
         report, row = failed(spec, k, f"{type(exc).__name__}: {exc}")
     row["worker"], row["rss_mib"] = os.getpid(), round(_rss_mib(), 1)
@@ -733,11 +738,14 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
                  duration_s: float | None = None, progress: bool = True,
                  stream=None, rerun_dir: str | Path | None = None,
                  rerun_runs: list[int] | None = None, wall_limit_s: float | None = None,
-                 allow_plugin_code: bool = False) -> dict:
+                 allow_plugin_code: bool = False, controller: str | None = None) -> dict:
     """Run (or, with ``resume``, finish) a campaign of ``n`` runs; returns summary.json's content.
     ``wall_limit_s``: each run's wall-clock limit (default: `default_wall_limit`, or what the
     campaign being resumed had). ``allow_plugin_code``: import the code the scenario names as its
-    controller (asked at each invocation: campaign.json does not keep it).
+    controller (asked at each invocation: campaign.json does not keep it). ``controller``: fly
+    every run with this controller (``--controller``: a built-in, an entry point,
+    ``package.module:Class`` or ``path/to/file.py:Class`` from the working directory), kept in
+    campaign.json so that ``--resume`` and a replay fly it too.
 
     Raises ScenarioError / CampaignError on bad input (before anything is written or run),
     CampaignInterrupted on SIGINT (the finished runs are recorded)."""
@@ -749,13 +757,17 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
 
     preflight.check_plant(sc)
     preflight.check_faults(sc)
+    if controller is not None:
+        controller = _absolute_plugin(controller)
+        preflight.controller_for(sc, controller, True)  # a bad name fails here, before any run
     out = Path(out) if out is not None else default_out(sc, seed)
     spec = {"schema": SCHEMA, "scenario": str(Path(sc.source).resolve()), "scenario_name": sc.name,
             "scenario_hash": scenario_hash(sc), "seed": int(seed), "n": int(n),
             "duration_s": duration_s, "wall_limit_s": wall_limit_s,
             "dispersions": [dataclasses.asdict(d) for d in sc.dispersions],
             "rerun_dir": str(Path(rerun_dir).resolve()) if rerun_dir is not None else None,
-            "rerun_runs": sorted(set(rerun_runs)) if rerun_runs is not None else None}
+            "rerun_runs": sorted(set(rerun_runs)) if rerun_runs is not None else None,
+            "controller": controller}
     check_folder(out, "--out")
     if rerun_dir is not None:
         check_folder(rerun_dir, "--rerun")
@@ -776,6 +788,15 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
         bar = Progress(sc.name, n, outcomes, stream=stream, enabled=progress)
         return _run_store({**spec, "allow_plugin_code": allow_plugin_code}, out, store, workers,
                           backend, ray_address, bar)
+
+
+def _absolute_plugin(name: str) -> str:
+    """``path/to/file.py:Class`` with the file's absolute path (a worker, or a resume from another
+    folder, finds the same file); other names as given."""
+    file, sep, cls = name.rpartition(":")
+    if sep and file.endswith(".py"):
+        return f"{Path(file).resolve()}:{cls}"
+    return name
 
 
 def _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s) -> None:
@@ -801,7 +822,7 @@ def _settle(out: Path, spec: dict, resume: bool) -> None:
             raise CampaignError(f"--out: {out} holds a campaign already (--resume to finish it, "
                                 "or choose another folder)")
         old = load_config(out)
-        for key in ("scenario_hash", "seed", "duration_s"):
+        for key in ("scenario_hash", "seed", "duration_s", "controller"):
             if old.get(key) != spec[key]:
                 raise CampaignError(f"--resume: {key} {spec[key]!r} differs from the campaign's "
                                     f"{old.get(key)!r} in {out}")

@@ -46,13 +46,18 @@ exit codes: 0 done (whatever the verdict), 1 the run ended in error, 2 bad input
 def _scenario_list() -> str:
     from .scenario import shipped
 
-    return "shipped scenarios:\n" + "\n".join(f"  {name:<28} {text}" for name, text in shipped().items())
+    scenarios = shipped()
+    width = max(map(len, scenarios), default=0) + 2  # the longest name still leaves a column gap
+    return "shipped scenarios:\n" + "\n".join(f"  {name:<{width}} {text}" for name, text in scenarios.items())
 
 
 def _parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(prog="mjlander", description=DESCRIPTION, formatter_class=raw,
                                 epilog=_scenario_list())
+    from . import __version__
+
+    p.add_argument("--version", action="version", version=f"mjlander {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run one scenario headless: its verdict and (--json) its report",
                          description="Run one scenario headless and print its verdict.\nexit codes: "
@@ -64,14 +69,16 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", help=f"controller: a built-in ({', '.join(CONTROLLERS.builtins)}), an entry "
                      "point, package.module:Class or path/to/file.py:Class")
     run.add_argument("--duration", type=float, help="stop after this many simulated seconds")
-    run.add_argument("--json", type=Path, help="write the run report here (default: print only)")
+    run.add_argument("--json", type=Path, help="write the run report here (default: print only); "
+                     "a missing folder is created")
     run.add_argument("--campaign", type=Path, metavar="DIR",
                      help="replay a run of the campaign in DIR (with --run)")
     run.add_argument("--run", type=int, metavar="K", help="the campaign run to replay")
     run.add_argument("--allow-plugin-code", action="store_true",
                      help="import the code (module or .py file) the scenario names as its "
                           "controller; without it such a scenario is refused")
-    run.add_argument("--rerun", type=Path, metavar="FILE.rrd", help="record the run to Rerun")
+    run.add_argument("--rerun", type=Path, metavar="FILE.rrd",
+                     help="record the run to Rerun (a missing folder is created)")
     run.add_argument("--rerun-connect", nargs="?", metavar="ADDR",
                      const="rerun+http://127.0.0.1:9876/proxy",
                      help="stream the run to a running Rerun viewer (default %(const)s); "
@@ -84,6 +91,8 @@ def _parser() -> argparse.ArgumentParser:
                         formatter_class=raw, epilog=_scenario_list())
     mc.add_argument("scenario", help="a shipped scenario's name (listed below) or a path to a .toml")
     mc.add_argument("-n", "--runs", type=int, help="number of runs")
+    mc.add_argument("--controller", help="fly every run with this controller (as run's --controller; "
+                    "default: the scenario's)")
     mc.add_argument("--seed", type=int, default=0, help="campaign seed (default 0)")
     mc.add_argument("--workers", type=int, help="worker processes / Ray CPUs (default: all cores)")
     mc.add_argument("--backend", choices=("local", "ray"), default="local")
@@ -103,6 +112,11 @@ def _parser() -> argparse.ArgumentParser:
                     help="record only these run indices (default: all, with --rerun)")
     mc.add_argument("--paths", action="store_true",
                     help="list the dispersible parameters and the scenario's dispersions, and exit")
+    scn = sub.add_parser("scenario", help="list the shipped scenarios, or print one's TOML")
+    scn_sub = scn.add_subparsers(dest="action", required=True)
+    scn_sub.add_parser("list", help="the shipped scenarios, a line each")
+    show = scn_sub.add_parser("show", help="print a shipped scenario's TOML (a start for your own)")
+    show.add_argument("name", help="a shipped scenario's name")
     rep = sub.add_parser("report", help="write DIR/report.md for a campaign")
     rep.add_argument("dir", type=Path, help="campaign folder")
     rep.add_argument("--reference", help="reference table: name (assets/references/NAME.toml) or "
@@ -139,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "golden":
             return _golden(args)
+        if args.command == "scenario":
+            return _scenario(args)
         if args.command == "report":
             from .report import write_report
 
@@ -172,6 +188,16 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
 
+def _scenario(args: argparse.Namespace) -> int:
+    from .scenario import shipped_text
+
+    if args.action == "list":
+        print("\n".join(escape(line) for line in _scenario_list().splitlines()[1:]))
+        return 0
+    sys.stdout.write(shipped_text(args.name))
+    return 0
+
+
 def _mc(args: argparse.Namespace) -> int:
     from . import campaign
     from . import scenario as scenario_mod
@@ -193,7 +219,7 @@ def _mc(args: argparse.Namespace) -> int:
                               duration_s=args.duration, progress=not args.quiet,
                               rerun_dir=args.rerun, rerun_runs=args.rerun_runs,
                               wall_limit_s=args.run_wall_limit,
-                              allow_plugin_code=args.allow_plugin_code)
+                              allow_plugin_code=args.allow_plugin_code, controller=args.controller)
     counts = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
     print(escape(f"{s['scenario']}: {s['runs']} runs ({counts}) in {s['out']}"))
     return 0
@@ -378,7 +404,8 @@ PAPER_LINE_COLUMNS = ("touchdown.t_s", "touchdown.mass_kg")  # time of flight, f
 
 def paper_line(sc, report: dict) -> str | None:
     """Time of flight and final mass beside the published values, for a scenario whose
-    ``[scenario] reference`` table has rows for them (pontani2023: Table 3, 377.0 s, 647.8 kg)."""
+    ``[scenario] reference`` table has rows for them (pontani2023: Table 3, 377.0 s, 647.8 kg); a
+    row's ``why`` (the known reason it differs) follows its value."""
     from .references import load as load_reference
     from .scenario import reference_path
 
@@ -389,8 +416,8 @@ def paper_line(sc, report: dict) -> str | None:
             if r["column"] in PAPER_LINE_COLUMNS]
     if not rows:
         return None
-    parts = [f"{r['label']} {td[r['column'].split('.', 1)[1]]:.1f} (paper {r['mean']} +/- {r['std']})"
-             for r in rows]
+    parts = [f"{r['label']} {td[r['column'].split('.', 1)[1]]:.1f} (paper {r['mean']} +/- {r['std']}"
+             + (f"; {r['why']})" if r.get("why") else ")") for r in rows]
     return f"beside {ref.stem}'s reference: " + ", ".join(parts)
 
 

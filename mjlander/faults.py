@@ -81,7 +81,27 @@ def _r(lo: float, hi: float, default: float) -> Any:
 
 @dataclass(frozen=True)
 class Fault:
-    """One ``[[faults]]`` entry (see the module for the kinds)."""
+    """One ``[[faults]]`` entry (see the module for the kinds).
+
+    Attributes:
+        kind: one of the kinds in the table above (``jet_stuck_closed``, ``thrust_scale``,
+            ``sensor_frozen``, ...).
+        target: what it hits: a jet (``jet_03``), ``jets``, an engine, ``engines``, ``gimbal``,
+            ``vehicle`` or a sensor channel (default by kind).
+        start_s: onset time (a time trigger).
+        start_altitude_m: onset at the first tick with the CoM below this altitude (an altitude
+            trigger).
+        start_phase: onset at the first tick after the controller's telemetry reports this
+            ``phase``.
+        delay_s: onset this long after the trigger.
+        duration_s: how long it acts (default: the rest of the flight).
+        magnitude: how much, by kind: a factor 0-1 (thrust scales), a time constant [s] (valve_lag),
+            a flow [kg/s] (propellant_leak), a factor (sensor_noise_scale).
+        vector: by kind: a rotation vector [rad] (thrust_misalignment), a CoM offset [m]
+            (com_offset), a bias in the channel's unit (sensor_bias).
+        probability: chance that a run draws the fault, from its seed.
+        pick_one: a group target: one member drawn per run.
+    """
 
     kind: str
     target: str = ""

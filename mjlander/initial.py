@@ -42,7 +42,21 @@ class OrbitPeriapsis:
     to pci by the classical angles, R = R3(raan) R1(inclination) R3(argument of periapsis), so the
     Sec. 6 errors keep their meaning relative to the orbit; all three 0 is the equatorial orbit with
     periapsis on pci x, moving toward +y. At t = 0 pci is the planet-fixed frame, so the periapsis
-    lies over latitude asin(sin i sin w), longitude raan + atan2(cos i sin w, cos w)."""
+    lies over latitude asin(sin i sin w), longitude raan + atan2(cos i sin w, cos w).
+
+    Attributes:
+        periapsis_altitude_m: periapsis altitude above the reference sphere.
+        apoapsis_altitude_m: apoapsis altitude; not below the periapsis.
+        inclination_deg: orbit inclination (> 90: retrograde).
+        raan_deg: right ascension of the ascending node, from pci x toward pci y.
+        argument_of_periapsis_deg: from the ascending node.
+        euler_psi_theta_phi_deg: 3-2-1 angles from the perifocal frame to the body (Pontani 2023 Eq.
+            59).
+        omega_body_degps: body rate with respect to pci, body axes.
+        radius_offset_m: added to the periapsis radius.
+        declination_deg: the position turned out of the orbit plane, from P x toward P z.
+        velocity_offset_perifocal_mps: added to the periapsis velocity, perifocal axes.
+    """
 
     kind: ClassVar[str] = "orbit_periapsis"
     periapsis_altitude_m: float = _f(0.0, MAX_ALTITUDE_M, default=0.0)
@@ -91,7 +105,17 @@ class OrbitPeriapsis:
 class SurfaceRelative:
     """At a latitude, longitude and altitude with a velocity relative to the rotating ground, the
     thrust axis tilted from the local vertical; the body co-rotates with the ground plus
-    ``omega_body_degps``. Its site is where a terrain patch is laid."""
+    ``omega_body_degps``. Its site is where a terrain patch is laid.
+
+    Attributes:
+        latitude_deg: planetocentric latitude of the start.
+        longitude_deg: east longitude of the start.
+        altitude_m: altitude of the body origin above the reference sphere.
+        velocity_enu_mps: velocity relative to the rotating ground, east-north-up.
+        tilt_deg: thrust axis from the local vertical.
+        tilt_azimuth_deg: direction of the tilt, from north toward east.
+        omega_body_degps: body rate relative to the ground, body axes.
+    """
 
     kind: ClassVar[str] = "surface_relative"
     latitude_deg: float = _f(-90.0, 90.0, default=0.0)
@@ -121,7 +145,14 @@ class Cylindrical:
     """Inertial cylindrical coordinates (x, r, theta) about the spin axis pci z, theta from pci x
     toward pci y, their rates, and the attitude as 1-2-3 angles from the local cylindrical frame
     (x_hat, r_hat, theta_hat) to the body (`mjlander_controllers.frames`; Cortes-Martinez 2021
-    Sec. 2, Eq. 1, Table 3)."""
+    Sec. 2, Eq. 1, Table 3).
+
+    Attributes:
+        position_x_r_theta: inertial cylindrical position (x [m], r [m], theta [rad]) about pci z.
+        velocity_x_r_theta: its rates (m/s, m/s, rad/s).
+        euler_alpha_phi_gamma_rad: 1-2-3 angles from the local cylindrical frame to the body.
+        omega_body_degps: body rate with respect to pci, body axes.
+    """
 
     kind: ClassVar[str] = "cylindrical"
     position_x_r_theta: Vector = (0.0, 0.0, 0.0)  # [m, m, rad]

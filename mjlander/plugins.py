@@ -22,6 +22,7 @@ from typing import Any, Iterator
 from mjlander_controllers.api import Controller
 
 from .registry import CONTROLLERS, RegistryError
+from .terminal import did_you_mean
 
 ALLOW_OPTION = "--allow-plugin-code"
 
@@ -71,9 +72,9 @@ def controller_class(spec: str, base_dir: Path | None = None) -> type:
         except RegistryError as exc:
             raise PluginError(str(exc)) from None
     if ":" not in spec:
-        raise PluginError(f"controller '{spec}': not a built-in or an entry point in "
-                          f"'{CONTROLLERS.group}' ({', '.join(CONTROLLERS.names())}), and not "
-                          "'module:Class'")
+        raise PluginError(f"controller '{spec}': {did_you_mean(spec, CONTROLLERS.names())}not a "
+                          f"built-in or an entry point in '{CONTROLLERS.group}' "
+                          f"({', '.join(CONTROLLERS.names())}), and not 'module:Class'")
     base = Path.cwd() if base_dir is None else Path(base_dir)
     target, _, cls_name = spec.rpartition(":")
     module = _load_file(target, spec, base) if target.endswith(".py") else _import(target, spec, base)

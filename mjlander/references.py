@@ -69,8 +69,9 @@ def _check_table(t, where: str) -> None:
                 what = "a number" if key != "column" else "a runs.csv column name"
                 raise ReferenceTableError(f"{w}.{key}: expected {what}" +
                                           ("" if width is None else f" for each of {width} columns"))
-        if not isinstance(r.get("note", ""), str):
-            raise ReferenceTableError(f"{w}.note: expected a string")
+        for key in ("note", "why"):
+            if not isinstance(r.get(key, ""), str):
+                raise ReferenceTableError(f"{w}.{key}: expected a string")
         scale = r.get("scale", 1.0)
         if isinstance(scale, bool) or not isinstance(scale, (int, float)):
             raise ReferenceTableError(f"{w}.scale: expected a number")

@@ -41,6 +41,21 @@ def _f(lo: float = -math.inf, hi: float = math.inf, *, lo_open: bool = False, de
 
 @dataclass(frozen=True)
 class MainEngine:
+    """The main engine (``[vehicle.main_engine]``; the vehicle's ``vehicle.toml`` gives each, a
+    scenario may override any).
+
+    Attributes:
+        thrust_N: full thrust of each throttled engine.
+        exhaust_velocity_mps: effective exhaust velocity c: the mass flow is thrust / c.
+        time_constant_s: first-order lag of thrust build-up and tail-off.
+        gimbal_limit_rad: range of each of the two gimbal hinges, either side of the body x axis.
+        gimbal: false removes the gimbal hinges at load: the engine is fixed along the body x axis.
+        noise_fraction: thrust noise: thrust x (1 + noise_fraction n(t)), n a seeded unit Gaussian
+            (0: none).
+        noise_sample_s: sample period of the thrust noise n(t), linearly interpolated between
+            samples.
+    """
+
     thrust_N: float = _f(0.0, lo_open=True)
     exhaust_velocity_mps: float = _f(0.0, lo_open=True)
     time_constant_s: float = _f(0.0, 1.0, lo_open=True)
@@ -54,7 +69,12 @@ class MainEngine:
 
 @dataclass(frozen=True)
 class Despin:
-    """A torque actuator ``despin`` about the body x (thrust) axis, if the vehicle has one."""
+    """A torque actuator ``despin`` about the body x (thrust) axis, if the vehicle has one.
+
+    Attributes:
+        torque_Nm: torque at full command (0: no despin actuator).
+        time_constant_s: first-order lag of the despin torque.
+    """
 
     torque_Nm: float = _f(0.0, default=0.0)  # at full command
     time_constant_s: float = _f(0.0, 1.0, lo_open=True, default=0.05)
@@ -63,7 +83,13 @@ class Despin:
 @dataclass(frozen=True)
 class Aero:
     """Drag on the vehicle in an atmosphere: F = -1/2 rho C_D A |v_air| v_air at the centre of
-    pressure (body frame, from the CoM), v_air the CoM velocity relative to the moving air."""
+    pressure (body frame, from the CoM), v_air the CoM velocity relative to the moving air.
+
+    Attributes:
+        drag_coefficient: C_D of the drag law (0: no drag).
+        reference_area_m2: reference area A of the drag law.
+        center_of_pressure_body_m: where the drag acts, from the CoM, in body axes.
+    """
 
     drag_coefficient: float = _f(0.0, 10.0, default=0.0)
     reference_area_m2: float = _f(0.0, default=0.0)
@@ -72,6 +98,19 @@ class Aero:
 
 @dataclass(frozen=True)
 class Jets:
+    """The side jets (``[vehicle.jets]``), each with the blowdown thrust F0 exp(-t / blowdown_time_s)
+    behind a first-order valve.
+
+    Attributes:
+        thrust0_N: thrust F0 of one open jet at t = 0.
+        blowdown_time_s: time constant of the blowdown: thrust F0 exp(-t / blowdown_time_s).
+        valve_time_constant_s: first-order lag of a valve's opening and closing.
+        exhaust_velocity_mps: effective exhaust velocity of a jet: its flow is its thrust / c.
+        noise_fraction: torque noise of Pontani 2023 Eq. (60), as a fraction of the nominal torque.
+        noise_sample_s: sample period of the Eq. (60) noise, linearly interpolated.
+        noise: false switches the Eq. (60) noise off.
+    """
+
     thrust0_N: float = _f(0.0)
     blowdown_time_s: float = _f(0.0, lo_open=True)
     valve_time_constant_s: float = _f(0.0, 1.0, lo_open=True)
@@ -83,6 +122,22 @@ class Jets:
 
 @dataclass(frozen=True)
 class Vehicle:
+    """``[vehicle]``: the vehicle folder it names (``assets/<model>/vehicle.toml``) and any of its keys
+    overridden.
+
+    Attributes:
+        model: a shipped vehicle (``peregrine``, ``canuto4000``, ``cortes2021``) or a folder of the
+            scenario's own (``./my_lander``).
+        propellant_kg: usable propellant at t = 0; the run ends the engines' flow when it is spent.
+        jdot_torque: apply the -J'w torque of the inertia's change with propellant use (Pontani 2023
+            Eq. 11).
+        landing_gear: ``compliant`` (sprung, damped struts) or ``rigid`` (struts removed at load).
+        main_engine: table ``[vehicle.main_engine]``.
+        jets: table ``[vehicle.jets]``.
+        despin: table ``[vehicle.despin]``.
+        aero: table ``[vehicle.aero]``.
+    """
+
     model: str
     propellant_kg: float = _f(0.0)
     jdot_torque: bool = True
@@ -96,7 +151,17 @@ class Vehicle:
 @dataclass(frozen=True)
 class Atmosphere:
     """``none`` (the Moon), or ``exponential``: rho = density0 exp(-h / scale_height), h above the
-    surface sphere; steady wind plus a first-order Gauss-Markov gust per ENU axis (`mjlander.atmosphere`)."""
+    surface sphere; steady wind plus a first-order Gauss-Markov gust per ENU axis (`mjlander.atmosphere`).
+
+    Attributes:
+        model: ``none`` or ``exponential``.
+        density0_kgpm3: density at the surface sphere (exponential model).
+        scale_height_m: scale height of the exponential density.
+        wind_enu_mps: steady wind at the initial site, east-north-up.
+        gust_sigma_mps: standard deviation of the Gauss-Markov gust, per ENU axis.
+        gust_time_constant_s: correlation time of the gust.
+        gust_sample_s: sample period of the gust process.
+    """
 
     model: str = "none"
     density0_kgpm3: float = _f(0.0, default=0.0)
@@ -109,6 +174,21 @@ class Atmosphere:
 
 @dataclass(frozen=True)
 class Environment:
+    """``[environment]``: the planet, its gravity field and its atmosphere.
+
+    Attributes:
+        planet: ``moon`` or ``mars``.
+        gravity_model: a shipped field (``LP165P``, ``JGMRO_120D``, ...), ``point_mass``, ``none``,
+            or a .cof / SHADR .txt file beside the scenario.
+        degree: spherical-harmonic degree the field is truncated to.
+        order: order the field is truncated to (0: zonal terms only); at most ``degree``.
+        rotation: the planet spins (its rotating-frame forces applied); false: an inertial ground.
+        mu_m3ps2: ``point_mass`` only: the central field's gravitational parameter (0: the
+            planet's).
+        gravity_gradient_torque: apply the gravity-gradient torque 3 mu / r^3 r_hat x (J r_hat).
+        atmosphere: table ``[environment.atmosphere]``.
+    """
+
     planet: str
     gravity_model: str
     degree: int = 30
@@ -134,6 +214,14 @@ class InitialState(typing.Protocol):
 
 @dataclass(frozen=True)
 class ControllerSpec:
+    """``[controller]``: the flight software and its parameters.
+
+    Attributes:
+        name: a built-in, an installed entry point, ``package.module:Class`` or ``file.py:Class``
+            (code: only with ``--allow-plugin-code``).
+        params: table ``[controller.params]``: keyword arguments of the controller's constructor.
+    """
+
     name: str
     params: dict = field(default_factory=dict)
 
@@ -144,7 +232,20 @@ class Sim:
     ground the landing gear is locked and the steps are control_period_s / coarse_steps_per_period
     long with ``coarse_integrator``, cut at every switching edge; near the ground, and while settling,
     ``integrator`` at ``timestep_s`` with the compliant gear. ``"fixed"``: every step is
-    ``timestep_s`` with ``integrator``, edges rounded to it (the reference)."""
+    ``timestep_s`` with ``integrator``, edges rounded to it (the reference).
+
+    Attributes:
+        timestep_s: fine physics step: near the ground, while settling, and everywhere with
+            ``fixed`` stepping.
+        control_period_s: control tick; an integer multiple of ``timestep_s``.
+        duration_s: stop (outcome ``timeout``) when no pad has touched by then.
+        integrator: MuJoCo integrator of the fine steps: ``Euler``, ``RK4`` (multirate), also
+            ``implicit``, ``implicitfast`` (fixed).
+        settle_time_s: time on the pads, engines off, before the verdict is drawn.
+        stepping: ``multirate`` (coarse steps in flight, gear locked) or ``fixed`` (the reference).
+        coarse_integrator: integrator of the coarse in-flight steps: ``RK4`` or ``Euler``.
+        coarse_steps_per_period: coarse steps per control period (at least 1).
+    """
 
     timestep_s: float = _f(1e-6, 0.1)
     control_period_s: float = _f(1e-6, 10.0)
@@ -160,7 +261,34 @@ class Sim:
 class Terrain:
     """The ground: at the site of a ``surface_relative`` initial state (``slope``, ``heightfield``:
     `mjlander.terrain`), or over the whole planet under any descent (``planet``:
-    `mjlander.planet_terrain`, its patch loaded under the vehicle)."""
+    `mjlander.planet_terrain`, its patch loaded under the vehicle).
+
+    Attributes:
+        kind: ``flat`` (the planet sphere), ``slope``, ``heightfield`` (at a surface_relative start)
+            or ``planet`` (planet-wide craters and rocks).
+        size_m: side of the square ground patch.
+        friction: ground friction coefficient.
+        slope_deg: slope of the ground (``slope``; ``planet``: the ramps' slope).
+        downhill_azimuth_deg: direction of the slope's fall line, from north toward east
+            (``slope``).
+        seed: seed of the terrain's craters and rocks.
+        resolution: heightfield samples per side (3-2001).
+        crater_count: craters on the patch (``heightfield``).
+        crater_max_radius_m: largest crater radius (``heightfield``).
+        crater_depth_ratio: crater depth / diameter.
+        rock_count: rocks on the patch (``heightfield``).
+        rock_max_height_m: tallest rock (``heightfield``).
+        crater_density_scale: crater density, x the Trask (1966) steady state (``planet``).
+        crater_diameter_min_m: smallest crater drawn (``planet``).
+        crater_diameter_max_m: largest crater drawn (``planet``).
+        rock_abundance: k of Golombek & Rapp (1997): the fraction of area covered by rocks
+            (``planet``).
+        rock_diameter_min_m: smallest rock drawn (``planet``).
+        rock_diameter_max_m: largest rock drawn (``planet``).
+        slope_wavelength_m: period of the mean-slope ramps along the meridians (``planet``).
+        load_altitude_m: the patch is filled under the vehicle once a pad could come this close
+            (``planet``).
+    """
 
     kind: str = "flat"  # flat | slope | heightfield | planet
     size_m: float = _f(1.0, 1000.0, default=40.0)  # side of the square patch
@@ -192,7 +320,19 @@ HEIGHTFIELD_ONLY = ("crater_count", "crater_max_radius_m", "rock_count", "rock_m
 class Sensors:
     """What flight software is told (see `mjlander.sensors`): ``ideal`` is the true state;
     ``gaussian`` adds white noise each tick and a constant per-run attitude error; other names are
-    models named in `mjlander.registry.SENSOR_MODELS`, configured by ``params``."""
+    models named in `mjlander.registry.SENSOR_MODELS`, configured by ``params``.
+
+    Attributes:
+        model: ``ideal``, ``gaussian``, or a registered model's name.
+        angular_rate: false: no rate gyro, ``omega_body_radps`` is NaN.
+        position_sigma_m: white position noise per pci axis, each tick (``gaussian``).
+        velocity_sigma_mps: white velocity noise per pci axis, each tick (``gaussian``).
+        attitude_sigma_rad: white attitude noise, a small rotation per body axis, each tick
+            (``gaussian``).
+        rate_sigma_radps: white rate noise per body axis, each tick (``gaussian``).
+        attitude_error_rad: constant attitude error of the run about a random axis (``gaussian``).
+        params: table ``[sensors.params]``: a registered model's own parameters.
+    """
 
     model: str = "ideal"
     angular_rate: bool = True  # False: no rate gyro, omega_body_radps is reported as NaN
@@ -206,6 +346,17 @@ class Sensors:
 
 @dataclass(frozen=True)
 class Touchdown:
+    """``[touchdown]``: the thresholds the verdict is drawn against (first match wins: crashed,
+    tipped_over, crashed on the hull, hard_landing, landed).
+
+    Attributes:
+        max_vertical_speed_mps: above it at first contact: ``hard_landing``.
+        max_horizontal_speed_mps: above it at first contact: ``hard_landing``.
+        max_tilt_deg: above it at first contact: ``hard_landing``.
+        crash_vertical_speed_mps: above it at first contact: ``crashed``.
+        tipped_tilt_deg: above it after settling: ``tipped_over``.
+    """
+
     max_vertical_speed_mps: float = _f(0.0, default=1.0)
     max_horizontal_speed_mps: float = _f(0.0, default=1.0)
     max_tilt_deg: float = _f(0.0, 90.0, default=10.0)
@@ -215,6 +366,27 @@ class Touchdown:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A loaded scenario: its ``[scenario]`` keys and one field per table.
+
+    Attributes:
+        name: the scenario's name (default: the file's stem).
+        description: one line, shown by ``mjlander scenario list`` and ``--help``.
+        vehicle: table ``[vehicle]``.
+        environment: table ``[environment]``.
+        initial_state: table ``[initial_state]``, of the kind it names.
+        controller: table ``[controller]``.
+        sim: table ``[sim]``.
+        touchdown: table ``[touchdown]``.
+        terrain: table ``[terrain]``.
+        sensors: table ``[sensors]``.
+        source: the file the scenario came from (set on load, not a key).
+        reference: a table of published results (``assets/references/NAME.toml`` or a .toml beside
+            the scenario) that ``mjlander report`` sets a campaign beside.
+        dispersions: table ``[dispersions]``: what a campaign draws.
+        target: table ``[target]``: the landing site the touchdown is measured from.
+        faults: array ``[[faults]]``: failures injected into the plant or the sensors.
+    """
+
     name: str
     description: str
     vehicle: Vehicle
@@ -272,10 +444,24 @@ def shipped() -> dict[str, str]:
             for path in sorted(asset_path("scenarios").glob("*.toml"))}
 
 
+def shipped_text(name: str) -> str:
+    """The TOML text of the shipped scenario ``name`` (``mjlander scenario show``)."""
+    from .terminal import did_you_mean
+
+    names = shipped()
+    if name not in names:
+        raise ScenarioError(f"scenario '{name}' not shipped: {did_you_mean(name, names)}the shipped "
+                            f"scenarios are {', '.join(names)}")
+    return asset_path("scenarios", f"{name}.toml").read_text(encoding="utf-8")
+
+
 def load(name_or_path: str | Path) -> Scenario:
     path = scenario_path(name_or_path)
     if not path.is_file() and path.parent == asset_path("scenarios"):
-        raise ScenarioError(f"scenario '{name_or_path}' not found: the shipped scenarios are "
+        from .terminal import did_you_mean
+
+        raise ScenarioError(f"scenario '{name_or_path}' not found: "
+                            f"{did_you_mean(str(name_or_path), shipped())}the shipped scenarios are "
                             f"{', '.join(shipped())}; or give a path to a .toml file")
     data = _read_toml(path)
     where = str(path)
@@ -642,6 +828,15 @@ class Dispersion:
     * ``sphere``: a direction uniform on the unit sphere times a magnitude normal(``mean``,
       ``sigma``) truncated to [``low``, ``high``]; a negative magnitude points the other way
       (Pontani 2023 Sec. 6: velocity error of 50 m/s in a random direction).
+
+    Attributes:
+        path: the dispersed value's place in the scenario (the table's key path, not a key).
+        kind: ``normal``, ``uniform`` or ``sphere``.
+        sigma: standard deviation of the offset (``normal``; ``sphere``: of its magnitude).
+        mean: mean of the offset (``normal``, ``sphere``).
+        low: lower bound: truncation (``normal``, ``sphere``) or the range's start (``uniform``).
+        high: upper bound: truncation (``normal``, ``sphere``) or the range's end (``uniform``).
+        size: how many numbers the path holds (set on load, not a key).
     """
 
     path: str

@@ -26,3 +26,11 @@ def clip(text: str, limit: int = LINE_LIMIT) -> str:
     if len(text) <= limit:
         return text
     return f"{text[:limit]}... ({len(text) - limit} characters more)"
+
+
+def did_you_mean(name: str, choices) -> str:
+    """``"did you mean 'X'? "`` for the choice closest to a misspelt ``name`` (difflib), or ``""``."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(choices), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'? " if close else ""

@@ -39,7 +39,8 @@ def test_help_says_what_the_exit_codes_mean(capsys):
 def test_an_unknown_scenario_names_the_shipped_ones(capsys):
     assert cli.main(["run", "hover5O"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "scenario 'hover5O' not found: the shipped scenarios are " in err
+    assert err.count("\n") == 0 and ("scenario 'hover5O' not found: did you mean 'hover50'? the "
+                                      "shipped scenarios are ") in err
     assert all(name in err for name in SHIPPED)
 
 
