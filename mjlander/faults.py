@@ -84,8 +84,7 @@ class Fault:
     """One ``[[faults]]`` entry (see the module for the kinds).
 
     Attributes:
-        kind: one of the kinds in the table above (``jet_stuck_closed``, ``thrust_scale``,
-            ``sensor_frozen``, ...).
+        kind: what fails: one of `KINDS` (the module's table says what each does).
         target: what it hits: a jet (``jet_03``), ``jets``, an engine, ``engines``, ``gimbal``,
             ``vehicle`` or a sensor channel (default by kind).
         start_s: onset time (a time trigger).
