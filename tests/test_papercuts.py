@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import json
+import re
 import tomllib
 
 import pytest
@@ -121,3 +122,9 @@ def test_the_default_runs_final_mass_line_says_why_it_differs():
                            "m_f (kg) 696.4 (paper 647.8 +/- 6.6; side-jet propellant")
     assert "Validation" in line and len(line) < 200
     assert "side-jet propellant" in (project_root() / "docs" / "validation.md").read_text()
+
+
+def test_the_scenario_folders_readme_lists_every_shipped_scenario():
+    text = asset_path("scenarios", "README.md").read_text(encoding="utf-8")
+    listed = set(re.findall(r"^\| `([\w]+)\.toml` \|", text, re.M))
+    assert listed == set(scenario.shipped())
