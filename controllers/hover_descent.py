@@ -48,11 +48,12 @@ class HoverDescent:
         g = self.vehicle.planet.mu_m3ps2 / r**2
         a_up = g + 1.0 * (-sink - v_up)
         a_hor = -0.5 * v_hor
-        limit = np.tan(self.max_tilt) * a_up
+        limit = np.tan(self.max_tilt) * max(a_up, 0.0)  # a fall asked for (a_up <= 0): no tilt
         if np.linalg.norm(a_hor) > limit:
             a_hor *= limit / np.linalg.norm(a_hor)
         a_cmd = a_up * up + a_hor
-        thrust_dir = a_cmd / np.linalg.norm(a_cmd)
+        # with the engine off (a_up <= 0) the thrust axis is held on the vertical, not turned down
+        thrust_dir = a_cmd / np.linalg.norm(a_cmd) if a_up > 0.0 else up
         x_body = quat_rotate(s.q_pci_wxyz, np.array([1.0, 0.0, 0.0]))
         throttle = s.mass_kg * (a_cmd @ x_body) / self.vehicle.main_thrust_N
         return ActuatorCommand(main_throttle=float(np.clip(throttle, 0.0, 1.0)),
