@@ -1,6 +1,8 @@
 """mkdocs hooks (mkdocs.yml `hooks:`): the campaign reports of `reports/` become pages of the site
-under `reports/` (their figures beside them), kept where they are written; and a page may include
-a section of a report by its heading,
+under `reports/` (their figures beside them), kept where they are written, and a page may include
+a section of a report by its heading.
+
+A page includes one with a line
 
     <!-- include reports/pontani2023_mc.md#Table 3 layout: final values at touchdown -->
 
