@@ -16,6 +16,8 @@ theme:
       toggle: {icon: material/brightness-4, name: light}
 plugins:
   - search
+extra_css:
+  - stylesheets/extra.css
 hooks:
   - docs/hooks.py
 exclude_docs: |

@@ -155,7 +155,7 @@ def _table(rows: list[tuple[str, ...]]) -> list[str]:
 
 
 def render() -> str:
-    lines = ["# Scenario keys", "", INTRO, ""]
+    lines = ["---", "hide:", "  - toc", "---", "", "# Scenario keys", "", INTRO, ""]  # the tables get the width
     for section, cls, shown in SECTIONS:
         head, entries = split_docstring(cls)
         lines += [f"## `{section}`", ""]
