@@ -6,7 +6,8 @@ float slots) from the ``MjData`` it is called with, through the address the plan
 data's ``userdata`` (`Context.bind`). A MuJoCo call on any other data (a model being compiled, a
 copy, a user's own model) gets no force and touches no plant's memory, so any number of plants
 fly in one process, in any order, from any thread (one call at a time per plant). The callback
-holds no address of this process, but it is compiled in each process (`_compiled_passive`).
+holds no address of this process, so numba caches it on disk: it is compiled once per install
+and every later process loads it (`_compiled_passive`), keyed by everything it is compiled from.
 `installed()` puts it in place while any plant flies and restores what was there after the last.
 No Python runs per physics step.
 
@@ -604,9 +605,9 @@ def _forces(ci, cf):
 
 def _make_passive(build: tuple):
     """The ``mjcb_passive`` callback for this MuJoCo build: ``build`` is (byte offset of
-    mjModel.nuserdata, of mjData.userdata, USERDATA_SLOTS, a stamp of the other sources it is
-    compiled from). A closure over them, so that numba's on-disk cache, which keys a closure by
-    its variables, keeps one entry per build and never hands one build another's code."""
+    mjModel.nuserdata, of mjData.userdata, USERDATA_SLOTS, `_sources_stamp`). A closure over
+    them, so that numba's on-disk cache, which keys a closure by its variables, keeps one entry
+    per build and never hands one build, or one version of the sources, another's code."""
 
     def _passive(m, d):
         n = _i64_ptr(_address(m) + build[0])[0]
@@ -620,16 +621,38 @@ def _make_passive(build: tuple):
     return _passive
 
 
-def _sources_stamp() -> int:
-    """A hash of what the compiled callback is built from beyond this file (numba's cache
-    watches only the file of the function it caches): the gravity kernels' source, MuJoCo's
-    version (its constants, e.g. mjNGAIN), numba's."""
+# The package's modules the compiled callback is built from: this one, the gravity kernels it calls,
+# and the modules they import from the package (gravity_files' MAX_DEGREE sizes tables the kernels
+# freeze; model's USERDATA_SLOTS is the userdata layout). numba's cache watches only the file of the
+# function it caches (its modification time and size): the callback's cache key holds a hash of
+# all of them (tests/test_interleaving.py checks the list against the package's numba modules and
+# their imports).
+COMPILED_FROM = ("callbacks", "gravity", "gravity_files", "model", "planets")
+
+
+def _source_files() -> list[Path]:
+    import importlib.util
+
+    return [Path(importlib.util.find_spec(f"{__package__}.{name}").origin) for name in COMPILED_FROM]
+
+
+def _sources_stamp(files: list[Path] | None = None) -> int:
+    """A hash of what the compiled callback is built from: the text of each source file
+    (`COMPILED_FROM`), and the versions of Python, MuJoCo (its struct layout and constants, e.g.
+    mjNGAIN), numpy, numba and llvmlite. (The CPU and its features are in numba's own key.)"""
+    import platform
+
+    import llvmlite
     import numba
 
-    from . import gravity
-
-    text = Path(gravity.__file__).read_bytes() + f"{mujoco.__version__} {numba.__version__}".encode()
-    return int.from_bytes(hashlib.sha256(text).digest()[:7], "little")
+    h = hashlib.sha256()
+    for path in _source_files() if files is None else files:
+        data = path.read_bytes()
+        h.update(f"{path.name} {len(data)}\n".encode() + data)
+    versions = (platform.python_implementation(), platform.python_version(), mujoco.__version__,
+                np.__version__, numba.__version__, llvmlite.__version__)
+    h.update(" ".join(versions).encode())
+    return int.from_bytes(h.digest()[:7], "little")
 
 
 _COMPILE_LOCK = threading.Lock()
@@ -637,15 +660,16 @@ _CALLBACK: list = []  # the one compiled callback of this process, once built
 
 
 def _compiled_passive():
-    """The C callback, compiled on first use in each process (about a second), whichever thread
-    asks first. Not cached on disk: a cached callback loaded in a new process from an installed
-    wheel crashed there (a segmentation fault in .ci/wheel_smoke), so it is compiled afresh."""
+    """The C callback: compiled on first use after an install or a change of any source or
+    version it is built from (a second or more) and cached on disk by numba, loaded from that
+    cache by every later process (``cache_hits`` 1). One per process, whichever thread asks
+    first."""
     if not _CALLBACK:
         with _COMPILE_LOCK:
             if not _CALLBACK:
                 offsets = struct_offsets()
                 build = (offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS, _sources_stamp())
-                _CALLBACK.append(cfunc(types.void(types.voidptr, types.voidptr), cache=False)(
+                _CALLBACK.append(cfunc(types.void(types.voidptr, types.voidptr), cache=True)(
                     _make_passive(build)))
     return _CALLBACK[0]
 
@@ -668,17 +692,24 @@ def struct_offsets() -> dict[str, int]:
     for head, n in zip(heads[1:], values[1:]):
         found &= set(np.flatnonzero(head == n).tolist())
     data = mujoco.MjData(models[0])
+    # read within the struct only: up to the end of mjData.energy (the binding's view into the
+    # struct, the field after time), not a fixed span that can run past its allocation
+    end = data.energy.ctypes.data + data.energy.nbytes - data._address
     saved = data.time
     raw = []
     for sentinel in (-7.123456789e30, 3.3219876e-29):  # the first place each shows up
         data.time = sentinel
-        raw.append(ctypes.string_at(data._address, 1 << 20).find(np.float64(sentinel).tobytes()))
+        raw.append(ctypes.string_at(data._address, end).find(np.float64(sentinel).tobytes())
+                   if 0 < end <= 1 << 20 else -1)
     data.time = saved
     time = raw[0] if raw[0] == raw[1] and raw[0] >= 0 and raw[0] % 8 == 0 else None
     userdata = -1  # the pointer follows time and the data's other header fields
     if time is not None:
-        after = ctypes.string_at(data._address + time, 4096)
-        userdata = after.find(np.int64(data.userdata.ctypes.data).tobytes())
+        pointer = np.int64(data.userdata.ctypes.data).tobytes()
+        for span in (512, 4096):  # the shorter first: the struct's end is not known here
+            userdata = ctypes.string_at(data._address + time, span).find(pointer)
+            if userdata >= 0:
+                break
     if len(found) != 1 or time is None or userdata < 0 or userdata % 8:
         raise RuntimeError("cannot locate mjModel.nuserdata, mjData.time and mjData.userdata for "
                            "the compiled callbacks in this MuJoCo build")

@@ -51,7 +51,14 @@ _KERNEL = {"cache": True, "nogil": True, "fastmath": False}  # pure functions: s
 # sqrt(i) and 1/sqrt(i) for i = 0 .. 2 MAX_DEGREE + 3, frozen into the compiled
 # kernels: every recursion factor is a product of these, so the kernels do no
 # division or square root per term (1/sqrt(0) is stored as 0 and never used).
-_SQRT = np.sqrt(np.arange(2 * MAX_DEGREE + 4, dtype=np.float64))
+# numba's on-disk cache of the kernels watches this file only (its time and size), not
+# gravity_files, where MAX_DEGREE lives: the degree the tables are built for is written here too,
+# so that changing it there means changing this file (and the cached kernels are rebuilt).
+_TABLE_DEGREE = 500
+if MAX_DEGREE != _TABLE_DEGREE:
+    raise ImportError(f"gravity_files.MAX_DEGREE {MAX_DEGREE} != gravity._TABLE_DEGREE "
+                      f"{_TABLE_DEGREE}: update both (the cached kernels freeze the tables)")
+_SQRT = np.sqrt(np.arange(2 * _TABLE_DEGREE + 4, dtype=np.float64))
 _INV_SQRT = np.concatenate(([0.0], 1.0 / _SQRT[1:]))
 _SQRT_HALF = sqrt(0.5)
 _SQRT_2 = sqrt(2.0)

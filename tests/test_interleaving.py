@@ -118,6 +118,86 @@ def test_runs_in_threads_at_once_end_as_alone():
         assert reports[k] == _alone(run), run
 
 
+def _fresh_numba_cache(tmp_path) -> dict[str, str]:
+    """The environment of a process whose numba cache is a new, empty folder (as after an
+    install): the callback is compiled by the first such process, loaded by the next."""
+    import os
+
+    return dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+
+
+def test_the_compiled_callback_is_loaded_from_numba_cache_in_a_new_process(tmp_path):
+    """Compiled once per install: it holds no address of the process that compiled it, so a
+    second process loads it from numba's on-disk cache instead of compiling it again."""
+    import subprocess
+    import sys
+
+    code = "from mjlander import callbacks; print(callbacks._compiled_passive().cache_hits)"
+    env = _fresh_numba_cache(tmp_path)
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           timeout=600, env=env) for _ in range(2)]
+    assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
+    assert [r.stdout.strip() for r in runs] == ["0", "1"]  # compiled, then loaded
+
+
+# `mjlander run` in a process, then the compiled callback's cache hits (0: compiled, 1: loaded)
+_RUN = ("import sys; from mjlander.cli import main; rc = main(sys.argv[1:]); "
+        "from mjlander import callbacks; print('cache_hits', callbacks._CALLBACK[0].cache_hits); "
+        "sys.exit(rc)")
+
+
+def test_scenarios_in_processes_one_after_another_from_a_fresh_cache(tmp_path):
+    """.ci/wheel_smoke's sequence: from an empty cache, one scenario run in a process (compiling
+    the callback), then another scenario in the next (loading it) and the first again: each
+    exits 0 with a verdict, not an error (a cached callback once crashed the second)."""
+    import json
+    import subprocess
+    import sys
+
+    env = _fresh_numba_cache(tmp_path)
+    for k, name in enumerate(("hover50", "droptest", "hover50")):
+        out = tmp_path / f"{k}-{name}.json"
+        r = subprocess.run([sys.executable, "-X", "faulthandler", "-c", _RUN, "run", name,
+                            "--duration", "0.5", "--quiet", "--json", str(out)],
+                           capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
+        assert r.returncode == 0, (name, r.returncode, r.stderr[-3000:])
+        report = json.loads(out.read_text())
+        assert report["outcome"] != "error", (name, report.get("reason"))
+        assert r.stdout.split()[-2:] == ["cache_hits", "0" if k == 0 else "1"], (name, r.stdout)
+
+
+def test_the_callback_cache_key_follows_every_source_it_is_compiled_from(tmp_path):
+    """numba's cache watches only the cached function's own file: the callback's key holds a
+    hash of every package module it is compiled from, so a change to any of them compiles it
+    again instead of loading stale code. The list holds every module of the package with numba
+    code and every module those import from the package."""
+    import ast
+    from pathlib import Path
+
+    package = Path(callbacks.__file__).parent
+    numba_modules = {p.stem for p in package.glob("*.py") if "from numba" in p.read_text()
+                     or "import numba" in p.read_text()}
+    assert numba_modules <= set(callbacks.COMPILED_FROM), numba_modules
+    for name in ("callbacks", "gravity"):
+        tree = ast.parse((package / f"{name}.py").read_text())
+        imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+                    and n.level == 1}
+        assert imported <= set(callbacks.COMPILED_FROM), (name, imported)
+
+    copies = []
+    for path in callbacks._source_files():
+        copies.append(tmp_path / path.name)
+        copies[-1].write_bytes(path.read_bytes())
+    stamps = {callbacks._sources_stamp(copies)}
+    assert stamps == {callbacks._sources_stamp()}
+    for copy in copies:
+        text = copy.read_bytes()
+        copy.write_bytes(text.replace(b"\n", b"\n ", 1))  # one byte more, anywhere
+        stamps.add(callbacks._sources_stamp(copies))
+        copy.write_bytes(text)
+    assert len(stamps) == 1 + len(copies)
+
+
 def test_struct_offsets_locate_the_fields_the_callback_reads():
     import ctypes
 
