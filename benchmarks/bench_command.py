@@ -6,8 +6,8 @@ The commands and their floors:
 * ``mjlander run SCENARIO --quiet`` against the floor: a bare script that imports mujoco, compiles
   the same vehicle's scene (contacts off) and calls ``mj_step`` as many times as the run steps
   (four per coarse RK4 step, one per fine or settling step, the counts from the run's report);
-* the same run cold: numba's on-disk cache of the compiled callback removed first, as after
-  ``pip install`` (``--cold``);
+* the same run cold: every numba on-disk cache of the package (the compiled callback's and the
+  gravity kernels') removed first, as after ``pip install`` (``--cold``);
 * ``mjlander --help`` against ``python -c "import mujoco"``.
 
 Each mjlander command runs as ``python -m mjlander.cli ...`` (what the ``mjlander`` script runs).
@@ -70,10 +70,15 @@ def steps_of(scenario: str) -> tuple[str, int]:
     return str(scene), stages * st["coarse"] + st["fine"] + settle
 
 
-def numba_cache_files() -> list[Path]:
-    import mjlander
+def numba_cache_files(tree: str | None = None) -> list[Path]:
+    """The numba cache files of the package imported (or of the source tree ``tree``)."""
+    if tree is None:
+        import mjlander
 
-    return sorted(Path(mjlander.__file__).parent.glob("__pycache__/callbacks.*.nb[ic]"))
+        package = Path(mjlander.__file__).parent
+    else:
+        package = Path(tree) / "mjlander"
+    return sorted(package.glob("__pycache__/*.nb[ic]"))
 
 
 def main() -> None:
@@ -98,6 +103,9 @@ def main() -> None:
         cases[f"mjlander run {args.scenario} (cold: no numba cache)"] = cases[run]
     if args.before:
         cases[f"before: {run}"] = (cases[run][0], args.before)
+        if args.cold:
+            cases[f"before: mjlander run {args.scenario} (cold: no numba cache)"] = (
+                cases[run][0], args.before)
         cases["before: mjlander --help"] = (cases["mjlander --help"][0], args.before)
     times: dict[str, list[float]] = {k: [] for k in cases}
     for cmd, tree in {(tuple(c), t) for c, t in cases.values()}:
@@ -105,7 +113,7 @@ def main() -> None:
     for _ in range(args.reps):
         for name, (cmd, tree) in cases.items():
             if "cold" in name:
-                for p in numba_cache_files():
+                for p in numba_cache_files(tree):
                     p.unlink()
             times[name].append(wall(cmd, tree))
     os.unlink(f.name)
