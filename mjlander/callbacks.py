@@ -674,6 +674,13 @@ def _compiled_passive():
     return _CALLBACK[0]
 
 
+def warm_up() -> None:
+    """The compiled callback built now (loaded from numba's disk cache, or compiled) rather than
+    when the first plant is installed: a campaign worker does it before its first run, so that no
+    run's wall-clock limit pays for it."""
+    _compiled_passive()
+
+
 # ---- the MuJoCo build's struct layout -------------------------------------------------------------
 _PROBE_XML = """<mujoco><size nuserdata="{n}"/><worldbody><body><joint name="j" type="slide"/>
 <geom size="0.1"/></body></worldbody><actuator><general joint="j" dyntype="filter"

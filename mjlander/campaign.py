@@ -567,7 +567,14 @@ def local_results(spec: dict, todo: list[int], workers: int,
     worker costs its run a retry, a run past ``spec["wall_limit_s"]`` its worker)."""
     limit = spec.get("wall_limit_s")
     return workers_mod.results(fn, spec, todo, workers, functools.partial(_failed_result, spec),
-                               None if limit is None else limit)
+                               None if limit is None else limit, prepare=_prepare_worker)
+
+
+def _prepare_worker() -> None:
+    """A local worker's one-off set-up before its first run (`mjlander.workers`)."""
+    from .callbacks import warm_up
+
+    warm_up()
 
 
 def _failed_result(spec: dict, k: int, reason: str) -> Result:

@@ -7,7 +7,8 @@ The parent hands each worker one run index over a pipe and reads back ``("starte
   retried once in a fresh worker, and a run that kills its worker twice is an ``error`` result;
   a worker that dies before it starts its run (killed during start-up) costs nothing, its run is
   handed on;
-* a run that holds its worker past the wall-clock limit (counted from ``started``) has the worker
+* a run that holds its worker past the wall-clock limit (counted from ``started``, after the
+  worker's one-off ``prepare``, e.g. loading the compiled callback) has the worker
   killed and replaced: an ``error`` result with reason ``wall-clock limit``, the campaign goes on;
 * a worker never outlives the parent: it exits when the parent's pipe closes, and a watch thread
   ends it within `WATCH_S` of the parent's death, even mid-run or mid-start-up (the parent's pid is
@@ -49,10 +50,16 @@ def _watch_parent(parent_pid: int) -> None:
 
 
 def _serve(conn, parent_pid: int, fn: Callable[[Any, int], Result], arg: Any,
-           failed: Failed) -> None:
-    """A worker's life: runs from the pipe until it closes or says None."""
+           failed: Failed, prepare: Callable[[], None] | None) -> None:
+    """A worker's life: ``prepare()`` once, then runs from the pipe until it closes or says
+    None (a ``prepare`` that raises is left to the runs: each then fails with its reason)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _watch_parent(parent_pid)
+    if prepare is not None:
+        try:
+            prepare()
+        except Exception:
+            pass
     while True:
         try:
             k = conn.recv()
@@ -72,9 +79,9 @@ def _serve(conn, parent_pid: int, fn: Callable[[Any, int], Result], arg: Any,
 
 
 class _Worker:
-    def __init__(self, ctx, fn, arg, failed: Failed):
+    def __init__(self, ctx, fn, arg, failed: Failed, prepare: Callable[[], None] | None):
         self.conn, child = ctx.Pipe()
-        self.proc = ctx.Process(target=_serve, args=(child, os.getpid(), fn, arg, failed),
+        self.proc = ctx.Process(target=_serve, args=(child, os.getpid(), fn, arg, failed, prepare),
                                 daemon=True, name="mjlander-worker")
         self.proc.start()
         child.close()
@@ -102,10 +109,12 @@ class _Worker:
 
 
 def results(fn: Callable[[Any, int], Result], arg: Any, todo: list[int], workers: int,
-            failed: Failed, wall_limit_s: float | None = None) -> Iterator[Result]:
+            failed: Failed, wall_limit_s: float | None = None,
+            prepare: Callable[[], None] | None = None) -> Iterator[Result]:
     """``fn(arg, k)`` for every k in ``todo``, in up to ``workers`` spawned processes, as the
-    results come (see the module docstring for deaths and the wall-clock limit). ``fn``, ``arg``
-    and ``failed`` must pickle."""
+    results come (see the module docstring for deaths and the wall-clock limit); each worker
+    calls ``prepare()`` once before its first run. ``fn``, ``arg``, ``failed`` and ``prepare``
+    must pickle."""
     ctx = mp.get_context("spawn")
     queue = deque(todo)
     pool: list[_Worker] = []
@@ -117,7 +126,7 @@ def results(fn: Callable[[Any, int], Result], arg: Any, todo: list[int], workers
                 if w.run is None and queue:
                     w.give(queue.popleft())
             while queue and len(pool) < workers:
-                pool.append(_Worker(ctx, fn, arg, failed))
+                pool.append(_Worker(ctx, fn, arg, failed, prepare))
                 pool[-1].give(queue.popleft())
             for w, event in _events(pool, wall_limit_s):
                 k = w.run

@@ -414,6 +414,31 @@ def test_a_dying_worker_costs_its_run_only():
     assert all(by_k[k]["outcome"] == "landed" for k in ks if k != 2)
 
 
+_PREPARED: list = []  # in a worker: set by its prepare
+
+
+def _slow_prepare() -> None:
+    time.sleep(1.5)
+    _PREPARED.append(True)
+
+
+def _reports_prepared(spec: dict, k: int):
+    outcome = "landed" if _PREPARED else "error"
+    return k, {"outcome": outcome, "run": k}, {"run": k, "outcome": outcome}
+
+
+def test_a_workers_prepare_runs_once_before_its_first_run_and_outside_the_wall_clock_limit(
+        monkeypatch):
+    """The one-off set-up (loading the compiled callback) is not charged to the first run: a
+    prepare three times the limit kills no run."""
+    monkeypatch.setattr(workers, "KILL_GRACE_S", 0.0)  # the parent's watch: the limit alone
+    failed = functools.partial(campaign._failed_result, {"seed": 0, "scenario_name": "stand-in"})
+    results = list(workers.results(_reports_prepared, {}, [0, 1, 2, 3], 2, failed,
+                                   wall_limit_s=0.5, prepare=_slow_prepare))
+    assert sorted(k for k, _, _ in results) == [0, 1, 2, 3]
+    assert all(row["outcome"] == "landed" for _, _, row in results), results
+
+
 class _KillsItsWorker:
     """Unpickled in a worker (as the task's argument), it ends that process: a worker that dies
     while it starts, every time."""
