@@ -290,7 +290,7 @@ def main() -> None:
                     default=["hover50", "pontani2023", "canuto2013", "pontani2023@300"],
                     help="scenarios; NAME@SECONDS cuts the run there (its flight tab only)")
     ap.add_argument("--tabs", nargs="+", metavar="TAB", help="these tabs only (default: every tab; "
-                    "a name's start picks each tab it begins: telemetry)")
+                    "a name that is no tab's picks each tab it begins: 'telemetry ' the span tabs)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
     ap.add_argument("--size", default="1600x900", help="viewport WIDTHxHEIGHT [px]")
     ap.add_argument("--min-s", type=float, default=8.0, help="wait at least this long for a page [s]")
@@ -304,7 +304,8 @@ def main() -> None:
         for spec in args.scenarios:
             name, report = record(spec, folder)
             tabs[name] = [tab for tab in report["tabs"] if ("@" not in spec or tab == "flight") and (
-                not args.tabs or any(tab.startswith(t) for t in args.tabs))]
+                not args.tabs or any(tab == t or (t not in report["tabs"] and tab.startswith(t))
+                                     for t in args.tabs))]
             td = report["touchdown"] or {}
             cursor[name] = (td.get("t_s", report["sim_time_s"]), report["sim_time_s"])
             peaks = ", ".join(f"{p['name']} {p['peak_normal_force_N']:.0f} N" for p in td.get("pads", []))

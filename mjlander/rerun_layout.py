@@ -28,6 +28,7 @@ where a pixel holds many samples the line spans their range, so a peak stays a p
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from typing import Iterable, Mapping, Sequence
 
@@ -47,6 +48,15 @@ JETS_PER_PLOT = 4  # a legend of four lines fits a 250-px plot beside its traces
 FULL_SPAN = 0.9  # telemetry whose data span this share of the flight is drawn on the flight's axis
 OVERVIEW_FOV_Y_DEG = 55.0  # assumption: the viewer's default vertical field of view
 OVERVIEW_FILL = 0.7  # the path's height fills this share of the overview's height
+# the overview's width / height at 1600 x 900: 2/5 of the 3-D column's 640 px by 3/5 of ~830 px
+OVERVIEW_ASPECT = 0.5
+PLOT_PX = 440  # a plot's canvas at 1600 x 900: half of the plot column's 960 px less its value labels
+# The viewer's time-axis labels (rerun-sdk 0.47, read off screenshots at 1600 x 900): a label at
+# each multiple of the first of these steps that puts labels MIN_LABEL_PX or more apart; a label is
+# centred on its tick and cut by the plot's edges (`shown_range` keeps the ends clear)
+LABEL_STEPS_S = (0.001, 0.01, 0.1, 1.0, 10.0, 60.0, 600.0, 3600.0)
+MIN_LABEL_PX = 60
+HALF_LABEL_PX = 30  # half the widest label, "+6m 12s"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,8 +153,12 @@ def overview_eye(points_m: np.ndarray, min_extent_m: float = 20.0) -> tuple[np.n
     direction = np.cos(elevation) * side + np.array([0.0, 0.0, np.sin(elevation)])
     # the path's height as the eye sees it: its vertical extent and its depth along the track
     seen_height = (hi[2] - lo[2]) * np.cos(elevation) + float(np.ptp(points_m[:, :2] @ along)) * np.sin(elevation)
-    fit = 0.5 * seen_height / (OVERVIEW_FILL * np.tan(np.radians(0.5 * OVERVIEW_FOV_Y_DEG)))
-    return centre + max(1.1 * extent, fit) * direction, centre
+    tan_half = np.tan(np.radians(0.5 * OVERVIEW_FOV_Y_DEG))
+    fit = 0.5 * seen_height / (OVERVIEW_FILL * tan_half)
+    # and its length along the track the view's narrower width (a long arc left the view)
+    seen_width = float(np.ptp(points_m[:, :2] @ along))
+    fit_width = 0.5 * seen_width / (OVERVIEW_FILL * OVERVIEW_ASPECT * tan_half)
+    return centre + max(1.1 * extent, fit, fit_width) * direction, centre
 
 
 def data_span(spans: Iterable[tuple[float, float]]) -> tuple[float, float]:
@@ -153,12 +167,37 @@ def data_span(spans: Iterable[tuple[float, float]]) -> tuple[float, float]:
     return min(a for a, _ in spans), max(b for _, b in spans)
 
 
+def label_step(width_s: float, plot_px: float = PLOT_PX) -> float:
+    """The step [s] of the viewer's time labels on an axis ``width_s`` long (`LABEL_STEPS_S`)."""
+    for step in LABEL_STEPS_S:
+        if step * plot_px / max(width_s, 1e-9) >= MIN_LABEL_PX:
+            return step
+    return LABEL_STEPS_S[-1]
+
+
 def shown_range(span: tuple[float, float], min_width_s: float = 0.1) -> tuple[float, float]:
-    """A time axis [s] for data over ``span``: 2 % of margin either side, at least ``min_width_s``
-    wide (a handful of samples still gets an axis with labels)."""
+    """A time axis [s] for data over ``span``, at least ``min_width_s`` wide (a handful of samples
+    still gets an axis with labels), whose ends keep `HALF_LABEL_PX` from every labelled tick
+    (`label_step`), so that no label is cut at an edge: an end that would cut one moves out to
+    that distance past the tick (a 378-s flight's axis ends at 390 s, 30 s past its "+6m"). An
+    axis starting at 0 starts there (its "+0s" is short enough to sit over the value labels)."""
     a, b = span
-    pad = max(0.02 * (b - a), 0.5 * max(min_width_s - (b - a), 0.0))
-    return a - pad, b + pad
+    if b - a < min_width_s:
+        a, b = a - 0.5 * (min_width_s - (b - a)), b + 0.5 * (min_width_s - (b - a))
+    lo, hi = a, b
+    step = label_step(b - a)  # the data's: the axis grows by 4 x HALF_LABEL_PX at most (a quarter),
+    # and the labels stay (rerun 0.47 drew labels 70 px apart and none 48 px apart)
+    for _ in range(20):  # the widened axis has a label width of its own [s]: to a fixed point
+        before = (lo, hi)
+        half = HALF_LABEL_PX * (hi - lo) / PLOT_PX  # [s]
+        k = math.floor(b / step)  # ticks k * step <= b < (k + 1) * step
+        hi = max(b, k * step + half) if (k + 1) * step - b >= half else (k + 1) * step + half
+        k = math.ceil(a / step)  # (k - 1) * step < a <= k * step
+        if a != 0.0:
+            lo = min(a, k * step - half) if a - (k - 1) * step >= half else (k - 1) * step - half
+        if np.allclose(before, (lo, hi), rtol=0.0, atol=1e-9 * max(hi - lo, 1.0)):
+            break
+    return lo, hi
 
 
 def _span_label(span: tuple[float, float]) -> str:
@@ -203,9 +242,10 @@ def plot_tabs(*, t_start_s: float, t_end_s: float, t_touchdown_s: float | None, 
     line = t_touchdown_s is not None
     jets = [Plot(f"jet duty {names[0]}" + (f"-{names[-1]}" if len(names) > 1 else ""), (entity,), "LeftBottom")
             for entity, names in jet_groups(jet_names)]
-    tabs = [("flight", [_plot(p, flight, line) for p in FLIGHT_PLOTS if p.entities[0] in have]),
-            ("propulsion", [_plot(p, flight) for p in PROPULSION_PLOTS + tuple(jets) if p.entities[0] in have]),
-            ("touchdown", [_plot(p, (t_zoom, t_end_s)) for p in TOUCHDOWN_PLOTS if p.entities[0] in have])]
+    whole, zoom = shown_range(flight), shown_range((t_zoom, t_end_s))
+    tabs = [("flight", [_plot(p, whole, line) for p in FLIGHT_PLOTS if p.entities[0] in have]),
+            ("propulsion", [_plot(p, whole) for p in PROPULSION_PLOTS + tuple(jets) if p.entities[0] in have]),
+            ("touchdown", [_plot(p, zoom) for p in TOUCHDOWN_PLOTS if p.entities[0] in have])]
     spans = telemetry_spans or {}
     for name, panels in telemetry_tabs(telemetry, {k: spans.get(k, flight) for _, keys in telemetry
                                                    for k in keys}, flight):
@@ -275,7 +315,7 @@ def _telemetry_plot(title: str, keys: list[str], span: tuple[float, float],
                     flight: tuple[float, float]) -> rrb.TimeSeriesView:
     """A telemetry panel: on the flight's axis, or on its data's span when that is part of it."""
     length = flight[1] - flight[0]
-    shown = flight if span[1] - span[0] >= FULL_SPAN * length else shown_range(span)
+    shown = shown_range(flight if span[1] - span[0] >= FULL_SPAN * length else span)
     return _view(title, [f"/telemetry/{rr.escape_entity_path_part(k)}" for k in keys], shown,
                  "RightTop" if len(keys) > 1 else None)
 

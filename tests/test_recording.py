@@ -409,7 +409,8 @@ def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
     t_end, t_td = report["sim_time_s"], report["touchdown"]["t_s"]
     plots = [v for v in views if v["class"] == "TimeSeries"]
     ranges = collections.Counter(v["x_range_s"] for v in plots)
-    flight, zoom = (0.0, pytest.approx(t_end)), (pytest.approx(t_td - 3.0), pytest.approx(t_end))
+    flight = tuple(pytest.approx(x) for x in rerun_layout.shown_range((0.0, t_end)))
+    zoom = tuple(pytest.approx(x) for x in rerun_layout.shown_range((t_td - 3.0, t_end)))
     # height ... rates, thrust, throttle, mass, three plots of four jets' duty
     assert sum(n for r, n in ranges.items() if r == flight) == 10
     assert sum(n for r, n in ranges.items() if r == zoom) == 6  # pad force ... height
@@ -723,6 +724,27 @@ def test_tabs_hold_at_most_six_plots_with_whole_legends():
     assert root.column_shares == [2, 3] and root.contents[1].contents[0].grid_columns == lay.GRID_COLUMNS
 
 
+@pytest.mark.parametrize("span", [(0.0, 378.251), (372.251, 378.251), (0.0, 92.94), (86.94, 92.94),
+                                  (365.05, 375.0), (89.6, 89.9), (0.0, 53.2), (10.0, 10.01), (1.3, 5.9)])
+def test_time_axes_end_clear_of_their_labels(span):
+    """A plot's time axis holds its data and ends `HALF_LABEL_PX` or more from every labelled tick
+    (`label_step`), so no label is cut at an edge (pontani2023's touchdown tab cut "+6m 12s" and
+    "+6m 18s"); an axis from 0 starts there; it grows by at most four half-labels."""
+    lay = rerun_layout
+    a, b = lay.shown_range(span)
+    width = max(span[1] - span[0], 0.1)
+    assert a <= span[0] and b >= span[1] and b - a <= 1.0 / (1.0 - 4 * lay.HALF_LABEL_PX / lay.PLOT_PX) * width
+    assert (a == 0.0) == (span[0] == 0.0)
+    step = lay.label_step(width)
+    half = lay.HALF_LABEL_PX * (b - a) / lay.PLOT_PX * (1.0 - 1e-6)
+    ticks = step * np.arange(math.floor(a / step) - 1, math.ceil(b / step) + 2)
+    for end in (a, b):
+        near = ticks[np.abs(ticks - end) < half]
+        assert len(near) == 0 or (end == 0.0 and list(near) == [0.0]), (span, end, near)
+    assert (b - a) * 52.0 / lay.PLOT_PX <= step  # labels the viewer draws (70 px apart, not 48)
+    assert len(ticks[(ticks >= a) & (ticks <= b)]) >= 1  # at least one label
+
+
 def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
     """A telemetry panel whose data cover part of the flight (pontani2023's phase 2, 365-375 s;
     canuto2013's `cutoff`, 89.6-89.9 s) opens on that span, in a tab of its own; the others on
@@ -741,9 +763,10 @@ def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
             assert a <= t.min() + 1e-6 and t.max() - 1e-6 <= b, view["name"]  # all its data
             if t.max() - t.min() < 0.9 * report["sim_time_s"]:
                 partial += 1
-                assert b - a < 1.1 * max(t.max() - t.min(), 0.1), view["name"]  # and no more
+                # and no more than the room its edge labels need (`shown_range`)
+                assert b - a < 1.4 * max(t.max() - t.min(), 0.1), view["name"]
             else:
-                assert (a, b) == (0.0, pytest.approx(report["sim_time_s"]))
+                assert (a, b) == pytest.approx(rerun_layout.shown_range((0.0, report["sim_time_s"])))
         assert partial >= {"pontani2023": 6, "canuto2013": 1}[name], name
 
 
