@@ -44,7 +44,8 @@ only with ``collision_geoms=True``, under ``.../collision/``). The site is known
 until then the samples are kept (a few MB for a long flight) and nothing but the events is sent;
 then the scene, the blueprint (`mjlander.rerun_layout`) and the samples follow, and from there on
 series are sent with ``send_columns`` every ``flush_every`` samples, every ``flush_wall_s`` of
-wall time, and at the end. The poses of jointed bodies and the engine arrows are sent only when
+wall time, and at the end. Streamed to a viewer (``connect``), the run ends with that viewer paused
+at touchdown (`put_viewer_cursor`: a blueprint cannot place the time cursor). The poses of jointed bodies and the engine arrows are sent only when
 they change (0.1 mm, 1 N): the viewer shows the latest value at the cursor, so a held value needs
 no rows.
 
@@ -315,6 +316,8 @@ class RerunRecorder(Listener):
                 raise ValueError("RerunRecorder needs a path, a viewer to connect to, or a stream")
             stream.set_sinks(*sinks)  # the blueprint follows once the site is known
         self.rec = stream
+        self.connect = connect
+        self.cursor_put: bool | None = None  # the connected viewer's cursor at touchdown (see close)
         self._closed = False
         self.samples = 0  # pose samples logged
         self.R = None  # planet-fixed -> site components, once the site is known
@@ -456,6 +459,8 @@ class RerunRecorder(Listener):
             self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
         except RuntimeError as exc:
             warnings.warn(f"Rerun recording not delivered: {exc}", RuntimeWarning, stacklevel=2)
+        if self.connect is not None and getattr(self, "t_touchdown", None) is not None:
+            self.cursor_put = put_viewer_cursor(self.connect, self.t_touchdown)
         if self._owned:
             self.rec.disconnect()
 
@@ -889,6 +894,22 @@ class RerunRecorder(Listener):
     def _event(self, t_s: float, name: str, text: str, level: str) -> None:
         self.rec.set_time(TIMELINE, duration=t_s)
         self.rec.log("events", rr.TextLog(f"[{name}] {text}", level=level))
+
+
+def put_viewer_cursor(url: str, t_s: float) -> bool:
+    """Pause the viewer at ``url`` with its time cursor at ``t_s`` on `TIMELINE`, through Rerun's
+    viewer control (``rr.Viewer.set_time``): a blueprint has no field for the cursor (rerun-sdk
+    0.47), so a streamed run opens at touchdown this way, a file does not. False where the viewer
+    does not take it: a ``rerun --serve-web`` or ``--save`` server answers that it does not
+    implement the control, and rerun-sdk before 0.47 has no ``rr.Viewer``."""
+    viewer = getattr(rr, "Viewer", None)
+    if viewer is None:
+        return False
+    try:
+        viewer.connect(url).set_time(TIMELINE, duration=float(t_s), play_state="paused")
+    except (ConnectionError, RuntimeError, ValueError, TimeoutError):
+        return False
+    return True
 
 
 def for_run(path_or_dir: str | Path, run_index: int, application_id: str = APPLICATION_ID,

@@ -5,8 +5,13 @@ real browser by ``docs/screenshots.py``): the 3-D views and the event log on the
 the right (`COLUMN_SHARES`), in tabs of at most `MAX_PLOTS_PER_TAB` plots, two plots a row (each
 about 470 x 250 px, so that its time and value labels, its title and its legend stay whole).
 
-The blueprint has no field for the time cursor (rerun-sdk 0.47; the viewer plays a file from its
-start): ``docs/screenshots.py`` pauses it and puts the cursor at touchdown.
+The blueprint has no field for the time cursor (rerun-sdk 0.47, whose documentation says so; the
+viewer plays a file from its start; a ``#when=`` fragment sets it only on a server's dataset
+URLs): a run streamed to a viewer (``--rerun-connect``) has the recorder put the viewer's cursor
+at touchdown, paused, through Rerun's viewer control (`recording.put_viewer_cursor`); a file
+opens at its start, with touchdown in the event log, a line on each flight plot and a marker in
+the 3-D views; ``docs/screenshots.py`` pauses the web viewer and clicks the cursor to touchdown
+(the web viewer's server does not implement the control).
 
 * **lander**: a 3-D view whose origin is ``world/follow``, the lander's position with the site's
   east-north-up axes; its eye sits a few vehicle sizes away in that frame, so the camera follows

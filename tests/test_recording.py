@@ -589,6 +589,42 @@ def test_streams_to_a_running_viewer(tmp_path):
     assert len(t) == 41
 
 
+def test_a_streamed_run_puts_the_viewers_cursor_at_touchdown(monkeypatch):
+    """A blueprint cannot place the time cursor (rerun-sdk 0.47), so the recorder asks the viewer
+    it streams to, once the run is sent: paused, at touchdown, on sim_time. A server without the
+    viewer control (``rerun --serve-web``, ``--save``) says so and the run goes on."""
+    calls = []
+
+    class Viewer:
+        @classmethod
+        def connect(cls, url):
+            calls.append(("connect", url))
+            return cls()
+
+        def set_time(self, timeline, **kw):
+            calls.append(("set_time", timeline, kw))
+
+    monkeypatch.setattr(rr, "Viewer", Viewer, raising=False)
+    stream = rr.RecordingStream(recording.APPLICATION_ID)
+    stream.memory_recording()
+    url = "rerun+http://127.0.0.1:9876/proxy"
+    rec = RerunRecorder(stream=stream, connect=url)
+    report = Simulation(scenario.load("hover50"), listeners=[rec]).run().report
+    assert rec.cursor_put is True
+    assert calls == [("connect", url), ("set_time", "sim_time",
+                                        {"duration": report["touchdown"]["t_s"], "play_state": "paused"})]
+
+    class Refusing:
+        @classmethod
+        def connect(cls, url):
+            raise ConnectionError("gRPC error (Unimplemented)")
+
+    monkeypatch.setattr(rr, "Viewer", Refusing)
+    assert recording.put_viewer_cursor(url, 1.0) is False
+    monkeypatch.delattr(rr, "Viewer")
+    assert recording.put_viewer_cursor(url, 1.0) is False
+
+
 def test_every_throttled_engine_gets_its_arrow_and_thrust_series(tmp_path):
     """canuto2013's four braking thrusters: one arrow entity each, drawn while it fires, and one
     thrust and one throttle series per engine."""
