@@ -62,6 +62,7 @@ PLOT_PX = 440  # a plot's canvas at 1600 x 900: half of the plot column's 960 px
 LABEL_STEPS_S = (0.001, 0.01, 0.1, 1.0, 10.0, 60.0, 600.0, 3600.0)
 MIN_LABEL_PX = 60
 HALF_LABEL_PX = 30  # half the widest label, "+6m 12s"
+OUTSIDE_PX = 65  # a tick this far before a plot's start: its label (half 28 px) beyond the value labels (37)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,23 +184,26 @@ def label_step(width_s: float, plot_px: float = PLOT_PX) -> float:
 def shown_range(span: tuple[float, float], min_width_s: float = 0.1) -> tuple[float, float]:
     """A time axis [s] for data over ``span``, at least ``min_width_s`` wide (a handful of samples
     still gets an axis with labels), whose ends keep `HALF_LABEL_PX` from every labelled tick
-    (`label_step`), so that no label is cut at an edge: an end that would cut one moves out to
-    that distance past the tick (a 378-s flight's axis ends at 390 s, 30 s past its "+6m"). An
-    axis starting at 0 starts there (its "+0s" is short enough to sit over the value labels)."""
+    (`label_step`), so that no label is cut at the right edge: an end that would cut one moves
+    out to that distance past the tick (a 378-s flight's axis ends at 386 s, 26 s past its "+6m");
+    and starts on a labelled tick (as the flight's "+0s"), whose label sits over the value
+    labels' margin, the tick before it a step away and out of sight; or where that tick is
+    `OUTSIDE_PX` or more before the start (a label a minute on a 10-s span), at the data's start."""
     a, b = span
     if b - a < min_width_s:
         a, b = a - 0.5 * (min_width_s - (b - a)), b + 0.5 * (min_width_s - (b - a))
     lo, hi = a, b
-    step = label_step(b - a)  # the data's: the axis grows by 4 x HALF_LABEL_PX at most (a quarter),
+    step = label_step(b - a)  # the data's: the axis grows by a step and 2 x HALF_LABEL_PX at most,
     # and the labels stay (rerun 0.47 drew labels 70 px apart and none 48 px apart)
     for _ in range(20):  # the widened axis has a label width of its own [s]: to a fixed point
         before = (lo, hi)
         half = HALF_LABEL_PX * (hi - lo) / PLOT_PX  # [s]
         k = math.floor(b / step)  # ticks k * step <= b < (k + 1) * step
         hi = max(b, k * step + half) if (k + 1) * step - b >= half else (k + 1) * step + half
-        k = math.ceil(a / step)  # (k - 1) * step < a <= k * step
-        if a != 0.0:
-            lo = min(a, k * step - half) if a - (k - 1) * step >= half else (k - 1) * step - half
+        # the start on a tick, as "+0s" is: the labels left of the plot run over its value labels'
+        # margin, so a tick just outside the start showed a cut label there ("6s" at 36.454 s)
+        tick = math.floor(a / step + 1e-9) * step
+        lo = a if (a - tick) * PLOT_PX / (b - a) >= OUTSIDE_PX else min(tick, a)  # on the data's scale
         if np.allclose(before, (lo, hi), rtol=0.0, atol=1e-9 * max(hi - lo, 1.0)):
             break
     return lo, hi

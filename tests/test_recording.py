@@ -764,19 +764,24 @@ def test_tabs_hold_at_most_six_plots_with_whole_legends():
                                   (365.05, 375.0), (89.6, 89.9), (0.0, 53.2), (10.0, 10.01), (1.3, 5.9)])
 def test_time_axes_end_clear_of_their_labels(span):
     """A plot's time axis holds its data and ends `HALF_LABEL_PX` or more from every labelled tick
-    (`label_step`), so no label is cut at an edge (pontani2023's touchdown tab cut "+6m 12s" and
-    "+6m 18s"); an axis from 0 starts there; it grows by at most four half-labels."""
+    (`label_step`), so no label is cut at the right edge (pontani2023's touchdown tab cut
+    "+6m 18s"), and starts on a labelled tick, whose label sits over the value labels' margin (a
+    tick just before the start showed "6s" there); an axis from 0 starts there; it grows by a
+    step and two half-labels at most."""
     lay = rerun_layout
     a, b = lay.shown_range(span)
     width = max(span[1] - span[0], 0.1)
-    assert a <= span[0] and b >= span[1] and b - a <= 1.0 / (1.0 - 4 * lay.HALF_LABEL_PX / lay.PLOT_PX) * width
-    assert (a == 0.0) == (span[0] == 0.0)
     step = lay.label_step(width)
+    assert a <= span[0] and b >= span[1]
+    assert b - a <= (width + step) / (1.0 - 2 * lay.HALF_LABEL_PX / lay.PLOT_PX) + 1e-9
+    assert (a == 0.0) == (span[0] == 0.0)
     half = lay.HALF_LABEL_PX * (b - a) / lay.PLOT_PX * (1.0 - 1e-6)
     ticks = step * np.arange(math.floor(a / step) - 1, math.ceil(b / step) + 2)
-    for end in (a, b):
-        near = ticks[np.abs(ticks - end) < half]
-        assert len(near) == 0 or (end == 0.0 and list(near) == [0.0]), (span, end, near)
+    near = ticks[np.abs(ticks - b) < half]
+    assert len(near) == 0, (span, b, near)
+    before = math.floor(a / step + 1e-6) * step  # a labelled tick at the start, or one far before
+    start = span[0] - 0.5 * max(0.1 - (span[1] - span[0]), 0.0)  # a span under 0.1 s: widened
+    assert a - before < 1e-6 * step or (a == start and (a - before) * lay.PLOT_PX / width >= lay.OUTSIDE_PX)
     assert (b - a) * 52.0 / lay.PLOT_PX <= step  # labels the viewer draws (70 px apart, not 48)
     assert len(ticks[(ticks >= a) & (ticks <= b)]) >= 1  # at least one label
 
@@ -800,7 +805,7 @@ def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
             if t.max() - t.min() < 0.9 * report["sim_time_s"]:
                 partial += 1
                 # and no more than the room its edge labels need (`shown_range`)
-                assert b - a < 1.4 * max(t.max() - t.min(), 0.1), view["name"]
+                assert b - a < 1.5 * max(t.max() - t.min(), 0.1), view["name"]
             else:
                 assert (a, b) == pytest.approx(rerun_layout.shown_range((0.0, report["sim_time_s"])))
         assert partial >= {"pontani2023": 6, "canuto2013": 1}[name], name
