@@ -409,7 +409,8 @@ def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
     t_end, t_td = report["sim_time_s"], report["touchdown"]["t_s"]
     plots = [v for v in views if v["class"] == "TimeSeries"]
     ranges = collections.Counter(v["x_range_s"] for v in plots)
-    flight, zoom = (0.0, pytest.approx(t_end)), (pytest.approx(t_td - 3.0), pytest.approx(t_end))
+    flight = tuple(pytest.approx(x) for x in rerun_layout.shown_range((0.0, t_end)))
+    zoom = tuple(pytest.approx(x) for x in rerun_layout.shown_range((t_td - 3.0, t_end)))
     # height ... rates, thrust, throttle, mass, three plots of four jets' duty
     assert sum(n for r, n in ranges.items() if r == flight) == 10
     assert sum(n for r, n in ranges.items() if r == zoom) == 6  # pad force ... height
@@ -588,6 +589,42 @@ def test_streams_to_a_running_viewer(tmp_path):
     assert len(t) == 41
 
 
+def test_a_streamed_run_puts_the_viewers_cursor_at_touchdown(monkeypatch):
+    """A blueprint cannot place the time cursor (rerun-sdk 0.47), so the recorder asks the viewer
+    it streams to, once the run is sent: paused, at touchdown, on sim_time. A server without the
+    viewer control (``rerun --serve-web``, ``--save``) says so and the run goes on."""
+    calls = []
+
+    class Viewer:
+        @classmethod
+        def connect(cls, url):
+            calls.append(("connect", url))
+            return cls()
+
+        def set_time(self, timeline, **kw):
+            calls.append(("set_time", timeline, kw))
+
+    monkeypatch.setattr(rr, "Viewer", Viewer, raising=False)
+    stream = rr.RecordingStream(recording.APPLICATION_ID)
+    stream.memory_recording()
+    url = "rerun+http://127.0.0.1:9876/proxy"
+    rec = RerunRecorder(stream=stream, connect=url)
+    report = Simulation(scenario.load("hover50"), listeners=[rec]).run().report
+    assert rec.cursor_put is True
+    assert calls == [("connect", url), ("set_time", "sim_time",
+                                        {"duration": report["touchdown"]["t_s"], "play_state": "paused"})]
+
+    class Refusing:
+        @classmethod
+        def connect(cls, url):
+            raise ConnectionError("gRPC error (Unimplemented)")
+
+    monkeypatch.setattr(rr, "Viewer", Refusing)
+    assert recording.put_viewer_cursor(url, 1.0) is False
+    monkeypatch.delattr(rr, "Viewer")
+    assert recording.put_viewer_cursor(url, 1.0) is False
+
+
 def test_every_throttled_engine_gets_its_arrow_and_thrust_series(tmp_path):
     """canuto2013's four braking thrusters: one arrow entity each, drawn while it fires, and one
     thrust and one throttle series per engine."""
@@ -723,6 +760,32 @@ def test_tabs_hold_at_most_six_plots_with_whole_legends():
     assert root.column_shares == [2, 3] and root.contents[1].contents[0].grid_columns == lay.GRID_COLUMNS
 
 
+@pytest.mark.parametrize("span", [(0.0, 378.251), (372.251, 378.251), (0.0, 92.94), (86.94, 92.94),
+                                  (365.05, 375.0), (89.6, 89.9), (0.0, 53.2), (10.0, 10.01), (1.3, 5.9)])
+def test_time_axes_end_clear_of_their_labels(span):
+    """A plot's time axis holds its data and ends `HALF_LABEL_PX` or more from every labelled tick
+    (`label_step`), so no label is cut at the right edge (pontani2023's touchdown tab cut
+    "+6m 18s"), and starts on a labelled tick, whose label sits over the value labels' margin (a
+    tick just before the start showed "6s" there); an axis from 0 starts there; it grows by a
+    step and two half-labels at most."""
+    lay = rerun_layout
+    a, b = lay.shown_range(span)
+    width = max(span[1] - span[0], 0.1)
+    step = lay.label_step(width)
+    assert a <= span[0] and b >= span[1]
+    assert b - a <= (width + step) / (1.0 - 2 * lay.HALF_LABEL_PX / lay.PLOT_PX) + 1e-9
+    assert (a == 0.0) == (span[0] == 0.0)
+    half = lay.HALF_LABEL_PX * (b - a) / lay.PLOT_PX * (1.0 - 1e-6)
+    ticks = step * np.arange(math.floor(a / step) - 1, math.ceil(b / step) + 2)
+    near = ticks[np.abs(ticks - b) < half]
+    assert len(near) == 0, (span, b, near)
+    before = math.floor(a / step + 1e-6) * step  # a labelled tick at the start, or one far before
+    start = span[0] - 0.5 * max(0.1 - (span[1] - span[0]), 0.0)  # a span under 0.1 s: widened
+    assert a - before < 1e-6 * step or (a == start and (a - before) * lay.PLOT_PX / width >= lay.OUTSIDE_PX)
+    assert (b - a) * 52.0 / lay.PLOT_PX <= step  # labels the viewer draws (70 px apart, not 48)
+    assert len(ticks[(ticks >= a) & (ticks <= b)]) >= 1  # at least one label
+
+
 def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
     """A telemetry panel whose data cover part of the flight (pontani2023's phase 2, 365-375 s;
     canuto2013's `cutoff`, 89.6-89.9 s) opens on that span, in a tab of its own; the others on
@@ -741,9 +804,10 @@ def test_partial_telemetry_opens_on_the_span_of_its_data(flights):
             assert a <= t.min() + 1e-6 and t.max() - 1e-6 <= b, view["name"]  # all its data
             if t.max() - t.min() < 0.9 * report["sim_time_s"]:
                 partial += 1
-                assert b - a < 1.1 * max(t.max() - t.min(), 0.1), view["name"]  # and no more
+                # and no more than the room its edge labels need (`shown_range`)
+                assert b - a < 1.5 * max(t.max() - t.min(), 0.1), view["name"]
             else:
-                assert (a, b) == (0.0, pytest.approx(report["sim_time_s"]))
+                assert (a, b) == pytest.approx(rerun_layout.shown_range((0.0, report["sim_time_s"])))
         assert partial >= {"pontani2023": 6, "canuto2013": 1}[name], name
 
 
