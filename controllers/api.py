@@ -103,6 +103,10 @@ class VehicleInfo:
         despin_torque_Nm: the despin assembly's torque about body x at full command [N m] (0: the
             vehicle has none).
         target: the landing site (`TargetInfo`), or None when the scenario names none.
+        instruments: the instruments on board, by name (``imu``, ``star_tracker``, ``altimeter``,
+            ``velocimeter``, ``lidar``), each its scenario table ``[sensors.<name>]`` (key ->
+            value: rate, latency, mounting, the error model's 1-sigma levels): the datasheet flight
+            software is configured from. Empty: none.
     """
 
     name: str
@@ -120,6 +124,7 @@ class VehicleInfo:
     engines: tuple[JetInfo, ...] = ()
     despin_torque_Nm: float = 0.0
     target: TargetInfo | None = None
+    instruments: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
     def jet_torque_axes(self) -> np.ndarray:
         """(n_jets, 3) torque per newton of each jet about the centre of mass, body frame [m]:
@@ -129,9 +134,129 @@ class VehicleInfo:
 
 
 @dataclass(frozen=True)
+class ImuReading:
+    """One inertial measurement unit sample (`mjlander.instruments.Imu`), measured at ``t_s`` and
+    delivered at the first control tick at or after ``t_s`` plus the unit's latency.
+
+    Attributes:
+        t_s: time the sample was taken [s] (the end of its interval).
+        interval_s: length of the interval the specific force is the mean of [s] (since the
+            previous sample, or the first tick).
+        specific_force_body_mps2: (3,) mean specific force over the interval at the unit's mount
+            point, body axes [m/s^2]: the non-gravitational acceleration (thrust, contact, drag);
+            +g upward at rest on the pads, ~0 in free fall. NaN before the second sample.
+        omega_body_radps: (3,) angular rate of the body with respect to pci at ``t_s``, body axes
+            [rad/s].
+    """
+
+    t_s: float
+    interval_s: float
+    specific_force_body_mps2: np.ndarray
+    omega_body_radps: np.ndarray
+
+
+@dataclass(frozen=True)
+class StarTrackerReading:
+    """One star-tracker attitude fix (`mjlander.instruments.StarTracker`); none is delivered for
+    a sample taken while the body turns faster than the tracker's rate limit.
+
+    Attributes:
+        t_s: time the fix was taken [s].
+        q_pci_wxyz: (4,) measured attitude, scalar-first unit quaternion rotating body components
+            into pci (as `SensorPacket.q_pci_wxyz`).
+    """
+
+    t_s: float
+    q_pci_wxyz: np.ndarray
+
+
+@dataclass(frozen=True)
+class AltimeterReading:
+    """One laser-altimeter return (`mjlander.instruments.Altimeter`).
+
+    Attributes:
+        t_s: time the pulse was fired [s].
+        range_m: slant range from the mount point along the boresight to the first ground it meets
+            [m]; NaN for no return (beyond the maximum range, or a dropout).
+        position_body_m: (3,) mount point, body frame, from the centre of mass [m].
+        boresight_body: (3,) unit vector of the beam, body frame.
+    """
+
+    t_s: float
+    range_m: float
+    position_body_m: np.ndarray
+    boresight_body: np.ndarray
+
+
+@dataclass(frozen=True)
+class VelocimeterReading:
+    """One Doppler-velocimeter sample (`mjlander.instruments.Velocimeter`): per beam, the velocity
+    of the mount point relative to the ground along the beam and the beam's range.
+
+    Attributes:
+        t_s: time the sample was taken [s].
+        velocity_mps: (n_beams,) ``dot(v, b_i)``: v the mount point's velocity relative to the
+            ground (planet-fixed), b_i beam i's unit vector [m/s]; positive closing on the ground
+            along the beam. NaN for a beam without a return.
+        range_m: (n_beams,) slant range along each beam [m]; NaN without a return.
+        position_body_m: (3,) mount point, body frame, from the centre of mass [m].
+        beams_body: (n_beams, 3) unit vectors of the beams, body frame.
+    """
+
+    t_s: float
+    velocity_mps: np.ndarray
+    range_m: np.ndarray
+    position_body_m: np.ndarray
+    beams_body: np.ndarray
+
+
+@dataclass(frozen=True)
+class LidarReading:
+    """One flash-lidar range image (`mjlander.instruments.Lidar`).
+
+    Attributes:
+        t_s: time the image was taken [s].
+        range_m: (rows, cols) range along each pixel's ray [m]; NaN for no return.
+        position_body_m: (3,) mount point, body frame, from the centre of mass [m].
+        directions_body: (rows, cols, 3) unit vector of each pixel's ray, body frame.
+    """
+
+    t_s: float
+    range_m: np.ndarray
+    position_body_m: np.ndarray
+    directions_body: np.ndarray
+
+
+@dataclass(frozen=True)
+class NavigationFix:
+    """The navigation state handed over at the start of a run by an outside source (ground
+    tracking, the orbit determination before descent), with its stated uncertainty: what a
+    navigation filter starts from when the packet's state fields are withheld (``[sensors] model =
+    "suite"``).
+
+    Attributes:
+        t_s: time the fix holds at [s].
+        r_pci_m: (3,) position of the centre of mass, pci [m].
+        v_pci_mps: (3,) inertial velocity, pci [m/s].
+        position_sigma_m: 1-sigma error per pci axis of ``r_pci_m`` [m].
+        velocity_sigma_mps: 1-sigma error per pci axis of ``v_pci_mps`` [m/s].
+    """
+
+    t_s: float
+    r_pci_m: np.ndarray
+    v_pci_mps: np.ndarray
+    position_sigma_m: float
+    velocity_sigma_mps: float
+
+
+@dataclass(frozen=True)
 class SensorPacket:
     """What the sensors report at one control tick: the true state unless the scenario's
-    ``[sensors]`` model adds errors (`mjlander.sensors`).
+    ``[sensors]`` model adds errors (`mjlander.sensors`), and the instruments' readings
+    (`mjlander.instruments`), each None when the instrument is not on board or has no new sample.
+    Under ``[sensors] model = "suite"`` the state fields are withheld (NaN; mass and pad contacts
+    stay) and flight software navigates from the readings
+    (`mjlander_controllers.navigation.Navigated`).
 
     Attributes:
         t_s: simulated time of the tick [s] (the same as `Controller.step`'s ``t_s``).
@@ -146,6 +271,17 @@ class SensorPacket:
         mass_kg: the vehicle's mass now [kg].
         pad_contact: one flag per footpad, in ``VehicleInfo.pads_body_m`` order: its touch sensor
             reads a force.
+        imu: the inertial unit's sample delivered at this tick (`ImuReading`), or None (no unit on
+            board, or no new sample).
+        star_tracker: the star tracker's fix delivered at this tick (`StarTrackerReading`), or
+            None.
+        altimeter: the laser altimeter's return delivered at this tick (`AltimeterReading`), or
+            None.
+        velocimeter: the Doppler velocimeter's sample delivered at this tick
+            (`VelocimeterReading`), or None.
+        lidar: the flash lidar's image delivered at this tick (`LidarReading`), or None.
+        navigation_fix: the handed-over navigation state (`NavigationFix`), at the first tick of
+            a run whose state fields are withheld; else None.
     """
 
     t_s: float
@@ -155,6 +291,12 @@ class SensorPacket:
     omega_body_radps: np.ndarray
     mass_kg: float
     pad_contact: tuple[bool, ...]
+    imu: ImuReading | None = None
+    star_tracker: StarTrackerReading | None = None
+    altimeter: AltimeterReading | None = None
+    velocimeter: VelocimeterReading | None = None
+    lidar: LidarReading | None = None
+    navigation_fix: NavigationFix | None = None
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,8 @@ _spec.loader.exec_module(_api_ref)
 split_docstring, fields_documented = _api_ref.split_docstring, _api_ref.fields_documented
 
 # a key's unit from its name's suffix, longest first (SI throughout; degrees named so)
-UNITS = {"_kgpm3": "kg/m³", "_m3ps2": "m³/s²", "_radps": "rad/s", "_degps": "deg/s", "_mps": "m/s",
+UNITS = {"_mps2prts": "m/s²/√s", "_radpsprts": "rad/s/√s", "_mpsprts": "m/s/√s",
+         "_radprts": "rad/√s", "_mprts": "m/√s", "_mps2": "m/s²", "_kgpm3": "kg/m³", "_m3ps2": "m³/s²", "_radps": "rad/s", "_degps": "deg/s", "_mps": "m/s",
          "_Nm": "N m", "_m2": "m²", "_kg": "kg", "_deg": "deg", "_rad": "rad", "_m": "m", "_s": "s",
          "_N": "N"}
 
@@ -53,6 +54,11 @@ SECTIONS: tuple[tuple[str, type, tuple[str, ...] | None], ...] = (
     ("touchdown", scenario.Touchdown, None),
     ("terrain", scenario.Terrain, None),
     ("sensors", scenario.Sensors, None),
+    ("sensors.imu", scenario.Imu, None),
+    ("sensors.star_tracker", scenario.StarTracker, None),
+    ("sensors.altimeter", scenario.Altimeter, None),
+    ("sensors.velocimeter", scenario.Velocimeter, None),
+    ("sensors.lidar", scenario.Lidar, None),
     ("dispersions.PATH", scenario.Dispersion, ("kind", "sigma", "mean", "low", "high")),
     ("[[faults]]", faults.Fault, None),
 )

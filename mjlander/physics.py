@@ -47,9 +47,11 @@ def _state_dict(state) -> dict:
 
 
 # Rigid-body state of the lander (its root body; origin at the vehicle's centre of mass), pci: the
-# fields of the door's SensorPacket but its pad flags, so that the two are defined once.
+# required fields of the door's SensorPacket but its pad flags (not the instruments' readings), so
+# that the two are defined once.
 State = dataclasses.make_dataclass(
-    "State", [(f.name, f.type) for f in dataclasses.fields(SensorPacket) if f.name != "pad_contact"],
+    "State", [(f.name, f.type) for f in dataclasses.fields(SensorPacket)
+              if f.name != "pad_contact" and f.default is dataclasses.MISSING],
     frozen=True, namespace={"as_dict": _state_dict, "__module__": __name__})
 
 
@@ -226,7 +228,9 @@ class Physics:
             gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet,
             engines=engines,
             despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0,
-            target=self._target_info())
+            target=self._target_info(),
+            instruments={name: dataclasses.asdict(spec)
+                         for name, spec in self.scenario.sensors.instruments().items()})
 
     def _target_info(self) -> TargetInfo | None:
         site = self.scenario.target

@@ -89,6 +89,7 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
 SENSOR_MODELS = Registry("sensor model", "mjlander.sensors", {
     "ideal": "mjlander.sensors:IdealSensors",
     "gaussian": "mjlander.sensors:GaussianSensors",
+    "suite": "mjlander.sensors:SuiteSensors",
     "cortes2021": "mjlander.papers.cortes2021:Cortes2021Sensors",
 })
 
