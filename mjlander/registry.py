@@ -80,6 +80,7 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
     "canuto2013": "mjlander_controllers.canuto2013:Canuto2013",
     "cortes2021": "mjlander_controllers.cortes2021:Cortes2021",
     "hover_descent": "mjlander_controllers.hover_descent:HoverDescent",
+    "navigated": "mjlander_controllers.navigation:Navigated",  # the EKF around a stack
     "zem_zev": "mjlander_controllers.baselines.zem_zev:ZemZev",
     "polynomial": "mjlander_controllers.baselines.polynomial:Polynomial",
     "lcvx": "mjlander_controllers.baselines.lcvx:Lcvx",  # needs the baselines extra (cvxpy, clarabel)

@@ -1,0 +1,349 @@
+"""A reference navigation filter and the controller that flies a stack on its estimate.
+
+`ErrorStateEkf` is an error-state extended Kalman filter (the multiplicative form of Markley and
+Crassidis, *Fundamentals of Spacecraft Attitude Determination and Control*, 2014, Sec. 6.2; the
+error state of Sola, *Quaternion kinematics for the error-state Kalman filter*, 2017, Sec. 5):
+nominal state r_pci, v_pci, q_pci<-body, gyro bias, accelerometer bias; error state (dr, dv,
+dtheta, db_g, db_a), 15 numbers, dtheta a small rotation in body axes (q = q_hat x exp(dtheta)).
+It propagates on each IMU sample (mean specific force over the sample's interval, the body rate)
+through a point-mass gravity field (``PlanetInfo.mu_m3ps2``), and updates on the star tracker
+(attitude), the laser altimeter (slant range to the reference sphere ``PlanetInfo.radius_m``) and
+the Doppler velocimeter (each beam's ground-relative velocity). Its noise levels are read from
+``VehicleInfo.instruments`` (the instruments' datasheet); what it does not model it absorbs in
+process noise (``gravity_sigma_mps2``: the field's harmonics, which the point mass leaves out).
+Measurement Jacobians of the range and the beams are central differences of the measurement
+functions (two evaluations per error-state component they depend on).
+
+Limits, said plainly: a reading is processed at the tick it arrives (latency is not compensated:
+the shipped suites have none); the altimeter and the beams see the reference sphere, not terrain;
+biases of the altimeter and velocimeter and scale factors are not estimated (their 1-sigma levels
+are added to the measurement noise); the IMU's lever arm is corrected with the estimated rate
+only (no angular acceleration).
+
+`Navigated` is the composition: a controller (built-in ``navigated``) that runs the filter on the
+raw packet (``[sensors] model = "suite"``) and hands the stack it wraps (``stack``: a built-in
+name or ``module:Class``; ``stack_params``: its parameters) a packet whose state fields are the
+filter's estimate. Only flight software: it reads the door (`mjlander_controllers.api`) only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.frames import quat_mul, rotation_matrix
+
+STACKS = {  # built-in stacks by name (flight software's own table: no plant registry here)
+    "pontani2023": "mjlander_controllers.pontani2023:Pontani2023",
+    "canuto2013": "mjlander_controllers.canuto2013:Canuto2013",
+    "cortes2021": "mjlander_controllers.cortes2021:Cortes2021",
+    "hover_descent": "mjlander_controllers.hover_descent:HoverDescent",
+}
+
+R_, V_, TH, BG, BA = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
+N = 15
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _exp_quat(theta: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of the rotation vector theta."""
+    angle = float(np.linalg.norm(theta))
+    if angle < 1e-12:
+        return np.array([1.0, *(0.5 * theta)]) / math.sqrt(1.0 + 0.25 * angle * angle)
+    return np.array([math.cos(0.5 * angle), *(math.sin(0.5 * angle) / angle * theta)])
+
+
+def _log_quat(q: np.ndarray) -> np.ndarray:
+    """Rotation vector of a unit quaternion (the shorter way)."""
+    q = q if q[0] >= 0.0 else -q
+    s = float(np.linalg.norm(q[1:]))
+    if s < 1e-12:
+        return 2.0 * q[1:]
+    return 2.0 * math.atan2(s, q[0]) / s * q[1:]
+
+
+def _quat_conj(q: np.ndarray) -> np.ndarray:
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def sensor_axes(boresight_body) -> np.ndarray:
+    """An instrument's frame in body axes (columns x, y, z; z the boresight), by the datasheet's
+    convention (`VehicleInfo.instruments`: x is the part of body z across the boresight, body y
+    within 8 deg of body z)."""
+    z = np.asarray(boresight_body, float)
+    z = z / np.linalg.norm(z)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.99 else np.array([0.0, 1.0, 0.0])
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def sphere_range(p: np.ndarray, u: np.ndarray, radius_m: float) -> float:
+    """Distance from p along the unit u to the sphere of radius_m about the origin (NaN: no hit)."""
+    b = float(p @ u)
+    c = float(p @ p) - radius_m * radius_m
+    disc = b * b - c
+    if disc < 0.0 or b > 0.0:
+        return math.nan
+    return -b - math.sqrt(disc)
+
+
+class ErrorStateEkf:
+    """The filter (see the module's docstring). ``x`` holds r, v, q, b_g, b_a; ``P`` the error
+    state's covariance (15 x 15)."""
+
+    def __init__(self, vehicle: VehicleInfo, gravity_sigma_mps2: float = 2e-3,
+                 attitude_sigma0_rad: float = 1e-3):
+        self.planet = vehicle.planet
+        self.inst = {k: dict(v) for k, v in vehicle.instruments.items()}
+        if "imu" not in self.inst:
+            raise ValueError("navigation needs an IMU on board ([sensors.imu] enabled = true)")
+        self.gravity_sigma = gravity_sigma_mps2
+        self.attitude_sigma0 = attitude_sigma0_rad
+        self.spin = np.array([0.0, 0.0, vehicle.planet.rotation_radps])
+        self.ready = False
+        self.t_s = 0.0
+        self.omega_hat = np.zeros(3)
+        self.last_nis: dict[str, float] = {}
+
+    # ---- start --------------------------------------------------------------------------------
+    def start(self, packet: SensorPacket) -> bool:
+        """Initialise from the handed-over fix and a star-tracker fix (or a packet's own state,
+        where the plant gives one). True once initialised."""
+        fix, st = packet.navigation_fix, packet.star_tracker
+        imu = self.inst["imu"]
+        if fix is not None:
+            r, v, sr, sv = fix.r_pci_m, fix.v_pci_mps, fix.position_sigma_m, fix.velocity_sigma_mps
+        elif np.all(np.isfinite(packet.r_pci_m)):
+            r, v, sr, sv = packet.r_pci_m, packet.v_pci_mps, 1.0, 0.01
+        else:
+            return False
+        if st is not None:
+            q, sq = st.q_pci_wxyz, self._star_sigma().max()
+        elif np.all(np.isfinite(packet.q_pci_wxyz)):
+            q, sq = packet.q_pci_wxyz, self.attitude_sigma0
+        else:
+            return False
+        self.r, self.v, self.q = np.array(r, float), np.array(v, float), np.array(q, float)
+        self.bg, self.ba = np.zeros(3), np.zeros(3)
+        self.P = np.diag(np.concatenate([
+            np.full(3, max(sr, 1e-3) ** 2), np.full(3, max(sv, 1e-4) ** 2),
+            np.full(3, max(sq, 1e-6) ** 2), np.full(3, max(imu["gyro_bias_radps"], 1e-9) ** 2),
+            np.full(3, max(imu["accel_bias_mps2"], 1e-9) ** 2)]))
+        self.t_s = packet.t_s
+        if packet.imu is not None:
+            self.omega_hat = packet.imu.omega_body_radps.copy()
+        self.ready = True
+        return True
+
+    def _star_sigma(self) -> np.ndarray:
+        s = self.inst.get("star_tracker", {})
+        cross, about = s.get("cross_boresight_noise_rad", 0.0), s.get("about_boresight_noise_rad", 0.0)
+        bias = s.get("bias_rad", 0.0)
+        return np.sqrt(np.array([cross, cross, about]) ** 2 + bias**2 + 1e-14)
+
+    # ---- propagation --------------------------------------------------------------------------
+    def gravity(self, r: np.ndarray) -> np.ndarray:
+        return -self.planet.mu_m3ps2 * r / float(r @ r) ** 1.5
+
+    def propagate(self, imu) -> None:
+        """One IMU sample: its mean specific force over interval_s, its rate at t_s."""
+        dt = imu.t_s - self.t_s
+        spec = self.inst["imu"]
+        omega_now = imu.omega_body_radps - self.bg
+        if dt <= 0.0 or not np.all(np.isfinite(imu.specific_force_body_mps2)):
+            self.omega_hat = omega_now
+            return
+        omega = 0.5 * (self.omega_hat + omega_now)  # the mean over the interval (trapezoid)
+        lever = np.asarray(spec["position_body_m"], float)
+        f = imu.specific_force_body_mps2 - self.ba - np.cross(omega, np.cross(omega, lever))
+        q_mid = quat_mul(self.q, _exp_quat(0.5 * dt * omega))
+        rot_mid = rotation_matrix(q_mid)
+        g0 = self.gravity(self.r)
+        a = rot_mid @ f + g0
+        r_new = self.r + self.v * dt + 0.5 * a * dt * dt
+        a = rot_mid @ f + 0.5 * (g0 + self.gravity(r_new))
+        self.r = self.r + self.v * dt + 0.5 * a * dt * dt
+        self.v = self.v + a * dt
+        self.q = quat_mul(self.q, _exp_quat(dt * omega))
+        self.q /= np.linalg.norm(self.q)
+        # error dynamics (Sola 2017 Eq. 269, inertial frame, gravity gradient added)
+        rn = float(np.linalg.norm(self.r))
+        u = self.r / rn
+        F = np.zeros((N, N))
+        F[R_, V_] = np.eye(3)
+        F[V_, R_] = self.planet.mu_m3ps2 / rn**3 * (3.0 * np.outer(u, u) - np.eye(3))
+        F[V_, TH] = -rot_mid @ _skew(f)
+        F[V_, BA] = -rot_mid
+        F[TH, TH] = -_skew(omega)
+        F[TH, BG] = -np.eye(3)
+        Phi = np.eye(N) + F * dt + 0.5 * (F @ F) * dt * dt
+        Q = np.zeros((N, N))
+        # white noise on each sample's mean: a velocity error sigma_a dt, an attitude error
+        # sigma_g dt (the trapezoid halves it; taken whole, conservatively)
+        Q[V_, V_] = np.eye(3) * ((spec["accel_noise_mps2"] * dt) ** 2
+                                 + self.gravity_sigma**2 * dt * dt
+                                 + (spec["accel_scale_factor"] * float(np.linalg.norm(f)) * dt) ** 2)
+        Q[TH, TH] = np.eye(3) * ((spec["gyro_noise_radps"] * dt) ** 2
+                                 + (spec["gyro_scale_factor"] * float(np.linalg.norm(omega)) * dt) ** 2)
+        Q[BG, BG] = np.eye(3) * spec["gyro_random_walk_radpsprts"] ** 2 * dt
+        Q[BA, BA] = np.eye(3) * spec["accel_random_walk_mps2prts"] ** 2 * dt
+        self.P = Phi @ self.P @ Phi.T + Q
+        self.t_s = imu.t_s
+        self.omega_hat = omega_now
+
+    # ---- updates ------------------------------------------------------------------------------
+    def _update(self, name: str, y: np.ndarray, H: np.ndarray, R: np.ndarray, gate: float = 25.0):
+        S = H @ self.P @ H.T + R
+        nis = float(y @ np.linalg.solve(S, y))
+        self.last_nis[name] = nis
+        if nis > gate * len(y) + 25.0:  # a wild return (a rock, a crater rim): left out
+            return
+        K = self.P @ H.T @ np.linalg.inv(S)
+        dx = K @ y
+        I_KH = np.eye(N) - K @ H
+        self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
+        self.r = self.r + dx[R_]
+        self.v = self.v + dx[V_]
+        self.q = quat_mul(self.q, _exp_quat(dx[TH]))
+        self.q /= np.linalg.norm(self.q)
+        self.bg = self.bg + dx[BG]
+        self.ba = self.ba + dx[BA]
+        # the reset of the attitude error (Sola 2017 Eq. 287) is I to first order: left as is
+
+    def update_star_tracker(self, reading) -> None:
+        dq = quat_mul(_quat_conj(self.q), reading.q_pci_wxyz)
+        y = _log_quat(dq)
+        axes = sensor_axes(self.inst["star_tracker"]["boresight_body"])
+        R = axes @ np.diag(self._star_sigma() ** 2) @ axes.T
+        H = np.zeros((3, N))
+        H[:, TH] = np.eye(3)
+        self._update("star_tracker", y, H, R)
+
+    def _perturbed(self, dx: np.ndarray):
+        return (self.r + dx[0:3], self.v + dx[3:6], quat_mul(self.q, _exp_quat(dx[6:9])))
+
+    def _jacobian(self, h, n_out: int, steps) -> np.ndarray:
+        """Central differences of h(r, v, q) over the first nine error-state components."""
+        H = np.zeros((n_out, N))
+        for k, step in enumerate(steps):
+            if step == 0.0:
+                continue
+            dx = np.zeros(9)
+            dx[k] = step
+            H[:, k] = (h(*self._perturbed(dx)) - h(*self._perturbed(-dx))) / (2.0 * step)
+        return H
+
+    def update_altimeter(self, reading) -> None:
+        if not math.isfinite(reading.range_m):
+            return
+        spec = self.inst["altimeter"]
+        mount, bore = np.asarray(reading.position_body_m), np.asarray(reading.boresight_body)
+        radius = self.planet.radius_m
+
+        def h(r, v, q):
+            rot = rotation_matrix(q)
+            return np.array([sphere_range(r + rot @ mount, rot @ bore, radius)])
+
+        z_hat = h(self.r, self.v, self.q)
+        if not np.isfinite(z_hat[0]):
+            return
+        H = self._jacobian(h, 1, [0.1] * 3 + [0.0] * 3 + [1e-5] * 3)
+        sigma2 = (spec["noise_m"] ** 2 + spec["bias_m"] ** 2
+                  + (spec["scale_factor"] * reading.range_m) ** 2)
+        self._update("altimeter", np.array([reading.range_m]) - z_hat, H, np.array([[sigma2]]))
+
+    def update_velocimeter(self, reading) -> None:
+        ok = np.isfinite(reading.velocity_mps)
+        if not ok.any():
+            return
+        spec = self.inst["velocimeter"]
+        mount, beams = np.asarray(reading.position_body_m), np.asarray(reading.beams_body)[ok]
+        spin, omega = self.spin, self.omega_hat
+
+        def h(r, v, q):
+            rot = rotation_matrix(q)
+            point = r + rot @ mount
+            v_ground = v + rot @ np.cross(omega + rot.T @ spin, mount) - np.cross(spin, point)
+            return (beams @ rot.T) @ v_ground
+
+        n = int(ok.sum())
+        H = self._jacobian(h, n, [1.0] * 3 + [1e-2] * 3 + [1e-5] * 3)
+        y = reading.velocity_mps[ok] - h(self.r, self.v, self.q)
+        sigma2 = (spec["velocity_noise_mps"] ** 2 + spec["velocity_bias_mps"] ** 2
+                  + (spec["velocity_scale_factor"] * np.abs(reading.velocity_mps[ok])) ** 2)
+        self._update("velocimeter", y, H, np.diag(sigma2))
+
+    # ---- a tick ---------------------------------------------------------------------------------
+    def step(self, packet: SensorPacket) -> None:
+        """Every reading of a packet: the IMU first (to its sample time), then the fixes."""
+        if not self.ready:
+            self.start(packet)
+            return
+        if packet.imu is not None:
+            self.propagate(packet.imu)
+        if packet.star_tracker is not None and "star_tracker" in self.inst:
+            self.update_star_tracker(packet.star_tracker)
+        if packet.altimeter is not None and "altimeter" in self.inst:
+            self.update_altimeter(packet.altimeter)
+        if packet.velocimeter is not None and "velocimeter" in self.inst:
+            self.update_velocimeter(packet.velocimeter)
+
+    def estimate(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(r, v, q, omega) at t_s, extrapolated from the filter's time at constant gravity and
+        rate (the engines' share is not known between IMU samples)."""
+        dt = t_s - self.t_s
+        if dt <= 0.0:
+            return self.r.copy(), self.v.copy(), self.q.copy(), self.omega_hat.copy()
+        g = self.gravity(self.r)
+        return (self.r + self.v * dt + 0.5 * g * dt * dt, self.v + g * dt,
+                quat_mul(self.q, _exp_quat(dt * self.omega_hat)), self.omega_hat.copy())
+
+
+def _load(stack: str):
+    target = STACKS.get(stack, stack)
+    module, _, attr = target.partition(":")
+    if not attr:
+        raise ValueError(f"navigated: stack '{stack}' is not one of {sorted(STACKS)} nor module:Class")
+    return getattr(importlib.import_module(module), attr)
+
+
+class Navigated:
+    """Built-in ``navigated``: `ErrorStateEkf` around a stack. Parameters: ``stack`` (a name of
+    `STACKS` or ``module:Class``), ``stack_params`` (its own parameters), ``gravity_sigma_mps2``
+    (the filter's process noise for the unmodelled field). Telemetry: the stack's, plus
+    ``nav_sigma_r_m`` and ``nav_sigma_v_mps`` (the filter's 1-sigma, root of the trace over 3)."""
+
+    def __init__(self, stack: str = "hover_descent", stack_params: Mapping[str, Any] | None = None,
+                 gravity_sigma_mps2: float = 2e-3):
+        self.stack = _load(stack)(**dict(stack_params or {}))
+        self.gravity_sigma = float(gravity_sigma_mps2)
+        self.telemetry_units = {**getattr(self.stack, "telemetry_units", {}),
+                                "nav_sigma_r_m": "m", "nav_sigma_v_mps": "m/s"}
+
+    def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
+        self.filter = ErrorStateEkf(vehicle, self.gravity_sigma)
+        self.stack.reset(vehicle, control_period_s, seed)
+
+    def navigated_packet(self, t_s: float, sensors: SensorPacket) -> SensorPacket:
+        """The packet the stack sees: the filter's estimate in the state fields."""
+        self.filter.step(sensors)
+        if not self.filter.ready:
+            raise RuntimeError("navigated: no navigation fix and attitude at the first tick")
+        r, v, q, w = self.filter.estimate(t_s)
+        return dataclasses.replace(sensors, r_pci_m=r, v_pci_mps=v, q_pci_wxyz=q, omega_body_radps=w)
+
+    def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
+        cmd = self.stack.step(t_s, self.navigated_packet(t_s, sensors))
+        P = self.filter.P
+        return dataclasses.replace(cmd, telemetry={
+            **cmd.telemetry, "nav_sigma_r_m": math.sqrt(np.trace(P[R_, R_]) / 3.0),
+            "nav_sigma_v_mps": math.sqrt(np.trace(P[V_, V_]) / 3.0)})
