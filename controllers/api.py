@@ -147,12 +147,16 @@ class ImuReading:
             +g upward at rest on the pads, ~0 in free fall. NaN before the second sample.
         omega_body_radps: (3,) angular rate of the body with respect to pci at ``t_s``, body axes
             [rad/s].
+        delta_angle_body_rad: (3,) the attitude change over the interval, the rotation vector of
+            q(t_s - interval_s)^-1 q(t_s) in body axes [rad] (the accumulated increment a
+            strapdown unit integrates); NaN before the second sample.
     """
 
     t_s: float
     interval_s: float
     specific_force_body_mps2: np.ndarray
     omega_body_radps: np.ndarray
+    delta_angle_body_rad: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,8 @@ Crassidis, *Fundamentals of Spacecraft Attitude Determination and Control*, 2014
 error state of Sola, *Quaternion kinematics for the error-state Kalman filter*, 2017, Sec. 5):
 nominal state r_pci, v_pci, q_pci<-body, gyro bias, accelerometer bias; error state (dr, dv,
 dtheta, db_g, db_a), 15 numbers, dtheta a small rotation in body axes (q = q_hat x exp(dtheta)).
-It propagates on each IMU sample (mean specific force over the sample's interval, the body rate)
+It propagates on each IMU sample (mean specific force and attitude increment over the
+sample's interval)
 through a point-mass gravity field (``PlanetInfo.mu_m3ps2``), and updates on the star tracker
 (attitude), the laser altimeter (slant range to the reference sphere ``PlanetInfo.radius_m``) and
 the Doppler velocimeter (each beam's ground-relative velocity). Its noise levels are read from
@@ -162,7 +163,10 @@ class ErrorStateEkf:
         if dt <= 0.0 or not np.all(np.isfinite(imu.specific_force_body_mps2)):
             self.omega_hat = omega_now
             return
-        omega = 0.5 * (self.omega_hat + omega_now)  # the mean over the interval (trapezoid)
+        if imu.delta_angle_body_rad is not None and np.all(np.isfinite(imu.delta_angle_body_rad)):
+            omega = imu.delta_angle_body_rad / dt - self.bg  # the mean rate: the increment's
+        else:
+            omega = 0.5 * (self.omega_hat + omega_now)  # the trapezoid of the two rates
         lever = np.asarray(spec["position_body_m"], float)
         f = imu.specific_force_body_mps2 - self.ba - np.cross(omega, np.cross(omega, lever))
         q_mid = quat_mul(self.q, _exp_quat(0.5 * dt * omega))

@@ -13,7 +13,8 @@ What each measures, from the truth:
   ``(v_I(t1) - v_I(t0)) / dt - (g(t0) + g(t1)) / 2`` in body axes (the attitude at mid-interval),
   v_I the mount point's inertial velocity and g the gravitational acceleration the plant injects
   (`mjlander.callbacks`: the field at the lander, passive forces that no accelerometer senses); and
-  the inertial body rate at the sample. Like Basilisk's ``imuSensor``, which differences the
+  the inertial body rate at the sample and the attitude increment over the interval (the
+  rotation vector of q0^-1 q1, as a strapdown unit accumulates it). Like Basilisk's ``imuSensor``, which differences the
   accumulated non-conservative delta-v between calls, this is the exact mean of the specific force
   (thrust, contact, drag) over the interval, whatever the integrator's stages; the trapezoid on g is
   second order (~1e-9 m/s^2 over 0.05 s of descent). Gravity is taken at the root body's origin,
@@ -98,9 +99,11 @@ class _Errors:
         self.bias = bias * rng.normal(size=n)
         self.walk = np.zeros(n)
 
-    def apply(self, truth: np.ndarray, dt_s: float) -> np.ndarray:
+    def apply(self, truth: np.ndarray, dt_s: float, advance: bool = True) -> np.ndarray:
+        """A reading of truth after dt_s (advance false: the same walk, fresh noise)."""
         draws = self.rng.normal(size=(2, self.n))  # always drawn: the stream does not depend on use
-        self.walk += self.walk_sigma * math.sqrt(max(dt_s, 0.0)) * draws[0]
+        if advance:
+            self.walk += self.walk_sigma * math.sqrt(max(dt_s, 0.0)) * draws[0]
         out = (1.0 + self.scale) * truth + self.bias + self.walk + self.noise * draws[1]
         if self.saturation > 0.0:
             out = np.clip(out, -self.saturation, self.saturation)
@@ -193,14 +196,17 @@ class Imu(_Instrument):
         t, v, g, att, omega = self.truth(physics)
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
-            f_body, interval = np.full(3, np.nan), 0.0
+            f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
+            self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
         else:
             interval = t - prev[0]
             f_pci = (v - prev[1]) / interval - 0.5 * (g + prev[2])
             mid = Slerp([0.0, 1.0], Rotation.concatenate([prev[3], att]))(0.5)
             f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
-        w = self.gyro.apply(omega, dt_s)
-        return ImuReading(t_s, interval, f_body, w)
+            # the increment's errors are those of its mean rate, times the interval
+            dtheta = self.gyro.apply((prev[3].inv() * att).as_rotvec() / interval, interval) * interval
+        w = self.gyro.apply(omega, dt_s, advance=False)
+        return ImuReading(t_s, interval, f_body, w, dtheta)
 
 
 class StarTracker(_Instrument):
