@@ -49,6 +49,7 @@ nav:
       - Campaigns, local and Ray: campaigns.md
       - Fault injection: faults.md
       - Terrain and landing sites: terrain.md
+      - Sensors and navigation: sensors.md
       - Recordings: recordings.md
       - Gymnasium environments: gym.md
       - Guidance baselines: baselines.md
@@ -68,3 +69,4 @@ nav:
       - Terrain: reports/terrain.md
       - Goldens: reports/golden.md
       - Robustness: reports/robustness.md
+      - Sensors: reports/sensors.md
