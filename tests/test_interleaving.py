@@ -126,20 +126,6 @@ def _fresh_numba_cache(tmp_path) -> dict[str, str]:
     return dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
 
 
-def test_the_compiled_callback_is_loaded_from_numba_cache_in_a_new_process(tmp_path):
-    """Compiled once per install: it holds no address of the process that compiled it, so a
-    second process loads it from numba's on-disk cache instead of compiling it again."""
-    import subprocess
-    import sys
-
-    code = "from mjlander import callbacks; print(callbacks._compiled_passive().cache_hits)"
-    env = _fresh_numba_cache(tmp_path)
-    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           timeout=600, env=env) for _ in range(2)]
-    assert all(r.returncode == 0 for r in runs), [r.stderr for r in runs]
-    assert [r.stdout.strip() for r in runs] == ["0", "1"]  # compiled, then loaded
-
-
 # `mjlander run` in a process, then the compiled callback's cache hits (0: compiled, 1: loaded)
 _RUN = ("import sys; from mjlander.cli import main; rc = main(sys.argv[1:]); "
         "from mjlander import callbacks; print('cache_hits', callbacks._CALLBACK[0].cache_hits); "
@@ -147,9 +133,11 @@ _RUN = ("import sys; from mjlander.cli import main; rc = main(sys.argv[1:]); "
 
 
 def test_scenarios_in_processes_one_after_another_from_a_fresh_cache(tmp_path):
-    """.ci/wheel_smoke's sequence: from an empty cache, one scenario run in a process (compiling
-    the callback), then another scenario in the next (loading it) and the first again: each
-    exits 0 with a verdict, not an error (a cached callback once crashed the second)."""
+    """Compiled once per install: the callback holds no address of the process that compiled
+    it, so from an empty cache the first process compiles it (cache hits 0) and every later one
+    loads it from numba's disk cache (1). .ci/wheel_smoke's sequence: one scenario, another,
+    the first again; each exits 0 with a verdict, not an error (a crash once came in the
+    second)."""
     import json
     import subprocess
     import sys
