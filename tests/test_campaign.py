@@ -563,3 +563,27 @@ def test_the_environment_is_recorded_once_per_campaign_and_per_run_and_a_mix_is_
     md = write_report(mixed, plots=False).read_text()
     assert (f"The runs came from 2 different environments** (mujoco: 0.0.0, "
             f"{environment.fingerprint()['mujoco']})") in md
+
+
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="ray not installed "
+                    "(pip install 'mjlander[ray]')")
+def test_a_ray_head_node_needs_the_token_the_campaign_guide_says_to_generate(tmp_path):
+    """docs/campaigns.md: Ray starts clusters with token authentication, so `ray start --head`
+    stops until `ray get-auth-token --generate` has written a token (in a fresh home here)."""
+    from shutil import which
+
+    ray_cli = which("ray", path=str(Path(sys.executable).parent))
+    if ray_cli is None:
+        pytest.skip("the ray command is not beside this Python")
+    env = {**os.environ, "HOME": str(tmp_path), "RAY_USAGE_STATS_ENABLED": "0"}
+    start = subprocess.run([ray_cli, "start", "--head", "--num-cpus", "1",
+                            "--include-dashboard=false"], capture_output=True, text=True,
+                           env=env, timeout=120)
+    if "authentication" not in start.stdout + start.stderr:  # an older Ray without tokens
+        subprocess.run([ray_cli, "stop"], capture_output=True, env=env, timeout=120)
+        pytest.skip("this Ray starts a head node without a token")
+    assert "ray get-auth-token --generate" in start.stdout + start.stderr
+    generate = subprocess.run([ray_cli, "get-auth-token", "--generate"], capture_output=True,
+                              text=True, env=env, timeout=120)
+    assert generate.returncode == 0, generate.stderr
+    assert (tmp_path / ".ray" / "auth_token").stat().st_size > 0
