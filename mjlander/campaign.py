@@ -759,6 +759,8 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     _check_arguments(n, seed, workers, backend, rerun_dir, rerun_runs, wall_limit_s)
     workers = workers or os.cpu_count() or 1
     sc = scenario_mod.load(scenario)
+    if duration_s is not None:
+        scenario_mod.check_duration(duration_s, "duration_s")  # bad input, before any work
     check_scenario(sc, allow_plugin_code)
     from . import preflight  # what `mjlander run` checks before its first step
 
@@ -779,8 +781,7 @@ def run_campaign(scenario: str | Path, n: int, seed: int = 0, out: str | Path | 
     if rerun_dir is not None:
         check_folder(rerun_dir, "--rerun")
     _settle(out, spec, resume)  # bad input fails here, before the folder is touched
-    if duration_s is not None:
-        sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=duration_s))
+    sc = sc.with_duration(duration_s)
     spec["wall_limit_s"] = spec["wall_limit_s"] or default_wall_limit(sc)
     out.mkdir(parents=True, exist_ok=True)
     with FolderLock(out):

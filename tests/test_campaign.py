@@ -587,3 +587,13 @@ def test_a_ray_head_node_needs_the_token_the_campaign_guide_says_to_generate(tmp
                               text=True, env=env, timeout=120)
     assert generate.returncode == 0, generate.stderr
     assert (tmp_path / ".ray" / "auth_token").stat().st_size > 0
+
+
+@pytest.mark.parametrize("duration_s", [-1.0, 0.0, math.inf, math.nan, 2e6])
+def test_a_bad_duration_override_is_bad_input_before_any_work(tmp_path, duration_s):
+    """`run_campaign(duration_s=...)` goes through the one duration check (`check_duration`), as
+    ``--duration`` does: a ScenarioError naming it, and no campaign folder written."""
+    out = tmp_path / "mc"
+    with pytest.raises(scenario.ScenarioError, match="duration_s: must be in"):
+        campaign.run_campaign("droptest", 2, duration_s=duration_s, out=out, progress=False)
+    assert not out.exists()
