@@ -13,7 +13,9 @@ import math
 import re
 from pathlib import Path
 
-OUTCOMES = ("landed", "hard_landing", "tipped_over", "crashed", "timeout", "error")
+from .touchdown import OUTCOMES as TOUCHDOWN_OUTCOMES
+
+OUTCOMES = (*TOUCHDOWN_OUTCOMES, "timeout", "error")  # every outcome a run report can give
 Z95 = 1.959963984540054  # standard normal 97.5 % quantile: a two-sided 95 % interval
 ONSET_BINS = 5  # equal-width bins over the onsets the runs drew
 NO_FAULT = "no fault"

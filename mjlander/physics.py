@@ -30,14 +30,10 @@ from .gravity import SphericalHarmonicGravity, load_gravity
 from .model import GIMBAL_JOINTS, scenario_model, scenario_site
 from .terrain import GROUND_GROUP, Patch
 from .planets import PLANETS, Planet, latlon
-from .scenario import Scenario, keyed
+from .scenario import INTEGRATORS, Scenario, keyed
 
-INTEGRATORS = {
-    "Euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "RK4": mujoco.mjtIntegrator.mjINT_RK4,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-}
+# MuJoCo's integrator of each name a scenario may give (`mjlander.scenario.INTEGRATORS`)
+MJ_INTEGRATORS = {name: getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}") for name in INTEGRATORS}
 
 
 def _state_dict(state) -> dict:
@@ -171,7 +167,7 @@ class Physics:
     def _configure(self, sc: Scenario) -> None:
         m = self.model
         m.opt.timestep = sc.sim.timestep_s
-        m.opt.integrator = INTEGRATORS[sc.sim.integrator]
+        m.opt.integrator = MJ_INTEGRATORS[sc.sim.integrator]
         veh = sc.vehicle
         # First-order lags: 'filterexact' integrates them exactly under Euler, but is only first
         # order under RK4, where 'filter' (integrated by RK4 itself) is the accurate choice.
@@ -336,7 +332,7 @@ class Physics:
     def set_integration(self, integrator: str, timestep_s: float) -> None:
         """Integrator and step for the next `step` calls (the callbacks' stage count follows)."""
         m = self.model
-        m.opt.integrator = INTEGRATORS[integrator]
+        m.opt.integrator = MJ_INTEGRATORS[integrator]
         self.set_timestep(timestep_s)
         self.context.write_integrator(int(m.opt.integrator))
 
