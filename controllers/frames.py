@@ -197,3 +197,14 @@ def aim_site_rad(vehicle, latitude_deg: float | None, longitude_deg: float | Non
         raise ValueError("no landing site: give target_latitude_deg and target_longitude_deg, "
                          "or a [target] in the scenario")
     return vehicle.target.latitude_rad, vehicle.target.longitude_rad
+
+
+def sensor_axes(boresight_body) -> np.ndarray:
+    """(3, 3) columns x, y, z of an instrument's frame in body axes: z the unit boresight, x the
+    part of body z across it (body y when the boresight lies within 8 deg of body z), y = z x x."""
+    z = np.asarray(boresight_body, float)
+    z = z / np.linalg.norm(z)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.99 else np.array([0.0, 1.0, 0.0])
+    x = ref - (ref @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

@@ -37,7 +37,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
-from mjlander_controllers.frames import quat_mul, rotation_matrix
+from mjlander_controllers.frames import quat_mul, rotation_matrix, sensor_axes
 
 STACKS = {  # built-in stacks by name (flight software's own table: no plant registry here)
     "pontani2023": "mjlander_controllers.pontani2023:Pontani2023",
@@ -73,18 +73,6 @@ def _log_quat(q: np.ndarray) -> np.ndarray:
 
 def _quat_conj(q: np.ndarray) -> np.ndarray:
     return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def sensor_axes(boresight_body) -> np.ndarray:
-    """An instrument's frame in body axes (columns x, y, z; z the boresight), by the datasheet's
-    convention (`VehicleInfo.instruments`: x is the part of body z across the boresight, body y
-    within 8 deg of body z)."""
-    z = np.asarray(boresight_body, float)
-    z = z / np.linalg.norm(z)
-    ref = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.99 else np.array([0.0, 1.0, 0.0])
-    x = ref - (ref @ z) * z
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def sphere_range(p: np.ndarray, u: np.ndarray, radius_m: float) -> float:

@@ -47,22 +47,12 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from mjlander_controllers.api import (AltimeterReading, ImuReading, LidarReading, StarTrackerReading,
                                       VelocimeterReading)
+from mjlander_controllers.frames import sensor_axes  # the convention flight software reads too
 
 from .scenario import INSTRUMENTS, Sensors
 from .terrain import GROUND_GROUP
 
 _EPS_S = 1e-9  # [s] tick-time comparisons
-
-
-def sensor_axes(boresight_body) -> np.ndarray:
-    """(3, 3) columns x, y, z of an instrument's frame in body axes: z the unit boresight, x the
-    part of body z across it (body y when the boresight lies within 8 deg of body z), y = z x x."""
-    z = np.asarray(boresight_body, float)
-    z = z / np.linalg.norm(z)
-    ref = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.99 else np.array([0.0, 1.0, 0.0])
-    x = ref - (ref @ z) * z
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
 
 
 def velocimeter_beams(spec) -> np.ndarray:

@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from mjlander import instruments
 from mjlander import scenario as scenario_mod
 from mjlander.physics import Physics
-from mjlander.planets import PLANETS
+from mjlander_controllers import frames
 from mjlander.scenario import (Altimeter, Imu, Lidar, Sensors, StarTracker, Terrain,
                                Velocimeter)
 from mjlander.sim import Simulation
@@ -200,7 +200,7 @@ def test_star_tracker_noise_is_across_and_about_its_boresight_and_stops_above_it
     ph = Physics(base.with_overrides(sensors=Sensors(star_tracker=spec)))
     st = ph.state()
     inst = instruments.StarTracker(spec, np.random.default_rng(5))
-    axes = instruments.sensor_axes(spec.boresight_body)
+    axes = frames.sensor_axes(spec.boresight_body)
     truth = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
     errs = np.array([(truth.inv() * Rotation.from_quat(inst.sample(ph, 0.0, 0.05).q_pci_wxyz,
                                                        scalar_first=True)).as_rotvec() @ axes
