@@ -40,6 +40,7 @@ import sys
 import tempfile
 import threading
 import time
+import urllib.error
 import urllib.parse
 import urllib.request
 from contextlib import contextmanager
@@ -108,6 +109,10 @@ def served(folder: Path):
         viewer.wait(timeout=10)
 
 
+class WebDriverError(RuntimeError):
+    """chromedriver answered an error (a browser that crashed or hung: HTTP 500)."""
+
+
 class Browser:
     """Headless Chromium through chromedriver (W3C WebDriver over HTTP)."""
 
@@ -132,8 +137,11 @@ class Browser:
         data = None if body is None else json.dumps(body).encode()
         req = urllib.request.Request(self.base + path, data=data, method=method,
                                      headers={"Content-Type": "application/json"})
-        with urllib.request.urlopen(req, timeout=300) as f:
-            return json.loads(f.read())["value"]
+        try:
+            with urllib.request.urlopen(req, timeout=300) as f:
+                return json.loads(f.read())["value"]
+        except urllib.error.HTTPError as e:  # WebDriver's own error, in its body
+            raise WebDriverError(f"{method} {path}: HTTP {e.code}: {e.read()[:500].decode(errors='replace')}") from None
 
     def open(self, url: str) -> None:
         self._call("POST", f"/session/{self.session}/url", {"url": url})
@@ -166,6 +174,8 @@ class Browser:
     def close(self) -> None:
         try:
             self._call("DELETE", f"/session/{self.session}")
+        except (WebDriverError, OSError):
+            pass  # a browser that failed: its chromedriver goes anyway
         finally:
             os.killpg(self.driver.pid, signal.SIGTERM)  # chromedriver and any browser it left
             self.driver.wait(timeout=10)
@@ -314,19 +324,27 @@ def main() -> None:
                   f"{report['sim_time_s']:.3f} s; peaks {peaks}; engine cut-off t = {cut.get('t_s')}, "
                   f"pad clearance {cut.get('pad_clearance_m')} m; tabs {report['tabs']}", flush=True)
         with served(folder) as (viewer, files):
-            browser = Browser(width, height)
-            try:
-                for name, shown in tabs.items():
-                    for tab in shown:
-                        browser.open(viewer_url(viewer, files, name, tab))
-                        out = args.out / f"{name}_{slug(tab)}.png"
-                        px = put_cursor(browser, *cursor[name], height)
-                        took = settled_screenshot(browser, out, args.min_s, args.max_s)
-                        print(f"wrote {out} ({took:.0f} s; cursor at t = {cursor[name][0]:.3f} s "
-                              f"+ up to {px:.3f} s)", flush=True)
-            finally:
-                browser.close()
-
+            # a fresh browser (and profile) per page, and another when one fails: one session for
+            # every page failed after some minutes (chromedriver: HTTP 500), and a page opened
+            # after another in the same profile showed the event log's time column cut
+            for name, shown in tabs.items():
+                for tab in shown:
+                    out = args.out / f"{name}_{slug(tab)}.png"
+                    for attempt in (1, 2):
+                        browser = Browser(width, height)
+                        try:
+                            browser.open(viewer_url(viewer, files, name, tab))
+                            px = put_cursor(browser, *cursor[name], height)
+                            took = settled_screenshot(browser, out, args.min_s, args.max_s)
+                            break
+                        except (WebDriverError, OSError) as e:
+                            if attempt == 2:
+                                raise
+                            print(f"{name} {tab}: {e}; again in a new browser", flush=True)
+                        finally:
+                            browser.close()
+                    print(f"wrote {out} ({took:.0f} s; cursor at t = {cursor[name][0]:.3f} s "
+                          f"+ up to {px:.3f} s)", flush=True)
 
 if __name__ == "__main__":
     main()
