@@ -354,9 +354,10 @@ class RerunRecorder(Listener):
         self._reset_buffers()
         self._event(0.0, "start", f"{sim.scenario.name} | controller {sim.controller_name} | "
                     f"seed {sim.seed} | logging {self.rate_hz:g} Hz", "INFO")
+        # short enough for the event log beside a 6-minute run's times at 1600 px (its end was cut)
         self._event(0.0, "arrows", f"along the exhaust: 1 m = {1.0 / ARROW_M_PER_N['main']:g} N "
-                    f"(engines), {1.0 / ARROW_M_PER_N['jet']:g} N (jets), "
-                    f"{1.0 / ARROW_M_PER_N['contact']:g} N (pads)", "INFO")
+                    f"engines, {1.0 / ARROW_M_PER_N['jet']:g} N jets, "
+                    f"{1.0 / ARROW_M_PER_N['contact']:g} N pads", "INFO")
         self._poses.due(float(ph.data.time))
         self._sample(float(ph.data.time))
 
