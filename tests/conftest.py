@@ -4,8 +4,15 @@ controller, and scenarios with some of their tables' fields replaced."""
 from __future__ import annotations
 
 import dataclasses
+import signal
 
 from mjlander import scenario as scenario_mod
+
+# Tests send SIGINT to the processes they start (the Ctrl-C contracts). A shell without job control
+# starts a background command with SIGINT ignored, and every process it starts inherits that, so
+# the suite restores Python's own handler (children then start with SIGINT at its default).
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class Constant:
