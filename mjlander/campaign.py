@@ -571,10 +571,14 @@ def local_results(spec: dict, todo: list[int], workers: int,
 
 
 def _prepare_worker() -> None:
-    """A local worker's one-off set-up before its first run (`mjlander.workers`)."""
+    """A worker's one-off set-up before its first run (`mjlander.workers`, and each Ray task: a
+    no-op once done in its process). Should it fail, the run fails with the reason itself."""
     from .callbacks import warm_up
 
-    warm_up()
+    try:
+        warm_up()
+    except Exception:
+        pass
 
 
 def _failed_result(spec: dict, k: int, reason: str) -> Result:
@@ -640,7 +644,8 @@ _STARTED = "started"  # the first item a Ray run yields, as it begins
 
 def _streamed_task(spec: dict, k: int) -> Iterator[Any]:
     """`task` as a Ray generator: first that the run has begun (the wall-clock limit counts from
-    there), then its result."""
+    there, after the worker's one-off set-up, as a local worker's), then its result."""
+    _prepare_worker()  # the compiled callback loaded: the first run of a Ray worker pays it otherwise
     yield _STARTED
     yield task(spec, k)
 
