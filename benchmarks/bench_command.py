@@ -55,7 +55,7 @@ def steps_of(scenario: str) -> tuple[str, int]:
     """The scene file and the mj_step calls of one run of the scenario."""
     from mjlander import scenario as scenario_mod
     from mjlander.paths import asset_path
-    from mjlander.planets import PLANETS
+    from mjlander.plant.planets import PLANETS
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run.json"

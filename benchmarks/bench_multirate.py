@@ -35,8 +35,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from mjlander import campaign, report, scenario
-from mjlander.sim import Simulation
+from mjlander import campaign, scenario
+from mjlander.analysis import report
+from mjlander.sim.simulation import Simulation
 
 STEPPINGS = ("fixed", "multirate")
 
@@ -147,7 +148,7 @@ def breakdown(name: str, repeat: int) -> None:
     """Where a multi-rate run's CPU goes: the flight software's step, the sensor model, the
     physics steps in flight (coarse and fine, each tick's segments), settling on the pads, and the
     rest of the loop; medians of ``repeat`` runs, each part timed around its own calls."""
-    from mjlander import sim as sim_mod, stepping
+    from mjlander.sim import simulation as sim_mod, stepping
 
     sc = scenario.load(name)
     sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, stepping="multirate"))

@@ -45,8 +45,8 @@ except ImportError:
 
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
-from mjlander.physics import Physics
-from mjlander.sim import Simulation
+from mjlander.plant.physics import Physics
+from mjlander.sim.simulation import Simulation
 
 COAST_S = 377.0  # Pontani 2023 Table 3: mean time of flight
 BURN_S = 200.0

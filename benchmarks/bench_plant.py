@@ -20,7 +20,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 FLIGHT_S = 377.0  # Pontani 2023 Table 3: mean time of flight
 

@@ -1,4 +1,4 @@
-"""Overhead of the live progress line (`mjlander.progress`) on a run: pontani2023, nominal, seed 0.
+"""Overhead of the live progress line (`mjlander.viz.progress`) on a run: pontani2023, nominal, seed 0.
 
     python benchmarks/bench_progress.py [--reps 5] [--scenario pontani2023]
 
@@ -24,8 +24,8 @@ import threading
 import time
 
 from mjlander import scenario
-from mjlander.progress import RunProgress
-from mjlander.sim import Simulation
+from mjlander.viz.progress import RunProgress
+from mjlander.sim.simulation import Simulation
 
 
 class Terminal:

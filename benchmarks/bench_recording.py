@@ -1,4 +1,4 @@
-"""Overhead of a Rerun recording (`mjlander.recording`) on the run time.
+"""Overhead of a Rerun recording (`mjlander.viz.recording`) on the run time.
 
     python benchmarks/bench_recording.py [--reps 3] [--rate 20] [--pontani-duration 377]
 
@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 
 from mjlander import scenario
-from mjlander.recording import RerunRecorder
-from mjlander.sim import Simulation
+from mjlander.viz.recording import RerunRecorder
+from mjlander.sim.simulation import Simulation
 
 
 def _scenario(name: str, duration_s: float | None) -> scenario.Scenario:
@@ -49,7 +49,7 @@ def _recorded(sc, controller: str | None, path: Path, rate_hz: float) -> tuple[f
 
 
 def import_cost() -> float:
-    code = ("import time, mjlander.sim; t = time.perf_counter(); import mjlander.recording, trimesh; "
+    code = ("import time, mjlander.sim; t = time.perf_counter(); import mjlander.viz.recording, trimesh; "
             "print(time.perf_counter() - t)")
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                                 check=True).stdout.split()[-1])
@@ -95,7 +95,7 @@ def main() -> None:
     for case, rate, n, pw, rw, ow, om, pc, rc, oc, mb in rows:
         print(f"| {case} | {rate:g} | {n} | {pw:.3f} | {rw:.3f} | {ow:+.1f} % ({om:+.1f} %) | "
               f"{pc:.3f} | {rc:.3f} | {oc:+.1f} % | {mb:.1f} |")
-    print(f"\none-time import of mjlander.recording (rerun-sdk) and trimesh: {import_cost():.2f} s")
+    print(f"\none-time import of mjlander.viz.recording (rerun-sdk) and trimesh: {import_cost():.2f} s")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ import time
 
 from mjlander import scenario
 from mjlander.scenario import Altimeter, Imu, Lidar, Sensors, StarTracker, Velocimeter
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 ALL_ON = Sensors(imu=Imu(enabled=True, accel_noise_mps2=1e-3, gyro_noise_radps=1e-5),
                  star_tracker=StarTracker(enabled=True, cross_boresight_noise_rad=2.5e-5),

@@ -15,7 +15,7 @@ import numpy as np
 
 from mjlander import scenario
 from mjlander.papers.canuto2013 import lateral_thrust_vertical_acceleration
-from mjlander.sim import Listener, Simulation
+from mjlander.sim.simulation import Listener, Simulation
 
 
 class Probe(Listener):

@@ -28,7 +28,7 @@ from cortes2021_mc_table import PAPER_BOUNDS, run_errors
 from mjlander import campaign
 from mjlander import scenario as scenario_mod
 from mjlander.scenario import Sensors
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 # each change's parameters as printed (Table 5, Sec. 4, Table 2), TOML values
 AS_PRINTED = {"C1": {"error_frame": '"cylindrical"'}, "C2": {"eta": "0.1"},

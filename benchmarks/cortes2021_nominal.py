@@ -20,7 +20,7 @@ from mjlander_controllers import frames as fr
 from mjlander_controllers.cortes2021.reference import Table2, at_roll
 from mjlander import scenario as scenario_mod
 from mjlander.fileio import strict_json
-from mjlander.sim import Listener, Simulation
+from mjlander.sim.simulation import Listener, Simulation
 
 PAPER_NOMINAL = {"dx_m": 0.0, "dy_m": 2.58, "dz_m": 3.96, "dphi_deg": 0.35, "dgamma_deg": 0.075}
 

@@ -18,7 +18,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mjlander import campaign, fault_report
+from mjlander import campaign
+from mjlander.analysis import fault_report
 from mjlander.scenario import scenario_path
 
 NAV_FROZEN = """

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjlander import golden
+from mjlander.analysis import golden
 
 
 # ---- false alarms ----------------------------------------------------------------------------------
@@ -117,7 +117,7 @@ def _thrust(sc):  # main-engine thrust +0.5 %
 
 @contextlib.contextmanager
 def _j2():  # J2 +1 %: C20 of every spherical-harmonic file read, J2 of every constants file
-    from mjlander import gravity
+    from mjlander.plant import gravity
 
     readers = {n: getattr(gravity, n) for n in ("read_cof", "read_shadr_txt", "read_constants")}
 
@@ -148,7 +148,7 @@ def _j2():  # J2 +1 %: C20 of every spherical-harmonic file read, J2 of every co
 @contextlib.contextmanager
 def _model_change(change):
     """``change(physics)`` applied to every plant once its model is built."""
-    from mjlander import physics
+    from mjlander.plant import physics
 
     init = physics.Physics.__init__
 
@@ -193,7 +193,7 @@ class _Late:
 
 @contextlib.contextmanager
 def _late():
-    from mjlander import sim
+    from mjlander.sim import simulation as sim
 
     make = sim.controller_for
     sim.controller_for = lambda *a, **kw: _Late(make(*a, **kw))

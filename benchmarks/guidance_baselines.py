@@ -21,9 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mjlander import scenario, sites
-from mjlander.planets import PLANETS
-from mjlander.sim import Listener, Simulation
+from mjlander import scenario
+from mjlander.scenario import sites
+from mjlander.plant.planets import PLANETS
+from mjlander.sim.simulation import Listener, Simulation
 from mjlander_controllers.frames import enu_basis
 
 

@@ -18,7 +18,7 @@ import multiprocessing as mp
 import numpy as np
 
 from mjlander import campaign, scenario
-from mjlander.sim import Listener, Simulation
+from mjlander.sim.simulation import Listener, Simulation
 
 
 class PhaseTwoStart(Listener):

@@ -23,8 +23,8 @@ import numpy as np
 
 from mjlander_controllers.pontani2023 import guidance_phase1 as g1
 from mjlander import scenario
-from mjlander.planets import MOON
-from mjlander.sim import Listener, Simulation
+from mjlander.plant.planets import MOON
+from mjlander.sim.simulation import Listener, Simulation
 
 
 class Ticks(Listener):

@@ -1,5 +1,5 @@
 """The terrain study of reports/terrain.md: pontani2023 and canuto2013 with their papers'
-dispersions, on the smooth sphere and on the planet's terrain (mjlander/planet_terrain.py) at two
+dispersions, on the smooth sphere and on the planet's terrain (mjlander/plant/planet_terrain.py) at two
 roughness levels and on a 10-degree mean slope.
 
     python benchmarks/terrain_study.py write out/terrain       # the study's scenario files
@@ -20,10 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mjlander import campaign, fault_report, scenario
-from mjlander.planet_terrain import PlanetTerrain
-from mjlander.planets import PLANETS
-from mjlander.sites import unit_vector
+from mjlander import campaign, scenario
+from mjlander.analysis import fault_report
+from mjlander.plant.planet_terrain import PlanetTerrain
+from mjlander.plant.planets import PLANETS
+from mjlander.scenario.sites import unit_vector
 
 TERRAIN = """
 [terrain]

@@ -135,7 +135,7 @@ class VehicleInfo:
 
 @dataclass(frozen=True)
 class ImuReading:
-    """One inertial measurement unit sample (`mjlander.instruments.Imu`), measured at ``t_s`` and
+    """One inertial measurement unit sample (`mjlander.plant.instruments.Imu`), measured at ``t_s`` and
     delivered at the first control tick at or after ``t_s`` plus the unit's latency.
 
     Attributes:
@@ -161,7 +161,7 @@ class ImuReading:
 
 @dataclass(frozen=True)
 class StarTrackerReading:
-    """One star-tracker attitude fix (`mjlander.instruments.StarTracker`); none is delivered for
+    """One star-tracker attitude fix (`mjlander.plant.instruments.StarTracker`); none is delivered for
     a sample taken while the body turns faster than the tracker's rate limit.
 
     Attributes:
@@ -176,7 +176,7 @@ class StarTrackerReading:
 
 @dataclass(frozen=True)
 class AltimeterReading:
-    """One laser-altimeter return (`mjlander.instruments.Altimeter`).
+    """One laser-altimeter return (`mjlander.plant.instruments.Altimeter`).
 
     Attributes:
         t_s: time the pulse was fired [s].
@@ -194,7 +194,7 @@ class AltimeterReading:
 
 @dataclass(frozen=True)
 class VelocimeterReading:
-    """One Doppler-velocimeter sample (`mjlander.instruments.Velocimeter`): per beam, the velocity
+    """One Doppler-velocimeter sample (`mjlander.plant.instruments.Velocimeter`): per beam, the velocity
     of the mount point relative to the ground along the beam and the beam's range.
 
     Attributes:
@@ -216,7 +216,7 @@ class VelocimeterReading:
 
 @dataclass(frozen=True)
 class LidarReading:
-    """One flash-lidar range image (`mjlander.instruments.Lidar`).
+    """One flash-lidar range image (`mjlander.plant.instruments.Lidar`).
 
     Attributes:
         t_s: time the image was taken [s].
@@ -257,7 +257,7 @@ class NavigationFix:
 class SensorPacket:
     """What the sensors report at one control tick: the true state unless the scenario's
     ``[sensors]`` model adds errors (`mjlander.sensors`), and the instruments' readings
-    (`mjlander.instruments`), each None when the instrument is not on board or has no new sample.
+    (`mjlander.plant.instruments`), each None when the instrument is not on board or has no new sample.
     Under ``[sensors] model = "suite"`` the state fields are withheld (NaN; mass and pad contacts
     stay) and flight software navigates from the readings
     (`mjlander_controllers.navigation.Navigated`).

@@ -30,9 +30,10 @@ import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import rerun as rr  # noqa: E402
 
-from mjlander import recording, scenario  # noqa: E402
+from mjlander.viz import recording
+from mjlander import scenario
 from mjlander_controllers import frames  # noqa: E402
-from mjlander.sim import Listener, Simulation  # noqa: E402
+from mjlander.sim.simulation import Listener, Simulation  # noqa: E402
 
 NEWTON_PER_M = 2000.0
 

@@ -49,8 +49,8 @@ from pathlib import Path
 import rerun as rr
 
 from mjlander import scenario
-from mjlander.recording import APPLICATION_ID, RerunRecorder
-from mjlander.sim import Simulation
+from mjlander.viz.recording import APPLICATION_ID, RerunRecorder
+from mjlander.sim.simulation import Simulation
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from mjlander import scenario
-from mjlander.planets import PLANETS
-from mjlander.sim import Simulation
+from mjlander.plant.planets import PLANETS
+from mjlander.sim.simulation import Simulation
 
 
 def fly(name: str, seed: int = 0) -> tuple[dict, np.ndarray]:

@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="(hover50 is short either way)")
     args = ap.parse_args(argv)
     from mjlander import scenario
-    from mjlander.sim import Simulation
+    from mjlander.sim.simulation import Simulation
 
     sim = Simulation(scenario.load("hover50"), seed=0, controller=SoftLander(args.sink_rate),
                      controller_name="SoftLander")

@@ -3,7 +3,7 @@ pad-clearance plots out of the file as arrays.
 
     python examples/read_recording.py [--rrd FILE.rrd] [--quick]
 
-`mjlander.recording.RerunRecorder` is a listener of the run (it changes nothing in it). The file
+`mjlander.viz.recording.RerunRecorder` is a listener of the run (it changes nothing in it). The file
 is Apache Arrow data: `rerun.chunk.RrdReader` streams its chunks, each one entity on one
 timeline, as Arrow record batches (``sim_time`` a duration column). Asserts that the pad
 clearance (the lowest pad above the ground) reaches 0 at touchdown.
@@ -46,8 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="record at 5 Hz")
     args = ap.parse_args(argv)
     from mjlander import scenario
-    from mjlander.recording import RerunRecorder
-    from mjlander.sim import Simulation
+    from mjlander.viz.recording import RerunRecorder
+    from mjlander.sim.simulation import Simulation
 
     args.rrd.parent.mkdir(parents=True, exist_ok=True)
     recorder = RerunRecorder(args.rrd, rate_hz=5.0 if args.quick else 20.0)

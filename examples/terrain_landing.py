@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 
 from mjlander import scenario
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,5 +1,5 @@
 """``mjlander run SCENARIO [--seed N] [--controller NAME] [--duration S] [--json FILE]``
-``[--rerun FILE.rrd] [--rerun-connect [ADDR]] [--rerun-rate HZ]`` (a Rerun recording, `mjlander.recording`)
+``[--rerun FILE.rrd] [--rerun-connect [ADDR]] [--rerun-rate HZ]`` (a Rerun recording, `mjlander.viz.recording`)
 
 Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``error``, 2 bad input
 (one line, before any work, nothing written), 130 interrupted (Ctrl-C).
@@ -10,7 +10,7 @@ Exit codes: 0 the run finished (whatever the verdict), 1 the run ended in ``erro
 (`mjlander.campaign`); exit 0 when all N runs are recorded, 1 when no worker could start, 2 bad
 input, 130 interrupted (finish with ``--resume``).
 ``mjlander mc SCENARIO --paths`` lists the parameters a ``[dispersions]`` table may name.
-``mjlander report DIR [--reference NAME|FILE] [--no-plots]`` writes DIR/report.md (`mjlander.report`).
+``mjlander report DIR [--reference NAME|FILE] [--no-plots]`` writes DIR/report.md (`mjlander.analysis.report`).
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ import os
 import sys
 from pathlib import Path
 
-from .campaign import CampaignError, CampaignInterrupted
-from .fileio import OutputError, check_output, write_json
-from .plugins import PluginError, check_scenario
-from .references import ReferenceTableError
-from .registry import CONTROLLERS
-from .scenario import ScenarioError, check_duration
-from .terminal import clip, escape
-from .workers import WorkersFailed
+from mjlander.campaign import CampaignError, CampaignInterrupted
+from mjlander.fileio import OutputError, check_output, write_json
+from mjlander.plugins import PluginError, check_scenario
+from mjlander.scenario.references import ReferenceTableError
+from mjlander.registry import CONTROLLERS
+from mjlander.scenario import ScenarioError, check_duration
+from mjlander.terminal import clip, escape
+from mjlander.campaign.workers import WorkersFailed
 
 
 DESCRIPTION = """\
@@ -44,7 +44,7 @@ exit codes: 0 done (whatever the verdict), 1 the run ended in error, 2 bad input
 
 
 def _scenario_list() -> str:
-    from .scenario import shipped
+    from mjlander.scenario import shipped
 
     scenarios = shipped()
     width = max(map(len, scenarios), default=0) + 2  # the longest name still leaves a column gap
@@ -55,7 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(prog="mjlander", description=DESCRIPTION, formatter_class=raw,
                                 epilog=_scenario_list())
-    from . import __version__
+    from mjlander import __version__
 
     p.add_argument("--version", action="version", version=f"mjlander {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "scenario":
             return _scenario(args)
         if args.command == "report":
-            from .report import write_report
+            from mjlander.analysis.report import write_report
 
             path = write_report(args.dir, args.reference, plots=not args.no_plots)
             print(escape(f"report: {path}"))
@@ -189,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _scenario(args: argparse.Namespace) -> int:
-    from .scenario import shipped_text
+    from mjlander.scenario import shipped_text
 
     if args.action == "list":
         print("\n".join(escape(line) for line in _scenario_list().splitlines()[1:]))
@@ -199,8 +199,8 @@ def _scenario(args: argparse.Namespace) -> int:
 
 
 def _mc(args: argparse.Namespace) -> int:
-    from . import campaign
-    from . import scenario as scenario_mod
+    from mjlander import campaign
+    from mjlander import scenario as scenario_mod
 
     if args.paths:
         sc = scenario_mod.load(args.scenario)
@@ -226,7 +226,7 @@ def _mc(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from . import campaign
+    from mjlander import campaign
 
     if args.campaign is None or args.run is None:
         raise campaign.CampaignError("--campaign and --run: give both to replay a campaign run")
@@ -251,7 +251,7 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _golden(args: argparse.Namespace) -> int:
-    from . import golden
+    from mjlander.analysis import golden
 
     for option, value in (("--jobs", args.jobs), ("--members", args.members)):
         if value is not None and value < 1:
@@ -280,7 +280,7 @@ def _golden(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from . import scenario as scenario_mod
+    from mjlander import scenario as scenario_mod
 
     for option, path in (("--json", args.json), ("--rerun", args.rerun)):
         if path is not None:
@@ -292,11 +292,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.rerun_connect is not None and not viewer_listening(args.rerun_connect):
         raise ScenarioError(f"--rerun-connect: no Rerun viewer is listening at {args.rerun_connect} "
                             "(start one with `rerun`, or record to a file with --rerun FILE.rrd)")
-    from . import preflight
+    from mjlander.sim import preflight
 
     preflight.check_plant(sc)
     controller = preflight.controller_for(sc, args.controller, args.allow_plugin_code)
-    from .sim import Simulation
+    from mjlander.sim.simulation import Simulation
 
     sc = sc.with_duration(args.duration)
     sim = Simulation(sc, seed=args.seed, controller=controller,  # the last checks
@@ -304,7 +304,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
     listeners = _recorders(args, rate)
-    from . import progress
+    from mjlander.viz import progress
 
     if progress.wanted(quiet=args.quiet):
         listeners.append(progress.RunProgress(escape(sc.name), sc.sim.duration_s))
@@ -342,7 +342,7 @@ def _recorders(args: argparse.Namespace, rate: float | None) -> list:
     """The Rerun recorder asked for by --rerun / --rerun-connect / --rerun-rate (or none)."""
     if rate is None:
         return []
-    from .recording import RerunRecorder
+    from mjlander.viz.recording import RerunRecorder
 
     if args.rerun is not None:
         args.rerun.parent.mkdir(parents=True, exist_ok=True)
@@ -406,8 +406,8 @@ def paper_line(sc, report: dict) -> str | None:
     """Time of flight and final mass beside the published values, for a scenario whose
     ``[scenario] reference`` table has rows for them (pontani2023: Table 3, 377.0 s, 647.8 kg); a
     row's ``why`` (the known reason it differs) follows its value."""
-    from .references import load as load_reference
-    from .scenario import reference_path
+    from mjlander.scenario.references import load as load_reference
+    from mjlander.scenario import reference_path
 
     ref, td = reference_path(sc), report.get("touchdown")
     if ref is None or td is None:

@@ -21,8 +21,8 @@ from typing import Any, Iterator
 
 from mjlander_controllers.api import Controller
 
-from .registry import CONTROLLERS, RegistryError
-from .terminal import did_you_mean
+from mjlander.registry import CONTROLLERS, RegistryError
+from mjlander.terminal import did_you_mean
 
 ALLOW_OPTION = "--allow-plugin-code"
 

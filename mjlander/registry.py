@@ -88,15 +88,15 @@ CONTROLLERS = Registry("controller", "mjlander.controllers", {
 
 # a factory taking (spec: scenario.Sensors, rng) -> an object with read(physics) -> SensorPacket
 SENSOR_MODELS = Registry("sensor model", "mjlander.sensors", {
-    "ideal": "mjlander.sensors:IdealSensors",
-    "gaussian": "mjlander.sensors:GaussianSensors",
-    "suite": "mjlander.sensors:SuiteSensors",
+    "ideal": "mjlander.plant.sensors:IdealSensors",
+    "gaussian": "mjlander.plant.sensors:GaussianSensors",
+    "suite": "mjlander.plant.sensors:SuiteSensors",
     "cortes2021": "mjlander.papers.cortes2021:Cortes2021Sensors",
 })
 
-# a frozen dataclass of the kind's keys with kind, problem() and build() (`mjlander.initial`)
+# a frozen dataclass of the kind's keys with kind, problem() and build() (`mjlander.scenario.initial`)
 INITIAL_STATES = Registry("initial-state kind", "mjlander.initial_states", {
-    "orbit_periapsis": "mjlander.initial:OrbitPeriapsis",
-    "surface_relative": "mjlander.initial:SurfaceRelative",
-    "cylindrical": "mjlander.initial:Cylindrical",
+    "orbit_periapsis": "mjlander.scenario.initial:OrbitPeriapsis",
+    "surface_relative": "mjlander.scenario.initial:SurfaceRelative",
+    "cylindrical": "mjlander.scenario.initial:Cylindrical",
 })

@@ -1,38 +1,12 @@
-"""Helpers shared by the test modules (imported as ``from conftest import ...``): a stand-in
-controller, and scenarios with some of their tables' fields replaced."""
+"""The suite's set-up: SIGINT restored, and the markers' tiers (``pytest -m "not slow"``: the fast
+tier; ``timing``: a test that waits on another process or the clock, each on a condition)."""
 
 from __future__ import annotations
 
-import dataclasses
 import signal
-
-from mjlander import scenario as scenario_mod
 
 # Tests send SIGINT to the processes they start (the Ctrl-C contracts). A shell without job control
 # starts a background command with SIGINT ignored, and every process it starts inherits that, so
 # the suite restores Python's own handler (children then start with SIGINT at its default).
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
-
-
-class Constant:
-    """A controller that holds one command (an `ActuatorCommand`) for the whole run."""
-
-    def __init__(self, cmd):
-        self.cmd = cmd
-
-    def reset(self, vehicle, control_period_s, seed):
-        pass
-
-    def step(self, t_s, sensors):
-        return self.cmd
-
-
-def with_tables(sc: scenario_mod.Scenario, **tables: dict) -> scenario_mod.Scenario:
-    """``sc`` with fields of its tables replaced: ``with_tables(sc, sim={"duration_s": 1.0})``."""
-    return sc.with_overrides(**{k: dataclasses.replace(getattr(sc, k), **v) for k, v in tables.items()})
-
-
-def shortened(name: str, duration_s: float, **sim) -> scenario_mod.Scenario:
-    """A shipped scenario stopped after ``duration_s`` simulated seconds (other [sim] keys too)."""
-    return with_tables(scenario_mod.load(name), sim={"duration_s": duration_s, **sim})

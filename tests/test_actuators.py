@@ -9,8 +9,8 @@ import pytest
 
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
-from mjlander.actuators import CommandError, JetNoise, apply_command
-from mjlander.physics import Physics
+from mjlander.plant.actuators import CommandError, JetNoise, apply_command
+from mjlander.plant.physics import Physics
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The atmosphere (mjlander.atmosphere) and the plant's drag: density, gust statistics, the compiled
+"""The atmosphere (mjlander.plant.atmosphere) and the plant's drag: density, gust statistics, the compiled
 drag against the numpy model at a state, and a drag-only coast against its closed form."""
 
 from __future__ import annotations
@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from mjlander_controllers.api import NoneController
-from mjlander import atmosphere, callbacks as cb, scenario
+from mjlander.plant import atmosphere, callbacks as cb
+from mjlander import scenario
 from mjlander.scenario import Atmosphere
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 ATM = Atmosphere(model="exponential", density0_kgpm3=0.020, scale_height_m=11100.0,
                  gust_sigma_mps=2.0, gust_time_constant_s=5.0, gust_sample_s=2.5)

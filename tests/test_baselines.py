@@ -8,7 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from mjlander import scenario
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 from mjlander_controllers.baselines import laws
 
 G = 1.62  # lunar surface gravity [m/s^2]

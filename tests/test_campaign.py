@@ -1,4 +1,4 @@
-"""Monte Carlo campaigns (`mjlander.campaign`, `mjlander.report`, ``mjlander mc|report``).
+"""Monte Carlo campaigns (`mjlander.campaign`, `mjlander.analysis.report`, ``mjlander mc|report``).
 
 * ``[dispersions]`` loads into typed `Dispersion`s, and every bad table fails with the key named;
 * the draws have the stated distributions, and run k's draws and seed depend on (seed, k) alone;
@@ -31,10 +31,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjlander import campaign, cli, run_report, scenario, workers
+from mjlander import campaign, cli, scenario
+from mjlander.sim import run_report
+from mjlander.campaign import workers
 from mjlander.paths import asset_path
-from mjlander.run_report import deterministic
-from mjlander.sim import Simulation
+from mjlander.sim.run_report import deterministic
+from mjlander.sim.simulation import Simulation
 
 DROPTEST = asset_path("scenarios", "droptest.toml").read_text()
 HOVER50 = asset_path("scenarios", "hover50.toml").read_text()
@@ -545,7 +547,7 @@ def test_the_environment_is_recorded_once_per_campaign_and_per_run_and_a_mix_is_
     import shutil
 
     from mjlander import environment
-    from mjlander.report import write_report
+    from mjlander.analysis.report import write_report
 
     _, out, _, _ = local
     assert json.loads((out / "campaign.json").read_text())["environment"] == environment.fingerprint()

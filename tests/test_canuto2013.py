@@ -16,7 +16,7 @@ from mjlander_controllers.canuto2013.emc import (HorizontalAxis, chain_matrices,
 from mjlander_controllers.canuto2013.frames import PAPER_AXES_IN_BODY, euler123, s_matrix, tilt_vector
 from mjlander import scenario
 from mjlander.papers.canuto2013 import lateral_thrust_vertical_acceleration
-from mjlander.sim import Listener, Simulation
+from mjlander.sim.simulation import Listener, Simulation
 
 BETA, R, H = 0.35, 2.0, 0.25  # Sec. 1.5.1 (h: the vehicle's, assets/canuto4000)
 

@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from conftest import Constant
+from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import actuators, scenario
-from mjlander.gravity import load_gravity, zonal_acceleration_bf
-from mjlander.planets import MARS
-from mjlander.sim import Simulation
+from mjlander.plant import actuators
+from mjlander import scenario
+from mjlander.plant.gravity import load_gravity, zonal_acceleration_bf
+from mjlander.plant.planets import MARS
+from mjlander.sim.simulation import Simulation
 
 GM, R_REF, J2 = 4.28283758157561e13, 3396000.0, 1.956608880540579e-03  # mars_constants.txt
 

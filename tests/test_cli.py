@@ -74,7 +74,7 @@ def test_viewer_probe_sees_a_listening_port():
 
 def test_golden_update_outside_a_checkout_says_so(monkeypatch, capsys):
     """An installed package reads its goldens but does not rewrite them."""
-    from mjlander import golden
+    from mjlander.analysis import golden
 
     monkeypatch.setattr(golden, "in_checkout", lambda: False)
     assert cli.main(["golden", "--update", "droptest"]) == 2

@@ -19,7 +19,7 @@ from mjlander_controllers.cortes2021.controller import Q_LQR, R_LQR, Cortes2021
 from mjlander_controllers.cortes2021.observers import MassObserver, RateObserver
 from mjlander_controllers.cortes2021.reference import Table2
 from mjlander import scenario as scenario_mod
-from mjlander.sim import Listener, Simulation
+from mjlander.sim.simulation import Listener, Simulation
 
 J = np.array([100.0, 90.0, 80.0])  # Table 1
 MU = 4.902e12  # Table 1

@@ -12,9 +12,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers import frames as fr
-from mjlander import sensors
+from mjlander.plant import sensors
 from mjlander import scenario as scenario_mod
-from mjlander.physics import Physics
+from mjlander.plant.physics import Physics
 
 MU_PAPER = 4.902e12  # Cortes-Martinez 2021 Table 1
 J_PAPER = (100.0, 90.0, 80.0)  # Table 1

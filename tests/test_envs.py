@@ -14,7 +14,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjlander import campaign, run_report
+from mjlander import campaign
+from mjlander.sim import run_report
 from mjlander import scenario as scenario_mod
 
 PEREGRINE, MARS = "mjlander/Pontani2023Terminal-v0", "mjlander/Canuto2013Mars-v0"

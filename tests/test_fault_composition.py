@@ -1,4 +1,4 @@
-"""Faults compose (`mjlander.faults`, its docstring's rule): every pair of kinds that can share a
+"""Faults compose (`mjlander.sim.faults`, its docstring's rule): every pair of kinds that can share a
 target, in four layouts of their edges (overlapping, nested with an edge on a tick, abutting,
 starting together), the plant's value (thrust factor, valve time constant, thrust axis, held
 ctrl, gimbal lock, leak, CoM) and the packet flight software sees, checked between every two
@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mjlander import faults
-from mjlander.actuators import Edge
-from mjlander.faults import Fault
-from mjlander.physics import Physics
-from mjlander.sensors import make as make_sensors
+from mjlander.sim import faults
+from mjlander.plant.actuators import Edge
+from mjlander.sim.faults import Fault
+from mjlander.plant.physics import Physics
+from mjlander.plant.sensors import make as make_sensors
 
 from test_plant_physics import MULTIRATE, _scenario
 

@@ -1,4 +1,4 @@
-"""Fault injection (`mjlander.faults`): each plant fault measured against its definition (impulse
+"""Fault injection (`mjlander.sim.faults`): each plant fault measured against its definition (impulse
 and mass-flow integrals of the blowdown law, Tsiolkovsky, torques from the geometry), sensor faults
 changing only what flight software sees, the [[faults]] schema's bad input, same-seed determinism.
 """
@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from conftest import Constant
+from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
-from mjlander.faults import Fault
-from mjlander.run_report import deterministic, validate
+from mjlander.sim.faults import Fault
+from mjlander.sim.run_report import deterministic, validate
 from mjlander.scenario import ScenarioError
-from mjlander.sim import Listener, Simulation
+from mjlander.sim.simulation import Listener, Simulation
 
 from test_plant_physics import HIGH_FIDELITY, MULTIRATE, _scenario
 
@@ -481,7 +481,7 @@ def test_a_fault_onset_can_be_dispersed_like_any_value():
 
 
 def test_the_recording_has_an_event_and_a_marker_per_fault(tmp_path):
-    from mjlander.recording import RerunRecorder
+    from mjlander.viz.recording import RerunRecorder
     from test_recording import read_rrd, temporal
 
     sc = scenario_mod.load("hover50").with_overrides(faults=(
@@ -535,7 +535,7 @@ high = 1.0                 # assumption
                             seed=r["seed"]).run().report
         assert replay["faults"] == report["faults"]
     assert {r["faults[0].drawn"] for r in rows} == {True, False}
-    from mjlander import report
+    from mjlander.analysis import report
 
     md = report.write_report(tmp_path / "mc").read_text()
     assert "`faults[0]` by target:" in md and "| no fault |" in md
@@ -551,7 +551,7 @@ high = 1.0                 # assumption
 def test_wilson_interval_matches_scipy(k, n):
     from scipy.stats import binomtest
 
-    from mjlander.fault_report import wilson
+    from mjlander.analysis.fault_report import wilson
 
     ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
     assert wilson(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
@@ -562,7 +562,7 @@ def test_wilson_interval_matches_scipy(k, n):
 def test_outcomes_table_counts_each_campaign_with_scipy_wilson_bounds():
     from scipy.stats import binomtest
 
-    from mjlander.fault_report import OUTCOMES, outcomes_table
+    from mjlander.analysis.fault_report import OUTCOMES, outcomes_table
 
     campaigns = {"a": [{"outcome": "landed"}] * 97 + [{"outcome": "crashed"}] * 3,
                  "b": [{"outcome": "error"}] * 2}
@@ -584,8 +584,8 @@ def test_plots_of_a_campaign_that_never_landed(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mjlander.fault_report import plots
-    from mjlander.report import _save
+    from mjlander.analysis.fault_report import plots
+    from mjlander.analysis.report import _save
 
     rows = [{"run": i, "outcome": "crashed", "faults[0].kind": "thrust_scale", "faults[0].drawn": True,
              "faults[0].target": "main_engine", "faults[0].onset_s": 0.0} for i in range(7)]
@@ -594,7 +594,7 @@ def test_plots_of_a_campaign_that_never_landed(tmp_path):
 
 
 def test_outcome_tables_group_by_kind_target_and_onset():
-    from mjlander.fault_report import groups, markdown
+    from mjlander.analysis.fault_report import groups, markdown
 
     rows = [{"run": i, "outcome": "landed" if i % 3 else "crashed", "faults[0].kind": "engine_out",
              "faults[0].drawn": i < 8, "faults[0].target": f"engine_{1 + i % 2}",

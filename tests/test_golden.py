@@ -20,10 +20,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mjlander import cli, environment, golden, run_report
+from mjlander import cli, environment
+from mjlander.analysis import golden
+from mjlander.sim import run_report
 from mjlander import scenario as scenario_mod
-from mjlander.run_report import deterministic
-from mjlander.sim import Simulation
+from mjlander.sim.run_report import deterministic
+from mjlander.sim.simulation import Simulation
 
 CASES = golden.all_cases()
 PLATFORM_FIELDS = ("libc", "cpu")  # what a lock file cannot pin
@@ -173,10 +175,10 @@ def test_damaged_golden_files_are_refused_in_one_line(tmp_path):
     os.mkfifo(tmp_path / "fifo.json")
     (tmp_path / "cut.json").write_text(good[: len(good) // 2])
     (tmp_path / "array.json").write_text("[1, 2]")
-    (tmp_path / "old.json").write_text(json.dumps({"schema": "mjlander.golden/1", "quantities": {}}))
+    (tmp_path / "old.json").write_text(json.dumps({"schema": "mjlander.analysis.golden/1", "quantities": {}}))
     for name, what in (("link", "not a regular file"), ("fifo", "not a regular file"),
-                       ("cut", "not JSON"), ("array", "not a mjlander.golden/2"),
-                       ("old", "not a mjlander.golden/2"), ("absent", "no golden file")):
+                       ("cut", "not JSON"), ("array", "not a mjlander.analysis.golden/2"),
+                       ("old", "not a mjlander.analysis.golden/2"), ("absent", "no golden file")):
         with pytest.raises(golden.GoldenError, match=what) as info:
             golden.load(tmp_path / f"{name}.json")
         assert "\n" not in str(info.value)

@@ -1,4 +1,4 @@
-"""Tests of mjlander.gravity against independent evaluations of the same fields.
+"""Tests of mjlander.plant.gravity against independent evaluations of the same fields.
 
 References used here share no code with the kernels: the analytic J2 field, a
 zonal sum built from numpy Legendre polynomials, and a 40-digit mpmath potential
@@ -18,7 +18,7 @@ import pytest
 from numba import carray, cfunc, types
 from numpy.polynomial import legendre
 
-from mjlander.gravity import SphericalHarmonicGravity, sh_acceleration_bf
+from mjlander.plant.gravity import SphericalHarmonicGravity, sh_acceleration_bf
 from mjlander.paths import asset_path
 
 LP165P_GM = 4.902801056e12  # [m^3/s^2], POTFIELD record of LP165P.cof
@@ -411,7 +411,7 @@ def test_bad_positions_raise(lp30, r):
 
 def test_zonal_fast_path_matches_the_general_kernel():
     """The general kernel is checked against mpmath above; the fast path must equal it."""
-    from mjlander.gravity import zonal_acceleration_bf
+    from mjlander.plant.gravity import zonal_acceleration_bf
 
     field = SphericalHarmonicGravity.from_cof("LP165P", 30, 0)
     rng = np.random.default_rng(11)

@@ -5,7 +5,7 @@ thrust axis held on the vertical, no NaN command (it was 0/0 in the tilt limit).
 from __future__ import annotations
 
 from mjlander import scenario
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 
 def test_a_climbing_start_is_flown_without_a_nan_command():

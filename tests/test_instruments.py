@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mjlander import instruments
+from mjlander.plant import instruments
 from mjlander import scenario as scenario_mod
-from mjlander.physics import Physics
+from mjlander.plant.physics import Physics
 from mjlander_controllers import frames
 from mjlander.scenario import (Altimeter, Imu, Lidar, Sensors, StarTracker, Terrain,
                                Velocimeter)
-from mjlander.sim import Simulation
-from mjlander.terrain import surface_point
+from mjlander.sim.simulation import Simulation
+from mjlander.plant.terrain import surface_point
 from mjlander_controllers.api import ActuatorCommand, SensorPacket
 
 

@@ -1,7 +1,7 @@
 """Simulations stepped tick by tick (`Simulation.reset`, `Simulation.step`) in one process, in any
 order and from several threads at once, with unrelated MuJoCo models compiled and stepped between
 their ticks: each run ends bit for bit as the same run alone, and the unrelated models get no
-mjlander force (each plant's forces are bound to its own MjData, `mjlander.callbacks`)."""
+mjlander force (each plant's forces are bound to its own MjData, `mjlander.plant.callbacks`)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,10 @@ import threading
 import mujoco
 import numpy as np
 
-from mjlander import callbacks, run_report
+from mjlander.plant import callbacks
+from mjlander.sim import run_report
 from mjlander import scenario as scenario_mod
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 # 4 runs of 3 scenarios: the Moon with a degree-30 field and PWM jets, Mars with an atmosphere,
 # gusts and navigation noise, and a 50-m hover at both steppings (multi-rate and the fixed reference)

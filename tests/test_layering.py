@@ -108,7 +108,7 @@ def test_plant_sources_import_only_the_door():
     hits = {m: sorted(d for d in deps if d.startswith("mjlander_controllers") and d not in DOOR)
             for m, deps in graph.items() if m.startswith("mjlander.")}
     assert {m: d for m, d in hits.items() if d} == {}
-    assert "mjlander_controllers.api" in graph["mjlander.sim"]  # the checker sees the door
+    assert "mjlander_controllers.api" in graph["mjlander.sim.simulation"]  # the checker sees the door
 
 
 _PROBE = """

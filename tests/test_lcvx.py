@@ -15,7 +15,7 @@ pytest.importorskip("cvxpy", reason="the lcvx baseline needs the 'baselines' ext
 pytest.importorskip("clarabel", reason="the lcvx baseline needs the 'baselines' extra (cvxpy, clarabel)")
 
 from mjlander import campaign, scenario  # noqa: E402
-from mjlander.sim import Simulation  # noqa: E402
+from mjlander.sim.simulation import Simulation  # noqa: E402
 from mjlander_controllers.baselines.lcvx import LcvxProblem  # noqa: E402
 
 G, VE, M0, M_DRY = 1.62, 3000.0, 1283.0, 533.0  # Moon; Peregrine's c_M, m0, m0 - 750 kg

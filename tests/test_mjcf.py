@@ -13,11 +13,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjlander import actuators, mujoco_log, scenario
+from mjlander.plant import actuators, mujoco_log
+from mjlander import scenario
 from mjlander.paths import asset_path
-from mjlander.physics import Physics
-from mjlander.planets import PLANETS
-from mjlander.sim import Listener, Simulation
+from mjlander.plant.physics import Physics
+from mjlander.plant.planets import PLANETS
+from mjlander.sim.simulation import Listener, Simulation
 
 ASSETS = asset_path()
 SCENES = sorted(ASSETS.glob("*/scene_*.xml"))
@@ -298,7 +299,7 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
     """Collision geoms meet the ground only; with the ground off there is nothing to collide, so
     `set_ground_contact(False)` disables collision detection, and a model whose own geoms could
     collide keeps it on."""
-    from mjlander.physics import _self_collision
+    from mjlander.plant.physics import _self_collision
 
     ph = Physics(scenario.load("pontani2023"))
     m = ph.model

@@ -55,7 +55,7 @@ def test_no_source_imports_the_bare_name_controllers():
     """In a checkout ``import controllers`` works from the repository root and would hide a wheel
     without it; the installed name, the only one to import, is mjlander_controllers."""
     files = [p for d in SOURCE_DIRS for p in sorted((ROOT / d).rglob("*.py"))]
-    assert ROOT / "controllers" / "api.py" in files and ROOT / "mjlander" / "sim.py" in files
+    assert ROOT / "controllers" / "api.py" in files and ROOT / "mjlander" / "sim" / "simulation.py" in files
     hits = [h for p in files for h in bare_controllers_imports(p.read_text(), str(p.relative_to(ROOT)))]
     assert not hits, hits
 

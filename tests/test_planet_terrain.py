@@ -1,5 +1,5 @@
-"""The planet-wide terrain (mjlander/planet_terrain.py) and its patch under the vehicle
-(mjlander/terrain.py Patch): the counts against the published distributions, the patch against
+"""The planet-wide terrain (mjlander/plant/planet_terrain.py) and its patch under the vehicle
+(mjlander/plant/terrain.py Patch): the counts against the published distributions, the patch against
 the function, the same ground by drop test and by orbital descent, rocks that are hit."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import pytest
 from scipy import integrate, stats
 
 from mjlander import scenario
-from mjlander.physics import Physics
-from mjlander.planet_terrain import PlanetTerrain, face_coords, unit_from
+from mjlander.plant.physics import Physics
+from mjlander.plant.planet_terrain import PlanetTerrain, face_coords, unit_from
 from mjlander.scenario import ScenarioError, Terrain
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 MOON_R = 1.738e6
 ALPHA = 1e-3  # false-alarm rate of each statistical test below
@@ -204,7 +204,7 @@ def test_a_drop_onto_a_rock_touches_it():
 
 
 def test_the_verdict_names_a_hull_on_a_rock():
-    from mjlander.touchdown import verdict
+    from mjlander.sim.touchdown import verdict
 
     limits = scenario.load("droptest_planet").touchdown
     terms = {"vertical_speed_mps": 0.5, "horizontal_speed_mps": 0.0, "tilt_deg": 1.0,
@@ -264,7 +264,7 @@ def test_bad_planet_terrain_is_one_line(tmp_path, key, value, message):
 
 
 def test_load_altitude_floor_is_the_contact_margin():
-    from mjlander.stepping import GROUND_CONTACT_MARGIN_M
+    from mjlander.sim.stepping import GROUND_CONTACT_MARGIN_M
 
     field = {f.name: f for f in dataclasses.fields(Terrain)}["load_altitude_m"]
     assert field.metadata["range"][0] == GROUND_CONTACT_MARGIN_M
@@ -273,7 +273,7 @@ def test_load_altitude_floor_is_the_contact_margin():
 def test_craters_reaching_a_patch_match_the_estimate_the_budget_uses():
     """`crater_reach_count` (the integral of pi (r + D)^2 dN(>D)) against the craters
     `PlanetTerrain.height_m` evaluates, counted at 40 patch centres: Poisson, two-sided test."""
-    from mjlander.planet_terrain import crater_reach_count
+    from mjlander.plant.planet_terrain import crater_reach_count
 
     cfg = planet_cfg(crater_density_scale=5.0, crater_diameter_min_m=1.0, rock_abundance=0.0)
     terrain = PlanetTerrain(cfg, MOON_R)

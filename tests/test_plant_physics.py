@@ -16,13 +16,13 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from conftest import Constant
+from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
-from mjlander.physics import Physics
-from mjlander.planets import MOON
-from mjlander.run_report import deterministic
-from mjlander.sim import Simulation
+from mjlander.plant.physics import Physics
+from mjlander.plant.planets import MOON
+from mjlander.sim.run_report import deterministic
+from mjlander.sim.simulation import Simulation
 
 DEFAULT = ("Euler", 0.001, "fixed")
 HIGH_FIDELITY = ("RK4", 0.001, "fixed")

@@ -15,13 +15,13 @@ import uuid
 import mujoco
 import pytest
 
-from conftest import shortened
+from helpers import shortened
 from mjlander_controllers.api import ActuatorCommand, NoneController
 from mjlander import cli, plugins, registry, scenario
 from mjlander.paths import project_root
 from mjlander.plugins import PluginError
-from mjlander import sim as sim_module
-from mjlander.sim import Simulation
+from mjlander.sim import simulation as sim_module
+from mjlander.sim.simulation import Simulation
 
 ROOT = project_root()
 

@@ -23,9 +23,9 @@ from scipy.spatial.transform import Rotation
 from mjlander_controllers.api import SensorPacket
 from mjlander_controllers.pontani2023 import Pontani2023, attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 from mjlander import scenario
-from mjlander.physics import Physics
-from mjlander.planets import MOON
-from mjlander.sim import Simulation
+from mjlander.plant.physics import Physics
+from mjlander.plant.planets import MOON
+from mjlander.sim.simulation import Simulation
 
 MU, R_M, W_M = MOON.mu_m3ps2, MOON.radius_m, MOON.rotation_radps
 RNG_COSTATES = [(0.004, -0.002, 0.3, -0.1), (0.02, 0.01, -1.2, 0.4), (0.3, -0.05, 2.0, 0.7),

@@ -15,9 +15,9 @@ import sys
 import termios
 
 from mjlander import scenario
-from mjlander.progress import RunProgress, wanted
-from mjlander.run_report import deterministic
-from mjlander.sim import Simulation
+from mjlander.viz.progress import RunProgress, wanted
+from mjlander.sim.run_report import deterministic
+from mjlander.sim.simulation import Simulation
 
 RUN = [sys.executable, "-m", "mjlander.cli", "run", "hover50"]
 

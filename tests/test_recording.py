@@ -1,4 +1,4 @@
-"""Rerun recordings (`mjlander.recording`, `mjlander.rerun_layout`): a sink, read back with
+"""Rerun recordings (`mjlander.viz.recording`, `mjlander.viz.rerun_layout`): a sink, read back with
 Rerun's own Python API.
 
 The hover50 landing is recorded once through the CLI (``mjlander run hover50 --rerun FILE``),
@@ -31,12 +31,13 @@ import pytest
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
-from conftest import shortened
+from helpers import shortened
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import cli, recording, rerun_layout, scenario
-from mjlander.physics import Physics
-from mjlander.recording import RerunRecorder, to_rerun_quat
-from mjlander.sim import Simulation
+from mjlander import cli, scenario
+from mjlander.viz import recording, rerun_layout
+from mjlander.plant.physics import Physics
+from mjlander.viz.recording import RerunRecorder, to_rerun_quat
+from mjlander.sim.simulation import Simulation
 
 
 def read_rrd(path: Path) -> dict[str, list[tuple[bool, list[str], dict]]]:

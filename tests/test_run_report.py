@@ -1,4 +1,4 @@
-"""The run report ``mjlander.run/1``: one builder (`mjlander.run_report`), one JSON Schema
+"""The run report ``mjlander.run/1``: one builder (`mjlander.sim.run_report`), one JSON Schema
 (``mjlander/run.schema.json``) that every kind of report follows. Campaign runs, their error rows
 and replays are validated in tests/test_campaign.py, every golden case in tests/test_golden.py."""
 
@@ -10,10 +10,11 @@ import json
 import jsonschema
 import pytest
 
-from conftest import shortened
-from mjlander import campaign, run_report, scenario
+from helpers import shortened
+from mjlander import campaign, scenario
+from mjlander.sim import run_report
 from mjlander.paths import project_root
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 ROOT = project_root()
 
@@ -21,7 +22,7 @@ ROOT = project_root()
 def test_the_builder_is_the_only_place_the_schema_is_named():
     hits = [p.relative_to(ROOT).as_posix() for p in sorted((ROOT / "mjlander").rglob("*.py"))
             if run_report.SCHEMA in p.read_text()]
-    assert hits == ["mjlander/run_report.py"]
+    assert hits == ["mjlander/sim/run_report.py"]
     schema = run_report.json_schema()
     assert schema["properties"]["schema"] == {"const": run_report.SCHEMA}
     built = run_report.error("x", "none", 0, "why")

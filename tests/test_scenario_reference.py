@@ -12,7 +12,9 @@ import typing
 
 import pytest
 
-from mjlander import faults, initial, scenario
+from mjlander.sim import faults
+from mjlander.scenario import initial
+from mjlander import scenario
 from mjlander.paths import asset_path, project_root
 
 _spec = importlib.util.spec_from_file_location(
@@ -37,7 +39,7 @@ def _reachable(cls: type, seen: set) -> set:
 
 
 def test_every_dataclass_of_a_scenario_has_its_section():
-    from mjlander.sites import Site  # [target]: its keys are listed by hand (TARGET_KEYS)
+    from mjlander.scenario.sites import Site  # [target]: its keys are listed by hand (TARGET_KEYS)
 
     assert _reachable(scenario.Scenario, set()) - {Site} <= set(CLASSES)
     assert set(ref.INITIAL_KINDS) <= set(CLASSES) and len(ref.INITIAL_KINDS) == 3

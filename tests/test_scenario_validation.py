@@ -22,7 +22,7 @@ import pytest
 from mjlander import cli, scenario
 from mjlander.paths import asset_path
 from mjlander.plugins import PluginError
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 SCENARIOS = sorted(asset_path("scenarios").glob("*.toml"))
 VEHICLE_FILES = sorted(asset_path().glob("*/vehicle.toml"))

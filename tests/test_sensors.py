@@ -13,10 +13,10 @@ from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
-from mjlander import sensors
-from mjlander.physics import Physics
+from mjlander.plant import sensors
+from mjlander.plant.physics import Physics
 from mjlander.scenario import ScenarioError, Sensors
-from mjlander.sim import Simulation
+from mjlander.sim.simulation import Simulation
 
 
 @pytest.fixture(scope="module")

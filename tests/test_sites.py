@@ -13,10 +13,12 @@ import tomllib
 import numpy as np
 import pytest
 
-from mjlander import campaign, report, scenario, sites
+from mjlander import campaign, scenario
+from mjlander.analysis import report
+from mjlander.scenario import sites
 from mjlander.paths import asset_path
-from mjlander.planets import MOON
-from mjlander.sim import Simulation
+from mjlander.plant.planets import MOON
+from mjlander.sim.simulation import Simulation
 
 DROPTEST = asset_path("scenarios", "droptest.toml").read_text()
 

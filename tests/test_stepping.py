@@ -1,4 +1,4 @@
-"""Multi-rate stepping (mjlander.stepping): the coarse steps against independent references (analytic
+"""Multi-rate stepping (mjlander.sim.stepping): the coarse steps against independent references (analytic
 lag impulses, Tsiolkovsky, DOP853, fourth-order convergence), the jet noise statistics at the coarse
 step, the locked gear and its release, the stability guard against the linear theory, and the
 run-time guards."""
@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from mjlander_controllers.api import ActuatorCommand
-from mjlander import actuators, run_report, stepping
+from mjlander.plant import actuators
+from mjlander.sim import run_report, stepping
 from mjlander import scenario as scenario_mod
-from mjlander.physics import Physics
+from mjlander.plant.physics import Physics
 from mjlander.scenario import ScenarioError
-from mjlander.sim import Simulation, SimulationDiverged
+from mjlander.sim.simulation import Simulation, SimulationDiverged
 
 import test_plant_physics as plant
 
@@ -141,7 +142,7 @@ def test_step_profiles_of_the_noise_have_the_exact_moments_of_its_samples():
     those computed here on a fine grid (trapezoid rule: exact for r, within 1e-10 for r (t - a)
     on 2e5 points: its error falls as the square of the spacing), for steps that start and end between samples and past the
     window's ends; the linear profile a + b s built from them has the same two moments."""
-    from mjlander import callbacks as cb
+    from mjlander.plant import callbacks as cb
 
     rng = np.random.default_rng(3)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, 400)))
@@ -165,7 +166,7 @@ def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
     plant applies: 50-ms RK4 steps, each through the step's noise profile a + b s (multi-rate), or
     1-ms Euler steps, each with the noise sampled at its start (fixed, the open thrust less the
     blowdown)."""
-    from mjlander import callbacks as cb
+    from mjlander.plant import callbacks as cb
 
     sc = _free_space(sim={"stepping": stepping, "duration_s": 1.0}, vehicle={"landing_gear": "rigid"})
     ph = Physics(sc)
@@ -525,7 +526,7 @@ def test_the_basilisk_benchmark_says_so_without_basilisk():
 # ---- many, coincident and near-tick edges ---------------------------------------------------------
 
 def _scale_one(starts, duration_s=0.01):
-    from mjlander.faults import Fault
+    from mjlander.sim.faults import Fault
     return tuple(Fault("jet_thrust_scale", "jets", start_s=s, duration_s=duration_s, magnitude=1.0)
                  for s in starts)
 
@@ -569,7 +570,7 @@ def test_fault_edges_that_change_nothing_change_nothing(case):
 
 
 def test_edge_times_merge_a_faults_round_off_and_keep_a_commands_times():
-    from mjlander.faults import FaultEdge
+    from mjlander.sim.faults import FaultEdge
     E, noop = actuators.Edge, (lambda p: None)
     f = [FaultEdge(0.02 + 1e-14, noop), FaultEdge(0.05 - 1e-14, noop), FaultEdge(1e-15, noop),
          FaultEdge(0.03, noop), FaultEdge(0.03 + 1e-13, noop)]

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from mjlander import cli, golden
+from mjlander import cli
+from mjlander.analysis import golden
 from mjlander.fileio import finite, strict_json
 
 

@@ -7,14 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import with_tables
+from helpers import with_tables
 from mjlander import scenario as scenario_mod
-from mjlander.physics import Physics
-from mjlander.planets import MOON
-from mjlander.sites import Site
-from mjlander.sim import Simulation
-from mjlander.terrain import heightmap
-from mjlander.touchdown import OUTCOMES, static_tipover_angle_deg, verdict
+from mjlander.plant.physics import Physics
+from mjlander.plant.planets import MOON
+from mjlander.scenario.sites import Site
+from mjlander.sim.simulation import Simulation
+from mjlander.plant.terrain import heightmap
+from mjlander.sim.touchdown import OUTCOMES, static_tipover_angle_deg, verdict
 
 
 # ---- the verdict is a function of the terms ------------------------------------------------------

@@ -26,12 +26,12 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
-from .. import campaign
-from .. import scenario as scenario_mod
-from ..physics import Physics
-from ..sim import Simulation
-from .reward import Reward, Truth, Weights
-from .spaces import Layout
+from mjlander import campaign
+from mjlander import scenario as scenario_mod
+from mjlander.plant.physics import Physics
+from mjlander.sim.simulation import Simulation
+from mjlander.envs.reward import Reward, Truth, Weights
+from mjlander.envs.spaces import Layout
 
 SEED_LIMIT = 2 ** 31 - 1  # reset() without a seed draws run indices below this
 CONTROLLER_NAME = "policy"  # the run report's controller

@@ -15,9 +15,9 @@ import numpy as np
 
 from mjlander_controllers.api import Controller
 
-from .. import scenario as scenario_mod
-from ..plugins import make_controller
-from .spaces import Layout
+from mjlander import scenario as scenario_mod
+from mjlander.plugins import make_controller
+from mjlander.envs.spaces import Layout
 
 
 class ControllerPolicy:

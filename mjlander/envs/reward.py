@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..planets import surface_point
-from ..sites import Site, surface_error, unit_vector
+from mjlander.plant.planets import surface_point
+from mjlander.scenario.sites import Site, surface_error, unit_vector
 
 @dataclass(frozen=True)
 class Truth:

@@ -47,7 +47,7 @@ class Layout:
 
     @classmethod
     def of(cls, physics, control_period_s: float) -> "Layout":
-        """The layout of a built plant (`mjlander.physics.Physics`)."""
+        """The layout of a built plant (`mjlander.plant.physics.Physics`)."""
         info = physics.vehicle_info()
         names = [e.name for e in info.engines]
         return cls(n_pads=len(info.pads_body_m),

@@ -18,7 +18,7 @@ import numpy as np
 
 from mjlander_controllers import frames
 
-from ..sensors import IdealSensors
+from mjlander.plant.sensors import IdealSensors
 
 # Table 6: sigma_s; the keys of [sensors.params] that override them
 DEFAULTS = {"x_target_m": 1738000.0, "r_target_m": 0.0, "sigma_x_m": 1.0, "sigma_x_dot_mps": 0.01,

@@ -1,0 +1,304 @@
+"""Instruments: readings made from the plant's physics and geometry, each on its own schedule.
+
+Each instrument (``[sensors.<name>]``, `mjlander.scenario.Imu` ... `mjlander.scenario.Lidar`)
+samples at the first control tick at or after each multiple of its period (the plant's state is
+read at ticks; a period of 0 samples every tick), holds the sample for its latency and hands it to
+flight software in its `SensorPacket` field (``imu``, ``star_tracker``, ...) stamped with the time
+it was taken; a tick without a new sample carries None. When several samples fall due at once
+(ticks longer than the period) the newest is delivered.
+
+What each measures, from the truth:
+
+* IMU: the mean specific force over the interval since its last sample at its mount point,
+  ``(v_I(t1) - v_I(t0)) / dt - (g(t0) + g(t1)) / 2`` in body axes (the attitude at mid-interval),
+  v_I the mount point's inertial velocity and g the gravitational acceleration the plant injects
+  (`mjlander.plant.callbacks`: the field at the lander, passive forces that no accelerometer senses); and
+  the inertial body rate at the sample and the attitude increment over the interval (the
+  rotation vector of q0^-1 q1, as a strapdown unit accumulates it). Like Basilisk's ``imuSensor``, which differences the
+  accumulated non-conservative delta-v between calls, this is the exact mean of the specific force
+  (thrust, contact, drag) over the interval, whatever the integrator's stages; the trapezoid on g is
+  second order (~1e-9 m/s^2 over 0.05 s of descent). Gravity is taken at the root body's origin,
+  where the plant takes it at the subtree's centre of mass: their difference times the field's
+  gradient, ~1e-7 m/s^2 with the struts' travel, is below any unit's noise.
+* star tracker: the attitude, its error a small rotation in the tracker's frame (z the boresight).
+* laser altimeter: ``mujoco.mj_ray`` from the mount point along the boresight against the ground's
+  geom group (`mjlander.plant.terrain.GROUND_GROUP`: the lander's own geoms are in other groups and its
+  root body is excluded besides).
+* Doppler velocimeter: each beam's ``dot(v_p, b)``, v_p the mount point's velocity relative to the
+  planet-fixed ground, and the beam's range as the altimeter's.
+* flash lidar: one ``mujoco.mj_multiRay`` call for the whole image.
+
+Errors follow Basilisk's IMU and star-tracker parameterisation (AVSLab/basilisk,
+src/simulation/sensors/imuSensor/imuSensor.h: scale factor, bias, bounded Gauss-Markov walk, white
+noise, saturation; starTracker: a noise rotation in the case frame), simplified: a per-run scale
+factor and bias drawn from their 1-sigma, an unbounded random walk (sigma sqrt(dt) per sample),
+white noise each sample, saturation by clipping; no quantisation. Each instrument has its own
+generator, spawned from the run's sensor generator in a fixed order, so switching one instrument
+on or off leaves the others' readings alone, and a seed fixes them all.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from mjlander_controllers.api import (AltimeterReading, ImuReading, LidarReading, StarTrackerReading,
+                                      VelocimeterReading)
+from mjlander_controllers.frames import sensor_axes  # the convention flight software reads too
+
+from mjlander.scenario import INSTRUMENTS, Sensors
+from mjlander.plant.terrain import GROUND_GROUP
+
+_EPS_S = 1e-9  # [s] tick-time comparisons
+
+
+def velocimeter_beams(spec) -> np.ndarray:
+    """(n, 3) unit beams in body axes: on the cone of half-angle cant_rad about the boresight,
+    evenly in azimuth from the instrument frame's x axis."""
+    axes = sensor_axes(spec.boresight_body)
+    phi = 2.0 * np.pi * np.arange(spec.beam_count) / spec.beam_count
+    local = np.column_stack([np.sin(spec.cant_rad) * np.cos(phi), np.sin(spec.cant_rad) * np.sin(phi),
+                             np.full(spec.beam_count, np.cos(spec.cant_rad))])
+    return local @ axes.T
+
+
+def lidar_directions(spec) -> np.ndarray:
+    """(rows, cols, 3) unit ray of each pixel centre in body axes: pixel (i, j) is the direction
+    (tan a_j, tan b_i, 1) in the instrument frame, a_j = ((j + 1/2) / cols - 1/2) fov along x
+    (columns), b_i likewise along y (rows)."""
+    axes = sensor_axes(spec.boresight_body)
+    ax = ((np.arange(spec.cols) + 0.5) / spec.cols - 0.5) * spec.fov_rad
+    ay = ((np.arange(spec.rows) + 0.5) / spec.rows - 0.5) * spec.fov_rad
+    tx, ty = np.meshgrid(np.tan(ax), np.tan(ay))  # (rows, cols)
+    local = np.stack([tx, ty, np.ones_like(tx)], axis=-1)
+    local /= np.linalg.norm(local, axis=-1, keepdims=True)
+    return local @ axes.T
+
+
+class _Errors:
+    """Per-channel error model: (1 + scale) x + bias + walk + noise, clipped to the saturation;
+    scale and bias drawn once, the walk advanced by sigma sqrt(dt) per sample."""
+
+    def __init__(self, rng: np.random.Generator, n: int, noise, bias, walk, scale, saturation=0.0):
+        self.rng, self.n = rng, n
+        self.noise, self.walk_sigma, self.saturation = noise, walk, saturation
+        self.scale = scale * rng.normal(size=n)
+        self.bias = bias * rng.normal(size=n)
+        self.walk = np.zeros(n)
+
+    def apply(self, truth: np.ndarray, dt_s: float, advance: bool = True) -> np.ndarray:
+        """A reading of truth after dt_s (advance false: the same walk, fresh noise)."""
+        draws = self.rng.normal(size=(2, self.n))  # always drawn: the stream does not depend on use
+        if advance:
+            self.walk += self.walk_sigma * math.sqrt(max(dt_s, 0.0)) * draws[0]
+        out = (1.0 + self.scale) * truth + self.bias + self.walk + self.noise * draws[1]
+        if self.saturation > 0.0:
+            out = np.clip(out, -self.saturation, self.saturation)
+        return out
+
+
+class _Instrument:
+    """Schedule and latency of one instrument; subclasses measure."""
+
+    field = ""
+
+    def __init__(self, spec, rng: np.random.Generator):
+        self.spec, self.rng = spec, rng
+        self.next_sample_s = -math.inf
+        self.last_sample_s: float | None = None
+        self.queue: list[tuple[float, object]] = []
+        self.position_body = np.asarray(getattr(spec, "position_body_m", (0.0, 0.0, 0.0)), float)
+
+    def tick(self, physics, t_s: float):
+        """The reading delivered at this tick (None: none due), sampling first if one is due."""
+        if t_s >= self.next_sample_s - _EPS_S:
+            dt = 0.0 if self.last_sample_s is None else t_s - self.last_sample_s
+            reading = self.sample(physics, t_s, dt)
+            self.last_sample_s = t_s
+            self.next_sample_s = t_s + self.spec.period_s
+            if reading is not None:
+                self.queue.append((t_s + self.spec.latency_s, reading))
+        due = [r for when, r in self.queue if when <= t_s + _EPS_S]
+        if not due:
+            return None
+        self.queue = [(when, r) for when, r in self.queue if when > t_s + _EPS_S]
+        return due[-1]
+
+    def sample(self, physics, t_s: float, dt_s: float):
+        raise NotImplementedError
+
+
+def _pose(physics):
+    """(root position pcpf [m], R pcpf<-body, velocity rel. ground pcpf [m/s], rate rel. pcpf in
+    body axes [rad/s]) from qpos and qvel."""
+    d, qa, da = physics.data, physics.root_qpos, physics.root_dof
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, d.qpos[qa + 3:qa + 7])
+    return (d.qpos[qa:qa + 3].copy(), rot.reshape(3, 3), d.qvel[da:da + 3].copy(),
+            d.qvel[da + 3:da + 6].copy())
+
+
+def _ground_groups() -> np.ndarray:
+    groups = np.zeros(6, np.uint8)
+    groups[GROUND_GROUP] = 1
+    return groups
+
+
+def ray_ranges_m(physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
+                 max_range_m: float) -> np.ndarray:
+    """Range along each unit direction to the first ground geometry (NaN: none within the maximum
+    range), one mj_multiRay call."""
+    n = len(directions_pcpf)
+    geomid = np.empty(n, np.int32)
+    dist = np.empty(n)
+    mujoco.mj_multiRay(physics.model, physics.data, np.asarray(origin_pcpf_m, float),
+                       np.ascontiguousarray(directions_pcpf, float).ravel(), _ground_groups(), 1,
+                       physics.root, geomid, dist, None, n, max_range_m)
+    return np.where((dist >= 0.0) & (dist <= max_range_m), dist, np.nan)
+
+
+class Imu(_Instrument):
+    field = "imu"
+
+    def __init__(self, spec, rng):
+        super().__init__(spec, rng)
+        s = spec
+        self.accel = _Errors(rng, 3, s.accel_noise_mps2, s.accel_bias_mps2,
+                             s.accel_random_walk_mps2prts, s.accel_scale_factor, s.accel_max_mps2)
+        self.gyro = _Errors(rng, 3, s.gyro_noise_radps, s.gyro_bias_radps,
+                            s.gyro_random_walk_radpsprts, s.gyro_scale_factor, s.gyro_max_radps)
+        self.previous = None  # (t, v_I of the mount point, g, attitude) at the last sample
+
+    def truth(self, physics):
+        """(t, inertial velocity of the mount point pci, injected gravity pci, attitude, inertial
+        rate body) now."""
+        st = physics.state()
+        att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
+        v_point = st.v_pci_mps + att.apply(np.cross(st.omega_body_radps, self.position_body))
+        to_pci = physics.pcpf_to_pci()
+        g = to_pci @ physics.gravity.acceleration(to_pci.T @ st.r_pci_m)
+        return st.t_s, v_point, np.asarray(g, float).reshape(3), att, st.omega_body_radps
+
+    def sample(self, physics, t_s, dt_s):
+        t, v, g, att, omega = self.truth(physics)
+        prev, self.previous = self.previous, (t, v, g, att)
+        if prev is None or t - prev[0] <= 0.0:
+            f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
+            self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
+        else:
+            interval = t - prev[0]
+            f_pci = (v - prev[1]) / interval - 0.5 * (g + prev[2])
+            mid = Slerp([0.0, 1.0], Rotation.concatenate([prev[3], att]))(0.5)
+            f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
+            # the increment's errors are those of its mean rate, times the interval
+            dtheta = self.gyro.apply((prev[3].inv() * att).as_rotvec() / interval, interval) * interval
+        w = self.gyro.apply(omega, dt_s, advance=False)
+        return ImuReading(t_s, interval, f_body, w, dtheta)
+
+
+class StarTracker(_Instrument):
+    field = "star_tracker"
+
+    def __init__(self, spec, rng):
+        super().__init__(spec, rng)
+        self.axes = sensor_axes(spec.boresight_body)
+        self.bias = spec.bias_rad * rng.normal(size=3)
+        self.walk = np.zeros(3)
+        self.sigma = np.array([spec.cross_boresight_noise_rad, spec.cross_boresight_noise_rad,
+                               spec.about_boresight_noise_rad])
+
+    def sample(self, physics, t_s, dt_s):
+        st = physics.state()
+        draws = self.rng.normal(size=(2, 3))
+        self.walk += self.spec.random_walk_radprts * math.sqrt(dt_s) * draws[0]
+        if self.spec.max_rate_radps > 0.0 and np.linalg.norm(st.omega_body_radps) > self.spec.max_rate_radps:
+            return None  # the star images smear: no fix
+        error_body = self.axes @ (self.bias + self.walk + self.sigma * draws[1])
+        q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
+             * Rotation.from_rotvec(error_body)).as_quat(scalar_first=True)
+        return StarTrackerReading(t_s, q if q[0] >= 0.0 else -q)
+
+
+class Altimeter(_Instrument):
+    field = "altimeter"
+
+    def __init__(self, spec, rng):
+        super().__init__(spec, rng)
+        self.boresight = sensor_axes(spec.boresight_body)[:, 2]
+        self.errors = _Errors(rng, 1, spec.noise_m, spec.bias_m, spec.random_walk_mprts,
+                              spec.scale_factor)
+
+    def sample(self, physics, t_s, dt_s):
+        x, rot, _, _ = _pose(physics)
+        rho = ray_ranges_m(physics, x + rot @ self.position_body, (rot @ self.boresight)[None],
+                           self.spec.max_range_m)
+        measured = float(self.errors.apply(rho, dt_s)[0])
+        if self.rng.random() < self.spec.dropout_probability:
+            measured = math.nan
+        return AltimeterReading(t_s, measured, self.position_body.copy(), self.boresight.copy())
+
+
+class Velocimeter(_Instrument):
+    field = "velocimeter"
+
+    def __init__(self, spec, rng):
+        super().__init__(spec, rng)
+        self.beams = velocimeter_beams(spec)
+        n = len(self.beams)
+        self.velocity = _Errors(rng, n, spec.velocity_noise_mps, spec.velocity_bias_mps,
+                                spec.velocity_random_walk_mpsprts, spec.velocity_scale_factor,
+                                spec.max_speed_mps)
+        self.range = _Errors(rng, n, spec.range_noise_m, 0.0, 0.0, 0.0)
+
+    def sample(self, physics, t_s, dt_s):
+        x, rot, v, w_rel = _pose(physics)
+        beams = self.beams @ rot.T
+        rho = ray_ranges_m(physics, x + rot @ self.position_body, beams, self.spec.max_range_m)
+        v_point = v + rot @ np.cross(w_rel, self.position_body)
+        los = self.velocity.apply(beams @ v_point, dt_s)
+        ranges = self.range.apply(rho, dt_s)
+        lost = np.isnan(rho) | (self.rng.random(len(rho)) < self.spec.dropout_probability)
+        los[lost], ranges[lost] = np.nan, np.nan
+        return VelocimeterReading(t_s, los, ranges, self.position_body.copy(), self.beams.copy())
+
+
+class Lidar(_Instrument):
+    field = "lidar"
+
+    def __init__(self, spec, rng):
+        super().__init__(spec, rng)
+        self.directions = lidar_directions(spec)
+        self._flat = self.directions.reshape(-1, 3)
+
+    def sample(self, physics, t_s, dt_s):
+        x, rot, _, _ = _pose(physics)
+        rho = ray_ranges_m(physics, x + rot @ self.position_body, self._flat @ rot.T,
+                           self.spec.max_range_m)
+        n = len(rho)
+        rho = rho + self.spec.noise_m * self.rng.normal(size=n)
+        rho[self.rng.random(n) < self.spec.dropout_probability] = np.nan
+        return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols),
+                            self.position_body.copy(), self.directions)
+
+
+KINDS = {"imu": Imu, "star_tracker": StarTracker, "altimeter": Altimeter,
+         "velocimeter": Velocimeter, "lidar": Lidar}
+
+
+class Suite:
+    """The instruments a scenario puts on board, read together at each tick."""
+
+    def __init__(self, spec: Sensors, rng: np.random.Generator):
+        rngs = dict(zip(INSTRUMENTS, rng.spawn(len(INSTRUMENTS))))
+        self.instruments = [KINDS[name](s, rngs[name]) for name, s in spec.instruments().items()]
+
+    def __bool__(self) -> bool:
+        return bool(self.instruments)
+
+    def read(self, physics) -> dict:
+        """Packet field -> the reading delivered at this tick, or None."""
+        t = float(physics.data.time)
+        return {inst.field: inst.tick(physics, t) for inst in self.instruments}

@@ -1,0 +1,65 @@
+"""The vehicle's MuJoCo model for a scenario: its scene compiled with the terrain patch at the site,
+the gimbal and the struts removed where the scenario says so. Imports MuJoCo and nothing heavier,
+so that a model that does not compile is found before the simulator is loaded."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from mjlander.plant import terrain as terrain_mod
+from mjlander.paths import asset_path
+from mjlander.plant.planets import PLANETS, Planet
+from mjlander.scenario import Scenario, Terrain, keyed
+from mjlander.plant.terrain import Ground
+
+GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
+# the last userdata slots of every compiled model: where the compiled callbacks find the plant's
+# context from its MjData (`mjlander.plant.callbacks.Context`)
+USERDATA_SLOTS = 4
+
+
+def scenario_model(sc: Scenario) -> tuple[mujoco.MjModel, Ground]:
+    """`load_model` for the scenario's vehicle, planet, gear, gimbal, terrain and site; a model that
+    does not compile is a ScenarioError naming ``vehicle.model``."""
+    with keyed(sc, "vehicle.model"):
+        return load_model(sc.vehicle.model, PLANETS[sc.environment.planet],
+                          gimbal=sc.vehicle.main_engine.gimbal,
+                          rigid_gear=sc.vehicle.landing_gear == "rigid",
+                          terrain=sc.terrain, site=scenario_site(sc))
+
+
+def scenario_site(sc: Scenario) -> tuple[float, float]:
+    """Latitude and longitude [rad] of the initial state's site (0, 0 for orbital starts)."""
+    if sc.initial_state.kind != "surface_relative":
+        return 0.0, 0.0
+    return np.radians(sc.initial_state.latitude_deg), np.radians(sc.initial_state.longitude_deg)
+
+
+def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bool = False,
+               terrain: Terrain | None = None,
+               site: tuple[float, float] = (0.0, 0.0)) -> tuple[mujoco.MjModel, Ground]:
+    """Compile ``assets/<vehicle>/scene_<planet>.xml`` with the terrain patch at the site. Without
+    ``gimbal`` the engine's hinges and servos are removed; with ``rigid_gear`` the struts are; the
+    then jointless bodies fuse into the lander."""
+    spec = mujoco.MjSpec.from_file(str(asset_path(vehicle, f"scene_{planet.name}.xml")))
+    ground = terrain_mod.build(spec, terrain or Terrain(), planet, *site)
+    removed = [n for n in GIMBAL_JOINTS if not gimbal and spec.joint(n) is not None] + [
+        j.name for j in spec.joints if rigid_gear and j.name.startswith("strut_")]
+    for name in removed:
+        spec.delete(spec.joint(name))
+        if spec.actuator(name) is not None:
+            spec.delete(spec.actuator(name))
+    if removed:
+        n_left = sum(1 for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE)
+        for key in spec.keys:  # keyframes: the free joint's pose, the remaining joints at zero
+            key.qpos = list(key.qpos)[:7] + [0.0] * n_left
+        spec.compiler.fusestatic = True
+    spec.nuserdata += USERDATA_SLOTS  # the plant's context, after any the scene uses
+    model = spec.compile()
+    # MuJoCo takes the mass matrix of "simple" bodies (CoM at the frame origin, principal axes
+    # along the frame) from constants computed at compile time (dof_M0); the lander's mass and
+    # inertia change during the flight, so its rows must come from the current body_mass.
+    model.body_simple[:] = 0
+    model.dof_simplenum[:] = 0
+    return model, ground
