@@ -24,7 +24,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "assets" / "scenarios"
@@ -241,10 +241,12 @@ class Interrupts(Base):
 
 
 class Slow(Base):
-    """Leaves FLYING beside itself at its first step, then takes 50 ms a step."""
+    """Adds a byte to FLYING beside itself at each step (its size: the steps taken), then takes
+    50 ms a step."""
 
     def step(self, t_s, sensors):
-        Path(__file__).with_name("FLYING").touch()
+        with open(Path(__file__).with_name("FLYING"), "ab") as fh:
+            fh.write(b".")
         time.sleep(0.05)
         return ActuatorCommand()
 
@@ -528,10 +530,8 @@ def probe_interrupt(folder: Path, tool: Tool) -> Seen:
     report = folder / "r.json"
     proc = tool.popen("run", "droptest", "--duration", "1000", "--controller", "ctl.py:Slow",
                       "--json", str(report), cwd=folder)
-    deadline = time.time() + 60
-    while not (folder / "FLYING").exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    time.sleep(0.2)  # a few ticks into the flight
+    flying = folder / "FLYING"
+    _until(lambda: flying.exists() and flying.stat().st_size >= 3, proc)  # 3 ticks into the flight
     proc.send_signal(signal.SIGINT)
     try:
         out, err = proc.communicate(timeout=30)
@@ -636,25 +636,52 @@ def probe_hanging_run(folder: Path, tool: Tool, backend: str = "local") -> Seen:
     return Seen(ok, f"{describe(p)}; {len(got)}/6 rows, {len(limited)} 'wall-clock limit'")
 
 
-def _first_worker(proc: subprocess.Popen, timeout: float = 60.0) -> int | None:
-    """The pid of the first campaign worker the parent spawns (None if none comes)."""
+def _workers(proc: subprocess.Popen) -> list[int]:
+    """The pids of the campaign workers the parent has spawned."""
+    return [pid for pid in children(proc.pid)
+            if "spawn_main" in cmdline(pid) and "resource_tracker" not in cmdline(pid)]
+
+
+def _until(condition: Callable[[], Any], proc: subprocess.Popen, timeout: float = 60.0) -> Any:
+    """Poll ``condition`` until it holds (returns its value) or ``proc`` ends (None)."""
     deadline = time.time() + timeout
     while time.time() < deadline and proc.poll() is None:
-        for pid in children(proc.pid):
-            if "spawn_main" in cmdline(pid) and "resource_tracker" not in cmdline(pid):
-                return pid
+        got = condition()
+        if got:
+            return got
         time.sleep(0.01)
     return None
 
 
+def _first_worker(proc: subprocess.Popen, timeout: float = 60.0) -> int | None:
+    """The pid of the first campaign worker the parent spawns (None if none comes)."""
+    found = _until(lambda: _workers(proc), proc, timeout)
+    return found[0] if found else None
+
+
+def _a_row_written(out: Path) -> bool:
+    try:
+        return len((out / "runs.csv").read_text().splitlines()) > 1
+    except OSError:
+        return False
+
+
+# the moments at which the parent is killed, each a state its processes or files reach
+KILL_MOMENTS = {
+    "its first worker spawned": lambda proc, out: _workers(proc),
+    "both workers spawned": lambda proc, out: len(_workers(proc)) >= 2,
+    "the first run's row written": lambda proc, out: _a_row_written(out),
+}
+
+
 def probe_parent_killed_early(folder: Path, tool: Tool) -> Seen:
     path = campaign_scenario(folder, "Base")
-    survivors, gone_after = [], []
-    for i, delay in enumerate((0.3, 1.0, 2.0)):
+    survivors, gone_after, reached = [], [], []
+    for i, at in enumerate(KILL_MOMENTS.values()):
+        out = folder / f"c{i}"
         proc = tool.popen("mc", str(path), "-n", "4", "--workers", "2", "--quiet",
-                          "--allow-plugin-code", "--out", str(folder / f"c{i}"), cwd=folder)
-        _first_worker(proc)
-        time.sleep(delay)
+                          "--allow-plugin-code", "--out", str(out), cwd=folder)
+        reached.append(bool(_until(lambda: at(proc, out), proc)))
         proc.kill()
         proc.wait()  # not communicate(): orphans would hold its pipes open
         t0 = time.time()
@@ -664,9 +691,11 @@ def probe_parent_killed_early(folder: Path, tool: Tool) -> Seen:
         gone_after.append(time.time() - t0)
         kill_session(proc.pid)
         proc.communicate()
-    return Seen(not any(survivors), "processes left 15 s after the parent's kill 0.3, 1.0, 2.0 s "
-                                    f"after its first worker's spawn: {survivors}; all gone "
-                                    f"after {', '.join(f'{t:.2f}' for t in gone_after)} s")
+    moments = ", ".join(f"{m} ({'reached' if r else 'NOT reached'})"
+                        for m, r in zip(KILL_MOMENTS, reached))
+    return Seen(all(reached) and not any(survivors),
+                f"processes left 15 s after the parent's kill at {moments}: {survivors}; all gone "
+                f"after {', '.join(f'{t:.2f}' for t in gone_after)} s")
 
 
 def probe_worker_killed_at_startup(folder: Path, tool: Tool) -> Seen:
@@ -1158,7 +1187,8 @@ CASES = [
     Case("hanging-run-ray", "3", "the same on the Ray backend",
          "`error` rows 'wall-clock limit', the Ray worker killed, exit 0",
          functools.partial(probe_hanging_run, backend="ray")),
-    Case("parent-killed-early", "3", "the parent SIGKILLed 0.3, 1 and 2 s after it spawns workers",
+    Case("parent-killed-early", "3", "the parent SIGKILLed once its first worker spawned, once both did, and once "
+         "the first run's row is written",
          "no process of the campaign left", probe_parent_killed_early),
     Case("worker-killed-at-startup", "3", "a worker SIGKILLed while it starts",
          "restarted; exit 0, every run recorded, none an error", probe_worker_killed_at_startup),

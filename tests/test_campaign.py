@@ -379,7 +379,7 @@ def test_resume_after_sigkill_and_sigint_runs_each_missing_run_once(tmp_path):
     killed = _rows(out)
     assert 2 <= len(killed) < n, "the kill should land mid-campaign"
     workers = {int(r["worker"]) for r in killed}
-    deadline = time.time() + 5
+    deadline = time.time() + 60  # a condition; the deadline only bounds a failure
     while any(_alive(w) for w in workers) and time.time() < deadline:
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers), "orphaned workers should exit"

@@ -52,14 +52,21 @@ def _free_port() -> int:
 
 def test_rerun_connect_with_nothing_listening_stops_at_once():
     url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "mjlander.cli", "run", "hover50", "--rerun-connect",
-                           url], capture_output=True, text=True, timeout=120)
-    wall = time.perf_counter() - t0
+
+    def timed(*args: str) -> tuple[subprocess.CompletedProcess, float]:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, *args], capture_output=True, text=True, timeout=120)
+        return proc, time.perf_counter() - t0
+
+    # start-up and the imports the run needs
+    _, floor = timed("-c", "import mjlander.cli, mjlander.sim.simulation, mjlander.viz.recording")
+    proc, wall = timed("-m", "mjlander.cli", "run", "hover50", "--rerun-connect", url)
     assert proc.returncode == 2 and proc.stdout == ""
     assert proc.stderr == (f"mjlander: error: --rerun-connect: no Rerun viewer is listening at {url} "
                            "(start one with `rerun`, or record to a file with --rerun FILE.rrd)\n")
-    assert wall < 25.0, wall  # interpreter start-up and imports; the SDK's own retry took ~30 s
+    # beyond start-up, a probe of the port; the SDK's own retry would add ~30 s of waiting (a
+    # difference of two wall times measured in turn, so the machine's load cancels)
+    assert wall - floor < 15.0, (wall, floor)
 
 
 def test_viewer_probe_sees_a_listening_port():

@@ -241,6 +241,7 @@ def test_gimbal_stuck_holds_the_hinges_at_their_onset_angles():
     _run(sc, ctl, Fault("gimbal_stuck", start_s=0.05), listeners=[rec])
     _run(sc, ctl, listeners=[free])
     held = np.array([a for t, a in rec.angles if t >= 0.1])
+    assert len(held) >= 10, len(held)  # the window holds samples
     drift = np.max(np.abs(held - held[0]))
     print(f"gimbal stuck at {held[0].tolist()} rad: drift {drift:.1e} rad; free ends at "
           f"{free.angles[-1][1].tolist()}")
@@ -338,6 +339,7 @@ def test_sensor_faults_change_what_is_seen_never_the_physics(fault):
     assert strip(faulty) == strip(clean)
     inside = [i for i, p in enumerate(seen) if 1.0 <= p.t_s < 1.5]
     outside = [i for i in range(len(seen)) if i not in inside]
+    assert len(inside) >= 5 and len(outside) >= 5, (len(inside), len(outside))  # both windows hold ticks
     for i in outside:
         for key in ("r_pci_m", "v_pci_mps", "q_pci_wxyz", "omega_body_radps"):
             np.testing.assert_array_equal(getattr(seen_f[i], key), getattr(seen[i], key))
@@ -362,11 +364,14 @@ def test_noise_scale_multiplies_the_error_from_the_truth():
     sc = _scenario("hover50", MULTIRATE, sim={"duration_s": 2.0})
     truth = _Recorder()  # ideal sensors, the same physics (open loop): the true state per tick
     _run(sc, truth, seed=5)
+    checked = 0
     for a, b, t in zip(seen, seen_f, truth.packets):
         if 1.0 <= a.t_s < 1.5:
+            checked += 1
             np.testing.assert_allclose(b.r_pci_m - t.r_pci_m, 3.0 * (a.r_pci_m - t.r_pci_m), rtol=1e-6)
             np.testing.assert_allclose(b.v_pci_mps - t.v_pci_mps, 3.0 * (a.v_pci_mps - t.v_pci_mps),
                                        rtol=1e-6)
+    assert checked >= 5, checked  # the window holds ticks
 
 
 # ---- triggers, draws, report, determinism ---------------------------------------------------------

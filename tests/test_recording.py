@@ -579,15 +579,29 @@ def test_streams_to_a_running_viewer(tmp_path):
     server = subprocess.Popen([exe, "--port", str(port), "--save", str(saved)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        time.sleep(1.5)
+        assert _until(lambda: _listening(port), server), "the server never listened"
         url = f"rerun+http://127.0.0.1:{port}/proxy"
         assert cli.main(["run", "hover50", "--duration", "2", "--rerun-connect", url]) == 0
-        time.sleep(0.5)
     finally:
-        server.send_signal(signal.SIGINT)
-        server.wait(timeout=10)
+        server.send_signal(signal.SIGINT)  # the server writes what it was sent, then exits
+        server.wait(timeout=60)
     t, _ = temporal(read_rrd(saved), "/world/lander", "Transform3D:translation")
     assert len(t) == 41
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+def _until(condition, proc: subprocess.Popen, timeout: float = 60.0) -> bool:
+    """Poll ``condition`` until it holds (True) or ``proc`` ends or the time is up (False)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
 
 
 def test_a_streamed_run_puts_the_viewers_cursor_at_touchdown(monkeypatch):

@@ -1,0 +1,102 @@
+"""The package's rooms (docs/layout.md): the earlier flat module names still import, as the same
+module objects, with a warning that names the new place; the documented import paths work; the
+rooms depend on each other one way; and no module or class outgrows its room."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import subprocess
+import sys
+import warnings
+
+import pytest
+
+import mjlander
+from mjlander.paths import project_root
+
+ROOT = project_root()
+
+
+@pytest.mark.parametrize("old", sorted(mjlander.MOVED))
+def test_an_earlier_module_name_imports_the_moved_module_with_a_warning(old):
+    new = mjlander.MOVED[old]
+    code = (f"import warnings, importlib, sys\n"
+            f"with warnings.catch_warnings(record=True) as w:\n"
+            f"    warnings.simplefilter('always')\n"
+            f"    a = importlib.import_module({old!r})\n"
+            f"b = importlib.import_module({new!r})\n"
+            f"assert a is b, (a, b)\n"
+            f"msgs = [str(x.message) for x in w if x.category is DeprecationWarning]\n"
+            f"assert msgs == [{f'{old} moved to {new}'!r}], msgs\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+
+
+DOCUMENTED = [  # (module, name) as README.md, docs/ and examples/ import them
+    ("mjlander.sim", "Simulation"), ("mjlander.scenario", "load"), ("mjlander.scenario", "Scenario"),
+    ("mjlander.campaign", "run_campaign"), ("mjlander.viz.recording", "RerunRecorder"),
+    ("mjlander.plant.planets", "PLANETS"), ("mjlander.plant.gravity", "SphericalHarmonicGravity"),
+    ("mjlander.envs.policy", "ControllerPolicy"), ("mjlander.envs.policy", "run_episode"),
+    ("mjlander_controllers.api", "ActuatorCommand"), ("mjlander_controllers.api", "SensorPacket"),
+    ("mjlander_controllers.api", "Controller"),
+]
+
+
+@pytest.mark.parametrize("module,name", DOCUMENTED, ids=lambda x: x)
+def test_documented_import_paths_work(module, name):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        assert getattr(importlib.import_module(module), name) is not None
+
+
+ROOMS = ("scenario", "plant", "sim", "campaign", "viz", "analysis")
+# what a room may import of the others (besides the shared top-level modules)
+MAY_IMPORT = {
+    "scenario": {"plant", "sim"},  # the planets' table and terrain kinds; the fault spec
+    "plant": {"scenario"},
+    "sim": {"scenario", "plant"},
+    "campaign": {"scenario", "plant", "sim", "viz"},
+    "viz": {"scenario", "plant", "sim"},
+    "analysis": {"scenario", "plant", "sim", "campaign"},
+}
+
+
+def _project_imports(path) -> set[str]:
+    tree = ast.parse(path.read_text(), str(path))
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+    return {m for m in out if m.startswith("mjlander.")}
+
+
+def test_rooms_import_each_other_one_way():
+    wrong = {}
+    for room in ROOMS:
+        for path in sorted((ROOT / "mjlander" / room).rglob("*.py")):
+            for m in _project_imports(path):
+                other = m.split(".")[1]
+                if other in ROOMS and other != room and other not in MAY_IMPORT[room]:
+                    wrong.setdefault(path.relative_to(ROOT).as_posix(), set()).add(m)
+    assert wrong == {}
+
+
+MAX_MODULE_LINES, MAX_CLASS_LINES = 600, 400
+
+
+def test_no_module_over_600_lines_and_no_class_over_400():
+    big = {}
+    for path in sorted((ROOT / "mjlander").rglob("*.py")) + sorted((ROOT / "controllers").rglob("*.py")):
+        text = path.read_text()
+        name = path.relative_to(ROOT).as_posix()
+        if text.count("\n") > MAX_MODULE_LINES:
+            big[name] = text.count("\n")
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, ast.ClassDef) and node.end_lineno - node.lineno + 1 > MAX_CLASS_LINES:
+                big[f"{name}:{node.name}"] = node.end_lineno - node.lineno + 1
+    assert big == {}
