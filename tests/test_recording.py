@@ -34,9 +34,10 @@ from scipy.spatial.transform import Rotation
 from helpers import shortened
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import cli, scenario
-from mjlander.viz import recording, rerun_layout
+from mjlander.viz import recording, rerun_layout, rerun_meshes, rerun_scene, rerun_series
 from mjlander.plant.physics import Physics
-from mjlander.viz.recording import RerunRecorder, to_rerun_quat
+from mjlander.viz.recording import RerunRecorder
+from mjlander.viz.rerun_meshes import to_rerun_quat
 from mjlander.sim.simulation import Simulation
 
 
@@ -150,7 +151,7 @@ def test_quaternion_conversion_is_the_one_reordering():
         mujoco.mju_quat2Mat(mat, qi)  # MuJoCo's reading of wxyz
         np.testing.assert_allclose(Rotation.from_quat(xyzw).as_matrix(), mat.reshape(3, 3),
                                    atol=1e-12)  # scipy's (Rerun's) reading of xyzw
-    source = Path(recording.__file__).read_text()
+    source = Path(rerun_meshes.__file__).read_text()
     assert source.count("[1, 2, 3, 0]") == 1 and "[3, 0, 1, 2]" not in source
 
 
@@ -227,7 +228,7 @@ def test_fixed_geometry_logged_once_as_static_from_the_model(hover):
     pad = np.asarray(static(rrd, "/world/lander/foot_1/geoms/pad_1", "Mesh3D:vertex_positions"))
     np.testing.assert_allclose(np.linalg.norm(pad, axis=1), m.geom_size[m.geom("pad_1").id, 0], rtol=1e-6)
     planet = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_positions"))
-    np.testing.assert_allclose(np.linalg.norm(planet, axis=1), ph.planet.radius_m - recording.PLANET_BELOW_M,
+    np.testing.assert_allclose(np.linalg.norm(planet, axis=1), ph.planet.radius_m - rerun_scene.PLANET_BELOW_M,
                                atol=0.25)  # 32-bit floats at 1738 km: 0.125 m apart
     assert len(planet) > 10000  # planet scale, at planet resolution
 
@@ -249,12 +250,12 @@ def test_one_timeline_and_pose_samples_at_the_logging_rate(hover):
 
 
 def test_sampling_schedule_tolerates_the_drift_of_the_clock():
-    sched = recording.Schedule(20.0, tolerance_s=0.5e-3)
+    sched = rerun_series.SampleClock(20.0, tolerance_s=0.5e-3)
     ticks = np.arange(9001) * 0.05 + np.linspace(0.0, -4e-9, 9001)  # a clock that is a sum of steps
     assert all(sched.due(t) for t in ticks)
-    sched = recording.Schedule(4.0, tolerance_s=0.5e-3)  # slower than the ticks: every 5th
+    sched = rerun_series.SampleClock(4.0, tolerance_s=0.5e-3)  # slower than the ticks: every 5th
     assert [k for k, t in enumerate(ticks[:41]) if sched.due(t)] == [0, 5, 10, 15, 20, 25, 30, 35, 40]
-    sched = recording.Schedule(20.0, tolerance_s=0.5e-3)  # steps of 1 ms: one per grid interval
+    sched = rerun_series.SampleClock(20.0, tolerance_s=0.5e-3)  # steps of 1 ms: one per grid interval
     steps = np.arange(1000) * 1e-3
     assert np.flatnonzero([sched.due(t) for t in steps]).tolist() == list(range(0, 1000, 50))
 
@@ -466,11 +467,11 @@ def test_one_ground_patch_and_the_planet_below_it(hover):
     radius = 1738000.0
     from_centre = np.linalg.norm(patch + [0.0, 0.0, radius], axis=1)
     np.testing.assert_allclose(from_centre, radius, atol=0.02)  # on the sphere (32-bit floats)
-    assert patch[:, 0].min() == pytest.approx(-recording.PATCH_HALF_M, rel=1e-6)
-    edges = recording.patch_edges()
-    assert np.diff(edges)[len(edges) // 2] == pytest.approx(recording.PATCH_CELL_M)
+    assert patch[:, 0].min() == pytest.approx(-rerun_meshes.PATCH_HALF_M, rel=1e-6)
+    edges = rerun_meshes.patch_edges()
+    assert np.diff(edges)[len(edges) // 2] == pytest.approx(rerun_meshes.PATCH_CELL_M)
     planet = np.asarray(static(rrd, "/world/planet/surface", "Mesh3D:vertex_positions"), float)
-    assert np.linalg.norm(planet, axis=1).max() <= radius - recording.PLANET_BELOW_M + 0.25
+    assert np.linalg.norm(planet, axis=1).max() <= radius - rerun_scene.PLANET_BELOW_M + 0.25
     # the part of the planet the overview's eye sees (a face behind it would show through in the
     # viewer's depth buffer): each face drawn reaches into the cap seen from the eye, and the
     # point beneath the eye is inside a drawn face
@@ -483,7 +484,7 @@ def test_one_ground_patch_and_the_planet_below_it(hover):
     nearest = np.arccos(np.clip(unit @ (eye / np.linalg.norm(eye)), -1.0, 1.0))[faces].min(axis=1)
     centre_to_vertex = 0.024  # [rad] at most, on this icosphere
     assert np.all(nearest < cap + centre_to_vertex)
-    assert 0 < len(faces) < 20 * 4 ** recording.PLANET_SUBDIVISIONS
+    assert 0 < len(faces) < 20 * 4 ** rerun_scene.PLANET_SUBDIVISIONS
     below = eye / np.linalg.norm(eye)
     a, b, c = (unit[faces[:, k]] for k in range(3))
     sides = np.stack([np.einsum("ij,j->i", np.cross(p, q), below) for p, q in ((a, b), (b, c), (c, a))])

@@ -26,7 +26,7 @@ the 3-D views; ``docs/screenshots.py`` pauses the web viewer and clicks the curs
   its data; the panels whose data cover part of the flight, a guidance phase, in tabs of their own
   named by that span; no tab without telemetry).
 
-Every series is drawn with min/max aggregation (`recording.RerunRecorder` sets it on each series):
+Every series is drawn with min/max aggregation (`rerun_scene.AGGREGATION`, set on each series):
 where a pixel holds many samples the line spans their range, so a peak stays a peak at any zoom.
 """
 
