@@ -68,11 +68,11 @@ def hover50():
 def test_an_exact_comparison_names_a_changed_quantity(hover50):
     doc, report = hover50
     doc = copy.deepcopy(doc)
-    doc["quantities"]["touchdown.com_velocity.vertical"] += 1e-15
+    doc["quantities"]["touchdown.com_velocity_surface_mps.vertical"] += 1e-15
     doc["quantities"]["outcome"] = "crashed"
     cmp = golden.compare(doc, report)
-    assert cmp.mode == "exact" and [r[0] for r in cmp.rows] == ["outcome", "touchdown.com_velocity.vertical"]
-    assert "touchdown.com_velocity.vertical" in golden.table(cmp.rows)
+    assert cmp.mode == "exact" and [r[0] for r in cmp.rows] == ["outcome", "touchdown.com_velocity_surface_mps.vertical"]
+    assert "touchdown.com_velocity_surface_mps.vertical" in golden.table(cmp.rows)
 
 
 def test_another_environment_is_compared_against_the_ensemble_and_says_so(hover50):
@@ -175,10 +175,10 @@ def test_damaged_golden_files_are_refused_in_one_line(tmp_path):
     os.mkfifo(tmp_path / "fifo.json")
     (tmp_path / "cut.json").write_text(good[: len(good) // 2])
     (tmp_path / "array.json").write_text("[1, 2]")
-    (tmp_path / "old.json").write_text(json.dumps({"schema": "mjlander.analysis.golden/1", "quantities": {}}))
+    (tmp_path / "old.json").write_text(json.dumps({"schema": "mjlander.golden/2", "quantities": {}}))
     for name, what in (("link", "not a regular file"), ("fifo", "not a regular file"),
-                       ("cut", "not JSON"), ("array", "not a mjlander.analysis.golden/2"),
-                       ("old", "not a mjlander.analysis.golden/2"), ("absent", "no golden file")):
+                       ("cut", "not JSON"), ("array", "not a mjlander.golden/3"),
+                       ("old", "not a mjlander.golden/3"), ("absent", "no golden file")):
         with pytest.raises(golden.GoldenError, match=what) as info:
             golden.load(tmp_path / f"{name}.json")
         assert "\n" not in str(info.value)

@@ -44,13 +44,14 @@ from typing import Callable, Iterable
 import numpy as np
 
 from mjlander import environment
+from mjlander.campaign import terminal_columns
 from mjlander.fileio import strict_json, write_atomic
 from mjlander.paths import asset_path, in_checkout, project_root
 
 SHIPPED_DIR = asset_path("golden")
 SEEDS_FILE = SHIPPED_DIR / "seeds.toml"  # scenario = [seeds], where a case runs more than seed 0
 FIXED_TABLE = "fixed_stepping"  # [fixed_stepping] scenario = [seeds]: cases at the fixed reference
-SCHEMA = "mjlander.analysis.golden/2"
+SCHEMA = "mjlander.golden/3"  # 3: the quantities under the names of a campaign's runs.csv
 
 PERTURBATION_M = 1e-9  # [m] initial position offset of each ensemble member
 MEMBERS = 40  # ensemble members written by --update (reports/golden.md: what the size buys)
@@ -58,6 +59,11 @@ K_SIGMA = 10.0  # ensemble standard deviations a quantity may lie from the ensem
 CONFIRM_MEMBERS = (1001, 1002, 1003, 1004)  # re-runs of a case whose nominal run fails the test
 CONFIRM_FAILS = 3  # of the 5 runs (nominal and re-runs) outside the ensemble: the case fails
 REL_FLOOR = 1e-9  # the spread's floor, relative to the value, where the ensemble barely moves
+COMPARED = re.compile(  # the terminal columns compared: final state, touchdown and each pad's
+    r"final_state\.((r_pci_m|v_pci_mps|q_pci_wxyz|omega_body_radps)\[\d+\]|mass_kg)"
+    r"|touchdown\.(t_s|tilt_deg|com_velocity_surface_mps\.\w+)"
+    r"|touchdown\.pads\.[^.]+\.(first_contact_t_s|velocity_surface_mps\.\w+|peak_normal_force_N"
+    r"|max_stroke_m)")
 
 
 class GoldenError(ValueError):
@@ -189,28 +195,15 @@ def _missing_extra(exc: BaseException) -> str | None:
 
 
 def quantities(report: dict) -> dict[str, float | str | None]:
-    """The compared quantities of a run report, flattened to name -> value."""
+    """The compared quantities of a run report, name -> value, under the names of a campaign's
+    runs.csv: the outcome, ``sim_time_s``, ``propellant_used_kg`` and the terminal columns
+    (`mjlander.campaign.terminal_columns`) that `COMPARED` names, each where the run has it (a
+    pad that never touched has no first-contact time and no velocity)."""
     out: dict[str, float | str | None] = {
         "outcome": report["outcome"], "sim_time_s": report["sim_time_s"],
         "propellant_used_kg": report["propellant_used_kg"]}
-    for key in ("r_pci_m", "v_pci_mps", "q_pci_wxyz", "omega_body_radps"):
-        for i, v in enumerate(report["final_state"][key]):
-            out[f"final.{key}[{i}]"] = v
-    out["final.mass_kg"] = report["final_state"]["mass_kg"]
-    td = report["touchdown"]
-    if td is not None:
-        out["touchdown.t_s"] = td["t_s"]
-        out["touchdown.tilt_deg"] = td["tilt_deg"]
-        for k, v in td["com_velocity_surface_mps"].items():
-            out[f"touchdown.com_velocity.{k}"] = v
-        for pad in td["pads"]:
-            name = pad["name"]
-            if pad["first_contact_t_s"] is not None:
-                out[f"touchdown.{name}.first_contact_t_s"] = pad["first_contact_t_s"]
-                for k, v in pad["velocity_surface_mps"].items():
-                    out[f"touchdown.{name}.velocity.{k}"] = v
-            out[f"touchdown.{name}.peak_normal_force_N"] = pad["peak_normal_force_N"]
-            out[f"touchdown.{name}.max_stroke_m"] = pad["max_stroke_m"]
+    out.update({name: v for name, v in terminal_columns(report).items()
+                if v is not None and COMPARED.fullmatch(name)})
     return json.loads(strict_json(out))  # as a file holds them: non-finite numbers are null
 
 

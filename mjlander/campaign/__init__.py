@@ -19,7 +19,7 @@ runs.csv), `store` (the folder: campaign.json, `RunStore`, `FolderLock`, replay;
 
 from mjlander.campaign.backends import failed, local_results, ray_results
 from mjlander.campaign.runner import CampaignInterrupted, run_campaign
-from mjlander.campaign.runs import draw, run_one, run_seeds
+from mjlander.campaign.runs import draw, run_one, run_seeds, terminal_columns
 from mjlander.campaign.store import (CampaignError, RunStore, campaign_scenario, load_config,
                                      read_rows, replay, run_json_path, scenario_hash)
 from mjlander.campaign.summary import NOT_QUANTITIES, summarize
@@ -32,4 +32,4 @@ from mjlander.campaign.summary import _stats
 __all__ = ["CampaignError", "CampaignInterrupted", "NOT_QUANTITIES", "RunStore", "ScenarioError",
            "campaign_scenario", "draw", "failed", "load_config", "local_results", "ray_results",
            "read_rows", "replay", "run_campaign", "run_json_path", "run_one", "run_seeds",
-           "scenario_hash", "summarize"]
+           "scenario_hash", "summarize", "terminal_columns"]

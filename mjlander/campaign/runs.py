@@ -122,13 +122,24 @@ def make_row(sc: Scenario, k: int, values: dict, report: dict) -> dict:
 
         row["final_state.altitude_m"] = math.hypot(*fs["r_pci_m"]) - PLANETS[
             sc.environment.planet].radius_m
-        _flatten("final_state", {k_: v for k_, v in fs.items() if k_ != "t_s"}, row)
+    row.update(terminal_columns(report))
+    return row
+
+
+def terminal_columns(report: dict) -> dict:
+    """A run report's terminal quantities as runs.csv columns, named by their JSON path: the final
+    state (its ``t_s`` aside), the touchdown (its thresholds aside) and the engine cut-off, each
+    where the run has it (`mjlander.analysis.golden` compares a selection of them)."""
+    out: dict[str, Any] = {}
+    fs = report.get("final_state")
+    if fs:
+        _flatten("final_state", {k_: v for k_, v in fs.items() if k_ != "t_s"}, out)
     td = report.get("touchdown")
     if td:
-        _flatten("touchdown", {k_: v for k_, v in td.items() if k_ != "thresholds"}, row)
+        _flatten("touchdown", {k_: v for k_, v in td.items() if k_ != "thresholds"}, out)
     if report.get("engine_cutoff"):
-        _flatten("engine_cutoff", report["engine_cutoff"], row)
-    return row
+        _flatten("engine_cutoff", report["engine_cutoff"], out)
+    return out
 
 
 def _flatten(prefix: str, value: Any, out: dict) -> None:
