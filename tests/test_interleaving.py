@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 
 from mjlander.plant import callbacks
+from mjlander.plant.callbacks import compiled
 from mjlander.sim import run_report
 from mjlander import scenario as scenario_mod
 from mjlander.sim.simulation import Simulation
@@ -129,7 +130,8 @@ def _fresh_numba_cache(tmp_path) -> dict[str, str]:
 
 # `mjlander run` in a process, then the compiled callback's cache hits (0: compiled, 1: loaded)
 _RUN = ("import sys; from mjlander.cli import main; rc = main(sys.argv[1:]); "
-        "from mjlander import callbacks; print('cache_hits', callbacks._CALLBACK[0].cache_hits); "
+        "from mjlander.plant.callbacks import compiled; "
+        "print('cache_hits', compiled._CALLBACK[0].cache_hits); "
         "sys.exit(rc)")
 
 
@@ -157,32 +159,50 @@ def test_scenarios_in_processes_one_after_another_from_a_fresh_cache(tmp_path):
 
 def test_the_callback_cache_key_follows_every_source_it_is_compiled_from(tmp_path):
     """numba's cache watches only the cached function's own file: the callback's key holds a
-    hash of every package module it is compiled from, so a change to any of them compiles it
-    again instead of loading stale code. The list holds every module of the package with numba
-    code and every module those import from the package."""
+    hash of every plant module it is compiled from, so a change to any of them compiles it
+    again instead of loading stale code. The list holds every module of the plant with numba
+    code and every module those import from the plant."""
     import ast
     from pathlib import Path
 
-    package = Path(callbacks.__file__).parent
-    numba_modules = {p.stem for p in package.glob("*.py") if "from numba" in p.read_text()
-                     or "import numba" in p.read_text()}
-    assert numba_modules <= set(callbacks.COMPILED_FROM), numba_modules
-    for name in ("callbacks", "gravity"):
-        tree = ast.parse((package / f"{name}.py").read_text())
-        imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
-                    and n.level == 1}
-        assert imported <= set(callbacks.COMPILED_FROM), (name, imported)
+    plant = Path(compiled.__file__).parents[1]
+    modules = {".".join(p.relative_to(plant).with_suffix("").parts).removesuffix(".__init__"): p
+               for p in plant.rglob("*.py")}  # the plant's modules, by their names under it
+
+    def imported(path: Path) -> set[str]:
+        """What a module imports: numba (as ``numba``) and the plant's modules."""
+        out = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            else:
+                continue
+            for name in names:
+                if name.split(".")[0] == "numba":
+                    out.add("numba")
+                elif name.startswith("mjlander.plant.") and name[len("mjlander.plant."):] in modules:
+                    out.add(name[len("mjlander.plant."):])
+        return out
+
+    numba_modules = {name for name, path in modules.items() if "numba" in imported(path)}
+    assert {"callbacks.compiled", "callbacks.kernels", "gravity"} <= numba_modules, numba_modules
+    assert numba_modules <= set(compiled.COMPILED_FROM), numba_modules
+    for name in numba_modules:
+        assert imported(modules[name]) - {"numba"} <= set(compiled.COMPILED_FROM), (
+            name, imported(modules[name]))
 
     copies = []
-    for path in callbacks._source_files():
+    for path in compiled._source_files():
         copies.append(tmp_path / path.name)
         copies[-1].write_bytes(path.read_bytes())
-    stamps = {callbacks._sources_stamp(copies)}
-    assert stamps == {callbacks._sources_stamp()}
+    stamps = {compiled._sources_stamp(copies)}
+    assert stamps == {compiled._sources_stamp()}
     for copy in copies:
         text = copy.read_bytes()
         copy.write_bytes(text.replace(b"\n", b"\n ", 1))  # one byte more, anywhere
-        stamps.add(callbacks._sources_stamp(copies))
+        stamps.add(compiled._sources_stamp(copies))
         copy.write_bytes(text)
     assert len(stamps) == 1 + len(copies)
 

@@ -142,7 +142,7 @@ def test_step_profiles_of_the_noise_have_the_exact_moments_of_its_samples():
     those computed here on a fine grid (trapezoid rule: exact for r, within 1e-10 for r (t - a)
     on 2e5 points: its error falls as the square of the spacing), for steps that start and end between samples and past the
     window's ends; the linear profile a + b s built from them has the same two moments."""
-    from mjlander.plant import callbacks as cb
+    from mjlander.plant.callbacks import kernels as cb
 
     rng = np.random.default_rng(3)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, 400)))

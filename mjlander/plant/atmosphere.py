@@ -1,8 +1,9 @@
 """Atmosphere: exponential density, steady wind plus a seeded gust process, and the drag they give.
 
-The plant evaluates the drag inside MuJoCo (`mjlander.plant.callbacks._apply_aero`, flag FLAG_AERO) from
-the scenario's ``[environment.atmosphere]`` and ``[vehicle.aero]`` tables; this module holds the same
-model in numpy (for flight-software-free checks and reports) and draws the gust samples.
+The plant evaluates the drag inside MuJoCo (`mjlander.plant.callbacks.kernels._apply_aero`, flag
+FLAG_AERO) from the scenario's ``[environment.atmosphere]`` and ``[vehicle.aero]`` tables; this module
+holds the same model in numpy (for flight-software-free checks and reports) and draws the gust
+samples.
 
 * Density: rho(h) = rho_0 exp(-h / H), h the height above the planet's surface sphere.
 * Wind: a steady vector (ENU at the initial site) plus, on each ENU axis independently, a

@@ -342,7 +342,8 @@ class Physics:
 
     def step(self, n: int = 1) -> None:
         """n physics steps in one call, the callbacks counting integrator stages (multi-rate: the
-        first stage of each step prepares it, see `mjlander.plant.callbacks._prepare_step`). Under
+        first stage of each step prepares it, see
+        `mjlander.plant.callbacks.kernels._prepare_step`). Under
         multi-rate stepping step the plant through this only: a bare ``mj_step`` would leave the
         first-order lags' activations where they are."""
         self.context.step(self.model, n)

@@ -7,7 +7,7 @@ control_period_s / coarse_steps_per_period, cut exactly at every switching edge 
 on-times, engine on/off at ticks), so no edge is rounded to a step. Every first-order lag
 (engine build-up, jet valves, gimbal input filters) is advanced in closed form and enters each step
 through its exact mean over the step, and the Eq. (60) jet noise and the engine thrust noise
-through their exact means over the step (`mjlander.plant.callbacks._prepare_step`): the impulse of a
+through their exact means over the step (`mjlander.plant.callbacks.kernels._prepare_step`): the impulse of a
 lagged, noisy thrust over a step does not depend on the step. Once the whole vehicle could come
 within `FINE_CLEARANCE_M` of the ground within three ticks plus the gear's settling time (the
 slowest strut mode, five time constants), the struts are released with the state unchanged and the
