@@ -13,7 +13,7 @@ from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander.plant import actuators
 from mjlander import scenario
-from mjlander.plant.gravity import load_gravity, zonal_acceleration_bf
+from mjlander.plant.gravity import load_gravity, zonal_acceleration_pcpf
 from mjlander.plant.planets import MARS
 from mjlander.sim.simulation import Simulation
 
@@ -39,7 +39,7 @@ def test_mars_j2_field_matches_the_closed_form():
         r *= (R_REF + rng.uniform(0.0, 2e5)) / np.linalg.norm(r)
         expected = _j2_closed_form(r)
         np.testing.assert_allclose(g.acceleration(r), expected, rtol=1e-13)
-        zonal_acceleration_bf(*r, g.mu, g.r_ref, g.j_unnormalized(), g.degree, out)  # the plant's
+        zonal_acceleration_pcpf(*r, g.mu, g.r_ref, g.j_unnormalized(), g.degree, out)  # the plant's
         np.testing.assert_allclose(out, expected, rtol=1e-13)
     surface = np.linalg.norm(g.acceleration([R_REF, 0.0, 0.0]))
     assert 3.70 < surface < 3.75  # Canuto Eq. (75): g ~ 3.7 m/s^2

@@ -18,7 +18,7 @@ import pytest
 from numba import carray, cfunc, types
 from numpy.polynomial import legendre
 
-from mjlander.plant.gravity import SphericalHarmonicGravity, sh_acceleration_bf
+from mjlander.plant.gravity import SphericalHarmonicGravity, sh_acceleration_pcpf
 from mjlander.paths import asset_path
 
 LP165P_GM = 4.902801056e12  # [m^3/s^2], POTFIELD record of LP165P.cof
@@ -296,7 +296,7 @@ def test_zonal_only_drops_tesserals_and_matches_order_zero_kernel(lp30):
     np.testing.assert_array_equal(zonal.c_nm[:, 0], lp30.c_nm[:, 0])
     r = _position(1.8e6, 55.0, 10.0)
     out = np.empty(3)
-    sh_acceleration_bf(*r, lp30.mu, lp30.r_ref, lp30.c_nm, lp30.s_nm, 30, 0, out)
+    sh_acceleration_pcpf(*r, lp30.mu, lp30.r_ref, lp30.c_nm, lp30.s_nm, 30, 0, out)
     np.testing.assert_array_equal(out, zonal.acceleration(r))
 
 
@@ -328,7 +328,7 @@ def test_kernel_is_callable_from_cfunc(lp30):
         c_nm = carray(c_p, (degree + 1, degree + 1))
         s_nm = carray(s_p, (degree + 1, degree + 1))
         out = carray(out_p, 3)
-        sh_acceleration_bf(pos[0], pos[1], pos[2], mu, r_ref, c_nm, s_nm, degree, degree, out)
+        sh_acceleration_pcpf(pos[0], pos[1], pos[2], mu, r_ref, c_nm, s_nm, degree, degree, out)
 
     r = _position(1.8e6, -30.0, 60.0)
     out = np.zeros(3)
@@ -411,7 +411,7 @@ def test_bad_positions_raise(lp30, r):
 
 def test_zonal_fast_path_matches_the_general_kernel():
     """The general kernel is checked against mpmath above; the fast path must equal it."""
-    from mjlander.plant.gravity import zonal_acceleration_bf
+    from mjlander.plant.gravity import zonal_acceleration_pcpf
 
     field = SphericalHarmonicGravity.from_cof("LP165P", 30, 0)
     rng = np.random.default_rng(11)
@@ -425,6 +425,6 @@ def test_zonal_fast_path_matches_the_general_kernel():
     out = np.empty(3)
     worst = 0.0
     for p, a in zip(pos, general):
-        zonal_acceleration_bf(p[0], p[1], p[2], field.mu, field.r_ref, j_n, field.degree, out)
+        zonal_acceleration_pcpf(p[0], p[1], p[2], field.mu, field.r_ref, j_n, field.degree, out)
         worst = max(worst, np.linalg.norm(out - a) / np.linalg.norm(a))
     assert worst < 1e-14

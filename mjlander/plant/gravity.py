@@ -1,17 +1,18 @@
-"""Spherical-harmonic gravity fields, evaluated in the body-fixed frame.
+"""Spherical-harmonic gravity fields, evaluated in the planet-fixed frame (pcpf:
+planet-centred, planet-fixed; the kernels' ``_pcpf`` suffix).
 
 The gravitational potential [m^2/s^2] (positive convention, acceleration = +grad U) is
 
     U(r, phi, lam) = mu/r * [1 + sum_{n=2}^{N} (R/r)^n sum_{m=0}^{min(n, M)}
                      Pbar_nm(sin phi) (Cbar_nm cos(m lam) + Sbar_nm sin(m lam))]
 
-with ``R`` the reference radius [m], ``phi`` the body-fixed latitude, ``lam`` the
+with ``R`` the reference radius [m], ``phi`` the planet-fixed latitude, ``lam`` the
 longitude, and ``Pbar_nm`` the fully normalized associated Legendre functions of
 geodesy (4-pi normalization, no Condon-Shortley phase):
 
     Pbar_nm = sqrt((2 - delta_m0) (2n + 1) (n - m)! / (n + m)!) P_nm.
 
-Degree 1 is absent (the body-fixed origin is the centre of mass). The kernels use
+Degree 1 is absent (the pcpf origin is the centre of mass). The kernels use
 the Cartesian Cunningham recursion (Montenbruck & Gill, "Satellite Orbits",
 Springer 2000, Sects. 3.2.4-3.2.5), written here for normalized terms, so they are
 free of the polar singularity of the spherical-coordinate gradient.
@@ -38,10 +39,10 @@ from mjlander.plant.gravity_files import MAX_DEGREE, check_truncation, empty_coe
 from mjlander.plant.planets import Planet
 
 __all__ = [
-    "zonal_acceleration_bf",
+    "zonal_acceleration_pcpf",
     "SphericalHarmonicGravity",
-    "sh_acceleration_bf",
-    "sh_potential_bf",
+    "sh_acceleration_pcpf",
+    "sh_potential_pcpf",
 ]
 
 _KERNEL = {"cache": True, "nogil": True, "fastmath": False}  # pure functions: safe to cache
@@ -164,14 +165,14 @@ def _scaled_position(x, y, z, r_ref):
 
 
 @njit(**_KERNEL)
-def sh_acceleration_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
+def sh_acceleration_pcpf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
     """Body-fixed gravitational acceleration of a spherical-harmonic field.
 
     Point mass plus harmonics of degree 2..``degree`` and order
     0..min(n, ``order``); degree-0/1 coefficients in the arrays are ignored.
 
     Args:
-        x, y, z: body-fixed position [m]; must not be the origin.
+        x, y, z: planet-fixed (pcpf) position [m]; must not be the origin.
         mu: gravitational parameter [m^3/s^2].
         r_ref: reference radius of the coefficients [m].
         c_nm, s_nm: fully normalized coefficients [-], 2-D float64, indexed
@@ -219,10 +220,10 @@ def sh_acceleration_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order, out):
 
 
 @njit(**_KERNEL)
-def zonal_acceleration_bf(x, y, z, mu, r_ref, j_n, degree, out):
+def zonal_acceleration_pcpf(x, y, z, mu, r_ref, j_n, degree, out):
     """Body-fixed acceleration of a zonal field: point mass plus J_2..J_degree.
 
-    The fast path for order 0 (about a tenth of `sh_acceleration_bf`'s cost in the step loop).
+    The fast path for order 0 (about a tenth of `sh_acceleration_pcpf`'s cost in the step loop).
     With s = R/r, u = z/r and U = mu/r [1 - sum J_n s^n P_n(u)]:
         a_xy = mu (x, y) / r^3 [-1 + sum J_n s^n ((n + 1) P_n + u P_n')]
         a_z  = -mu z / r^3 + mu / r^2 sum J_n s^n ((n + 1) u P_n - (1 - u^2) P_n')
@@ -256,10 +257,10 @@ def zonal_acceleration_bf(x, y, z, mu, r_ref, j_n, degree, out):
 
 
 @njit(**_KERNEL)
-def sh_potential_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order):
-    """Gravitational potential U [m^2/s^2] (acceleration = +grad U) at a body-fixed point.
+def sh_potential_pcpf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order):
+    """Gravitational potential U [m^2/s^2] (acceleration = +grad U) at a planet-fixed (pcpf) point.
 
-    Same field, arguments and truncation as :func:`sh_acceleration_bf`.
+    Same field, arguments and truncation as :func:`sh_acceleration_pcpf`.
     """
     r2, r, xq, yq, zq, rq = _scaled_position(x, y, z, r_ref)
     total = 0.0
@@ -276,18 +277,18 @@ def sh_potential_bf(x, y, z, mu, r_ref, c_nm, s_nm, degree, order):
 
 @njit(**_KERNEL)
 def _acceleration_rows(pos, mu, r_ref, c_nm, s_nm, degree, order, out):
-    """Row-wise :func:`sh_acceleration_bf` for positions pos (N, 3) [m] into out (N, 3)."""
+    """Row-wise :func:`sh_acceleration_pcpf` for positions pos (N, 3) [m] into out (N, 3)."""
     for i in range(pos.shape[0]):
-        sh_acceleration_bf(
+        sh_acceleration_pcpf(
             pos[i, 0], pos[i, 1], pos[i, 2], mu, r_ref, c_nm, s_nm, degree, order, out[i]
         )
 
 
 @njit(**_KERNEL)
 def _potential_rows(pos, mu, r_ref, c_nm, s_nm, degree, order, out):
-    """Row-wise :func:`sh_potential_bf` for positions pos (N, 3) [m] into out (N,)."""
+    """Row-wise :func:`sh_potential_pcpf` for positions pos (N, 3) [m] into out (N,)."""
     for i in range(pos.shape[0]):
-        out[i] = sh_potential_bf(
+        out[i] = sh_potential_pcpf(
             pos[i, 0], pos[i, 1], pos[i, 2], mu, r_ref, c_nm, s_nm, degree, order
         )
 
@@ -392,7 +393,7 @@ class SphericalHarmonicGravity:
         return cls(float(mu), float(r_ref), degree, 0, c_nm, s_nm, source="zonal")
 
     def j_unnormalized(self) -> np.ndarray:
-        """J_n = -C_n0 sqrt(2n + 1) for n = 0..degree (the input of `zonal_acceleration_bf`)."""
+        """J_n = -C_n0 sqrt(2n + 1) for n = 0..degree (the input of `zonal_acceleration_pcpf`)."""
         n = np.arange(self.degree + 1)
         return np.ascontiguousarray(-self.c_nm[:, 0] * np.sqrt(2 * n + 1))
 
@@ -407,7 +408,7 @@ class SphericalHarmonicGravity:
     # -- evaluation ---------------------------------------------------------
 
     def acceleration(self, r_m) -> np.ndarray:
-        """Acceleration [m/s^2] at body-fixed positions r_m [m], shape (3,) or (N, 3)."""
+        """Acceleration [m/s^2] at planet-fixed (pcpf) positions r_m [m], shape (3,) or (N, 3)."""
         pos = _as_positions(r_m, self.source)
         out = np.empty_like(pos)
         _acceleration_rows(pos, *self._kernel_args(), out)

@@ -11,7 +11,7 @@ from numba.extending import intrinsic
 from mjlander.plant.callbacks.slots import (FLAG_AERO, FLAG_GG, FLAG_JDOT, FLAG_NOISE,
                                             FLAG_STEP_MEANS, GAINPRM_STRIDE, MAX_ENG_NOISE,
                                             ROLE_NOISY_ENGINE, F, I)
-from mjlander.plant.gravity import sh_acceleration_bf, zonal_acceleration_bf
+from mjlander.plant.gravity import sh_acceleration_pcpf, zonal_acceleration_pcpf
 
 
 def _pointer(dtype):
@@ -286,9 +286,9 @@ def _apply_gravity(ci, cf):
     out = _view(ci, I.SCRATCH, 3)
     x, y, z = subcom[3 * root], subcom[3 * root + 1], subcom[3 * root + 2]
     if ci[I.GORD] == 0:
-        zonal_acceleration_bf(x, y, z, cf[F.MU], cf[F.RREF], _view(ci, I.GJ, stride), ci[I.GDEG], out)
+        zonal_acceleration_pcpf(x, y, z, cf[F.MU], cf[F.RREF], _view(ci, I.GJ, stride), ci[I.GDEG], out)
     else:
-        sh_acceleration_bf(x, y, z, cf[F.MU], cf[F.RREF], cnm, snm, ci[I.GDEG], ci[I.GORD], out)
+        sh_acceleration_pcpf(x, y, z, cf[F.MU], cf[F.RREF], cnm, snm, ci[I.GDEG], ci[I.GORD], out)
     bmass = _view(ci, I.BMASS, nbody_total)
     xfrc = _view(ci, I.XFRC, 6 * nbody_total)
     for k in range(nb):
