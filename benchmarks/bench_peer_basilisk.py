@@ -12,7 +12,8 @@ run, median of ``--repeat`` interleaved runs.
 
 Per step: the CPU of one 50-ms RK4 step of the coast's plant (gear locked, no ground contact),
 with every pipeline stage on and with the stages that cannot act in coarse flight off
-(`Physics.quiet_pipeline` and, nothing acting in a coast, `quiet_actuation`: the default), with the
+(`mjlander.sim.stepping.Quieting.pipeline` and, nothing acting in a coast, `actuation`: the
+default), with the
 struts removed, and MuJoCo's mj_step without
 the compiled callbacks: the floor of a step, beside each simulator's CPU per step all in.
 
@@ -46,6 +47,7 @@ except ImportError:
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
 from mjlander.plant.physics import Physics
+from mjlander.sim.stepping import Quieting, lock_gear
 from mjlander.sim.simulation import Simulation
 
 COAST_S = 377.0  # Pontani 2023 Table 3: mean time of flight
@@ -179,11 +181,12 @@ def _coarse_plant(sc: scenario.Scenario, quiet: bool, callbacks: bool):
     ph = Physics(sc)
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
-    ph.lock_gear(True)
+    lock_gear(ph, True)
     ph.set_integration("RK4", 0.05)
     ph.set_ground_contact(False)
-    ph.quiet_pipeline(quiet)
-    ph.quiet_actuation(quiet and ph.actuation_idle())
+    quieting = Quieting(ph)
+    quieting.pipeline(quiet)
+    quieting.actuation(quiet and quieting.actuation_idle())
     return ph, ph.callbacks() if callbacks else contextlib.nullcontext()
 
 

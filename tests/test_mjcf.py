@@ -299,7 +299,7 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
     """Collision geoms meet the ground only; with the ground off there is nothing to collide, so
     `set_ground_contact(False)` disables collision detection, and a model whose own geoms could
     collide keeps it on."""
-    from mjlander.plant.physics import _self_collision
+    from mjlander.plant.model_index import _self_collision
 
     ph = Physics(scenario.load("pontani2023"))
     m = ph.model

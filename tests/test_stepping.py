@@ -320,7 +320,7 @@ def test_the_quiet_pipeline_of_the_coarse_flight_changes_no_number(name, constra
     assert all(f & D.mjDSBL_SENSOR for f in coarse)
     assert all(bool(f & D.mjDSBL_CONSTRAINT) == constraint_off for f in coarse)
     assert int(quiet.physics.model.opt.disableflags) == compiled  # settled on the ground: all on
-    monkeypatch.setattr(Physics, "quiet_pipeline", lambda self, on: None)
+    monkeypatch.setattr(stepping.Quieting, "pipeline", lambda self, on: None)
     loud = Simulation(sc).run()
     assert run_report.deterministic(quiet.report) == run_report.deterministic(loud.report)
     for field in ("qpos", "qvel", "act"):
@@ -345,7 +345,7 @@ def test_a_coast_with_the_actuation_stage_off_changes_no_number(monkeypatch):
     print(f"actuation off in {len(off)} of {len(rec.step_flags)} steps, from {off[0]:.2f} s")
     assert off[0] == pytest.approx(0.05) and not [t for t in off if 2.0 + 1e-6 < t <= 5.05]
     assert len(off) > len(rec.step_flags) / 2
-    monkeypatch.setattr(Physics, "quiet_actuation", lambda self, idle: None)
+    monkeypatch.setattr(stepping.Quieting, "actuation", lambda self, idle: None)
     loud = Simulation(sc, controller=Script(commands)).run()
     assert run_report.deterministic(quiet.report) == run_report.deterministic(loud.report)
     for field in ("qpos", "qvel", "act"):

@@ -1,6 +1,7 @@
 """The vehicle's MuJoCo model for a scenario: its scene compiled with the terrain patch at the site,
-the gimbal and the struts removed where the scenario says so. Imports MuJoCo and nothing heavier,
-so that a model that does not compile is found before the simulator is loaded."""
+the gimbal and the struts removed where the scenario says so, then its step, integrator and
+actuators set from the scenario (`configure`). Imports MuJoCo and nothing heavier, so that a model
+that does not compile is found before the simulator is loaded."""
 
 from __future__ import annotations
 
@@ -10,13 +11,15 @@ import numpy as np
 from mjlander.plant import terrain as terrain_mod
 from mjlander.paths import asset_path
 from mjlander.plant.planets import PLANETS, Planet
-from mjlander.scenario import Scenario, Terrain, keyed
+from mjlander.scenario import INTEGRATORS, Scenario, Terrain, keyed
 from mjlander.plant.terrain import Ground
 
 GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
 # the last userdata slots of every compiled model: where the compiled callbacks find the plant's
 # context from its MjData (`mjlander.plant.callbacks.Context`)
 USERDATA_SLOTS = 4
+# MuJoCo's integrator of each name a scenario may give (`mjlander.scenario.INTEGRATORS`)
+MJ_INTEGRATORS = {name: getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}") for name in INTEGRATORS}
 
 
 def scenario_model(sc: Scenario) -> tuple[mujoco.MjModel, Ground]:
@@ -63,3 +66,44 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
     model.body_simple[:] = 0
     model.dof_simplenum[:] = 0
     return model, ground
+
+
+def configure(m: mujoco.MjModel, index, sc: Scenario) -> np.ndarray:
+    """Set a compiled model up for the scenario: its step and integrator, and its actuators'
+    constants from vehicle.toml (``index``: the model's `mjlander.plant.model_index.ModelIndex`).
+    Returns each actuator's time constant [s] as a lag the callbacks advance in closed form (0:
+    none, or not such a lag)."""
+    m.opt.timestep = sc.sim.timestep_s
+    m.opt.integrator = MJ_INTEGRATORS[sc.sim.integrator]
+    veh = sc.vehicle
+    # First-order lags: 'filterexact' integrates them exactly under Euler, but is only first
+    # order under RK4, where 'filter' (integrated by RK4 itself) is the accurate choice.
+    dyn = mujoco.mjtDyn.mjDYN_FILTER if sc.sim.integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
+    # vehicle.toml is the one source of these constants (the MJCF leaves them out); the
+    # callbacks rewrite each thrust at every stage (blowdown, noise, an empty tank)
+    for a, tau, thrust in [(a, veh.main_engine.time_constant_s, veh.main_engine.thrust_N)
+                           for a in index.act_engines] + [
+            (a, veh.jets.valve_time_constant_s, veh.jets.thrust0_N) for a in index.act_jets]:
+        m.actuator_dyntype[a] = dyn
+        m.actuator_dynprm[a, 0] = tau
+        m.actuator_gainprm[a, 0] = thrust
+    if index.act_despin is not None:  # torque about body x [N m] = gain x filtered command
+        m.actuator_dyntype[index.act_despin] = dyn
+        m.actuator_dynprm[index.act_despin, 0] = veh.despin.time_constant_s
+        m.actuator_gainprm[index.act_despin, 0] = veh.despin.torque_Nm
+    elif veh.despin.torque_Nm > 0.0:
+        raise ValueError(f"vehicle '{veh.model}': vehicle.despin.torque_Nm given, but the model "
+                         "has no actuator 'despin'")
+    lim = veh.main_engine.gimbal_limit_rad
+    for a in index.act_gimbal:  # MuJoCo clamps the command to this range
+        m.actuator_ctrlrange[a] = (-lim, lim)
+        m.actuator_ctrllimited[a] = 1
+    # multi-rate stepping: every first-order lag is advanced in closed form by the callbacks
+    # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
+    lag_tau_s = np.zeros(m.nu)
+    if sc.sim.stepping == "multirate":
+        lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
+                                             int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
+        lag_tau_s[lags] = m.actuator_dynprm[lags, 0]
+        m.actuator_dyntype[lags] = mujoco.mjtDyn.mjDYN_USER
+    return lag_tau_s

@@ -1,18 +1,19 @@
 """Multi-rate stepping: coarse high-order steps in flight, the fine step with compliant gear near
 the ground, and the guards that keep either from returning a silently wrong answer.
 
-Far from the ground (`Stepper`): the landing-gear struts are locked (`Physics.lock_gear`), so
-their stiffness does not bound the step, and MuJoCo takes ``coarse_integrator`` steps of at most
-control_period_s / coarse_steps_per_period, cut exactly at every switching edge of the tick (PWM
-on-times, engine on/off at ticks), so no edge is rounded to a step. Every first-order lag
-(engine build-up, jet valves, gimbal input filters) is advanced in closed form and enters each step
-through its exact mean over the step, and the Eq. (60) jet noise and the engine thrust noise
-through their exact means over the step (`mjlander.plant.callbacks.kernels._prepare_step`): the impulse of a
-lagged, noisy thrust over a step does not depend on the step. Once the whole vehicle could come
-within `FINE_CLEARANCE_M` of the ground within three ticks plus the gear's settling time (the
-slowest strut mode, five time constants), the struts are released with the state unchanged and the
-run goes on at ``timestep_s`` with ``integrator``, edges still exact; within `FINE_CLEARANCE_M` of
-the pads (three ticks ahead) one step at a time, reading the pad sensors. It does not switch back.
+Far from the ground (`Stepper`): the landing-gear struts are locked (`lock_gear`), so their
+stiffness does not bound the step, the pipeline stages that cannot act are off (`Quieting`), and
+MuJoCo takes ``coarse_integrator`` steps of at most control_period_s / coarse_steps_per_period, cut
+exactly at every switching edge of the tick (PWM on-times, engine on/off at ticks), so no edge is
+rounded to a step. Every first-order lag (engine build-up, jet valves, gimbal input filters) is
+advanced in closed form and enters each step through its exact mean over the step, and the Eq. (60)
+jet noise and the engine thrust noise through their exact means over the step
+(`mjlander.plant.callbacks.kernels._prepare_step`): the impulse of a lagged, noisy thrust over a
+step does not depend on the step. Once the whole vehicle could come within `FINE_CLEARANCE_M` of
+the ground within three ticks plus the gear's settling time (the slowest strut mode, five time
+constants), the struts are released with the state unchanged and the run goes on at ``timestep_s``
+with ``integrator``, edges still exact; within `FINE_CLEARANCE_M` of the pads (three ticks ahead)
+one step at a time, reading the pad sensors. It does not switch back.
 
 Guards: `check_stability` refuses, at load, a step beyond its integrator's stability limit for the
 model's stiffest compliant element (strut springs and dampers, servo loops, first-order lags that
@@ -24,6 +25,7 @@ of a free flight rises.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -32,6 +34,7 @@ import mujoco
 import numpy as np
 
 from mjlander.plant.actuators import edge_times
+from mjlander.plant.ground_contact import near_ground
 from mjlander.scenario import ScenarioError
 
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
@@ -41,24 +44,6 @@ ENERGY_TOLERANCE = 1e-9  # free flight: energy may rise by this fraction of |pot
 EULER_MARGIN = 10.0  # ... and by this many times the Euler step's offset, h M g v (see StateWatch)
 FREE_FORCE_N = 1e-6  # [N or N m] every actuator below this: free flight (a lag tail has decayed)
 ENERGY_CHECK_S = 1.0  # [s] the free-flight energy is checked at most this often (simulated time)
-
-
-def near_ground(physics, reach_s: float, *clearances_m: float) -> list[bool]:
-    """For each clearance: could a pad come within it of the ground in ``reach_s`` at the current
-    speed?"""
-    reach = reach_s * physics.speed_mps()
-    above = physics.altitude_m() - physics.pad_depth_m - physics.ground.top_m
-    lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
-    out = []
-    for clearance in clearances_m:
-        margin = clearance + reach
-        if above >= margin:
-            out.append(False)
-            continue
-        if lowest is None:
-            lowest = physics.pad_clearance_m()
-        out.append(lowest < margin)
-    return out
 
 
 # ---- stability guard --------------------------------------------------------------------------
@@ -185,6 +170,91 @@ def gear_settle_time_s(physics) -> float:
     return SETTLE_TIME_CONSTANTS / min(rates) if rates else 0.0
 
 
+# ---- what coarse flight switches off -------------------------------------------------------------
+
+def lock_gear(physics, locked: bool) -> None:
+    """Hold the landing-gear struts rigid or release them (`Physics.lock_dofs`). Locked, each strut
+    DOF carries an armature of `mjlander.plant.physics.GEAR_LOCK_ARMATURE`: its acceleration under
+    the loads of a flight (a foot's weight under thrust, ~10 N) is ~1e-14 m/s^2, so the feet ride
+    with the hull and the struts' stiffness no longer bounds the step; their velocity is zeroed
+    (lock them at rest). Released, the state goes on unchanged."""
+    physics.lock_dofs(physics.strut_dofs, locked)
+
+
+class Quieting:
+    """The stages of MuJoCo's pipeline that one plant's coarse flight switches off, and back on
+    exactly as they were (the bits it set are its state)."""
+
+    def __init__(self, physics):
+        self.physics = physics
+        self._quieted = 0  # disable bits set by `pipeline`
+        self._actuation_off = False  # set by `actuation`
+
+    def pipeline(self, quiet: bool) -> None:
+        """Switch off (True) the parts of MuJoCo's pipeline that cannot act in coarse flight, far
+        from the ground with the gear locked (`Stepper`), or back on, exactly as they were
+        (False): the sensors (the pads' touch sensors, which read nothing without contact, are
+        read only near the ground) and, where no constraint can act (no self-collision, no
+        equality, no limited joint or tendon but the locked struts), the constraint stage. The
+        numbers of a step do not change (bit for bit, tests/test_stepping.py)."""
+        opt = self.physics.model.opt
+        if quiet:
+            self._quieted = self._quiet_bits & ~opt.disableflags
+            opt.disableflags |= self._quieted
+        else:
+            self.actuation(False)
+            opt.disableflags &= ~self._quieted
+            self._quieted = 0
+
+    def actuation(self, idle: bool) -> None:
+        """Switch MuJoCo's actuation stage off while no actuator can act (`actuation_idle`: a
+        coast), or back on. Off, no actuator force is computed and no activation integrated; idle,
+        every one of them is zero either way, so the numbers do not change (bit for bit)."""
+        opt = self.physics.model.opt
+        bit = int(mujoco.mjtDisableBit.mjDSBL_ACTUATION)
+        if idle == self._actuation_off or (idle and opt.disableflags & bit):
+            return
+        self._actuation_off = idle
+        if idle:
+            opt.disableflags |= bit
+        else:
+            opt.disableflags &= ~bit
+
+    def actuation_idle(self) -> bool:
+        """Can no actuator act until the controls change? Every control and every first-order lag
+        (state and activation) zero, so no thrust and no mass flow; no leak; and no servo (a
+        biased actuator pushes its joint at zero control). Under multi-rate stepping only."""
+        ph = self.physics
+        d = ph.data
+        return (self._no_servo and ph.leak_kgps == 0.0 and not ph.lag_state.any()
+                and not d.ctrl[self._acting].any() and not d.act[self._acting_act].any())
+
+    @functools.cached_property
+    def _acting(self) -> list[int]:
+        """Every actuator but the propellant integrator (whose control the callbacks write)."""
+        return [a for a in range(self.physics.model.nu) if a != self.physics.act_prop]
+
+    @functools.cached_property
+    def _acting_act(self) -> list[int]:
+        m = self.physics.model
+        return [int(m.actuator_actadr[a]) for a in self._acting if m.actuator_actadr[a] >= 0]
+
+    @functools.cached_property
+    def _no_servo(self) -> bool:
+        return not (self.physics.model.actuator_biastype != int(mujoco.mjtBias.mjBIAS_NONE)).any()
+
+    @functools.cached_property
+    def _quiet_bits(self) -> int:
+        ph = self.physics
+        m = ph.model
+        struts = {int(j.id) for j in ph.struts}
+        limited = [j for j in range(m.njnt) if m.jnt_limited[j] and j not in struts]
+        bits = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        if not (ph.self_collision or m.neq or limited or (m.ntendon and m.tendon_limited.any())):
+            bits |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        return bits
+
+
 # ---- the multi-rate stepper ---------------------------------------------------------------------
 
 class Stepper:
@@ -203,6 +273,7 @@ class Stepper:
         self.released_t_s: float | None = None  # when the gear was released
         self.steps = {"coarse": 0, "fine": 0}
         self.settle_s = 0.0 if self.fixed else gear_settle_time_s(physics)
+        self.quieting = Quieting(physics)
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
         veh = physics.scenario.vehicle
         self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
@@ -213,10 +284,10 @@ class Stepper:
         if self.fixed:
             return
         ph = self.physics
-        ph.lock_gear(True)
+        lock_gear(ph, True)
         ph.set_integration(self.sim.coarse_integrator, self.coarse_h)
         ph.set_ground_contact(False)
-        ph.quiet_pipeline(True)
+        self.quieting.pipeline(True)
 
     def advance(self, period_s: float, edges) -> bool:
         """Step through one tick of length period_s, applying each edge at its time. True at
@@ -224,12 +295,12 @@ class Stepper:
         ph = self.physics
         if self.coarse and self._must_release(period_s):
             self.coarse, self.released_t_s = False, float(ph.data.time)
-            ph.quiet_pipeline(False)
-            ph.lock_gear(False)
+            self.quieting.pipeline(False)
+            lock_gear(ph, False)
             ph.set_integration(self.sim.integrator, self.sim.timestep_s)
         one_by_one = False
         if self.coarse:  # a coast: MuJoCo's actuation stage off until a command or edge acts
-            ph.quiet_actuation(not edges and ph.actuation_idle())
+            self.quieting.actuation(not edges and self.quieting.actuation_idle())
         else:
             contact, one_by_one = near_ground(ph, 3.0 * period_s, GROUND_CONTACT_MARGIN_M,
                                               FINE_CLEARANCE_M)
