@@ -1,6 +1,7 @@
 """The layering: the plant (`mjlander`) reaches flight software only through the door
 (`mjlander_controllers.api` and its frame maths, `mjlander_controllers.frames`); paper stacks and
-paper models are named by registry strings and imported on use; no module imports itself back."""
+paper models are named by registry strings and imported on use; no module imports itself back;
+the plant proper (`mjlander.plant`) imports nothing of the loop (sim, campaign, viz, analysis)."""
 
 from __future__ import annotations
 
@@ -109,6 +110,20 @@ def test_plant_sources_import_only_the_door():
             for m, deps in graph.items() if m.startswith("mjlander.")}
     assert {m: d for m, d in hits.items() if d} == {}
     assert "mjlander_controllers.api" in graph["mjlander.sim.simulation"]  # the checker sees the door
+
+
+LOOP_ROOMS = ("mjlander.sim", "mjlander.campaign", "mjlander.viz", "mjlander.analysis")
+
+
+def test_the_plant_imports_nothing_of_the_loop():
+    """Imports go sim -> plant, never back: no module of the plant (`mjlander.plant`) imports the
+    loop, the campaigns, the recordings or the analysis, at module level or in a function."""
+    graph = _graph()
+    hits = {m: sorted(d for d in deps if any(d == r or d.startswith(f"{r}.") for r in LOOP_ROOMS))
+            for m, deps in graph.items() if m == "mjlander.plant" or m.startswith("mjlander.plant.")}
+    assert "mjlander.plant.physics" in hits and "mjlander.plant.callbacks.kernels" in hits
+    assert {m: d for m, d in hits.items() if d} == {}
+    assert "mjlander.plant.physics" in graph["mjlander.sim.simulation"]  # the checker sees sim -> plant
 
 
 _PROBE = """
