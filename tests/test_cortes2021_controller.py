@@ -5,6 +5,7 @@ Theta of Eq. (45) along the Table 2 reference (Remark 2)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -263,8 +264,8 @@ def test_thrust_cut_to_zero_does_not_end_the_flight():
     (at 6.5 s: with C7 the x channel falls toward x' = -0.316 (x - x_d) first)."""
     sc = scenario_mod.load("cortes2021_landing")
     sc = scenario_mod.apply_values(sc, {"initial_state.position_x_r_theta[0]": 1739100.0})
-    sc = sc.with_overrides(sim=scenario_mod.dataclasses.replace(sc.sim, duration_s=8.0),
-                           sensors=scenario_mod.dataclasses.replace(sc.sensors, model="ideal"))
+    sc = sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=8.0),
+                           sensors=dataclasses.replace(sc.sensors, model="ideal"))
     thrust = []
 
     class Thrust(Listener):
@@ -281,7 +282,7 @@ def test_thrust_cut_to_zero_does_not_end_the_flight():
 def test_controller_flies_without_angular_rate_measurements():
     """Three seconds of cortes2021: the rate is NaN in every packet and nothing downstream is NaN."""
     sc = scenario_mod.load("cortes2021")
-    res = Simulation(sc.with_overrides(sim=scenario_mod.dataclasses.replace(sc.sim, duration_s=3.0)),
+    res = Simulation(sc.with_overrides(sim=dataclasses.replace(sc.sim, duration_s=3.0)),
                      seed=0).run()
     assert res.report["outcome"] == "timeout"
     assert np.all(np.isfinite(res.report["final_state"]["r_pci_m"]))

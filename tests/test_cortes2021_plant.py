@@ -4,6 +4,7 @@ Eq. (12), point-mass gravity with the paper's mu, the gravity-gradient torque of
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -91,7 +92,7 @@ def test_gravity_gradient_torque_matches_analytic():
     want = 3.0 * MU_PAPER / np.linalg.norm(r) ** 3 * np.cross(rh, j_world @ rh)
     assert np.linalg.norm(want) > 1e-6
     assert tau == pytest.approx(want, rel=1e-9, abs=1e-15)
-    off = Physics(sc.with_overrides(environment=scenario_mod.dataclasses.replace(
+    off = Physics(sc.with_overrides(environment=dataclasses.replace(
         sc.environment, gravity_gradient_torque=False)))
     assert _torque_on_root(off, q) == pytest.approx(np.zeros(3), abs=1e-15)
     # body x along r_hat: r_hat is a principal axis, no torque

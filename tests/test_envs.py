@@ -17,6 +17,7 @@ import pytest
 from mjlander import campaign
 from mjlander.sim import run_report
 from mjlander import scenario as scenario_mod
+from mjlander.paths import asset_path
 
 PEREGRINE, MARS = "mjlander/Pontani2023Terminal-v0", "mjlander/Canuto2013Mars-v0"
 
@@ -270,7 +271,7 @@ def test_a_sensor_dropout_fault_is_refused_its_nans_fit_no_box(tmp_path):
     gym = pytest.importorskip("gymnasium")
     import mjlander.envs  # noqa: F401
 
-    text = (scenario_mod.asset_path("scenarios", "baseline_peregrine_zem_zev.toml").read_text()
+    text = (asset_path("scenarios", "baseline_peregrine_zem_zev.toml").read_text()
             + '\n[[faults]]\nkind = "sensor_dropout"\ntarget = "rate"\nstart_s = 1.0\n')
     path = tmp_path / "s.toml"
     path.write_text(text)

@@ -15,6 +15,7 @@ import pytest
 from mjlander.sim import faults
 from mjlander.scenario import initial
 from mjlander import scenario
+from mjlander.scenario import loading
 from mjlander.paths import asset_path, project_root
 
 _spec = importlib.util.spec_from_file_location(
@@ -109,7 +110,7 @@ def documented_keys(section: str) -> set[str]:
 def accepted_keys(name: str, where: tuple, monkeypatch) -> set[str]:
     """The keys the loader allows in that table, read from its error for an unknown one."""
     path = asset_path("scenarios", f"{name}.toml")
-    real = scenario._read_toml
+    real = loading._read_toml
     data = copy.deepcopy(real(path))
     table = data
     fill = {"faults": [{"kind": "propellant_leak", "magnitude": 0.1}],
@@ -120,7 +121,7 @@ def accepted_keys(name: str, where: tuple, monkeypatch) -> set[str]:
             table[key] = copy.deepcopy(fill.get(key, {}))
         table = table[key]
     table["zz_unknown"] = 1.0
-    monkeypatch.setattr(scenario, "_read_toml", lambda p: data if p == path else real(p))
+    monkeypatch.setattr(loading, "_read_toml", lambda p: data if p == path else real(p))
     with pytest.raises(scenario.ScenarioError) as exc:
         scenario.load(name)
     match = re.search(r"zz_unknown: (?:unknown key|not a key of kind .*) \(allowed: ([^)]*)\)",

@@ -127,7 +127,7 @@ def select(scenarios: Iterable[str] = (), directory: Path | None = None,
 
 def _relative(scenario: str, directory: Path) -> str:
     """A scenario path as the golden folder records it: relative to that folder."""
-    from mjlander.scenario import _is_path
+    from mjlander.scenario.loading import _is_path
 
     if not _is_path(scenario):
         return scenario
@@ -153,10 +153,11 @@ def run_case(case: Case, member: int | None = None, directory: Path | None = Non
     runs) makes a deliberate change (benchmarks/golden_consistency.py). A controller that needs a
     missing extra raises `MissingExtra`."""
     from mjlander import scenario as scenario_mod
+    from mjlander.scenario.loading import _is_path
     from mjlander.sim.simulation import Simulation
 
     source = case.scenario
-    if directory is not None and scenario_mod._is_path(source):
+    if directory is not None and _is_path(source):
         source = str(directory / source)
     sc = scenario_mod.load(source)
     if case.stepping is not None:

@@ -17,7 +17,7 @@ import numpy as np
 from mjlander_controllers import frames
 
 from mjlander.plant.planets import Planet, surface_point
-from mjlander.scenario import _f
+from mjlander.scenario.binding import _f
 
 Vector = tuple[float, float, float]
 MAX_ALTITUDE_M = 1e8  # [m] past the Moon's Hill sphere (6e7 m): no descent starts farther out
