@@ -3,7 +3,7 @@ factor, a few seeds each; the outcomes and touchdown speeds as a table.
 
     python examples/fault_study.py [--seeds N] [--quick]
 
-A fault is data: the scenario's ``faults`` take `mjlander.sim.faults.parse` of the entries a
+A fault is data: the scenario's ``faults`` take `mjlander.scenario.faults.parse` of the entries a
 ``[[faults]]`` table would hold (here ``thrust_scale`` on ``main_engine``, from t = 0); the plant
 applies it, the flight software (hover50's ``hover_descent``) only sees its effect. Runs in this
 process with `mjlander.sim.Simulation`. Default: factors 1.0 to 0.3, 3 seeds; ``--quick``: 1.0
@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import argparse
 
-from mjlander.sim import faults, preflight
+from mjlander.sim import preflight
 from mjlander import scenario
+from mjlander.scenario import faults
 from mjlander.sim.simulation import Simulation
 
 

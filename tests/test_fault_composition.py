@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from mjlander.sim import faults
 from mjlander.plant.actuators import Edge
-from mjlander.sim.faults import Fault
+from mjlander.scenario.faults import KINDS, Fault
 from mjlander.plant.physics import Physics
 from mjlander.plant.sensors import make as make_sensors
 
@@ -54,7 +54,7 @@ PAIRS = [(a, b) for group in GROUPS for a, b in itertools.product(group, repeat=
 
 
 def test_every_kind_that_shares_a_target_is_paired():
-    assert sorted({k for pair in PAIRS for k in pair}) == sorted(faults.KINDS)
+    assert sorted({k for pair in PAIRS for k in pair}) == sorted(KINDS)
 
 
 def _faults(pair, layout) -> tuple[Fault, Fault]:

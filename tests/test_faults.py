@@ -20,7 +20,7 @@ from scipy.integrate import quad
 from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
-from mjlander.sim.faults import Fault
+from mjlander.scenario.faults import Fault
 from mjlander.sim.run_report import deterministic, validate
 from mjlander.scenario import ScenarioError
 from mjlander.sim.simulation import Listener, Simulation

@@ -164,7 +164,7 @@ def test_any_scenario_file_exits_0_1_or_2_with_a_whole_report_or_none(raw, capsy
 
 # ---- the newer tables: [[faults]], [terrain] of kind planet, [target], dispersion specs ----------
 
-from mjlander.sim.faults import KINDS as FAULT_KINDS  # noqa: E402
+from mjlander.scenario.faults import KINDS as FAULT_KINDS  # noqa: E402
 
 EXTENDED_EXAMPLES = 200
 FAULT_TARGETS = ["jets", "jet_01", "jet_12", "jet_99", "engines", "main_engine", "engine_2",

@@ -12,7 +12,7 @@ import typing
 
 import pytest
 
-from mjlander.sim import faults
+from mjlander.scenario import faults
 from mjlander.scenario import initial
 from mjlander import scenario
 from mjlander.scenario import loading

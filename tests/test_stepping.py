@@ -526,7 +526,7 @@ def test_the_basilisk_benchmark_says_so_without_basilisk():
 # ---- many, coincident and near-tick edges ---------------------------------------------------------
 
 def _scale_one(starts, duration_s=0.01):
-    from mjlander.sim.faults import Fault
+    from mjlander.scenario.faults import Fault
     return tuple(Fault("jet_thrust_scale", "jets", start_s=s, duration_s=duration_s, magnitude=1.0)
                  for s in starts)
 

@@ -7,15 +7,15 @@ stop conditions. Every number in a scenario file cites its source or says ``# as
 Bad input raises `ScenarioError` with one line naming the file and the key.
 
 The package's modules: `schema` (a dataclass per table, `Scenario` the whole), `sensors` (the
-``[sensors]`` tables), `binding` (the typed TOML table -> dataclass binder), `loading` (files -> a
-validated `Scenario`), `dispersions` (``[dispersions]`` and the path tools), `initial` (the
-``[initial_state]`` kinds), `sites` (landing sites) and `references` (published results); the
-``[[faults]]`` entries are `mjlander.sim.faults.Fault`. The names below are the ones the rest of
-mjlander uses.
+``[sensors]`` tables), `faults` (the ``[[faults]]`` entries), `binding` (the typed TOML table ->
+dataclass binder), `loading` (files -> a validated `Scenario`), `dispersions` (``[dispersions]``
+and the path tools), `initial` (the ``[initial_state]`` kinds), `sites` (landing sites) and
+`references` (published results). The names below are the ones the rest of mjlander uses.
 """
 
 from mjlander.scenario.binding import ScenarioError
 from mjlander.scenario.dispersions import DISPERSION_KINDS, dispersible_paths, locate
+from mjlander.scenario.faults import Fault
 from mjlander.scenario.loading import (apply_values, keyed, load, reference_path, scenario_path,
                                        shipped, shipped_text)
 from mjlander.scenario.schema import (INTEGRATORS, TARGET_RANGES, Aero, Atmosphere,
@@ -25,7 +25,6 @@ from mjlander.scenario.schema import (INTEGRATORS, TARGET_RANGES, Aero, Atmosphe
 from mjlander.scenario.sensors import (INSTRUMENTS, Altimeter, Imu, Lidar, Sensors, StarTracker,
                                        Velocimeter)
 from mjlander.scenario.sites import Site
-from mjlander.sim.faults import Fault
 
 __all__ = [
     # the schema: a dataclass per table, and the types of Scenario's fields

@@ -1,6 +1,7 @@
 """The generic, type-driven binder: a TOML table -> a frozen dataclass, each key checked against
-its field's type hint and the range `_f` puts in the field's metadata. The scenario's tables and
-its ``[dispersions]`` (`mjlander.scenario.dispersions`) are read through it.
+its field's type hint and the range `_f` puts in the field's metadata. The scenario's tables, its
+``[[faults]]`` entries (`mjlander.scenario.faults`) and its ``[dispersions]``
+(`mjlander.scenario.dispersions`) are read through it.
 
 Bad input raises `ScenarioError` with one line naming the file and the key.
 """

@@ -11,8 +11,8 @@ import typing
 from typing import Any
 
 from mjlander.scenario.binding import ScenarioError, _check_keys, _typed
+from mjlander.scenario.faults import VECTOR as FAULT_VECTOR
 from mjlander.scenario.schema import TARGET_RANGES, Dispersion, Scenario
-from mjlander.sim.faults import VECTOR as FAULT_VECTOR
 
 DISPERSION_KINDS = ("normal", "uniform", "sphere")
 _DISPERSION_KEYS = {"normal": ({"sigma"}, {"mean", "low", "high"}),

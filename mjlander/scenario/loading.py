@@ -21,13 +21,13 @@ from mjlander.registry import INITIAL_STATES, SENSOR_MODELS
 from mjlander.scenario import sites
 from mjlander.scenario.binding import ScenarioError, _build, _check_keys, _deep_merge, _read_toml, _typed
 from mjlander.scenario.dispersions import locate, parse_dispersions, set_path
+from mjlander.scenario.faults import check as check_fault, parse as parse_faults
 from mjlander.scenario.schema import (ATMOSPHERES, HEIGHTFIELD_ONLY, INTEGRATORS,
                                       MULTIRATE_INTEGRATORS, STEPPINGS, TARGET_RANGES, TERRAINS,
                                       ControllerSpec, Environment, InitialState, Scenario,
                                       Sim, Terrain, Touchdown, Vehicle)
 from mjlander.scenario.sensors import Sensors
 from mjlander.scenario.sites import Site
-from mjlander.sim.faults import FaultSpecError, check as check_fault, parse as parse_faults
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
@@ -115,10 +115,7 @@ def load(name_or_path: str | Path) -> Scenario:
                 raise ScenarioError(f"{where}: terrain.{key}: not a key of kind 'planet' (it draws "
                                     "craters and rocks from crater_density_scale, rock_abundance "
                                     "and their diameter ranges)")
-    try:
-        sc = dataclasses.replace(sc, faults=parse_faults(data.get("faults", [])))
-    except FaultSpecError as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
+    sc = dataclasses.replace(sc, faults=parse_faults(data.get("faults", []), where))
     if "target" in data:
         sc = dataclasses.replace(sc, target=_target(data["target"], sc.environment.planet, where))
     sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
@@ -266,10 +263,7 @@ def validate(sc: Scenario, where: str) -> None:
         raise ScenarioError(f"{where}: sensors.lidar: rows and cols need 1..512, got "
                             f"{lid.rows} x {lid.cols}")
     for i, fault in enumerate(sc.faults):
-        try:
-            check_fault(fault, f"faults[{i}]")
-        except FaultSpecError as exc:
-            raise ScenarioError(f"{where}: {exc}") from None
+        check_fault(fault, f"faults[{i}]", where)
     scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")

@@ -16,9 +16,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mjlander.scenario.binding import ScenarioError, _f
+from mjlander.scenario.faults import Fault
 from mjlander.scenario.sensors import Sensors
 from mjlander.scenario.sites import Site
-from mjlander.sim.faults import Fault
 
 
 @dataclass(frozen=True)

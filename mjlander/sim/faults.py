@@ -1,37 +1,6 @@
-"""Fault injection: a scenario's ``[[faults]]`` entries, checked on load, and their schedule in a run.
-
-A fault acts in the plant (the actuator layer and the compiled callbacks, through `Physics`) or in
-the sensor model, never in flight software: a controller learns of one only through what it
-senses. Kinds (``target`` names what it hits; ``magnitude``, ``vector`` how much):
-
-====================  =========================================  ====================================
-kind                  target                                     effect
-====================  =========================================  ====================================
-jet_stuck_closed      a jet (``jet_03``) or ``jets``             valve held closed, commands ignored
-jet_stuck_open        a jet or ``jets``                          valve held open (blowdown thrust)
-jet_thrust_scale      a jet or ``jets``                          thrust x magnitude (0..1)
-valve_lag             a jet or ``jets``                          valve time constant = magnitude [s]
-thrust_scale          ``engines``, ``main_engine``, ``engine_N``  thrust x magnitude (0..1)
-engine_out            an engine or ``engines``                   thrust 0 (no flow)
-throttle_stuck        an engine or ``engines``                   throttle held at its value at onset
-gimbal_stuck          ``gimbal``                                 hinges locked at their angles
-thrust_misalignment   an engine or ``engines``                   thrust axis turned by ``vector``
-                                                                 (rotation vector, body axes [rad])
-propellant_leak       ``vehicle``                                extra flow = magnitude [kg/s]
-com_offset            ``vehicle``                                CoM moved by ``vector`` (body, [m])
-sensor_frozen         ``all``                                    the last packet before onset repeated
-sensor_dropout        ``position`` | ``velocity`` | ``attitude``  the channel NaN
-                      | ``rate`` | ``all``
-sensor_bias           a channel                                  + ``vector`` (m, m/s, rotation
-                                                                 vector [rad] in body axes, rad/s)
-sensor_noise_scale    a channel or ``all``                       the error from the truth x magnitude
-====================  =========================================  ====================================
-
-Onset: at ``start_s``, or at the first control tick below ``start_altitude_m`` (the CoM above the
-reference sphere) or whose previous command reported telemetry ``phase`` = ``start_phase``; then
-after ``delay_s``. It lasts ``duration_s`` (default: the rest of the flight). A time onset and end
-inside a tick are switching edges: multi-rate stepping cuts its steps there (the fixed reference
-rounds them to its step). Sensor faults act on the packets of the ticks within [onset, end).
+"""Fault injection in a run: the schedule of a scenario's ``[[faults]]`` entries (their kinds and
+keys, read and checked on load: `mjlander.scenario.faults`): triggers at the control ticks,
+sensor faults on the packets, plant faults as changes to the plant at their edges.
 
 Faults compose. Any number may act on one target at once, and each onset or end sets the
 target's value again from every fault acting then, never back to the nominal value while another
@@ -52,176 +21,23 @@ still acts:
 - sensor faults act on each packet in a fixed order whatever the entries' order: the freeze
   (overlapping freezes are one, repeating the packet before the first), the noise scales (they
   multiply), the biases (they add), the dropouts (NaN wins).
-
-Each run draws from its own seed whether each fault happens (``probability``) and, with ``pick_one``,
-one member of a group target; the run report's ``faults`` block says what was drawn and when each
-became active. Onset, duration and magnitude are dispersed like any scenario value
-(``[dispersions."faults[0].start_s"]``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
 
 from mjlander.plant.actuators import snap
+from mjlander.scenario.faults import CHANNELS, DEFAULT_TARGET, JET_KINDS, SENSOR_KINDS, VECTOR, Fault
 
 
 class FaultSpecError(ValueError):
-    """A ``[[faults]]`` entry with a bad key or value (the message starts with its key)."""
-
-
-def _r(lo: float, hi: float, default: float) -> Any:
-    return field(default=default, metadata={"range": (lo, hi, False)})
-
-
-@dataclass(frozen=True)
-class Fault:
-    """One ``[[faults]]`` entry (see the module for the kinds).
-
-    Attributes:
-        kind: what fails: one of `KINDS` (the module's table says what each does).
-        target: what it hits: a jet (``jet_03``), ``jets``, an engine, ``engines``, ``gimbal``,
-            ``vehicle`` or a sensor channel (default by kind).
-        start_s: onset time (a time trigger).
-        start_altitude_m: onset at the first tick with the CoM below this altitude (an altitude
-            trigger).
-        start_phase: onset at the first tick after the controller's telemetry reports this
-            ``phase``.
-        delay_s: onset this long after the trigger.
-        duration_s: how long it acts (default: the rest of the flight).
-        magnitude: how much, by kind: a factor 0-1 (thrust scales), a time constant [s] (valve_lag),
-            a flow [kg/s] (propellant_leak), a factor (sensor_noise_scale).
-        vector: by kind: a rotation vector [rad] (thrust_misalignment), a CoM offset [m]
-            (com_offset), a bias in the channel's unit (sensor_bias).
-        probability: chance that a run draws the fault, from its seed.
-        pick_one: a group target: one member drawn per run.
-    """
-
-    kind: str
-    target: str = ""
-    start_s: float = _r(0.0, 1e6, 0.0)
-    start_altitude_m: float = math.nan  # trigger: below this altitude (unset: nan)
-    start_phase: int = -1  # trigger: the controller's telemetry phase (unset: -1)
-    delay_s: float = _r(0.0, 1e6, 0.0)
-    duration_s: float = _r(0.0, math.inf, math.inf)  # default: to the end of the flight
-    magnitude: float = math.nan
-    vector: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    probability: float = _r(0.0, 1.0, 1.0)
-    pick_one: bool = False  # a group target: one member drawn per run
-
-    def __post_init__(self):
-        if not self.target and self.kind in DEFAULT_TARGET:
-            object.__setattr__(self, "target", DEFAULT_TARGET[self.kind])
-
-    @property
-    def trigger(self) -> str:
-        if not math.isnan(self.start_altitude_m):
-            return "altitude"
-        return "phase" if self.start_phase >= 0 else "time"
-
-
-JET_KINDS = ("jet_stuck_closed", "jet_stuck_open", "jet_thrust_scale", "valve_lag")
-ENGINE_KINDS = ("thrust_scale", "engine_out", "throttle_stuck", "thrust_misalignment")
-VEHICLE_KINDS = ("gimbal_stuck", "propellant_leak", "com_offset")
-SENSOR_KINDS = ("sensor_frozen", "sensor_dropout", "sensor_bias", "sensor_noise_scale")
-KINDS = JET_KINDS + ENGINE_KINDS + VEHICLE_KINDS + SENSOR_KINDS
-HOLDS = {"jet_stuck_closed": 0.0, "jet_stuck_open": 1.0, "throttle_stuck": None}  # ctrl held
-CHANNELS = {"position": "r_pci_m", "velocity": "v_pci_mps", "attitude": "q_pci_wxyz",
-            "rate": "omega_body_radps"}
-MAGNITUDE = {"jet_thrust_scale": (0.0, 1.0), "thrust_scale": (0.0, 1.0), "valve_lag": (1e-3, 10.0),
-             "propellant_leak": (0.0, 1e3), "sensor_noise_scale": (0.0, 1e3)}
-VECTOR = {"thrust_misalignment": 0.5, "com_offset": 10.0, "sensor_bias": math.inf}  # max |vector|
-DEFAULT_TARGET = {"gimbal_stuck": "gimbal", "propellant_leak": "vehicle", "com_offset": "vehicle",
-                  "sensor_frozen": "all", "sensor_dropout": "all", "sensor_noise_scale": "all"}
-_TYPES = {"kind": str, "target": str, "start_s": float, "start_altitude_m": float,
-          "start_phase": int, "delay_s": float, "duration_s": float, "magnitude": float,
-          "vector": tuple, "probability": float, "pick_one": bool}
-
-
-def parse(entries: Any) -> tuple[Fault, ...]:
-    """``[[faults]]`` (a list of tables) -> checked `Fault`s; FaultSpecError names the key
-    (``faults[1].magnitude: ...``)."""
-    if not isinstance(entries, list):
-        raise FaultSpecError("faults: expected an array of tables ([[faults]])")
-    out = []
-    for i, table in enumerate(entries):
-        name = f"faults[{i}]"
-        if not isinstance(table, dict):
-            raise FaultSpecError(f"{name}: expected a table ([[faults]])")
-        for key in table:
-            if key not in _TYPES:
-                raise FaultSpecError(f"{name}.{key}: unknown key (allowed: {', '.join(_TYPES)})")
-        if "kind" not in table:
-            raise FaultSpecError(f"{name}.kind: required key missing (one of {', '.join(KINDS)})")
-        triggers = [k for k in ("start_s", "start_altitude_m", "start_phase") if k in table]
-        if len(triggers) > 1:
-            raise FaultSpecError(f"{name}.{triggers[1]}: give one of start_s, start_altitude_m, "
-                                 f"start_phase (also given: {triggers[0]})")
-        values = {k: _typed(v, _TYPES[k], f"{name}.{k}") for k, v in table.items()}
-        fault = Fault(**values)
-        check(fault, name)
-        out.append(fault)
-    return tuple(out)
-
-
-def _typed(value: Any, typ: type, name: str) -> Any:
-    if typ is tuple:
-        if not isinstance(value, list) or len(value) != 3:
-            raise FaultSpecError(f"{name}: expected a list of 3 numbers, got {value!r}")
-        return tuple(_typed(v, float, f"{name}[{k}]") for k, v in enumerate(value))
-    if typ is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise FaultSpecError(f"{name}: expected a finite number, got {value!r}")
-        return float(value)
-    if not isinstance(value, typ) or (typ is int and isinstance(value, bool)):
-        raise FaultSpecError(f"{name}: expected {typ.__name__}, got {value!r}")
-    return value
-
-
-def check(f: Fault, name: str) -> None:
-    """What a fault's kind asks of its keys (also run on dispersed values)."""
-    if f.kind not in KINDS:
-        raise FaultSpecError(f"{name}.kind: '{f.kind}' not one of {', '.join(KINDS)}")
-    for fld in dataclasses.fields(Fault):
-        if "range" not in fld.metadata:
-            continue
-        lo, hi, _ = fld.metadata["range"]
-        value = getattr(f, fld.name)
-        if not lo <= value <= hi:
-            raise FaultSpecError(f"{name}.{fld.name}: {value} outside [{lo}, {hi}]")
-    if f.start_phase < -1 or (f.start_altitude_m < 0.0):
-        raise FaultSpecError(f"{name}.{'start_phase' if f.start_phase < -1 else 'start_altitude_m'}"
-                             ": must be >= 0")
-    if f.kind in MAGNITUDE:
-        lo, hi = MAGNITUDE[f.kind]
-        if math.isnan(f.magnitude):
-            raise FaultSpecError(f"{name}.magnitude: required for kind '{f.kind}' ([{lo}, {hi}])")
-        if not lo <= f.magnitude <= hi:
-            raise FaultSpecError(f"{name}.magnitude: {f.magnitude} outside [{lo}, {hi}] for '{f.kind}'")
-    elif not math.isnan(f.magnitude):
-        raise FaultSpecError(f"{name}.magnitude: kind '{f.kind}' takes no magnitude")
-    size = math.sqrt(sum(x * x for x in f.vector))
-    if f.kind in VECTOR:
-        if size == 0.0 or size > VECTOR[f.kind]:
-            raise FaultSpecError(f"{name}.vector: need 0 < |vector| <= {VECTOR[f.kind]} for "
-                                 f"'{f.kind}', got {list(f.vector)}")
-    elif size:
-        raise FaultSpecError(f"{name}.vector: kind '{f.kind}' takes no vector")
-    if f.kind in SENSOR_KINDS:
-        allowed = ("all",) if f.kind == "sensor_frozen" else tuple(CHANNELS) + (
-            () if f.kind == "sensor_bias" else ("all",))
-        if f.target not in allowed:
-            raise FaultSpecError(f"{name}.target: '{f.target}' not one of {', '.join(allowed)}")
-    elif f.kind in DEFAULT_TARGET and f.target != DEFAULT_TARGET[f.kind]:
-        raise FaultSpecError(f"{name}.target: '{f.target}': kind '{f.kind}' acts on "
-                             f"'{DEFAULT_TARGET[f.kind]}'")
-    elif not f.target:
-        raise FaultSpecError(f"{name}.target: required for kind '{f.kind}'")
+    """A ``[[faults]]`` entry whose target this vehicle lacks (the message starts with its key)."""
 
 
 def members(f: Fault, physics) -> list[str]:
@@ -485,6 +301,7 @@ class Schedule:
         return [it.report() for it in self.items]
 
 
+HOLDS = {"jet_stuck_closed": 0.0, "jet_stuck_open": 1.0, "throttle_stuck": None}  # ctrl held
 SCALE_KINDS = ("jet_thrust_scale", "thrust_scale", "engine_out")
 SENSOR_ORDER = ("sensor_frozen", "sensor_noise_scale", "sensor_bias", "sensor_dropout")
 
