@@ -57,7 +57,7 @@ def test_every_field_is_documented_in_its_docstring(cls):
 
 def test_an_undocumented_field_is_caught():
     @dataclasses.dataclass(frozen=True)
-    class Sim(scenario.Sim):
+    class Sim(scenario.SimSettings):
         """Sim with one key more.
 
         Attributes:

@@ -20,8 +20,8 @@ from mjlander.scenario.loading import (apply_values, keyed, load, reference_path
                                        shipped, shipped_text)
 from mjlander.scenario.schema import (INTEGRATORS, TARGET_RANGES, Aero, Atmosphere,
                                       ControllerSpec, Despin, Dispersion, Environment,
-                                      InitialState, Jets, MainEngine, Scenario, Sim,
-                                      Terrain, Touchdown, Vehicle, check_duration)
+                                      InitialState, Jets, MainEngine, Scenario, SimSettings,
+                                      Terrain, TouchdownLimits, Vehicle, check_duration)
 from mjlander.scenario.sensors import (INSTRUMENTS, Altimeter, Imu, Lidar, Sensors, StarTracker,
                                        Velocimeter)
 from mjlander.scenario.sites import Site
@@ -29,7 +29,7 @@ from mjlander.scenario.sites import Site
 __all__ = [
     # the schema: a dataclass per table, and the types of Scenario's fields
     "Scenario", "Vehicle", "MainEngine", "Jets", "Despin", "Aero", "Environment", "Atmosphere",
-    "InitialState", "ControllerSpec", "Sim", "Touchdown", "Terrain", "Sensors",
+    "InitialState", "ControllerSpec", "SimSettings", "TouchdownLimits", "Terrain", "Sensors",
     "Imu", "StarTracker", "Altimeter", "Velocimeter", "Lidar", "Dispersion", "Site", "Fault",
     "INSTRUMENTS", "INTEGRATORS", "TARGET_RANGES", "DISPERSION_KINDS",
     # loading and checking

@@ -25,7 +25,7 @@ from mjlander.scenario.faults import check as check_fault, parse as parse_faults
 from mjlander.scenario.schema import (ATMOSPHERES, HEIGHTFIELD_ONLY, INTEGRATORS,
                                       MULTIRATE_INTEGRATORS, STEPPINGS, TARGET_RANGES, TERRAINS,
                                       ControllerSpec, Environment, InitialState, Scenario,
-                                      Sim, Terrain, Touchdown, Vehicle)
+                                      SimSettings, Terrain, TouchdownLimits, Vehicle)
 from mjlander.scenario.sensors import Sensors
 from mjlander.scenario.sites import Site
 
@@ -103,8 +103,8 @@ def load(name_or_path: str | Path) -> Scenario:
         environment=_build(Environment, data.get("environment", {}), "environment", where),
         initial_state=_initial_state(data.get("initial_state", {}), where),
         controller=ControllerSpec(controller["name"], dict(controller.get("params", {}))),
-        sim=_build(Sim, data.get("sim", {}), "sim", where),
-        touchdown=_build(Touchdown, data.get("touchdown", {}), "touchdown", where),
+        sim=_build(SimSettings, data.get("sim", {}), "sim", where),
+        touchdown=_build(TouchdownLimits, data.get("touchdown", {}), "touchdown", where),
         terrain=_build(Terrain, data.get("terrain", {}), "terrain", where),
         sensors=_build(Sensors, data.get("sensors", {}), "sensors", where),
         source=where,

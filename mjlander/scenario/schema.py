@@ -209,7 +209,7 @@ class ControllerSpec:
 
 
 @dataclass(frozen=True)
-class Sim:
+class SimSettings:
     """Steps and stop conditions. ``stepping = "multirate"`` (`mjlander.sim.stepping`): far from the
     ground the landing gear is locked and the steps are control_period_s / coarse_steps_per_period
     long with ``coarse_integrator``, cut at every switching edge; near the ground, and while settling,
@@ -299,7 +299,7 @@ HEIGHTFIELD_ONLY = ("crater_count", "crater_max_radius_m", "rock_count", "rock_m
 
 
 @dataclass(frozen=True)
-class Touchdown:
+class TouchdownLimits:
     """``[touchdown]``: the thresholds the verdict is drawn against (first match wins: crashed,
     tipped_over, crashed on the hull, hard_landing, landed).
 
@@ -384,8 +384,8 @@ class Scenario:
     environment: Environment
     initial_state: InitialState
     controller: ControllerSpec
-    sim: Sim
-    touchdown: Touchdown
+    sim: SimSettings
+    touchdown: TouchdownLimits
     terrain: Terrain = Terrain()
     sensors: Sensors = Sensors()
     source: str = ""  # file the scenario came from
@@ -408,7 +408,7 @@ class Scenario:
 
 def check_duration(duration_s: float, where: str = "--duration") -> float:
     """A duration override within the range ``sim.duration_s`` has in a scenario file."""
-    lo, hi, _ = {f.name: f for f in dataclasses.fields(Sim)}["duration_s"].metadata["range"]
+    lo, hi, _ = {f.name: f for f in dataclasses.fields(SimSettings)}["duration_s"].metadata["range"]
     if not lo < duration_s <= hi:  # also rejects nan and inf
         raise ScenarioError(f"{where}: must be in ({lo}, {hi}] s, got {duration_s}")
     return duration_s

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mjlander.scenario import sites
-from mjlander.scenario import Touchdown as Thresholds
+from mjlander.scenario import TouchdownLimits as Thresholds
 from mjlander.scenario.sites import Site
 
 OUTCOMES = ("landed", "hard_landing", "tipped_over", "crashed")
