@@ -58,6 +58,17 @@ def _walk_dispersions(table: dict, keys: list[str], sc: "Scenario", where: str,
 
 
 def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Dispersion:
+    """One leaf table ``t`` of ``[dispersions]`` (``name``: its key) -> the checked `Dispersion` of
+    the value at ``path``."""
+    kind, sigma, mean, low, high = _offset_law(t, name, where)
+    value, fld, size = _nominal(sc, path, kind, name, where)
+    _check_reach(path, value, fld, kind, low, high, name, where)
+    return Dispersion(path, kind, sigma, mean, low, high, size)
+
+
+def _offset_law(t: dict, name: str, where: str) -> tuple[str, float, float, float, float]:
+    """A leaf table's kind and its keys (sigma, mean, low, high: defaults filled in), checked: a
+    truncation that holds some probability."""
     kind = _typed(t["kind"], str, f"{name}.kind", where)
     if kind not in DISPERSION_KINDS:
         raise ScenarioError(f"{where}: {name}.kind: '{kind}' not one of {DISPERSION_KINDS}")
@@ -84,6 +95,12 @@ def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Di
         if not ok:
             raise ScenarioError(f"{where}: {name}.low: truncation [{low}, {high}] holds no "
                                 f"probability of normal(mean {mean}, sigma {sigma})")
+    return kind, sigma, mean, low, high
+
+
+def _nominal(sc: "Scenario", path: str, kind: str, name: str, where: str) -> tuple[Any, Any, int]:
+    """The scenario's value at ``path``, its dataclass field (or None) and how many numbers it
+    holds: a real number or a list of them, set, and one whose change takes effect."""
     try:
         value, typ, fld = locate(sc, path)
     except ValueError as exc:
@@ -101,6 +118,13 @@ def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Di
                             f"{size} component(s)")
     if (problem := _no_effect(sc, path, value)) is not None:
         raise ScenarioError(f"{where}: {name}: {problem}")
+    return value, fld, size
+
+
+def _check_reach(path: str, value: Any, fld: Any, kind: str, low: float, high: float, name: str,
+                 where: str) -> None:
+    """Nominal + low and nominal + high within the allowed range of the key at ``path`` (its
+    field's, or `TARGET_RANGES`'), where it has one."""
     if fld is not None and "range" in fld.metadata:
         bounds = fld.metadata["range"]
     elif path.startswith("target.") and path[7:] in TARGET_RANGES:
@@ -116,7 +140,6 @@ def _dispersion(t: dict, path: str, name: str, sc: "Scenario", where: str) -> Di
                     raise ScenarioError(f"{where}: {name}.{key}: nominal {x} + {offset} = {y} "
                                         f"outside '{path}''s range "
                                         f"{'(' if lo_open else '['}{lo}, {hi}]")
-    return Dispersion(path, kind, sigma, mean, low, high, size)
 
 
 def _no_effect(sc: "Scenario", path: str, value: Any) -> str | None:

@@ -56,6 +56,8 @@ def shipped_text(name: str) -> str:
 
 
 def load(name_or_path: str | Path) -> Scenario:
+    """The scenario of a shipped name (``hover50``) or a .toml path: read, each table bound and
+    checked, then `validate`d."""
     path = scenario_path(name_or_path)
     if not path.is_file() and path.parent == asset_path("scenarios"):
         from mjlander.terminal import did_you_mean
@@ -73,28 +75,8 @@ def load(name_or_path: str | Path) -> Scenario:
             raise ScenarioError(f"{where}: {section}: expected a table ([{section}]), got {table!r}")
     head = data.get("scenario", {})
     _check_keys(head, {"name", "description", "reference"}, "scenario", where)
-    vehicle_table = dict(data.get("vehicle", {}))
-    model = vehicle_table.get("model")
-    if not isinstance(model, str):
-        raise ScenarioError(f"{where}: vehicle.model: required string (e.g. 'peregrine')")
-    if _is_path(model):  # a vehicle folder of the scenario's own
-        vehicle_table["model"] = model = str(local_path(where, "vehicle.model", model))
-    vehicle_file = asset_path(model, "vehicle.toml")
-    if not os.path.lexists(vehicle_file):
-        raise ScenarioError(f"{where}: vehicle.model: no vehicle '{model}' ({vehicle_file} missing)")
-    if not vehicle_file.resolve().is_relative_to(vehicle_file.parent.resolve()):
-        raise ScenarioError(f"{where}: vehicle.model: {vehicle_file} is a symlink out of its "
-                            "folder; not read")
-    base = _read_toml(vehicle_file).get("vehicle", {})
-    if not isinstance(base, dict):
-        raise ScenarioError(f"{vehicle_file}: vehicle: expected a table ([vehicle])")
-    merged = _deep_merge(base, vehicle_table)
-    controller = data.get("controller", {})
-    _check_keys(controller, {"name", "params"}, "controller", where)
-    if not isinstance(controller.get("name"), str):
-        raise ScenarioError(f"{where}: controller.name: required string")
-    if not isinstance(controller.get("params", {}), dict):
-        raise ScenarioError(f"{where}: controller.params: expected a table")
+    merged = _vehicle_table(data.get("vehicle", {}), where)
+    controller = _controller(data.get("controller", {}), where)
     sc = Scenario(
         name=_typed(head.get("name", path.stem), str, "scenario.name", where),
         reference=_typed(head.get("reference", ""), str, "scenario.reference", where),
@@ -102,7 +84,7 @@ def load(name_or_path: str | Path) -> Scenario:
         vehicle=_build(Vehicle, merged, "vehicle", where),
         environment=_build(Environment, data.get("environment", {}), "environment", where),
         initial_state=_initial_state(data.get("initial_state", {}), where),
-        controller=ControllerSpec(controller["name"], dict(controller.get("params", {}))),
+        controller=controller,
         sim=_build(SimSettings, data.get("sim", {}), "sim", where),
         touchdown=_build(TouchdownLimits, data.get("touchdown", {}), "touchdown", where),
         terrain=_build(Terrain, data.get("terrain", {}), "terrain", where),
@@ -120,6 +102,45 @@ def load(name_or_path: str | Path) -> Scenario:
         sc = dataclasses.replace(sc, target=_target(data["target"], sc.environment.planet, where))
     sc = dataclasses.replace(sc, dispersions=parse_dispersions(data.get("dispersions", {}), sc, where))
     sc = dataclasses.replace(sc, environment=_gravity_field(sc.environment, where))
+    _check_reference(sc, where)
+    validate(sc, where)
+    return sc
+
+
+def _vehicle_table(table: dict, where: str) -> dict:
+    """``[vehicle]`` over the ``vehicle.toml`` of the vehicle it names (a shipped one, or a folder
+    of the scenario's own, kept as its resolved path)."""
+    vehicle_table = dict(table)
+    model = vehicle_table.get("model")
+    if not isinstance(model, str):
+        raise ScenarioError(f"{where}: vehicle.model: required string (e.g. 'peregrine')")
+    if _is_path(model):  # a vehicle folder of the scenario's own
+        vehicle_table["model"] = model = str(local_path(where, "vehicle.model", model))
+    vehicle_file = asset_path(model, "vehicle.toml")
+    if not os.path.lexists(vehicle_file):
+        raise ScenarioError(f"{where}: vehicle.model: no vehicle '{model}' ({vehicle_file} missing)")
+    if not vehicle_file.resolve().is_relative_to(vehicle_file.parent.resolve()):
+        raise ScenarioError(f"{where}: vehicle.model: {vehicle_file} is a symlink out of its "
+                            "folder; not read")
+    base = _read_toml(vehicle_file).get("vehicle", {})
+    if not isinstance(base, dict):
+        raise ScenarioError(f"{vehicle_file}: vehicle: expected a table ([vehicle])")
+    return _deep_merge(base, vehicle_table)
+
+
+def _controller(controller: dict, where: str) -> ControllerSpec:
+    """``[controller]``: a name and a table of parameters."""
+    _check_keys(controller, {"name", "params"}, "controller", where)
+    if not isinstance(controller.get("name"), str):
+        raise ScenarioError(f"{where}: controller.name: required string")
+    if not isinstance(controller.get("params", {}), dict):
+        raise ScenarioError(f"{where}: controller.params: expected a table")
+    return ControllerSpec(controller["name"], dict(controller.get("params", {})))
+
+
+def _check_reference(sc: Scenario, where: str) -> None:
+    """The table ``[scenario] reference`` names reads as a reference table
+    (`mjlander.scenario.references`)."""
     if (ref := reference_path(sc)) is not None:
         from mjlander.scenario.references import ReferenceTableError, load as load_reference
 
@@ -127,8 +148,6 @@ def load(name_or_path: str | Path) -> Scenario:
             load_reference(ref)
         except ReferenceTableError as exc:
             raise ScenarioError(f"{where}: scenario.reference: {exc}") from None
-    validate(sc, where)
-    return sc
 
 
 def _is_path(value: str) -> bool:
@@ -189,6 +208,25 @@ def keyed(sc: "Scenario", key: str):
 
 def validate(sc: Scenario, where: str) -> None:
     """Cross-field checks that a single key's type and range cannot express."""
+    _check_sim(sc, where)
+    problem = sc.initial_state.problem()
+    if problem:
+        raise ScenarioError(f"{where}: initial_state.{problem}")
+    if sc.target is not None:
+        check_target(sc.target, where)
+    _check_environment(sc, where)
+    if sc.vehicle.landing_gear not in ("compliant", "rigid"):
+        raise ScenarioError(f"{where}: vehicle.landing_gear: '{sc.vehicle.landing_gear}' not one of "
+                            "('compliant', 'rigid')")
+    _check_terrain(sc, where)
+    _check_sensors(sc, where)
+    for i, fault in enumerate(sc.faults):
+        check_fault(fault, f"faults[{i}]", where)
+    _check_scene(sc, where)
+
+
+def _check_sim(sc: Scenario, where: str) -> None:
+    """``[sim]``: the integrators and stepping named, the control period a whole number of steps."""
     if sc.sim.integrator not in INTEGRATORS:
         raise ScenarioError(f"{where}: sim.integrator: '{sc.sim.integrator}' not one of {INTEGRATORS}")
     if sc.sim.stepping not in STEPPINGS:
@@ -206,11 +244,11 @@ def validate(sc: Scenario, where: str) -> None:
         raise ScenarioError(
             f"{where}: sim.control_period_s: {sc.sim.control_period_s} is not an integer multiple "
             f"of sim.timestep_s {sc.sim.timestep_s}")
-    problem = sc.initial_state.problem()
-    if problem:
-        raise ScenarioError(f"{where}: initial_state.{problem}")
-    if sc.target is not None:
-        check_target(sc.target, where)
+
+
+def _check_environment(sc: Scenario, where: str) -> None:
+    """``[environment]``: a known planet and atmosphere, ``mu_m3ps2`` only for a point mass, the
+    field's truncation."""
     from mjlander.plant.planets import PLANETS  # local: planets is cheap, keeps this module's imports minimal
 
     if sc.environment.planet not in PLANETS:
@@ -226,9 +264,10 @@ def validate(sc: Scenario, where: str) -> None:
     if env.atmosphere.model not in ATMOSPHERES:
         raise ScenarioError(f"{where}: environment.atmosphere.model: '{env.atmosphere.model}' not "
                             f"one of {ATMOSPHERES}")
-    if sc.vehicle.landing_gear not in ("compliant", "rigid"):
-        raise ScenarioError(f"{where}: vehicle.landing_gear: '{sc.vehicle.landing_gear}' not one of "
-                            "('compliant', 'rigid')")
+
+
+def _check_terrain(sc: Scenario, where: str) -> None:
+    """``[terrain]``: a known kind, a site patch only at a surface_relative start, its sizes."""
     ter = sc.terrain
     if ter.kind not in TERRAINS:
         raise ScenarioError(f"{where}: terrain.kind: '{ter.kind}' not one of {TERRAINS}")
@@ -242,6 +281,11 @@ def validate(sc: Scenario, where: str) -> None:
 
         if (problem := terrain_problem(ter)) is not None:
             raise ScenarioError(f"{where}: terrain.{problem}")
+
+
+def _check_sensors(sc: Scenario, where: str) -> None:
+    """``[sensors]``: a registered model; each instrument's period and latency whole control
+    ticks, its boresight not zero, its beam count and image size."""
     if sc.sensors.model not in SENSOR_MODELS:
         raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of "
                             f"{SENSOR_MODELS.names()}")
@@ -262,9 +306,12 @@ def validate(sc: Scenario, where: str) -> None:
     if lid.enabled and not (1 <= lid.rows <= 512 and 1 <= lid.cols <= 512):
         raise ScenarioError(f"{where}: sensors.lidar: rows and cols need 1..512, got "
                             f"{lid.rows} x {lid.cols}")
-    for i, fault in enumerate(sc.faults):
-        check_fault(fault, f"faults[{i}]", where)
-    scene = asset_path(sc.vehicle.model, f"scene_{env.planet}.xml")
+
+
+def _check_scene(sc: Scenario, where: str) -> None:
+    """The vehicle's scene for the planet, its MJCF includes inside the assets (or, for a
+    vehicle of the scenario's own, inside the scenario's folder)."""
+    scene = asset_path(sc.vehicle.model, f"scene_{sc.environment.planet}.xml")
     if not scene.is_file():
         raise ScenarioError(f"{where}: vehicle.model: no scene file {scene}")
     local = _is_path(sc.vehicle.model)
@@ -273,6 +320,8 @@ def validate(sc: Scenario, where: str) -> None:
                    else asset_path().resolve())
     except ScenarioError as exc:
         raise ScenarioError(f"{where}: vehicle.model: {exc}") from None
+
+
 
 
 def _initial_state(table: Any, where: str) -> InitialState:
