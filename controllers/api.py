@@ -256,7 +256,7 @@ class NavigationFix:
 @dataclass(frozen=True)
 class SensorPacket:
     """What the sensors report at one control tick: the true state unless the scenario's
-    ``[sensors]`` model adds errors (`mjlander.sensors`), and the instruments' readings
+    ``[sensors]`` model adds errors (`mjlander.plant.sensors`), and the instruments' readings
     (`mjlander.plant.instruments`), each None when the instrument is not on board or has no new sample.
     Under ``[sensors] model = "suite"`` the state fields are withheld (NaN; mass and pad contacts
     stay) and flight software navigates from the readings

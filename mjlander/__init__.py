@@ -33,7 +33,8 @@ MOVED = {  # earlier module -> where it is now
         "physics", "model", "callbacks", "gravity", "gravity_files", "atmosphere", "actuators",
         "sensors", "instruments", "terrain", "planet_terrain", "planets", "mujoco_log")},
     **{f"mjlander.{m}": f"mjlander.sim.{m}" for m in (
-        "stepping", "touchdown", "faults", "preflight", "run_report")},
+        "stepping", "touchdown", "preflight", "run_report")},
+    "mjlander.faults": "mjlander.scenario.faults",  # the [[faults]] spec; its schedule: mjlander.sim.faults
     "mjlander.workers": "mjlander.campaign.workers",
     **{f"mjlander.{m}": f"mjlander.viz.{m}" for m in ("recording", "rerun_layout", "progress")},
     **{f"mjlander.{m}": f"mjlander.analysis.{m}" for m in ("report", "fault_report", "golden")},
