@@ -2,7 +2,7 @@
 
     python benchmarks/bench_input_errors.py --before adbc63a [--repeat 3]
 
-Each case is a probe of `tests/robustness_cases.py` (the console script in a fresh process); CPU is
+Each case is a probe of `tests/campaign/robustness_cases.py` (the console script in a fresh process); CPU is
 user + system time of the process and its children, which other jobs on the machine do not inflate
 as they do wall time. A scenario-file error (binary-scenario) is the floor: Python, numpy, MuJoCo.
 """

@@ -1,4 +1,4 @@
-"""reports/robustness.md: every bad input and fault of `tests/robustness_cases.py`, what the tool
+"""reports/robustness.md: every bad input and fault of `tests/campaign/robustness_cases.py`, what the tool
 does with it now and what it did at an earlier commit, and the test that holds it.
 
     python benchmarks/robustness_report.py --before REV [--only ID,ID] [--out reports/robustness.md]
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path[:0] = [str(ROOT / "tests" / "campaign"), str(ROOT / "tests")]
 
 import robustness_cases as rc  # noqa: E402
 
@@ -69,7 +69,7 @@ def main() -> None:
           f"Made by `python benchmarks/robustness_report.py --before {args.before}` at {now_rev} "
           f"({time.strftime('%Y-%m-%d')}, Python {platform.python_version()}, "
           f"{platform.system()} {platform.machine()}). Each case is a probe in "
-          "`tests/robustness_cases.py`: the `mjlander` console script in a fresh process, in a "
+          "`tests/campaign/robustness_cases.py`: the `mjlander` console script in a fresh process, in a "
           "folder of its own; *before* is the same probe against the tree at "
           f"`{args.before}`. Times are the probe's whole process, Python start-up included: wall "
           "clock, then CPU (user + system, which other jobs on the machine do not inflate); a "
@@ -82,7 +82,7 @@ def main() -> None:
         md.append(f"| {case.section} | `{case.id}` | {case.fault} | {case.contract} | "
                   f"{'✓' if before.ok else '✗'} {before.text} | {'✓' if now.ok else '✗'} "
                   f"{now.text} | `{case.holder}` |")
-    md += ["", "The fuzz test `tests/test_fuzz_scenarios.py` adds generated scenario files "
+    md += ["", "The fuzz test `tests/scenario/test_fuzz_scenarios.py` adds generated scenario files "
                "(values and structure; and `[[faults]]`, `[target]`, planet `[terrain]` and "
                "dispersion specs): exit 0, 1 or 2 only, never a traceback, never a partial "
                "file."]

@@ -5,7 +5,7 @@ coincide with the planet-fixed axes); ``body`` is the vehicle frame (origin at t
 x along the main engine's thrust: up, for a vehicle standing on its pads).
 Quaternions are scalar-first (w, x, y, z) and rotate body components into pci components. SI units
 throughout. Each field's unit and frame are in its docstring below (docs/api.md is generated from
-these docstrings; tests/test_api_reference.py fails on a field that is not documented).
+these docstrings; tests/controllers/test_api_reference.py fails on a field that is not documented).
 """
 
 from __future__ import annotations

@@ -10,3 +10,14 @@ import signal
 # the suite restores Python's own handler (children then start with SIGINT at its default).
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Modules with the most ``slow`` tests first (the order within each module kept): the
+    workers of ``-n auto --dist loadscope`` take whole modules in this order, so the longest start
+    first and none is left to run alone at the end (longest processing time first)."""
+    slow: dict[str, int] = {}
+    for item in items:
+        module = item.nodeid.split("::")[0]
+        slow[module] = slow.get(module, 0) + (item.get_closest_marker("slow") is not None)
+    items.sort(key=lambda item: -slow[item.nodeid.split("::")[0]])

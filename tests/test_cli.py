@@ -50,6 +50,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.timing
+@pytest.mark.slow
 def test_rerun_connect_with_nothing_listening_stops_at_once():
     url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
 
@@ -105,6 +107,7 @@ def test_every_script_help_opens_with_its_first_paragraph():
         assert first.endswith("."), (path.name, first)
 
 
+@pytest.mark.slow
 def test_bench_plant_help_is_not_cut():
     proc = subprocess.run([sys.executable, str(project_root() / "benchmarks" / "bench_plant.py"),
                            "--help"], capture_output=True, text=True, timeout=120)

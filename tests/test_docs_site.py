@@ -11,6 +11,8 @@ import pytest
 
 from mjlander.paths import project_root
 
+pytestmark = pytest.mark.slow  # every test here: over ~1 s (a flight, a campaign or a process)
+
 pytest.importorskip("mkdocs", reason="the documentation site needs the docs extra: "
                                      "pip install -e '.[docs]'")
 pytest.importorskip("material", reason="the documentation site needs the docs extra (mkdocs-material): "

@@ -30,6 +30,7 @@ def test_every_example_is_run_here():
     assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(CASES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", sorted(CASES))
 def test_example_runs(script, tmp_path, monkeypatch, capsys):
     args, module, extra = CASES[script]
@@ -45,6 +46,7 @@ def test_example_runs(script, tmp_path, monkeypatch, capsys):
     assert out.strip(), f"{script} printed nothing"
 
 
+@pytest.mark.slow
 def test_fly_and_plot_writes_its_plot(tmp_path, monkeypatch):
     pytest.importorskip("matplotlib", reason="fly_and_plot.py needs the plots extra: "
                                              "pip install -e '.[plots]'")

@@ -98,12 +98,14 @@ def test_cycle_finder_finds_a_cycle():
     assert _cycles({"a": {"b"}, "b": set()}) == []
 
 
+@pytest.mark.slow
 def test_no_import_cycle():
     graph = _graph()
     assert "mjlander.sim" in graph and "mjlander_controllers.cortes2021.controller" in graph
     assert _cycles(graph) == []
 
 
+@pytest.mark.slow
 def test_plant_sources_import_only_the_door():
     graph = _graph()
     hits = {m: sorted(d for d in deps if d.startswith("mjlander_controllers") and d not in DOOR)
@@ -137,6 +139,7 @@ print(json.dumps([before, after]))
 """
 
 
+@pytest.mark.slow
 def test_importing_the_plant_imports_no_paper_module():
     proc = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
                           timeout=120, cwd=ROOT)

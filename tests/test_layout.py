@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import json
 import subprocess
 import sys
 import warnings
@@ -18,20 +19,31 @@ from mjlander.paths import project_root
 ROOT = project_root()
 
 
-@pytest.mark.parametrize("old", sorted(mjlander.MOVED))
-def test_an_earlier_module_name_imports_the_moved_module_with_a_warning(old):
-    new = mjlander.MOVED[old]
-    code = (f"import warnings, importlib, sys\n"
-            f"with warnings.catch_warnings(record=True) as w:\n"
-            f"    warnings.simplefilter('always')\n"
-            f"    a = importlib.import_module({old!r})\n"
-            f"b = importlib.import_module({new!r})\n"
-            f"assert a is b, (a, b)\n"
-            f"msgs = [str(x.message) for x in w if x.category is DeprecationWarning]\n"
-            f"assert msgs == [{f'{old} moved to {new}'!r}], msgs\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
-                          cwd=ROOT)
+_ALIASES = """
+import importlib, json, sys, warnings
+import mjlander
+out = {}
+for old, new in sorted(mjlander.MOVED.items()):
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        a = importlib.import_module(old)
+    out[old] = [a is importlib.import_module(new),
+                [str(x.message) for x in w if x.category is DeprecationWarning]]
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_an_earlier_module_name_imports_the_moved_module_with_a_warning():
+    """In a fresh process (where no earlier name was imported yet): each earlier name is the
+    moved module itself, and importing it warns once, naming the new place."""
+    proc = subprocess.run([sys.executable, "-c", _ALIASES], capture_output=True, text=True,
+                          timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
+    seen = json.loads(proc.stdout)
+    assert set(seen) == set(mjlander.MOVED) and len(seen) >= 20
+    want = {old: [True, [f"{old} moved to {new}"]] for old, new in mjlander.MOVED.items()}
+    assert seen == want
 
 
 DOCUMENTED = [  # (module, name) as README.md, docs/ and examples/ import them

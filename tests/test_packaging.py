@@ -3,6 +3,8 @@ the bare name ``controllers`` (the folder installs as ``mjlander_controllers``).
 
 from __future__ import annotations
 
+import pytest
+
 import ast
 import fnmatch
 import tomllib
@@ -51,6 +53,7 @@ def test_import_checker_finds_bare_controllers_imports():
         assert not bare_controllers_imports(src), src
 
 
+@pytest.mark.slow
 def test_no_source_imports_the_bare_name_controllers():
     """In a checkout ``import controllers`` works from the repository root and would hide a wheel
     without it; the installed name, the only one to import, is mjlander_controllers."""

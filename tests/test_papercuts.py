@@ -94,6 +94,7 @@ def test_json_into_a_missing_folder_creates_it_and_help_says_so(tmp_path, capsys
     assert f"report: {target}" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_mc_flies_the_named_controller_and_keeps_it_for_resume_and_replay(tmp_path, capsys):
     out = tmp_path / "mc"
     assert cli.main(["mc", "hover50", "-n", "2", "--workers", "1", "--duration", "0.5",

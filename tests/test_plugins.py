@@ -205,6 +205,7 @@ assert {"mjlander_controllers.api", "mjlander_controllers.hover_descent"} <= set
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("code", [
     pytest.param("import mjlander", id="mjlander-package"),
     pytest.param(_IMPORT_CONTROLLERS, id="controllers-and-example"),
@@ -221,6 +222,7 @@ def test_flight_software_imports_do_not_load_mujoco(code):
 
 # ---- the example plugin, and misbehaving controllers ----------------------------------------------
 
+@pytest.mark.slow
 def test_example_plugin_lands_hover50():
     sc = scenario.load("hover50")
     assert sc.controller.name == "hover_descent"

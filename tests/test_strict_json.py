@@ -51,6 +51,7 @@ def written(tmp_path_factory) -> dict[str, Path]:
     return {p.relative_to(tmp).as_posix(): p for p in sorted(tmp.rglob("*.json"))}
 
 
+@pytest.mark.slow
 def test_every_json_a_run_and_a_campaign_write_parses_strictly(written):
     assert set(written) == {"run.json", "replay.json", "mc/campaign.json", "mc/summary.json",
                             "mc/runs/run_00000.json"}

@@ -48,6 +48,7 @@ def test_the_tutorial_has_its_steps():
     assert [argv[-1] for argv, _ in sessions()] == [f"my_lander.py:{c}" for c in ("Idle", "Sink", "Lander")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("step", [0, 1, 2], ids=["idle", "sink", "lander"])
 def test_each_step_prints_what_the_tutorial_shows(folder, step):
     argv, shown = sessions()[step]

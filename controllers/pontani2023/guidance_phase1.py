@@ -110,7 +110,7 @@ class ClosedForm:
         #   int ln[...] dt = (2 c1 t + c2) ln[...] / (2 c1) - S / sqrt(c1),
         # gives the printed n1 plus l1 (4 c1 c3 - c2^2) / (8 c1^2.5) ln[...] = l1 kappa / (2 c1^1.5)
         # ln[...] (and the same with l3 in n3). Without it x(t), z(t) disagree with a numerical
-        # integration of Eqs. (16)-(17) (tests/test_pontani2023.py); with it they agree to 1e-10.
+        # integration of Eqs. (16)-(17) (tests/controllers/test_pontani2023.py); with it they agree to 1e-10.
         self.k_missing = self.kappa / (2.0 * self.c1 ** 1.5)
 
     def _s_log(self, t: float) -> tuple[float, float]:

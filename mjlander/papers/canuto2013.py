@@ -1,5 +1,5 @@
 """Canuto et al. (2013) read from the plant's truth: the term of Eq. (42) that its dispatching law
-bounds (tests/test_canuto2013.py, benchmarks/canuto2013_nominal.py)."""
+bounds (tests/controllers/test_canuto2013.py, benchmarks/canuto2013_nominal.py)."""
 
 from __future__ import annotations
 

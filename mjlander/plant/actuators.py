@@ -21,7 +21,7 @@ from mjlander_controllers.api import ActuatorCommand
 # than this fraction of the tick to another edge is at that edge, and this close to the tick's start
 # or end is at it: edges at one instant computed from different sums differ by round-off, and
 # stepping the gap between them (a step of one ulp of the time, 1.7e-18 s at t = 0.011 s) made
-# MuJoCo report bad accelerations (tests/test_stepping.py, many edges). A command's own edges
+# MuJoCo report bad accelerations (tests/sim/test_stepping.py, many edges). A command's own edges
 # (on-times from the tick's start) keep their exact times.
 EDGE_RESOLUTION = 1e-9
 

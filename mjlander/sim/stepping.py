@@ -196,7 +196,7 @@ class Quieting:
         (False): the sensors (the pads' touch sensors, which read nothing without contact, are
         read only near the ground) and, where no constraint can act (no self-collision, no
         equality, no limited joint or tendon but the locked struts), the constraint stage. The
-        numbers of a step do not change (bit for bit, tests/test_stepping.py)."""
+        numbers of a step do not change (bit for bit, tests/sim/test_stepping.py)."""
         opt = self.physics.model.opt
         if quiet:
             self._quieted = self._quiet_bits & ~opt.disableflags

@@ -37,7 +37,7 @@ jet noise and the engine thrust noise as their exact means over the step
 (`kernels._prepare_step`): the impulse of every lagged, noisy thrust over a step is then exact
 whatever the step, instead of being sampled at the integrator's stages.
 
-Two deliberate approximations, both measured in tests/test_plant_physics.py:
+Two deliberate approximations, both measured in tests/plant/test_plant_physics.py:
 * gravity is evaluated once, at the lander subtree's centre of mass, and applied to each lander
   body as m_b g: the centre-of-mass motion is exact to second order in (body size / radius); the
   gravity-gradient torque (< 1e-3 N m here) is left out unless ``FLAG_GG`` adds its point-mass

@@ -45,7 +45,7 @@ def _make_passive(build: tuple):
 # kernels those call, and the modules these import from the plant (gravity_files' MAX_DEGREE sizes
 # tables the kernels freeze; model's USERDATA_SLOTS is the userdata layout). numba's cache watches
 # only the file of the function it caches (its modification time and size): the callback's cache
-# key holds a hash of all of them (tests/test_interleaving.py checks the list against the plant's
+# key holds a hash of all of them (tests/plant/test_interleaving.py checks the list against the plant's
 # numba modules and their imports).
 COMPILED_FROM = ("callbacks.compiled", "callbacks.kernels", "callbacks.slots", "gravity",
                  "gravity_files", "model", "planets")
