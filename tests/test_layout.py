@@ -66,7 +66,7 @@ def test_documented_import_paths_work(module, name):
 ROOMS = ("scenario", "plant", "sim", "campaign", "viz", "analysis")
 # what a room may import of the others (besides the shared top-level modules)
 MAY_IMPORT = {
-    "scenario": {"plant", "sim"},  # the planets' table and terrain kinds; the fault spec
+    "scenario": {"plant"},  # the planets' table and the terrain kinds
     "plant": {"scenario"},
     "sim": {"scenario", "plant"},
     "campaign": {"scenario", "plant", "sim", "viz"},

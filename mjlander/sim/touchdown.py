@@ -219,18 +219,3 @@ def report(monitor: TouchdownMonitor, term_values: dict | None, limits: Threshol
     out["thresholds"] = dataclasses.asdict(limits)
     return out
 
-
-def static_tipover_angle_deg(physics, downhill_body: np.ndarray) -> float:
-    """Slope angle [deg] at which the vehicle, standing on a plane with its x axis along the plane's
-    normal, tips over toward ``downhill_body`` (a body-frame direction normal to x): the weight's
-    line leaves the support polygon when tan(angle) = d / h, with h the CoM height above the pads'
-    contact plane and d the reach of the pad contact points toward downhill. From the model at rest
-    (struts extended)."""
-    u = np.asarray(downhill_body, float)
-    u = u - u[0] * np.array([1.0, 0.0, 0.0])
-    u /= np.linalg.norm(u)
-    radius = physics.model.geom_size[physics.pad_geoms, 0]
-    contacts = physics.pad_points_body - np.outer(radius, [1.0, 0.0, 0.0])
-    height = -float(contacts[:, 0].min())
-    reach = float(np.max(contacts @ u))
-    return float(np.degrees(np.arctan2(reach, height)))

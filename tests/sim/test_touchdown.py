@@ -14,7 +14,7 @@ from mjlander.plant.planets import MOON
 from mjlander.scenario.sites import Site
 from mjlander.sim.simulation import Simulation
 from mjlander.plant.terrain import heightmap
-from mjlander.sim.touchdown import OUTCOMES, static_tipover_angle_deg, verdict
+from mjlander.sim.touchdown import OUTCOMES, verdict
 
 
 # ---- the verdict is a function of the terms ------------------------------------------------------
@@ -137,6 +137,21 @@ def _on_slope(slope_deg: float, settle_s: float = 6.0):
                sim={"settle_time_s": settle_s})
     return Simulation(sc).run()
 
+
+def static_tipover_angle_deg(physics, downhill_body: np.ndarray) -> float:
+    """Slope angle [deg] at which the vehicle, standing on a plane with its x axis along the plane's
+    normal, tips over toward ``downhill_body`` (a body-frame direction normal to x): the weight's
+    line leaves the support polygon when tan(angle) = d / h, with h the CoM height above the pads'
+    contact plane and d the reach of the pad contact points toward downhill. From the model at rest
+    (struts extended)."""
+    u = np.asarray(downhill_body, float)
+    u = u - u[0] * np.array([1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    radius = physics.model.geom_size[physics.pad_geoms, 0]
+    contacts = physics.pad_points_body - np.outer(radius, [1.0, 0.0, 0.0])
+    height = -float(contacts[:, 0].min())
+    reach = float(np.max(contacts @ u))
+    return float(np.degrees(np.arctan2(reach, height)))
 
 def test_static_tipover_angle_from_the_model():
     ph = Physics(scenario_mod.load("droptest"))
