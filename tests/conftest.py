@@ -21,3 +21,17 @@ def pytest_collection_modifyitems(config, items):
         module = item.nodeid.split("::")[0]
         slow[module] = slow.get(module, 0) + (item.get_closest_marker("slow") is not None)
     items.sort(key=lambda item: -slow[item.nodeid.split("::")[0]])
+
+
+def pytest_configure(config):
+    """Before any test, in the one process that starts the workers: numba's disk cache of the
+    compiled callback and kernels filled (loaded where it is current, compiled once where it is
+    not), so that the workers and the processes tests start load it rather than each compiling
+    it at once on a fresh checkout."""
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller did it
+        return
+    from mjlander import scenario
+    from mjlander.sim import Simulation
+
+    for name in ("droptest", "pontani2023"):  # the point-mass and the spherical-harmonic fields
+        Simulation(scenario.load(name).with_duration(0.1), seed=0).run()

@@ -58,6 +58,8 @@ DOCUMENTED = [  # (module, name) as README.md, docs/ and examples/ import them
 
 @pytest.mark.parametrize("module,name", DOCUMENTED, ids=lambda x: x)
 def test_documented_import_paths_work(module, name):
+    if module.startswith("mjlander.envs"):
+        pytest.importorskip("gymnasium", reason="needs the 'gym' extra (pip install 'mjlander[gym]')")
     with warnings.catch_warnings():
         warnings.simplefilter("error", DeprecationWarning)
         assert getattr(importlib.import_module(module), name) is not None
