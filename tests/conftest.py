@@ -12,15 +12,32 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+# The modules that take longest, longest first (`python -m pytest -n auto --dist loadscope
+# --durations=0`, summed by module, 2026-12-23, under load): robustness 412 s, campaign 162, fuzz
+# 95, plant physics 88, interleaving 79, stepping 75, envs 74, faults 64 (of 1498 s in all); the
+# golden cases ~85 s on an idle machine.
+LONGEST = ("campaign/test_robustness.py", "campaign/test_campaign.py", "analysis/test_golden.py",
+           "scenario/test_fuzz_scenarios.py",
+           "plant/test_plant_physics.py", "plant/test_interleaving.py", "sim/test_stepping.py",
+           "envs/test_envs.py", "sim/test_faults.py")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Modules with the most ``slow`` tests first (the order within each module kept): the
-    workers of ``-n auto --dist loadscope`` take whole modules in this order, so the longest start
-    first and none is left to run alone at the end (longest processing time first)."""
+    """The longest modules first (``LONGEST``), then those with the most ``slow`` tests, the order
+    within each module kept: the workers of ``-n auto --dist loadscope`` take whole modules in
+    this order, so the longest start first and none is left to run alone at the end (longest
+    processing time first). A stale list costs time, never a result."""
     slow: dict[str, int] = {}
     for item in items:
         module = item.nodeid.split("::")[0]
         slow[module] = slow.get(module, 0) + (item.get_closest_marker("slow") is not None)
-    items.sort(key=lambda item: -slow[item.nodeid.split("::")[0]])
+
+    def rank(item) -> tuple[int, int]:
+        module = item.nodeid.split("::")[0]
+        known = [i for i, name in enumerate(LONGEST) if module.endswith(name)]
+        return (known[0] if known else len(LONGEST), -slow[module])
+
+    items.sort(key=rank)
 
 
 def pytest_configure(config):
