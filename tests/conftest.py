@@ -16,7 +16,8 @@ if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
 # --durations=0`, summed by module, 2026-12-23, under load): robustness 412 s, campaign 162, fuzz
 # 95, plant physics 88, interleaving 79, stepping 75, envs 74, faults 64 (of 1498 s in all); the
 # golden cases ~85 s on an idle machine.
-LONGEST = ("campaign/test_robustness.py", "campaign/test_campaign.py", "analysis/test_golden.py",
+LONGEST = ("campaign/test_robustness_campaigns.py", "campaign/test_robustness.py",
+           "campaign/test_campaign.py", "analysis/test_golden.py",
            "scenario/test_fuzz_scenarios.py",
            "plant/test_plant_physics.py", "plant/test_interleaving.py", "sim/test_stepping.py",
            "envs/test_envs.py", "sim/test_faults.py")

@@ -1092,7 +1092,12 @@ class Case:
 
     @property
     def holder(self) -> str:
-        return self.test or f"tests/campaign/test_robustness.py::test_case[{self.id}]"
+        return self.test or f"tests/campaign/{MODULE_OF_SECTION[self.section]}.py::test_case[{self.id}]"
+
+
+# the test module of each section: two, so that two workers can share the cases
+MODULE_OF_SECTION = {"1": "test_robustness", "2": "test_robustness",
+                     "3": "test_robustness_campaigns", "4": "test_robustness_campaigns"}
 
 
 EXIT2 = "exit 2, one line naming the file and key, nothing written"
@@ -1295,3 +1300,31 @@ CASES = [
 
 BY_ID = {c.id: c for c in CASES}
 assert len(BY_ID) == len(CASES)
+
+
+# ---- as tests (test_robustness.py, test_robustness_campaigns.py) ---------------------------------
+
+NEEDS = {"hanging-run-ray": ("ray", "ray"), "env-kwargs": ("gymnasium", "gym")}  # case -> (module, extra)
+# cases that wait on their processes: a signal at a moment, a wall-clock limit, a lock's holder
+TIMING = {"interrupt-run", "concurrent-resume", "hanging-run", "hanging-run-ray", "parent-killed-early",
+          "worker-killed-at-startup"}
+
+
+def params(sections: set[str]) -> list:
+    """The cases of these sections as test parameters, the timing ones marked."""
+    import pytest
+
+    return [pytest.param(c, id=c.id, marks=[pytest.mark.timing] * (c.id in TIMING))
+            for c in CASES if c.section in sections]
+
+
+def check(case: Case, folder: Path) -> None:
+    """The case run in ``folder``: skipped without the extra it needs, else its contract held."""
+    import importlib.util
+
+    import pytest
+
+    if case.id in NEEDS and importlib.util.find_spec(NEEDS[case.id][0]) is None:
+        pytest.skip(f"needs the '{NEEDS[case.id][1]}' extra (pip install 'mjlander[{NEEDS[case.id][1]}]')")
+    seen = case.probe(folder, Tool())
+    assert seen.ok, f"{case.fault}: want {case.contract}; saw {seen.text}"
