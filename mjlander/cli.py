@@ -51,10 +51,23 @@ def _scenario_list() -> str:
     return "shipped scenarios:\n" + "\n".join(f"  {name:<{width}} {text}" for name, text in scenarios.items())
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose help may end with the shipped scenarios (``scenarios=True``), read
+    when the help is shown rather than at every command (their files take a quarter second)."""
+
+    def __init__(self, *args, scenarios: bool = False, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.scenarios = scenarios
+
+    def format_help(self) -> str:
+        if self.scenarios:
+            self.epilog = _scenario_list()
+        return super().format_help()
+
+
 def _parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
-    p = argparse.ArgumentParser(prog="mjlander", description=DESCRIPTION, formatter_class=raw,
-                                epilog=_scenario_list())
+    p = _Parser(prog="mjlander", description=DESCRIPTION, formatter_class=raw, scenarios=True)
     from mjlander import __version__
 
     p.add_argument("--version", action="version", version=f"mjlander {__version__}")
@@ -63,7 +76,7 @@ def _parser() -> argparse.ArgumentParser:
                          description="Run one scenario headless and print its verdict.\nexit codes: "
                          "0 the run finished (whatever the verdict), 1 it ended in error, 2 bad "
                          "input (nothing run)",
-                         formatter_class=raw, epilog=_scenario_list())
+                         formatter_class=raw, scenarios=True)
     run.add_argument("scenario", help="a shipped scenario's name (listed below) or a path to a .toml")
     run.add_argument("--seed", type=int, help="random seed (default 0)")
     run.add_argument("--controller", help=f"controller: a built-in ({', '.join(CONTROLLERS.builtins)}), an entry "
@@ -88,7 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true",
                      help="no progress line on stderr (there is none when stderr is not a terminal)")
     mc = sub.add_parser("mc", help="Monte Carlo campaign over the scenario's [dispersions]",
-                        formatter_class=raw, epilog=_scenario_list())
+                        formatter_class=raw, scenarios=True)
     mc.add_argument("scenario", help="a shipped scenario's name (listed below) or a path to a .toml")
     mc.add_argument("-n", "--runs", type=int, help="number of runs")
     mc.add_argument("--controller", help="fly every run with this controller (as run's --controller; "

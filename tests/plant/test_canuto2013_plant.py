@@ -13,7 +13,8 @@ from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander.plant import actuators
 from mjlander import scenario
-from mjlander.plant.gravity import load_gravity, zonal_acceleration_pcpf
+from mjlander.plant.gravity import load_gravity
+from mjlander.plant.gravity_kernels import zonal_acceleration_pcpf
 from mjlander.plant.planets import MARS
 from mjlander.sim.simulation import Simulation
 

@@ -18,7 +18,8 @@ import pytest
 from numba import carray, cfunc, types
 from numpy.polynomial import legendre
 
-from mjlander.plant.gravity import SphericalHarmonicGravity, sh_acceleration_pcpf
+from mjlander.plant.gravity import SphericalHarmonicGravity
+from mjlander.plant.gravity_kernels import sh_acceleration_pcpf
 from mjlander.paths import asset_path
 
 LP165P_GM = 4.902801056e12  # [m^3/s^2], POTFIELD record of LP165P.cof
@@ -414,7 +415,7 @@ def test_bad_positions_raise(lp30, r):
 
 def test_zonal_fast_path_matches_the_general_kernel():
     """The general kernel is checked against mpmath above; the fast path must equal it."""
-    from mjlander.plant.gravity import zonal_acceleration_pcpf
+    from mjlander.plant.gravity_kernels import zonal_acceleration_pcpf
 
     field = SphericalHarmonicGravity.from_cof("LP165P", 30, 0)
     rng = np.random.default_rng(11)

@@ -124,33 +124,38 @@ def test_runs_in_threads_at_once_end_as_alone():
         assert reports[k] == _alone(run), run
 
 
-def _fresh_numba_cache(tmp_path) -> dict[str, str]:
-    """The environment of a process whose numba cache is a new, empty folder (as after an
-    install): the callback is compiled by the first such process, loaded by the next."""
+def _fresh_cache(tmp_path) -> dict[str, str]:
+    """The environment of a process whose cache of compiled code is a new, empty folder (as after
+    an install from source): the callback is compiled by the first such process, loaded by the
+    next."""
     import os
 
-    return dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    return dict(os.environ, MJLANDER_CACHE_DIR=str(tmp_path / "cache"),
+                NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
 
 
-# `mjlander run` in a process, then the compiled callback's cache hits (0: compiled, 1: loaded)
-_RUN = ("import sys; from mjlander.cli import main; rc = main(sys.argv[1:]); "
-        "from mjlander.plant.callbacks import compiled; "
-        "print('cache_hits', compiled._CALLBACK[0].cache_hits); "
+# `mjlander run` in a process with no shipped object file, then where the compiled callback came
+# from (compiled, or the cache) and whether numba was imported
+_RUN = ("import sys; from pathlib import Path; "
+        "from mjlander.plant.callbacks import compiled, machine_code; "
+        "machine_code.SHIPPED = Path('no-shipped-code'); "
+        "from mjlander.cli import main; rc = main(sys.argv[1:]); "
+        "print('origin', compiled._compiled_passive().linked.origin, 'numba' in sys.modules); "
         "sys.exit(rc)")
 
 
 @pytest.mark.slow
 def test_scenarios_in_processes_one_after_another_from_a_fresh_cache(tmp_path):
     """Compiled once per install: the callback holds no address of the process that compiled
-    it, so from an empty cache the first process compiles it (cache hits 0) and every later one
-    loads it from numba's disk cache (1). .ci/wheel_smoke's sequence: one scenario, another,
+    it, so from an empty cache the first process compiles it and every later one links the object
+    file it wrote, without importing numba. .ci/wheel_smoke's sequence: one scenario, another,
     the first again; each exits 0 with a verdict, not an error (a crash once came in the
     second)."""
     import json
     import subprocess
     import sys
 
-    env = _fresh_numba_cache(tmp_path)
+    env = _fresh_cache(tmp_path)
     for k, name in enumerate(("hover50", "droptest", "hover50")):
         out = tmp_path / f"{k}-{name}.json"
         r = subprocess.run([sys.executable, "-X", "faulthandler", "-c", _RUN, "run", name,
@@ -159,13 +164,23 @@ def test_scenarios_in_processes_one_after_another_from_a_fresh_cache(tmp_path):
         assert r.returncode == 0, (name, r.returncode, r.stderr[-3000:])
         report = json.loads(out.read_text())
         assert report["outcome"] != "error", (name, report.get("reason"))
-        assert r.stdout.split()[-2:] == ["cache_hits", "0" if k == 0 else "1"], (name, r.stdout)
+        expected = ["origin", "compiled", "True"] if k == 0 else ["origin", "cache", "False"]
+        assert r.stdout.split()[-3:] == expected, (name, r.stdout)
+    assert len(list((tmp_path / "cache").glob("mjlander_passive-*.o"))) == 1
+
+
+def _is_module(name: str) -> bool:
+    import importlib.util
+
+    try:
+        return name.startswith("mjlander.") and importlib.util.find_spec(name) is not None
+    except ModuleNotFoundError:
+        return False
 
 
 def test_the_callback_cache_key_follows_every_source_it_is_compiled_from(tmp_path):
-    """numba's cache watches only the cached function's own file: the callback's key holds a
-    hash of every plant module it is compiled from, so a change to any of them compiles it
-    again instead of loading stale code. The list holds every module of the plant with numba
+    """The callback's key holds a hash of every plant module it is compiled from, so a change to
+    any of them compiles it again instead of loading stale code. The list holds every module of the plant with numba
     code and every module those import from the plant."""
     import ast
     from pathlib import Path
@@ -181,7 +196,9 @@ def test_the_callback_cache_key_follows_every_source_it_is_compiled_from(tmp_pat
             if isinstance(node, ast.Import):
                 names = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+                # from PACKAGE import MODULE imports the module; from MODULE import NAME, the module
+                names = [f"{node.module}.{a.name}" if _is_module(f"{node.module}.{a.name}")
+                         else node.module for a in node.names]
             else:
                 continue
             for name in names:
@@ -192,7 +209,8 @@ def test_the_callback_cache_key_follows_every_source_it_is_compiled_from(tmp_pat
         return out
 
     numba_modules = {name for name, path in modules.items() if "numba" in imported(path)}
-    assert {"callbacks.compiled", "callbacks.kernels", "gravity"} <= numba_modules, numba_modules
+    assert {"callbacks.compiled", "callbacks.kernels", "gravity_kernels"} <= numba_modules, (
+        numba_modules)
     assert numba_modules <= set(compiled.COMPILED_FROM), numba_modules
     for name in numba_modules:
         assert imported(modules[name]) - {"numba"} <= set(compiled.COMPILED_FROM), (
@@ -202,12 +220,12 @@ def test_the_callback_cache_key_follows_every_source_it_is_compiled_from(tmp_pat
     for path in compiled._source_files():
         copies.append(tmp_path / path.name)
         copies[-1].write_bytes(path.read_bytes())
-    stamps = {compiled._sources_stamp(copies)}
-    assert stamps == {compiled._sources_stamp()}
+    stamps = {compiled.recipe(files=copies).key()}
+    assert stamps == {compiled.recipe().key()}
     for copy in copies:
         text = copy.read_bytes()
         copy.write_bytes(text.replace(b"\n", b"\n ", 1))  # one byte more, anywhere
-        stamps.add(compiled._sources_stamp(copies))
+        stamps.add(compiled.recipe(files=copies).key())
         copy.write_bytes(text)
     assert len(stamps) == 1 + len(copies)
 

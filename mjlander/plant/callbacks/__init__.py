@@ -1,15 +1,15 @@
 """Environment forces and engine models evaluated inside MuJoCo, at every integrator stage.
 
 MuJoCo's ``mjcb_*`` callbacks are global to the process; the state they read is not. One compiled
-C callback (a numba ``cfunc``) serves every plant: it finds the plant's `Context` (integer and
-float slots) from the ``MjData`` it is called with, through the address the plant binds into the
-data's ``userdata`` (`Context.bind`). A MuJoCo call on any other data (a model being compiled, a
-copy, a user's own model) gets no force and touches no plant's memory, so any number of plants
-fly in one process, in any order, from any thread (one call at a time per plant). The callback
-holds no address of this process, so numba caches it on disk: it is compiled once per install
-and every later process loads it (`compiled._compiled_passive`), keyed by everything it is
-compiled from. `installed()` puts it in place while any plant flies and restores what was there
-after the last. No Python runs per physics step.
+C callback (the kernels' `kernels.passive`, compiled by numba) serves every plant: it finds the
+plant's `Context` (integer and float slots) from the ``MjData`` it is called with, through the
+address the plant binds into the data's ``userdata`` (`Context.bind`). A MuJoCo call on any other
+data (a model being compiled, a copy, a user's own model) gets no force and touches no plant's
+memory, so any number of plants fly in one process, in any order, from any thread (one call at a
+time per plant). The callback holds no address of this process, so its machine code is made once
+per install and linked into every later process without numba (`machine_code`; `compiled._linked`),
+keyed by everything it is compiled from. `installed()` puts it in place while any plant flies and
+restores what was there after the last. No Python runs per physics step.
 
 Per stage, in MuJoCo's order:
 
@@ -48,8 +48,9 @@ Two deliberate approximations, both measured in tests/plant/test_plant_physics.p
   the next stage will have at its own time instead: no lag.
 
 The modules: ``slots`` (the context block's layout and flags), ``kernels`` (the numba code of a
-stage), ``compiled`` (the callback compiled, cached and installed; the MuJoCo build's struct
-offsets), ``context`` (one plant's block: `Context`, `write_context`).
+stage), ``machine_code`` (object files made, kept and linked), ``compiled`` (the plant's compiled
+functions, the callback installed; the MuJoCo build's struct offsets), ``context`` (one plant's
+block: `Context`, `write_context`).
 """
 
 from mjlander.plant.callbacks.compiled import (COMPILED_FROM, check_installed, installed,

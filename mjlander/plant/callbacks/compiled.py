@@ -1,5 +1,6 @@
-"""The compiled callback of this process (`mjlander.plant.callbacks`): built from the kernels once
-per install and cached on disk by numba, keyed by every source it is compiled from
+"""The compiled callback of this process (`mjlander.plant.callbacks`): its machine code made from
+the kernels once per install and linked into each process without numba
+(`mjlander.plant.callbacks.machine_code`), keyed by every source it is compiled from
 (`COMPILED_FROM`); installed as MuJoCo's ``mjcb_passive`` while any plant flies; and the byte
 offsets of the MuJoCo build's struct fields it reads."""
 
@@ -8,98 +9,115 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
-import hashlib
+import importlib.util
 import threading
 from pathlib import Path
 from typing import Iterator
 
 import mujoco
 import numpy as np
-from numba import carray, cfunc, types
 
-from mjlander.plant.callbacks.kernels import address_of, f64_ptr, forces, i64_ptr
-from mjlander.plant.callbacks.slots import MARKER, N_F, N_I
+from mjlander.plant.callbacks import machine_code
 from mjlander.plant.model import USERDATA_SLOTS
 
-
-def _make_passive(build: tuple):
-    """The ``mjcb_passive`` callback for this MuJoCo build: ``build`` is (byte offset of
-    mjModel.nuserdata, of mjData.userdata, USERDATA_SLOTS, `_sources_stamp`). A closure over
-    them, so that numba's on-disk cache, which keys a closure by its variables, keeps one entry
-    per build and never hands one build, or one version of the sources, another's code."""
-
-    def _passive(m, d):
-        n = i64_ptr(address_of(m) + build[0])[0]
-        if n < build[2]:
-            return  # not an mjlander model
-        head = carray(i64_ptr(i64_ptr(address_of(d) + build[1])[0] + 8 * (n - build[2])), 4)
-        if head[0] != MARKER or head[1] != address_of(d):
-            return  # no plant bound to this MjData (a compile's, a copy's, a user's)
-        forces(carray(i64_ptr(head[2]), N_I), carray(f64_ptr(head[3]), N_F))
-
-    return _passive
-
-
 # The plant's modules the compiled callback is built from (named under mjlander.plant): this one
-# (the callback), the kernels it calls and the slot layout they read as constants, the gravity
-# kernels those call, and the modules these import from the plant (gravity_files' MAX_DEGREE sizes
-# tables the kernels freeze; model's USERDATA_SLOTS is the userdata layout). numba's cache watches
-# only the file of the function it caches (its modification time and size): the callback's cache
-# key holds a hash of all of them (tests/plant/test_interleaving.py checks the list against the plant's
-# numba modules and their imports).
-COMPILED_FROM = ("callbacks.compiled", "callbacks.kernels", "callbacks.slots", "gravity",
-                 "gravity_files", "model", "planets")
+# (the values it freezes into the code), the kernels (the callback itself) and the slot layout they
+# read as constants, the gravity kernels those call, the modules these import from the plant
+# (gravity_files' MAX_DEGREE sizes tables the kernels freeze; model's USERDATA_SLOTS is the userdata
+# layout), and the module that turns it all into machine code. The callback's key holds a hash of
+# them all (tests/plant/test_interleaving.py checks the list against the plant's numba modules and
+# their imports).
+COMPILED_FROM = ("callbacks.compiled", "callbacks.kernels", "callbacks.machine_code",
+                 "callbacks.slots", "gravity_kernels", "gravity_files", "model", "planets")
+PASSIVE, POTENTIAL = "mjlander_passive", "mjlander_potential"  # the compiled functions' symbols
+FUNCTIONS = (PASSIVE, POTENTIAL)
 
 
 def _source_files() -> list[Path]:
-    import importlib.util
-
     return [Path(importlib.util.find_spec(f"mjlander.plant.{name}").origin)
             for name in COMPILED_FROM]
 
 
-def _sources_stamp(files: list[Path] | None = None) -> int:
-    """A hash of what the compiled callback is built from: the text of each source file
-    (`COMPILED_FROM`), and the versions of Python, MuJoCo (its struct layout and constants, e.g.
-    mjNGAIN), numpy, numba and llvmlite. (The CPU and its features are in numba's own key.)"""
-    import platform
+def _frozen(name: str) -> tuple:
+    """The values a compiled function holds as constants: for the callback, the byte offsets of
+    mjModel.nuserdata and of mjData.userdata in this MuJoCo build, and USERDATA_SLOTS."""
+    if name != PASSIVE:
+        return ()
+    offsets = struct_offsets()
+    return offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS
 
-    import llvmlite
-    import numba
 
-    h = hashlib.sha256()
-    for path in _source_files() if files is None else files:
-        data = path.read_bytes()
-        h.update(f"{path.name} {len(data)}\n".encode() + data)
-    versions = (platform.python_implementation(), platform.python_version(), mujoco.__version__,
-                np.__version__, numba.__version__, llvmlite.__version__)
-    h.update(" ".join(versions).encode())
-    return int.from_bytes(h.digest()[:7], "little")
+def recipe(name: str = PASSIVE, files: list[Path] | None = None) -> machine_code.Recipe:
+    """What the object file of the compiled function ``name`` is made from, in this environment."""
+    return machine_code.recipe(name, _source_files() if files is None else files, _frozen(name))
+
+
+def function_ir(name: str) -> str:
+    """The compiled function ``name`` made by numba from the kernels, as LLVM IR with the C
+    function under that name: the callback (`kernels.passive`), or the field's potential at a
+    point (`kernels.potential`)."""
+    from numba import cfunc, types
+
+    from mjlander.plant.callbacks import kernels
+
+    if name == PASSIVE:
+        made = cfunc(types.void(types.voidptr, types.voidptr))(kernels.passive(_frozen(name)))
+    else:
+        made = cfunc(types.float64(*[types.float64] * 5, types.voidptr, types.voidptr,
+                                   *[types.int64] * 3))(kernels.potential)
+    ir = made.inspect_llvm()
+    return ir.replace(f'@"{made.native_name}"', f"@{name}").replace(f"@{made.native_name}",
+                                                                    f"@{name}")
+
+
+class _Callback:
+    """The linked callback: its address and a ctypes function pointer for MuJoCo."""
+
+    def __init__(self, linked: machine_code.Linked):
+        self.linked, self.address = linked, linked.address
+        self.ctypes = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(linked.address)
 
 
 _COMPILE_LOCK = threading.Lock()
-_CALLBACK: list = []  # the one compiled callback of this process, once built
+_LINKED: dict[str, machine_code.Linked] = {}  # this process's compiled functions, once linked
 
 
-def _compiled_passive():
-    """The C callback: compiled on first use after an install or a change of any source or
-    version it is built from (a second or more) and cached on disk by numba, loaded from that
-    cache by every later process (``cache_hits`` 1). One per process, whichever thread asks
-    first."""
-    if not _CALLBACK:
+def _linked(name: str) -> machine_code.Linked:
+    """The compiled function ``name``, linked from the file the wheel ships or the cache (its
+    ``origin``); where neither has it, every compiled function the cache lacks is compiled now
+    (seconds, once after an install from source or a change of any source or version they are
+    built from) and written there. Once per process, whichever thread asks first."""
+    if name not in _LINKED:
         with _COMPILE_LOCK:
-            if not _CALLBACK:
-                offsets = struct_offsets()
-                build = (offsets["nuserdata"], offsets["userdata"], USERDATA_SLOTS, _sources_stamp())
-                _CALLBACK.append(cfunc(types.void(types.voidptr, types.voidptr), cache=True)(
-                    _make_passive(build)))
-    return _CALLBACK[0]
+            if name not in _LINKED:
+                found = machine_code.find(recipe(name))
+                if found is None:
+                    made = {other: machine_code.make(recipe(other), function_ir(other))
+                            for other in FUNCTIONS
+                            if other == name or machine_code.find(recipe(other)) is None}
+                    found = made[name], "compiled"
+                _LINKED[name] = machine_code.link(found[0], name, found[1])
+    return _LINKED[name]
+
+
+@functools.cache
+def _compiled_passive() -> _Callback:
+    """The C callback (``mjcb_passive``) of this process."""
+    return _Callback(_linked(PASSIVE))
+
+
+@functools.cache
+def potential_function():
+    """The field's potential at a point as a C function (`kernels.potential`'s arguments)."""
+    proto = ctypes.CFUNCTYPE(ctypes.c_double, *[ctypes.c_double] * 5, ctypes.c_void_p,
+                             ctypes.c_void_p, *[ctypes.c_int64] * 3)
+    return proto(_linked(POTENTIAL).address)
 
 
 def warm_up() -> None:
-    """The compiled callback built now (loaded from numba's disk cache, or compiled) rather than
-    when the first plant is installed: a campaign worker does it before its first run, so that no
-    run's wall-clock limit pays for it."""
+    """The compiled callback linked now (or compiled) rather than when the first plant is
+    installed: a campaign worker does it before its first run, so that no run's wall-clock limit
+    pays for it."""
     _compiled_passive()
 
 

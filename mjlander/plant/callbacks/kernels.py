@@ -1,6 +1,8 @@
-"""The compiled callback's numba kernels (`mjlander.plant.callbacks`): one stage's forces and engine
-state (`forces`) from one plant's context slots (`mjlander.plant.callbacks.slots`), and the
-intrinsics that turn the slots' addresses into pointers."""
+"""The compiled callback's numba kernels (`mjlander.plant.callbacks`): the callback itself
+(`passive`), one stage's forces and engine state (`forces`) from one plant's context slots
+(`mjlander.plant.callbacks.slots`), and the intrinsics that turn the slots' addresses into
+pointers. Every kernel uses numba's ``error_model="numpy"`` and raises nothing, so that the
+compiled code needs none of numba's runtime (`mjlander.plant.callbacks.machine_code`)."""
 
 from __future__ import annotations
 
@@ -10,8 +12,9 @@ from numba.extending import intrinsic
 
 from mjlander.plant.callbacks.slots import (FLAG_AERO, FLAG_GG, FLAG_JDOT, FLAG_NOISE,
                                             FLAG_STEP_MEANS, GAINPRM_STRIDE, MAX_ENG_NOISE,
-                                            ROLE_NOISY_ENGINE, F, I)
-from mjlander.plant.gravity import sh_acceleration_pcpf, zonal_acceleration_pcpf
+                                            MARKER, N_F, N_I, ROLE_NOISY_ENGINE, F, I)
+from mjlander.plant.gravity_kernels import (sh_acceleration_pcpf, sh_potential_pcpf,
+                                           zonal_acceleration_pcpf)
 
 
 def _pointer(dtype):
@@ -43,31 +46,31 @@ def address_of(typingctx, ptr):
     return sig, codegen
 
 
-@njit(inline="always")
+@njit(inline="always", error_model="numpy")
 def _view(ci, slot, n):
     return carray(f64_ptr(ci[slot]), n)
 
 
-@njit(inline="always")
+@njit(inline="always", error_model="numpy")
 def _bodies(ci):
     """The lander's body count, its root body, and the number of bodies up to its last one."""
     nb = ci[I.NBODY]
     return nb, ci[I.ROOT], ci[I.BODIES + nb - 1] + 1
 
 
-@njit
+@njit(error_model="numpy")
 def _propellant_used(ci):
     return _view(ci, I.ACT, ci[I.ACTADR + ci[I.PROP_ACT]] + 1)[ci[I.ACTADR + ci[I.PROP_ACT]]]
 
 
-@njit
+@njit(error_model="numpy")
 def _noise(ci, cf, channel, t):
     """Eq. (60): samples r_n,j every F.NOISE_DT, linearly interpolated; fraction of F0."""
     return _interpolate(ci[I.NOISE], ci[I.NOISE_CH], ci[I.NOISE_N], cf[F.NOISE_DT],
                         cf[F.NOISE_T0], channel, t)
 
 
-@njit
+@njit(error_model="numpy")
 def _interpolate(address, n_channels, n, dt, t0, channel, t):
     """Channel ``channel`` of an (n_channels, n) sample array (one sample every dt from t0) at
     time t, linearly interpolated and held at both ends; 0 without samples."""
@@ -84,7 +87,7 @@ def _interpolate(address, n_channels, n, dt, t0, channel, t):
     return (1.0 - w) * buf[channel, k] + w * buf[channel, k + 1]
 
 
-@njit
+@njit(error_model="numpy")
 def _moments(address, n_channels, n, dt, t0, channel, a, b):
     """Exact integrals over [a, b] (a <= b) of the interpolant r(t) of `_interpolate` and of
     r(t) (t - a) [unit s, unit s^2]: piecewise, r linear between samples and held past both ends."""
@@ -112,7 +115,7 @@ def _moments(address, n_channels, n, dt, t0, channel, a, b):
     return m0 * dt, m1 * dt * dt
 
 
-@njit
+@njit(error_model="numpy")
 def _profile(m0, m1, h, linear):
     """(a, b) of a + b s on [0, h] with mean m0 and first moment m1 = (1/h^2) int x s ds (linear),
     or (m0, 0)."""
@@ -121,7 +124,7 @@ def _profile(m0, m1, h, linear):
     return 4.0 * m0 - 6.0 * m1, 12.0 * (m1 - 0.5 * m0) / h
 
 
-@njit
+@njit(error_model="numpy")
 def _lag_moments(x, u, z):
     """Mean and first moment over [0, h] of x(s) = u + (x - u) exp(-s/tau), z = h/tau."""
     if z < 1e-3:  # series: the closed forms cancel
@@ -133,7 +136,7 @@ def _lag_moments(x, u, z):
     return u + (x - u) * f0, 0.5 * u + (x - u) * f1
 
 
-@njit
+@njit(error_model="numpy")
 def _prepare_step(ci, cf):
     """First stage of a step of length h = F.STEP_H from t0: each noise channel's profile over
     [t0, t0 + h] from its samples; each first-order lag x' = (u - x) / tau (u = ctrl, constant over
@@ -164,7 +167,7 @@ def _prepare_step(ci, cf):
             lag[a] = u + (x - u) * np.exp(-z)
 
 
-@njit
+@njit(error_model="numpy")
 def _count_stage(ci, cf):
     """Stages of the current mj_step call: the first of every step prepares it; every stage sets
     the lags' activations from their profiles at its time."""
@@ -183,12 +186,12 @@ def _count_stage(ci, cf):
             act[ci[I.ACTADR + a]] = lag_a[a] + lag_b[a] * s
 
 
-@njit
+@njit(error_model="numpy")
 def _noise_at(cf, slot_a, slot_b, channel, s):
     return cf[slot_a + channel] + cf[slot_b + channel] * s
 
 
-@njit
+@njit(error_model="numpy")
 def _engine_stage(ci, cf):
     """Thrust [N] at full command of every engine -> actuator_gainprm[:, 0], and the propellant
     mass flow [kg/s] (Eq. 1) -> ctrl of the propellant integrator."""
@@ -241,7 +244,7 @@ def _engine_stage(ci, cf):
     scratch[4] = flow_rate if means else 0.0
 
 
-@njit
+@njit(error_model="numpy")
 def _update_mass(ci, cf, ahead_s):
     """Homogeneous depletion: root-body mass and inertia follow the propellant used, ``ahead_s``
     after this stage at this stage's mass flow (0: now)."""
@@ -263,7 +266,7 @@ def _update_mass(ci, cf, ahead_s):
     bsub[0] += delta
 
 
-@njit
+@njit(error_model="numpy")
 def _next_stage_ahead(ci, cf):
     """Time from this stage to the next one of the current mj_step call [s]: RK4's stages sit at
     0, h/2, h/2, h of each step (the next step's first at h), Euler's at 0 of each step."""
@@ -273,7 +276,7 @@ def _next_stage_ahead(ci, cf):
     return 0.5 * cf[F.STEP_H] if k == 0 or k == 2 else 0.0
 
 
-@njit
+@njit(error_model="numpy")
 def _apply_gravity(ci, cf):
     """Spherical-harmonic gravity at the lander's centre of mass, as m_b g on every lander body.
 
@@ -298,12 +301,12 @@ def _apply_gravity(ci, cf):
             xfrc[6 * b + 3 + i] = 0.0
 
 
-@njit(inline="always")
+@njit(inline="always", error_model="numpy")
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit
+@njit(error_model="numpy")
 def _rates_world(ci, b):
     """Body b's angular velocity relative to the world (planet-fixed) frame, world components
     (the angular half of MuJoCo's com-based velocity cvel, computed before passive forces)."""
@@ -311,7 +314,7 @@ def _rates_world(ci, b):
     return cvel[6 * b], cvel[6 * b + 1], cvel[6 * b + 2]
 
 
-@njit
+@njit(error_model="numpy")
 def _inertia_world_times(ci, b, vx, vy, vz):
     """J_b v for body b's inertia about its CoM (principal frame ximat), world components."""
     ximat = _view(ci, I.XIMAT, 9 * b + 9)
@@ -329,7 +332,7 @@ def _inertia_world_times(ci, b, vx, vy, vz):
     return out0, out1, out2
 
 
-@njit
+@njit(error_model="numpy")
 def _apply_frame_terms(ci, cf):
     """Rotating-frame (planet-fixed world) terms, spin W along world z, on every lander body b.
 
@@ -366,7 +369,7 @@ def _apply_frame_terms(ci, cf):
             xfrc[6 * b + 3 + i] += -t1[i] - t2[i] - t3[i] + t4[i]
 
 
-@njit
+@njit(error_model="numpy")
 def _apply_jdot_torque(ci, cf):
     """-J'w of Pontani Eq. (11), J' = J mdot / m (homogeneous depletion), w the inertial rate."""
     root = ci[I.ROOT]
@@ -380,7 +383,7 @@ def _apply_jdot_torque(ci, cf):
     xfrc[6 * root + 5] -= rate * jz
 
 
-@njit(inline="always")
+@njit(inline="always", error_model="numpy")
 def _arm_world(xpos, xipos, xmat, b, px, py, pz):
     """World components of the vector from body b's CoM to its body-frame point (px, py, pz)."""
     r = 9 * b
@@ -391,7 +394,7 @@ def _arm_world(xpos, xipos, xmat, b, px, py, pz):
             + xmat[r + 8] * pz)
 
 
-@njit
+@njit(error_model="numpy")
 def _apply_aero(ci, cf):
     """Drag -1/2 rho C_D A |v_air| v_air on the lander's root body, applied at the centre of
     pressure: rho of the exponential atmosphere at the CoM's height above the surface sphere,
@@ -424,7 +427,7 @@ def _apply_aero(ci, cf):
     xfrc[6 * root + 5] += t2
 
 
-@njit
+@njit(error_model="numpy")
 def _apply_gravity_gradient(ci, cf):
     """Cortes-Martinez 2021 Eq. (11) (Hughes, Spacecraft Attitude Dynamics): tau = 3 mu / |p|^5
     p x (J p), p the lander's CoM from the planet's centre and J the composite inertia about it
@@ -454,7 +457,7 @@ def _apply_gravity_gradient(ci, cf):
     xfrc[6 * root + 5] += scale * tz
 
 
-@njit
+@njit(error_model="numpy")
 def forces(ci, cf):
     """One stage's forces and engine state, from one plant's context."""
     if ci[I.FLAGS] & FLAG_STEP_MEANS:
@@ -474,3 +477,29 @@ def forces(ci, cf):
         # MuJoCo builds the next stage's mass matrix before its passive forces: hand it the mass
         # at that stage's time (the flow is linear over a step: lags enter through their profiles)
         _update_mass(ci, cf, _next_stage_ahead(ci, cf))
+
+
+def passive(frozen: tuple):
+    """The ``mjcb_passive`` callback, for numba's ``cfunc``: ``frozen`` is (byte offset of
+    mjModel.nuserdata, of mjData.userdata, USERDATA_SLOTS), the values it holds as constants
+    (`mjlander.plant.callbacks.compiled._frozen`). It finds its plant's context from the MjData
+    it is called with, and leaves any MjData no plant is bound to alone."""
+
+    def _passive(m, d):
+        n = i64_ptr(address_of(m) + frozen[0])[0]
+        if n < frozen[2]:
+            return  # not an mjlander model
+        head = carray(i64_ptr(i64_ptr(address_of(d) + frozen[1])[0] + 8 * (n - frozen[2])), 4)
+        if head[0] != MARKER or head[1] != address_of(d):
+            return  # no plant bound to this MjData (a compile's, a copy's, a user's)
+        forces(carray(i64_ptr(head[2]), N_I), carray(f64_ptr(head[3]), N_F))
+
+    return _passive
+
+
+def potential(x, y, z, mu, r_ref, c_nm, s_nm, stride, degree, order):
+    """`gravity_kernels.sh_potential_pcpf` for numba's ``cfunc``, the coefficient tables by their
+    addresses (C-ordered float64, ``stride`` x ``stride``): the field's potential at a point for
+    Python callers that do not load numba (`mjlander.plant.gravity.SphericalHarmonicGravity.potential`)."""
+    return sh_potential_pcpf(x, y, z, mu, r_ref, carray(f64_ptr(address_of(c_nm)), (stride, stride)),
+                             carray(f64_ptr(address_of(s_nm)), (stride, stride)), degree, order)
