@@ -6,8 +6,11 @@ The commands and their floors:
 * ``mjlander run SCENARIO --quiet`` against the floor: a bare script that imports mujoco, compiles
   the same vehicle's scene (contacts off) and calls ``mj_step`` as many times as the run steps
   (four per coarse RK4 step, one per fine or settling step, the counts from the run's report);
-* the same run cold: every numba on-disk cache of the package (the compiled callback's and the
-  gravity kernels') removed first, as after ``pip install`` (``--cold``);
+* the same run cold (``--cold``), as the first run after ``pip install``: the user's cache of
+  compiled code (``MJLANDER_CACHE_DIR``, a new empty folder each time) and numba's caches of the
+  package empty, the object files the package ships in place; and the same with nothing shipped
+  either (a source checkout whose sources changed, or compilers other than the shipped files'),
+  so that the run compiles the plant's functions;
 * ``mjlander --help`` against ``python -c "import mujoco"``.
 
 Each mjlander command runs as ``python -m mjlander.cli ...`` (what the ``mjlander`` script runs).
@@ -30,6 +33,11 @@ import tempfile
 import time
 from pathlib import Path
 
+# `mjlander ...` with no shipped object files (the cold case that compiles)
+UNSHIPPED = ("import sys; from pathlib import Path; from mjlander.plant.callbacks import machine_code; "
+             "machine_code.SHIPPED = Path('no-shipped-code'); from mjlander.cli import main; "
+             "sys.exit(main(sys.argv[1:]))")
+
 FLOOR = """
 import sys, mujoco
 path, n = sys.argv[1], int(sys.argv[2])
@@ -40,11 +48,14 @@ mujoco.mj_step(m, d, n)
 """
 
 
-def wall(cmd: list[str], tree: str | None = None) -> float:
+def wall(cmd: list[str], tree: str | None = None, cold: bool = False) -> float:
     """Seconds from start to exit, run from an empty folder (as a user would: ``python -m`` puts
-    the working folder first on sys.path, before PYTHONPATH)."""
-    env = dict(os.environ, PYTHONPATH=tree) if tree else None
+    the working folder first on sys.path, before PYTHONPATH); ``cold``: with an empty cache of
+    compiled code."""
+    env = dict(os.environ, PYTHONPATH=tree) if tree else dict(os.environ)
     with tempfile.TemporaryDirectory() as cwd:
+        if cold:
+            env["MJLANDER_CACHE_DIR"] = str(Path(cwd) / "cache")
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        env=env, cwd=cwd)
@@ -85,7 +96,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--scenario", default="hover50")
     ap.add_argument("--reps", type=int, default=5)
-    ap.add_argument("--cold", action="store_true", help="also the run with no numba cache")
+    ap.add_argument("--cold", action="store_true", help="also the first runs after an install (empty caches; and nothing shipped)")
     ap.add_argument("--before", metavar="DIR", help="also the commands from this source tree")
     args = ap.parse_args()
     scene, n = steps_of(args.scenario)
@@ -100,11 +111,13 @@ def main() -> None:
         "mjlander --help": (cli + ["--help"], None),
     }
     if args.cold:
-        cases[f"mjlander run {args.scenario} (cold: no numba cache)"] = cases[run]
+        cases[f"mjlander run {args.scenario} (cold: a fresh install)"] = cases[run]
+        cases[f"mjlander run {args.scenario} (cold, nothing shipped: compiles)"] = (
+            [sys.executable, "-c", UNSHIPPED, "run", args.scenario, "--quiet"], None)
     if args.before:
         cases[f"before: {run}"] = (cases[run][0], args.before)
         if args.cold:
-            cases[f"before: mjlander run {args.scenario} (cold: no numba cache)"] = (
+            cases[f"before: mjlander run {args.scenario} (cold: a fresh install)"] = (
                 cases[run][0], args.before)
         cases["before: mjlander --help"] = (cases["mjlander --help"][0], args.before)
     times: dict[str, list[float]] = {k: [] for k in cases}
@@ -115,7 +128,7 @@ def main() -> None:
             if "cold" in name:
                 for p in numba_cache_files(tree):
                     p.unlink()
-            times[name].append(wall(cmd, tree))
+            times[name].append(wall(cmd, tree, cold="cold" in name))
     os.unlink(f.name)
     med = {k: statistics.median(v) for k, v in times.items()}
     floor, imp = med["floor: import mujoco, compile, mj_step"], med['python -c "import mujoco"']

@@ -5,7 +5,8 @@ index and callback context."""
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+from mjlander.rotations import Rotation
 
 
 class FaultEffects:

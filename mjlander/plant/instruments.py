@@ -43,12 +43,12 @@ import math
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from mjlander_controllers.api import (AltimeterReading, ImuReading, LidarReading, StarTrackerReading,
                                       VelocimeterReading)
 from mjlander_controllers.frames import sensor_axes  # the convention flight software reads too
 
+from mjlander.rotations import Rotation
 from mjlander.scenario import INSTRUMENTS, Sensors
 from mjlander.plant.terrain import GROUND_GROUP
 
@@ -191,7 +191,7 @@ class Imu(_Instrument):
         else:
             interval = t - prev[0]
             f_pci = (v - prev[1]) / interval - 0.5 * (g + prev[2])
-            mid = Slerp([0.0, 1.0], Rotation.concatenate([prev[3], att]))(0.5)
+            mid = prev[3] * Rotation.from_rotvec((prev[3].inv() * att).as_rotvec() * 0.5)  # Slerp
             f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
             # the increment's errors are those of its mean rate, times the interval
             dtheta = self.gyro.apply((prev[3].inv() * att).as_rotvec() / interval, interval) * interval

@@ -17,13 +17,13 @@ from typing import Iterator
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import JetInfo, PlanetInfo, SensorPacket, TargetInfo, VehicleInfo
 from mjlander_controllers import frames
 from mjlander_controllers.frames import enu_basis
 
 from mjlander.plant import atmosphere
+from mjlander.rotations import Rotation
 from mjlander.plant import callbacks as cb
 from mjlander.plant.fault_effects import FaultEffects
 from mjlander.plant.gravity import SphericalHarmonicGravity, load_gravity

@@ -25,12 +25,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.api import NavigationFix, SensorPacket
 
 from mjlander.plant import instruments
 from mjlander.registry import SENSOR_MODELS
+from mjlander.rotations import Rotation
 
 
 class IdealSensors:

@@ -17,6 +17,7 @@ import numpy as np
 from mjlander_controllers import frames
 
 from mjlander.plant.planets import Planet, surface_point
+from mjlander.rotations import Rotation
 from mjlander.scenario.binding import _f
 
 Vector = tuple[float, float, float]
@@ -75,10 +76,8 @@ class OrbitPeriapsis:
             return "apoapsis_altitude_m: below the periapsis"
         return None
 
-    def pci_from_perifocal(self) -> "Rotation":
+    def pci_from_perifocal(self) -> Rotation:
         """R_pci<-P = R3(raan) R1(inclination) R3(argument of periapsis)."""
-        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
-
         return Rotation.from_euler("ZXZ", np.radians(
             [self.raan_deg, self.inclination_deg, self.argument_of_periapsis_deg]))
 
@@ -94,8 +93,6 @@ class OrbitPeriapsis:
         q = attitude_from_euler_321(psi, theta, phi)
         if not (self.inclination_deg or self.raan_deg or self.argument_of_periapsis_deg):
             return Initial(r, v, q, np.radians(self.omega_body_degps))  # P = pci, bit for bit
-        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
-
         turn = self.pci_from_perifocal()
         q = (turn * Rotation.from_quat(q, scalar_first=True)).as_quat(scalar_first=True)
         return Initial(turn.apply(r), turn.apply(v), q, np.radians(self.omega_body_degps))
@@ -130,7 +127,6 @@ class SurfaceRelative:
         return None
 
     def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
-        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
         r = surface_point(planet, np.radians(self.latitude_deg), np.radians(self.longitude_deg),
                           self.altitude_m)
         spin = np.array([0.0, 0.0, rotation_radps])
@@ -167,7 +163,6 @@ class Cylindrical:
         return None
 
     def build(self, planet: Planet, mu: float, rotation_radps: float) -> Initial:
-        from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
         r, v = frames.pci_from_cylindrical(self.position_x_r_theta, self.velocity_x_r_theta)
         rot = frames.body_to_pci_cylindrical(self.position_x_r_theta[2],
                                              self.euler_alpha_phi_gamma_rad)
@@ -178,7 +173,6 @@ class Cylindrical:
 def attitude_from_euler_321(psi: float, theta: float, phi: float) -> np.ndarray:
     """3-2-1 angles [rad] from pci to the body, B^T = R1(phi) R2(theta) R3(psi) N^T (Pontani
     Eq. 59) -> q_pci (wxyz), body -> pci."""
-    from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
     return Rotation.from_euler("ZYX", [psi, theta, phi]).as_quat(scalar_first=True)
 
 
@@ -186,7 +180,6 @@ def attitude_local_vertical(r_pci_m: np.ndarray, tilt_rad: float = 0.0,
                             azimuth_rad: float = 0.0) -> np.ndarray:
     """Body x along the local up tilted by tilt_rad toward the azimuth (from north, toward east);
     body y horizontal, normal to the tilt plane (east for azimuth 0, when body z points north)."""
-    from scipy.spatial.transform import Rotation  # on use: checking a scenario needs no scipy
     e, n, u = frames.enu_basis(np.asarray(r_pci_m, float))
     toward = np.cos(azimuth_rad) * n + np.sin(azimuth_rad) * e
     x = np.cos(tilt_rad) * u + np.sin(tilt_rad) * toward

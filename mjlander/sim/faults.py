@@ -33,6 +33,7 @@ from typing import Any, Callable
 import numpy as np
 
 from mjlander.plant.actuators import snap
+from mjlander.rotations import Rotation
 from mjlander.scenario.faults import CHANNELS, DEFAULT_TARGET, JET_KINDS, SENSOR_KINDS, VECTOR, Fault
 
 
@@ -182,8 +183,6 @@ class Schedule:
                 changes[key] = (_rotate(value, np.array(f.vector)) if channel == "attitude"
                                 else value + np.array(f.vector))
             elif channel == "attitude":
-                from scipy.spatial.transform import Rotation  # local: a second to import
-
                 error = (Rotation.from_quat(getattr(truth, key), scalar_first=True).inv()
                          * Rotation.from_quat(value, scalar_first=True)).as_rotvec()
                 changes[key] = _rotate(getattr(truth, key), f.magnitude * error)
@@ -320,8 +319,6 @@ def compose(channel: str, acting: list, target: str):
     if channel == "valve_lag":  # the slowest valve
         return max((x.fault.magnitude for x in on), default=None)
     if channel == "thrust_misalignment":  # the turns one after another, in onset order
-        from scipy.spatial.transform import Rotation  # local: a second to import
-
         turn = Rotation.identity()
         for x in on:
             turn = Rotation.from_rotvec(x.fault.vector) * turn
@@ -360,7 +357,5 @@ def _set_ctrl(physics, act: int, value: float) -> None:
 
 def _rotate(q_wxyz, rotvec) -> np.ndarray:
     """q * exp(rotvec): a rotation in body axes after q (the sensor models' error convention)."""
-    from scipy.spatial.transform import Rotation
-
     return (Rotation.from_quat(q_wxyz, scalar_first=True) * Rotation.from_rotvec(rotvec)).as_quat(
         scalar_first=True)
