@@ -89,7 +89,7 @@ def numba_cache_files(tree: str | None = None) -> list[Path]:
         package = Path(mjlander.__file__).parent
     else:
         package = Path(tree) / "mjlander"
-    return sorted(package.glob("__pycache__/*.nb[ic]"))
+    return sorted(package.rglob("__pycache__/*.nb[ic]"))
 
 
 def main() -> None:

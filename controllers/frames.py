@@ -59,6 +59,14 @@ def quat_rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
     return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors in plain floats: np.cross's operations in its order, at a twentieth
+    of its cost on one pair (it runs at every tick)."""
+    ax, ay, az = np.asarray(a, float).tolist()
+    bx, by, bz = np.asarray(b, float).tolist()
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+
+
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a b of quaternions, broadcast over leading axes."""
     a, b = np.asarray(a, float), np.asarray(b, float)

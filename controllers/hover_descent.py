@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
-from mjlander_controllers.frames import quat_rotate
+from mjlander_controllers.frames import cross, quat_rotate
 
 
 class HoverDescent:
@@ -35,11 +35,19 @@ class HoverDescent:
         self.torque_axes = vehicle.jet_torque_axes()  # (n_jets, 3) [m]
         self.pad_depth = -min(p[0] for p in vehicle.pads_body_m)  # pad centres below the CoM [m]
         self.spin = np.array([0.0, 0.0, vehicle.planet.rotation_radps])
+        # per torque axis and sign: the jets whose torque is mostly about that axis with that sign,
+        # and the sum of their torque arms about it [m]
+        self.jets = {}
+        for axis in range(3):
+            for sign in (-1.0, 1.0):
+                jets = [j for j in np.flatnonzero(np.sign(self.torque_axes[:, axis]) == sign)
+                        if np.argmax(np.abs(self.torque_axes[j])) == axis]
+                self.jets[axis, sign] = jets, sum(abs(self.torque_axes[j, axis]) for j in jets)
 
     def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
         r = np.linalg.norm(s.r_pci_m)
         up = s.r_pci_m / r
-        v_rel = s.v_pci_mps - np.cross(self.spin, s.r_pci_m)
+        v_rel = s.v_pci_mps - cross(self.spin, s.r_pci_m)
         v_up = v_rel @ up
         v_hor = v_rel - v_up * up
         height = r - self.vehicle.planet.radius_m - self.pad_depth  # pad centres above the ground
@@ -62,7 +70,7 @@ class HoverDescent:
     def _torque(self, s: SensorPacket, x_body: np.ndarray, target: np.ndarray) -> np.ndarray:
         """PD on the thrust-axis pointing error, critically damped at wn [N m, body axes]."""
         q_conj = s.q_pci_wxyz * np.array([1.0, -1.0, -1.0, -1.0])
-        err_body = quat_rotate(q_conj, np.cross(x_body, target))
+        err_body = quat_rotate(q_conj, cross(x_body, target))
         omega_ref = quat_rotate(q_conj, self.spin)
         return self.inertia * (self.wn**2 * err_body - 2.0 * self.wn * (s.omega_body_radps - omega_ref))
 
@@ -71,10 +79,8 @@ class HoverDescent:
         thrust = self.vehicle.jet_thrust0_N * np.exp(-t_s / self.vehicle.jet_blowdown_time_s)
         on = np.zeros(len(self.torque_axes))
         for axis in range(3):
-            jets = np.flatnonzero(np.sign(self.torque_axes[:, axis]) == np.sign(torque[axis])
-                                  ) if torque[axis] != 0.0 else []
-            jets = [j for j in jets if np.argmax(np.abs(self.torque_axes[j])) == axis]
-            t_max = thrust * sum(abs(self.torque_axes[j, axis]) for j in jets)
+            jets, arms = self.jets.get((axis, float(np.sign(torque[axis]))), ([], 0))  # 0, nan: none
+            t_max = thrust * arms
             if not jets or t_max <= 0.0:
                 continue
             t_on = min(1.0, abs(torque[axis]) / t_max) * self.period

@@ -120,8 +120,8 @@ class GroundContact:
         """Pads (their indices) and whether any other lander geom touch a rock now."""
         d, pads = self.data, self.pad_geoms
         out, hull = [], False
-        for i in range(d.ncon if self.rock_geoms else 0):
-            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+        n = d.ncon if self.rock_geoms else 0
+        for g1, g2 in zip(d.contact.geom1[:n].tolist(), d.contact.geom2[:n].tolist()):
             other = g2 if g1 in self.rock_geoms else g1 if g2 in self.rock_geoms else -1
             if other in pads:
                 out.append(pads.index(other))
@@ -133,8 +133,8 @@ class GroundContact:
         """True if any lander geom other than a pad touches the ground."""
         d = self.data
         pads, ground = self._pad_set, self._ground_set
-        for i in range(d.ncon):
-            g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
+        n = d.ncon
+        for g1, g2 in zip(d.contact.geom1[:n].tolist(), d.contact.geom2[:n].tolist()):
             other = g2 if g1 in ground else g1 if g2 in ground else -1
             if other >= 0 and other not in pads:
                 return True

@@ -54,8 +54,8 @@ class TouchdownMonitor:
 
     def update(self, physics) -> bool:
         """Read the sensors at the current state; return True at the step of touchdown."""
-        forces = physics.pad_touch_forces_N()
-        strokes = physics.strut_strokes_m()
+        forces = physics.pad_touch_forces_N().tolist()  # floats: a handful of pads, every step
+        strokes = physics.strut_strokes_m().tolist()
         dt = physics.model.opt.timestep
         self.hull_contact |= physics.hull_contact()
         pads_on_rock, hull_on_rock = physics.rock_contacts()
@@ -72,10 +72,10 @@ class TouchdownMonitor:
                 self.pads[i].velocity_surface_mps = {"vertical": float(u), "east": float(e),
                                                      "north": float(n)}
         for i, pad in enumerate(self.pads):
-            pad.peak_normal_force_N = max(pad.peak_normal_force_N, float(forces[i]))
-            pad.impulse_Ns += float(forces[i]) * dt
-            if len(strokes):
-                pad.max_stroke_m = max(pad.max_stroke_m, float(strokes[i]))
+            pad.peak_normal_force_N = max(pad.peak_normal_force_N, forces[i])
+            pad.impulse_Ns += forces[i] * dt
+            if strokes:
+                pad.max_stroke_m = max(pad.max_stroke_m, strokes[i])
         first = self.snapshot is None and (bool(new) or self.hull_contact)
         if first:
             self.snapshot = vehicle_snapshot(physics)

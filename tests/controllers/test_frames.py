@@ -52,6 +52,12 @@ def test_quaternions_match_scipy_and_mujoco():
                                   [frames.quat_mul(q, p) for q, p in zip(QUATS, QUATS[::-1])])
 
 
+def test_cross_is_numpy_s_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for a, b in rng.normal(size=(2000, 2, 3)) * np.geomspace(1e-8, 1e8, 2000)[:, None, None]:
+        assert frames.cross(a, b).tobytes() == np.cross(a, b).tobytes()
+
+
 def test_tilt_is_the_angle_from_the_vertical():
     up = np.array([0.0, 0.0, 1.0])
     for deg in (0.0, 2.0, 45.0, 90.0, 135.0, 180.0):
