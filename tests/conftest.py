@@ -42,10 +42,11 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_configure(config):
-    """Before any test, in the one process that starts the workers: numba's disk cache of the
-    compiled callback and kernels filled (loaded where it is current, compiled once where it is
-    not), so that the workers and the processes tests start load it rather than each compiling
-    it at once on a fresh checkout."""
+    """Before any test, in the one process that starts the workers: the plant's compiled
+    functions linked (from the shipped object files, or the cache) or, where neither holds them
+    (compilers other than the shipped files'), compiled once into the cache, with numba's cache of
+    the gravity kernels, so that the workers and the processes tests start load them rather than
+    each compiling them at once."""
     if hasattr(config, "workerinput"):  # an xdist worker: the controller did it
         return
     from mjlander import scenario
