@@ -50,7 +50,10 @@ def pytest_configure(config):
     if hasattr(config, "workerinput"):  # an xdist worker: the controller did it
         return
     from mjlander import scenario
+    from mjlander.plant.gravity import load_gravity
+    from mjlander.plant.planets import PLANETS
     from mjlander.sim import Simulation
 
     for name in ("droptest", "pontani2023"):  # the point-mass and the spherical-harmonic fields
         Simulation(scenario.load(name).with_duration(0.1), seed=0).run()
+    load_gravity("LP165P", 2, 2, PLANETS["moon"]).acceleration([1.8e6, 0.0, 0.0])  # numba's rows
