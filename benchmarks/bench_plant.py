@@ -71,7 +71,7 @@ def time_floor(sc, nstep: int) -> float:
     physics = Simulation(sc).physics
     m, d = physics.model, physics.data
     mujoco.mj_resetData(m, d)
-    d.qpos[physics.root_qpos:physics.root_qpos + 3] = [1.753e6, 0.0, 0.0]
+    d.qpos[physics.index.root_qpos:physics.index.root_qpos + 3] = [1.753e6, 0.0, 0.0]
     t0 = time.perf_counter()
     mujoco.mj_step(m, d, nstep)
     return time.perf_counter() - t0
@@ -80,15 +80,15 @@ def time_floor(sc, nstep: int) -> float:
 def time_python_passive(sc, nstep: int) -> float:
     """Gravity J2..J30 in a Python mjcb_passive (numpy), the design the compiled callbacks replace."""
     physics = Simulation(sc).physics
-    m, d, grav, root = physics.model, physics.data, physics.gravity, physics.root
-    mass = m.body_mass[physics.lander_bodies]
+    m, d, grav, root = physics.model, physics.data, physics.gravity, physics.index.root
+    mass = m.body_mass[physics.index.lander_bodies]
 
     def passive(model, data):
         g = grav.acceleration(data.subtree_com[root])
-        data.xfrc_applied[physics.lander_bodies, :3] = mass[:, None] * g
+        data.xfrc_applied[physics.index.lander_bodies, :3] = mass[:, None] * g
 
     mujoco.mj_resetData(m, d)
-    d.qpos[physics.root_qpos:physics.root_qpos + 3] = [1.753e6, 0.0, 0.0]
+    d.qpos[physics.index.root_qpos:physics.index.root_qpos + 3] = [1.753e6, 0.0, 0.0]
     saved = mujoco.get_mjcb_passive()
     mujoco.set_mjcb_passive(passive)
     try:

@@ -164,7 +164,7 @@ def _model_change(change):
 
 
 def _stiffer_struts(ph):  # landing-gear strut stiffness x1.2
-    for j in ph.struts:
+    for j in ph.index.struts:
         ph.model.jnt_stiffness[int(j.id)] *= 1.2
 
 

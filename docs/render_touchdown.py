@@ -90,14 +90,14 @@ def render(out: Path, width: int, height: int) -> None:
     # the site frame of the recording (frames.enu_basis under the lander at touchdown)
     basis = frames.enu_basis(peak.r_touchdown)
     origin = ph.planet.radius_m * basis[2]
-    a = ph.root_qpos
+    a = ph.index.root_qpos
     q_site = np.empty(4)
     mujoco.mju_mat2Quat(q_site, basis.ravel())
     qpos = qpos.copy()
     qpos[a:a + 3] = basis @ (qpos[a:a + 3] - origin)
     qpos[a + 3:a + 7] = frames.quat_mul(q_site, qpos[a + 3:a + 7])
     qvel = qvel.copy()
-    qvel[ph.root_dof:ph.root_dof + 3] = basis @ qvel[ph.root_dof:ph.root_dof + 3]
+    qvel[ph.index.root_dof:ph.index.root_dof + 3] = basis @ qvel[ph.index.root_dof:ph.index.root_dof + 3]
     # the ground: a plane tangent at the site; collision geoms other than the pads hidden
     g = m.geom("surface").id
     m.geom_type[g] = mujoco.mjtGeom.mjGEOM_PLANE
@@ -105,11 +105,11 @@ def render(out: Path, width: int, height: int) -> None:
     m.geom_pos[g], m.geom_quat[g] = 0.0, [1.0, 0.0, 0.0, 0.0]
     m.geom_rbound[g] = 0.0
     m.geom_rgba[g] = [0.42, 0.42, 0.40, 1.0]
-    pads = set(ph.pad_geoms)
+    pads = set(ph.index.pad_geoms)
     for k in range(m.ngeom):
         if m.geom_bodyid[k] != 0 and m.geom_contype[k] and k not in pads:
             m.geom_rgba[k, 3] = 0.0
-    for s in ph.pad_sites:
+    for s in ph.index.pad_sites:
         m.site_rgba[s, 3] = 0.0
     m.opt.gravity = [0.0, 0.0, -ph.gravity.mu / ph.planet.radius_m**2]
     m.stat.extent, m.stat.meanmass = 6.0, 1.0
@@ -132,7 +132,7 @@ def render(out: Path, width: int, height: int) -> None:
     opt.sitegroup[4] = 1  # the jet nozzles
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = d.xpos[ph.root] + [0.0, 0.0, -0.2]
+    cam.lookat[:] = d.xpos[ph.index.root] + [0.0, 0.0, -0.2]
     cam.distance, cam.azimuth, cam.elevation = 7.0, 125.0, -20.0
     with mujoco.Renderer(m, height, width) as renderer:
         renderer.update_scene(d, camera=cam, scene_option=opt)

@@ -52,8 +52,8 @@ class Layout:
         names = [e.name for e in info.engines]
         return cls(n_pads=len(info.pads_body_m),
                    engines=0 if names == ["main_engine"] else len(names),
-                   gimbal_limit_rad=info.gimbal_limit_rad if physics.act_gimbal else None,
-                   despin=physics.act_despin is not None, n_jets=len(info.jets),
+                   gimbal_limit_rad=info.gimbal_limit_rad if physics.index.act_gimbal else None,
+                   despin=physics.index.act_despin is not None, n_jets=len(info.jets),
                    control_period_s=float(control_period_s))
 
     # ---- observation ----------------------------------------------------------------------------

@@ -76,8 +76,8 @@ def apply_command(physics, cmd: ActuatorCommand, period_s: float,
     number of steps, else it is kept exact.
 
     Runs once per control tick, so it sticks to Python floats (numpy costs more on 12 numbers)."""
-    d = physics.data
-    n_jets = len(physics.act_jets)
+    d, ix = physics.data, physics.index
+    n_jets = len(ix.act_jets)
     throttle = float(cmd.main_throttle)
     if not 0.0 <= throttle <= 1.0:  # also rejects NaN
         raise CommandError(f"main_throttle {throttle} outside [0, 1]")
@@ -90,19 +90,19 @@ def apply_command(physics, cmd: ActuatorCommand, period_s: float,
     if cmd.engine_throttle:
         _set_engine_throttles(physics, cmd, throttle)
     else:
-        for act in physics.act_engines[1:]:
+        for act in ix.act_engines[1:]:
             d.ctrl[act] = 0.0
-        d.ctrl[physics.act_main] = throttle
-    if physics.act_despin is not None:
+        d.ctrl[ix.act_main] = throttle
+    if ix.act_despin is not None:
         despin = float(cmd.despin)
         if not -1.0 <= despin <= 1.0:
             raise CommandError(f"despin {cmd.despin!r} outside [-1, 1]")
-        d.ctrl[physics.act_despin] = despin
+        d.ctrl[ix.act_despin] = despin
     elif cmd.despin != 0.0:
         raise CommandError(f"despin {cmd.despin!r} asked of a vehicle without a despin assembly")
-    if physics.act_gimbal:  # within the servos' ctrlrange (gimbal_limit_rad, set at load): the
+    if ix.act_gimbal:  # within the servos' ctrlrange (gimbal_limit_rad, set at load): the
         # multi-rate lags read ctrl itself, not MuJoCo's clamped copy
-        for act, angle in zip(physics.act_gimbal, gimbal):
+        for act, angle in zip(ix.act_gimbal, gimbal):
             lo, hi = physics.model.actuator_ctrlrange[act].tolist()
             d.ctrl[act] = min(max(angle, lo), hi)
     elif gimbal != (0.0, 0.0):
@@ -110,7 +110,7 @@ def apply_command(physics, cmd: ActuatorCommand, period_s: float,
     edges = []
     opened = []
     n = round(period_s / step_s) if step_s is not None else 0
-    for act, t_on in zip(physics.act_jets, on_times):
+    for act, t_on in zip(ix.act_jets, on_times):
         if step_s is not None:  # the reference: whole steps
             k = min(round(t_on / step_s), n)
             t_on, closes = k * step_s, 0 < k < n
@@ -120,29 +120,30 @@ def apply_command(physics, cmd: ActuatorCommand, period_s: float,
         if closes:
             edges.append(Edge(t_on, act, 0.0))
     if opened:
-        d.ctrl[physics.act_jets] = opened  # one assignment: per-element numpy writes cost more
+        d.ctrl[ix.act_jets] = opened  # one assignment: per-element numpy writes cost more
     edges.sort(key=lambda e: e.offset_s)
     return edges
 
 
 def _set_engine_throttles(physics, cmd: ActuatorCommand, main_throttle: float) -> None:
     throttles = [float(x) for x in cmd.engine_throttle]
-    n = len(physics.act_engines)
+    ix = physics.index
+    n = len(ix.act_engines)
     if len(throttles) != n or not all(0.0 <= x <= 1.0 for x in throttles):  # rejects NaN too
-        raise CommandError(f"engine_throttle must be {n} values in [0, 1] ({', '.join(physics.engine_names)}), "
+        raise CommandError(f"engine_throttle must be {n} values in [0, 1] ({', '.join(ix.engine_names)}), "
                            f"got {cmd.engine_throttle!r}")
     if main_throttle != 0.0:
         raise CommandError("give main_throttle or engine_throttle, not both")
-    physics.data.ctrl[physics.act_engines] = throttles
+    physics.data.ctrl[ix.act_engines] = throttles
 
 
 def cut_engines(physics) -> None:
     """Close every jet and shut the throttled engines and the despin assembly (after touchdown)."""
-    d = physics.data
-    d.ctrl[physics.act_engines] = 0.0
-    d.ctrl[physics.act_jets] = 0.0
-    if physics.act_despin is not None:
-        d.ctrl[physics.act_despin] = 0.0
+    d, ix = physics.data, physics.index
+    d.ctrl[ix.act_engines] = 0.0
+    d.ctrl[ix.act_jets] = 0.0
+    if ix.act_despin is not None:
+        d.ctrl[ix.act_despin] = 0.0
 
 
 def engine_noise_samples(rng: np.random.Generator, n_engines: int, sample_s: float,

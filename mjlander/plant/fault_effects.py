@@ -23,7 +23,7 @@ class FaultEffects:
         self._gear0 = m.actuator_gear.copy()
         self._dynprm0 = m.actuator_dynprm[:, 0].copy()
         self._lag_tau0_s = self.lag_tau_s.copy()
-        self._ipos0 = m.body_ipos[self.root].copy()
+        self._ipos0 = m.body_ipos[self.index.root].copy()
 
     def set_thrust_scale(self, actuators: list[int], scale: float) -> None:
         """Thrust (and its mass flow) of these engines or jets times ``scale`` from now."""
@@ -46,18 +46,18 @@ class FaultEffects:
         """Turn these engines' thrust axes by a rotation vector in body axes [rad] (zero: back)."""
         turn = Rotation.from_rotvec(rotvec_body).as_matrix()
         for a in actuators:
-            site = self._site_rot_body[a]  # site axes in body axes, gimbal at zero
+            site = self.index.site_rot_body[a]  # site axes in body axes, gimbal at zero
             self.model.actuator_gear[a, :3] = site.T @ turn @ site @ self._gear0[a, :3]
 
     def lock_gimbal(self, locked: bool) -> None:
         """Hold the gimbal hinges at their angles (`Physics.lock_dofs`, the gear's lock) or
         release them."""
-        self.lock_dofs(self._gimbal_dofs, locked)
+        self.lock_dofs(self.index.gimbal_dofs, locked)
 
     def set_com_offset(self, offset_body_m: np.ndarray) -> None:
         """Move the vehicle's centre of mass by an offset in body axes [m] (zero: back): the root
         body's own CoM moves by offset x (vehicle mass / root mass) at this instant."""
         m = self.model
-        scale = m.body_subtreemass[self.root] / m.body_mass[self.root]
-        m.body_ipos[self.root] = self._ipos0 + scale * np.asarray(offset_body_m, float)
-        m.body_sameframe[self.root] = 0  # MuJoCo skips body_ipos for a body flagged "same frame"
+        scale = m.body_subtreemass[self.index.root] / m.body_mass[self.index.root]
+        m.body_ipos[self.index.root] = self._ipos0 + scale * np.asarray(offset_body_m, float)
+        m.body_sameframe[self.index.root] = 0  # MuJoCo skips body_ipos for a body flagged "same frame"

@@ -17,7 +17,7 @@ def near_ground(physics, reach_s: float, *clearances_m: float) -> list[bool]:
     """For each clearance: could a pad come within it of the ground in ``reach_s`` at the current
     speed?"""
     reach = reach_s * physics.speed_mps()
-    above = physics.altitude_m() - physics.pad_depth_m - physics.ground.top_m
+    above = physics.altitude_m() - physics.index.pad_depth_m - physics.ground.top_m
     lowest = None  # the pads' clearance, computed only when the cheap bound does not decide
     out = []
     for clearance in clearances_m:
@@ -39,7 +39,7 @@ class GroundContact:
         """The ground's collision bits as compiled, collision detection as compiled (on)."""
         m = self.model
         self._ground_bits = [(int(m.geom_contype[g]), int(m.geom_conaffinity[g]))
-                             for g in self.ground_geoms]
+                             for g in self.index.ground_geoms]
         self._ground_contact: bool | None = None  # as compiled: on, collision detection on
 
     def set_ground_contact(self, enabled: bool) -> None:
@@ -50,12 +50,12 @@ class GroundContact:
         if enabled == self._ground_contact:
             return
         self._ground_contact = enabled
-        for g, bits in zip(self.ground_geoms, self._ground_bits):
+        for g, bits in zip(self.index.ground_geoms, self._ground_bits):
             self.model.geom_contype[g], self.model.geom_conaffinity[g] = bits if enabled else (0, 0)
         # when the lander's own geoms cannot collide with each other, without the ground there is
         # nothing to find: skip collision detection altogether (~1 us a step, measured)
         flag = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-        if enabled or self.self_collision:
+        if enabled or self.index.self_collision:
             self.model.opt.disableflags &= ~flag
         else:
             self.model.opt.disableflags |= flag
@@ -80,13 +80,13 @@ class GroundContact:
         self.ground = dataclasses.replace(self.ground, top_m=patch.top_m)
         self._ground_bits = patch.contact_bits()
         if self._ground_contact is not False:  # collision detection on: the new bits now
-            for g, bits in zip(self.ground_geoms, self._ground_bits):
+            for g, bits in zip(self.index.ground_geoms, self._ground_bits):
                 self.model.geom_contype[g], self.model.geom_conaffinity[g] = bits
         mujoco.mj_kinematics(self.model, self.data)
         return True
 
     def _touches_ground(self) -> bool:
-        d, ground = self.data, self._ground_set
+        d, ground = self.data, self.index.ground_set
         return any(int(d.contact.geom1[i]) in ground or int(d.contact.geom2[i]) in ground
                    for i in range(d.ncon))
 
@@ -102,8 +102,8 @@ class GroundContact:
         groups = np.zeros(6, np.uint8)
         groups[GROUND_GROUP] = 1
         hit = np.array([-1], np.int32)
-        out = np.empty(len(self.pad_geoms))
-        for i, (g, p) in enumerate(zip(self.pad_geoms, self.pad_positions_pcpf_m())):
+        out = np.empty(len(self.index.pad_geoms))
+        for i, (g, p) in enumerate(zip(self.index.pad_geoms, self.pad_positions_pcpf_m())):
             dist = mujoco.mj_ray(self.model, self.data, p, -self.ground_normal_pcpf(p), groups, 1,
                                  self.model.geom_bodyid[g], hit)
             out[i] = dist - self.model.geom_size[g, 0] if dist >= 0 else np.inf
@@ -113,16 +113,16 @@ class GroundContact:
         """Lowest pad's height above the highest ground point (bottom of the pad sphere) [m]:
         a lower bound of the true clearance."""
         r = np.linalg.norm(self.pad_positions_pcpf_m(), axis=1)
-        return float(r.min() - self.model.geom_size[self.pad_geoms[0], 0] - self.planet.radius_m
+        return float(r.min() - self.model.geom_size[self.index.pad_geoms[0], 0] - self.planet.radius_m
                      - self.ground.top_m)
 
     def rock_contacts(self) -> tuple[list[int], bool]:
         """Pads (their indices) and whether any other lander geom touch a rock now."""
-        d, pads = self.data, self.pad_geoms
+        d, pads, rocks = self.data, self.index.pad_geoms, self.index.rock_geoms
         out, hull = [], False
-        for i in range(d.ncon if self.rock_geoms else 0):
+        for i in range(d.ncon if rocks else 0):
             g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
-            other = g2 if g1 in self.rock_geoms else g1 if g2 in self.rock_geoms else -1
+            other = g2 if g1 in rocks else g1 if g2 in rocks else -1
             if other in pads:
                 out.append(pads.index(other))
             elif other >= 0:
@@ -132,7 +132,8 @@ class GroundContact:
     def hull_contact(self) -> bool:
         """True if any lander geom other than a pad touches the ground."""
         d = self.data
-        pads, ground = self._pad_set, self._ground_set
+        ix = self.index
+        pads, ground = ix.pad_set, ix.ground_set
         for i in range(d.ncon):
             g1, g2 = int(d.contact.geom1[i]), int(d.contact.geom2[i])
             other = g2 if g1 in ground else g1 if g2 in ground else -1
@@ -147,7 +148,7 @@ class GroundContact:
         n = d.ncon
         if n == 0:
             return []
-        ground = getattr(self, "_ground_set", frozenset())
+        ground = self.index.ground_set
         con = d.contact
         geom1, geom2, frame, pos = con.geom1[:n], con.geom2[:n], con.frame[:n], con.pos[:n]
         out, force = [], np.zeros(6)

@@ -134,7 +134,7 @@ class _Instrument:
 def _pose(physics):
     """(root position pcpf [m], R pcpf<-body, velocity rel. ground pcpf [m/s], rate rel. pcpf in
     body axes [rad/s]) from qpos and qvel."""
-    d, qa, da = physics.data, physics.root_qpos, physics.root_dof
+    d, qa, da = physics.data, physics.index.root_qpos, physics.index.root_dof
     rot = np.empty(9)
     mujoco.mju_quat2Mat(rot, d.qpos[qa + 3:qa + 7])
     return (d.qpos[qa:qa + 3].copy(), rot.reshape(3, 3), d.qvel[da:da + 3].copy(),
@@ -156,7 +156,7 @@ def ray_ranges_m(physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray
     dist = np.empty(n)
     mujoco.mj_multiRay(physics.model, physics.data, np.asarray(origin_pcpf_m, float),
                        np.ascontiguousarray(directions_pcpf, float).ravel(), _ground_groups(), 1,
-                       physics.root, geomid, dist, None, n, max_range_m)
+                       physics.index.root, geomid, dist, None, n, max_range_m)
     return np.where((dist >= 0.0) & (dist <= max_range_m), dist, np.nan)
 
 

@@ -17,15 +17,15 @@ from mjlander.plant.terrain import Ground
 @dataclasses.dataclass(frozen=True, eq=False, repr=False)
 class ModelIndex:
     """Names to ids, addresses and the reference geometry of one compiled lander model, never
-    written after `read_index`. `mjlander.plant.physics.Physics` is one, so each field reads as
-    the plant's own attribute (``physics.root``, ``physics.pad_geoms``)."""
+    written after `read_index`: `mjlander.plant.physics.Physics`'s ``index``
+    (``physics.index.root``, ``physics.index.pad_geoms``)."""
 
     root: int  # the lander's root body (its origin: the vehicle's CoM)
     lander_bodies: list[int]  # every body of the lander's tree, the root's included
     root_qpos: int  # the root freejoint's qpos address
     root_dof: int  # ... and its dof address
     ground_geoms: list[int]  # the collision ground (`mjlander.plant.terrain.Ground.geoms`)
-    _ground_set: frozenset[int]  # the same, for the per-step contact scans
+    ground_set: frozenset[int]  # the same, for the per-step contact scans
     rock_geoms: set[int]  # the terrain patch's rock geoms (empty without a planet terrain)
     engine_names: list[str]  # the throttled engines: main_engine, then engine_N by N
     act_engines: list[int]  # their actuators, the same order
@@ -33,33 +33,33 @@ class ModelIndex:
     act_despin: int | None  # the despin torque's actuator (None: the model has none)
     act_gimbal: list[int]  # the gimbal servos, GIMBAL_JOINTS order (empty without a gimbal)
     act_prop: int  # the propellant integrator
-    _prop_adr: int  # its act address
+    prop_adr: int  # its act address
     jet_names: list[str]  # the side jets, by name
     act_jets: list[int]  # their actuators
     jet_sites: list[int]  # their sites
     pad_names: list[str]  # the landing pads, by name
     pad_sites: list[int]
     pad_geoms: list[int]
-    _pad_set: frozenset[int]
+    pad_set: frozenset[int]
     pad_touch_adr: list[int]  # sensordata address of each pad's touch sensor
     self_collision: bool  # could two lander geoms collide (`_self_collision`)?
     struts: list  # the landing-gear strut joints (MjModel joint views), pad order; rigid: none
-    _strut_qpos: list[int]
+    strut_qpos: list[int]
     strut_dofs: list[int]
-    _gimbal_dofs: list[int]  # the gimbal hinges' dofs, GIMBAL_JOINTS order
+    gimbal_dofs: list[int]  # the gimbal hinges' dofs, GIMBAL_JOINTS order
     dof_armature0: np.ndarray  # every dof's armature as compiled (`Physics.lock_dofs`)
     root_mass0_kg: float  # the root body's mass at t = 0 (full tank) [kg]
     root_inertia0_kgm2: np.ndarray  # ... and its principal inertia [kg m^2]
-    _mass_fixed: float  # the other lander bodies' mass [kg]
+    mass_fixed_kg: float  # the other lander bodies' mass [kg]
     # reference geometry: root body frame (origin = vehicle CoM), struts extended
     pad_points_body: np.ndarray  # (n_pads, 3) pad-sphere centres [m]
     jet_points_body: np.ndarray  # (n_jets, 3) jet sites [m]
     jet_axes_body: np.ndarray  # (n_jets, 3) their thrust axes (site z)
     engine_points_body: np.ndarray  # (n_engines, 3) engine sites [m], gimbal at zero
     engine_axes_body: np.ndarray  # (n_engines, 3) their thrust axes (site z)
-    _site_rot_body: dict[int, np.ndarray]  # engine actuator -> its site axes in body axes
+    site_rot_body: dict[int, np.ndarray]  # engine actuator -> its site axes in body axes
     pad_depth_m: float  # deepest pad point below the CoM, an upper bound on the pads' reach [m]
-    _bounding_radius: float  # see `Physics.bounding_radius_m`
+    bounding_radius_m: float  # see `Physics.bounding_radius_m`
 
 
 def read_index(m: mujoco.MjModel, ground: Ground, vehicle: str) -> dict[str, Any]:
@@ -87,22 +87,22 @@ def read_index(m: mujoco.MjModel, ground: Ground, vehicle: str) -> dict[str, Any
     return dict(
         root=root, lander_bodies=lander_bodies, root_qpos=root_qpos,
         root_dof=int(m.jnt_dofadr[m.body_jntadr[root]]),
-        ground_geoms=ground_geoms, _ground_set=frozenset(ground_geoms),
+        ground_geoms=ground_geoms, ground_set=frozenset(ground_geoms),
         rock_geoms=set(ground_geoms[1:]) if ground.terrain else set(),
         engine_names=engine_names, act_engines=act_engines, act_main=act_engines[0],
         act_despin=m.actuator("despin").id if _has(m, "actuator", "despin") else None,
-        act_gimbal=act_gimbal, act_prop=act_prop, _prop_adr=int(m.actuator_actadr[act_prop]),
+        act_gimbal=act_gimbal, act_prop=act_prop, prop_adr=int(m.actuator_actadr[act_prop]),
         jet_names=jet_names, act_jets=[m.actuator(n).id for n in jet_names], jet_sites=jet_sites,
         pad_names=pad_names, pad_sites=[m.site(n).id for n in pad_names], pad_geoms=pad_geoms,
-        _pad_set=frozenset(pad_geoms),
+        pad_set=frozenset(pad_geoms),
         pad_touch_adr=[int(m.sensor_adr[m.sensor(f"{n}_touch").id]) for n in pad_names],
         self_collision=_self_collision(m, lander_bodies),
-        struts=struts, _strut_qpos=[int(j.qposadr[0]) for j in struts],
+        struts=struts, strut_qpos=[int(j.qposadr[0]) for j in struts],
         strut_dofs=[int(j.dofadr[0]) for j in struts],
-        _gimbal_dofs=[int(m.jnt_dofadr[m.actuator_trnid[a, 0]]) for a in act_gimbal],
+        gimbal_dofs=[int(m.jnt_dofadr[m.actuator_trnid[a, 0]]) for a in act_gimbal],
         dof_armature0=m.dof_armature.copy(),
         root_mass0_kg=float(m.body_mass[root]), root_inertia0_kgm2=m.body_inertia[root].copy(),
-        _mass_fixed=float(sum(m.body_mass[b] for b in lander_bodies if b != root)),
+        mass_fixed_kg=float(sum(m.body_mass[b] for b in lander_bodies if b != root)),
         **_reference_geometry(m, root_qpos, lander_bodies, pad_geoms, jet_sites, act_engines,
                               struts))
 
@@ -127,11 +127,11 @@ def _reference_geometry(m: mujoco.MjModel, root_qpos: int, lander_bodies: list[i
         jet_axes_body=scratch.site_xmat[jet_sites].reshape(-1, 3, 3)[:, :, 2].copy(),
         engine_points_body=scratch.site_xpos[engine_sites].copy(),
         engine_axes_body=scratch.site_xmat[engine_sites].reshape(-1, 3, 3)[:, :, 2].copy(),
-        _site_rot_body={a: scratch.site_xmat[s].reshape(3, 3).copy()
-                        for a, s in zip(act_engines, engine_sites)},
+        site_rot_body={a: scratch.site_xmat[s].reshape(3, 3).copy()
+                       for a, s in zip(act_engines, engine_sites)},
         pad_depth_m=float(np.max(np.linalg.norm(pad_points_body, axis=1) + radius)),
-        _bounding_radius=float(max(np.linalg.norm(scratch.geom_xpos[g]) + m.geom_rbound[g]
-                                   for g in touching)) + stroke)
+        bounding_radius_m=float(max(np.linalg.norm(scratch.geom_xpos[g]) + m.geom_rbound[g]
+                                    for g in touching)) + stroke)
 
 
 def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:

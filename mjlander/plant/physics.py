@@ -50,14 +50,14 @@ State = dataclasses.make_dataclass(
     frozen=True, namespace={"as_dict": _state_dict, "__module__": __name__})
 
 
-class Physics(ModelIndex, GroundContact, FaultEffects):
+class Physics(GroundContact, FaultEffects):
     """One MuJoCo model and data for a scenario's vehicle and planet.
 
     Their owner: the qpos/qvel slices and the pci/pcpf conversion at its boundary, the state, the
     readouts, and the mechanisms the loop drives (the callbacks' forces, the integrator and step,
-    a DOF lock). Its parts are classes of their own: the names' ids and the reference geometry
-    (`mjlander.plant.model_index.ModelIndex`), the ground and its contacts
-    (`mjlander.plant.ground_contact.GroundContact`), what faults change
+    a DOF lock). Its parts: the names' ids and the reference geometry, read once (``index``, a
+    `mjlander.plant.model_index.ModelIndex`), and the classes it is made of, the ground and its
+    contacts (`mjlander.plant.ground_contact.GroundContact`) and what faults change
     (`mjlander.plant.fault_effects.FaultEffects`). What is not about the model lives elsewhere:
     compiling and configuring it (`mjlander.plant.model`), the gravity field
     (`mjlander.plant.gravity.load_gravity`), the callbacks' context
@@ -77,15 +77,15 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
             self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
                                                    self.planet, env.mu_m3ps2)
         with keyed(scenario, "vehicle.model"):  # a model without the named parts the plant reads
-            ModelIndex.__init__(self, **read_index(self.model, self.ground, scenario.vehicle.model))
-            self.lag_tau_s = configure(self.model, self, scenario)  # 0: not a closed-form lag
+            self.index = ModelIndex(**read_index(self.model, self.ground, scenario.vehicle.model))
+            self.lag_tau_s = configure(self.model, self.index, scenario)  # 0: not a closed-form lag
         nu = self.model.nu
         self.lag_state = np.zeros(nu)  # each closed-form lag's state at the start of the next step
         self.lag_a, self.lag_b = np.zeros(nu), np.zeros(nu)  # its profile over a step
         self._init_ground_contact()
         self.jet_noise, self.jet_noise_t0_s = np.zeros((3, 0)), 0.0
         self.gust_pcpf_mps = np.zeros((3, 0))  # wind-gust samples, planet-fixed [m/s] (set_disturbances)
-        self.engine_noise = np.zeros((len(self.act_engines), 0))
+        self.engine_noise = np.zeros((len(self.index.act_engines), 0))
         self.gravity_c_nm = np.ascontiguousarray(self.gravity.c_nm, dtype=np.float64)
         self.gravity_s_nm = np.ascontiguousarray(self.gravity.s_nm, dtype=np.float64)
         self.gravity_j_n = self.gravity.j_unnormalized()
@@ -93,16 +93,16 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
 
     def vehicle_info(self) -> VehicleInfo:
         """Static description handed to flight software at reset (from the model, not the paper)."""
-        m, veh = self.model, self.scenario.vehicle
+        m, veh, ix = self.model, self.scenario.vehicle, self.index
         jets = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
-                     for name, pos, axis in zip(self.jet_names, self.jet_points_body, self.jet_axes_body))
-        pads = tuple(tuple(p.tolist()) for p in self.pad_points_body)
+                     for name, pos, axis in zip(ix.jet_names, ix.jet_points_body, ix.jet_axes_body))
+        pads = tuple(tuple(p.tolist()) for p in ix.pad_points_body)
         engines = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
-                        for name, pos, axis in zip(self.engine_names, self.engine_points_body,
-                                                   self.engine_axes_body))
+                        for name, pos, axis in zip(ix.engine_names, ix.engine_points_body,
+                                                   ix.engine_axes_body))
         planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
         return VehicleInfo(
-            name=veh.model, mass0_kg=float(m.body_subtreemass[self.root]),
+            name=veh.model, mass0_kg=float(m.body_subtreemass[ix.root]),
             inertia0_body_kgm2=tuple(self.composite_inertia_body_kgm2().tolist()),
             main_thrust_N=veh.main_engine.thrust_N,
             main_exhaust_velocity_mps=veh.main_engine.exhaust_velocity_mps,
@@ -110,7 +110,7 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
             jet_exhaust_velocity_mps=veh.jets.exhaust_velocity_mps, jets=jets,
             gimbal_limit_rad=veh.main_engine.gimbal_limit_rad, pads_body_m=pads, planet=planet,
             engines=engines,
-            despin_torque_Nm=veh.despin.torque_Nm if self.act_despin is not None else 0.0,
+            despin_torque_Nm=veh.despin.torque_Nm if ix.act_despin is not None else 0.0,
             target=self._target_info(),
             instruments={name: dataclasses.asdict(spec)
                          for name, spec in self.scenario.sensors.instruments().items()})
@@ -125,15 +125,15 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
 
     def strut_limit_m(self) -> float:
         """End stop of the struts' compression [m] (0 for rigid legs)."""
-        return float(max((j.range[1] for j in self.struts), default=0.0))
+        return float(max((j.range[1] for j in self.index.struts), default=0.0))
 
     def com_position_pcpf_m(self) -> np.ndarray:
         """Centre of mass of the whole vehicle, planet-fixed [m]."""
-        return self.data.subtree_com[self.root].copy()
+        return self.data.subtree_com[self.index.root].copy()
 
     def strut_strokes_m(self) -> np.ndarray:
         """Compression of each landing-gear strut [m] (positive: the foot pushed up)."""
-        return self.data.qpos[self._strut_qpos].copy()
+        return self.data.qpos[self.index.strut_qpos].copy()
 
     # ---- callbacks -------------------------------------------------------------------------
     def set_jet_noise(self, samples: np.ndarray, t0_s: float = 0.0) -> None:
@@ -156,7 +156,7 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
         (n_engines, n') of the throttled engines, one every ``main_engine.noise_sample_s``; both
         linearly interpolated. Set before `callbacks` (the arrays are used in place)."""
         for name, arr, rows in (("gust", gust_pcpf_mps, 3), ("engine noise", engine_noise,
-                                                              len(self.act_engines))):
+                                                              len(self.index.act_engines))):
             if arr.dtype != np.float64 or not arr.flags.c_contiguous or arr.shape[0] != rows:
                 raise ValueError(f"{name} samples must be a C-contiguous float64 array of {rows} rows")
         self.gust_pcpf_mps, self.engine_noise = gust_pcpf_mps, engine_noise
@@ -219,19 +219,19 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
         """Hold these DOFs rigid or release them. Locked, each carries an armature of
         GEAR_LOCK_ARMATURE and its velocity is zeroed (lock them at rest); released, its armature
         as compiled again, and the state goes on unchanged."""
-        self.model.dof_armature[dofs] = GEAR_LOCK_ARMATURE if locked else self.dof_armature0[dofs]
+        self.model.dof_armature[dofs] = GEAR_LOCK_ARMATURE if locked else self.index.dof_armature0[dofs]
         if locked:
             self.data.qvel[dofs] = 0.0
 
     def gimbal_angles_rad(self) -> np.ndarray:
         """The gimbal hinges' angles [rad] (``GIMBAL_JOINTS`` order; empty without a gimbal)."""
         return self.data.qpos[[int(self.model.jnt_qposadr[self.model.actuator_trnid[a, 0]])
-                               for a in self.act_gimbal]].copy()
+                               for a in self.index.act_gimbal]].copy()
 
     def bounding_radius_m(self) -> float:
         """Radius of a sphere about the CoM holding every lander geom that can touch the ground
         (any attitude, struts within their range) [m]."""
-        return self._bounding_radius
+        return self.index.bounding_radius_m
 
     # ---- state (pci at the boundary, pcpf inside) ----------------------------------------------
     def pcpf_to_pci(self, t_s: float | None = None) -> np.ndarray:
@@ -247,15 +247,16 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
         mujoco.mj_resetData(m, d)  # zeroes userdata too: the context is bound again
         if bound:
             self.context.bind()
-        m.body_mass[self.root] = self.root_mass0_kg
-        m.body_inertia[self.root] = self.root_inertia0_kgm2
-        m.body_subtreemass[self.root] = sum(self.model.body_mass[b] for b in self.lander_bodies)
+        ix = self.index
+        m.body_mass[ix.root] = ix.root_mass0_kg
+        m.body_inertia[ix.root] = ix.root_inertia0_kgm2
+        m.body_subtreemass[ix.root] = sum(self.model.body_mass[b] for b in ix.lander_bodies)
         d.time = t_s
         to_pcpf = self.pcpf_to_pci(t_s).T
         spin = np.array([0.0, 0.0, self.rotation_radps])
         r_f = to_pcpf @ np.asarray(r_pci_m, float)
         rot_f = Rotation.from_matrix(to_pcpf) * Rotation.from_quat(q_pci_wxyz, scalar_first=True)
-        qa, da = self.root_qpos, self.root_dof
+        qa, da = ix.root_qpos, ix.root_dof
         # the freejoint carries the root body's frame, whose origin is the vehicle CoM (body_ipos ~ 0)
         d.qpos[qa:qa + 3] = r_f
         d.qpos[qa + 3:qa + 7] = rot_f.as_quat(scalar_first=True)
@@ -268,7 +269,7 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
         """The lander's state in pci terms (rates w.r.t. pci in body components).
 
         Runs at every control tick, so it is written in plain float arithmetic."""
-        d, qa, da = self.data, self.root_qpos, self.root_dof
+        d, qa, da = self.data, self.index.root_qpos, self.index.root_dof
         w = self.rotation_radps
         angle = w * d.time
         c, s = math.cos(angle), math.sin(angle)
@@ -290,19 +291,20 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
 
     def mass_kg(self) -> float:
         """Current vehicle mass [kg] from the propellant state."""
-        return self._mass_fixed + self.root_mass0_kg - min(self.propellant_used_kg(),
-                                                    self.scenario.vehicle.propellant_kg)
+        ix = self.index
+        return ix.mass_fixed_kg + ix.root_mass0_kg - min(self.propellant_used_kg(),
+                                                         self.scenario.vehicle.propellant_kg)
 
     def propellant_used_kg(self) -> float:
-        return float(self.data.act[self._prop_adr])
+        return float(self.data.act[self.index.prop_adr])
 
     def composite_inertia_body_kgm2(self) -> np.ndarray:
         """Principal-axis-frame diagonal of the lander's inertia about its CoM, body axes [kg m^2]."""
-        m, d = self.model, self.data
-        com = d.subtree_com[self.root]
-        rot_root = d.xmat[self.root].reshape(3, 3)
+        m, d, root = self.model, self.data, self.index.root
+        com = d.subtree_com[root]
+        rot_root = d.xmat[root].reshape(3, 3)
         total = np.zeros((3, 3))
-        for b in self.lander_bodies:
+        for b in self.index.lander_bodies:
             rb = d.ximat[b].reshape(3, 3)
             inertia_w = rb @ np.diag(m.body_inertia[b]) @ rb.T
             off = d.xipos[b] - com
@@ -311,20 +313,24 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
 
     # ---- named readouts (planet-fixed frame) --------------------------------------------------
     def position_pcpf_m(self) -> np.ndarray:
-        return self.data.qpos[self.root_qpos:self.root_qpos + 3].copy()
+        a = self.index.root_qpos
+        return self.data.qpos[a:a + 3].copy()
 
     def velocity_pcpf_mps(self) -> np.ndarray:
         """Velocity of the vehicle CoM relative to the surface, planet-fixed components [m/s]."""
-        return self.data.qvel[self.root_dof:self.root_dof + 3].copy()
+        a = self.index.root_dof
+        return self.data.qvel[a:a + 3].copy()
 
     def altitude_m(self) -> float:
         """Height of the vehicle CoM above the reference sphere [m]."""
-        x, y, z = self.data.qpos[self.root_qpos:self.root_qpos + 3].tolist()
+        a = self.index.root_qpos
+        x, y, z = self.data.qpos[a:a + 3].tolist()
         return math.sqrt(x * x + y * y + z * z) - self.planet.radius_m
 
     def speed_mps(self) -> float:
         """Speed of the vehicle CoM relative to the surface [m/s]."""
-        x, y, z = self.data.qvel[self.root_dof:self.root_dof + 3].tolist()
+        a = self.index.root_dof
+        x, y, z = self.data.qvel[a:a + 3].tolist()
         return math.sqrt(x * x + y * y + z * z)
 
     @staticmethod
@@ -339,31 +345,31 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
 
     def tilt_deg(self) -> float:
         """Angle between the body x (thrust) axis and the local vertical [deg]."""
-        d = self.data
-        up = d.xpos[self.root] / np.linalg.norm(d.xpos[self.root])
-        return float(frames.tilt_deg(d.xmat[self.root].reshape(3, 3)[:, 0], up))
+        d, root = self.data, self.index.root
+        up = d.xpos[root] / np.linalg.norm(d.xpos[root])
+        return float(frames.tilt_deg(d.xmat[root].reshape(3, 3)[:, 0], up))
 
     def pad_positions_pcpf_m(self) -> np.ndarray:
         """(n_pads, 3) pad contact-sphere centres, planet-fixed [m]."""
-        return self.data.geom_xpos[self.pad_geoms].copy()
+        return self.data.geom_xpos[self.index.pad_geoms].copy()
 
     def pad_velocities_pcpf_mps(self) -> np.ndarray:
         """(n_pads, 3) pad-centre velocities relative to the surface, planet-fixed [m/s]."""
-        out = np.zeros((len(self.pad_geoms), 3))
+        out = np.zeros((len(self.index.pad_geoms), 3))
         vel = np.zeros(6)
-        for i, g in enumerate(self.pad_geoms):
+        for i, g in enumerate(self.index.pad_geoms):
             mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_GEOM, g, vel, 0)
             out[i] = vel[3:]
         return out
 
     def pad_touch_forces_N(self) -> np.ndarray:
         """Normal contact force seen by each pad's touch sensor [N]."""
-        return self.data.sensordata[self.pad_touch_adr].copy()
+        return self.data.sensordata[self.index.pad_touch_adr].copy()
 
     # ---- readouts for recorders (read-only; see mjlander.viz.recording) ---------------------------
     def pose_pcpf(self) -> tuple[np.ndarray, np.ndarray]:
         """Root-body origin [m] and attitude (w, x, y, z; body -> planet-fixed), from qpos."""
-        q, a = self.data.qpos, self.root_qpos
+        q, a = self.data.qpos, self.index.root_qpos
         return q[a:a + 3].copy(), q[a + 3:a + 7].copy()
 
     def engine_forces_N(self) -> tuple[np.ndarray, np.ndarray]:
@@ -372,28 +378,29 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
         length."""
         acts, gear = self._thrust_gear
         out = self.data.actuator_force[acts] * gear
-        n = len(self.act_engines)
+        n = len(self.index.act_engines)
         return out[:n], out[n:]
 
     def jet_open_thrusts_N(self) -> np.ndarray:
         """Thrust [N] each jet gives while open (blowdown, and Eq. 60 noise on a jet commanded
         on), as the engine callback last wrote it to actuator_gainprm."""
         acts, gear = self._thrust_gear
-        n = len(self.act_engines)
+        n = len(self.index.act_engines)
         return self.model.actuator_gainprm[acts[n:], 0] * gear[n:]
 
     @functools.cached_property
     def _thrust_gear(self) -> tuple[np.ndarray, np.ndarray]:
         """Throttled engines then jets: actuator ids and the length of each one's force gear."""
-        acts = np.array(self.act_engines + self.act_jets)
+        acts = np.array(self.index.act_engines + self.index.act_jets)
         return acts, np.linalg.norm(self.model.actuator_gear[acts, :3], axis=1)
 
     def engine_force_body_N(self) -> np.ndarray:
         """Sum of the throttled engines' thrust on the vehicle, body components [N] (from the
         last forward pass' actuator_force; the engine sites' force axes)."""
-        f = self.data.actuator_force[self.act_engines] * np.linalg.norm(
-            self.model.actuator_gear[self.act_engines, :3], axis=1)
-        return f @ self.engine_axes_body
+        ix = self.index
+        f = self.data.actuator_force[ix.act_engines] * np.linalg.norm(
+            self.model.actuator_gear[ix.act_engines, :3], axis=1)
+        return f @ ix.engine_axes_body
 
     def aero_force_pcpf_N(self) -> np.ndarray:
         """The drag the plant applies now (`mjlander.plant.atmosphere` model, evaluated in numpy at the
@@ -402,8 +409,9 @@ class Physics(ModelIndex, GroundContact, FaultEffects):
         wind = self.wind_pcpf_mps()
         if self.gust_pcpf_mps.shape[1] > 1:
             wind = wind + atmosphere.interpolate(self.gust_pcpf_mps, atm.gust_sample_s, float(self.data.time))
-        com = self.data.subtree_com[self.root]
-        v = self.data.cvel[self.root, 3:6]
+        root = self.index.root
+        com = self.data.subtree_com[root]
+        v = self.data.cvel[root, 3:6]
         return atmosphere.drag_force(atm, aero, float(np.linalg.norm(com)) - self.planet.radius_m,
                                      v, wind)
 

@@ -46,15 +46,15 @@ def members(f: Fault, physics) -> list[str]:
     if f.kind in SENSOR_KINDS:
         return list(CHANNELS) if f.target == "all" else [f.target]
     if f.kind in DEFAULT_TARGET:
-        if f.kind == "gimbal_stuck" and not physics.act_gimbal:
+        if f.kind == "gimbal_stuck" and not physics.index.act_gimbal:
             raise FaultSpecError("target: 'gimbal': this vehicle's main engine has no gimbal")
         if f.kind == "com_offset" and physics.scenario.vehicle.landing_gear == "rigid":
             raise FaultSpecError("target: 'vehicle': com_offset needs the compliant landing gear "
                                  "(rigid, the lander compiles to one body whose mass matrix "
                                  "MuJoCo lays out for its CoM at the body origin)")
         return [f.target]
-    names, group = ((physics.jet_names, "jets") if f.kind in JET_KINDS
-                    else (physics.engine_names, "engines"))
+    names, group = ((physics.index.jet_names, "jets") if f.kind in JET_KINDS
+                    else (physics.index.engine_names, "engines"))
     if not names:
         raise FaultSpecError(f"target: '{f.target}': this vehicle has no "
                              f"{'side jets' if group == 'jets' else 'engines'}")

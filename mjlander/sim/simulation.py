@@ -155,7 +155,7 @@ class Simulation:
                           self._noise_rng, sc.vehicle.jets.noise_sample_s, sc.sim.control_period_s))
         ph.set_jet_noise(self.noise.samples)
         self._draw_disturbances()
-        self.monitor = TouchdownMonitor(ph.pad_names, sc.target, ph.planet.radius_m)
+        self.monitor = TouchdownMonitor(ph.index.pad_names, sc.target, ph.planet.radius_m)
         self._open = contextlib.ExitStack()
         self._open.enter_context(ph.callbacks())
         return self._guarded(self._begin)
@@ -325,7 +325,7 @@ class Simulation:
             reason=reason, sim_time_s=self.t_s, wall_time_s=time.perf_counter() - self._wall0,
             initial_state=self._initial_state, final_state=final_state,
             touchdown=touchdown.report(self.monitor, self._term_values, sc.touchdown,
-                                       rocks=bool(ph.rock_geoms)),
+                                       rocks=bool(ph.index.rock_geoms)),
             target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
             stepping=stepper.report() if stepper is not None else None,
@@ -429,9 +429,9 @@ class Simulation:
         if atm.model != "none" and atm.gust_sigma_mps > 0.0:
             enu = atmosphere.gust_samples_enu(self._disturbance_rng, atm, horizon)
             gust = np.ascontiguousarray(ph.site_enu_basis().T @ enu)
-        noise = np.zeros((len(ph.act_engines), 0))
+        noise = np.zeros((len(ph.index.act_engines), 0))
         if eng.noise_fraction > 0.0:
-            noise = actuators.engine_noise_samples(self._disturbance_rng, len(ph.act_engines),
+            noise = actuators.engine_noise_samples(self._disturbance_rng, len(ph.index.act_engines),
                                                    eng.noise_sample_s, horizon)
         ph.set_disturbances(gust, noise)
 
@@ -547,7 +547,7 @@ def _starts_clear_of_the_ground(sim: Simulation) -> None:
         ph.follow_terrain(3.0 * sim.scenario.sim.control_period_s)  # as the run places it
         ph.set_ground_contact(True)
         mujoco.mj_fwdPosition(ph.model, d)
-        ground = ph._ground_set
+        ground = ph.index.ground_set
         depth = max((-float(d.contact.dist[i]) for i in range(d.ncon)
                      if (int(d.contact.geom1[i]) in ground) != (int(d.contact.geom2[i]) in ground)),
                     default=0.0)

@@ -79,7 +79,7 @@ def compliant_elements(physics, stepping: str) -> list[Element]:
     d.qpos[:] = m.qpos0
     mujoco.mj_forward(m, d)
     out = []
-    struts = {int(j.id) for j in physics.struts}
+    struts = {int(j.id) for j in physics.index.struts}
     servo_gain: dict[int, tuple[float, float]] = {}
     for a in range(m.nu):
         if (m.actuator_trntype[a] == int(mujoco.mjtTrn.mjTRN_JOINT) and m.actuator_biastype[a]
@@ -178,7 +178,7 @@ def lock_gear(physics, locked: bool) -> None:
     the loads of a flight (a foot's weight under thrust, ~10 N) is ~1e-14 m/s^2, so the feet ride
     with the hull and the struts' stiffness no longer bounds the step; their velocity is zeroed
     (lock them at rest). Released, the state goes on unchanged."""
-    physics.lock_dofs(physics.strut_dofs, locked)
+    physics.lock_dofs(physics.index.strut_dofs, locked)
 
 
 class Quieting:
@@ -232,7 +232,7 @@ class Quieting:
     @functools.cached_property
     def _acting(self) -> list[int]:
         """Every actuator but the propellant integrator (whose control the callbacks write)."""
-        return [a for a in range(self.physics.model.nu) if a != self.physics.act_prop]
+        return [a for a in range(self.physics.model.nu) if a != self.physics.index.act_prop]
 
     @functools.cached_property
     def _acting_act(self) -> list[int]:
@@ -247,10 +247,10 @@ class Quieting:
     def _quiet_bits(self) -> int:
         ph = self.physics
         m = ph.model
-        struts = {int(j.id) for j in ph.struts}
+        struts = {int(j.id) for j in ph.index.struts}
         limited = [j for j in range(m.njnt) if m.jnt_limited[j] and j not in struts]
         bits = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-        if not (ph.self_collision or m.neq or limited or (m.ntendon and m.tendon_limited.any())):
+        if not (ph.index.self_collision or m.neq or limited or (m.ntendon and m.tendon_limited.any())):
             bits |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
         return bits
 
@@ -275,9 +275,9 @@ class Stepper:
         self.settle_s = 0.0 if self.fixed else gear_settle_time_s(physics)
         self.quieting = Quieting(physics)
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
-        veh = physics.scenario.vehicle
-        self._thrust_per_kg = (veh.main_engine.thrust_N * len(physics.act_engines)
-                               + veh.jets.thrust0_N * len(physics.act_jets)) / physics.mass_kg()
+        veh, ix = physics.scenario.vehicle, physics.index
+        self._thrust_per_kg = (veh.main_engine.thrust_N * len(ix.act_engines)
+                               + veh.jets.thrust0_N * len(ix.act_jets)) / physics.mass_kg()
 
     def start(self) -> None:
         """At the initial state, with the callbacks installed: coarse, gear locked."""
@@ -432,15 +432,16 @@ class StateWatch:
 
     def __init__(self, physics, error: type[Exception]):
         self.physics, self.error = physics, error
-        self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in physics.struts]
+        struts = physics.index.struts
+        self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in struts]
         self.stops = [SoftStop.of_joint(physics.model, int(j.id), physics.scenario.sim.timestep_s)
-                      for j in physics.struts]
+                      for j in struts]
         self.free_energy: tuple[float, float, float] | None = None  # energy, scale, Euler offset [J]
         self.checked_t = -math.inf
         self.fault_changes = 0  # physics.fault_changes when the free flight began
         self.air = physics.scenario.environment.atmosphere.model != "none"
-        self.forces = [a for a in range(physics.model.nu) if a != physics.act_prop]
-        self.stroke_qpos = [int(j.qposadr[0]) for j in physics.struts]
+        self.forces = [a for a in range(physics.model.nu) if a != physics.index.act_prop]
+        self.stroke_qpos = [int(j.qposadr[0]) for j in struts]
 
     def check(self) -> None:
         """At a tick in flight."""
@@ -479,7 +480,7 @@ class StateWatch:
         m, d = ph.model, ph.data
         past = [(k, 1.0 if x > self.ranges[k][2] else -1.0) for k, x in enumerate(strokes)
                 if not self.ranges[k][1] <= x <= self.ranges[k][2]]
-        dofs = [ph.strut_dofs[k] for k, _ in past]
+        dofs = [ph.index.strut_dofs[k] for k, _ in past]
         sign = np.array([s for _, s in past])  # into the stop: compression past hi, extension past lo
         unit = np.zeros((len(dofs), m.nv))
         unit[np.arange(len(dofs)), dofs] = 1.0
@@ -514,9 +515,10 @@ class StateWatch:
         mujoco.mj_energyPos(m, d)
         mujoco.mj_energyVel(m, d)
         body_mass, xipos = m.body_mass.tolist(), d.xipos.tolist()  # floats: a handful of bodies
-        mass = [body_mass[b] for b in ph.lander_bodies]
-        potential = float(ph.gravity.potential(d.subtree_com[ph.root])) * sum(mass)
+        bodies = ph.index.lander_bodies
+        mass = [body_mass[b] for b in bodies]
+        potential = float(ph.gravity.potential(d.subtree_com[ph.index.root])) * sum(mass)
         centrifugal = 0.5 * ph.rotation_radps ** 2 * sum(
-            mb * (xipos[b][0] ** 2 + xipos[b][1] ** 2) for mb, b in zip(mass, ph.lander_bodies))
+            mb * (xipos[b][0] ** 2 + xipos[b][1] ** 2) for mb, b in zip(mass, bodies))
         potential_pos, kinetic = d.energy.tolist()
         return kinetic + potential_pos - potential - centrifugal, abs(potential) + kinetic

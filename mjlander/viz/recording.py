@@ -149,9 +149,9 @@ class RerunRecorder(Listener):
         self._contacts = SampleClock(self.contact_rate_hz, tolerance)
         self._telemetry_due = SampleClock(self.rate_hz, tolerance)
         self._touching = self._engines_cut = False
-        self._on_fraction = self._no_jets = np.zeros(len(ph.act_jets))
-        self._throttle = np.zeros(len(ph.act_engines))
-        self._engine_off_t: list[float | None] = [None] * len(ph.act_engines)  # last on -> off
+        self._on_fraction = self._no_jets = np.zeros(len(ph.index.act_jets))
+        self._throttle = np.zeros(len(ph.index.act_engines))
+        self._engine_off_t: list[float | None] = [None] * len(ph.index.act_engines)  # last on -> off
         self._phases: dict = {}
         self._fault_marks: list = []  # (t, planet-fixed position, text), sent once the site is known
         units = getattr(sim.controller, "telemetry_units", None)
@@ -180,7 +180,7 @@ class RerunRecorder(Listener):
         if len(command.engine_throttle):
             self._throttle = np.asarray(command.engine_throttle, dtype=float)
         else:  # main_throttle drives the first engine, the others are off
-            self._throttle = np.zeros(len(self.ph.act_engines))
+            self._throttle = np.zeros(len(self.ph.index.act_engines))
             self._throttle[0] = float(command.main_throttle)
         for e, (before, now) in enumerate(zip(was_on, self._throttle > 0.0)):
             if now:
@@ -247,7 +247,7 @@ class RerunRecorder(Listener):
         with the pads' clearance then; and, with several engines, each one's last shutdown."""
         if len(self._engine_off_t) > 1:  # one line per shutdown time
             off: dict[float, list[str]] = {}
-            for name, t_off in zip(self.ph.engine_names, self._engine_off_t):
+            for name, t_off in zip(self.ph.index.engine_names, self._engine_off_t):
                 if t_off is not None:
                     off.setdefault(t_off, []).append(name)
             for t_off, names in off.items():
@@ -295,7 +295,7 @@ class RerunRecorder(Listener):
         t_end = float(t[-1]) if self.t_touchdown is None else self.t_touchdown + self._settle_time_s
         self._tabs = {
             "t_start_s": float(t[0]), "t_end_s": t_end, "t_touchdown_s": self.t_touchdown,
-            "plots": self.plot_entities, "jet_names": list(self.ph.jet_names),
+            "plots": self.plot_entities, "jet_names": list(self.ph.index.jet_names),
             "telemetry": layout.telemetry_groups(self.series.telemetry_paths, self.telemetry_units),
             "telemetry_spans": self.series.telemetry_spans()}
         self._layout = {"lander_radius_m": self.lander.radius_m, "overview": layout.overview_eye(points),
@@ -314,10 +314,10 @@ class RerunRecorder(Listener):
     @property
     def plot_entities(self) -> list[str]:
         """The ``plots/`` entities this recording has (`rerun_layout.plot_tabs`)."""
-        struts = bool(getattr(self.ph, "struts", None))
+        struts = bool(self.ph.index.struts)
         names = ["altitude_m", "pad_clearance_m", "speed_mps", "tilt_deg", "rate_degps", "thrust_N",
                  "throttle", "mass_kg", "pad_force_N"] + (["strut_stroke_m"] if struts else [])
-        return names + [entity for entity, _ in layout.jet_groups(self.ph.jet_names)]
+        return names + [entity for entity, _ in layout.jet_groups(self.ph.index.jet_names)]
 
     def tab_names(self) -> list[str]:
         """The plot tabs of the layout, in order (once the site is known)."""

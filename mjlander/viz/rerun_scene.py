@@ -80,9 +80,9 @@ def log_lander(rec: rr.RecordingStream, ph: "Physics", collision_geoms: bool) ->
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log("world/follow", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     body_path = {}
-    root = ph.root
+    root = ph.index.root
     moving = []
-    for b in ph.lander_bodies:  # parents come before children in MuJoCo's body order
+    for b in ph.index.lander_bodies:  # parents come before children in MuJoCo's body order
         name = m.body(b).name or f"body_{b}"
         path = "world/lander" if b == root else f"{body_path[int(m.body_parentid[b])]}/{name}"
         body_path[b] = path
@@ -94,7 +94,7 @@ def log_lander(rec: rr.RecordingStream, ph: "Physics", collision_geoms: bool) ->
             rec.log(path, rr.Transform3D(translation=m.body_pos[b],
                                          quaternion=to_rerun_quat(m.body_quat[b])), static=True)
     pose_rows = np.array(moving + [int(m.body_parentid[b]) for b in moving], int)
-    pads = set(ph.pad_geoms)
+    pads = set(ph.index.pad_geoms)
     reach = []  # how far each drawn geom reaches from the root body's origin [m]
     for g in range(m.ngeom):
         b = int(m.geom_bodyid[g])
@@ -125,7 +125,7 @@ def _log_thrusters(rec: rr.RecordingStream, ph: "Physics",
     jet; their entity paths (jets, engines)."""
     m = ph.model
     jet_paths = []
-    for name, s in zip(ph.jet_names, ph.jet_sites):
+    for name, s in zip(ph.index.jet_names, ph.index.jet_sites):
         path = f"{body_path[int(m.site_bodyid[s])]}/jets/{name}"
         jet_paths.append(path)
         rec.log(path, rr.Transform3D(translation=m.site_pos[s],
@@ -135,7 +135,7 @@ def _log_thrusters(rec: rr.RecordingStream, ph: "Physics",
         rec.log(f"{path}/nozzle", mesh3d(nozzle, np.array(_COLORS["nozzle"] + (255,)) / 255.0),
                 static=True)
     engine_paths = []
-    for name, act in zip(ph.engine_names, ph.act_engines):
+    for name, act in zip(ph.index.engine_names, ph.index.act_engines):
         s = int(m.actuator_trnid[act, 0])
         path = f"{body_path[int(m.site_bodyid[s])]}/{name}"
         engine_paths.append(path)
@@ -161,14 +161,15 @@ def _log_styles(rec: rr.RecordingStream, ph: "Physics", lander: Lander) -> None:
             static=True)
     rec.log(lander.engine_paths[0], rr.Arrows3D.from_fields(labels=["exhaust"], show_labels=True),
             static=True)  # which way the arrows point (the start event says the scales)
-    engines = ["main"] if ph.engine_names == ["main_engine"] else list(ph.engine_names)
+    ix = ph.index
+    engines = ["main"] if ix.engine_names == ["main_engine"] else list(ix.engine_names)
     names = {"altitude_m": ["root body altitude"], "pad_clearance_m": ["pad clearance"],
              "speed_mps": ["vertical", "horizontal"], "tilt_deg": ["tilt"],
-             "rate_degps": ["x", "y", "z"], "thrust_N": engines + (["jets (sum)"] if ph.jet_names else []),
-             "throttle": engines, "mass_kg": ["mass"], "pad_force_N": list(ph.pad_names),
-             **{entity: jets for entity, jets in layout.jet_groups(ph.jet_names)}}
-    if getattr(ph, "struts", None):
-        names["strut_stroke_m"] = [j.name for j in ph.struts]
+             "rate_degps": ["x", "y", "z"], "thrust_N": engines + (["jets (sum)"] if ix.jet_names else []),
+             "throttle": engines, "mass_kg": ["mass"], "pad_force_N": list(ix.pad_names),
+             **{entity: jets for entity, jets in layout.jet_groups(ix.jet_names)}}
+    if ix.struts:
+        names["strut_stroke_m"] = [j.name for j in ix.struts]
     for name, series in names.items():
         rec.log(f"plots/{name}", rr.SeriesLines(names=series, aggregation_policy=AGGREGATION),
                 static=True)
@@ -188,7 +189,7 @@ def log_ground(rec: rr.RecordingStream, ph: "Physics", site: Site, eye_site_m: n
     rec.log("world/planet", rr.Transform3D(translation=-(site.R @ site.origin),
                                            quaternion=to_rerun_quat(site.q_site)), static=True)
     patch = getattr(ph, "patch", None)
-    ground = set(getattr(ph, "ground_geoms", ())) - set(patch.unused_rocks() if patch else ())
+    ground = set(ph.index.ground_geoms) - set(patch.unused_rocks() if patch else ())
     sphere_ground = None  # the planet's colour, when the sphere is the ground
     for g in range(m.ngeom):
         if m.geom_bodyid[g] != 0 and g not in ground:

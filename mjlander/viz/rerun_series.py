@@ -125,7 +125,7 @@ class SeriesLog:
         b["force"].append(self.ph.pad_touch_forces_N() if forces is None else forces)
         b["rate"].append(self.ph.state().omega_body_radps)
         b["clear"].append(self.ph.pad_clearance_m())
-        if getattr(self.ph, "struts", None):
+        if self.ph.index.struts:
             b["stroke"].append(self.ph.strut_strokes_m())
 
     def sample_contacts(self, t: float) -> None:
@@ -199,7 +199,7 @@ class SeriesLog:
             "tilt_deg": tilt_deg(quat_rotate(q, np.array([1.0, 0.0, 0.0])), up),
             "thrust_N": np.column_stack([main] + ([jets.sum(axis=1)] if lander.jet_paths else [])),
             "mass_kg": mass, "throttle": throttle}
-        for k, (entity, _) in enumerate(layout.jet_groups(self.ph.jet_names)):
+        for k, (entity, _) in enumerate(layout.jet_groups(self.ph.index.jet_names)):
             scalars[entity] = duty[:, k * layout.JETS_PER_PLOT:(k + 1) * layout.JETS_PER_PLOT]
         for name, values in scalars.items():
             self._send_scalars(name, t, values)

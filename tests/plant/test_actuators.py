@@ -38,21 +38,21 @@ def test_jet_on_times_become_open_now_and_closing_edges_in_steps(physics):
     """The fixed reference: on-times rounded to the 1-ms step."""
     on = (0.0, 0.0205, 0.05, 0.2, 0.0004, 0.0006) + (0.0,) * 6
     edges = apply_command(physics, ActuatorCommand(main_throttle=0.5, jet_on_time_s=on), 0.05, 0.001)
-    ctrl = physics.data.ctrl[physics.act_jets]
+    ctrl = physics.data.ctrl[physics.index.act_jets]
     assert ctrl.tolist() == [0.0, 1.0, 1.0, 1.0, 0.0, 1.0] + [0.0] * 6  # 0.4 ms rounds to 0 steps
     assert [(round(e.offset_s / 0.001), e.actuator) for e in edges] == [
-        (1, physics.act_jets[5]), (20, physics.act_jets[1])]
-    assert physics.data.ctrl[physics.act_main] == 0.5
+        (1, physics.index.act_jets[5]), (20, physics.index.act_jets[1])]
+    assert physics.data.ctrl[physics.index.act_main] == 0.5
 
 
 def test_jet_on_times_keep_their_exact_closing_times(physics):
     """Multi-rate: no rounding; on-times at or past the tick's period make no edge."""
     on = (0.0, 0.0205, 0.2, 0.15, 0.0004, 0.0006) + (0.0,) * 6
     edges = apply_command(physics, ActuatorCommand(jet_on_time_s=on), 0.2)
-    assert physics.data.ctrl[physics.act_jets].tolist() == [0.0, 1.0, 1.0, 1.0, 1.0, 1.0] + [0.0] * 6
+    jets = physics.index.act_jets
+    assert physics.data.ctrl[jets].tolist() == [0.0, 1.0, 1.0, 1.0, 1.0, 1.0] + [0.0] * 6
     assert [(e.offset_s, e.actuator) for e in edges] == [
-        (0.0004, physics.act_jets[4]), (0.0006, physics.act_jets[5]), (0.0205, physics.act_jets[1]),
-        (0.15, physics.act_jets[3])]
+        (0.0004, jets[4]), (0.0006, jets[5]), (0.0205, jets[1]), (0.15, jets[3])]
 
 
 def test_noise_window_slides_without_changing_past_samples():

@@ -56,14 +56,15 @@ def test_compiled_drag_force_and_torque_equal_the_numpy_model():
         ci = ph.context.ints
         assert ci[cb.I.FLAGS] & cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
-        with_aero = ph.data.xfrc_applied[ph.root].copy()
+        with_aero = ph.data.xfrc_applied[ph.index.root].copy()
         expected = ph.aero_force_pcpf_N()
         ci[cb.I.FLAGS] &= ~cb.FLAG_AERO
         mujoco.mj_forward(ph.model, ph.data)
-        without = ph.data.xfrc_applied[ph.root].copy()
+        without = ph.data.xfrc_applied[ph.index.root].copy()
         d = ph.data
-        arm = (d.xpos[ph.root] - d.xipos[ph.root]
-               + d.xmat[ph.root].reshape(3, 3) @ ph.scenario.vehicle.aero.center_of_pressure_body_m)
+        root = ph.index.root
+        arm = (d.xpos[root] - d.xipos[root]
+               + d.xmat[root].reshape(3, 3) @ ph.scenario.vehicle.aero.center_of_pressure_body_m)
     assert np.linalg.norm(expected) > 100.0
     np.testing.assert_allclose(with_aero[:3] - without[:3], expected, rtol=1e-12)
     np.testing.assert_allclose(with_aero[3:] - without[3:], np.cross(arm, expected), rtol=1e-10,

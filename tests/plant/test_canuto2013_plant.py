@@ -74,7 +74,7 @@ def test_one_engine_thrust_lag_and_mass_flow():
     ph, eng = result.physics, sc.vehicle.main_engine
     tau, f = eng.time_constant_s, eng.thrust_N
     lag = 1.0 - math.exp(-t / tau)
-    np.testing.assert_allclose(ph.engine_force_body_N(), f * lag * ph.engine_axes_body[0],
+    np.testing.assert_allclose(ph.engine_force_body_N(), f * lag * ph.index.engine_axes_body[0],
                                rtol=2e-3)
     used = f / eng.exhaust_velocity_mps * (t - tau * lag)
     assert ph.propellant_used_kg() == pytest.approx(used, rel=2e-3)

@@ -28,14 +28,14 @@ def physics():
 
 def test_vehicle_mass_inertia_and_centre_of_mass(physics):
     m, d = physics.model, physics.data
-    root = physics.root
+    root = physics.index.root
     mujoco.mj_forward(m, d)
     assert m.body_subtreemass[root] == pytest.approx(100.0, abs=1e-9)
     rot = d.xmat[root].reshape(3, 3)
     com_body = rot.T @ (d.subtree_com[root] - d.xpos[root])
     assert np.abs(com_body).max() < 1e-12
     assert physics.composite_inertia_body_kgm2() == pytest.approx(J_PAPER, abs=1e-9)
-    assert physics.jet_names == [] and len(physics.pad_names) == 4
+    assert physics.index.jet_names == [] and len(physics.index.pad_names) == 4
 
 
 @pytest.mark.parametrize("beta", [(0.1, 0.0), (0.0, 0.15), (-0.12, 0.08)])
@@ -44,7 +44,7 @@ def test_gimbal_realises_eq12_direction_and_eq14_arm(physics, beta):
     pivot chi = (-1, 0, 0) m."""
     m = physics.model
     d = mujoco.MjData(m)
-    d.qpos[physics.root_qpos + 3:physics.root_qpos + 7] = [1, 0, 0, 0]
+    d.qpos[physics.index.root_qpos + 3:physics.index.root_qpos + 7] = [1, 0, 0, 0]
     d.qpos[m.joint("gimbal_y").qposadr[0]] = -beta[0]
     d.qpos[m.joint("gimbal_z").qposadr[0]] = beta[1]
     mujoco.mj_kinematics(m, d)
@@ -52,7 +52,7 @@ def test_gimbal_realises_eq12_direction_and_eq14_arm(physics, beta):
     b1, b2 = beta
     want = [math.cos(b1) * math.cos(b2), math.cos(b1) * math.sin(b2), math.sin(b1)]
     assert d.site_xmat[site].reshape(3, 3)[:, 2] == pytest.approx(want, abs=1e-12)
-    assert d.site_xpos[site] - d.xpos[physics.root] == pytest.approx([-1.0, 0.0, 0.0], abs=1e-12)
+    assert d.site_xpos[site] - d.xpos[physics.index.root] == pytest.approx([-1.0, 0.0, 0.0], abs=1e-12)
 
 
 def test_point_mass_gravity_uses_the_papers_mu(physics):
@@ -75,7 +75,7 @@ def _torque_on_root(ph: Physics, q_pci) -> np.ndarray:
     with ph.callbacks():
         ph.set_state(np.array([3.0e5, 4.0e5, 1.7e6]), np.zeros(3), q_pci, np.zeros(3))
         mujoco.mj_forward(ph.model, ph.data)
-        return ph.data.xfrc_applied[ph.root, 3:].copy()
+        return ph.data.xfrc_applied[ph.index.root, 3:].copy()
 
 
 def test_gravity_gradient_torque_matches_analytic():

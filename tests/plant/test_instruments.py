@@ -129,7 +129,7 @@ def test_imu_at_rest_on_the_pads_reads_the_contact_force_over_the_mass():
         f6 = np.zeros(6)
         mujoco.mj_contactForce(ph.model, ph.data, i, f6)
         world = c.frame.reshape(3, 3).T @ f6[:3]  # on geom2
-        force += world if ph.model.geom_bodyid[c.geom2] in ph.lander_bodies else -world
+        force += world if ph.model.geom_bodyid[c.geom2] in ph.index.lander_bodies else -world
     st = ph.state()
     f_expected = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True).inv().apply(
         ph.pcpf_to_pci() @ force / st.mass_kg)

@@ -116,7 +116,7 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
     phys.set_jet_noise(rng.uniform(-1.0, 1.0, size=(3, 3002)))  # Eq. (60) samples for 3 s
     spec = dataclasses.replace(sc.initial_state, altitude_m=20.0)
     init = spec.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
-    commanded = [a for a in range(m.nu) if a != phys.act_prop]  # propellant: set by the plant
+    commanded = [a for a in range(m.nu) if a != phys.index.act_prop]  # propellant: set by the plant
     lo, hi = m.actuator_ctrlrange[commanded, 0], m.actuator_ctrlrange[commanded, 1]
     assert np.all(lo < hi), "every commanded actuator has a control range"
     with mujoco_warning_text() as messages, phys.callbacks():
@@ -304,7 +304,7 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
 
     ph = Physics(scenario.load("pontani2023"))
     m = ph.model
-    assert not ph.self_collision
+    assert not ph.index.self_collision
     contact_off = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     ph.set_ground_contact(False)
     assert m.opt.disableflags & contact_off

@@ -257,10 +257,10 @@ def test_spin_up_from_mass_loss_follows_eq11():
     w0 = result.report["initial_state"]["omega_body_radps"][0]
     w1 = result.report["final_state"]["omega_body_radps"][0]
     # J_total w is conserved; only the root body depletes: I_root(t) = I_root0 m_root(t) / m_root0
-    root_mass0 = ph.root_mass0_kg
+    root_mass0 = ph.index.root_mass0_kg
     root_mass1 = root_mass0 - ph.propellant_used_kg()
-    roll_fixed = ph.composite_inertia_body_kgm2()[0] - ph.model.body_inertia[ph.root][0]
-    roll0 = ph.root_inertia0_kgm2[0]
+    roll_fixed = ph.composite_inertia_body_kgm2()[0] - ph.model.body_inertia[ph.index.root][0]
+    roll0 = ph.index.root_inertia0_kgm2[0]
     expected = w0 * (roll0 + roll_fixed) / (roll0 * root_mass1 / root_mass0 + roll_fixed)
     print(f"spin-up: w1/w0 = {w1 / w0:.8f}, expected {expected / w0:.8f}, "
           f"error {abs(w1 - expected) / expected:.1e}")
@@ -278,7 +278,7 @@ def _jet_run(setting, t0_s, on_s, total_s, noise):
     if noise:
         assert t0_s == 0.0  # the samples start at t = 0
         ph.set_jet_noise(samples)
-    jet = ph.act_jets[0]
+    jet = ph.index.act_jets[0]
     dt = ph.model.opt.timestep
     times, forces = [], []
     with ph.callbacks():

@@ -112,25 +112,25 @@ def _plant_expected(fs, t, nominal):
 
 
 def _plant_seen(ph, act, nominal):
-    site = ph._site_rot_body[act] if act in ph._site_rot_body else np.eye(3)
+    site = ph.index.site_rot_body[act] if act in ph.index.site_rot_body else np.eye(3)
     axis = site @ ph.model.actuator_gear[act, :3]
     return {"thrust_scale": float(ph.thrust_scale[act]),
             "lag_s": float(ph.model.actuator_dynprm[act, 0]),
             "axis_body": axis / np.linalg.norm(axis) if np.linalg.norm(axis) else axis,
-            "gimbal_locked": bool(ph.act_gimbal) and bool(np.all(
-                ph.model.dof_armature[ph._gimbal_dofs] > 100.0 * nominal["armature"] + 1.0)),
+            "gimbal_locked": bool(ph.index.act_gimbal) and bool(np.all(
+                ph.model.dof_armature[ph.index.gimbal_dofs] > 100.0 * nominal["armature"] + 1.0)),
             "leak_kgps": ph.leak_kgps,
-            "com_shift_m": ph.model.body_ipos[ph.root] - nominal["ipos"]}
+            "com_shift_m": ph.model.body_ipos[ph.index.root] - nominal["ipos"]}
 
 
 def _nominal(ph, act):
-    site = ph._site_rot_body[act] if act in ph._site_rot_body else np.eye(3)
+    site = ph.index.site_rot_body[act] if act in ph.index.site_rot_body else np.eye(3)
     axis = site @ ph.model.actuator_gear[act, :3]
     return {"lag_s": float(ph.model.actuator_dynprm[act, 0]),
             "axis_body": axis / np.linalg.norm(axis) if np.linalg.norm(axis) else axis,
-            "armature": float(np.max(ph.model.dof_armature[ph._gimbal_dofs], initial=0.0)),
-            "ipos": ph.model.body_ipos[ph.root].copy(),
-            "com_ratio": ph.model.body_subtreemass[ph.root] / ph.model.body_mass[ph.root]}
+            "armature": float(np.max(ph.model.dof_armature[ph.index.gimbal_dofs], initial=0.0)),
+            "ipos": ph.model.body_ipos[ph.index.root].copy(),
+            "com_ratio": ph.model.body_subtreemass[ph.index.root] / ph.model.body_mass[ph.index.root]}
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)

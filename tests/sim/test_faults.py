@@ -143,7 +143,7 @@ def test_main_thrust_scale_changes_delta_v_as_tsiolkovsky(k):
 def _torque_body(ph) -> np.ndarray:
     """The actuators' torque on the root body about its frame origin, body axes [N m]."""
     mujoco.mj_forward(ph.model, ph.data)
-    return ph.data.qfrc_actuator[ph.root_dof + 3:ph.root_dof + 6].copy()
+    return ph.data.qfrc_actuator[ph.index.root_dof + 3:ph.index.root_dof + 6].copy()
 
 
 def _lag(sc, t_s) -> float:

@@ -58,7 +58,7 @@ class Script:
 
 def _jet_pair_x(physics) -> list[int]:
     """The two jets (indices in jet order) of the +x roll couple: 01 and 02."""
-    return [physics.jet_names.index("jet_01"), physics.jet_names.index("jet_02")]
+    return [physics.index.jet_names.index("jet_01"), physics.index.jet_names.index("jet_02")]
 
 
 # ---- closed-form lags and exact edges ---------------------------------------------------------
@@ -75,7 +75,7 @@ def test_jet_pulse_roll_impulse_is_exact_at_the_coarse_step(on_s):
     sc = _free_space(vehicle={"jets": {"noise": False}, "landing_gear": "rigid"},
                      sim={**MULTIRATE, "duration_s": 0.5})
     ph_probe = Simulation(sc).physics
-    on = [0.0] * len(ph_probe.jet_names)
+    on = [0.0] * len(ph_probe.index.jet_names)
     for j in _jet_pair_x(ph_probe):
         on[j] = on_s
     result = Simulation(sc, controller=Script([ActuatorCommand(jet_on_time_s=tuple(on))])).run()
@@ -174,14 +174,14 @@ def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
     jets = sc.vehicle.jets
     rng = np.random.default_rng(11)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, windows * 50 + 10)))
-    jet = ph.jet_names.index("jet_05")
+    jet = ph.index.jet_names.index("jet_05")
     channel = ph.jet_noise_channels()[jet]
     scale = jets.thrust0_N * jets.noise_fraction
     out = np.zeros(windows)
     ph.set_jet_noise(samples)
     with ph.callbacks():
         ph.set_state([2e6, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])
-        ph.data.ctrl[ph.act_jets[jet]] = 1.0
+        ph.data.ctrl[ph.index.act_jets[jet]] = 1.0
         cf = ph.context.floats
         if stepping == "multirate":
             ph.set_integration("RK4", 0.05)
@@ -287,7 +287,7 @@ def test_gear_is_locked_in_flight_and_released_in_time_to_settle():
     assert np.max(np.abs(strokes[t < released])) < 1e-9
     assert td - released > settle
     m = sim.physics.model
-    k = float(m.jnt_stiffness[sim.physics.struts[0].id])
+    k = float(m.jnt_stiffness[sim.physics.index.struts[0].id])
     foot = float(m.body_mass[m.body("foot_1").id])
     g = sim.physics.gravity.mu / np.linalg.norm(rep["touchdown"]["r_pci_m"]) ** 2
     before = strokes[t < td][-1]
@@ -338,7 +338,7 @@ def test_a_coast_with_the_actuation_stage_off_changes_no_number(monkeypatch):
     state are the same, bit for bit, as with the stage always on."""
     sc = _scenario("pontani2023", sim={**MULTIRATE, "duration_s": 40.0})
     ph_probe = Simulation(sc).physics
-    on = [0.0] * len(ph_probe.jet_names)
+    on = [0.0] * len(ph_probe.index.jet_names)
     for j in _jet_pair_x(ph_probe):
         on[j] = 0.03
     commands = ([ActuatorCommand()] * 40 + [ActuatorCommand(jet_on_time_s=tuple(on))]
@@ -429,17 +429,18 @@ def test_a_strut_held_on_its_stop_by_the_loads_is_no_error():
     rep, ph = result.report, result.physics
     assert rep["outcome"] == "timeout", rep["reason"]
     m, d = ph.model, ph.data
-    strut = ph.struts[0]
+    strut = ph.index.struts[0]
     past = float(strut.range[0]) - float(ph.strut_strokes_m()[0])
     assert 5e-3 < past < 1e-2  # several mm past the stop, in the steady state of the tumble
     w = np.linalg.norm(rep["final_state"]["omega_body_radps"])
     foot = m.body("foot_1").id
-    com = d.subtree_com[ph.root]
-    axis = d.xmat[ph.root].reshape(3, 3)[:, 0]  # the strut axis, body x (all four alike)
+    com = d.subtree_com[ph.index.root]
+    axis = d.xmat[ph.index.root].reshape(3, 3)[:, 0]  # the strut axis, body x (all four alike)
     x_foot = float(axis @ (d.xipos[foot] - com))  # < 0: below the CoM along the axis
     force = m.body_mass[foot] * w * w * abs(x_foot) - m.jnt_stiffness[strut.id] * (0.05 + past)
     solref, solimp = m.jnt_solref[strut.id], m.jnt_solimp[strut.id]
-    expected = (1.0 - solimp[1]) * (solref[0] * solref[1]) ** 2 * force * m.dof_invweight0[ph.strut_dofs[0]]
+    expected = ((1.0 - solimp[1]) * (solref[0] * solref[1]) ** 2 * force
+                * m.dof_invweight0[ph.index.strut_dofs[0]])
     print(f"past the stop {past * 1e3:.4f} mm, steady deflection {expected * 1e3:.4f} mm, w {w:.3f}")
     assert past == pytest.approx(expected, rel=2e-3)
 
@@ -451,8 +452,8 @@ def test_a_strut_past_its_stop_without_a_load_is_an_error():
     ph = Physics(_free_space())
     ph.set_state([1e8, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
     watch = stepping.StateWatch(ph, SimulationDiverged)
-    lo = float(ph.struts[1].range[0])
-    q = int(ph.struts[1].qposadr[0])
+    lo = float(ph.index.struts[1].range[0])
+    q = int(ph.index.struts[1].qposadr[0])
     for beyond, raises in ((5e-4, False), (3e-2, True)):
         ph.data.qpos[q] = lo - beyond
         with ph.callbacks():
@@ -475,8 +476,8 @@ def test_energy_rising_in_free_flight_ends_the_run(monkeypatch):
     with ph.callbacks():
         mujoco.mj_forward(ph.model, ph.data)
         watch.check()
-        v = ph.data.qvel[ph.root_dof:ph.root_dof + 3]
-        ph.data.qvel[ph.root_dof:ph.root_dof + 3] = v * (1.0 + 1e-3 / np.linalg.norm(v))
+        v = ph.data.qvel[ph.index.root_dof:ph.index.root_dof + 3]
+        ph.data.qvel[ph.index.root_dof:ph.index.root_dof + 3] = v * (1.0 + 1e-3 / np.linalg.norm(v))
         ph.data.time += stepping.ENERGY_CHECK_S
         mujoco.mj_forward(ph.model, ph.data)
         with pytest.raises(SimulationDiverged, match="energy rose"):

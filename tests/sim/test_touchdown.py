@@ -147,8 +147,8 @@ def static_tipover_angle_deg(physics, downhill_body: np.ndarray) -> float:
     u = np.asarray(downhill_body, float)
     u = u - u[0] * np.array([1.0, 0.0, 0.0])
     u /= np.linalg.norm(u)
-    radius = physics.model.geom_size[physics.pad_geoms, 0]
-    contacts = physics.pad_points_body - np.outer(radius, [1.0, 0.0, 0.0])
+    radius = physics.model.geom_size[physics.index.pad_geoms, 0]
+    contacts = physics.index.pad_points_body - np.outer(radius, [1.0, 0.0, 0.0])
     height = -float(contacts[:, 0].min())
     reach = float(np.max(contacts @ u))
     return float(np.degrees(np.arctan2(reach, height)))

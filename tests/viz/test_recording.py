@@ -187,13 +187,13 @@ def test_entity_paths_follow_the_model_frames(hover):
               "/plots/jet_duty/jet_01-jet_04", "/plots/jet_duty/jet_09-jet_12", "/world/site_axes",
               "/world/touchdown"]:
         assert p in paths, p
-    for name in ph.jet_names:
+    for name in ph.index.jet_names:
         assert f"/world/lander/jets/{name}" in paths
     # each child body of the lander is an entity under its parent, each geom under its body
-    for b in ph.lander_bodies:
-        if b != ph.root:
+    for b in ph.index.lander_bodies:
+        if b != ph.index.root:
             assert f"/world/lander/{m.body(b).name}" in paths
-    for pad, g in zip(ph.pad_names, ph.pad_geoms):
+    for pad, g in zip(ph.index.pad_names, ph.index.pad_geoms):
         body = m.body(int(m.geom_bodyid[g])).name
         assert f"/world/lander/{body}/geoms/{pad}" in paths
     # a jet's frame is its site's pose in the body, from the compiled model

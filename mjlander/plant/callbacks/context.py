@@ -100,9 +100,9 @@ def _write_aero(ph, ctx: Context) -> int:
     cf[F.ENG_NOISE_DT] = eng.noise_sample_s
     cf[F.ENG_NOISE_FRAC] = eng.noise_fraction
     if eng.noise_fraction > 0.0 and ph.engine_noise.shape[1] > 1:
-        if len(ph.act_engines) > 8:
+        if len(ph.index.act_engines) > 8:
             raise ValueError("engine thrust noise supports at most 8 throttled engines")
-        for k, a in enumerate(ph.act_engines):
+        for k, a in enumerate(ph.index.act_engines):
             ci[I.ROLE + a] = ROLE_NOISY_ENGINE + k
     cda = aero.drag_coefficient * aero.reference_area_m2
     if atm.model == "none" or cda == 0.0:
@@ -123,8 +123,8 @@ def _write_aero(ph, ctx: Context) -> int:
 
 def write_context(ph) -> None:
     """Fill a `mjlander.plant.physics.Physics`'s context (``ph.context``) from its model, data,
-    scenario and sample arrays."""
-    m, d, sc, ctx = ph.model, ph.data, ph.scenario, ph.context
+    index, scenario and sample arrays."""
+    m, d, sc, ix, ctx = ph.model, ph.data, ph.scenario, ph.index, ph.context
     ci, cf = ctx.ints, ctx.floats
     ci[:] = 0
     ctx.kept.clear()
@@ -148,8 +148,8 @@ def write_context(ph) -> None:
     ci[I.GSTRIDE] = ph.gravity_c_nm.shape[0]
     ci[I.XIMAT] = d.ximat.ctypes.data
     ci[I.CVEL] = d.cvel.ctypes.data
-    ci[I.ROOT] = ph.root
-    ci[I.PROP_ACT] = ph.act_prop
+    ci[I.ROOT] = ix.root
+    ci[I.PROP_ACT] = ix.act_prop
     ctx.address(I.NOISE, ph.jet_noise)
     ci[I.NOISE_N] = ph.jet_noise.shape[1]
     ci[I.NOISE_CH] = ph.jet_noise.shape[0]
@@ -165,22 +165,22 @@ def write_context(ph) -> None:
     ctx.address(I.LAG_TAU, ph.lag_tau_s)
     ctx.address(I.LAG_A, ph.lag_a)
     ctx.address(I.LAG_B, ph.lag_b)
-    if len(ph.lander_bodies) > MAX_BODIES or m.nu > MAX_ACT:
+    if len(ix.lander_bodies) > MAX_BODIES or m.nu > MAX_ACT:
         raise ValueError("model too large for the callback context")
-    ci[I.NBODY] = len(ph.lander_bodies)
-    ci[I.BODIES:I.BODIES + len(ph.lander_bodies)] = ph.lander_bodies
+    ci[I.NBODY] = len(ix.lander_bodies)
+    ci[I.BODIES:I.BODIES + len(ix.lander_bodies)] = ix.lander_bodies
     ci[I.NACTROLE] = m.nu
     roles = np.zeros(m.nu, np.int64)
-    roles[ph.act_engines] = 1
-    for a, ch in zip(ph.act_jets, ph.jet_noise_channels()):
+    roles[ix.act_engines] = 1
+    for a, ch in zip(ix.act_jets, ph.jet_noise_channels()):
         roles[a] = 10 + ch
     ci[I.ROLE:I.ROLE + m.nu] = roles
     ci[I.ACTADR:I.ACTADR + m.nu] = m.actuator_actadr
     cf[:] = 0.0
     cf[F.MU] = ph.gravity.mu
     cf[F.RREF] = ph.gravity.r_ref
-    cf[F.MAIN_MASS0] = ph.root_mass0_kg
-    cf[F.I0:F.I0 + 3] = ph.root_inertia0_kgm2
+    cf[F.MAIN_MASS0] = ix.root_mass0_kg
+    cf[F.I0:F.I0 + 3] = ix.root_inertia0_kgm2
     cf[F.PROP_CAP] = veh.propellant_kg
     cf[F.MAIN_THRUST] = veh.main_engine.thrust_N
     cf[F.C_MAIN] = veh.main_engine.exhaust_velocity_mps
