@@ -46,6 +46,7 @@ except ImportError:
 
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.sim.stepping import Quieting, lock_gear
 from mjlander.sim.simulation import Simulation
@@ -65,7 +66,7 @@ def coast_scenario(**sim) -> scenario.Scenario:
 
 def reference_coast(sc: scenario.Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Initial (r, v) in pci and the DOP853 (rtol 1e-13) position at COAST_S."""
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     spin = ph.rotation_radps
 
@@ -131,7 +132,7 @@ def coast(repeat: int) -> dict:
     """The coast table; returns {(setting, step): (position error [m], median CPU [s])}."""
     base = coast_scenario()
     r0, v0, r_ref = reference_coast(base)
-    gravity = Physics(base).gravity
+    gravity = Physics(PlantConfig.of(base)).gravity
     settings = [
         ("mjlander before multi-rate (fixed Euler)", 1e-3, dict(stepping="fixed")),
         ("mjlander fixed RK4", 2e-3, dict(stepping="fixed", integrator="RK4", timestep_s=0.002)),
@@ -178,7 +179,7 @@ def _coarse_plant(sc: scenario.Scenario, quiet: bool, callbacks: bool):
     """The plant as a coast flies it far from the ground: gear locked, RK4 at 50 ms, no ground
     contact, the pipeline quieted (sensors, constraints and, nothing acting, actuation off) or
     not; the compiled callbacks installed or not."""
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
     lock_gear(ph, True)

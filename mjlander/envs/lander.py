@@ -28,6 +28,7 @@ from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 
 from mjlander import campaign
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.sim.simulation import Simulation
 from mjlander.envs.reward import Reward, Truth, Weights
@@ -66,7 +67,7 @@ class LanderEnv(gym.Env):
         self.weights = weights
         self.target_deg = (self._target(sc, "target_latitude_deg", target_latitude_deg),
                            self._target(sc, "target_longitude_deg", target_longitude_deg))
-        self.layout = Layout.of(Physics(sc), sc.sim.control_period_s)
+        self.layout = Layout.of(Physics(PlantConfig.of(sc)), sc.sim.control_period_s)
         self.observation_space = gym.spaces.Box(*self.layout.observation_bounds(), dtype=np.float64)
         self.action_space = gym.spaces.Box(*self.layout.action_bounds(), dtype=np.float64)
         self._sim: Simulation | None = None

@@ -70,7 +70,7 @@ class GroundContact:
             return False
         com = self.position_pcpf_m()
         if patch.centre is None:
-            if not near_ground(self, reach_s, self.scenario.terrain.load_altitude_m)[0]:
+            if not near_ground(self, reach_s, self.config.terrain.load_altitude_m)[0]:
                 return False
         elif (np.linalg.norm(com / np.linalg.norm(com) - patch.centre) * self.planet.radius_m
               <= 0.5 * patch.half_m or self._touches_ground()):

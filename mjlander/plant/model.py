@@ -1,7 +1,8 @@
-"""The vehicle's MuJoCo model for a scenario: its scene compiled with the terrain patch at the site,
-the gimbal and the struts removed where the scenario says so, then its step, integrator and
-actuators set from the scenario (`configure`). Imports MuJoCo and nothing heavier, so that a model
-that does not compile is found before the simulator is loaded."""
+"""The vehicle's MuJoCo model for a plant's values (`mjlander.plant.config.PlantConfig`): its scene
+compiled with the terrain patch at the site, the gimbal and the struts removed where the vehicle
+says so (`plant_model`), then its step, integrator and actuators set (`configure`). Imports MuJoCo
+and nothing heavier, so that a model that does not compile is found before the simulator is
+loaded."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import numpy as np
 from mjlander.plant import terrain as terrain_mod
 from mjlander.paths import asset_path
 from mjlander.plant.planets import PLANETS, Planet
-from mjlander.scenario import INTEGRATORS, Scenario, Terrain, keyed
+from mjlander.plant.config import PlantConfig
+from mjlander.scenario import INTEGRATORS, Terrain, keyed
 from mjlander.plant.terrain import Ground
 
 GIMBAL_JOINTS = ("gimbal_y", "gimbal_z")
@@ -22,21 +24,14 @@ USERDATA_SLOTS = 4
 MJ_INTEGRATORS = {name: getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}") for name in INTEGRATORS}
 
 
-def scenario_model(sc: Scenario) -> tuple[mujoco.MjModel, Ground]:
-    """`load_model` for the scenario's vehicle, planet, gear, gimbal, terrain and site; a model that
+def plant_model(config: PlantConfig) -> tuple[mujoco.MjModel, Ground]:
+    """`load_model` for the plant's vehicle, planet, gear, gimbal, terrain and site; a model that
     does not compile is a ScenarioError naming ``vehicle.model``."""
-    with keyed(sc, "vehicle.model"):
-        return load_model(sc.vehicle.model, PLANETS[sc.environment.planet],
-                          gimbal=sc.vehicle.main_engine.gimbal,
-                          rigid_gear=sc.vehicle.landing_gear == "rigid",
-                          terrain=sc.terrain, site=scenario_site(sc))
-
-
-def scenario_site(sc: Scenario) -> tuple[float, float]:
-    """Latitude and longitude [rad] of the initial state's site (0, 0 for orbital starts)."""
-    if sc.initial_state.kind != "surface_relative":
-        return 0.0, 0.0
-    return np.radians(sc.initial_state.latitude_deg), np.radians(sc.initial_state.longitude_deg)
+    veh = config.vehicle
+    with keyed(config.source, "vehicle.model"):
+        return load_model(veh.model, PLANETS[config.environment.planet],
+                          gimbal=veh.main_engine.gimbal, rigid_gear=veh.landing_gear == "rigid",
+                          terrain=config.terrain, site=config.site_rad)
 
 
 def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bool = False,
@@ -68,17 +63,17 @@ def load_model(vehicle: str, planet: Planet, gimbal: bool = True, rigid_gear: bo
     return model, ground
 
 
-def configure(m: mujoco.MjModel, index, sc: Scenario) -> np.ndarray:
-    """Set a compiled model up for the scenario: its step and integrator, and its actuators'
+def configure(m: mujoco.MjModel, index, config: PlantConfig) -> np.ndarray:
+    """Set a compiled model up for the plant's values: its step and integrator, and its actuators'
     constants from vehicle.toml (``index``: the model's `mjlander.plant.model_index.ModelIndex`).
     Returns each actuator's time constant [s] as a lag the callbacks advance in closed form (0:
     none, or not such a lag)."""
-    m.opt.timestep = sc.sim.timestep_s
-    m.opt.integrator = MJ_INTEGRATORS[sc.sim.integrator]
-    veh = sc.vehicle
+    m.opt.timestep = config.timestep_s
+    m.opt.integrator = MJ_INTEGRATORS[config.integrator]
+    veh = config.vehicle
     # First-order lags: 'filterexact' integrates them exactly under Euler, but is only first
     # order under RK4, where 'filter' (integrated by RK4 itself) is the accurate choice.
-    dyn = mujoco.mjtDyn.mjDYN_FILTER if sc.sim.integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
+    dyn = mujoco.mjtDyn.mjDYN_FILTER if config.integrator == "RK4" else mujoco.mjtDyn.mjDYN_FILTEREXACT
     # vehicle.toml is the one source of these constants (the MJCF leaves them out); the
     # callbacks rewrite each thrust at every stage (blowdown, noise, an empty tank)
     for a, tau, thrust in [(a, veh.main_engine.time_constant_s, veh.main_engine.thrust_N)
@@ -101,7 +96,7 @@ def configure(m: mujoco.MjModel, index, sc: Scenario) -> np.ndarray:
     # multi-rate stepping: every first-order lag is advanced in closed form by the callbacks
     # (FLAG_STEP_MEANS); MuJoCo holds its activation (user dynamics without a callback)
     lag_tau_s = np.zeros(m.nu)
-    if sc.sim.stepping == "multirate":
+    if config.multirate:
         lags = np.isin(m.actuator_dyntype, (int(mujoco.mjtDyn.mjDYN_FILTER),
                                              int(mujoco.mjtDyn.mjDYN_FILTEREXACT)))
         lag_tau_s[lags] = m.actuator_dynprm[lags, 0]

@@ -28,11 +28,12 @@ from mjlander.plant import callbacks as cb
 from mjlander.plant.fault_effects import FaultEffects
 from mjlander.plant.gravity import SphericalHarmonicGravity, load_gravity
 from mjlander.plant.ground_contact import GroundContact
-from mjlander.plant.model import MJ_INTEGRATORS, configure, scenario_model, scenario_site
+from mjlander.plant.config import PlantConfig
+from mjlander.plant.model import MJ_INTEGRATORS, configure, plant_model
 from mjlander.plant.model_index import ModelIndex, read_index
 from mjlander.plant.terrain import Patch
 from mjlander.plant.planets import PLANETS, Planet, latlon
-from mjlander.scenario import Scenario, keyed
+from mjlander.scenario import keyed
 
 
 def _state_dict(state) -> dict:
@@ -51,7 +52,8 @@ State = dataclasses.make_dataclass(
 
 
 class Physics(GroundContact, FaultEffects):
-    """One MuJoCo model and data for a scenario's vehicle and planet.
+    """One MuJoCo model and data for a vehicle and planet, built from the plant's values of a
+    scenario (`mjlander.plant.config.PlantConfig`, ``config``).
 
     Their owner: the qpos/qvel slices and the pci/pcpf conversion at its boundary, the state, the
     readouts, and the mechanisms the loop drives (the callbacks' forces, the integrator and step,
@@ -64,21 +66,21 @@ class Physics(GroundContact, FaultEffects):
     (`mjlander.plant.callbacks.write_context`), and what decides how the loop steps it
     (`mjlander.sim.stepping`)."""
 
-    def __init__(self, scenario: Scenario, gravity: SphericalHarmonicGravity | None = None):
-        self.scenario = scenario
-        self.planet: Planet = PLANETS[scenario.environment.planet]
-        env = scenario.environment
+    def __init__(self, config: PlantConfig, gravity: SphericalHarmonicGravity | None = None):
+        self.config = config
+        self.planet: Planet = PLANETS[config.environment.planet]
+        env = config.environment
         self.rotation_radps = self.planet.rotation_radps if env.rotation else 0.0
-        self.model, self.ground = scenario_model(scenario)
+        self.model, self.ground = plant_model(config)
         self.data = mujoco.MjData(self.model)
         self.context = cb.Context(self.model, self.data)  # what the compiled callbacks read
         self.patch = Patch(self.model, self.data, self.ground) if self.ground.terrain else None
-        with keyed(scenario, "environment.gravity_model"):
+        with keyed(config.source, "environment.gravity_model"):
             self.gravity = gravity or load_gravity(env.gravity_model, env.degree, env.order,
                                                    self.planet, env.mu_m3ps2)
-        with keyed(scenario, "vehicle.model"):  # a model without the named parts the plant reads
-            self.index = ModelIndex(**read_index(self.model, self.ground, scenario.vehicle.model))
-            self.lag_tau_s = configure(self.model, self.index, scenario)  # 0: not a closed-form lag
+        with keyed(config.source, "vehicle.model"):  # a model without the named parts the plant reads
+            self.index = ModelIndex(**read_index(self.model, self.ground, config.vehicle.model))
+            self.lag_tau_s = configure(self.model, self.index, config)  # 0: not a closed-form lag
         nu = self.model.nu
         self.lag_state = np.zeros(nu)  # each closed-form lag's state at the start of the next step
         self.lag_a, self.lag_b = np.zeros(nu), np.zeros(nu)  # its profile over a step
@@ -93,7 +95,7 @@ class Physics(GroundContact, FaultEffects):
 
     def vehicle_info(self) -> VehicleInfo:
         """Static description handed to flight software at reset (from the model, not the paper)."""
-        m, veh, ix = self.model, self.scenario.vehicle, self.index
+        m, veh, ix = self.model, self.config.vehicle, self.index
         jets = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
                      for name, pos, axis in zip(ix.jet_names, ix.jet_points_body, ix.jet_axes_body))
         pads = tuple(tuple(p.tolist()) for p in ix.pad_points_body)
@@ -113,10 +115,10 @@ class Physics(GroundContact, FaultEffects):
             despin_torque_Nm=veh.despin.torque_Nm if ix.act_despin is not None else 0.0,
             target=self._target_info(),
             instruments={name: dataclasses.asdict(spec)
-                         for name, spec in self.scenario.sensors.instruments().items()})
+                         for name, spec in self.config.instruments.items()})
 
     def _target_info(self) -> TargetInfo | None:
-        site = self.scenario.target
+        site = self.config.target
         if site is None:
             return None
         return TargetInfo(site.name, math.radians(site.latitude_deg),
@@ -163,12 +165,12 @@ class Physics(GroundContact, FaultEffects):
 
     def site_enu_basis(self) -> np.ndarray:
         """Rows east, north, up at the initial state's site (planet-fixed components)."""
-        lat, lon = scenario_site(self.scenario)
+        lat, lon = self.config.site_rad
         return enu_basis(np.array([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)]))
 
     def wind_pcpf_mps(self) -> np.ndarray:
         """Steady wind of the atmosphere at the initial site, planet-fixed components [m/s]."""
-        return self.site_enu_basis().T @ np.asarray(self.scenario.environment.atmosphere.wind_enu_mps)
+        return self.site_enu_basis().T @ np.asarray(self.config.environment.atmosphere.wind_enu_mps)
 
     def jet_noise_channels(self) -> list[int]:
         """Torque axis (0, 1, 2 = body x, y, z) of each jet: one noise sequence per jet set."""
@@ -293,7 +295,7 @@ class Physics(GroundContact, FaultEffects):
         """Current vehicle mass [kg] from the propellant state."""
         ix = self.index
         return ix.mass_fixed_kg + ix.root_mass0_kg - min(self.propellant_used_kg(),
-                                                         self.scenario.vehicle.propellant_kg)
+                                                         self.config.vehicle.propellant_kg)
 
     def propellant_used_kg(self) -> float:
         return float(self.data.act[self.index.prop_adr])
@@ -405,7 +407,7 @@ class Physics(GroundContact, FaultEffects):
     def aero_force_pcpf_N(self) -> np.ndarray:
         """The drag the plant applies now (`mjlander.plant.atmosphere` model, evaluated in numpy at the
         CoM), planet-fixed [N]; zero without an atmosphere."""
-        atm, aero = self.scenario.environment.atmosphere, self.scenario.vehicle.aero
+        atm, aero = self.config.environment.atmosphere, self.config.vehicle.aero
         wind = self.wind_pcpf_mps()
         if self.gust_pcpf_mps.shape[1] > 1:
             wind = wind + atmosphere.interpolate(self.gust_pcpf_mps, atm.gust_sample_s, float(self.data.time))

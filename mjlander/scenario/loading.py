@@ -190,11 +190,11 @@ def _gravity_field(env: "Environment", where: str) -> "Environment":
 
 
 @contextlib.contextmanager
-def keyed(sc: "Scenario", key: str):
-    """Errors raised while the plant is built from ``sc`` (a model that does not compile, a field
-    file that cannot be read, an initial state that is not finite) as the one-line ScenarioError
-    of ``key``; an error naming its ``parameter`` is that sibling key's (``environment.degree``
-    for a gravity field's truncation)."""
+def keyed(source: str, key: str):
+    """Errors raised while the plant is built from the scenario of file ``source`` (a model that
+    does not compile, a field file that cannot be read, an initial state that is not finite) as
+    the one-line ScenarioError of ``key``; an error naming its ``parameter`` is that sibling key's
+    (``environment.degree`` for a gravity field's truncation)."""
     try:
         yield
     except ScenarioError:
@@ -203,7 +203,7 @@ def keyed(sc: "Scenario", key: str):
         if getattr(exc, "parameter", None):
             key = f"{key.rpartition('.')[0]}.{exc.parameter}"
         text = " ".join(str(exc).split())
-        raise ScenarioError(f"{sc.source}: {key}: {text}") from None
+        raise ScenarioError(f"{source}: {key}: {text}") from None
 
 
 def validate(sc: Scenario, where: str) -> None:

@@ -48,7 +48,7 @@ def members(f: Fault, physics) -> list[str]:
     if f.kind in DEFAULT_TARGET:
         if f.kind == "gimbal_stuck" and not physics.index.act_gimbal:
             raise FaultSpecError("target: 'gimbal': this vehicle's main engine has no gimbal")
-        if f.kind == "com_offset" and physics.scenario.vehicle.landing_gear == "rigid":
+        if f.kind == "com_offset" and physics.config.vehicle.landing_gear == "rigid":
             raise FaultSpecError("target: 'vehicle': com_offset needs the compliant landing gear "
                                  "(rigid, the lander compiles to one body whose mass matrix "
                                  "MuJoCo lays out for its CoM at the body origin)")

@@ -11,7 +11,8 @@ from pathlib import Path
 from mjlander_controllers.api import Controller
 
 from mjlander.plant.gravity_files import check_named
-from mjlander.plant.model import scenario_model
+from mjlander.plant.config import PlantConfig
+from mjlander.plant.model import plant_model
 from mjlander.plugins import PluginError, check_allowed, make_controller
 from mjlander.scenario import Scenario, ScenarioError, keyed
 
@@ -36,9 +37,9 @@ def controller_for(sc: Scenario, given: str | None, allow_code: bool) -> Control
 def check_plant(sc: Scenario) -> None:
     """The scenario's model compiles and its gravity file gives the degree and order asked for; a
     ScenarioError naming the key otherwise."""
-    scenario_model(sc)
+    plant_model(PlantConfig.of(sc))
     env = sc.environment
-    with keyed(sc, "environment.gravity_model"):
+    with keyed(sc.source, "environment.gravity_model"):
         check_named(env.gravity_model, env.degree, env.order)
 
 
@@ -51,7 +52,7 @@ def check_faults(sc: Scenario) -> None:
     from mjlander.sim.faults import FaultSpecError, members
     from mjlander.plant.physics import Physics
 
-    physics = Physics(sc)
+    physics = Physics(PlantConfig.of(sc))
     for i, fault in enumerate(sc.faults):
         try:
             members(fault, physics)

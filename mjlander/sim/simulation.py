@@ -37,6 +37,7 @@ from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 from mjlander.plant import actuators, atmosphere, mujoco_log, sensors
 from mjlander.sim import faults, run_report, stepping, touchdown
 from mjlander.scenario import sites
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.sim.preflight import controller_for
 from mjlander.scenario import Scenario, ScenarioError, keyed
@@ -100,7 +101,7 @@ class Simulation:
         self.seed = int(seed)
         self.controller_name = controller_name or scenario.controller.name
         self.controller = controller or controller_for(scenario, controller_name, allow_plugin_code)
-        self.physics = Physics(scenario)
+        self.physics = Physics(PlantConfig.of(scenario))
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
         self.steps_per_period = int(round(cp / dt))
         seq = np.random.SeedSequence(self.seed)
@@ -122,7 +123,7 @@ class Simulation:
         self._packet: SensorPacket | None = None
         self._term_values = None
         self._initial_state: dict | None = None
-        with keyed(scenario, "initial_state"):
+        with keyed(scenario.source, "initial_state"):
             ph = self.physics
             self.initial = scenario.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
         for check in PREFLIGHT:
@@ -260,8 +261,8 @@ class Simulation:
         self.vehicle = ph.vehicle_info()
         for listener in self.listeners:
             listener.on_start(self)
-        self.watch = stepping.StateWatch(ph, SimulationDiverged)
-        self.stepper = stepping.Stepper(ph, self._fine_step_done,
+        self.watch = stepping.StateWatch(ph, sc.sim.timestep_s, SimulationDiverged)
+        self.stepper = stepping.Stepper(ph, sc.sim, self._fine_step_done,
                                         self._coarse_step_done if self.listeners else None)
         self.stepper.start()
         self._periods, cp = 0, sc.sim.control_period_s
@@ -518,7 +519,7 @@ def preflight(check: Callable[[Simulation], None]) -> Callable[[Simulation], Non
 
 @preflight
 def _step_within_stability_limit(sim: Simulation) -> None:
-    stepping.check_stability(sim.physics)
+    stepping.check_stability(sim.physics, sim.scenario)
 
 
 @preflight

@@ -35,7 +35,7 @@ import numpy as np
 
 from mjlander.plant.actuators import edge_times
 from mjlander.plant.ground_contact import near_ground
-from mjlander.scenario import ScenarioError
+from mjlander.scenario import Scenario, ScenarioError, SimSettings
 
 FINE_CLEARANCE_M = 1.0  # [m] step one at a time, reading the pads, below this pad clearance
 GROUND_CONTACT_MARGIN_M = 100.0  # [m] collision detection against the ground below this
@@ -142,11 +142,10 @@ def stability_limit(integrator: str, element: Element, h_max: float = 10.0) -> f
     return lo
 
 
-def check_stability(physics) -> None:
-    """Refuse (ScenarioError) a step beyond its integrator's stability limit for any compliant
-    element it integrates: the fine step (or the fixed step) for all, the coarse step for the
-    elements that stay compliant in flight."""
-    sc = physics.scenario
+def check_stability(physics, sc: Scenario) -> None:
+    """Refuse (ScenarioError) a step of the scenario's beyond its integrator's stability limit for
+    any compliant element of the plant it integrates: the fine step (or the fixed step) for all,
+    the coarse step for the elements that stay compliant in flight."""
     sim, where = sc.sim, sc.source or sc.name
     steps = [("timestep_s", sim.integrator, sim.timestep_s, False)]
     if sim.stepping == "multirate":
@@ -262,10 +261,10 @@ class Stepper:
     with the gear locked, then fine (see the module). The fixed reference (``sim.stepping =
     "fixed"``): fine from the start, the edges moved to whole steps."""
 
-    def __init__(self, physics, on_fine_step: Callable[[], bool],
+    def __init__(self, physics, sim: SimSettings, on_fine_step: Callable[[], bool],
                  on_coarse_step: Callable[[], None] | None = None):
         self.physics = physics
-        self.sim = physics.scenario.sim
+        self.sim = sim
         self.on_fine_step = on_fine_step  # after each one-at-a-time step; True at touchdown
         self.on_coarse_step = on_coarse_step  # given: coarse steps one at a time, this after each
         self.fixed = self.sim.stepping != "multirate"
@@ -275,7 +274,7 @@ class Stepper:
         self.settle_s = 0.0 if self.fixed else gear_settle_time_s(physics)
         self.quieting = Quieting(physics)
         self.coarse_h = self.sim.control_period_s / self.sim.coarse_steps_per_period
-        veh, ix = physics.scenario.vehicle, physics.index
+        veh, ix = physics.config.vehicle, physics.index
         self._thrust_per_kg = (veh.main_engine.thrust_N * len(ix.act_engines)
                                + veh.jets.thrust0_N * len(ix.act_jets)) / physics.mass_kg()
 
@@ -430,16 +429,15 @@ class StateWatch:
     energy that the integral does not count). An instability grows past both at once. A fault's
     leak (the mass falls) or step in the plant (`mjlander.sim.faults`) starts the free flight anew."""
 
-    def __init__(self, physics, error: type[Exception]):
+    def __init__(self, physics, timestep_s: float, error: type[Exception]):
         self.physics, self.error = physics, error
         struts = physics.index.struts
         self.ranges = [(j.name, float(j.range[0]), float(j.range[1])) for j in struts]
-        self.stops = [SoftStop.of_joint(physics.model, int(j.id), physics.scenario.sim.timestep_s)
-                      for j in struts]
+        self.stops = [SoftStop.of_joint(physics.model, int(j.id), timestep_s) for j in struts]
         self.free_energy: tuple[float, float, float] | None = None  # energy, scale, Euler offset [J]
         self.checked_t = -math.inf
         self.fault_changes = 0  # physics.fault_changes when the free flight began
-        self.air = physics.scenario.environment.atmosphere.model != "none"
+        self.air = physics.config.environment.atmosphere.model != "none"
         self.forces = [a for a in range(physics.model.nu) if a != physics.index.act_prop]
         self.stroke_qpos = [int(j.qposadr[0]) for j in struts]
 

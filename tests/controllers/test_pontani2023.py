@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 from mjlander_controllers.api import SensorPacket
 from mjlander_controllers.pontani2023 import Pontani2023, attitude, guidance_phase1 as g1, guidance_phase2 as g2, pwm
 from mjlander import scenario
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planets import MOON
 from mjlander.sim.simulation import Simulation
@@ -223,7 +224,7 @@ def test_pwm_eq58_branches():
 
 @pytest.fixture(scope="module")
 def vehicle():
-    ph = Physics(scenario.load("pontani2023"))
+    ph = Physics(PlantConfig.of(scenario.load("pontani2023")))
     return ph.vehicle_info()
 
 

@@ -10,12 +10,13 @@ import pytest
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario
 from mjlander.plant.actuators import CommandError, JetNoise, apply_command
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 
 
 @pytest.fixture(scope="module")
 def physics():
-    return Physics(scenario.load("droptest"))
+    return Physics(PlantConfig.of(scenario.load("droptest")))
 
 
 @pytest.mark.parametrize("cmd, word", [

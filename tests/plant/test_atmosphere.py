@@ -64,7 +64,7 @@ def test_compiled_drag_force_and_torque_equal_the_numpy_model():
         d = ph.data
         root = ph.index.root
         arm = (d.xpos[root] - d.xipos[root]
-               + d.xmat[root].reshape(3, 3) @ ph.scenario.vehicle.aero.center_of_pressure_body_m)
+               + d.xmat[root].reshape(3, 3) @ ph.config.vehicle.aero.center_of_pressure_body_m)
     assert np.linalg.norm(expected) > 100.0
     np.testing.assert_allclose(with_aero[:3] - without[:3], expected, rtol=1e-12)
     np.testing.assert_allclose(with_aero[3:] - without[3:], np.cross(arm, expected), rtol=1e-10,

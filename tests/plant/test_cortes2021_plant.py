@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 from mjlander_controllers import frames as fr
 from mjlander.plant import sensors
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 
 MU_PAPER = 4.902e12  # Cortes-Martinez 2021 Table 1
@@ -23,7 +24,7 @@ J_PAPER = (100.0, 90.0, 80.0)  # Table 1
 
 @pytest.fixture(scope="module")
 def physics():
-    return Physics(scenario_mod.load("cortes2021"))
+    return Physics(PlantConfig.of(scenario_mod.load("cortes2021")))
 
 
 def test_vehicle_mass_inertia_and_centre_of_mass(physics):
@@ -82,7 +83,7 @@ def test_gravity_gradient_torque_matches_analytic():
     """Eq. (11) = 3 mu / r^3 r_hat x (J r_hat), J the composite inertia in world components; off by
     default (the flag clear) and zero with the flag when r_hat lies on a principal axis."""
     sc = scenario_mod.load("cortes2021")
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     q = Rotation.from_rotvec([0.3, -0.5, 0.9]).as_quat(scalar_first=True)
     tau = _torque_on_root(ph, q)
     r = np.array([3.0e5, 4.0e5, 1.7e6])
@@ -92,8 +93,8 @@ def test_gravity_gradient_torque_matches_analytic():
     want = 3.0 * MU_PAPER / np.linalg.norm(r) ** 3 * np.cross(rh, j_world @ rh)
     assert np.linalg.norm(want) > 1e-6
     assert tau == pytest.approx(want, rel=1e-9, abs=1e-15)
-    off = Physics(sc.with_overrides(environment=dataclasses.replace(
-        sc.environment, gravity_gradient_torque=False)))
+    off = Physics(PlantConfig.of(sc.with_overrides(environment=dataclasses.replace(
+        sc.environment, gravity_gradient_torque=False))))
     assert _torque_on_root(off, q) == pytest.approx(np.zeros(3), abs=1e-15)
     # body x along r_hat: r_hat is a principal axis, no torque
     along = Rotation.align_vectors([rh], [[1.0, 0.0, 0.0]])[0].as_quat(scalar_first=True)
@@ -101,7 +102,7 @@ def test_gravity_gradient_torque_matches_analytic():
 
 
 def test_cylindrical_initial_state_is_table3(physics):
-    sc = physics.scenario
+    sc = scenario_mod.load("cortes2021")
     init = sc.initial_state.build(physics.planet, physics.gravity.mu, physics.rotation_radps)
     p, pd = fr.cylindrical_from_pci(init.r_pci_m, init.v_pci_mps)
     assert p == pytest.approx([1739000.0, 2500.0, 0.6435], abs=1e-9)
@@ -114,7 +115,7 @@ def test_cylindrical_initial_state_is_table3(physics):
 
 @pytest.mark.slow
 def test_table6_sensor_noise_statistics_and_no_rate(physics):
-    sc = physics.scenario
+    sc = scenario_mod.load("cortes2021")
     init = sc.initial_state.build(physics.planet, physics.gravity.mu, physics.rotation_radps)
     physics.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
     model = sensors.make(sc.sensors, np.random.default_rng(7))
@@ -141,7 +142,7 @@ def test_table6_sensor_noise_statistics_and_no_rate(physics):
 def test_table6_noise_drawn_in_blocks_is_the_per_tick_stream(physics):
     """The sensor model draws its noise BLOCK_TICKS ticks at a time: the packets are those of one
     (2, 9) draw per tick from the same generator, bit for bit."""
-    sc = physics.scenario
+    sc = scenario_mod.load("cortes2021")
     init = sc.initial_state.build(physics.planet, physics.gravity.mu, physics.rotation_radps)
     physics.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
     blocked = sensors.make(sc.sensors, np.random.default_rng(11))

@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 
 from mjlander.plant import instruments
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander_controllers import frames
 from mjlander.scenario import (Altimeter, Imu, Lidar, Sensors, StarTracker, Terrain,
@@ -31,7 +32,7 @@ def _patch_physics(slope_deg: float, **sensors) -> Physics:
     base = scenario_mod.load("droptest")
     sc = base.with_overrides(terrain=Terrain(kind="slope", slope_deg=slope_deg, size_m=200.0),
                              sensors=Sensors(**sensors))
-    return Physics(sc)
+    return Physics(PlantConfig.of(sc))
 
 
 def _place(ph: Physics, height_m: float, tilt_rad: float, azimuth_rad: float = 0.3,
@@ -58,7 +59,7 @@ def test_altimeter_slant_range_over_a_flat_patch_is_h_over_cos_tilt(tilt_deg):
     ph = _patch_physics(0.0, altimeter=Altimeter(enabled=True))
     h = 37.5
     _place(ph, h, math.radians(tilt_deg))
-    inst = instruments.Altimeter(ph.scenario.sensors.altimeter, np.random.default_rng(0))
+    inst = instruments.Altimeter(ph.config.instruments["altimeter"], np.random.default_rng(0))
     reading = inst.tick(ph, 0.0)
     np.testing.assert_allclose(reading.range_m, h / math.cos(math.radians(tilt_deg)), rtol=1e-9)
 
@@ -78,7 +79,7 @@ def test_altimeter_gives_no_return_beyond_its_range_and_drops_out_at_its_rate():
 def test_velocimeter_beams_read_v_dot_b_with_noise_off():
     base = scenario_mod.load("hover50")
     spec = Velocimeter(enabled=True, position_body_m=(-1.2, 0.4, 0.3), beam_count=3, cant_rad=0.4)
-    ph = Physics(base.with_overrides(sensors=Sensors(velocimeter=spec)))
+    ph = Physics(PlantConfig.of(base.with_overrides(sensors=Sensors(velocimeter=spec))))
     _place(ph, 40.0, math.radians(12.0), v_ground_mps=(3.0, -2.0, 1.5),
            omega_body_radps=(0.05, -0.03, 0.02))
     reading = instruments.Velocimeter(spec, np.random.default_rng(0)).tick(ph, 0.0)
@@ -113,9 +114,9 @@ def test_lidar_image_of_a_sloped_patch_is_the_planes_ray_intersections():
 
 def test_imu_at_rest_on_the_pads_reads_the_contact_force_over_the_mass():
     base = scenario_mod.load("droptest")
-    ph = Physics(base.with_overrides(sensors=Sensors(imu=Imu(enabled=True))))
+    ph = Physics(PlantConfig.of(base.with_overrides(sensors=Sensors(imu=Imu(enabled=True)))))
     _place(ph, 0.96, 0.0)  # pads 1 cm over the flat ground (droptest: CoM 2.95 m at 2 m)
-    imu = instruments.Imu(ph.scenario.sensors.imu, np.random.default_rng(0))
+    imu = instruments.Imu(ph.config.instruments["imu"], np.random.default_rng(0))
     with ph.callbacks():
         ph.step(2000)  # 2 s: the drop and the gear's bounce die out
         mujoco.mj_forward(ph.model, ph.data)
@@ -199,7 +200,7 @@ def test_star_tracker_noise_is_across_and_about_its_boresight_and_stops_above_it
     base = scenario_mod.load("hover50")
     spec = StarTracker(enabled=True, boresight_body=(0.0, 1.0, 0.0), cross_boresight_noise_rad=1e-4,
                        about_boresight_noise_rad=1e-3, max_rate_radps=0.05)
-    ph = Physics(base.with_overrides(sensors=Sensors(star_tracker=spec)))
+    ph = Physics(PlantConfig.of(base.with_overrides(sensors=Sensors(star_tracker=spec))))
     st = ph.state()
     inst = instruments.StarTracker(spec, np.random.default_rng(5))
     axes = frames.sensor_axes(spec.boresight_body)

@@ -16,6 +16,7 @@ import pytest
 from mjlander.plant import actuators, mujoco_log
 from mjlander import scenario
 from mjlander.paths import asset_path
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planets import PLANETS
 from mjlander.sim.simulation import Listener, Simulation
@@ -110,7 +111,7 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
     assert plain.opt.gravity.tolist() == [0.0, 0.0, 0.0]  # gravity is injected by the callbacks
 
     sc = scenario_for(scene, tmp_path)
-    phys = Physics(sc)
+    phys = Physics(PlantConfig.of(sc))
     m, d = phys.model, phys.data
     rng = np.random.default_rng(20250101)
     phys.set_jet_noise(rng.uniform(-1.0, 1.0, size=(3, 3002)))  # Eq. (60) samples for 3 s
@@ -270,7 +271,7 @@ def _full_inertia_matrix(m, d) -> np.ndarray:
 
 def test_composite_inertia():
     sc = scenario.load("droptest")
-    phys = Physics(sc)
+    phys = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
     with phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
@@ -302,7 +303,7 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
     collide keeps it on."""
     from mjlander.plant.model_index import _self_collision
 
-    ph = Physics(scenario.load("pontani2023"))
+    ph = Physics(PlantConfig.of(scenario.load("pontani2023")))
     m = ph.model
     assert not ph.index.self_collision
     contact_off = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)

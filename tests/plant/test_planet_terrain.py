@@ -13,6 +13,7 @@ import pytest
 from scipy import integrate, stats
 
 from mjlander import scenario
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planet_terrain import PlanetTerrain, face_coords, unit_from
 from mjlander.scenario import ScenarioError, Terrain
@@ -133,7 +134,7 @@ def loaded(name: str = "droptest_planet", **initial) -> Physics:
     sc = scenario.load(name)
     if initial:
         sc = dataclasses.replace(sc, initial_state=dataclasses.replace(sc.initial_state, **initial))
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     ph.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
     assert ph.follow_terrain(0.15)
@@ -195,7 +196,7 @@ def test_a_drop_onto_a_rock_touches_it():
     """The hull dropped over a rock taller than its clearance (a rockier draw, k = 0.2): the
     report names the hull's rock contact and the verdict says so."""
     ph = loaded()
-    terrain = PlanetTerrain(dataclasses.replace(ph.scenario.terrain, rock_abundance=0.2), MOON_R)
+    terrain = PlanetTerrain(dataclasses.replace(ph.config.terrain, rock_abundance=0.2), MOON_R)
     rocks = terrain.features_near(ph.patch.centre, 50.0)[1]
     big = rocks[np.argmax(rocks[:, 3])]
     assert big[3] > 1.3  # its top 0.65 m up: above the hull's 0.55-m clearance over the pads

@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planets import MOON
 from mjlander.sim.run_report import deterministic
@@ -55,7 +56,7 @@ def _rz(angle: float) -> np.ndarray:
 
 def test_pontani2023_initial_state_is_periselene_with_eq59_attitude():
     sc = scenario_mod.load("pontani2023")
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     r_p, r_a = MOON.radius_m + 15e3, MOON.radius_m + 100e3
     np.testing.assert_allclose(init.r_pci_m, [r_p, 0.0, 0.0], rtol=0, atol=1e-9)
@@ -273,7 +274,7 @@ def test_spin_up_from_mass_loss_follows_eq11():
 def _jet_run(setting, t0_s, on_s, total_s, noise):
     sc = _scenario("pontani2023", setting, environment={"gravity_model": "none", "rotation": False},
                    vehicle={"jets": {"noise": noise}}, sim={"duration_s": 1.0})
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     samples = np.random.default_rng(7).uniform(-1, 1, size=(3, int(total_s / 0.001) + 10))
     if noise:
         assert t0_s == 0.0  # the samples start at t = 0

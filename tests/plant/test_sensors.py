@@ -14,6 +14,7 @@ from scipy.spatial.transform import Rotation
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
 from mjlander.plant import sensors
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.scenario import ScenarioError, Sensors
 from mjlander.sim.simulation import Simulation
@@ -21,7 +22,7 @@ from mjlander.sim.simulation import Simulation
 
 @pytest.fixture(scope="module")
 def physics():
-    ph = Physics(scenario_mod.load("hover50"))
+    ph = Physics(PlantConfig.of(scenario_mod.load("hover50")))
     q = Rotation.from_euler("xyz", [0.3, -0.2, 1.1]).as_quat(scalar_first=True)
     ph.set_state([1.7e6, 2.0e5, -3.0e5], [10.0, -1600.0, 20.0], q, [0.01, -0.02, 0.03])
     return ph

@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 from mjlander.sim import faults
 from mjlander.plant.actuators import Edge
 from mjlander.scenario.faults import KINDS, Fault
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.sensors import make as make_sensors
 
@@ -138,7 +139,7 @@ def _nominal(ph, act):
                          ids=["+".join(p) for p in PAIRS if p[0] not in SENSOR])
 def test_plant_faults_on_one_target_compose_at_every_edge(pair, layout):
     sc = _scenario("pontani2023", MULTIRATE, vehicle={"main_engine": {"gimbal": True}})
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     fs = _faults(pair, layout)
     which = "jet" if pair[0] in JET else "engine"
     act = ph.model.actuator("jet_01" if which == "jet" else "main_engine").id
@@ -201,7 +202,7 @@ def _expected_packet(fs, k, raw, truth):
                          ids=["+".join(p) for p in PAIRS if p[0] in SENSOR])
 def test_sensor_faults_compose_at_every_tick(pair, layout):
     sc = _scenario("hover50", MULTIRATE)
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     fs = _faults(pair, layout)
     raw, truth = _packets(ph, TICKS), ph.state()
     sched = faults.Schedule(fs, ph, np.random.default_rng(0), lambda *a: None)

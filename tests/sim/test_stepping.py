@@ -16,6 +16,7 @@ from mjlander_controllers.api import ActuatorCommand
 from mjlander.plant import actuators
 from mjlander.sim import run_report, stepping
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.scenario import ScenarioError
 from mjlander.sim.simulation import Simulation, SimulationDiverged
@@ -170,7 +171,7 @@ def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
     from mjlander.plant import callbacks as cb
 
     sc = _free_space(sim={"stepping": stepping, "duration_s": 1.0}, vehicle={"landing_gear": "rigid"})
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     jets = sc.vehicle.jets
     rng = np.random.default_rng(11)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, windows * 50 + 10)))
@@ -319,7 +320,7 @@ def test_the_quiet_pipeline_of_the_coarse_flight_changes_no_number(name, constra
     rec = _Flags()
     quiet = Simulation(sc, listeners=[rec]).run()
     released = quiet.report["stepping"]["released_t_s"]
-    compiled = int(Physics(sc).model.opt.disableflags)
+    compiled = int(Physics(PlantConfig.of(sc)).model.opt.disableflags)
     coarse = {f for t, f in rec.flags if t < released}
     assert all(f & D.mjDSBL_SENSOR for f in coarse)
     assert all(bool(f & D.mjDSBL_CONSTRAINT) == constraint_off for f in coarse)
@@ -362,7 +363,7 @@ RK4_REAL_AXIS = 2.785293563405282  # |R(z)| = 1 on the negative real axis, z = l
 
 
 def _strut(name="pontani2023"):
-    ph = Physics(scenario_mod.load(name))
+    ph = Physics(PlantConfig.of(scenario_mod.load(name)))
     return next(e for e in stepping.compliant_elements(ph, "multirate") if e.locked_in_flight)
 
 
@@ -399,7 +400,7 @@ def test_a_step_beyond_the_stability_limit_is_refused_at_load():
 def test_an_unstable_strut_ends_the_run_in_error(monkeypatch):
     """With the load-time guard bypassed, RK4 at 5 ms (beyond the struts' 2.8-ms limit): the strokes
     grow until one leaves its range, and the run ends in error instead of a wrong answer."""
-    monkeypatch.setattr(stepping, "check_stability", lambda physics: None)
+    monkeypatch.setattr(stepping, "check_stability", lambda physics, sc: None)
     sc = _scenario("pontani2023", sim={**FIXED, "integrator": "RK4", "timestep_s": 0.005,
                                        "duration_s": 60.0})
     rep = Simulation(sc).run().report
@@ -449,9 +450,10 @@ def test_a_strut_past_its_stop_without_a_load_is_an_error():
     """The same plant at rest with a strut 3 cm past its extension stop: no load holds it there and
     it is not moving into the stop, so the soft stop allows its width (1 mm) only: an error. The
     same strut 0.5 mm past is within the width."""
-    ph = Physics(_free_space())
+    sc = _free_space()
+    ph = Physics(PlantConfig.of(sc))
     ph.set_state([1e8, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-    watch = stepping.StateWatch(ph, SimulationDiverged)
+    watch = stepping.StateWatch(ph, sc.sim.timestep_s, SimulationDiverged)
     lo = float(ph.index.struts[1].range[0])
     q = int(ph.index.struts[1].qposadr[0])
     for beyond, raises in ((5e-4, False), (3e-2, True)):
@@ -472,7 +474,7 @@ def test_energy_rising_in_free_flight_ends_the_run(monkeypatch):
     result = Simulation(sc).run()
     assert result.report["outcome"] == "timeout"
     ph = result.physics
-    watch = stepping.StateWatch(ph, SimulationDiverged)
+    watch = stepping.StateWatch(ph, sc.sim.timestep_s, SimulationDiverged)
     with ph.callbacks():
         mujoco.mj_forward(ph.model, ph.data)
         watch.check()

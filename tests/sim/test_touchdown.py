@@ -9,6 +9,7 @@ import pytest
 
 from helpers import with_tables
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planets import MOON
 from mjlander.scenario.sites import Site
@@ -154,7 +155,7 @@ def static_tipover_angle_deg(physics, downhill_body: np.ndarray) -> float:
     return float(np.degrees(np.arctan2(reach, height)))
 
 def test_static_tipover_angle_from_the_model():
-    ph = Physics(scenario_mod.load("droptest"))
+    ph = Physics(PlantConfig.of(scenario_mod.load("droptest")))
     # tilted toward north, body z points downhill along the slope: the two north pads form the edge
     edge = static_tipover_angle_deg(ph, [0.0, 0.0, 1.0])
     corner = static_tipover_angle_deg(ph, [0.0, 1.0, 1.0])
@@ -165,7 +166,7 @@ def test_static_tipover_angle_from_the_model():
 @pytest.mark.slow
 @pytest.mark.parametrize("margin_deg, tips", [(-8.0, False), (8.0, True)], ids=["gentler", "steeper"])
 def test_slope_steeper_than_the_static_tipover_angle_tips_and_gentler_stands(margin_deg, tips):
-    ph = Physics(scenario_mod.load("droptest"))
+    ph = Physics(PlantConfig.of(scenario_mod.load("droptest")))
     critical = static_tipover_angle_deg(ph, [0.0, 0.0, 1.0])
     result = _on_slope(critical + margin_deg)
     rep = result.report

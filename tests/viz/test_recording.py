@@ -35,6 +35,7 @@ from helpers import shortened
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import cli, scenario
 from mjlander.viz import recording, rerun_layout, rerun_meshes, rerun_scene, rerun_series
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.viz.recording import RerunRecorder
 from mjlander.viz.rerun_meshes import to_rerun_quat
@@ -121,7 +122,7 @@ def hover(tmp_path_factory):
     assert cli.main(["run", "hover50", "--rerun", str(rrd), "--json", str(js)]) == 0
     wall = time.perf_counter() - t0
     return {"rrd": read_rrd(rrd), "report": json.loads(js.read_text()), "path": rrd, "wall": wall,
-            "physics": Physics(scenario.load("hover50"))}
+            "physics": Physics(PlantConfig.of(scenario.load("hover50")))}
 
 
 @pytest.fixture(scope="module")

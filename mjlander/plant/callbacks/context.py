@@ -92,8 +92,8 @@ _STAGES = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}  # passive-callback calls per
 
 def _write_aero(ph, ctx: Context) -> int:
     """Slots of the drag model and the engine noise; returns the flag bits they switch on."""
-    d, sc, ci, cf = ph.data, ph.scenario, ctx.ints, ctx.floats
-    atm, aero, eng = sc.environment.atmosphere, sc.vehicle.aero, sc.vehicle.main_engine
+    d, config, ci, cf = ph.data, ph.config, ctx.ints, ctx.floats
+    atm, aero, eng = config.environment.atmosphere, config.vehicle.aero, config.vehicle.main_engine
     ctx.address(I.ENG_NOISE, ph.engine_noise)
     ci[I.ENG_NOISE_N] = ph.engine_noise.shape[1]
     ci[I.ENG_NOISE_CH] = ph.engine_noise.shape[0]
@@ -123,8 +123,8 @@ def _write_aero(ph, ctx: Context) -> int:
 
 def write_context(ph) -> None:
     """Fill a `mjlander.plant.physics.Physics`'s context (``ph.context``) from its model, data,
-    index, scenario and sample arrays."""
-    m, d, sc, ix, ctx = ph.model, ph.data, ph.scenario, ph.index, ph.context
+    index, configured values and sample arrays."""
+    m, d, ix, config, ctx = ph.model, ph.data, ph.index, ph.config, ph.context
     ci, cf = ctx.ints, ctx.floats
     ci[:] = 0
     ctx.kept.clear()
@@ -153,11 +153,11 @@ def write_context(ph) -> None:
     ctx.address(I.NOISE, ph.jet_noise)
     ci[I.NOISE_N] = ph.jet_noise.shape[1]
     ci[I.NOISE_CH] = ph.jet_noise.shape[0]
-    veh = sc.vehicle
+    veh = config.vehicle
     flags = FLAG_JDOT if veh.jdot_torque else 0
     flags |= FLAG_NOISE if (veh.jets.noise and ph.jet_noise.shape[1] > 1) else 0
-    flags |= FLAG_GG if sc.environment.gravity_gradient_torque else 0
-    flags |= FLAG_STEP_MEANS if sc.sim.stepping == "multirate" else 0
+    flags |= FLAG_GG if config.environment.gravity_gradient_torque else 0
+    flags |= FLAG_STEP_MEANS if config.multirate else 0
     ci[I.FLAGS] = flags
     ci[I.STAGE] = -1
     ci[I.STAGES] = _STAGES.get(int(m.opt.integrator), 1)
