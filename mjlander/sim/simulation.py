@@ -37,6 +37,7 @@ from mjlander_controllers.api import ActuatorCommand, Controller, SensorPacket
 from mjlander.plant import actuators, atmosphere, mujoco_log, sensors
 from mjlander.sim import faults, run_report, stepping, touchdown
 from mjlander.scenario import sites
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.sim.preflight import controller_for
 from mjlander.scenario import Scenario, ScenarioError, keyed
@@ -100,7 +101,7 @@ class Simulation:
         self.seed = int(seed)
         self.controller_name = controller_name or scenario.controller.name
         self.controller = controller or controller_for(scenario, controller_name, allow_plugin_code)
-        self.physics = Physics(scenario)
+        self.physics = Physics(PlantConfig.of(scenario))
         dt, cp = scenario.sim.timestep_s, scenario.sim.control_period_s
         self.steps_per_period = int(round(cp / dt))
         seq = np.random.SeedSequence(self.seed)
@@ -122,7 +123,7 @@ class Simulation:
         self._packet: SensorPacket | None = None
         self._term_values = None
         self._initial_state: dict | None = None
-        with keyed(scenario, "initial_state"):
+        with keyed(scenario.source, "initial_state"):
             ph = self.physics
             self.initial = scenario.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
         for check in PREFLIGHT:
@@ -155,7 +156,7 @@ class Simulation:
                           self._noise_rng, sc.vehicle.jets.noise_sample_s, sc.sim.control_period_s))
         ph.set_jet_noise(self.noise.samples)
         self._draw_disturbances()
-        self.monitor = TouchdownMonitor(ph.pad_names, sc.target, ph.planet.radius_m)
+        self.monitor = TouchdownMonitor(ph.index.pad_names, sc.target, ph.planet.radius_m)
         self._open = contextlib.ExitStack()
         self._open.enter_context(ph.callbacks())
         return self._guarded(self._begin)
@@ -260,8 +261,8 @@ class Simulation:
         self.vehicle = ph.vehicle_info()
         for listener in self.listeners:
             listener.on_start(self)
-        self.watch = stepping.StateWatch(ph, SimulationDiverged)
-        self.stepper = stepping.Stepper(ph, self._fine_step_done,
+        self.watch = stepping.StateWatch(ph, sc.sim.timestep_s, SimulationDiverged)
+        self.stepper = stepping.Stepper(ph, sc.sim, self._fine_step_done,
                                         self._coarse_step_done if self.listeners else None)
         self.stepper.start()
         self._periods, cp = 0, sc.sim.control_period_s
@@ -325,7 +326,7 @@ class Simulation:
             reason=reason, sim_time_s=self.t_s, wall_time_s=time.perf_counter() - self._wall0,
             initial_state=self._initial_state, final_state=final_state,
             touchdown=touchdown.report(self.monitor, self._term_values, sc.touchdown,
-                                       rocks=bool(ph.rock_geoms)),
+                                       rocks=bool(ph.index.rock_geoms)),
             target=None if sc.target is None else sites.report(sc.target),
             engine_cutoff=self.cutoff, error=error,
             stepping=stepper.report() if stepper is not None else None,
@@ -429,9 +430,9 @@ class Simulation:
         if atm.model != "none" and atm.gust_sigma_mps > 0.0:
             enu = atmosphere.gust_samples_enu(self._disturbance_rng, atm, horizon)
             gust = np.ascontiguousarray(ph.site_enu_basis().T @ enu)
-        noise = np.zeros((len(ph.act_engines), 0))
+        noise = np.zeros((len(ph.index.act_engines), 0))
         if eng.noise_fraction > 0.0:
-            noise = actuators.engine_noise_samples(self._disturbance_rng, len(ph.act_engines),
+            noise = actuators.engine_noise_samples(self._disturbance_rng, len(ph.index.act_engines),
                                                    eng.noise_sample_s, horizon)
         ph.set_disturbances(gust, noise)
 
@@ -518,7 +519,7 @@ def preflight(check: Callable[[Simulation], None]) -> Callable[[Simulation], Non
 
 @preflight
 def _step_within_stability_limit(sim: Simulation) -> None:
-    stepping.check_stability(sim.physics)
+    stepping.check_stability(sim.physics, sim.scenario)
 
 
 @preflight
@@ -547,7 +548,7 @@ def _starts_clear_of_the_ground(sim: Simulation) -> None:
         ph.follow_terrain(3.0 * sim.scenario.sim.control_period_s)  # as the run places it
         ph.set_ground_contact(True)
         mujoco.mj_fwdPosition(ph.model, d)
-        ground = ph._ground_set
+        ground = ph.index.ground_set
         depth = max((-float(d.contact.dist[i]) for i in range(d.ncon)
                      if (int(d.contact.geom1[i]) in ground) != (int(d.contact.geom2[i]) in ground)),
                     default=0.0)

@@ -16,6 +16,7 @@ import pytest
 from mjlander.plant import actuators, mujoco_log
 from mjlander import scenario
 from mjlander.paths import asset_path
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planets import PLANETS
 from mjlander.sim.simulation import Listener, Simulation
@@ -110,13 +111,13 @@ def test_scene_steps_under_random_controls_without_warnings(scene, tmp_path):
     assert plain.opt.gravity.tolist() == [0.0, 0.0, 0.0]  # gravity is injected by the callbacks
 
     sc = scenario_for(scene, tmp_path)
-    phys = Physics(sc)
+    phys = Physics(PlantConfig.of(sc))
     m, d = phys.model, phys.data
     rng = np.random.default_rng(20250101)
     phys.set_jet_noise(rng.uniform(-1.0, 1.0, size=(3, 3002)))  # Eq. (60) samples for 3 s
     spec = dataclasses.replace(sc.initial_state, altitude_m=20.0)
     init = spec.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
-    commanded = [a for a in range(m.nu) if a != phys.act_prop]  # propellant: set by the plant
+    commanded = [a for a in range(m.nu) if a != phys.index.act_prop]  # propellant: set by the plant
     lo, hi = m.actuator_ctrlrange[commanded, 0], m.actuator_ctrlrange[commanded, 1]
     assert np.all(lo < hi), "every commanded actuator has a control range"
     with mujoco_warning_text() as messages, phys.callbacks():
@@ -270,7 +271,7 @@ def _full_inertia_matrix(m, d) -> np.ndarray:
 
 def test_composite_inertia():
     sc = scenario.load("droptest")
-    phys = Physics(sc)
+    phys = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(phys.planet, phys.gravity.mu, phys.rotation_radps)
     with phys.callbacks():
         phys.set_state(init.r_pci_m, init.v_pci_mps, init.q_pci_wxyz, init.omega_body_radps)
@@ -302,9 +303,9 @@ def test_lander_geoms_cannot_collide_with_each_other_so_flight_skips_collision()
     collide keeps it on."""
     from mjlander.plant.model_index import _self_collision
 
-    ph = Physics(scenario.load("pontani2023"))
+    ph = Physics(PlantConfig.of(scenario.load("pontani2023")))
     m = ph.model
-    assert not ph.self_collision
+    assert not ph.index.self_collision
     contact_off = int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     ph.set_ground_contact(False)
     assert m.opt.disableflags & contact_off

@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 from helpers import Constant
 from mjlander_controllers.api import ActuatorCommand
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.planets import MOON
 from mjlander.sim.run_report import deterministic
@@ -55,7 +56,7 @@ def _rz(angle: float) -> np.ndarray:
 
 def test_pontani2023_initial_state_is_periselene_with_eq59_attitude():
     sc = scenario_mod.load("pontani2023")
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     init = sc.initial_state.build(ph.planet, ph.gravity.mu, ph.rotation_radps)
     r_p, r_a = MOON.radius_m + 15e3, MOON.radius_m + 100e3
     np.testing.assert_allclose(init.r_pci_m, [r_p, 0.0, 0.0], rtol=0, atol=1e-9)
@@ -257,10 +258,10 @@ def test_spin_up_from_mass_loss_follows_eq11():
     w0 = result.report["initial_state"]["omega_body_radps"][0]
     w1 = result.report["final_state"]["omega_body_radps"][0]
     # J_total w is conserved; only the root body depletes: I_root(t) = I_root0 m_root(t) / m_root0
-    root_mass0 = ph.root_mass0_kg
+    root_mass0 = ph.index.root_mass0_kg
     root_mass1 = root_mass0 - ph.propellant_used_kg()
-    roll_fixed = ph.composite_inertia_body_kgm2()[0] - ph.model.body_inertia[ph.root][0]
-    roll0 = ph.root_inertia0_kgm2[0]
+    roll_fixed = ph.composite_inertia_body_kgm2()[0] - ph.model.body_inertia[ph.index.root][0]
+    roll0 = ph.index.root_inertia0_kgm2[0]
     expected = w0 * (roll0 + roll_fixed) / (roll0 * root_mass1 / root_mass0 + roll_fixed)
     print(f"spin-up: w1/w0 = {w1 / w0:.8f}, expected {expected / w0:.8f}, "
           f"error {abs(w1 - expected) / expected:.1e}")
@@ -273,12 +274,12 @@ def test_spin_up_from_mass_loss_follows_eq11():
 def _jet_run(setting, t0_s, on_s, total_s, noise):
     sc = _scenario("pontani2023", setting, environment={"gravity_model": "none", "rotation": False},
                    vehicle={"jets": {"noise": noise}}, sim={"duration_s": 1.0})
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     samples = np.random.default_rng(7).uniform(-1, 1, size=(3, int(total_s / 0.001) + 10))
     if noise:
         assert t0_s == 0.0  # the samples start at t = 0
         ph.set_jet_noise(samples)
-    jet = ph.act_jets[0]
+    jet = ph.index.act_jets[0]
     dt = ph.model.opt.timestep
     times, forces = [], []
     with ph.callbacks():

@@ -18,6 +18,7 @@ from scipy.spatial.transform import Rotation
 from mjlander.sim import faults
 from mjlander.plant.actuators import Edge
 from mjlander.scenario.faults import KINDS, Fault
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.plant.sensors import make as make_sensors
 
@@ -112,25 +113,25 @@ def _plant_expected(fs, t, nominal):
 
 
 def _plant_seen(ph, act, nominal):
-    site = ph._site_rot_body[act] if act in ph._site_rot_body else np.eye(3)
+    site = ph.index.site_rot_body[act] if act in ph.index.site_rot_body else np.eye(3)
     axis = site @ ph.model.actuator_gear[act, :3]
     return {"thrust_scale": float(ph.thrust_scale[act]),
             "lag_s": float(ph.model.actuator_dynprm[act, 0]),
             "axis_body": axis / np.linalg.norm(axis) if np.linalg.norm(axis) else axis,
-            "gimbal_locked": bool(ph.act_gimbal) and bool(np.all(
-                ph.model.dof_armature[ph._gimbal_dofs] > 100.0 * nominal["armature"] + 1.0)),
+            "gimbal_locked": bool(ph.index.act_gimbal) and bool(np.all(
+                ph.model.dof_armature[ph.index.gimbal_dofs] > 100.0 * nominal["armature"] + 1.0)),
             "leak_kgps": ph.leak_kgps,
-            "com_shift_m": ph.model.body_ipos[ph.root] - nominal["ipos"]}
+            "com_shift_m": ph.model.body_ipos[ph.index.root] - nominal["ipos"]}
 
 
 def _nominal(ph, act):
-    site = ph._site_rot_body[act] if act in ph._site_rot_body else np.eye(3)
+    site = ph.index.site_rot_body[act] if act in ph.index.site_rot_body else np.eye(3)
     axis = site @ ph.model.actuator_gear[act, :3]
     return {"lag_s": float(ph.model.actuator_dynprm[act, 0]),
             "axis_body": axis / np.linalg.norm(axis) if np.linalg.norm(axis) else axis,
-            "armature": float(np.max(ph.model.dof_armature[ph._gimbal_dofs], initial=0.0)),
-            "ipos": ph.model.body_ipos[ph.root].copy(),
-            "com_ratio": ph.model.body_subtreemass[ph.root] / ph.model.body_mass[ph.root]}
+            "armature": float(np.max(ph.model.dof_armature[ph.index.gimbal_dofs], initial=0.0)),
+            "ipos": ph.model.body_ipos[ph.index.root].copy(),
+            "com_ratio": ph.model.body_subtreemass[ph.index.root] / ph.model.body_mass[ph.index.root]}
 
 
 @pytest.mark.parametrize("layout", LAYOUTS)
@@ -138,7 +139,7 @@ def _nominal(ph, act):
                          ids=["+".join(p) for p in PAIRS if p[0] not in SENSOR])
 def test_plant_faults_on_one_target_compose_at_every_edge(pair, layout):
     sc = _scenario("pontani2023", MULTIRATE, vehicle={"main_engine": {"gimbal": True}})
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     fs = _faults(pair, layout)
     which = "jet" if pair[0] in JET else "engine"
     act = ph.model.actuator("jet_01" if which == "jet" else "main_engine").id
@@ -201,7 +202,7 @@ def _expected_packet(fs, k, raw, truth):
                          ids=["+".join(p) for p in PAIRS if p[0] in SENSOR])
 def test_sensor_faults_compose_at_every_tick(pair, layout):
     sc = _scenario("hover50", MULTIRATE)
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     fs = _faults(pair, layout)
     raw, truth = _packets(ph, TICKS), ph.state()
     sched = faults.Schedule(fs, ph, np.random.default_rng(0), lambda *a: None)

@@ -16,6 +16,7 @@ from mjlander_controllers.api import ActuatorCommand
 from mjlander.plant import actuators
 from mjlander.sim import run_report, stepping
 from mjlander import scenario as scenario_mod
+from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.scenario import ScenarioError
 from mjlander.sim.simulation import Simulation, SimulationDiverged
@@ -58,7 +59,7 @@ class Script:
 
 def _jet_pair_x(physics) -> list[int]:
     """The two jets (indices in jet order) of the +x roll couple: 01 and 02."""
-    return [physics.jet_names.index("jet_01"), physics.jet_names.index("jet_02")]
+    return [physics.index.jet_names.index("jet_01"), physics.index.jet_names.index("jet_02")]
 
 
 # ---- closed-form lags and exact edges ---------------------------------------------------------
@@ -75,7 +76,7 @@ def test_jet_pulse_roll_impulse_is_exact_at_the_coarse_step(on_s):
     sc = _free_space(vehicle={"jets": {"noise": False}, "landing_gear": "rigid"},
                      sim={**MULTIRATE, "duration_s": 0.5})
     ph_probe = Simulation(sc).physics
-    on = [0.0] * len(ph_probe.jet_names)
+    on = [0.0] * len(ph_probe.index.jet_names)
     for j in _jet_pair_x(ph_probe):
         on[j] = on_s
     result = Simulation(sc, controller=Script([ActuatorCommand(jet_on_time_s=tuple(on))])).run()
@@ -170,18 +171,18 @@ def _noise_window_impulses(stepping: str, windows: int) -> np.ndarray:
     from mjlander.plant import callbacks as cb
 
     sc = _free_space(sim={"stepping": stepping, "duration_s": 1.0}, vehicle={"landing_gear": "rigid"})
-    ph = Physics(sc)
+    ph = Physics(PlantConfig.of(sc))
     jets = sc.vehicle.jets
     rng = np.random.default_rng(11)
     samples = np.ascontiguousarray(rng.uniform(-1.0, 1.0, size=(3, windows * 50 + 10)))
-    jet = ph.jet_names.index("jet_05")
+    jet = ph.index.jet_names.index("jet_05")
     channel = ph.jet_noise_channels()[jet]
     scale = jets.thrust0_N * jets.noise_fraction
     out = np.zeros(windows)
     ph.set_jet_noise(samples)
     with ph.callbacks():
         ph.set_state([2e6, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])
-        ph.data.ctrl[ph.act_jets[jet]] = 1.0
+        ph.data.ctrl[ph.index.act_jets[jet]] = 1.0
         cf = ph.context.floats
         if stepping == "multirate":
             ph.set_integration("RK4", 0.05)
@@ -287,7 +288,7 @@ def test_gear_is_locked_in_flight_and_released_in_time_to_settle():
     assert np.max(np.abs(strokes[t < released])) < 1e-9
     assert td - released > settle
     m = sim.physics.model
-    k = float(m.jnt_stiffness[sim.physics.struts[0].id])
+    k = float(m.jnt_stiffness[sim.physics.index.struts[0].id])
     foot = float(m.body_mass[m.body("foot_1").id])
     g = sim.physics.gravity.mu / np.linalg.norm(rep["touchdown"]["r_pci_m"]) ** 2
     before = strokes[t < td][-1]
@@ -319,7 +320,7 @@ def test_the_quiet_pipeline_of_the_coarse_flight_changes_no_number(name, constra
     rec = _Flags()
     quiet = Simulation(sc, listeners=[rec]).run()
     released = quiet.report["stepping"]["released_t_s"]
-    compiled = int(Physics(sc).model.opt.disableflags)
+    compiled = int(Physics(PlantConfig.of(sc)).model.opt.disableflags)
     coarse = {f for t, f in rec.flags if t < released}
     assert all(f & D.mjDSBL_SENSOR for f in coarse)
     assert all(bool(f & D.mjDSBL_CONSTRAINT) == constraint_off for f in coarse)
@@ -338,7 +339,7 @@ def test_a_coast_with_the_actuation_stage_off_changes_no_number(monkeypatch):
     state are the same, bit for bit, as with the stage always on."""
     sc = _scenario("pontani2023", sim={**MULTIRATE, "duration_s": 40.0})
     ph_probe = Simulation(sc).physics
-    on = [0.0] * len(ph_probe.jet_names)
+    on = [0.0] * len(ph_probe.index.jet_names)
     for j in _jet_pair_x(ph_probe):
         on[j] = 0.03
     commands = ([ActuatorCommand()] * 40 + [ActuatorCommand(jet_on_time_s=tuple(on))]
@@ -362,7 +363,7 @@ RK4_REAL_AXIS = 2.785293563405282  # |R(z)| = 1 on the negative real axis, z = l
 
 
 def _strut(name="pontani2023"):
-    ph = Physics(scenario_mod.load(name))
+    ph = Physics(PlantConfig.of(scenario_mod.load(name)))
     return next(e for e in stepping.compliant_elements(ph, "multirate") if e.locked_in_flight)
 
 
@@ -399,7 +400,7 @@ def test_a_step_beyond_the_stability_limit_is_refused_at_load():
 def test_an_unstable_strut_ends_the_run_in_error(monkeypatch):
     """With the load-time guard bypassed, RK4 at 5 ms (beyond the struts' 2.8-ms limit): the strokes
     grow until one leaves its range, and the run ends in error instead of a wrong answer."""
-    monkeypatch.setattr(stepping, "check_stability", lambda physics: None)
+    monkeypatch.setattr(stepping, "check_stability", lambda physics, sc: None)
     sc = _scenario("pontani2023", sim={**FIXED, "integrator": "RK4", "timestep_s": 0.005,
                                        "duration_s": 60.0})
     rep = Simulation(sc).run().report
@@ -429,17 +430,18 @@ def test_a_strut_held_on_its_stop_by_the_loads_is_no_error():
     rep, ph = result.report, result.physics
     assert rep["outcome"] == "timeout", rep["reason"]
     m, d = ph.model, ph.data
-    strut = ph.struts[0]
+    strut = ph.index.struts[0]
     past = float(strut.range[0]) - float(ph.strut_strokes_m()[0])
     assert 5e-3 < past < 1e-2  # several mm past the stop, in the steady state of the tumble
     w = np.linalg.norm(rep["final_state"]["omega_body_radps"])
     foot = m.body("foot_1").id
-    com = d.subtree_com[ph.root]
-    axis = d.xmat[ph.root].reshape(3, 3)[:, 0]  # the strut axis, body x (all four alike)
+    com = d.subtree_com[ph.index.root]
+    axis = d.xmat[ph.index.root].reshape(3, 3)[:, 0]  # the strut axis, body x (all four alike)
     x_foot = float(axis @ (d.xipos[foot] - com))  # < 0: below the CoM along the axis
     force = m.body_mass[foot] * w * w * abs(x_foot) - m.jnt_stiffness[strut.id] * (0.05 + past)
     solref, solimp = m.jnt_solref[strut.id], m.jnt_solimp[strut.id]
-    expected = (1.0 - solimp[1]) * (solref[0] * solref[1]) ** 2 * force * m.dof_invweight0[ph.strut_dofs[0]]
+    expected = ((1.0 - solimp[1]) * (solref[0] * solref[1]) ** 2 * force
+                * m.dof_invweight0[ph.index.strut_dofs[0]])
     print(f"past the stop {past * 1e3:.4f} mm, steady deflection {expected * 1e3:.4f} mm, w {w:.3f}")
     assert past == pytest.approx(expected, rel=2e-3)
 
@@ -448,11 +450,12 @@ def test_a_strut_past_its_stop_without_a_load_is_an_error():
     """The same plant at rest with a strut 3 cm past its extension stop: no load holds it there and
     it is not moving into the stop, so the soft stop allows its width (1 mm) only: an error. The
     same strut 0.5 mm past is within the width."""
-    ph = Physics(_free_space())
+    sc = _free_space()
+    ph = Physics(PlantConfig.of(sc))
     ph.set_state([1e8, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
-    watch = stepping.StateWatch(ph, SimulationDiverged)
-    lo = float(ph.struts[1].range[0])
-    q = int(ph.struts[1].qposadr[0])
+    watch = stepping.StateWatch(ph, sc.sim.timestep_s, SimulationDiverged)
+    lo = float(ph.index.struts[1].range[0])
+    q = int(ph.index.struts[1].qposadr[0])
     for beyond, raises in ((5e-4, False), (3e-2, True)):
         ph.data.qpos[q] = lo - beyond
         with ph.callbacks():
@@ -471,12 +474,12 @@ def test_energy_rising_in_free_flight_ends_the_run(monkeypatch):
     result = Simulation(sc).run()
     assert result.report["outcome"] == "timeout"
     ph = result.physics
-    watch = stepping.StateWatch(ph, SimulationDiverged)
+    watch = stepping.StateWatch(ph, sc.sim.timestep_s, SimulationDiverged)
     with ph.callbacks():
         mujoco.mj_forward(ph.model, ph.data)
         watch.check()
-        v = ph.data.qvel[ph.root_dof:ph.root_dof + 3]
-        ph.data.qvel[ph.root_dof:ph.root_dof + 3] = v * (1.0 + 1e-3 / np.linalg.norm(v))
+        v = ph.data.qvel[ph.index.root_dof:ph.index.root_dof + 3]
+        ph.data.qvel[ph.index.root_dof:ph.index.root_dof + 3] = v * (1.0 + 1e-3 / np.linalg.norm(v))
         ph.data.time += stepping.ENERGY_CHECK_S
         mujoco.mj_forward(ph.model, ph.data)
         with pytest.raises(SimulationDiverged, match="energy rose"):

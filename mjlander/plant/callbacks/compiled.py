@@ -18,17 +18,17 @@ import mujoco
 import numpy as np
 
 from mjlander.plant.callbacks import machine_code
-from mjlander.plant.model import USERDATA_SLOTS
+from mjlander.plant.callbacks.slots import USERDATA_SLOTS
 
-# The plant's modules the compiled callback is built from (named under mjlander.plant): this one
-# (the values it freezes into the code), the kernels (the callback itself) and the slot layout they
-# read as constants, the gravity kernels those call, the modules these import from the plant
-# (gravity_files' MAX_DEGREE sizes tables the kernels freeze; model's USERDATA_SLOTS is the userdata
-# layout), and the module that turns it all into machine code. The callback's key holds a hash of
-# them all (tests/plant/test_interleaving.py checks the list against the plant's numba modules and
-# their imports).
+# The plant's modules the compiled functions are built from (named under mjlander.plant): this one
+# (the values it freezes into the code, the functions' signatures), the kernels (the callback
+# itself) and the slot layout they read as constants, the gravity kernels those call, the module
+# these import from the plant (gravity_files' MAX_DEGREE sizes tables the kernels freeze), and the
+# module that turns it all into machine code. Their key holds a hash of them all
+# (tests/plant/test_interleaving.py checks the list against the plant's numba modules and their
+# imports).
 COMPILED_FROM = ("callbacks.compiled", "callbacks.kernels", "callbacks.machine_code",
-                 "callbacks.slots", "gravity_kernels", "gravity_files", "model", "planets")
+                 "callbacks.slots", "gravity_kernels", "gravity_files")
 PASSIVE, POTENTIAL = "mjlander_passive", "mjlander_potential"  # the compiled functions' symbols
 FUNCTIONS = (PASSIVE, POTENTIAL)
 

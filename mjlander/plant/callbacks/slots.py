@@ -76,5 +76,6 @@ GAINPRM_STRIDE = mujoco.mjNGAIN
 # ``userdata`` (the model reserves them, `mjlander.plant.model`) hold a marker, the address of the MjData
 # they belong to (a copy of the data is bound to nothing), and the addresses of the plant's integer
 # and float slots. So any number of plants fly in one process, each with its own context.
+USERDATA_SLOTS = 4
 MARKER = 0x6D6A6C616E646572  # "mjlander"
 SCRATCH_LEN = 8
