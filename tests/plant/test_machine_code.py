@@ -92,3 +92,33 @@ def test_the_linked_potential_is_numba_s_bit_for_bit():
     ours = [sh_potential_pcpf(*p, field.mu, field.r_ref, field.c_nm, field.s_nm, 60, 60)
             for p in points]
     assert linked.tolist() == ours
+
+
+def test_a_symbol_the_process_lacks_is_named_and_numba_s_helpers_stand_in_for_abort():
+    import ctypes
+
+    with pytest.raises(RuntimeError, match="no_such_symbol_of_mjlander"):
+        machine_code._resolve("no_such_symbol_of_mjlander")
+    abort = ctypes.cast(ctypes.CDLL(None).abort, ctypes.c_void_p).value
+    assert machine_code._resolve("numba_no_such_helper") == abort
+    assert machine_code._resolve("PyExc_RuntimeError") == id(RuntimeError)  # as numba links it
+    assert machine_code._resolve("exp") == ctypes.addressof(ctypes.c_char.in_dll(ctypes.CDLL(None), "exp"))
+
+
+def test_the_shipped_file_comes_first_and_an_unwritable_cache_is_skipped(tmp_path, monkeypatch):
+    rcp = compiled.recipe(compiled.POTENTIAL)
+    shipped, cache = tmp_path / "shipped", tmp_path / "cache"
+    for folder, data in ((shipped, b"shipped"), (cache, b"cached")):
+        folder.mkdir()
+        (folder / rcp.file_name()).write_bytes(data)
+    monkeypatch.setattr(machine_code, "SHIPPED", shipped)
+    monkeypatch.setenv("MJLANDER_CACHE_DIR", str(cache))
+    assert machine_code.find(rcp) == (b"shipped", "shipped")
+    (shipped / rcp.file_name()).unlink()
+    assert machine_code.find(rcp) == (b"cached", "cache")
+    (cache / rcp.file_name()).unlink()
+    assert machine_code.find(rcp) is None
+    blocked = tmp_path / "a-file"
+    blocked.write_text("not a folder")
+    machine_code._write_atomic(blocked / "sub" / rcp.file_name(), b"x")  # no error: skipped
+    assert blocked.read_text() == "not a folder"
