@@ -122,3 +122,38 @@ def test_the_shipped_file_comes_first_and_an_unwritable_cache_is_skipped(tmp_pat
     blocked.write_text("not a folder")
     machine_code._write_atomic(blocked / "sub" / rcp.file_name(), b"x")  # no error: skipped
     assert blocked.read_text() == "not a folder"
+
+
+@pytest.mark.slow
+def test_numba_s_own_compile_flies_the_same_run_bit_for_bit(tmp_path):
+    """Where object files cannot be linked (not ELF), numba compiles and caches the functions
+    itself: the same run from there and from the shipped object files, every number equal."""
+    import os
+    import subprocess
+    import sys
+
+    run = ("import sys; from mjlander.plant.callbacks import compiled, machine_code; "
+           "machine_code.LINKABLE = sys.argv[1] == 'linked'; "
+           "from mjlander.cli import main; rc = main(sys.argv[2:]); "
+           "print('origin', compiled._compiled_passive().linked.origin); sys.exit(rc)")
+    reports = {}
+    for how in ("linked", "numba"):
+        out = tmp_path / f"{how}.json"
+        r = subprocess.run([sys.executable, "-c", run, how, "run", "pontani2023", "--duration",
+                            "3", "--quiet", "--json", str(out)], capture_output=True, text=True,
+                           timeout=600, cwd=tmp_path,
+                           env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba")))
+        assert r.returncode == 0, r.stderr[-2000:]
+        assert (r.stdout.split()[-1] == "numba") == (how == "numba"), r.stdout
+        reports[how] = _numbers(json.loads(out.read_text()))
+    assert reports["linked"] == reports["numba"]
+
+
+def _numbers(report):
+    """A report without its wall-clock times, timing and environment entries."""
+    if isinstance(report, dict):
+        return {k: _numbers(v) for k, v in report.items()
+                if "wall" not in k and k not in ("environment", "timing")}
+    if isinstance(report, list):
+        return [_numbers(v) for v in report]
+    return report

@@ -52,19 +52,24 @@ def recipe(name: str = PASSIVE, files: list[Path] | None = None) -> machine_code
     return machine_code.recipe(name, _source_files() if files is None else files, _frozen(name))
 
 
-def function_ir(name: str) -> str:
-    """The compiled function ``name`` made by numba from the kernels, as LLVM IR with the C
-    function under that name: the callback (`kernels.passive`), or the field's potential at a
-    point (`kernels.potential`)."""
+def _numba_cfunc(name: str, cache: bool = False):
+    """The compiled function ``name`` as numba's ``cfunc`` of the kernels: the callback
+    (`kernels.passive`), or the field's potential at a point (`kernels.potential`)."""
     from numba import cfunc, types
 
     from mjlander.plant.callbacks import kernels
 
     if name == PASSIVE:
-        made = cfunc(types.void(types.voidptr, types.voidptr))(kernels.passive(_frozen(name)))
-    else:
-        made = cfunc(types.float64(*[types.float64] * 5, types.voidptr, types.voidptr,
-                                   *[types.int64] * 3))(kernels.potential)
+        return cfunc(types.void(types.voidptr, types.voidptr), cache=cache)(
+            kernels.passive(_frozen(name)))
+    return cfunc(types.float64(*[types.float64] * 5, types.voidptr, types.voidptr,
+                               *[types.int64] * 3), cache=cache)(kernels.potential)
+
+
+def function_ir(name: str) -> str:
+    """The compiled function ``name`` made by numba from the kernels, as LLVM IR with the C
+    function under that name."""
+    made = _numba_cfunc(name)
     ir = made.inspect_llvm()
     return ir.replace(f'@"{made.native_name}"', f"@{name}").replace(f"@{made.native_name}",
                                                                     f"@{name}")
@@ -86,9 +91,14 @@ def _linked(name: str) -> machine_code.Linked:
     """The compiled function ``name``, linked from the file the wheel ships or the cache (its
     ``origin``); where neither has it, every compiled function the cache lacks is compiled now
     (seconds, once after an install from source or a change of any source or version they are
-    built from) and written there. Once per process, whichever thread asks first."""
+    built from) and written there. Once per process, whichever thread asks first. Where object
+    files cannot be linked here (`machine_code.LINKABLE`: ELF platforms), numba compiles the
+    function and caches it on disk itself (``origin`` ``numba``)."""
     if name not in _LINKED:
         with _COMPILE_LOCK:
+            if name not in _LINKED and not machine_code.LINKABLE:
+                made = _numba_cfunc(name, cache=True)
+                _LINKED[name] = machine_code.Linked(made.address, "numba", made)
             if name not in _LINKED:
                 found = machine_code.find(recipe(name))
                 if found is None:

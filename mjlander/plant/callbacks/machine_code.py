@@ -1,5 +1,5 @@
-"""The compiled callback's machine code, kept as an object file and linked into each process with
-llvmlite (MCJIT), so that a run imports neither numba nor its compiler.
+"""The machine code of the plant's compiled functions, kept as object files and linked into each
+process with llvmlite (MCJIT), so that a run imports neither numba nor its compiler.
 
 numba compiles the kernels to LLVM IR once; llvmlite emits it as an object file for the platform's
 baseline CPU (``x86-64`` on x86_64: no instruction the oldest CPU of the platform lacks, so that one
@@ -15,7 +15,8 @@ The object's undefined symbols are resolved in the process: the C library's (``e
 by numba where it is loaded. The kernels are compiled with numba's ``error_model="numpy"`` and raise
 nothing (`compile_object` checks that the module holds no exception constant), so numba's helpers
 are on no path the code can take; where numba is not loaded they are bound to ``abort``, and
-reaching one would stop the process rather than let it fly without its forces.
+reaching one would stop the process rather than let it fly without its forces. The object files
+are ELF (Linux); elsewhere numba compiles and caches the functions itself (`LINKABLE`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import sys
 from pathlib import Path
 
 SHIPPED = Path(__file__).with_name("shipped")  # the object files a wheel carries
+LINKABLE = sys.platform.startswith("linux")  # ELF object files, read by `_undefined`
 TARGET_CPU = {"x86_64": "x86-64", "AMD64": "x86-64", "aarch64": "generic", "arm64": "generic"}
 # numba's runtime, referenced by the cfunc wrapper's error path only
 _NUMBA_HELPERS = ("NRT_", "numba_")
