@@ -1,0 +1,121 @@
+"""Consistency of the reference navigation filter (`controllers/navigation.py`, the error-state EKF
+of `navigated`) over seeded runs: its NEES against the truth and its NIS at each fix, against their
+chi-square bounds (Bar-Shalom, Li & Kirubarajan 2001, Sec. 5.4: the average NEES of N runs times N
+is chi-square with N n degrees of freedom).
+
+The case: hover50 flown by ``navigated`` around its own stack (``hover_descent``, its parameters),
+on the raw sensor suite of ``pontani2023_suite`` (IMU every tick, star tracker, laser altimeter,
+Doppler velocimeter; the state withheld, a navigation fix handed over at the first tick). The
+runs differ by their seed (the sensors' noise and biases, the handover's error). At every control
+tick the filter's position, velocity and attitude (its time is the tick's: IMU period and latency
+0) are compared with the plant's state at that tick; the attitude error is the filter's own,
+log(q_hat^-1 q_true). NEES over those nine components with P's 9 x 9 block; NIS as the filter
+records it at each update (``last_nis``).
+
+    python benchmarks/ekf_consistency.py [--runs 50] [--jobs 2] [--duration S]
+
+Prints, over the ticks the filter was running in every run: the share of ticks whose average NEES
+lies within its two-sided 95 % bounds (a consistent filter: about 95 %), the average NEES over all
+ticks (9 when consistent), and its means over the descent in four quarters; and for each fix the
+mean NIS beside its dimension.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from scipy.stats import chi2
+
+N_STATE = 9  # position, velocity, attitude
+NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": 4}  # the velocimeter's: its beams that return
+
+
+def case(duration_s: float | None):
+    from mjlander import scenario
+
+    hover, suite = scenario.load("hover50"), scenario.load("pontani2023_suite")
+    controller = dataclasses.replace(hover.controller, name="navigated", params={
+        "stack": hover.controller.name, "stack_params": dict(hover.controller.params)})
+    return hover.with_overrides(sensors=suite.sensors, controller=controller).with_duration(
+        duration_s)
+
+
+BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
+
+
+def _nees(e: np.ndarray, P: np.ndarray) -> list[float]:
+    """The NEES of the nine components, then of each block of three on its own."""
+    return [float(e @ np.linalg.solve(P, e))] + [
+        float(e[b] @ np.linalg.solve(P[b, b], e[b])) for b in BLOCKS.values()]
+
+
+def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str]:
+    """(tick times, NEES per tick (the nine, then each block), NIS lists per fix, outcome) of one
+    seeded run."""
+    from mjlander.sim import Simulation
+    from mjlander_controllers.frames import quat_mul
+    from mjlander_controllers.navigation import _log_quat, _quat_conj
+
+    seed, duration_s = args
+    sim = Simulation(case(duration_s), seed=seed)
+    packet = sim.reset()
+    ctrl = sim.controller
+    ctrl.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
+    times, nees, nis = [], [], {k: [] for k in NIS_DIMS}
+    while not sim.done:
+        cmd = ctrl.step(sim.t_s, packet)
+        f = ctrl.filter
+        if f.ready and abs(f.t_s - sim.t_s) < 1e-9:
+            truth = sim.physics.state()
+            e = np.concatenate([f.r - truth.r_pci_m, f.v - truth.v_pci_mps,
+                                _log_quat(quat_mul(_quat_conj(f.q), truth.q_pci_wxyz))])
+            times.append(round(sim.t_s, 9))
+            nees.append(_nees(e, f.P[:N_STATE, :N_STATE]))
+            for name, value in f.last_nis.items():
+                nis[name].append(value)
+            f.last_nis.clear()
+        packet = sim.step(cmd)
+    return np.array(times), np.array(nees), nis, sim.report["outcome"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--runs", type=int, default=50)
+    ap.add_argument("--jobs", type=int, default=os.cpu_count())
+    ap.add_argument("--duration", type=float, help="stop each run after S simulated seconds")
+    args = ap.parse_args()
+    with ProcessPoolExecutor(args.jobs) as pool:
+        runs = list(pool.map(one_run, [(k, args.duration) for k in range(args.runs)]))
+    outcomes = [r[3] for r in runs]
+    common = sorted(set.intersection(*(set(r[0].tolist()) for r in runs)))
+    table = np.array([[dict(zip(r[0].tolist(), r[1].tolist()))[t] for t in common] for r in runs])
+    mean = table.mean(axis=0)  # (ticks, 1 + blocks): the average over the runs
+    n = args.runs
+    print(f"{n} runs of hover50 on the raw suite through navigated(hover_descent), "
+          f"{len(common)} ticks in every run; outcomes "
+          + ", ".join(f"{o} {outcomes.count(o)}" for o in sorted(set(outcomes))))
+    print("| NEES of | dof | average | 95 % bounds of a tick's average | ticks within | by quarter |")
+    print("|---|---:|---:|---|---:|---|")
+    for k, (name, dof) in enumerate([("all nine", N_STATE)] + [(b, 3) for b in BLOCKS]):
+        lo, hi = chi2.ppf([0.025, 0.975], dof * n) / n
+        col = mean[:, k]
+        quarters = ", ".join(f"{q.mean():.2f}" for q in np.array_split(col, 4))
+        print(f"| {name} | {dof} | {col.mean():.2f} | [{lo:.2f}, {hi:.2f}] | "
+              f"{np.mean((col >= lo) & (col <= hi)):.0%} | {quarters} |")
+    print("| fix | updates | mean NIS | its dimension | 95 % bounds of the mean |")
+    print("|---|---:|---:|---:|---|")
+    for name, dim in NIS_DIMS.items():
+        values = np.concatenate([np.asarray(r[2][name], float) for r in runs]) if runs else []
+        if len(values) == 0:
+            print(f"| {name} | 0 | - | {dim} | - |")
+            continue
+        b = chi2.ppf([0.025, 0.975], dim * len(values)) / len(values)
+        print(f"| {name} | {len(values)} | {values.mean():.2f} | {dim} | [{b[0]:.2f}, {b[1]:.2f}] |")
+
+
+if __name__ == "__main__":
+    main()
