@@ -109,7 +109,7 @@ def main() -> None:
     print("| fix | updates | mean NIS | its dimension | 95 % bounds of the mean |")
     print("|---|---:|---:|---:|---|")
     for name, dim in NIS_DIMS.items():
-        values = np.concatenate([np.asarray(r[2][name], float) for r in runs]) if runs else []
+        values = np.concatenate([np.asarray(r[2][name], float) for r in runs])
         if len(values) == 0:
             print(f"| {name} | 0 | - | {dim} | - |")
             continue

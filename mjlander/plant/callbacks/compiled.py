@@ -100,12 +100,13 @@ def _linked(name: str) -> machine_code.Linked:
                 made = _numba_cfunc(name, cache=True)
                 _LINKED[name] = machine_code.Linked(made.address, "numba", made)
             if name not in _LINKED:
-                found = machine_code.find(recipe(name))
+                rcp = recipe(name)
+                found = machine_code.find(rcp)
                 if found is None:
-                    made = {other: machine_code.make(recipe(other), function_ir(other))
-                            for other in FUNCTIONS
-                            if other == name or machine_code.find(recipe(other)) is None}
-                    found = made[name], "compiled"
+                    found = machine_code.make(rcp, function_ir(name)), "compiled"
+                    for other in FUNCTIONS:  # the others the cache lacks, while numba is loaded
+                        if other != name and machine_code.find(other_rcp := recipe(other)) is None:
+                            machine_code.make(other_rcp, function_ir(other))
                 _LINKED[name] = machine_code.link(found[0], name, found[1])
     return _LINKED[name]
 

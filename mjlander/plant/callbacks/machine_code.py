@@ -32,7 +32,7 @@ from pathlib import Path
 
 SHIPPED = Path(__file__).with_name("shipped")  # the object files a wheel carries
 LINKABLE = sys.platform.startswith("linux")  # ELF object files, read by `_undefined`
-TARGET_CPU = {"x86_64": "x86-64", "AMD64": "x86-64", "aarch64": "generic", "arm64": "generic"}
+TARGET_CPU = {"x86_64": "x86-64", "aarch64": "generic"}  # each Linux machine's baseline
 # numba's runtime, referenced by the cfunc wrapper's error path only
 _NUMBA_HELPERS = ("NRT_", "numba_")
 
