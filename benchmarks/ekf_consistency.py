@@ -34,9 +34,16 @@ N_STATE = 9  # position, velocity, attitude
 NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": 4}  # the velocimeter's: its beams that return
 
 
-def case(duration_s: float | None):
+def case(name: str | None, duration_s: float | None):
+    """The scenario flown: ``name`` as shipped (its controller must be ``navigated``), or by
+    default hover50 around its own stack on pontani2023_suite's instruments."""
     from mjlander import scenario
 
+    if name is not None:
+        sc = scenario.load(name)
+        if sc.controller.name != "navigated":
+            raise SystemExit(f"ekf_consistency: scenario '{name}' does not fly navigated")
+        return sc.with_duration(duration_s)
     hover, suite = scenario.load("hover50"), scenario.load("pontani2023_suite")
     controller = dataclasses.replace(hover.controller, name="navigated", params={
         "stack": hover.controller.name, "stack_params": dict(hover.controller.params)})
@@ -45,23 +52,32 @@ def case(duration_s: float | None):
 
 
 BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
+ROWS = [("all nine", 9), ("position", 3), ("velocity", 3), ("attitude", 3),
+        ("position: radial", 1), ("position: horizontal", 2), ("position, Cartesian r_hat - r", 3)]
 
 
-def _nees(e: np.ndarray, P: np.ndarray) -> list[float]:
-    """The NEES of the nine components, then of each block of three on its own."""
-    return [float(e @ np.linalg.solve(P, e))] + [
-        float(e[b] @ np.linalg.solve(P[b, b], e[b])) for b in BLOCKS.values()]
+def _nees(e: np.ndarray, P: np.ndarray, u: np.ndarray, e_cartesian: np.ndarray) -> list[float]:
+    """The NEES of `ROWS`: the nine components, each block of three, the position's radial
+    component (along the estimate's unit u) and its horizontal rest, and the position error as
+    the Cartesian difference."""
+    Pr = P[:3, :3]
+    basis = np.linalg.svd(np.eye(3) - np.outer(u, u))[0][:, :2]  # two horizontal unit vectors
+    eh, Ph = basis.T @ e[:3], basis.T @ Pr @ basis
+    return ([float(e @ np.linalg.solve(P, e))]
+            + [float(e[b] @ np.linalg.solve(P[b, b], e[b])) for b in BLOCKS.values()]
+            + [float(e[:3] @ u) ** 2 / float(u @ Pr @ u), float(eh @ np.linalg.solve(Ph, eh)),
+               float(e_cartesian @ np.linalg.solve(Pr, e_cartesian))])
 
 
-def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str]:
+def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str]:
     """(tick times, NEES per tick (the nine, then each block), NIS lists per fix, outcome) of one
     seeded run."""
     from mjlander.sim import Simulation
     from mjlander_controllers.frames import quat_mul
-    from mjlander_controllers.navigation import _log_quat, _quat_conj
+    from mjlander_controllers.navigation import _log_quat, _quat_conj, position_minus
 
-    seed, duration_s = args
-    sim = Simulation(case(duration_s), seed=seed)
+    seed, name, duration_s = args
+    sim = Simulation(case(name, duration_s), seed=seed)
     packet = sim.reset()
     ctrl = sim.controller
     ctrl.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
@@ -71,10 +87,12 @@ def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dic
         f = ctrl.filter
         if f.ready and abs(f.t_s - sim.t_s) < 1e-9:
             truth = sim.physics.state()
-            e = np.concatenate([f.r - truth.r_pci_m, f.v - truth.v_pci_mps,
+            # the filter's own error state: r = r_hat (+) dr, v = v_hat + dv, q = q_hat exp(dtheta)
+            e = np.concatenate([position_minus(truth.r_pci_m, f.r), truth.v_pci_mps - f.v,
                                 _log_quat(quat_mul(_quat_conj(f.q), truth.q_pci_wxyz))])
             times.append(round(sim.t_s, 9))
-            nees.append(_nees(e, f.P[:N_STATE, :N_STATE]))
+            nees.append(_nees(e, f.P[:N_STATE, :N_STATE], f.r / np.linalg.norm(f.r),
+                              f.r - truth.r_pci_m))
             for name, value in f.last_nis.items():
                 nis[name].append(value)
             f.last_nis.clear()
@@ -84,23 +102,25 @@ def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dic
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--scenario", help="a shipped scenario flown by navigated (default: hover50 "
+                    "around hover_descent on pontani2023_suite's instruments)")
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--jobs", type=int, default=os.cpu_count())
     ap.add_argument("--duration", type=float, help="stop each run after S simulated seconds")
     args = ap.parse_args()
     with ProcessPoolExecutor(args.jobs) as pool:
-        runs = list(pool.map(one_run, [(k, args.duration) for k in range(args.runs)]))
+        runs = list(pool.map(one_run, [(k, args.scenario, args.duration) for k in range(args.runs)]))
     outcomes = [r[3] for r in runs]
     common = sorted(set.intersection(*(set(r[0].tolist()) for r in runs)))
     table = np.array([[dict(zip(r[0].tolist(), r[1].tolist()))[t] for t in common] for r in runs])
     mean = table.mean(axis=0)  # (ticks, 1 + blocks): the average over the runs
     n = args.runs
-    print(f"{n} runs of hover50 on the raw suite through navigated(hover_descent), "
+    print(f"{n} runs of {args.scenario or 'hover50 on the raw suite through navigated(hover_descent)'}, "
           f"{len(common)} ticks in every run; outcomes "
           + ", ".join(f"{o} {outcomes.count(o)}" for o in sorted(set(outcomes))))
     print("| NEES of | dof | average | 95 % bounds of a tick's average | ticks within | by quarter |")
     print("|---|---:|---:|---|---:|---|")
-    for k, (name, dof) in enumerate([("all nine", N_STATE)] + [(b, 3) for b in BLOCKS]):
+    for k, (name, dof) in enumerate(ROWS):
         lo, hi = chi2.ppf([0.025, 0.975], dof * n) / n
         col = mean[:, k]
         quarters = ", ".join(f"{q.mean():.2f}" for q in np.array_split(col, 4))

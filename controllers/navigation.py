@@ -37,7 +37,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
-from mjlander_controllers.frames import quat_mul, rotation_matrix, sensor_axes
+from mjlander_controllers.frames import quat_mul, quat_rotate, rotation_matrix, sensor_axes
 
 STACKS = {  # built-in stacks by name (flight software's own table: no plant registry here)
     "pontani2023": "mjlander_controllers.pontani2023:Pontani2023",
@@ -73,6 +73,27 @@ def _log_quat(q: np.ndarray) -> np.ndarray:
 
 def _quat_conj(q: np.ndarray) -> np.ndarray:
     return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def position_plus(r: np.ndarray, dr: np.ndarray) -> np.ndarray:
+    """r (+) dr: the position error on the sphere through r. Its component along r's unit u
+    changes the radius; the rest is an arc of that length about the centre, the rotation
+    u x dr / |r|. To first order r + dr; unlike r + dr, a horizontal error of length e leaves
+    the radius alone instead of raising it by e^2 / (2 |r|) (the chord's sag)."""
+    rn = float(np.linalg.norm(r))
+    u = r / rn
+    phi = np.cross(u, dr) / rn
+    return (rn + float(u @ dr)) * quat_rotate(_exp_quat(phi), u)
+
+
+def position_minus(r_true: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """The error dr with r (+) dr = r_true (the inverse of `position_plus`)."""
+    rn = float(np.linalg.norm(r))
+    u, u_true = r / rn, r_true / float(np.linalg.norm(r_true))
+    axis = np.cross(u, u_true)
+    s = float(np.linalg.norm(axis))
+    phi = axis * (math.atan2(s, float(u @ u_true)) / s if s > 1e-15 else 1.0)
+    return (float(np.linalg.norm(r_true)) - rn) * u + rn * np.cross(phi, u)
 
 
 def sphere_range(p: np.ndarray, u: np.ndarray, radius_m: float) -> float:
@@ -203,7 +224,7 @@ class ErrorStateEkf:
         dx = K @ y
         I_KH = np.eye(N) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
-        self.r = self.r + dx[R_]
+        self.r = position_plus(self.r, dx[R_])
         self.v = self.v + dx[V_]
         self.q = quat_mul(self.q, _exp_quat(dx[TH]))
         self.q /= np.linalg.norm(self.q)
@@ -221,7 +242,7 @@ class ErrorStateEkf:
         self._update("star_tracker", y, H, R)
 
     def _perturbed(self, dx: np.ndarray):
-        return (self.r + dx[0:3], self.v + dx[3:6], quat_mul(self.q, _exp_quat(dx[6:9])))
+        return (position_plus(self.r, dx[0:3]), self.v + dx[3:6], quat_mul(self.q, _exp_quat(dx[6:9])))
 
     def _jacobian(self, h, n_out: int, steps) -> np.ndarray:
         """Central differences of h(r, v, q) over the first nine error-state components."""
@@ -311,19 +332,29 @@ def _load(stack: str):
 class Navigated:
     """Built-in ``navigated``: `ErrorStateEkf` around a stack. Parameters: ``stack`` (a name of
     `STACKS` or ``module:Class``), ``stack_params`` (its own parameters), ``gravity_sigma_mps2``
-    (the filter's process noise for the unmodelled field). Telemetry: the stack's, plus
+    (the filter's process noise for the unmodelled field), ``wait_for`` (fixes, e.g.
+    ``["altimeter"]``, the filter fuses before the stack's first step: until then the command is
+    a coast, engines and jets off) and ``wait_max_s`` (the stack starts after this long whatever
+    came). The order: the filter first, then the stack on its estimate; a stack that plans from
+    its first packet (a guidance polynomial from the initial state) so plans from the fused
+    estimate, not from the handed-over fix and its errors. Telemetry: the stack's, plus
     ``nav_sigma_r_m`` and ``nav_sigma_v_mps`` (the filter's 1-sigma, root of the trace over 3)."""
 
     def __init__(self, stack: str = "hover_descent", stack_params: Mapping[str, Any] | None = None,
-                 gravity_sigma_mps2: float = 2e-3):
+                 gravity_sigma_mps2: float = 2e-3, wait_for: tuple[str, ...] = (),
+                 wait_max_s: float = 5.0):
         self.stack = _load(stack)(**dict(stack_params or {}))
         self.gravity_sigma = float(gravity_sigma_mps2)
+        self.wait_for, self.wait_max_s = tuple(wait_for), float(wait_max_s)
         self.telemetry_units = {**getattr(self.stack, "telemetry_units", {}),
                                 "nav_sigma_r_m": "m", "nav_sigma_v_mps": "m/s"}
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
         self.filter = ErrorStateEkf(vehicle, self.gravity_sigma)
         self.stack.reset(vehicle, control_period_s, seed)
+        self.fused: set[str] = set()
+        self.t_first: float | None = None
+        self.flying = not self.wait_for
 
     def navigated_packet(self, t_s: float, sensors: SensorPacket) -> SensorPacket:
         """The packet the stack sees: the filter's estimate in the state fields."""
@@ -334,7 +365,12 @@ class Navigated:
         return dataclasses.replace(sensors, r_pci_m=r, v_pci_mps=v, q_pci_wxyz=q, omega_body_radps=w)
 
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
-        cmd = self.stack.step(t_s, self.navigated_packet(t_s, sensors))
+        packet = self.navigated_packet(t_s, sensors)
+        self.t_first = t_s if self.t_first is None else self.t_first
+        self.fused.update(self.filter.last_nis)
+        self.flying = self.flying or (set(self.wait_for) <= self.fused
+                                      or t_s - self.t_first >= self.wait_max_s - 1e-9)
+        cmd = self.stack.step(t_s, packet) if self.flying else ActuatorCommand()
         P = self.filter.P
         return dataclasses.replace(cmd, telemetry={
             **cmd.telemetry, "nav_sigma_r_m": math.sqrt(np.trace(P[R_, R_]) / 3.0),
