@@ -285,7 +285,7 @@ class ErrorStateEkf:
         def h(r, v, q):
             rot = rotation_matrix(q)
             point = r + rot @ mount
-            v_ground = v + rot @ np.cross(omega + rot.T @ spin, mount) - np.cross(spin, point)
+            v_ground = v + rot @ np.cross(omega, mount) - np.cross(spin, point)  # v_I - W x p
             return (beams @ rot.T) @ v_ground
 
         n = int(ok.sum())
