@@ -111,12 +111,13 @@ class ErrorStateEkf:
     state's covariance (15 x 15)."""
 
     def __init__(self, vehicle: VehicleInfo, gravity_sigma_mps2: float = 2e-3,
-                 attitude_sigma0_rad: float = 1e-3):
+                 attitude_sigma0_rad: float = 1e-3, consider_horizontal: bool = True):
         self.planet = vehicle.planet
         self.inst = {k: dict(v) for k, v in vehicle.instruments.items()}
         if "imu" not in self.inst:
             raise ValueError("navigation needs an IMU on board ([sensors.imu] enabled = true)")
         self.gravity_sigma = gravity_sigma_mps2
+        self.consider_horizontal = bool(consider_horizontal)
         self.attitude_sigma0 = attitude_sigma0_rad
         self.spin = np.array([0.0, 0.0, vehicle.planet.rotation_radps])
         self.ready = False
@@ -221,9 +222,12 @@ class ErrorStateEkf:
         if nis > gate * len(y) + 25.0:  # a wild return (a rock, a crater rim): left out
             return
         K = self.P @ H.T @ np.linalg.inv(S)
+        if self.consider_horizontal:  # a Schmidt (consider) state: the gain leaves it alone
+            u = self.r / float(np.linalg.norm(self.r))
+            K[R_] = np.outer(u, u) @ K[R_]
         dx = K @ y
         I_KH = np.eye(N) - K @ H
-        self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form
+        self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form: right for any gain
         self.r = position_plus(self.r, dx[R_])
         self.v = self.v + dx[V_]
         self.q = quat_mul(self.q, _exp_quat(dx[TH]))
@@ -342,15 +346,17 @@ class Navigated:
 
     def __init__(self, stack: str = "hover_descent", stack_params: Mapping[str, Any] | None = None,
                  gravity_sigma_mps2: float = 2e-3, wait_for: tuple[str, ...] = (),
-                 wait_max_s: float = 5.0):
+                 wait_max_s: float = 5.0, consider_horizontal_position: bool = True):
         self.stack = _load(stack)(**dict(stack_params or {}))
         self.gravity_sigma = float(gravity_sigma_mps2)
         self.wait_for, self.wait_max_s = tuple(wait_for), float(wait_max_s)
+        self.consider_horizontal = bool(consider_horizontal_position)
         self.telemetry_units = {**getattr(self.stack, "telemetry_units", {}),
                                 "nav_sigma_r_m": "m", "nav_sigma_v_mps": "m/s"}
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
-        self.filter = ErrorStateEkf(vehicle, self.gravity_sigma)
+        self.filter = ErrorStateEkf(vehicle, self.gravity_sigma,
+                                    consider_horizontal=self.consider_horizontal)
         self.stack.reset(vehicle, control_period_s, seed)
         self.fused: set[str] = set()
         self.t_first: float | None = None
