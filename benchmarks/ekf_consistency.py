@@ -3,16 +3,21 @@ of `navigated`) over seeded runs: its NEES against the truth and its NIS at each
 chi-square bounds (Bar-Shalom, Li & Kirubarajan 2001, Sec. 5.4: the average NEES of N runs times N
 is chi-square with N n degrees of freedom).
 
-The case: hover50 flown by ``navigated`` around its own stack (``hover_descent``, its parameters),
-on the raw sensor suite of ``pontani2023_suite`` (IMU every tick, star tracker, laser altimeter,
-Doppler velocimeter; the state withheld, a navigation fix handed over at the first tick). The
-runs differ by their seed (the sensors' noise and biases, the handover's error). At every control
-tick the filter's position, velocity and attitude (its time is the tick's: IMU period and latency
-0) are compared with the plant's state at that tick; the attitude error is the filter's own,
-log(q_hat^-1 q_true). NEES over those nine components with P's 9 x 9 block; NIS as the filter
-records it at each update (``last_nis``).
+The case: by default hover50 flown by ``navigated`` around its own stack (``hover_descent``, its
+parameters), on the raw sensor suite of ``pontani2023_suite`` (IMU every tick, star tracker, laser
+altimeter, Doppler velocimeter; the state withheld, a navigation fix handed over at the first
+tick), the altimeter and velocimeter on the engine's axis; or (``--scenario``) a shipped scenario
+that flies ``navigated``, as shipped (its nominal initial state). The runs differ by their seed
+(the sensors' noise and biases, the handover's error). At every control tick the filter's
+position, velocity and attitude (its time is the tick's: IMU period and latency 0) are compared
+with the plant's state at that tick, as the filter's own error state: r = r_hat (+) dr (radius
+and arc, `position_minus`), v = v_hat + dv, q = q_hat exp(dtheta). NEES over those nine
+components with P's 9 x 9 block, each block of three, the position's radial and horizontal parts,
+and the position as the Cartesian difference r_hat - r (which carries the chord's sag
+|e_h|^2 / 2|r| of a horizontal error e_h: no radial error); NIS as the filter records it at each
+update (``last_nis``).
 
-    python benchmarks/ekf_consistency.py [--runs 50] [--jobs 2] [--duration S]
+    python benchmarks/ekf_consistency.py [--scenario NAME] [--runs 50] [--jobs 2] [--duration S]
 
 Prints, over the ticks the filter was running in every run: the share of ticks whose average NEES
 lies within its two-sided 95 % bounds (a consistent filter: about 95 %), the average NEES over all
@@ -36,7 +41,8 @@ NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": 4}  # the velocime
 
 def case(name: str | None, duration_s: float | None):
     """The scenario flown: ``name`` as shipped (its controller must be ``navigated``), or by
-    default hover50 around its own stack on pontani2023_suite's instruments."""
+    default hover50 around its own stack on pontani2023_suite's instruments, the altimeter and
+    the velocimeter on the engine's axis."""
     from mjlander import scenario
 
     if name is not None:
@@ -44,11 +50,14 @@ def case(name: str | None, duration_s: float | None):
         if sc.controller.name != "navigated":
             raise SystemExit(f"ekf_consistency: scenario '{name}' does not fly navigated")
         return sc.with_duration(duration_s)
-    hover, suite = scenario.load("hover50"), scenario.load("pontani2023_suite")
+    hover, sensors = scenario.load("hover50"), scenario.load("pontani2023_suite").sensors
+    down = (-1.0, 0.0, 0.0)  # the engine's axis, nadir in a hover
+    sensors = dataclasses.replace(
+        sensors, altimeter=dataclasses.replace(sensors.altimeter, boresight_body=down),
+        velocimeter=dataclasses.replace(sensors.velocimeter, boresight_body=down))
     controller = dataclasses.replace(hover.controller, name="navigated", params={
         "stack": hover.controller.name, "stack_params": dict(hover.controller.params)})
-    return hover.with_overrides(sensors=suite.sensors, controller=controller).with_duration(
-        duration_s)
+    return hover.with_overrides(sensors=sensors, controller=controller).with_duration(duration_s)
 
 
 BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
