@@ -1,7 +1,7 @@
 """Train a small PPO policy on an mjlander environment for a few minutes, then fly it, a random
 policy and the environment's guidance baseline on the same seeded episodes and print what each
-reached. Needs Stable-Baselines3 (``pip install stable-baselines3``, which brings PyTorch); not
-run in CI.
+reached. Needs Stable-Baselines3 on PyTorch (``pip install torch==2.13.0 'mjlander[sb3]'``;
+PyTorch's CPU build is enough). CI's locked lane runs it for a few seconds.
 
     python examples/train_ppo.py --env mjlander/Canuto2013Mars-v0 --minutes 5 --episodes 10
 
@@ -101,7 +101,7 @@ def evaluate(env, policy, seeds) -> str:
             + "".join(f"\n      {o}, e.g. {r}" for o, r in sorted(reasons.items())))
 
 
-def main() -> None:
+def main() -> int:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--env", default="mjlander/Canuto2013Mars-v0", choices=sorted(BASELINE))
     ap.add_argument("--minutes", type=float, default=5.0, help="wall-clock training budget")
@@ -126,7 +126,7 @@ def main() -> None:
     wall0 = time.perf_counter()
     model.learn(total_timesteps=10 ** 9, callback=WallClock(60.0 * args.minutes))
     print(f"{args.env}: PPO trained {model.num_timesteps} steps in {time.perf_counter() - wall0:.0f} s")
-    env.close()  # one run flies at a time in a process: the evaluation uses a fresh environment
+    env.close()
 
     seeds = range(1000, 1000 + args.episodes)
     ev = make_env(args.env)
@@ -136,7 +136,8 @@ def main() -> None:
     baseline = ControllerPolicy.from_scenario(BASELINE[args.env], raw.layout)
     print(f"  {BASELINE[args.env]:<10} {evaluate(raw, baseline, seeds)}")
     ev.close()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
