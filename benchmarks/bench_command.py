@@ -18,7 +18,12 @@ Each mjlander command runs as ``python -m mjlander.cli ...`` (what the ``mjlande
 DIR``, with ``DIR/mjlander_controllers`` a link to ``DIR/controllers`` and ``DIR/mjlander/_assets``
 to ``DIR/assets``), on PYTHONPATH, in the same alternation.
 
-    nice -n 10 python benchmarks/bench_command.py [--scenario hover50] [--reps 5] [--cold] [--before DIR]
+``--breakdown``: also where a warm run's wall time goes, in a fresh process each time: importing
+mujoco, importing mjlander, the run's set-up and report (the scenario, the preflight checks, the
+plant's model and compiled code, the report), and the run itself split into the time inside
+MuJoCo (`mujoco_clock.MujocoClock`), the flight software's and the rest (the sandbox's loop).
+
+    nice -n 10 python benchmarks/bench_command.py [--scenario hover50] [--reps 5] [--cold] [--before DIR] [--breakdown]
 """
 
 from __future__ import annotations
@@ -48,11 +53,59 @@ mujoco.mj_step(m, d, n)
 """
 
 
+# one `mjlander run SCENARIO` in this process, timed in parts; prints them as JSON
+BREAKDOWN = """
+import json, sys, tempfile, time
+t0 = time.perf_counter()
+import mujoco
+t1 = time.perf_counter()
+from mjlander.cli import main
+from mujoco_clock import MujocoClock
+t2 = time.perf_counter()
+with tempfile.TemporaryDirectory() as tmp, MujocoClock() as clock:
+    main(["run", sys.argv[1], "--quiet", "--json", tmp + "/run.json"])
+    rep = json.load(open(tmp + "/run.json"))
+t3 = time.perf_counter()
+print(json.dumps({"import mujoco": t1 - t0, "import mjlander": t2 - t1,
+                  "the run's set-up and report": (t3 - t2) - rep["wall_time_s"],
+                  "the run: in MuJoCo (mj_step, mj_forward, the compiled callback)": clock.seconds,
+                  "the run: flight software (the controller's step)": rep["gnc"]["wall_total_s"],
+                  "the run: the sandbox's loop": rep["wall_time_s"] - clock.seconds
+                  - rep["gnc"]["wall_total_s"]}))
+"""
+
+
+def user_env(env: dict) -> dict:
+    """``env`` as a user's shell has it: Python writes and reads its bytecode (an installed wheel
+    has it from the install, a checkout from its first run), whatever this shell says."""
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def breakdown(scenario: str, reps: int) -> None:
+    """Where a warm ``mjlander run SCENARIO`` spends its wall time (medians of ``reps`` fresh
+    processes; the interpreter's own start-up is the rest of the whole command)."""
+    here = str(Path(__file__).resolve().parent)
+    env = user_env(dict(os.environ, PYTHONPATH=os.pathsep.join(
+        filter(None, [here, os.environ.get("PYTHONPATH")]))))
+    parts: dict[str, list[float]] = {}
+    for _ in range(reps):
+        with tempfile.TemporaryDirectory() as cwd:
+            out = subprocess.run([sys.executable, "-c", BREAKDOWN, scenario], check=True, env=env,
+                                 cwd=cwd, capture_output=True, text=True).stdout
+        for k, v in json.loads(out.splitlines()[-1]).items():
+            parts.setdefault(k, []).append(v)
+    print(f"| part of a warm `mjlander run {scenario}` | wall, median of {reps} [s] |")
+    print("|---|---|")
+    for k, v in parts.items():
+        print(f"| {k} | {statistics.median(v):.3f} |")
+
+
 def wall(cmd: list[str], tree: str | None = None, cold: bool = False) -> float:
     """Seconds from start to exit, run from an empty folder (as a user would: ``python -m`` puts
     the working folder first on sys.path, before PYTHONPATH); ``cold``: with an empty cache of
     compiled code."""
-    env = dict(os.environ, PYTHONPATH=tree) if tree else dict(os.environ)
+    env = user_env(dict(os.environ, PYTHONPATH=tree) if tree else dict(os.environ))
     with tempfile.TemporaryDirectory() as cwd:
         if cold:
             env["MJLANDER_CACHE_DIR"] = str(Path(cwd) / "cache")
@@ -98,6 +151,7 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--cold", action="store_true", help="also the first runs after an install (empty caches; and nothing shipped)")
     ap.add_argument("--before", metavar="DIR", help="also the commands from this source tree")
+    ap.add_argument("--breakdown", action="store_true", help="also where a warm run's time goes")
     args = ap.parse_args()
     scene, n = steps_of(args.scenario)
     cli = [sys.executable, "-m", "mjlander.cli"]
@@ -140,6 +194,9 @@ def main() -> None:
         base = imp if name.endswith("mjlander --help") else floor
         ratio = "1.00 (floor)" if name.startswith(("floor", "python")) else f"{med[name] / base:.2f}x"
         print(f"| {name} | {med[name]:.3f} ({min(v):.3f}-{max(v):.3f}) | {ratio} |")
+    if args.breakdown:
+        print()
+        breakdown(args.scenario, args.reps)
 
 
 if __name__ == "__main__":

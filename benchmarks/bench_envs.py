@@ -12,6 +12,9 @@ building the plant as a campaign run does (model compile, initial state). LunarL
 (numba's compilation, the gravity field, worker start-up are not counted), steps are counted for
 ``--seconds`` of wall time; a vector step of n workers counts n environment steps. Each
 configuration is measured ``--reps`` times, alternating; the table gives the median and the range.
+A second table gives, for the mjlander envs, the time a single env's steps spend inside MuJoCo
+(``mj_step`` and ``mj_forward``, the plant's compiled callbacks included) and the rate that alone
+would allow: a ceiling for any Python around the plant.
 """
 
 from __future__ import annotations
@@ -22,9 +25,9 @@ import statistics
 import time
 
 import gymnasium as gym
-import numpy as np
 
 import mjlander.envs  # noqa: F401  (registers the ids)
+from mujoco_clock import MujocoClock
 
 ENVS = ("LunarLander-v3", "mjlander/Pontani2023Terminal-v0", "mjlander/Canuto2013Mars-v0")
 WARMUP_STEPS = 200
@@ -48,6 +51,25 @@ def single_rate(env_id: str, seconds: float) -> float:
     rate = n / (time.perf_counter() - t0)
     env.close()
     return rate
+
+
+def mujoco_share(env_id: str, seconds: float) -> tuple[float, float]:
+    """(MuJoCo's seconds per env step, its calls per env step) over random steps of one env, after
+    the warm-up; 1 / the first is the rate MuJoCo alone would allow."""
+    env = gym.make(env_id)
+    env.action_space.seed(0)
+    env.reset(seed=0)
+    for _ in range(WARMUP_STEPS):
+        if any(env.step(env.action_space.sample())[2:4]):
+            env.reset()
+    n, t0 = 0, time.perf_counter()
+    with MujocoClock() as clock:
+        while time.perf_counter() - t0 < seconds:
+            if any(env.step(env.action_space.sample())[2:4]):
+                env.reset()
+            n += 1
+    env.close()
+    return clock.seconds / n, clock.calls / n
 
 
 def vector_rate(env_id: str, workers: int, seconds: float, sync: bool = False) -> float:
@@ -112,6 +134,7 @@ def main() -> None:
     configs = [("single env", 0), ("SyncVectorEnv, 8", -8), ("AsyncVectorEnv, 2 workers", 2)]
     missing = {e: why for e in ENVS if (why := available(e)) is not None}
     rates: dict[tuple[str, int], list[float]] = {}
+    shares: dict[str, list[tuple[float, float]]] = {}
     for _ in range(args.reps):
         for env_id in ENVS:
             if env_id in missing:
@@ -120,6 +143,8 @@ def main() -> None:
                 r = (single_rate(env_id, args.seconds) if w == 0 else
                      vector_rate(env_id, abs(w), args.seconds, sync=w < 0))
                 rates.setdefault((env_id, w), []).append(r)
+            if env_id.startswith("mjlander/"):
+                shares.setdefault(env_id, []).append(mujoco_share(env_id, args.seconds))
     print(f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at the end; "
           f"{args.seconds:g} s per measurement, {args.reps} repetitions")
     memory = {e: memory_per_env_mib(e) for e in ENVS if e not in missing}
@@ -132,6 +157,14 @@ def main() -> None:
         cells = [f"{statistics.median(rates[env_id, w]):,.0f} ({min(rates[env_id, w]):,.0f}-"
                  f"{max(rates[env_id, w]):,.0f})" for _, w in configs]
         print(f"| `{env_id}` | " + " | ".join(cells) + f" | {memory[env_id]:.1f} |")
+    print()
+    print("| environment | MuJoCo calls per env step | MuJoCo's time per env step [us] | "
+          "the rate MuJoCo alone allows [steps/s] |")
+    print("|---|---|---|---|")
+    for env_id, got in shares.items():
+        per_step = statistics.median(s for s, _ in got)
+        calls = statistics.median(c for _, c in got)
+        print(f"| `{env_id}` | {calls:.1f} | {1e6 * per_step:,.0f} | {1.0 / per_step:,.0f} |")
 
 
 if __name__ == "__main__":
