@@ -1,11 +1,15 @@
-"""Cost of the instruments: the mean wall time of a control tick of hover50 (Peregrine, 0.05-s
-ticks, 1-ms Euler steps, the example controller) with every instrument on (IMU, star tracker,
-altimeter, velocimeter, a 64 x 64 flash lidar, all sampling every tick) against the same run with
-none, side by side in one process. Goal: under twice the cost.
+"""Cost of the instruments: the mean CPU time of a control tick of hover50 (Peregrine, 0.05-s
+ticks, 1-ms Euler steps, the example controller) with instruments on against the same run with
+none, side by side in one process. Goal: every instrument on (a 64 x 64 flash lidar) under twice
+the cost of none.
 
-    python benchmarks/bench_sensors.py [--seconds 20] [--repeat 3]
+    python benchmarks/bench_sensors.py [--seconds 10] [--repeat 3] [--lidar-period 1.0]
 
-Prints both times per tick [ms] and their ratio; the best of the repeats counts.
+Rows: none; pontani2023_suite's instruments at their own periods (IMU, star tracker, altimeter,
+velocimeter, each every tick; no lidar); every instrument on, all sampling every tick (the lidar
+included); and the same with the lidar imaging at ``--lidar-period`` only. CPU time of this
+process (``time.process_time``), not wall time: on a shared machine the wall clock counts the
+other processes' turns. The repeats are interleaved, and the best of each row counts.
 """
 
 from __future__ import annotations
@@ -25,26 +29,43 @@ ALL_ON = Sensors(imu=Imu(enabled=True, accel_noise_mps2=1e-3, gyro_noise_radps=1
                  lidar=Lidar(enabled=True, rows=64, cols=64, noise_m=0.05))
 
 
+def rows(lidar_period_s: float) -> dict[str, Sensors]:
+    shipped = dataclasses.replace(scenario.load("pontani2023_suite").sensors, model="ideal")
+    slow_lidar = dataclasses.replace(ALL_ON, lidar=dataclasses.replace(ALL_ON.lidar,
+                                                                       period_s=lidar_period_s))
+    return {"none": Sensors(),
+            "pontani2023_suite's instruments, at their periods": shipped,
+            "all on, every tick (lidar 64x64 every tick)": ALL_ON,
+            f"all on, lidar 64x64 every {lidar_period_s:g} s": slow_lidar}
+
+
 def per_tick_ms(sensors: Sensors, seconds: float) -> float:
     base = scenario.load("hover50")
     sc = base.with_overrides(sensors=sensors, sim=dataclasses.replace(base.sim, duration_s=seconds))
     sim = Simulation(sc, seed=0)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     sim.run()
     ticks = round(seconds / sc.sim.control_period_s)
-    return 1e3 * (time.perf_counter() - t0) / ticks
+    return 1e3 * (time.process_time() - t0) / ticks
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--lidar-period", type=float, default=1.0,
+                    help="the slow-lidar row's period [s] (a multiple of 0.05)")
     args = ap.parse_args()
-    per_tick_ms(Sensors(), 1.0)  # the compiled callbacks loaded once, outside the timing
-    off = min(per_tick_ms(Sensors(), args.seconds) for _ in range(args.repeat))
-    on = min(per_tick_ms(ALL_ON, args.seconds) for _ in range(args.repeat))
-    print(f"hover50, {args.seconds:g} s simulated: none {off:.3f} ms/tick, all on (lidar 64x64 "
-          f"every tick) {on:.3f} ms/tick, ratio {on / off:.2f} (goal < 2)")
+    cases = rows(args.lidar_period)
+    for sensors in cases.values():
+        per_tick_ms(sensors, 1.0)  # compiled callbacks and first-call costs outside the timing
+    best = {name: float("inf") for name in cases}
+    for _ in range(args.repeat):
+        for name, sensors in cases.items():
+            best[name] = min(best[name], per_tick_ms(sensors, args.seconds))
+    print(f"hover50, {args.seconds:g} s simulated, CPU ms per tick (best of {args.repeat}):")
+    for name, ms in best.items():
+        print(f"  {name:52s} {ms:7.3f}  x{ms / best['none']:.2f}")
 
 
 if __name__ == "__main__":

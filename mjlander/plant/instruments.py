@@ -80,21 +80,28 @@ def lidar_directions(spec) -> np.ndarray:
 
 class _Errors:
     """Per-channel error model: (1 + scale) x + bias + walk + noise, clipped to the saturation;
-    scale and bias drawn once, the walk advanced by sigma sqrt(dt) per sample."""
+    scale and bias drawn once, the walk advanced by sigma sqrt(dt) per sample. A few channels
+    each (3 or 4): the arithmetic is done in floats, in numpy's order, without numpy's per-call
+    cost."""
 
     def __init__(self, rng: np.random.Generator, n: int, noise, bias, walk, scale, saturation=0.0):
         self.rng, self.n = rng, n
         self.noise, self.walk_sigma, self.saturation = noise, walk, saturation
-        self.scale = scale * rng.normal(size=n)
-        self.bias = bias * rng.normal(size=n)
-        self.walk = np.zeros(n)
+        self.gain = (1.0 + scale * rng.normal(size=n)).tolist()
+        self.bias = (bias * rng.normal(size=n)).tolist()
+        self.walk = [0.0] * n
 
     def apply(self, truth: np.ndarray, dt_s: float, advance: bool = True) -> np.ndarray:
         """A reading of truth after dt_s (advance false: the same walk, fresh noise)."""
-        draws = self.rng.normal(size=(2, self.n))  # always drawn: the stream does not depend on use
+        # always drawn: the stream does not depend on use (standard_normal: normal's numbers
+        # without its loc and scale arguments' handling)
+        step, white = self.rng.standard_normal((2, self.n)).tolist()
         if advance:
-            self.walk += self.walk_sigma * math.sqrt(max(dt_s, 0.0)) * draws[0]
-        out = (1.0 + self.scale) * truth + self.bias + self.walk + self.noise * draws[1]
+            s = self.walk_sigma * math.sqrt(max(dt_s, 0.0))
+            self.walk = [w + s * d for w, d in zip(self.walk, step)]
+        noise = self.noise
+        out = np.array([g * x + b + w + noise * d for g, x, b, w, d in
+                        zip(self.gain, np.asarray(truth, float).tolist(), self.bias, self.walk, white)])
         if self.saturation > 0.0:
             out = np.clip(out, -self.saturation, self.saturation)
         return out
@@ -121,11 +128,15 @@ class _Instrument:
             self.next_sample_s = t_s + self.spec.period_s
             if reading is not None:
                 self.queue.append((t_s + self.spec.latency_s, reading))
-        due = [r for when, r in self.queue if when <= t_s + _EPS_S]
+        # the queue is in delivery order (samples in time order, one latency): the due lead it
+        due = 0
+        while due < len(self.queue) and self.queue[due][0] <= t_s + _EPS_S:
+            due += 1
         if not due:
             return None
-        self.queue = [(when, r) for when, r in self.queue if when > t_s + _EPS_S]
-        return due[-1]
+        reading = self.queue[due - 1][1]
+        del self.queue[:due]
+        return reading
 
     def sample(self, physics, t_s: float, dt_s: float):
         raise NotImplementedError
@@ -141,23 +152,30 @@ def _pose(physics):
             d.qvel[da + 3:da + 6].copy())
 
 
-def _ground_groups() -> np.ndarray:
-    groups = np.zeros(6, np.uint8)
-    groups[GROUND_GROUP] = 1
-    return groups
+_GROUND_GROUPS = np.zeros(6, np.uint8)  # mj_multiRay's geom-group mask: the ground's group only
+_GROUND_GROUPS[GROUND_GROUP] = 1
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors with numpy.cross's arithmetic (each product rounded, then their
+    difference), in floats: numpy.cross's own set-up costs ten times the products."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def ray_ranges_m(physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
                  max_range_m: float) -> np.ndarray:
     """Range along each unit direction to the first ground geometry (NaN: none within the maximum
-    range), one mj_multiRay call."""
+    range), one mj_multiRay call against the ground's geom group, the lander's root body excluded."""
     n = len(directions_pcpf)
     geomid = np.empty(n, np.int32)
     dist = np.empty(n)
     mujoco.mj_multiRay(physics.model, physics.data, np.asarray(origin_pcpf_m, float),
-                       np.ascontiguousarray(directions_pcpf, float).ravel(), _ground_groups(), 1,
+                       np.ascontiguousarray(directions_pcpf, float).ravel(), _GROUND_GROUPS, 1,
                        physics.index.root, geomid, dist, None, n, max_range_m)
-    return np.where((dist >= 0.0) & (dist <= max_range_m), dist, np.nan)
+    dist[(dist < 0.0) | (dist > max_range_m)] = np.nan
+    return dist
 
 
 class Imu(_Instrument):
@@ -177,7 +195,7 @@ class Imu(_Instrument):
         rate body) now."""
         st = physics.state()
         att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
-        v_point = st.v_pci_mps + att.apply(np.cross(st.omega_body_radps, self.position_body))
+        v_point = st.v_pci_mps + att.apply(_cross(st.omega_body_radps, self.position_body))
         to_pci = physics.pcpf_to_pci()
         g = to_pci @ physics.gravity.acceleration(to_pci.T @ st.r_pci_m)
         return st.t_s, v_point, np.asarray(g, float).reshape(3), att, st.omega_body_radps
@@ -191,10 +209,11 @@ class Imu(_Instrument):
         else:
             interval = t - prev[0]
             f_pci = (v - prev[1]) / interval - 0.5 * (g + prev[2])
-            mid = prev[3] * Rotation.from_rotvec((prev[3].inv() * att).as_rotvec() * 0.5)  # Slerp
+            turn = (prev[3].inv() * att).as_rotvec()  # the attitude increment over the interval
+            mid = prev[3] * Rotation.from_rotvec(turn * 0.5)  # Slerp
             f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
             # the increment's errors are those of its mean rate, times the interval
-            dtheta = self.gyro.apply((prev[3].inv() * att).as_rotvec() / interval, interval) * interval
+            dtheta = self.gyro.apply(turn / interval, interval) * interval
         w = self.gyro.apply(omega, dt_s, advance=False)
         return ImuReading(t_s, interval, f_body, w, dtheta)
 
@@ -257,7 +276,7 @@ class Velocimeter(_Instrument):
         x, rot, v, w_rel = _pose(physics)
         beams = self.beams @ rot.T
         rho = ray_ranges_m(physics, x + rot @ self.position_body, beams, self.spec.max_range_m)
-        v_point = v + rot @ np.cross(w_rel, self.position_body)
+        v_point = v + rot @ _cross(w_rel, self.position_body)
         los = self.velocity.apply(beams @ v_point, dt_s)
         ranges = self.range.apply(rho, dt_s)
         lost = np.isnan(rho) | (self.rng.random(len(rho)) < self.spec.dropout_probability)
@@ -278,7 +297,7 @@ class Lidar(_Instrument):
         rho = ray_ranges_m(physics, x + rot @ self.position_body, self._flat @ rot.T,
                            self.spec.max_range_m)
         n = len(rho)
-        rho = rho + self.spec.noise_m * self.rng.normal(size=n)
+        rho += self.spec.noise_m * self.rng.standard_normal(n)
         rho[self.rng.random(n) < self.spec.dropout_probability] = np.nan
         return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols),
                             self.position_body.copy(), self.directions)

@@ -189,7 +189,7 @@ def test_error_model_mean_variance_and_allan_deviation_match_the_parameters():
         np.testing.assert_allclose(_allan(y, m), 1e-3 * math.sqrt(m * dt / 3.0), rtol=0.25)
     biased = [instruments._Errors(np.random.default_rng(s), 3, 0.0, 0.5, 0.0, 0.01) for s in range(400)]
     bias = np.array([e.bias for e in biased]).ravel()
-    scale = np.array([e.scale for e in biased]).ravel()
+    scale = np.array([e.gain for e in biased]).ravel() - 1.0
     np.testing.assert_allclose([bias.std(), scale.std()], [0.5, 0.01], rtol=0.1)
     sat = instruments._Errors(np.random.default_rng(0), 3, 0.0, 0.0, 0.0, 0.0, saturation=2.0)
     np.testing.assert_array_equal(sat.apply(np.array([5.0, -9.0, 1.0]), dt), [2.0, -2.0, 1.0])
