@@ -232,6 +232,31 @@ class LidarReading:
 
 
 @dataclass(frozen=True)
+class CameraReading:
+    """One nadir-camera frame (`mjlander.plant.camera.Camera`): a pinhole camera, pixel (i, j)'s
+    ray through ((j + 1/2 - cx) / f, (i + 1/2 - cy) / f, 1) in the camera frame.
+
+    Attributes:
+        t_s: time the frame was taken [s].
+        rgb: (height, width, 3) uint8 image, row 0 along the camera frame's -y edge.
+        range_m: (height, width) range from the projection centre to the ground along each
+            pixel's ray [m]; NaN where the ray meets nothing within the far plane.
+        position_body_m: (3,) the projection centre, body frame, from the centre of mass [m].
+        axes_body: (3, 3) the camera frame's axes in body components, as columns (x along the
+            columns, y along the rows, z the boresight).
+        intrinsics_px: (3, 3) K = [[f, 0, cx], [0, f, cy], [0, 0, 1]] [px], with pixel (i, j)
+            covering [j, j + 1] x [i, i + 1].
+    """
+
+    t_s: float
+    rgb: np.ndarray
+    range_m: np.ndarray
+    position_body_m: np.ndarray
+    axes_body: np.ndarray
+    intrinsics_px: np.ndarray
+
+
+@dataclass(frozen=True)
 class NavigationFix:
     """The navigation state handed over at the start of a run by an outside source (ground
     tracking, the orbit determination before descent), with its stated uncertainty: what a
@@ -286,6 +311,7 @@ class SensorPacket:
         lidar: the flash lidar's image delivered at this tick (`LidarReading`), or None.
         navigation_fix: the handed-over navigation state (`NavigationFix`), at the first tick of
             a run whose state fields are withheld; else None.
+        camera: the nadir camera's frame delivered at this tick (`CameraReading`), or None.
     """
 
     t_s: float
@@ -301,6 +327,7 @@ class SensorPacket:
     velocimeter: VelocimeterReading | None = None
     lidar: LidarReading | None = None
     navigation_fix: NavigationFix | None = None
+    camera: CameraReading | None = None
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from mjlander_controllers import api, frames
 OUT = Path(__file__).resolve().parent / "api.md"
 MESSAGES = (api.SensorPacket, api.ActuatorCommand, api.VehicleInfo, api.JetInfo, api.PlanetInfo,
             api.TargetInfo, api.ImuReading, api.StarTrackerReading, api.AltimeterReading,
-            api.VelocimeterReading, api.LidarReading, api.NavigationFix)
+            api.VelocimeterReading, api.LidarReading, api.CameraReading, api.NavigationFix)
 _ENTRY = re.compile(r"^(\w+): (.*)$")
 
 

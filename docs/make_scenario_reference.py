@@ -61,6 +61,7 @@ SECTIONS: tuple[tuple[str, type, tuple[str, ...] | None], ...] = (
     ("sensors.altimeter", scenario.Altimeter, None),
     ("sensors.velocimeter", scenario.Velocimeter, None),
     ("sensors.lidar", scenario.Lidar, None),
+    ("sensors.camera", scenario.Camera, None),
     ("dispersions.PATH", scenario.Dispersion, ("kind", "sigma", "mean", "low", "high")),
     ("[[faults]]", faults.Fault, None),
 )

@@ -310,9 +310,11 @@ KINDS = {"imu": Imu, "star_tracker": StarTracker, "altimeter": Altimeter,
 class Suite:
     """The instruments a scenario puts on board, read together at each tick."""
 
-    def __init__(self, spec: Sensors, rng: np.random.Generator):
+    def __init__(self, spec: Sensors, rng: np.random.Generator, kinds=KINDS):
+        """``kinds``: table name -> class; the camera's (`mjlander.plant.camera.Camera`) is added
+        by the sensor model when one is on board, so that the renderer is imported only then."""
         rngs = dict(zip(INSTRUMENTS, rng.spawn(len(INSTRUMENTS))))
-        self.instruments = [KINDS[name](s, rngs[name]) for name, s in spec.instruments().items()]
+        self.instruments = [kinds[name](s, rngs[name]) for name, s in spec.instruments().items()]
 
     def __bool__(self) -> bool:
         return bool(self.instruments)

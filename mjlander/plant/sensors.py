@@ -33,6 +33,16 @@ from mjlander.registry import SENSOR_MODELS
 from mjlander.rotations import Rotation
 
 
+def _kinds(spec) -> dict:
+    """The instruments' classes by table: `mjlander.plant.instruments.KINDS`, and the camera's
+    with a camera on board (its module, and the renderer, imported only then)."""
+    if not spec.camera.enabled:
+        return instruments.KINDS
+    from mjlander.plant.camera import Camera
+
+    return {**instruments.KINDS, "camera": Camera}
+
+
 class IdealSensors:
     """The true state (the rate NaN without a rate gyro), and the instruments' readings."""
 
@@ -41,7 +51,8 @@ class IdealSensors:
         self.rng = rng
         # the instruments' own generators are spawned only when one is on board (spawning leaves
         # this generator's stream alone either way)
-        self.instruments = instruments.Suite(spec, rng) if spec.instruments() else None
+        self.instruments = (instruments.Suite(spec, rng, _kinds(spec)) if spec.instruments()
+                            else None)
 
     def read(self, physics) -> SensorPacket:
         st = physics.state()

@@ -22,15 +22,15 @@ from mjlander.scenario.schema import (INTEGRATORS, TARGET_RANGES, Aero, Atmosphe
                                       ControllerSpec, Despin, Dispersion, Environment,
                                       InitialState, Jets, MainEngine, Scenario, SimSettings,
                                       Terrain, TouchdownLimits, Vehicle, check_duration)
-from mjlander.scenario.sensors import (INSTRUMENTS, Altimeter, Imu, Lidar, Sensors, StarTracker,
-                                       Velocimeter)
+from mjlander.scenario.sensors import (INSTRUMENTS, Altimeter, Camera, Imu, Lidar, Sensors,
+                                       StarTracker, Velocimeter)
 from mjlander.scenario.sites import Site
 
 __all__ = [
     # the schema: a dataclass per table, and the types of Scenario's fields
     "Scenario", "Vehicle", "MainEngine", "Jets", "Despin", "Aero", "Environment", "Atmosphere",
     "InitialState", "ControllerSpec", "SimSettings", "TouchdownLimits", "Terrain", "Sensors",
-    "Imu", "StarTracker", "Altimeter", "Velocimeter", "Lidar", "Dispersion", "Site", "Fault",
+    "Imu", "StarTracker", "Altimeter", "Velocimeter", "Lidar", "Camera", "Dispersion", "Site", "Fault",
     "INSTRUMENTS", "INTEGRATORS", "TARGET_RANGES", "DISPERSION_KINDS",
     # loading and checking
     "ScenarioError", "load", "scenario_path", "shipped", "shipped_text", "reference_path",

@@ -306,6 +306,16 @@ def _check_sensors(sc: Scenario, where: str) -> None:
     if lid.enabled and not (1 <= lid.rows <= 512 and 1 <= lid.cols <= 512):
         raise ScenarioError(f"{where}: sensors.lidar: rows and cols need 1..512, got "
                             f"{lid.rows} x {lid.cols}")
+    cam = sc.sensors.camera
+    if cam.enabled and not (1 <= cam.width <= 1024 and 1 <= cam.height <= 1024):
+        raise ScenarioError(f"{where}: sensors.camera: width and height need 1..1024, got "
+                            f"{cam.width} x {cam.height}")
+    if cam.enabled and sc.terrain.kind not in ("slope", "heightfield"):
+        raise ScenarioError(f"{where}: sensors.camera: needs terrain.kind 'slope' or 'heightfield' "
+                            f"(the ground it renders), not '{sc.terrain.kind}'")
+    if cam.enabled and not cam.near_m < cam.max_range_m:
+        raise ScenarioError(f"{where}: sensors.camera.near_m: {cam.near_m} not below max_range_m "
+                            f"({cam.max_range_m})")
 
 
 def _check_scene(sc: Scenario, where: str) -> None:

@@ -270,6 +270,12 @@ class Terrain:
         slope_wavelength_m: period of the mean-slope ramps along the meridians (``planet``).
         load_altitude_m: the patch is filled under the vehicle once a pad could come this close
             (``planet``).
+        albedo: the ground's albedo (what the nadir camera sees, `mjlander.plant.camera`; the
+            physics does not use it).
+        albedo_checker_m: side of the squares of a checkerboard in the albedo (0: uniform),
+            aligned with the patch's axes, a corner at its centre (``slope``, ``heightfield``):
+            a camera calibration target.
+        albedo_contrast: the checkerboard's squares have albedo ``albedo (1 +- contrast)``.
     """
 
     kind: str = "flat"  # flat | slope | heightfield | planet
@@ -293,6 +299,9 @@ class Terrain:
     rock_diameter_max_m: float = _f(0.05, 10.0, default=2.0)
     slope_wavelength_m: float = _f(1.0, 1e5, default=100.0)  # period of the mean-slope ramps
     load_altitude_m: float = _f(100.0, 1e5, default=300.0)  # the patch is loaded below this
+    albedo: float = _f(0.0, 1.0, default=0.12)  # assumption: ~the Moon's mean normal albedo
+    albedo_checker_m: float = _f(0.0, 1000.0, default=0.0)  # 0: no checkerboard
+    albedo_contrast: float = _f(0.0, 1.0, default=0.5)
 
 
 HEIGHTFIELD_ONLY = ("crater_count", "crater_max_radius_m", "rock_count", "rock_max_height_m")

@@ -201,7 +201,45 @@ class Lidar:
     dropout_probability: float = _f(0.0, 1.0, default=0.0)
 
 
-INSTRUMENTS = ("imu", "star_tracker", "altimeter", "velocimeter", "lidar")  # Sensors' tables
+@dataclass(frozen=True)
+class Camera:
+    """``[sensors.camera]``: the nadir camera (`mjlander.plant.camera.Camera`): an RGB frame and
+    the range along each pixel's ray, rendered by MuJoCo's offscreen renderer (OpenGL: set
+    ``MUJOCO_GL=egl`` or ``osmesa`` where there is no display) from the ground patch, its albedo
+    the terrain's (``terrain.albedo``). A pinhole: pixel (i, j)'s ray is
+    ((j + 1/2 - width/2) / f, (i + 1/2 - height/2) / f, 1) in the camera frame (x along the
+    columns, y along the rows, z the boresight), f = (height / 2) / tan(fov_rad / 2). No noise.
+    Needs a ``slope`` or ``heightfield`` terrain.
+
+    Attributes:
+        enabled: true: the camera is on board and reports in `SensorPacket.camera`.
+        period_s: time between frames (0: every control tick); a whole multiple of
+            ``sim.control_period_s``.
+        latency_s: delay from a frame to its delivery; a whole multiple of
+            ``sim.control_period_s``.
+        position_body_m: mount point (the projection centre), body frame, from the centre of mass.
+        boresight_body: the optical axis, body frame (normalised on use).
+        width: pixel columns (1-1024).
+        height: pixel rows (1-1024).
+        fov_rad: full field of view across the rows (vertical); across the columns it follows
+            from the pixels' aspect (square pixels).
+        max_range_m: the far clipping plane: no range (NaN) and no ground beyond it.
+        near_m: the near clipping plane.
+    """
+
+    enabled: bool = False
+    period_s: float = _f(0.0, default=1.0)
+    latency_s: float = _f(0.0, default=0.0)
+    position_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    boresight_body: tuple[float, float, float] = (-1.0, 0.0, 0.0)
+    width: int = 320
+    height: int = 240
+    fov_rad: float = _f(0.0, 3.0, lo_open=True, default=0.7)
+    max_range_m: float = _f(0.0, lo_open=True, default=2.0e3)
+    near_m: float = _f(0.0, lo_open=True, default=0.05)
+
+
+INSTRUMENTS = ("imu", "star_tracker", "altimeter", "velocimeter", "lidar", "camera")  # Sensors' tables
 
 
 @dataclass(frozen=True)
@@ -228,6 +266,7 @@ class Sensors:
         altimeter: table ``[sensors.altimeter]``: the laser altimeter.
         velocimeter: table ``[sensors.velocimeter]``: the Doppler velocimeter.
         lidar: table ``[sensors.lidar]``: the flash lidar.
+        camera: table ``[sensors.camera]``: the nadir camera.
     """
 
     model: str = "ideal"
@@ -245,6 +284,7 @@ class Sensors:
     altimeter: Altimeter = Altimeter()
     velocimeter: Velocimeter = Velocimeter()
     lidar: Lidar = Lidar()
+    camera: Camera = Camera()
 
     def instruments(self) -> dict[str, Any]:
         """The instruments on board, by table name (``imu``, ...), in `INSTRUMENTS` order."""

@@ -93,6 +93,7 @@ PROBES = [
     ("sensors.altimeter", "hover50", ("sensors", "altimeter")),
     ("sensors.velocimeter", "hover50", ("sensors", "velocimeter")),
     ("sensors.lidar", "hover50", ("sensors", "lidar")),
+    ("sensors.camera", "hover50", ("sensors", "camera")),
     ("dispersions.PATH", "hover50", ("dispersions", "sim", "settle_time_s")),
     ("[[faults]]", "hover50", ("faults", 0)),
     ("target", "hover50", ("target",)),

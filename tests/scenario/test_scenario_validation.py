@@ -263,6 +263,11 @@ BAD_FILES = [
      ["no_such_module_xyz"]),
     ("unknown-controller-param", setting("controller.params", "bogus_gain", "1.0"),
      ["controller 'none'", "bogus_gain"]),
+    ("camera-without-a-patch", setting("sensors.camera", "enabled", "true"),
+     ["sensors.camera:", "terrain.kind 'slope' or 'heightfield'", "'flat'"]),
+    ("camera-image-size", lambda t: set_key(setting("sensors.camera", "enabled", "true")(t),
+                                            "sensors.camera", "width", "0"),
+     ["sensors.camera:", "width and height need 1..1024"]),
 ]
 CONTROLLER_CASES = {"unknown-controller-in-file", "unimportable-controller-in-file",
                     "unknown-controller-param"}
