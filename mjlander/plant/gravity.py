@@ -168,11 +168,15 @@ class SphericalHarmonicGravity:
     def acceleration(self, r_m) -> np.ndarray:
         """Acceleration [m/s^2] at planet-fixed (pcpf) positions r_m [m], shape (3,) or (N, 3)."""
         pos = _as_positions(r_m, self.source)
+        return self.acceleration_into(pos, np.empty_like(pos)).reshape(np.shape(r_m))
+
+    def acceleration_into(self, pos: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """`acceleration` at C-contiguous (N, 3) float64 positions [m], none at the origin, into
+        out (N, 3), unchecked: for a caller at every control tick (the IMU)."""
         from mjlander.plant.gravity_kernels import _acceleration_rows
 
-        out = np.empty_like(pos)
         _acceleration_rows(pos, *self._kernel_args(), out)
-        return out.reshape(np.shape(r_m))
+        return out
 
     def potential(self, r_m) -> np.ndarray | float:
         """Potential U [m^2/s^2] (acceleration = +grad U) at positions r_m [m], (3,) or (N, 3).

@@ -189,6 +189,7 @@ class Imu(_Instrument):
         self.gyro = _Errors(rng, 3, s.gyro_noise_radps, s.gyro_bias_radps,
                             s.gyro_random_walk_radpsprts, s.gyro_scale_factor, s.gyro_max_radps)
         self.previous = None  # (t, v_I of the mount point, g, attitude) at the last sample
+        self._r_pcpf, self._g_pcpf = np.empty((1, 3)), np.empty((1, 3))  # the field's arguments
 
     def truth(self, physics):
         """(t, inertial velocity of the mount point pci, injected gravity pci, attitude, inertial
@@ -197,8 +198,9 @@ class Imu(_Instrument):
         att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
         v_point = st.v_pci_mps + att.apply(_cross(st.omega_body_radps, self.position_body))
         to_pci = physics.pcpf_to_pci()
-        g = to_pci @ physics.gravity.acceleration(to_pci.T @ st.r_pci_m)
-        return st.t_s, v_point, np.asarray(g, float).reshape(3), att, st.omega_body_radps
+        self._r_pcpf[0] = to_pci.T @ st.r_pci_m
+        g = to_pci @ physics.gravity.acceleration_into(self._r_pcpf, self._g_pcpf)[0]
+        return st.t_s, v_point, g, att, st.omega_body_radps
 
     def sample(self, physics, t_s, dt_s):
         t, v, g, att, omega = self.truth(physics)
@@ -231,9 +233,11 @@ class StarTracker(_Instrument):
 
     def sample(self, physics, t_s, dt_s):
         st = physics.state()
-        draws = self.rng.normal(size=(2, 3))
+        draws = self.rng.standard_normal((2, 3))  # normal's numbers, as _Errors draws them
         self.walk += self.spec.random_walk_radprts * math.sqrt(dt_s) * draws[0]
-        if self.spec.max_rate_radps > 0.0 and np.linalg.norm(st.omega_body_radps) > self.spec.max_rate_radps:
+        w = st.omega_body_radps
+        # |w| as numpy.linalg.norm computes it (the square root of the dot product)
+        if self.spec.max_rate_radps > 0.0 and math.sqrt(w.dot(w)) > self.spec.max_rate_radps:
             return None  # the star images smear: no fix
         error_body = self.axes @ (self.bias + self.walk + self.sigma * draws[1])
         q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
