@@ -98,6 +98,7 @@ def scene_spec(grid: np.ndarray, half_m: np.ndarray, texture: np.ndarray, spec) 
     s.stat.extent = 1.0  # the clipping planes below in metres
     s.visual.map.znear, s.visual.map.zfar = spec.near_m, spec.max_range_m
     s.visual.global_.offwidth, s.visual.global_.offheight = spec.width, spec.height
+    s.visual.quality.offsamples = 0  # no multisampling: each pixel is its centre's ray
     s.visual.headlight.ambient = [HEADLIGHT_AMBIENT] * 3
     s.visual.headlight.diffuse = [HEADLIGHT_DIFFUSE] * 3
     s.visual.headlight.specular = [0.0] * 3
@@ -117,6 +118,7 @@ def scene_spec(grid: np.ndarray, half_m: np.ndarray, texture: np.ndarray, spec) 
                       userface=faces.ravel().tolist(), usertexcoord=uv.ravel().tolist(),
                       userfacetexcoord=faces.ravel().tolist())
     mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+    mesh.needhull = False  # drawn, never collided: no convex hull
     s.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="ground",
                          material="albedo", contype=0, conaffinity=0)
     mount = s.worldbody.add_body(name="mount", mocap=True)

@@ -228,15 +228,15 @@ class Camera:
     """
 
     enabled: bool = False
-    period_s: float = _f(0.0, default=1.0)
-    latency_s: float = _f(0.0, default=0.0)
-    position_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    boresight_body: tuple[float, float, float] = (-1.0, 0.0, 0.0)
-    width: int = 320
+    period_s: float = _f(0.0, default=1.0)  # assumption: a frame a second (terrain matching)
+    latency_s: float = _f(0.0, default=0.0)  # assumption
+    position_body_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # assumption: at the CoM
+    boresight_body: tuple[float, float, float] = (-1.0, 0.0, 0.0)  # nadir for a vehicle upright
+    width: int = 320  # assumption: the issue's 320 x 240 frame (77 ms in software rendering)
     height: int = 240
-    fov_rad: float = _f(0.0, 3.0, lo_open=True, default=0.7)
-    max_range_m: float = _f(0.0, lo_open=True, default=2.0e3)
-    near_m: float = _f(0.0, lo_open=True, default=0.05)
+    fov_rad: float = _f(0.0, 3.0, lo_open=True, default=0.7)  # assumption: ~40 deg vertically
+    max_range_m: float = _f(0.0, lo_open=True, default=2.0e3)  # assumption: beyond a patch's view
+    near_m: float = _f(0.0, lo_open=True, default=0.05)  # assumption: closer than any pad
 
 
 INSTRUMENTS = ("imu", "star_tracker", "altimeter", "velocimeter", "lidar", "camera")  # Sensors' tables
