@@ -1,7 +1,7 @@
 """The nadir camera (``[sensors.camera]``): an RGB frame and the range along each pixel's ray,
-rendered by MuJoCo's offscreen renderer (`mujoco.Renderer`, OpenGL through ``MUJOCO_GL``: ``egl``
-or ``osmesa`` without a display). This module, and with it the renderer's context, is loaded only
-when a scenario puts a camera on board (`mjlander.plant.instruments.Suite`).
+rendered by MuJoCo's offscreen renderer (``mjr_render`` into an OpenGL context: ``egl`` or
+``osmesa`` without a display, `gl_context`). This module, and with it the renderer, is imported
+only when a scenario puts a camera on board (`mjlander.plant.sensors`).
 
 The camera renders a scene of its own, not the plant's model: the plant's world is planet-fixed, a
 planet radius from its origin, where OpenGL's single-precision vertices would be ~0.1 m apart, and
