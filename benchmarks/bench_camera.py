@@ -1,8 +1,9 @@
 """Cost of the nadir camera (``[sensors.camera]``, `mjlander.plant.camera`), reported apart from the
 other instruments (benchmarks/bench_sensors.py): the wall time of one frame (an RGB pass and a
 depth pass of MuJoCo's offscreen renderer, read back, the range image made) at the table's default
-size, and the mean CPU time of a control tick of droptest_rough (a 40-m heightfield, 0.05-s ticks)
-with the camera at its default period against the same run without it.
+size over droptest_slope's patch (a box: two triangles drawn) and droptest_rough's (a 201 x 201
+heightfield: 80,000 triangles), 30 m above the site; and the mean CPU time of a control tick of
+droptest_rough (0.05-s ticks) with the camera at its default period against the same run without.
 
     MUJOCO_GL=egl python benchmarks/bench_camera.py [--frames 50] [--seconds 5] [--repeat 3]
 
@@ -31,10 +32,10 @@ from mjlander.sim.simulation import Simulation
 CASE = "droptest_rough"
 
 
-def frame_ms(frames: int) -> tuple[float, float, Camera]:
-    """(first frame [ms], best mean of the later ones [ms], the camera's table)."""
+def frame_ms(case: str, frames: int) -> tuple[float, float, Camera]:
+    """(first frame [ms], mean of the later ones [ms], the camera's table) over case's patch."""
     spec = Camera(enabled=True)
-    sc = scenario.load(CASE).with_overrides(sensors=Sensors(camera=spec))
+    sc = scenario.load(case).with_overrides(sensors=Sensors(camera=spec))
     ph = Physics(PlantConfig.of(sc))
     ph.set_state(*_above_the_site(ph, 30.0))
     cam = camera.Camera(spec, np.random.default_rng(0))
@@ -72,10 +73,11 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    first, later, spec = min((frame_ms(args.frames) for _ in range(args.repeat)),
-                             key=lambda r: r[1])
-    print(f"frame {spec.width} x {spec.height} (RGB and range): first {first:.0f} ms, then "
-          f"{later:.1f} ms per frame (wall, best of {args.repeat} x {args.frames})")
+    for case in ("droptest_slope", CASE):
+        first, later, spec = min((frame_ms(case, args.frames) for _ in range(args.repeat)),
+                                 key=lambda r: r[1])
+        print(f"{case}: frame {spec.width} x {spec.height} (RGB and range): first {first:.0f} ms, "
+              f"then {later:.1f} ms per frame (wall, best of {args.repeat} x {args.frames})")
     cases = {"none": Sensors(), f"camera every {spec.period_s:g} s": Sensors(camera=spec)}
     for s in cases.values():
         per_tick_ms(s, 1.0)
