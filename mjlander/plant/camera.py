@@ -6,9 +6,12 @@ only when a scenario puts a camera on board (`mjlander.plant.sensors`).
 The camera renders a scene of its own, not the plant's model: the plant's world is planet-fixed, a
 planet radius from its origin, where OpenGL's single-precision vertices would be ~0.1 m apart, and
 its ground beyond a patch is a sphere MuJoCo draws as a coarse polygon. The scene holds the ground
-patch (the ``slope`` box's top face, or the ``heightfield``'s samples) as a mesh in the patch's own
-frame, textured with the terrain's albedo (`albedo`), and the camera in a mocap body, posed each
-frame from the plant's state relative to the patch. The lander itself is not drawn.
+patch (the ``slope`` box's top face, or the heightfield's samples of ``heightfield`` and
+``planet``) as a mesh in the patch's own frame, textured with the terrain's albedo (`albedo`), the
+``planet`` kind's rocks as spheres, and the camera in a mocap body, posed each frame from the
+plant's state relative to the patch. The scene is built again when the ``planet`` kind's patch is
+loaded elsewhere (`mjlander.plant.terrain.Patch`). The lander itself is not drawn; nor is the
+sphere beyond a patch (the altimeter's rays do not meet it either).
 
 The frame is a pinhole's: pixel (i, j) (row i, column j, each covering [j, j + 1] x [i, i + 1])
 looks along ((j + 1/2 - cx) / f, (i + 1/2 - cy) / f, 1) in the camera frame (x along the columns,
@@ -45,8 +48,9 @@ def albedo(cfg, x_m: np.ndarray, y_m: np.ndarray) -> np.ndarray:
     """The ground's albedo at patch coordinates (x, y) [m] (the patch's own axes, origin at its
     centre): ``cfg.albedo``, or with ``albedo_checker_m`` a checkerboard of squares of that side
     with a corner at the centre, alternately ``albedo (1 + contrast)`` and ``albedo (1 - contrast)``
-    (the square at +x, +y the bright one)."""
-    if cfg.albedo_checker_m <= 0.0:
+    (the square at +x, +y the bright one; ``slope`` and ``heightfield`` only: the ``planet``
+    kind's patch moves with the vehicle)."""
+    if cfg.albedo_checker_m <= 0.0 or cfg.kind == "planet":
         return np.full(np.broadcast(x_m, y_m).shape, cfg.albedo)
     parity = (np.floor(x_m / cfg.albedo_checker_m) + np.floor(y_m / cfg.albedo_checker_m)) % 2
     return cfg.albedo * (1.0 + cfg.albedo_contrast * (1.0 - 2.0 * parity))
@@ -68,16 +72,26 @@ def pixel_rays(spec) -> np.ndarray:
     return np.stack([xn, yn, np.ones_like(xn)], axis=-1)
 
 
+def _geom_pose(m: mujoco.MjModel, g: int) -> tuple[np.ndarray, np.ndarray]:
+    """(position pcpf, R pcpf<-geom) of a ground geom: of the world body, or of a mocap body (the
+    ``planet`` kind's, placed by `mjlander.plant.terrain.Patch` in the model itself)."""
+    b = m.geom_bodyid[g]
+    rb, rg = np.empty(9), np.empty(9)
+    mujoco.mju_quat2Mat(rb, m.body_quat[b])
+    mujoco.mju_quat2Mat(rg, m.geom_quat[g])
+    rb = rb.reshape(3, 3)
+    return m.body_pos[b] + rb @ m.geom_pos[g], rb @ rg.reshape(3, 3)
+
+
 def ground_grid(physics) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(origin pcpf [m], R pcpf<-patch, (rows, cols, 3) vertices in the patch frame [m], half
     sides [m]) of the ground patch's surface: the ``slope`` box's top face (2 x 2 corners) or the
-    ``heightfield``'s samples (MuJoCo's: column c at x = -sx + 2 sx c / (ncol - 1), row r at
-    y = -sy + 2 sy r / (nrow - 1), height data[r, c] sz over the geom's origin)."""
+    heightfield's samples (``heightfield``, ``planet``; MuJoCo's: column c at x = -sx + 2 sx c /
+    (ncol - 1), row r at y = -sy + 2 sy r / (nrow - 1), height data[r, c] sz over the geom's
+    origin)."""
     m = physics.model
-    g = m.geom("terrain").id  # a geom of the world body: its pose in the model is its world pose
-    origin, rot = m.geom_pos[g].copy(), np.empty(9)
-    mujoco.mju_quat2Mat(rot, m.geom_quat[g])
-    rot = rot.reshape(3, 3)
+    g = m.geom("terrain").id
+    origin, rot = _geom_pose(m, g)
     if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
         sx, sy, sz = m.geom_size[g]
         x, y = np.meshgrid([-sx, sx], [-sy, sy])
@@ -91,9 +105,23 @@ def ground_grid(physics) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     return origin, rot, np.stack([x, y, z], axis=-1), np.array([sx, sy])
 
 
-def scene_spec(grid: np.ndarray, half_m: np.ndarray, texture: np.ndarray, spec) -> mujoco.MjSpec:
+def ground_rocks(physics, origin: np.ndarray, rot: np.ndarray) -> np.ndarray:
+    """(n, 4) centre in the patch frame [m] and radius [m] of each rock sphere of the ground
+    (the ``planet`` kind's pool; the unused ones lie 1 mm across below the ground)."""
+    m = physics.model
+    out = []
+    for name in physics.ground.geoms[1:]:
+        g = m.geom(name).id
+        centre, _ = _geom_pose(m, g)
+        out.append([*(rot.T @ (centre - origin)), m.geom_size[g, 0]])
+    return np.array(out).reshape(-1, 4)
+
+
+def scene_spec(grid: np.ndarray, half_m: np.ndarray, texture: np.ndarray, rocks: np.ndarray,
+               spec) -> mujoco.MjSpec:
     """The camera's scene: the patch's surface as a textured mesh (two triangles a cell, the
-    texture spanning the patch), and the camera in the mocap body ``mount``."""
+    texture spanning the patch), the rocks as spheres of the mean albedo, and the camera in the
+    mocap body ``mount``."""
     s = mujoco.MjSpec()
     s.stat.extent = 1.0  # the clipping planes below in metres
     s.visual.map.znear, s.visual.map.zfar = spec.near_m, spec.max_range_m
@@ -121,6 +149,9 @@ def scene_spec(grid: np.ndarray, half_m: np.ndarray, texture: np.ndarray, spec) 
     mesh.needhull = False  # drawn, never collided: no convex hull
     s.worldbody.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_MESH, meshname="ground",
                          material="albedo", contype=0, conaffinity=0)
+    for k, (x, y, z, radius) in enumerate(rocks):
+        s.worldbody.add_geom(name=f"rock_{k}", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0, 0],
+                             pos=[x, y, z], rgba=[0.5, 0.5, 0.5, 1.0], contype=0, conaffinity=0)
     mount = s.worldbody.add_body(name="mount", mocap=True)
     mount.add_camera(name="nadir", fovy=math.degrees(spec.fov_rad))
     return s
@@ -161,24 +192,31 @@ def _no_gl(name: str, exc: BaseException) -> RuntimeError:
 
 
 class Frames:
-    """MuJoCo's offscreen rendering of a scene's camera 0: one render, the colour and depth
-    buffers read together."""
+    """MuJoCo's offscreen rendering of a scene's camera 0 into one OpenGL context, the scene
+    loaded (`load`) when it changes."""
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int):
-        self.model, self.width, self.height = model, width, height
+    def __init__(self, width: int, height: int):
+        self.width, self.height = width, height
         self.context = gl_context(width, height)
+        self.mjr = None
+        self.option, self.camera = mujoco.MjvOption(), mujoco.MjvCamera()
+        self.camera.type, self.camera.fixedcamid = mujoco.mjtCamera.mjCAMERA_FIXED, 0
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.rgb = np.empty((height, width, 3), np.uint8)
+        self.depth = np.empty((height, width), np.float32)
+
+    def load(self, model: mujoco.MjModel) -> None:
+        """The model to draw (its meshes and textures uploaded), in place of the last one."""
+        self.context.make_current()
+        if self.mjr is not None:
+            self.mjr.free()
         try:  # a context that was made but draws nowhere (glfw without a display) fails here
             self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         except mujoco.FatalError as exc:
             raise _no_gl(gl_backend(), exc) from exc
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.mjr)
         self.mjr.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR  # reversed z, as mujoco.Renderer
-        self.scene = mujoco.MjvScene(model, maxgeom=16)
-        self.option, self.camera = mujoco.MjvOption(), mujoco.MjvCamera()
-        self.camera.type, self.camera.fixedcamid = mujoco.mjtCamera.mjCAMERA_FIXED, 0
-        self.rect = mujoco.MjrRect(0, 0, width, height)
-        self.rgb = np.empty((height, width, 3), np.uint8)
-        self.depth = np.empty((height, width), np.float32)
+        self.model, self.scene = model, mujoco.MjvScene(model, maxgeom=model.ngeom + 8)
 
     def render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """(rgb (height, width, 3) uint8, z (height, width) [m] along the optical axis), row 0
@@ -207,7 +245,8 @@ class Frames:
         return np.flipud(self.rgb).copy(), z
 
     def close(self) -> None:
-        self.mjr.free()
+        if self.mjr is not None:
+            self.mjr.free()
         self.context.free()
 
 
@@ -221,17 +260,30 @@ class Camera(_Instrument):
         self.gl_axes = self.axes * np.array([1.0, -1.0, -1.0])
         self.k = intrinsics(spec)
         self.ray_norm = np.linalg.norm(pixel_rays(spec), axis=-1)
-        self.frames: Frames | None = None  # built at the first frame, from the plant's ground
+        self.frames: Frames | None = None  # built at the first frame
+        self.patch_centre: np.ndarray | None = None  # the planet patch the scene was built on
 
     def _build(self, physics) -> None:
+        """The scene from the plant's ground as it is now."""
         self.origin, self.patch_rot, grid, half = ground_grid(physics)
         texture = albedo_texture(physics.config.terrain, half)
-        self.model = scene_spec(grid, half, texture, self.spec).compile()
+        rocks = ground_rocks(physics, self.origin, self.patch_rot)
+        self.model = scene_spec(grid, half, texture, rocks, self.spec).compile()
         self.data = mujoco.MjData(self.model)
-        self.frames = Frames(self.model, self.spec.width, self.spec.height)
+        if self.frames is None:
+            self.frames = Frames(self.spec.width, self.spec.height)
+        self.frames.load(self.model)
+        if physics.patch is not None:
+            self.patch_centre = physics.patch.centre
+
+    def _stale(self, physics) -> bool:
+        """No scene yet, or the planet's patch has been loaded elsewhere since it was built."""
+        if self.frames is None:
+            return True
+        return physics.patch is not None and physics.patch.centre is not self.patch_centre
 
     def sample(self, physics, t_s, dt_s):
-        if self.frames is None:
+        if self._stale(physics):
             self._build(physics)
         x, rot, _, _ = _pose(physics)
         to_patch = self.patch_rot.T  # the scene is the patch's frame

@@ -310,9 +310,9 @@ def _check_sensors(sc: Scenario, where: str) -> None:
     if cam.enabled and not (1 <= cam.width <= 1024 and 1 <= cam.height <= 1024):
         raise ScenarioError(f"{where}: sensors.camera: width and height need 1..1024, got "
                             f"{cam.width} x {cam.height}")
-    if cam.enabled and sc.terrain.kind not in ("slope", "heightfield"):
-        raise ScenarioError(f"{where}: sensors.camera: needs terrain.kind 'slope' or 'heightfield' "
-                            f"(the ground it renders), not '{sc.terrain.kind}'")
+    if cam.enabled and sc.terrain.kind == "flat":
+        raise ScenarioError(f"{where}: sensors.camera: needs terrain.kind 'slope', 'heightfield' or "
+                            "'planet' (the ground it renders), not 'flat'")
     if cam.enabled and not cam.near_m < cam.max_range_m:
         raise ScenarioError(f"{where}: sensors.camera.near_m: {cam.near_m} not below max_range_m "
                             f"({cam.max_range_m})")

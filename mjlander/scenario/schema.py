@@ -273,8 +273,8 @@ class Terrain:
         albedo: the ground's albedo (what the nadir camera sees, `mjlander.plant.camera`; the
             physics does not use it).
         albedo_checker_m: side of the squares of a checkerboard in the albedo (0: uniform),
-            aligned with the patch's axes, a corner at its centre (``slope``, ``heightfield``):
-            a camera calibration target.
+            aligned with the patch's axes, a corner at its centre (``slope``, ``heightfield``;
+            ``planet`` is uniform): a camera calibration target.
         albedo_contrast: the checkerboard's squares have albedo ``albedo (1 +- contrast)``.
     """
 

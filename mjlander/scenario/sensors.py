@@ -209,7 +209,7 @@ class Camera:
     the terrain's (``terrain.albedo``). A pinhole: pixel (i, j)'s ray is
     ((j + 1/2 - width/2) / f, (i + 1/2 - height/2) / f, 1) in the camera frame (x along the
     columns, y along the rows, z the boresight), f = (height / 2) / tan(fov_rad / 2). No noise.
-    Needs a ``slope`` or ``heightfield`` terrain.
+    Needs a ground patch: a ``slope``, ``heightfield`` or ``planet`` terrain.
 
     Attributes:
         enabled: true: the camera is on board and reports in `SensorPacket.camera`.

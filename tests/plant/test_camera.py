@@ -1,8 +1,10 @@
 """The nadir camera against the geometry: the corners of a checkerboard on the ground, found in the
 rendered frame, lie at their pinhole projection K [R | t] X; its bright squares are where the
 albedo puts them; the range of each pixel is MuJoCo's own ray cast (`mj_ray`, on the plant's
-model) along that pixel's ray; a seed gives the same frame; the frame reaches flight software in
-`SensorPacket.camera` at the camera's period. Skipped, naming why, where no OpenGL backend works."""
+model) along that pixel's ray, over fixed patches and the planet's terrain as its patch is loaded
+under the vehicle (its rocks within their drawn facets); a seed gives the same frame; the frame
+reaches flight software in `SensorPacket.camera` at the camera's period; without a camera neither
+its module nor a GL backend is imported. Skipped, naming why, where no OpenGL backend works."""
 
 from __future__ import annotations
 
@@ -44,7 +46,9 @@ def test_without_a_camera_neither_its_module_nor_the_renderer_is_imported():
 
 def _gl_or_skip():
     try:
-        camera.Frames(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8).close()
+        frames = camera.Frames(8, 8)
+        frames.load(mujoco.MjModel.from_xml_string("<mujoco/>"))
+        frames.close()
     except RuntimeError as exc:
         pytest.skip(f"no OpenGL backend: {exc}")
 
@@ -209,3 +213,49 @@ def test_a_seed_gives_the_same_frame_and_it_reaches_the_packet_at_its_period(gl)
             assert p.camera.t_s == p.t_s
             np.testing.assert_array_equal(p.camera.rgb, q.camera.rgb)
             np.testing.assert_array_equal(p.camera.range_m, q.camera.range_m)
+
+
+def _planet_cast(ph: Physics, frame, step: int = 4):
+    """(rendered range, mj_ray's range, hit geom, cosine of the incidence on a rock's sphere (1 on
+    the heightfield)) for every step-th pixel."""
+    x, rot_body = ph.data.qpos[:3].copy(), np.empty(9)
+    mujoco.mju_quat2Mat(rot_body, ph.data.qpos[3:7])
+    rays = camera.pixel_rays(SPEC)[::step, ::step].reshape(-1, 3)
+    dirs = (rays / np.linalg.norm(rays, axis=1, keepdims=True)) @ (
+        rot_body.reshape(3, 3) @ frame.axes_body).T
+    groups = np.zeros(6, np.uint8)
+    groups[GROUND_GROUP] = 1
+    geomid = np.zeros(1, np.int32)
+    cast, hit, cos = [], [], []
+    for dv in dirs:
+        cast.append(mujoco.mj_ray(ph.model, ph.data, x, dv, groups, 1, -1, geomid))
+        hit.append(int(geomid[0]))
+        normal = x + cast[-1] * dv - ph.data.geom_xpos[hit[-1]]
+        sphere = ph.model.geom_type[hit[-1]] == mujoco.mjtGeom.mjGEOM_SPHERE
+        cos.append(-normal @ dv / np.linalg.norm(normal) if sphere else 1.0)
+    return frame.range_m[::step, ::step].ravel(), np.array(cast), np.array(hit), np.array(cos)
+
+
+def test_over_the_planets_terrain_the_range_follows_the_loaded_patch_and_its_rocks(gl):
+    sc = scenario_mod.load("droptest_planet").with_overrides(sensors=Sensors(camera=SPEC))
+    ph = Physics(PlantConfig.of(sc))
+    east, north, up = ph.site_enu_basis()
+    cam = camera.Camera(SPEC, np.random.default_rng(0))
+    terrain = ph.model.geom("terrain").id
+    for offset_m in (0.0, 60.0):  # the second patch is loaded 60 m east: the scene is rebuilt
+        r = (ph.planet.radius_m + 15.0) * up + offset_m * east
+        q = Rotation.from_matrix(np.column_stack([up, east, north])).as_quat(scalar_first=True)
+        ph.set_state(r, np.cross([0.0, 0.0, ph.rotation_radps], r), q, np.zeros(3))
+        assert ph.patch.load(r)
+        mujoco.mj_forward(ph.model, ph.data)
+        rendered, cast, hit, cos = _planet_cast(ph, cam.sample(ph, 0.0, 0.0))
+        on_ground, on_rock = hit == terrain, (hit != terrain) & (cos > 0.5)
+        assert np.all(cast > 0.0) and on_ground.sum() > 1000 and on_rock.sum() > 10
+        np.testing.assert_allclose(rendered[on_ground], cast[on_ground], atol=2e-5, rtol=0)
+        # a rock is drawn as MuJoCo's sphere of numstacks x numslices flat facets, each inside
+        # the sphere by up to r (1 - cos(pi / (2 numstacks)) cos(pi / numslices)) along its
+        # normal, so by that over the cosine of the incidence along the ray
+        q_ = cam.model.vis.quality
+        sag = 1.0 - math.cos(math.pi / (2 * q_.numstacks)) * math.cos(math.pi / q_.numslices)
+        bound = sag * ph.model.geom_size[hit[on_rock], 0] / cos[on_rock]
+        assert np.all(np.abs(rendered[on_rock] - cast[on_rock]) <= bound)

@@ -264,7 +264,7 @@ BAD_FILES = [
     ("unknown-controller-param", setting("controller.params", "bogus_gain", "1.0"),
      ["controller 'none'", "bogus_gain"]),
     ("camera-without-a-patch", setting("sensors.camera", "enabled", "true"),
-     ["sensors.camera:", "terrain.kind 'slope' or 'heightfield'", "'flat'"]),
+     ["sensors.camera:", "terrain.kind 'slope', 'heightfield' or 'planet'", "'flat'"]),
     ("camera-image-size", lambda t: set_key(setting("sensors.camera", "enabled", "true")(t),
                                             "sensors.camera", "width", "0"),
      ["sensors.camera:", "width and height need 1..1024"]),
