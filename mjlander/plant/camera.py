@@ -38,7 +38,7 @@ import numpy as np
 from mjlander_controllers.api import CameraReading
 from mjlander_controllers.frames import sensor_axes
 
-from mjlander.plant.instruments import _Instrument, _pose
+from mjlander.plant.instruments import Now, _Instrument
 
 TEXELS = 1024  # albedo texture texels per side of the patch
 HEADLIGHT_AMBIENT, HEADLIGHT_DIFFUSE = 0.2, 0.8  # assumption (module docstring)
@@ -282,10 +282,10 @@ class Camera(_Instrument):
             return True
         return physics.patch is not None and physics.patch.centre is not self.patch_centre
 
-    def sample(self, physics, t_s, dt_s):
+    def sample(self, physics, t_s, dt_s, now=None):
         if self._stale(physics):
             self._build(physics)
-        x, rot, _, _ = _pose(physics)
+        x, rot, _, _ = (now or Now(physics)).pose()
         to_patch = self.patch_rot.T  # the scene is the patch's frame
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, (to_patch @ rot @ self.gl_axes).ravel())

@@ -119,11 +119,12 @@ class _Instrument:
         self.queue: list[tuple[float, object]] = []
         self.position_body = np.asarray(getattr(spec, "position_body_m", (0.0, 0.0, 0.0)), float)
 
-    def tick(self, physics, t_s: float):
-        """The reading delivered at this tick (None: none due), sampling first if one is due."""
+    def tick(self, physics, t_s: float, now: Now | None = None):
+        """The reading delivered at this tick (None: none due), sampling first if one is due
+        (``now``: the tick's state and pose, shared with the other instruments)."""
         if t_s >= self.next_sample_s - _EPS_S:
             dt = 0.0 if self.last_sample_s is None else t_s - self.last_sample_s
-            reading = self.sample(physics, t_s, dt)
+            reading = self.sample(physics, t_s, dt, now or Now(physics))
             self.last_sample_s = t_s
             self.next_sample_s = t_s + self.spec.period_s
             if reading is not None:
@@ -138,8 +139,29 @@ class _Instrument:
         del self.queue[:due]
         return reading
 
-    def sample(self, physics, t_s: float, dt_s: float):
+    def sample(self, physics, t_s: float, dt_s: float, now: Now | None = None):
         raise NotImplementedError
+
+
+class Now:
+    """The plant at one control tick, its state (`Physics.state`) and pose (`_pose`) each taken
+    once, at the first instrument that reads it: the instruments read the same data, unchanged
+    within a tick, and none changes what it is handed."""
+
+    __slots__ = ("physics", "_state", "_pose")
+
+    def __init__(self, physics, state=None):
+        self.physics, self._state, self._pose = physics, state, None
+
+    def state(self):
+        if self._state is None:
+            self._state = self.physics.state()
+        return self._state
+
+    def pose(self):
+        if self._pose is None:
+            self._pose = _pose(self.physics)
+        return self._pose
 
 
 def _pose(physics):
@@ -191,10 +213,10 @@ class Imu(_Instrument):
         self.previous = None  # (t, v_I of the mount point, g, attitude) at the last sample
         self._r_pcpf, self._g_pcpf = np.empty((1, 3)), np.empty((1, 3))  # the field's arguments
 
-    def truth(self, physics):
+    def truth(self, physics, now: Now | None = None):
         """(t, inertial velocity of the mount point pci, injected gravity pci, attitude, inertial
         rate body) now."""
-        st = physics.state()
+        st = (now or Now(physics)).state()
         att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
         v_point = st.v_pci_mps + att.apply(_cross(st.omega_body_radps, self.position_body))
         to_pci = physics.pcpf_to_pci()
@@ -202,8 +224,8 @@ class Imu(_Instrument):
         g = to_pci @ physics.gravity.acceleration_into(self._r_pcpf, self._g_pcpf)[0]
         return st.t_s, v_point, g, att, st.omega_body_radps
 
-    def sample(self, physics, t_s, dt_s):
-        t, v, g, att, omega = self.truth(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        t, v, g, att, omega = self.truth(physics, now)
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
             f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
@@ -231,8 +253,8 @@ class StarTracker(_Instrument):
         self.sigma = np.array([spec.cross_boresight_noise_rad, spec.cross_boresight_noise_rad,
                                spec.about_boresight_noise_rad])
 
-    def sample(self, physics, t_s, dt_s):
-        st = physics.state()
+    def sample(self, physics, t_s, dt_s, now=None):
+        st = (now or Now(physics)).state()
         draws = self.rng.standard_normal((2, 3))  # normal's numbers, as _Errors draws them
         self.walk += self.spec.random_walk_radprts * math.sqrt(dt_s) * draws[0]
         w = st.omega_body_radps
@@ -254,8 +276,8 @@ class Altimeter(_Instrument):
         self.errors = _Errors(rng, 1, spec.noise_m, spec.bias_m, spec.random_walk_mprts,
                               spec.scale_factor)
 
-    def sample(self, physics, t_s, dt_s):
-        x, rot, _, _ = _pose(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        x, rot, _, _ = (now or Now(physics)).pose()
         rho = ray_ranges_m(physics, x + rot @ self.position_body, (rot @ self.boresight)[None],
                            self.spec.max_range_m)
         measured = float(self.errors.apply(rho, dt_s)[0])
@@ -276,8 +298,8 @@ class Velocimeter(_Instrument):
                                 spec.max_speed_mps)
         self.range = _Errors(rng, n, spec.range_noise_m, 0.0, 0.0, 0.0)
 
-    def sample(self, physics, t_s, dt_s):
-        x, rot, v, w_rel = _pose(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        x, rot, v, w_rel = (now or Now(physics)).pose()
         beams = self.beams @ rot.T
         rho = ray_ranges_m(physics, x + rot @ self.position_body, beams, self.spec.max_range_m)
         v_point = v + rot @ _cross(w_rel, self.position_body)
@@ -296,8 +318,8 @@ class Lidar(_Instrument):
         self.directions = lidar_directions(spec)
         self._flat = self.directions.reshape(-1, 3)
 
-    def sample(self, physics, t_s, dt_s):
-        x, rot, _, _ = _pose(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        x, rot, _, _ = (now or Now(physics)).pose()
         rho = ray_ranges_m(physics, x + rot @ self.position_body, self._flat @ rot.T,
                            self.spec.max_range_m)
         n = len(rho)
@@ -323,7 +345,8 @@ class Suite:
     def __bool__(self) -> bool:
         return bool(self.instruments)
 
-    def read(self, physics) -> dict:
-        """Packet field -> the reading delivered at this tick, or None."""
-        t = float(physics.data.time)
-        return {inst.field: inst.tick(physics, t) for inst in self.instruments}
+    def read(self, physics, state=None) -> dict:
+        """Packet field -> the reading delivered at this tick, or None (``state``: the plant's
+        `Physics.state` now, if the caller has it)."""
+        t, now = float(physics.data.time), Now(physics, state)
+        return {inst.field: inst.tick(physics, t, now) for inst in self.instruments}

@@ -57,14 +57,15 @@ class IdealSensors:
     def read(self, physics) -> SensorPacket:
         st = physics.state()
         return self.packet(physics, st.t_s, st.r_pci_m, st.v_pci_mps, st.q_pci_wxyz,
-                           st.omega_body_radps, st.mass_kg)
+                           st.omega_body_radps, st.mass_kg, st)
 
     def packet(self, physics, t_s, r_pci_m, v_pci_mps, q_pci_wxyz, omega_body_radps,
-               mass_kg) -> SensorPacket:
-        """A packet from (possibly corrupted) readings, the rate withheld without a rate gyro."""
+               mass_kg, state=None) -> SensorPacket:
+        """A packet from (possibly corrupted) readings, the rate withheld without a rate gyro
+        (``state``: the true `Physics.state` now, handed to the instruments)."""
         if not self.spec.angular_rate:
             omega_body_radps = np.full(3, np.nan)
-        readings = self.instruments.read(physics) if self.instruments is not None else {}
+        readings = self.instruments.read(physics, state) if self.instruments is not None else {}
         return SensorPacket(
             t_s=t_s, r_pci_m=r_pci_m, v_pci_mps=v_pci_mps, q_pci_wxyz=q_pci_wxyz,
             omega_body_radps=omega_body_radps, mass_kg=mass_kg,
@@ -92,7 +93,7 @@ class GaussianSensors(IdealSensors):
         dq = self.attitude_error * Rotation.from_rotvec(s.attitude_sigma_rad * noise[2])
         q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True) * dq).as_quat(scalar_first=True)
         w = st.omega_body_radps + s.rate_sigma_radps * noise[3]
-        return self.packet(physics, st.t_s, r, v, q, w, st.mass_kg)
+        return self.packet(physics, st.t_s, r, v, q, w, st.mass_kg, st)
 
 
 class SuiteSensors(IdealSensors):
@@ -108,7 +109,7 @@ class SuiteSensors(IdealSensors):
         st = physics.state()
         nan3 = np.full(3, np.nan)
         packet = self.packet(physics, st.t_s, nan3, nan3.copy(), np.full(4, np.nan), nan3.copy(),
-                             st.mass_kg)
+                             st.mass_kg, st)
         if self.handed_over:
             return packet
         self.handed_over = True
