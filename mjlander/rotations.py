@@ -46,7 +46,7 @@ class Rotation:
     @classmethod
     def from_quat(cls, q_wxyz, *, scalar_first: bool = False) -> Rotation:
         _scalar_first(scalar_first)
-        w, x, y, z = (float(c) for c in q_wxyz)
+        w, x, y, z = np.asarray(q_wxyz, dtype=float).tolist()  # the floats float(c) gives
         return cls(_normalize([x, y, z, w]))
 
     @classmethod
@@ -90,7 +90,7 @@ class Rotation:
 
     @classmethod
     def from_rotvec(cls, rotvec) -> Rotation:
-        v = [float(c) for c in np.asarray(rotvec, dtype=float)]
+        v = np.asarray(rotvec, dtype=float).tolist()
         angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
         if angle <= 1e-3:  # scipy's small-angle series
             angle2 = angle * angle

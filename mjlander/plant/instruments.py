@@ -232,7 +232,9 @@ class Imu(_Instrument):
             self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
         else:
             interval = t - prev[0]
-            f_pci = (v - prev[1]) / interval - 0.5 * (g + prev[2])
+            # (v - v0) / dt - (g + g0) / 2, elementwise in floats as numpy computes it
+            f_pci = np.array([(a - a0) / interval - 0.5 * (b + b0) for a, a0, b, b0 in
+                              zip(v.tolist(), prev[1].tolist(), g.tolist(), prev[2].tolist())])
             turn = (prev[3].inv() * att).as_rotvec()  # the attitude increment over the interval
             mid = prev[3] * Rotation.from_rotvec(turn * 0.5)  # Slerp
             f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
