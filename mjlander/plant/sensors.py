@@ -33,6 +33,16 @@ from mjlander.registry import SENSOR_MODELS
 from mjlander.rotations import Rotation
 
 
+def _kinds(spec) -> dict:
+    """The instruments' classes by table: `mjlander.plant.instruments.KINDS`, and the camera's
+    with a camera on board (its module, and the renderer, imported only then)."""
+    if not spec.camera.enabled:
+        return instruments.KINDS
+    from mjlander.plant.camera import Camera
+
+    return {**instruments.KINDS, "camera": Camera}
+
+
 class IdealSensors:
     """The true state (the rate NaN without a rate gyro), and the instruments' readings."""
 
@@ -41,19 +51,21 @@ class IdealSensors:
         self.rng = rng
         # the instruments' own generators are spawned only when one is on board (spawning leaves
         # this generator's stream alone either way)
-        self.instruments = instruments.Suite(spec, rng) if spec.instruments() else None
+        self.instruments = (instruments.Suite(spec, rng, _kinds(spec)) if spec.instruments()
+                            else None)
 
     def read(self, physics) -> SensorPacket:
         st = physics.state()
         return self.packet(physics, st.t_s, st.r_pci_m, st.v_pci_mps, st.q_pci_wxyz,
-                           st.omega_body_radps, st.mass_kg)
+                           st.omega_body_radps, st.mass_kg, st)
 
     def packet(self, physics, t_s, r_pci_m, v_pci_mps, q_pci_wxyz, omega_body_radps,
-               mass_kg) -> SensorPacket:
-        """A packet from (possibly corrupted) readings, the rate withheld without a rate gyro."""
+               mass_kg, state=None) -> SensorPacket:
+        """A packet from (possibly corrupted) readings, the rate withheld without a rate gyro
+        (``state``: the true `Physics.state` now, handed to the instruments)."""
         if not self.spec.angular_rate:
             omega_body_radps = np.full(3, np.nan)
-        readings = self.instruments.read(physics) if self.instruments is not None else {}
+        readings = self.instruments.read(physics, state) if self.instruments is not None else {}
         return SensorPacket(
             t_s=t_s, r_pci_m=r_pci_m, v_pci_mps=v_pci_mps, q_pci_wxyz=q_pci_wxyz,
             omega_body_radps=omega_body_radps, mass_kg=mass_kg,
@@ -81,7 +93,7 @@ class GaussianSensors(IdealSensors):
         dq = self.attitude_error * Rotation.from_rotvec(s.attitude_sigma_rad * noise[2])
         q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True) * dq).as_quat(scalar_first=True)
         w = st.omega_body_radps + s.rate_sigma_radps * noise[3]
-        return self.packet(physics, st.t_s, r, v, q, w, st.mass_kg)
+        return self.packet(physics, st.t_s, r, v, q, w, st.mass_kg, st)
 
 
 class SuiteSensors(IdealSensors):
@@ -97,7 +109,7 @@ class SuiteSensors(IdealSensors):
         st = physics.state()
         nan3 = np.full(3, np.nan)
         packet = self.packet(physics, st.t_s, nan3, nan3.copy(), np.full(4, np.nan), nan3.copy(),
-                             st.mass_kg)
+                             st.mass_kg, st)
         if self.handed_over:
             return packet
         self.handed_over = True
