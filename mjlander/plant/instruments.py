@@ -80,21 +80,28 @@ def lidar_directions(spec) -> np.ndarray:
 
 class _Errors:
     """Per-channel error model: (1 + scale) x + bias + walk + noise, clipped to the saturation;
-    scale and bias drawn once, the walk advanced by sigma sqrt(dt) per sample."""
+    scale and bias drawn once, the walk advanced by sigma sqrt(dt) per sample. A few channels
+    each (3 or 4): the arithmetic is done in floats, in numpy's order, without numpy's per-call
+    cost."""
 
     def __init__(self, rng: np.random.Generator, n: int, noise, bias, walk, scale, saturation=0.0):
         self.rng, self.n = rng, n
         self.noise, self.walk_sigma, self.saturation = noise, walk, saturation
-        self.scale = scale * rng.normal(size=n)
-        self.bias = bias * rng.normal(size=n)
-        self.walk = np.zeros(n)
+        self.gain = (1.0 + scale * rng.normal(size=n)).tolist()
+        self.bias = (bias * rng.normal(size=n)).tolist()
+        self.walk = [0.0] * n
 
     def apply(self, truth: np.ndarray, dt_s: float, advance: bool = True) -> np.ndarray:
         """A reading of truth after dt_s (advance false: the same walk, fresh noise)."""
-        draws = self.rng.normal(size=(2, self.n))  # always drawn: the stream does not depend on use
+        # always drawn: the stream does not depend on use (standard_normal: normal's numbers
+        # without its loc and scale arguments' handling)
+        step, white = self.rng.standard_normal((2, self.n)).tolist()
         if advance:
-            self.walk += self.walk_sigma * math.sqrt(max(dt_s, 0.0)) * draws[0]
-        out = (1.0 + self.scale) * truth + self.bias + self.walk + self.noise * draws[1]
+            s = self.walk_sigma * math.sqrt(max(dt_s, 0.0))
+            self.walk = [w + s * d for w, d in zip(self.walk, step)]
+        noise = self.noise
+        out = np.array([g * x + b + w + noise * d for g, x, b, w, d in
+                        zip(self.gain, np.asarray(truth, float).tolist(), self.bias, self.walk, white)])
         if self.saturation > 0.0:
             out = np.clip(out, -self.saturation, self.saturation)
         return out
@@ -112,23 +119,49 @@ class _Instrument:
         self.queue: list[tuple[float, object]] = []
         self.position_body = np.asarray(getattr(spec, "position_body_m", (0.0, 0.0, 0.0)), float)
 
-    def tick(self, physics, t_s: float):
-        """The reading delivered at this tick (None: none due), sampling first if one is due."""
+    def tick(self, physics, t_s: float, now: Now | None = None):
+        """The reading delivered at this tick (None: none due), sampling first if one is due
+        (``now``: the tick's state and pose, shared with the other instruments)."""
         if t_s >= self.next_sample_s - _EPS_S:
             dt = 0.0 if self.last_sample_s is None else t_s - self.last_sample_s
-            reading = self.sample(physics, t_s, dt)
+            reading = self.sample(physics, t_s, dt, now or Now(physics))
             self.last_sample_s = t_s
             self.next_sample_s = t_s + self.spec.period_s
             if reading is not None:
                 self.queue.append((t_s + self.spec.latency_s, reading))
-        due = [r for when, r in self.queue if when <= t_s + _EPS_S]
+        # the queue is in delivery order (samples in time order, one latency): the due lead it
+        due = 0
+        while due < len(self.queue) and self.queue[due][0] <= t_s + _EPS_S:
+            due += 1
         if not due:
             return None
-        self.queue = [(when, r) for when, r in self.queue if when > t_s + _EPS_S]
-        return due[-1]
+        reading = self.queue[due - 1][1]
+        del self.queue[:due]
+        return reading
 
-    def sample(self, physics, t_s: float, dt_s: float):
+    def sample(self, physics, t_s: float, dt_s: float, now: Now | None = None):
         raise NotImplementedError
+
+
+class Now:
+    """The plant at one control tick, its state (`Physics.state`) and pose (`_pose`) each taken
+    once, at the first instrument that reads it: the instruments read the same data, unchanged
+    within a tick, and none changes what it is handed."""
+
+    __slots__ = ("physics", "_state", "_pose")
+
+    def __init__(self, physics, state=None):
+        self.physics, self._state, self._pose = physics, state, None
+
+    def state(self):
+        if self._state is None:
+            self._state = self.physics.state()
+        return self._state
+
+    def pose(self):
+        if self._pose is None:
+            self._pose = _pose(self.physics)
+        return self._pose
 
 
 def _pose(physics):
@@ -141,23 +174,30 @@ def _pose(physics):
             d.qvel[da + 3:da + 6].copy())
 
 
-def _ground_groups() -> np.ndarray:
-    groups = np.zeros(6, np.uint8)
-    groups[GROUND_GROUP] = 1
-    return groups
+_GROUND_GROUPS = np.zeros(6, np.uint8)  # mj_multiRay's geom-group mask: the ground's group only
+_GROUND_GROUPS[GROUND_GROUP] = 1
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors with numpy.cross's arithmetic (each product rounded, then their
+    difference), in floats: numpy.cross's own set-up costs ten times the products."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def ray_ranges_m(physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
                  max_range_m: float) -> np.ndarray:
     """Range along each unit direction to the first ground geometry (NaN: none within the maximum
-    range), one mj_multiRay call."""
+    range), one mj_multiRay call against the ground's geom group, the lander's root body excluded."""
     n = len(directions_pcpf)
     geomid = np.empty(n, np.int32)
     dist = np.empty(n)
     mujoco.mj_multiRay(physics.model, physics.data, np.asarray(origin_pcpf_m, float),
-                       np.ascontiguousarray(directions_pcpf, float).ravel(), _ground_groups(), 1,
+                       np.ascontiguousarray(directions_pcpf, float).ravel(), _GROUND_GROUPS, 1,
                        physics.index.root, geomid, dist, None, n, max_range_m)
-    return np.where((dist >= 0.0) & (dist <= max_range_m), dist, np.nan)
+    dist[(dist < 0.0) | (dist > max_range_m)] = np.nan
+    return dist
 
 
 class Imu(_Instrument):
@@ -171,30 +211,35 @@ class Imu(_Instrument):
         self.gyro = _Errors(rng, 3, s.gyro_noise_radps, s.gyro_bias_radps,
                             s.gyro_random_walk_radpsprts, s.gyro_scale_factor, s.gyro_max_radps)
         self.previous = None  # (t, v_I of the mount point, g, attitude) at the last sample
+        self._r_pcpf, self._g_pcpf = np.empty((1, 3)), np.empty((1, 3))  # the field's arguments
 
-    def truth(self, physics):
+    def truth(self, physics, now: Now | None = None):
         """(t, inertial velocity of the mount point pci, injected gravity pci, attitude, inertial
         rate body) now."""
-        st = physics.state()
+        st = (now or Now(physics)).state()
         att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
-        v_point = st.v_pci_mps + att.apply(np.cross(st.omega_body_radps, self.position_body))
+        v_point = st.v_pci_mps + att.apply(_cross(st.omega_body_radps, self.position_body))
         to_pci = physics.pcpf_to_pci()
-        g = to_pci @ physics.gravity.acceleration(to_pci.T @ st.r_pci_m)
-        return st.t_s, v_point, np.asarray(g, float).reshape(3), att, st.omega_body_radps
+        self._r_pcpf[0] = to_pci.T @ st.r_pci_m
+        g = to_pci @ physics.gravity.acceleration_into(self._r_pcpf, self._g_pcpf)[0]
+        return st.t_s, v_point, g, att, st.omega_body_radps
 
-    def sample(self, physics, t_s, dt_s):
-        t, v, g, att, omega = self.truth(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        t, v, g, att, omega = self.truth(physics, now)
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
             f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
             self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
         else:
             interval = t - prev[0]
-            f_pci = (v - prev[1]) / interval - 0.5 * (g + prev[2])
-            mid = prev[3] * Rotation.from_rotvec((prev[3].inv() * att).as_rotvec() * 0.5)  # Slerp
+            # (v - v0) / dt - (g + g0) / 2, elementwise in floats as numpy computes it
+            f_pci = np.array([(a - a0) / interval - 0.5 * (b + b0) for a, a0, b, b0 in
+                              zip(v.tolist(), prev[1].tolist(), g.tolist(), prev[2].tolist())])
+            turn = (prev[3].inv() * att).as_rotvec()  # the attitude increment over the interval
+            mid = prev[3] * Rotation.from_rotvec(turn * 0.5)  # Slerp
             f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
             # the increment's errors are those of its mean rate, times the interval
-            dtheta = self.gyro.apply((prev[3].inv() * att).as_rotvec() / interval, interval) * interval
+            dtheta = self.gyro.apply(turn / interval, interval) * interval
         w = self.gyro.apply(omega, dt_s, advance=False)
         return ImuReading(t_s, interval, f_body, w, dtheta)
 
@@ -210,11 +255,13 @@ class StarTracker(_Instrument):
         self.sigma = np.array([spec.cross_boresight_noise_rad, spec.cross_boresight_noise_rad,
                                spec.about_boresight_noise_rad])
 
-    def sample(self, physics, t_s, dt_s):
-        st = physics.state()
-        draws = self.rng.normal(size=(2, 3))
+    def sample(self, physics, t_s, dt_s, now=None):
+        st = (now or Now(physics)).state()
+        draws = self.rng.standard_normal((2, 3))  # normal's numbers, as _Errors draws them
         self.walk += self.spec.random_walk_radprts * math.sqrt(dt_s) * draws[0]
-        if self.spec.max_rate_radps > 0.0 and np.linalg.norm(st.omega_body_radps) > self.spec.max_rate_radps:
+        w = st.omega_body_radps
+        # |w| as numpy.linalg.norm computes it (the square root of the dot product)
+        if self.spec.max_rate_radps > 0.0 and math.sqrt(w.dot(w)) > self.spec.max_rate_radps:
             return None  # the star images smear: no fix
         error_body = self.axes @ (self.bias + self.walk + self.sigma * draws[1])
         q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
@@ -231,8 +278,8 @@ class Altimeter(_Instrument):
         self.errors = _Errors(rng, 1, spec.noise_m, spec.bias_m, spec.random_walk_mprts,
                               spec.scale_factor)
 
-    def sample(self, physics, t_s, dt_s):
-        x, rot, _, _ = _pose(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        x, rot, _, _ = (now or Now(physics)).pose()
         rho = ray_ranges_m(physics, x + rot @ self.position_body, (rot @ self.boresight)[None],
                            self.spec.max_range_m)
         measured = float(self.errors.apply(rho, dt_s)[0])
@@ -253,11 +300,11 @@ class Velocimeter(_Instrument):
                                 spec.max_speed_mps)
         self.range = _Errors(rng, n, spec.range_noise_m, 0.0, 0.0, 0.0)
 
-    def sample(self, physics, t_s, dt_s):
-        x, rot, v, w_rel = _pose(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        x, rot, v, w_rel = (now or Now(physics)).pose()
         beams = self.beams @ rot.T
         rho = ray_ranges_m(physics, x + rot @ self.position_body, beams, self.spec.max_range_m)
-        v_point = v + rot @ np.cross(w_rel, self.position_body)
+        v_point = v + rot @ _cross(w_rel, self.position_body)
         los = self.velocity.apply(beams @ v_point, dt_s)
         ranges = self.range.apply(rho, dt_s)
         lost = np.isnan(rho) | (self.rng.random(len(rho)) < self.spec.dropout_probability)
@@ -273,12 +320,12 @@ class Lidar(_Instrument):
         self.directions = lidar_directions(spec)
         self._flat = self.directions.reshape(-1, 3)
 
-    def sample(self, physics, t_s, dt_s):
-        x, rot, _, _ = _pose(physics)
+    def sample(self, physics, t_s, dt_s, now=None):
+        x, rot, _, _ = (now or Now(physics)).pose()
         rho = ray_ranges_m(physics, x + rot @ self.position_body, self._flat @ rot.T,
                            self.spec.max_range_m)
         n = len(rho)
-        rho = rho + self.spec.noise_m * self.rng.normal(size=n)
+        rho += self.spec.noise_m * self.rng.standard_normal(n)
         rho[self.rng.random(n) < self.spec.dropout_probability] = np.nan
         return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols),
                             self.position_body.copy(), self.directions)
@@ -291,14 +338,17 @@ KINDS = {"imu": Imu, "star_tracker": StarTracker, "altimeter": Altimeter,
 class Suite:
     """The instruments a scenario puts on board, read together at each tick."""
 
-    def __init__(self, spec: Sensors, rng: np.random.Generator):
+    def __init__(self, spec: Sensors, rng: np.random.Generator, kinds=KINDS):
+        """``kinds``: table name -> class; the camera's (`mjlander.plant.camera.Camera`) is added
+        by the sensor model when one is on board, so that the renderer is imported only then."""
         rngs = dict(zip(INSTRUMENTS, rng.spawn(len(INSTRUMENTS))))
-        self.instruments = [KINDS[name](s, rngs[name]) for name, s in spec.instruments().items()]
+        self.instruments = [kinds[name](s, rngs[name]) for name, s in spec.instruments().items()]
 
     def __bool__(self) -> bool:
         return bool(self.instruments)
 
-    def read(self, physics) -> dict:
-        """Packet field -> the reading delivered at this tick, or None."""
-        t = float(physics.data.time)
-        return {inst.field: inst.tick(physics, t) for inst in self.instruments}
+    def read(self, physics, state=None) -> dict:
+        """Packet field -> the reading delivered at this tick, or None (``state``: the plant's
+        `Physics.state` now, if the caller has it)."""
+        t, now = float(physics.data.time), Now(physics, state)
+        return {inst.field: inst.tick(physics, t, now) for inst in self.instruments}
