@@ -4,7 +4,12 @@
 Crassidis, *Fundamentals of Spacecraft Attitude Determination and Control*, 2014, Sec. 6.2; the
 error state of Sola, *Quaternion kinematics for the error-state Kalman filter*, 2017, Sec. 5):
 nominal state r_pci, v_pci, q_pci<-body, gyro bias, accelerometer bias; error state (dr, dv,
-dtheta, db_g, db_a), 15 numbers, dtheta a small rotation in body axes (q = q_hat x exp(dtheta)).
+dtheta, db_g, db_a), 15 numbers, dtheta a small rotation in body axes (q = q_hat x exp(dtheta)),
+dr a change of radius plus an arc about the planet's centre (r = r_hat (+) dr, `position_plus`:
+a horizontal error keeps the radius, where a Cartesian one would raise it by the chord's sag).
+Horizontal position is by default a consider (Schmidt) state: no fix's gain moves it (these
+instruments do not observe it above what the filter leaves unmodelled), and the Joseph form
+keeps P right for that gain.
 It propagates on each IMU sample (mean specific force and attitude increment over the
 sample's interval)
 through a point-mass gravity field (``PlanetInfo.mu_m3ps2``), and updates on the star tracker
