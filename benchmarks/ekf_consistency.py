@@ -3,16 +3,21 @@ of `navigated`) over seeded runs: its NEES against the truth and its NIS at each
 chi-square bounds (Bar-Shalom, Li & Kirubarajan 2001, Sec. 5.4: the average NEES of N runs times N
 is chi-square with N n degrees of freedom).
 
-The case: hover50 flown by ``navigated`` around its own stack (``hover_descent``, its parameters),
-on the raw sensor suite of ``pontani2023_suite`` (IMU every tick, star tracker, laser altimeter,
-Doppler velocimeter; the state withheld, a navigation fix handed over at the first tick). The
-runs differ by their seed (the sensors' noise and biases, the handover's error). At every control
-tick the filter's position, velocity and attitude (its time is the tick's: IMU period and latency
-0) are compared with the plant's state at that tick; the attitude error is the filter's own,
-log(q_hat^-1 q_true). NEES over those nine components with P's 9 x 9 block; NIS as the filter
-records it at each update (``last_nis``).
+The case: by default hover50 flown by ``navigated`` around its own stack (``hover_descent``, its
+parameters), on the raw sensor suite of ``pontani2023_suite`` (IMU every tick, star tracker, laser
+altimeter, Doppler velocimeter; the state withheld, a navigation fix handed over at the first
+tick), the altimeter and velocimeter on the engine's axis; or (``--scenario``) a shipped scenario
+that flies ``navigated``, as shipped (its nominal initial state). The runs differ by their seed
+(the sensors' noise and biases, the handover's error). At every control tick the filter's
+position, velocity and attitude (its time is the tick's: IMU period and latency 0) are compared
+with the plant's state at that tick, as the filter's own error state: r = r_hat (+) dr (radius
+and arc, `position_minus`), v = v_hat + dv, q = q_hat exp(dtheta). NEES over those nine
+components with P's 9 x 9 block, each block of three, the position's radial and horizontal parts,
+and the position as the Cartesian difference r_hat - r (which carries the chord's sag
+|e_h|^2 / 2|r| of a horizontal error e_h: no radial error); NIS as the filter records it at each
+update (``last_nis``).
 
-    python benchmarks/ekf_consistency.py [--runs 50] [--jobs 2] [--duration S]
+    python benchmarks/ekf_consistency.py [--scenario NAME] [--runs 50] [--jobs 2] [--duration S]
 
 Prints, over the ticks the filter was running in every run: the share of ticks whose average NEES
 lies within its two-sided 95 % bounds (a consistent filter: about 95 %), the average NEES over all
@@ -34,34 +39,54 @@ N_STATE = 9  # position, velocity, attitude
 NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": 4}  # the velocimeter's: its beams that return
 
 
-def case(duration_s: float | None):
+def case(name: str | None, duration_s: float | None):
+    """The scenario flown: ``name`` as shipped (its controller must be ``navigated``), or by
+    default hover50 around its own stack on pontani2023_suite's instruments, the altimeter and
+    the velocimeter on the engine's axis."""
     from mjlander import scenario
 
-    hover, suite = scenario.load("hover50"), scenario.load("pontani2023_suite")
+    if name is not None:
+        sc = scenario.load(name)
+        if sc.controller.name != "navigated":
+            raise SystemExit(f"ekf_consistency: scenario '{name}' does not fly navigated")
+        return sc.with_duration(duration_s)
+    hover, sensors = scenario.load("hover50"), scenario.load("pontani2023_suite").sensors
+    down = (-1.0, 0.0, 0.0)  # the engine's axis, nadir in a hover
+    sensors = dataclasses.replace(
+        sensors, altimeter=dataclasses.replace(sensors.altimeter, boresight_body=down),
+        velocimeter=dataclasses.replace(sensors.velocimeter, boresight_body=down))
     controller = dataclasses.replace(hover.controller, name="navigated", params={
         "stack": hover.controller.name, "stack_params": dict(hover.controller.params)})
-    return hover.with_overrides(sensors=suite.sensors, controller=controller).with_duration(
-        duration_s)
+    return hover.with_overrides(sensors=sensors, controller=controller).with_duration(duration_s)
 
 
 BLOCKS = {"position": slice(0, 3), "velocity": slice(3, 6), "attitude": slice(6, 9)}
+ROWS = [("all nine", 9), ("position", 3), ("velocity", 3), ("attitude", 3),
+        ("position: radial", 1), ("position: horizontal", 2), ("position, Cartesian r_hat - r", 3)]
 
 
-def _nees(e: np.ndarray, P: np.ndarray) -> list[float]:
-    """The NEES of the nine components, then of each block of three on its own."""
-    return [float(e @ np.linalg.solve(P, e))] + [
-        float(e[b] @ np.linalg.solve(P[b, b], e[b])) for b in BLOCKS.values()]
+def _nees(e: np.ndarray, P: np.ndarray, u: np.ndarray, e_cartesian: np.ndarray) -> list[float]:
+    """The NEES of `ROWS`: the nine components, each block of three, the position's radial
+    component (along the estimate's unit u) and its horizontal rest, and the position error as
+    the Cartesian difference."""
+    Pr = P[:3, :3]
+    basis = np.linalg.svd(np.eye(3) - np.outer(u, u))[0][:, :2]  # two horizontal unit vectors
+    eh, Ph = basis.T @ e[:3], basis.T @ Pr @ basis
+    return ([float(e @ np.linalg.solve(P, e))]
+            + [float(e[b] @ np.linalg.solve(P[b, b], e[b])) for b in BLOCKS.values()]
+            + [float(e[:3] @ u) ** 2 / float(u @ Pr @ u), float(eh @ np.linalg.solve(Ph, eh)),
+               float(e_cartesian @ np.linalg.solve(Pr, e_cartesian))])
 
 
-def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str]:
+def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str]:
     """(tick times, NEES per tick (the nine, then each block), NIS lists per fix, outcome) of one
     seeded run."""
     from mjlander.sim import Simulation
     from mjlander_controllers.frames import quat_mul
-    from mjlander_controllers.navigation import _log_quat, _quat_conj
+    from mjlander_controllers.navigation import _log_quat, _quat_conj, position_minus
 
-    seed, duration_s = args
-    sim = Simulation(case(duration_s), seed=seed)
+    seed, name, duration_s = args
+    sim = Simulation(case(name, duration_s), seed=seed)
     packet = sim.reset()
     ctrl = sim.controller
     ctrl.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
@@ -71,10 +96,12 @@ def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dic
         f = ctrl.filter
         if f.ready and abs(f.t_s - sim.t_s) < 1e-9:
             truth = sim.physics.state()
-            e = np.concatenate([f.r - truth.r_pci_m, f.v - truth.v_pci_mps,
+            # the filter's own error state: r = r_hat (+) dr, v = v_hat + dv, q = q_hat exp(dtheta)
+            e = np.concatenate([position_minus(truth.r_pci_m, f.r), truth.v_pci_mps - f.v,
                                 _log_quat(quat_mul(_quat_conj(f.q), truth.q_pci_wxyz))])
             times.append(round(sim.t_s, 9))
-            nees.append(_nees(e, f.P[:N_STATE, :N_STATE]))
+            nees.append(_nees(e, f.P[:N_STATE, :N_STATE], f.r / np.linalg.norm(f.r),
+                              f.r - truth.r_pci_m))
             for name, value in f.last_nis.items():
                 nis[name].append(value)
             f.last_nis.clear()
@@ -84,23 +111,25 @@ def one_run(args: tuple[int, float | None]) -> tuple[np.ndarray, np.ndarray, dic
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
+    ap.add_argument("--scenario", help="a shipped scenario flown by navigated (default: hover50 "
+                    "around hover_descent on pontani2023_suite's instruments)")
     ap.add_argument("--runs", type=int, default=50)
     ap.add_argument("--jobs", type=int, default=os.cpu_count())
     ap.add_argument("--duration", type=float, help="stop each run after S simulated seconds")
     args = ap.parse_args()
     with ProcessPoolExecutor(args.jobs) as pool:
-        runs = list(pool.map(one_run, [(k, args.duration) for k in range(args.runs)]))
+        runs = list(pool.map(one_run, [(k, args.scenario, args.duration) for k in range(args.runs)]))
     outcomes = [r[3] for r in runs]
     common = sorted(set.intersection(*(set(r[0].tolist()) for r in runs)))
     table = np.array([[dict(zip(r[0].tolist(), r[1].tolist()))[t] for t in common] for r in runs])
     mean = table.mean(axis=0)  # (ticks, 1 + blocks): the average over the runs
     n = args.runs
-    print(f"{n} runs of hover50 on the raw suite through navigated(hover_descent), "
+    print(f"{n} runs of {args.scenario or 'hover50 on the raw suite through navigated(hover_descent)'}, "
           f"{len(common)} ticks in every run; outcomes "
           + ", ".join(f"{o} {outcomes.count(o)}" for o in sorted(set(outcomes))))
     print("| NEES of | dof | average | 95 % bounds of a tick's average | ticks within | by quarter |")
     print("|---|---:|---:|---|---:|---|")
-    for k, (name, dof) in enumerate([("all nine", N_STATE)] + [(b, 3) for b in BLOCKS]):
+    for k, (name, dof) in enumerate(ROWS):
         lo, hi = chi2.ppf([0.025, 0.975], dof * n) / n
         col = mean[:, k]
         quarters = ", ".join(f"{q.mean():.2f}" for q in np.array_split(col, 4))
