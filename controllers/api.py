@@ -107,6 +107,13 @@ class VehicleInfo:
             ``velocimeter``, ``lidar``), each its scenario table ``[sensors.<name>]`` (key ->
             value: rate, latency, mounting, the error model's 1-sigma levels): the datasheet flight
             software is configured from. Empty: none.
+        hull_clearance_m: height of the lowest point of the vehicle's other collision geometry
+            over the plane of the pads' lowest points, along body x, struts extended [m]: the
+            tallest obstacle the hull clears (0: not known).
+        tip_over_rad: static tip-over angle: the slope at which the centre of mass stands over the
+            line between two neighbouring pads, atan(d / h), d the shortest distance from the
+            thrust axis to a side of the pads' polygon and h the centre of mass's height over the
+            pads' lowest points, struts extended [rad] (0: not known).
     """
 
     name: str
@@ -125,6 +132,8 @@ class VehicleInfo:
     despin_torque_Nm: float = 0.0
     target: TargetInfo | None = None
     instruments: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    hull_clearance_m: float = 0.0
+    tip_over_rad: float = 0.0
 
     def jet_torque_axes(self) -> np.ndarray:
         """(n_jets, 3) torque per newton of each jet about the centre of mass, body frame [m]:

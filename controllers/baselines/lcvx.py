@@ -240,6 +240,11 @@ class Lcvx(TerminalDescent):
             return None, max(t_go, 0.0)
         return self.solution.accel_at(t_s - self.t_plan), t_go
 
+    def retarget(self, east_m, north_m, ground_m):
+        """A new aim point: re-solved at the next tick (over the plan's remaining time first)."""
+        super().retarget(east_m, north_m, ground_m)
+        self.t_tried -= self.resolve_period
+
     def _resolve(self, t_s, r, v, g, mass_kg):
         first, self.t_tried = self.t_tried == -math.inf, t_s
         t_go = self.t_f_abs - t_s

@@ -22,7 +22,9 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 from mjlander_controllers.frames import aim_site_rad, enu_basis
+from mjlander_controllers.hazard import HazardSettings
 
+from .divert import Divert
 from .tracking import ThrustTracker
 
 
@@ -36,7 +38,9 @@ class TerminalDescent:
                  gate_height_m: float = 10.0, touchdown_speed_mps: float = 0.7,
                  terminal_time_s: float = 2.0, terminal_gain_per_s: float = 1.0,
                  natural_frequency_radps: float = 2.0, damping_ratio: float = 1.0,
-                 min_on_time_s: float = 0.02, max_misalignment_deg: float = 20.0):
+                 min_on_time_s: float = 0.02, max_misalignment_deg: float = 20.0,
+                 hazard: dict | None = None):
+        self.hazard = None if hazard is None else HazardSettings.from_params(dict(hazard))
         self.target_deg = (target_latitude_deg, target_longitude_deg)  # None: VehicleInfo.target
         if gate_height_m <= 0.0 or touchdown_speed_mps <= 0.0 or terminal_time_s < 0.0:
             raise ValueError("gate_height_m and touchdown_speed_mps must be > 0, terminal_time_s >= 0")
@@ -59,14 +63,31 @@ class TerminalDescent:
         self.aim_v = np.array([0.0, 0.0, -self.v_td])
         self.terminal = False
         self.cut = False
+        self.ground_m = 0.0  # the ground's height at the aim point over the site's sphere [m]
+        self.t_go = math.inf  # the law's last time to go [s]
+        self.divert = None if self.hazard is None else Divert(self.hazard, vehicle)
 
-    def _navigate(self, t_s: float, s: SensorPacket):
-        """Site position in pci now, ENU rows there, and the state relative to the ground."""
+    def _site_frame(self, t_s: float):
+        """ENU rows at the site and the site's pci position at time t_s."""
         w = self.vehicle.planet.rotation_radps
         c, sn = math.cos(w * t_s), math.sin(w * t_s)
         site = np.array([c * self.site_pcpf[0] - sn * self.site_pcpf[1],
                          sn * self.site_pcpf[0] + c * self.site_pcpf[1], self.site_pcpf[2]])
-        E = enu_basis(site)
+        return enu_basis(site), site
+
+    def _to_site(self, t_s: float, points_pci: np.ndarray) -> np.ndarray:
+        E, site = self._site_frame(t_s)
+        return (points_pci - site) @ E.T
+
+    def retarget(self, east_m: float, north_m: float, ground_m: float) -> None:
+        """Aim at a new point of the site frame: the CoM at the gate over ground at ground_m."""
+        self.ground_m = float(ground_m)
+        self.aim_r = np.array([east_m, north_m, self.ground_m + self.pad_depth + self.gate])
+
+    def _navigate(self, t_s: float, s: SensorPacket):
+        """Site position in pci now, ENU rows there, and the state relative to the ground."""
+        w = self.vehicle.planet.rotation_radps
+        E, site = self._site_frame(t_s)
         v_ground = s.v_pci_mps - np.cross([0.0, 0.0, w], s.r_pci_m)
         # the site's up is the local vertical; heights are along it (flat-planet model)
         return E, E @ (s.r_pci_m - site), E @ v_ground
@@ -74,13 +95,23 @@ class TerminalDescent:
     def step(self, t_s: float, s: SensorPacket) -> ActuatorCommand:
         if self.cut or any(s.pad_contact):
             self.cut = True
-            return self.tracker.off()
+            cmd = self.tracker.off()
+            if self.divert is not None:
+                cmd.telemetry.update(self.divert.telemetry())
+            return cmd
         E, r, v = self._navigate(t_s, s)
         g = self.vehicle.planet.mu_m3ps2 / float(s.r_pci_m @ s.r_pci_m)
+        if self.divert is not None and not self.terminal:
+            choice = self.divert.update(t_s, s, self._to_site, float(r[2] - self.pad_depth),
+                                        self.aim_r[:2], self.t_go, self.tracker.max_accel(s.mass_kg), g)
+            if choice is not None:
+                self.retarget(*choice.xy_m, choice.height_m)
         t_go = 0.0
         if not self.terminal:
             accel, t_go = self.law(t_s, r, v, g, s.mass_kg)
-            self.terminal = t_go <= self.t_terminal or r[2] - self.pad_depth <= self.gate
+            self.t_go = t_go
+            self.terminal = (t_go <= self.t_terminal
+                             or r[2] - self.pad_depth - self.ground_m <= self.gate)
         if self.terminal:  # rate-of-descent hold, horizontal velocity nulled
             accel = np.array([-self.k_terminal * v[0], -self.k_terminal * v[1],
                               g + self.k_terminal * (-self.v_td - v[2])])
@@ -90,6 +121,8 @@ class TerminalDescent:
             accel = accel * (a_max / norm)
         telemetry = {"phase": 2.0 if self.terminal else 1.0, "t_go_s": t_go,
                      "height_m": float(r[2] - self.pad_depth)}
+        if self.divert is not None:
+            telemetry.update(self.divert.telemetry())
         return self.tracker.command(t_s, s, E.T @ accel, telemetry)
 
     def law(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):

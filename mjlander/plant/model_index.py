@@ -4,6 +4,7 @@ name (`ModelIndex`): what the plant looks up in MjModel, so that no readout sear
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 from typing import Any
 
@@ -60,6 +61,8 @@ class ModelIndex:
     site_rot_body: dict[int, np.ndarray]  # engine actuator -> its site axes in body axes
     pad_depth_m: float  # deepest pad point below the CoM, an upper bound on the pads' reach [m]
     bounding_radius_m: float  # see `Physics.bounding_radius_m`
+    hull_clearance_m: float  # `VehicleInfo.hull_clearance_m`
+    tip_over_rad: float  # `VehicleInfo.tip_over_rad`
 
 
 def read_index(m: mujoco.MjModel, ground: Ground, vehicle: str) -> dict[str, Any]:
@@ -131,7 +134,25 @@ def _reference_geometry(m: mujoco.MjModel, root_qpos: int, lander_bodies: list[i
                        for a, s in zip(act_engines, engine_sites)},
         pad_depth_m=float(np.max(np.linalg.norm(pad_points_body, axis=1) + radius)),
         bounding_radius_m=float(max(np.linalg.norm(scratch.geom_xpos[g]) + m.geom_rbound[g]
-                                    for g in touching)) + stroke)
+                                    for g in touching)) + stroke,
+        **_gear_geometry(m, scratch, touching, pad_geoms))
+
+
+def _gear_geometry(m: mujoco.MjModel, scratch: mujoco.MjData, touching: list[int],
+                   pad_geoms: list[int]) -> dict[str, float]:
+    """The hull's clearance over the pads' plane and the static tip-over angle (body x up): a
+    sphere's lowest point is its centre less its radius, any other geom's its centre less its
+    bounding radius (a lower bound on the clearance)."""
+    foot = float(np.min(scratch.geom_xpos[pad_geoms, 0] - m.geom_size[pad_geoms, 0]))
+    sphere = int(mujoco.mjtGeom.mjGEOM_SPHERE)
+    low = [scratch.geom_xpos[g, 0] - (m.geom_size[g, 0] if m.geom_type[g] == sphere else m.geom_rbound[g])
+           for g in touching if g not in pad_geoms]
+    pads = scratch.geom_xpos[pad_geoms][:, 1:]
+    ring = pads[np.argsort(np.arctan2(pads[:, 1], pads[:, 0]))]
+    edges = [(a, b) for a, b in zip(ring, np.roll(ring, -1, axis=0))]
+    d = min(abs(a[0] * b[1] - a[1] * b[0]) / float(np.linalg.norm(b - a)) for a, b in edges)
+    return dict(hull_clearance_m=float(min(low) - foot) if low else 0.0,
+                tip_over_rad=float(math.atan2(d, -foot)) if len(pads) >= 3 else 0.0)
 
 
 def _has(model: mujoco.MjModel, kind: str, name: str) -> bool:

@@ -115,7 +115,8 @@ class Physics(GroundContact, FaultEffects):
             despin_torque_Nm=veh.despin.torque_Nm if ix.act_despin is not None else 0.0,
             target=self._target_info(),
             instruments={name: dataclasses.asdict(spec)
-                         for name, spec in self.config.instruments.items()})
+                         for name, spec in self.config.instruments.items()},
+            hull_clearance_m=ix.hull_clearance_m, tip_over_rad=ix.tip_over_rad)
 
     def _target_info(self) -> TargetInfo | None:
         site = self.config.target

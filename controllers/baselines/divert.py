@@ -1,0 +1,97 @@
+"""The guidance baselines' hazard-detection gate and divert (`mjlander_controllers.hazard`).
+
+Below ``gate_height_m`` over the site the lidar's images go into an elevation map; after
+``images_per_scan`` of them the hazard map is made and a site chosen, and the law is retargeted to
+it (`TerminalDescent.retarget`: the aim point moves over the chosen cell, at the map's ground height
+there). A re-scan below ``rescan_height_m`` adds its images and moves the aim only if the site chosen
+before is no longer safe within the landing margin, or a reachable site costs ``switch_cost``
+less.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mjlander_controllers import hazard as hz
+from mjlander_controllers.api import SensorPacket, VehicleInfo
+
+
+class Divert:
+    """The scan-and-divert state of one run."""
+
+    def __init__(self, settings: hz.HazardSettings, vehicle: VehicleInfo):
+        if "lidar" not in vehicle.instruments:
+            raise ValueError("hazard: the scenario has no [sensors.lidar]")
+        self.s = settings
+        self.vehicle = vehicle
+        self.limits = hz.Limits.of(vehicle, settings)
+        self.map: hz.ElevationMap | None = None
+        self.hmap: hz.HazardMap | None = None
+        self.choice: hz.Choice | None = None
+        self.states: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, r_pci, q) of recent ticks
+        self.scans_due = [settings.gate_height_m] + ([settings.rescan_height_m]
+                                                      if settings.rescan_height_m > 0.0 else [])
+        self.images = 0
+        self.scans = 0
+        self.divert_m = 0.0
+
+    def _state_at(self, t_s: float):
+        t, r, q = min(self.states, key=lambda st: abs(st[0] - t_s))
+        return r, q
+
+    def update(self, t_s: float, s: SensorPacket, to_site, height_m: float, aim_xy: np.ndarray,
+               t_go_s: float, a_max_mps2: float, g_mps2: float) -> hz.Choice | None:
+        """A new site to aim at, or None. ``to_site(t, p_pci) -> (n, 3)`` puts pci points at time t
+        in the site frame; ``height_m`` is the pads' height over the site."""
+        self.states = [st for st in self.states if st[0] > t_s - 2.0] + [
+            (t_s, np.asarray(s.r_pci_m, float), np.asarray(s.q_pci_wxyz, float))]
+        if not self.scans_due or height_m > self.scans_due[0] or s.lidar is None:
+            return None
+        r, q = self._state_at(s.lidar.t_s)
+        points = to_site(s.lidar.t_s, hz.lidar_points(s.lidar, r, q))
+        if self.map is None:
+            sub = to_site(t_s, np.asarray(s.r_pci_m, float)[None])[0, :2]
+            self.map = hz.ElevationMap(sub, self.s.map_half_m, self.s.cell_m)
+        self.map.add(points)
+        self.images += 1
+        if self.images < self.s.images_per_scan * (self.scans + 1):
+            return None
+        self.scans_due.pop(0)
+        self.scans += 1
+        self.hmap = hz.hazard_map(self.map, self.limits, self.s.min_coverage)
+        s_m = hz.margin_score(self.hmap, self.s.cell_m, self.s.landing_margin_m)
+        left = None
+        if self.s.propellant_kg > 0.0:
+            left = self.s.propellant_kg - (self.vehicle.mass0_kg - s.mass_kg) - self.s.propellant_reserve_kg
+        reach = lambda d: hz.reachable(d, t_go_s, a_max_mps2, g_mps2, s.mass_kg,
+                                       self.vehicle.main_exhaust_velocity_mps, left,
+                                       self.s.divert_accel_fraction)
+        choice = hz.choose(self.hmap, s_m, np.zeros(2), aim_xy, reach, self.s.distance_scale_m)
+        kept = self._kept_cost(s_m)
+        if choice is None or choice.cost >= kept - self.s.switch_cost:
+            return None
+        self.choice = choice
+        self.divert_m = float(np.hypot(*choice.xy_m))
+        return choice
+
+    def _kept_cost(self, s_margin: np.ndarray) -> float:
+        """The cost of the site chosen before, on the new map (inf: none, or no longer safe)."""
+        if self.choice is None:
+            return np.inf
+        m = self.map
+        col, row = np.floor((self.choice.xy_m - m.origin) / m.cell).astype(int)
+        s = float(s_margin[row, col])
+        return s + float(np.hypot(*self.choice.xy_m)) / self.s.distance_scale_m if s <= 1.0 else np.inf
+
+    def telemetry(self) -> dict:
+        """Scans, images and divert distance; the chosen site (site frame) once there is one."""
+        out = {"hda_scans": float(self.scans), "hda_images": float(self.images),
+               "hda_divert_m": self.divert_m}
+        if self.choice is not None:
+            c = self.choice
+            out.update(hda_site_east_m=float(c.xy_m[0]), hda_site_north_m=float(c.xy_m[1]),
+                       hda_site_height_m=c.height_m, hda_site_score=c.score,
+                       hda_safe_cells=float(c.safe_cells))
+        return out
