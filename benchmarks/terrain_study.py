@@ -1,14 +1,19 @@
 """The terrain study of reports/terrain.md: pontani2023 and canuto2013 with their papers'
 dispersions, on the smooth sphere and on the planet's terrain (mjlander/plant/planet_terrain.py) at two
-roughness levels and on a 10-degree mean slope.
+roughness levels and on a 10-degree mean slope; and the Peregrine's ZEM/ZEV and LCvx baselines from
+1 km over rough_high and the slope, blind and with hazard detection and avoidance (``_hda``:
+the flash lidar and ``[controller.params.hazard]``, `mjlander_controllers.hazard`).
 
     python benchmarks/terrain_study.py write out/terrain       # the study's scenario files
     python benchmarks/terrain_study.py commands out/terrain    # the campaigns' commands
     python benchmarks/terrain_study.py table out/terrain       # outcomes, pad loads, tilt, rocks
+    python benchmarks/terrain_study.py hda out/terrain         # the Peregrine campaigns, divert, sites
 
 Each study scenario is a shipped scenario's file with a ``[terrain]`` table of kind ``planet``
 appended (the smooth campaigns fly the shipped files); the campaigns run one at a time
 (``nice -n 10 mjlander mc DIR/NAME.toml -n 100 --seed 0 --workers 1 --out DIR/NAME``).
+The Peregrine baselines aim at a ``[target]`` drawn within +/- 0.002 deg (+/- 61 m on the Moon)
+in place of their fixed site, so that the runs sample the terrain.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +67,36 @@ kind = "uniform"
 low = -0.002                     # assumption: +/- 112 m east-west at latitude 18.38 deg
 high = 0.002                     # assumption: see above
 """
+SITES_MOON = """
+[target]
+latitude_deg = 0.0               # assumption: the baselines' site, drawn below
+longitude_deg = 0.0              # assumption: see above
+""" + SITES.replace("+/- 119 m north-south", "+/- 61 m north-south on the Moon").replace(
+    "+/- 112 m east-west at latitude 18.38 deg", "+/- 61 m east-west at the equator")
+HDA = """
+[sensors.lidar]
+enabled = true
+period_s = 0.5                   # assumption: 2 images a second
+position_body_m = [-0.55, 0.0, 0.0]  # assumption: under the hull, on the thrust axis
+boresight_body = [-1.0, 0.0, 0.0]    # assumption: looking down the thrust axis
+rows = 64                        # assumption
+cols = 64                        # assumption
+fov_rad = 0.35                   # assumption: 20 deg square field (21 m across at 60 m)
+max_range_m = 1000.0             # assumption
+noise_m = 0.02                   # assumption: 2 cm 1-sigma range noise per pixel
+
+[controller.params.hazard]
+gate_height_m = 60.0             # assumption: scan at 60 m (0.33-m pixels at nadir)
+images_per_scan = 3              # assumption
+rescan_height_m = 30.0           # assumption: a second look at 30 m (0.16-m pixels)
+propellant_kg = 750.0            # assets/peregrine/vehicle.toml: usable propellant (an assumption there)
+propellant_reserve_kg = 50.0     # assumption
+max_slope_deg = 12.0             # assumption: the gear's design slope (the static tip-over angle is 48.2 deg, VehicleInfo.tip_over_rad)
+"""
 BASES = ("pontani2023", "canuto2013")
+LAWS = ("zem_zev", "lcvx")  # the Peregrine baselines flown with and without hazard avoidance
+PEREGRINE = {f"peregrine_{law}_{level}{hda}": (f"baseline_peregrine_{law}", level, hda)
+             for law in LAWS for level in ("rough_high", "slope10") for hda in ("", "_hda")}
 # name -> (shipped scenario, terrain level, what else is appended); canuto2013 lands within 5 m of
 # its site O, so its "_sites" campaigns also disperse the site to sample the terrain
 STUDY = {**{f"{base}_{level}": (base, level, "") for base in BASES for level in LEVELS},
@@ -69,8 +104,23 @@ STUDY = {**{f"{base}_{level}": (base, level, "") for base in BASES for level in 
             for level in LEVELS if LEVELS[level] is not None}}
 
 
+def peregrine_text(name: str) -> str:
+    """A Peregrine study scenario: the shipped baseline, renamed, its controller's site replaced by
+    the drawn [target], the [terrain] table appended, and the lidar and hazard tables for _hda."""
+    base, level, hda = PEREGRINE[name]
+    craters, rocks, slope = LEVELS[level]
+    text = scenario.scenario_path(base).read_text()
+    text = re.sub(r"target_(latitude|longitude)_deg = .*\n", "", text)
+    text = text.replace(f'name = "{base}"', f'name = "{name}"', 1).replace(
+        "[controller]", SITES_MOON.split("\n[dispersions")[0].strip() + "\n\n[controller]", 1)
+    return (text + TERRAIN.format(craters=craters, rocks=rocks, slope=slope)
+            + SITES_MOON[SITES_MOON.index("\n[dispersions"):] + (HDA if hda else ""))
+
+
 def scenario_text(name: str) -> str:
     """A study scenario: the shipped file, renamed, with its [terrain] table appended."""
+    if name in PEREGRINE:
+        return peregrine_text(name)
     base, level, extra = STUDY[name]
     craters, rocks, slope = LEVELS[level]
     text = scenario.scenario_path(base).read_text()
@@ -79,14 +129,14 @@ def scenario_text(name: str) -> str:
 
 
 def source(folder: Path, name: str) -> str:
-    base, level, _ = STUDY[name]
+    base, level, _ = STUDY.get(name) or PEREGRINE[name]
     return base if LEVELS[level] is None else f"{folder}/{name}.toml"
 
 
 def write(folder: Path) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, (_, level, _) in STUDY.items():
+    for name, (_, level, _) in {**STUDY, **PEREGRINE}.items():
         if LEVELS[level] is not None:
             path = folder / f"{name}.toml"
             path.write_text(scenario_text(name))
@@ -109,10 +159,66 @@ def ground_heights(folder: Path, name: str, runs: list[dict]) -> np.ndarray:
                      for r in runs])
 
 
-def outcome_table(folder: Path) -> str:
+def outcome_table(folder: Path, names=STUDY) -> str:
     """Outcomes per campaign, each rate with its Wilson 95 % interval."""
-    return fault_report.outcomes_table({name: campaign.read_rows(folder / name) for name in STUDY
+    return fault_report.outcomes_table({name: campaign.read_rows(folder / name) for name in names
                                          if (folder / name / "runs.csv").exists()})
+
+
+def _median_max(x) -> str:
+    x = np.asarray(x, float)
+    return f"{np.median(x):.1f} / {x.max():.1f}" if len(x) else "-"
+
+
+def hda_table(folder: Path) -> str:
+    """Per Peregrine campaign: propellant, distance from the drawn target at touchdown, and with
+    hazard avoidance the divert, the touchdown's distance from the chosen site, and how many of
+    the chosen sites are truly safe (`mjlander.analysis.hazard_truth.site_safe`: the terrain's
+    own surface scored with the flight software's limits)."""
+    lines = ["| campaign | runs | landed | propellant, median / max [kg] | from the target, median / "
+             "max [m] | divert, median / max [m] | from the chosen site, median / max [m] | "
+             "sites chosen | truly safe |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for name in PEREGRINE:
+        if not (folder / name / "runs").is_dir():
+            continue
+        runs = reports(folder, name)
+        landed = sum(r["outcome"] == "landed" for r in runs)
+        prop = [r["propellant_used_kg"] for r in runs]
+        miss = [r["touchdown"]["target_error_m"]["surface"] for r in runs if r["touchdown"]]
+        cells = ["-"] * 4
+        if PEREGRINE[name][2]:
+            cells = _site_cells(folder, name, runs)
+        lines.append(f"| {name} | {len(runs)} | {landed} | {_median_max(prop)} | {_median_max(miss)} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _site_cells(folder: Path, name: str, runs: list[dict]) -> list[str]:
+    from mjlander.analysis import hazard_truth as ht
+    from mjlander.plant.config import PlantConfig
+    from mjlander.plant.physics import Physics
+    from mjlander_controllers import hazard as hz
+
+    sc = scenario.load(source(folder, name))
+    ph = Physics(PlantConfig.of(sc))
+    settings = hz.HazardSettings.from_params(dict(sc.controller.params["hazard"]))
+    limits = hz.Limits.of(ph.vehicle_info(), settings)
+    divert, off, safe, chosen = [], [], 0, 0
+    for r in runs:
+        tel = r["gnc"]["telemetry_final"]
+        divert.append(tel.get("hda_divert_m", 0.0))
+        if "hda_site_east_m" not in tel:
+            continue
+        chosen += 1
+        xy = np.array([tel["hda_site_east_m"], tel["hda_site_north_m"]])
+        target = r["target"]  # the drawn site
+        frame = ht.SiteFrame(unit_vector(target["latitude_deg"], target["longitude_deg"]),
+                             ph.planet.radius_m)
+        safe += ht.site_safe(ph.patch.terrain, frame, xy, limits, settings)[0]
+        if r["touchdown"]:
+            e = r["touchdown"]["target_error_m"]
+            off.append(float(np.hypot(e["east"] - xy[0], e["north"] - xy[1])))
+    return [_median_max(divert), _median_max(off), f"{chosen}", f"{safe}"]
 
 
 def touchdown_table(folder: Path) -> str:
@@ -191,7 +297,7 @@ def wall_table(folder: Path) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("what", choices=("write", "commands", "table"))
+    ap.add_argument("what", choices=("write", "commands", "table", "hda"))
     ap.add_argument("folder", type=Path)
     ap.add_argument("-n", type=int, default=100, help="runs per campaign (commands)")
     args = ap.parse_args()
@@ -199,9 +305,11 @@ def main() -> None:
         for p in write(args.folder):
             print(p)
     elif args.what == "commands":
-        for name in STUDY:
+        for name in {**STUDY, **PEREGRINE}:
             print(f"nice -n 10 mjlander mc {source(args.folder, name)} -n {args.n} --seed 0 "
                   f"--workers 1 --out {args.folder}/{name}")
+    elif args.what == "hda":
+        print(outcome_table(args.folder, PEREGRINE) + "\n\n" + hda_table(args.folder))
     else:
         print(outcome_table(args.folder) + "\n\n" + touchdown_table(args.folder) + "\n\n"
               + wall_table(args.folder))

@@ -110,3 +110,21 @@ def roc(heights: np.ndarray, stats: np.ndarray, clear: np.ndarray, min_height_m:
     tall = stats[heights > min_height_m]
     return [(float(t), float(np.mean(tall > t)) if len(tall) else float("nan"),
              float(np.mean(clear > t)) if len(clear) else float("nan")) for t in thresholds]
+
+
+def lidar_image(physics, spec, frame: SiteFrame, xy_m, height_m: float, rng: np.random.Generator):
+    """A lidar image (`mjlander.plant.instruments.Lidar`) taken at t = 0 with the vehicle's centre
+    of mass ``height_m`` over the site-frame point ``xy_m`` (over the sphere), thrust axis up, the
+    planet's patch loaded beneath it: (reading, r_pci, q_pci), pci = pcpf at t = 0."""
+    from mjlander.plant.instruments import Lidar
+    from mjlander.rotations import Rotation
+    import mujoco
+
+    r = frame.radius_m * frame.units(np.asarray(xy_m, float)[None])[0]
+    r = r + height_m * frame.E[2]
+    q = Rotation.from_matrix(np.column_stack([frame.E[2], frame.E[0], frame.E[1]])).as_quat(
+        scalar_first=True)
+    physics.set_state(r, np.zeros(3), q, np.zeros(3))
+    physics.patch.load(r)
+    mujoco.mj_forward(physics.model, physics.data)
+    return Lidar(spec, rng).sample(physics, 0.0, 0.0), r, q

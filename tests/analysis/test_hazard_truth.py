@@ -1,0 +1,81 @@
+"""The hazard-detection chain against the planet terrain's ground truth
+(`mjlander.analysis.hazard_truth`, `benchmarks/hda_checks.py`), at the terrain study's lidar and
+hazard settings (`benchmarks/terrain_study.py`, the ``_hda`` scenarios): the plant's lidar returns
+lie on the true surface; the map's slope on the 10-degree ramps is within 0.5 deg; the rocks taller
+than the hull's clearance are found (recall >= 95 % at the 60-m gate); the sites chosen are safe
+on the true surface."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+
+from mjlander import scenario
+from mjlander.analysis import hazard_truth as ht
+from mjlander.paths import project_root
+from mjlander.plant.config import PlantConfig
+from mjlander.plant.physics import Physics
+from mjlander.scenario.sites import unit_vector
+from mjlander_controllers import hazard as hz
+
+
+def _benchmark(name):
+    spec = importlib.util.spec_from_file_location(name, project_root() / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("terrain")
+    ts = _benchmark("terrain_study")
+    for name in ("peregrine_zem_zev_rough_high_hda", "peregrine_zem_zev_slope10_hda"):
+        (folder / f"{name}.toml").write_text(ts.scenario_text(name))
+    return folder, _benchmark("hda_checks")
+
+
+def test_the_lidar_returns_lie_on_the_true_surface(study):
+    folder, _ = study
+    sc = scenario.load(folder / "peregrine_zem_zev_rough_high_hda.toml")
+    ph = Physics(PlantConfig.of(sc))
+    frame = ht.SiteFrame(unit_vector(0.0, 0.0), ph.planet.radius_m)
+    spec = sc.sensors.instruments()["lidar"]
+    spec = type(spec)(**{**spec.__dict__, "noise_m": 0.0})
+    reading, r, q = ht.lidar_image(ph, spec, frame, np.array([12.0, -30.0]), 30.0, np.random.default_rng(0))
+    p = frame.to_site(hz.lidar_points(reading, r, q))
+    rocks = ht.rocks_site(ph.patch.terrain, frame, np.array([12.0, -30.0]), 16.0)
+    assert len(p) > 2000 and len(rocks) > 50
+    err = p[:, 2] - ht.surface_m(ph.patch.terrain, frame, p[:, :2], rocks)
+    # the heightfield's triangles between its 0.25-m samples of the function; a ray grazing a
+    # rock's edge meets the sphere where the point's own (x, y) is beside it
+    assert np.percentile(np.abs(err), 99) < 0.02
+    assert np.median(np.abs(err)) < 0.002
+
+
+@pytest.mark.slow
+def test_the_slope_on_the_ramps_is_within_half_a_degree(study):
+    folder, bench = study
+    res = bench.study(str(folder / "peregrine_zem_zev_slope10_hda.toml"), [60.0], 4)
+    err = res["heights"][60.0]["slope_err_deg"]
+    assert len(err) > 4000
+    assert np.abs(err).max() <= 0.5
+
+
+@pytest.mark.slow
+def test_rocks_taller_than_the_clearance_are_found_and_chosen_sites_are_safe(study):
+    folder, bench = study
+    res = bench.study(str(folder / "peregrine_zem_zev_rough_high_hda.toml"), [60.0], 20)
+    s = res["heights"][60.0]
+    clearance, threshold = res["clearance_m"], res["limits"].protrusion_m
+    tall = s["heights"] > clearance
+    assert tall.sum() >= 40
+    (_, recall, false_alarms), = ht.roc(s["heights"], s["stats"], s["clear"], clearance,
+                                        np.array([threshold]))
+    assert recall >= 0.95
+    assert false_alarms < 0.01
+    safe = [ok for ok, _ in s["sites"]]
+    assert len(safe) == 20 and np.mean(safe) >= 0.95
