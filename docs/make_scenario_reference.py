@@ -24,6 +24,7 @@ from mjlander.scenario import faults
 from mjlander.scenario import initial
 from mjlander import scenario
 from mjlander.registry import INITIAL_STATES, load_target
+from mjlander_controllers.hazard import HazardSettings
 
 HERE = Path(__file__).resolve().parent
 OUT = HERE / "scenario-keys.md"
@@ -182,6 +183,15 @@ def render() -> str:
               "The landing site the touchdown is measured from (`touchdown.target_error_m` in the "
               "report): `site`, or `latitude_deg` and `longitude_deg`.", ""]
     lines += _table([(f"`{k}`", *v) for k, v in TARGET_KEYS.items()])
+    head, entries = split_docstring(HazardSettings)
+    lines += ["## `controller.params.hazard`", "",
+              _cell(head) + " The guidance baselines' constructors check these keys (an unknown "
+              "one or a bad value is a one-line error naming `hazard.KEY`, exit 2); the chain and "
+              "its cost function: [Hazard detection and avoidance](terrain.md#hazard-detection-"
+              "and-avoidance).", ""]
+    lines += _table([(f"`{f.name}`", type_text(HazardSettings, f), unit(f.name), "",
+                      default_text(f, "controller.params.hazard", HazardSettings), entries[f.name])
+                     for f in dataclasses.fields(HazardSettings)])
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -49,6 +49,7 @@ from pathlib import Path
 import rerun as rr
 
 from mjlander import scenario
+from mjlander.viz import rerun_hazard
 from mjlander.viz.recording import APPLICATION_ID, RerunRecorder
 from mjlander.sim.simulation import Simulation
 
@@ -214,6 +215,26 @@ def record(spec: str, folder: Path) -> tuple[str, dict]:
     return name, report
 
 
+def record_hazard(spec: str, folder: Path) -> tuple[str, dict]:
+    """Fly ``PATH.toml[:SEED]`` (a scenario with ``[controller.params.hazard]``) and write its
+    hazard chain (`mjlander.viz.rerun_hazard`) into NAME_hazard.rrd, one blueprint per view."""
+    path, _, seed = spec.partition(":")
+    sc = scenario.load(path)
+    sim = Simulation(sc, seed=int(seed or 0))
+    report = sim.run().report
+    name = f"{sc.name}_hazard"
+    stream = rr.RecordingStream(APPLICATION_ID)
+    stream.set_log_time_enabled(False)
+    stream.save(folder / f"{name}.rrd")
+    rerun_hazard.log_chain(stream, sim.controller.divert)
+    stream.flush()
+    stream.disconnect()
+    for view in rerun_hazard.VIEWS:
+        rerun_hazard.blueprint(view).save(APPLICATION_ID, folder / f"{name}_{view}.rbl")
+    report["tabs"] = list(rerun_hazard.VIEWS)
+    return name, report
+
+
 def viewer_url(viewer: str, files: str, name: str, tab: str) -> str:
     """The page that opens recording NAME with tab's blueprint."""
     data = [f"{files}{name}.rrd", f"{files}{name}_{slug(tab)}.rbl"]
@@ -296,11 +317,13 @@ def settled_screenshot(browser: Browser, path: Path, min_s: float, max_s: float)
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
-    ap.add_argument("--scenarios", nargs="+", metavar="NAME[@SECONDS]",
+    ap.add_argument("--scenarios", nargs="*", metavar="NAME[@SECONDS]",
                     default=["hover50", "pontani2023", "canuto2013", "pontani2023@300"],
                     help="scenarios; NAME@SECONDS cuts the run there (its flight tab only)")
     ap.add_argument("--tabs", nargs="+", metavar="TAB", help="these tabs only (default: every tab; "
                     "a name that is no tab's picks each tab it begins: 'telemetry ' the span tabs)")
+    ap.add_argument("--hazard", nargs="+", default=[], metavar="PATH.toml[:SEED]",
+                    help="also these runs' hazard chains (`mjlander.viz.rerun_hazard`, static: no cursor)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
     ap.add_argument("--size", default="1600x900", help="viewport WIDTHxHEIGHT [px]")
     ap.add_argument("--min-s", type=float, default=8.0, help="wait at least this long for a page [s]")
@@ -323,6 +346,11 @@ def main() -> None:
             print(f"{name}: {report['outcome']}, touchdown t = {td.get('t_s')}, end t = "
                   f"{report['sim_time_s']:.3f} s; peaks {peaks}; engine cut-off t = {cut.get('t_s')}, "
                   f"pad clearance {cut.get('pad_clearance_m')} m; tabs {report['tabs']}", flush=True)
+        for spec in args.hazard:
+            name, report = record_hazard(spec, folder)
+            tabs[name], cursor[name] = report["tabs"], None
+            print(f"{name}: {report['outcome']}, hazard telemetry {report['gnc']['telemetry_final']}",
+                  flush=True)
         with served(folder) as (viewer, files):
             # a fresh browser (and profile) per page, and another when one fails: one session for
             # every page failed after some minutes (chromedriver: HTTP 500), and a page opened
@@ -334,7 +362,7 @@ def main() -> None:
                         browser = Browser(width, height)
                         try:
                             browser.open(viewer_url(viewer, files, name, tab))
-                            px = put_cursor(browser, *cursor[name], height)
+                            px = put_cursor(browser, *cursor[name], height) if cursor[name] else 0.0
                             took = settled_screenshot(browser, out, args.min_s, args.max_s)
                             break
                         except (WebDriverError, OSError) as e:
@@ -343,8 +371,8 @@ def main() -> None:
                             print(f"{name} {tab}: {e}; again in a new browser", flush=True)
                         finally:
                             browser.close()
-                    print(f"wrote {out} ({took:.0f} s; cursor at t = {cursor[name][0]:.3f} s "
-                          f"+ up to {px:.3f} s)", flush=True)
+                    where = f"; cursor at t = {cursor[name][0]:.3f} s + up to {px:.3f} s" if cursor[name] else ""
+                    print(f"wrote {out} ({took:.0f} s{where})", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -33,6 +33,7 @@ class Divert:
         self.states: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, r_pci, q) of recent ticks
         self.scans_due = [settings.gate_height_m] + ([settings.rescan_height_m]
                                                       if settings.rescan_height_m > 0.0 else [])
+        self.points: list[np.ndarray] = []  # each image's returns in the site frame (for recordings)
         self.images = 0
         self.scans = 0
         self.divert_m = 0.0
@@ -55,6 +56,7 @@ class Divert:
             sub = to_site(t_s, np.asarray(s.r_pci_m, float)[None])[0, :2]
             self.map = hz.ElevationMap(sub, self.s.map_half_m, self.s.cell_m)
         self.map.add(points)
+        self.points.append(points)
         self.images += 1
         if self.images < self.s.images_per_scan * (self.scans + 1):
             return None
