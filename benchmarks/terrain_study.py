@@ -285,10 +285,10 @@ def by_rock(folder: Path, name: str) -> str:
     return "\n".join(lines)
 
 
-def wall_table(folder: Path) -> str:
+def wall_table(folder: Path, names=STUDY) -> str:
     """Wall time per run of each campaign (one worker, one after the other on a shared machine)."""
     lines = ["| campaign | wall per run, mean / max [s] |", "|---|---:|"]
-    for name in STUDY:
+    for name in names:
         if (folder / name / "runs.csv").exists():
             wall = np.array([float(r["wall_time_s"]) for r in campaign.read_rows(folder / name)])
             lines.append(f"| {name} | {wall.mean():.2f} / {wall.max():.2f} |")
@@ -309,7 +309,8 @@ def main() -> None:
             print(f"nice -n 10 mjlander mc {source(args.folder, name)} -n {args.n} --seed 0 "
                   f"--workers 1 --out {args.folder}/{name}")
     elif args.what == "hda":
-        print(outcome_table(args.folder, PEREGRINE) + "\n\n" + hda_table(args.folder))
+        print(outcome_table(args.folder, PEREGRINE) + "\n\n" + hda_table(args.folder) + "\n\n"
+              + wall_table(args.folder, PEREGRINE))
     else:
         print(outcome_table(args.folder) + "\n\n" + touchdown_table(args.folder) + "\n\n"
               + wall_table(args.folder))

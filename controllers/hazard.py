@@ -67,7 +67,8 @@ class HazardSettings:
         max_slope_deg: slope limit (the lesser of it and `VehicleInfo.tip_over_rad`).
         clearance_margin_m: the protrusion limit is `VehicleInfo.hull_clearance_m` less this.
         max_roughness_m: limit of the RMS residual about the footprint's plane.
-        min_coverage: fraction of a footprint's cells with returns for the cell to be scored.
+        min_coverage: fraction of a footprint's cells with returns for the cell to be scored
+            (1: the whole footprint observed; less lets a site be chosen beside unseen ground).
         distance_scale_m: distance from the target that costs as much as the whole hazard margin.
         divert_accel_fraction: share of the engines' horizontal acceleration a divert may use.
         propellant_kg: usable propellant at t = 0 (not in `VehicleInfo`; 0: no propellant check).
@@ -85,7 +86,7 @@ class HazardSettings:
     max_slope_deg: float = 10.0
     clearance_margin_m: float = 0.1
     max_roughness_m: float = 0.1
-    min_coverage: float = 0.6
+    min_coverage: float = 1.0
     distance_scale_m: float = 10.0
     divert_accel_fraction: float = 0.5
     propellant_kg: float = 0.0
