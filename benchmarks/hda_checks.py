@@ -5,7 +5,8 @@ settings, and compared with `mjlander.analysis.hazard_truth`:
 
 * rock detection: per rock on the scored map, the largest residual of a cell within its radius
   over that cell's footprint plane; recall of the rocks taller (D/2) than the hull clearance and
-  false alarms of the cells clear of rocks, over thresholds (ROC) and over the scan height;
+  false alarms of the cells clear of rocks, over thresholds (ROC) and over the scan height, for
+  one scan and for the flight's scan and re-scan together;
 * slope on the ramps of a sloped terrain: the map's slope less the ramps' own, over the cells whose
   footprint lies on one ramp;
 * chosen sites: the site `hazard.choose` picks (target: the scan's centre, any distance reachable)
@@ -62,7 +63,8 @@ def study(path: str, heights: list[float], scans: int, seed: int = 1) -> dict:
     out = {"limits": limits, "settings": settings, "clearance_m": vi.hull_clearance_m, "heights": {}}
     for h in heights:
         rng = np.random.default_rng(seed)
-        stats = {"heights": [], "stats": [], "clear": [], "slope_err_deg": [], "sites": []}
+        stats = {"heights": [], "stats": [], "clear": [], "slope_err_deg": [], "sites": [],
+                 "flight_heights": [], "flight_stats": [], "flight_clear": []}
         for _ in range(scans):
             xy = rng.uniform(-50.0, 50.0, 2)
             emap = scan(ph, spec, settings, frame, xy, h, rng)
@@ -77,31 +79,38 @@ def study(path: str, heights: list[float], scans: int, seed: int = 1) -> dict:
             if 0.0 < settings.rescan_height_m < h:  # the flight's second look, from above the point
                 hmap = hz.hazard_map(scan(ph, spec, settings, frame, xy, settings.rescan_height_m,
                                           rng, emap), limits, settings.min_coverage)
+                a, b, c = ht.rock_statistics(hmap, rocks, settings.cell_m)
+                stats["flight_heights"].append(a), stats["flight_stats"].append(b)
+                stats["flight_clear"].append(c)
             s_m = hz.margin_score(hmap, settings.cell_m, settings.landing_margin_m)
             choice = hz.choose(hmap, s_m, xy, xy, lambda d: np.ones_like(d, bool),
                                settings.distance_scale_m)
             if choice is not None:
                 stats["sites"].append(ht.site_safe(terrain, frame, choice.xy_m, limits, settings))
-        out["heights"][h] = {k: (np.concatenate(v) if k in ("heights", "stats", "clear", "slope_err_deg")
-                                 and v else v) for k, v in stats.items()}
+        out["heights"][h] = {k: (v if k == "sites" else np.concatenate(v) if v else np.zeros(0))
+                             for k, v in stats.items()}
     return out
 
 
 def tables(res: dict, scans: int) -> str:
     L, clearance = res["limits"], res["clearance_m"]
     thr = L.protrusion_m
-    lines = [f"| pads' height at the scan [m] | pixel at nadir [m] | rocks taller than {clearance:.2f} m "
+    lines = [f"| pads' height at the scans [m] | pixel at nadir, first scan [m] | rocks taller than {clearance:.2f} m "
              f"| recall at {thr:.2f} m | false alarms at {thr:.2f} m | slope error, mean / max [deg] "
              "| sites chosen | truly safe |", "|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    fov = res["fov_rad"]
+    fov, rescan = res["fov_rad"], res["settings"].rescan_height_m
     for h, s in res["heights"].items():
-        (_, recall, fa), = ht.roc(s["heights"], s["stats"], s["clear"], clearance, np.array([thr]))
-        tall = int(np.sum(s["heights"] > clearance))
-        err = s["slope_err_deg"]
-        slope = f"{err.mean():+.3f} / {np.abs(err).max():.3f}" if len(err) else "-"
-        safe = sum(ok for ok, _ in s["sites"])
-        lines.append(f"| {h:g} | {h * fov / 64:.2f} | {tall} | {recall:.3f} | {fa:.4f} | {slope} | "
-                     f"{len(s['sites'])} of {scans} | {safe} |")
+        rows = [(f"{h:g}", "")] + ([(f"{h:g}, then {rescan:g}", "flight_")] if len(s["flight_heights"]) else [])
+        for label, key in rows:
+            (_, recall, fa), = ht.roc(s[key + "heights"], s[key + "stats"], s[key + "clear"], clearance,
+                                      np.array([thr]))
+            tall = int(np.sum(s[key + "heights"] > clearance))
+            err = s["slope_err_deg"]
+            slope = f"{err.mean():+.3f} / {np.abs(err).max():.3f}" if len(err) and not key else "-"
+            sites = "- | -"  # the sites are chosen after the last scan
+            if key or not len(s["flight_heights"]):
+                sites = f"{len(s['sites'])} of {scans} | {sum(ok for ok, _ in s['sites'])}"
+            lines.append(f"| {label} | {h * fov / 64:.2f} | {tall} | {recall:.3f} | {fa:.4f} | {slope} | {sites} |")
     return "\n".join(lines)
 
 

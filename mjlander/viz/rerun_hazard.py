@@ -96,7 +96,7 @@ def blueprint(view: str) -> rrb.Blueprint:
         main = rrb.Spatial2DView(name="hazard score", origin="/hazard/score")
     else:
         main = rrb.Spatial3DView(name=f"hazard {view}", origin="/hazard", contents=three_d[view],
-                                 eye_controls=rrb.EyeControls3D(position=[-14.0, -22.0, 18.0],
+                                 eye_controls=rrb.EyeControls3D(position=[-8.0, -13.0, 10.0],
                                                                 look_target=[0.0, 0.0, 0.0]))
     return rrb.Blueprint(main, rrb.BlueprintPanel(state="collapsed"),
                          rrb.SelectionPanel(state="collapsed"), rrb.TimePanel(state="collapsed"))

@@ -2,8 +2,8 @@
 (`mjlander.analysis.hazard_truth`, `benchmarks/hda_checks.py`), at the terrain study's lidar and
 hazard settings (`benchmarks/terrain_study.py`, the ``_hda`` scenarios): the plant's lidar returns
 lie on the true surface; the map's slope on the 10-degree ramps is within 0.5 deg; the rocks taller
-than the hull's clearance are found (recall >= 95 % at the 60-m gate); the sites chosen are safe
-on the true surface."""
+than the hull's clearance are found (recall >= 95 % in the map of the 60-m gate's scan and the
+30-m re-scan); the sites chosen are safe on the true surface."""
 
 from __future__ import annotations
 
@@ -69,12 +69,12 @@ def test_the_slope_on_the_ramps_is_within_half_a_degree(study):
 def test_rocks_taller_than_the_clearance_are_found_and_chosen_sites_are_safe(study):
     folder, bench = study
     res = bench.study(str(folder / "peregrine_zem_zev_rough_high_hda.toml"), [60.0], 20)
-    s = res["heights"][60.0]
+    s = res["heights"][60.0]  # the gate's scan, then the re-scan at 30 m (the flight's map)
     clearance, threshold = res["clearance_m"], res["limits"].protrusion_m
-    tall = s["heights"] > clearance
+    tall = s["flight_heights"] > clearance
     assert tall.sum() >= 40
-    (_, recall, false_alarms), = ht.roc(s["heights"], s["stats"], s["clear"], clearance,
-                                        np.array([threshold]))
+    (_, recall, false_alarms), = ht.roc(s["flight_heights"], s["flight_stats"], s["flight_clear"],
+                                        clearance, np.array([threshold]))
     assert recall >= 0.95
     assert false_alarms < 0.01
     safe = [ok for ok, _ in s["sites"]]
