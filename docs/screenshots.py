@@ -348,7 +348,8 @@ def main() -> None:
                   f"pad clearance {cut.get('pad_clearance_m')} m; tabs {report['tabs']}", flush=True)
         for spec in args.hazard:
             name, report = record_hazard(spec, folder)
-            tabs[name], cursor[name] = report["tabs"], None
+            tabs[name] = [v for v in report["tabs"] if not args.tabs or v in args.tabs]
+            cursor[name] = None
             print(f"{name}: {report['outcome']}, hazard telemetry {report['gnc']['telemetry_final']}",
                   flush=True)
         with served(folder) as (viewer, files):
