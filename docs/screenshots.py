@@ -10,9 +10,10 @@ that tab in front; the .rrd itself is written without one, since the viewer keep
 own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun --serve-web``) and
 the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and
 ``chromedriver``, WebGL on SwiftShader), and save ``OUT/NAME_TAB.png`` once the page stops
-changing (``TAB`` the tab's name, spaces as ``_``). The time cursor is put at touchdown (at the
-end of a run without one) by a click on the time panel's bar (`put_cursor`; within two pixels
-after it: 0.7 s on pontani2023): the lander on its pads, the trajectory drawn up to there;
+changing (``TAB`` the tab's name, spaces as ``_``), after the time cursor has come by itself
+to touchdown, where the recording's layout holds it (at the end of a run without one, where
+the playback stops; `wait_for_cursor`, read off the time panel's bar to a pixel: 0.35 s on
+pontani2023): the lander on its pads, the trajectory drawn up to there;
 ``NAME@SECONDS`` cuts a run there to show the lander in flight
 (``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the report's
 peaks, the touchdown time, the engine cut-off).
@@ -57,7 +58,7 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars"]
 
 
-FOCUS_X_PX = 1150  # an empty stretch of the viewer's top bar (right of its search box at 1600 px)
+CURSOR_PX = 3.0  # the cursor's marker this close to its place on the time bar [px]: there
 
 
 def free_port() -> int:
@@ -146,28 +147,6 @@ class Browser:
     def open(self, url: str) -> None:
         self._call("POST", f"/session/{self.session}/url", {"url": url})
 
-    def actions(self, *steps: dict) -> None:
-        """W3C actions: ``{"click": (x, y)}``, ``{"move": (x, y)}`` [CSS px] or ``{"keys": "text"}``."""
-        pointer, keys = [], []
-        for step in steps:
-            if "move" in step:
-                x, y = step["move"]
-                pointer.append({"type": "pointerMove", "duration": 0, "x": int(x), "y": int(y)})
-                keys.append({"type": "pause", "duration": 0})
-            elif "click" in step:
-                x, y = step["click"]
-                pointer += [{"type": "pointerMove", "duration": 0, "x": int(x), "y": int(y)},
-                            {"type": "pointerDown", "button": 0}, {"type": "pause", "duration": 60},
-                            {"type": "pointerUp", "button": 0}, {"type": "pause", "duration": 300}]
-                keys += [{"type": "pause", "duration": 0}] * 5
-            else:
-                for ch in step["keys"]:
-                    keys += [{"type": "keyDown", "value": ch}, {"type": "keyUp", "value": ch}]
-                    pointer += [{"type": "pause", "duration": 0}] * 2
-        self._call("POST", f"/session/{self.session}/actions", {"actions": [
-            {"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": pointer},
-            {"type": "key", "id": "keyboard", "actions": keys}]})
-
     def png(self) -> bytes:
         return base64.b64decode(self._call("GET", f"/session/{self.session}/screenshot"))
 
@@ -249,33 +228,28 @@ def playhead_x(png: bytes, y_px: int, bar: tuple[int, int]) -> float | None:
     return sum(dark) / len(dark) if dark and dark[-1] - dark[0] < 20 else None
 
 
-def put_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeout_s: float = 240.0) -> float:
-    """Pause the playback (the viewer plays a loaded file from its start) and click the time
-    panel's bar at ``t_s`` (its blueprint has no field for the cursor; a ``#when=`` fragment on a
-    file URL is not read by this viewer): two pixels to the right, so that the cursor is at or just
-    after ``t_s``; again until the cursor's marker is there (a click while the file is still
-    loading lands on a shorter timeline). Returns the cursor's resolution [s per px]."""
+def wait_for_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, timeout_s: float = 400.0
+                    ) -> tuple[float, float]:
+    """Wait, touching nothing, until the time cursor's marker stands at ``t_s`` on the time
+    panel's bar (within `CURSOR_PX`) in two screenshots in a row: the recording's blueprint
+    holds it at touchdown (`rerun_layout.time_panel`), and a run without one plays to its end
+    and stops there. Returns (the seconds it took, the cursor's resolution [s per px])."""
     y = height - 15  # the collapsed time panel's row
     t0 = time.perf_counter()
-    paused = False
+    at = 0
     while True:
-        bar = timeline_bar(browser.png(), y)
+        png = browser.png()
+        bar = timeline_bar(png, y)
         if bar is not None:
-            x = min(bar[0] + (bar[1] - bar[0]) * t_s / t_end_s + 2, bar[1])  # the end: at most
-            if not paused:  # focus on the page (an empty stretch of its top bar), then pause
-                browser.actions({"click": (FOCUS_X_PX, 16)})
-                browser.actions({"keys": " "})
-                paused = True
-                time.sleep(1.0)
-            browser.actions({"click": (x, y)}, {"move": (FOCUS_X_PX, 16)})  # and the pointer away
-            time.sleep(2.0)
-            mark = playhead_x(browser.png(), y - 9, bar)
-            if mark is not None and abs(mark - x) <= 3.0:
-                return t_end_s / (bar[1] - bar[0])
+            x = bar[0] + (bar[1] - bar[0]) * t_s / t_end_s
+            mark = playhead_x(png, y - 9, bar)
+            at = at + 1 if mark is not None and abs(mark - x) <= CURSOR_PX else 0
+            if at == 2:
+                return time.perf_counter() - t0, t_end_s / (bar[1] - bar[0])
         if time.perf_counter() - t0 > timeout_s:
-            Path(tempfile.gettempdir(), "mjlander-no-time-bar.png").write_bytes(browser.png())
-            raise RuntimeError("the time cursor could not be put (the page: mjlander-no-time-bar.png "
-                               "in the temporary folder)")
+            Path(tempfile.gettempdir(), "mjlander-no-cursor.png").write_bytes(png)
+            raise RuntimeError(f"the time cursor did not come to t = {t_s:.3f} s in {timeout_s:g} s (the "
+                               "page: mjlander-no-cursor.png in the temporary folder)")
         time.sleep(3.0)
 
 
@@ -334,8 +308,8 @@ def main() -> None:
                         browser = Browser(width, height)
                         try:
                             browser.open(viewer_url(viewer, files, name, tab))
-                            px = put_cursor(browser, *cursor[name], height)
-                            took = settled_screenshot(browser, out, args.min_s, args.max_s)
+                            waited, px = wait_for_cursor(browser, *cursor[name], height)
+                            took = waited + settled_screenshot(browser, out, args.min_s, args.max_s)
                             break
                         except (WebDriverError, OSError) as e:
                             if attempt == 2:
@@ -343,8 +317,8 @@ def main() -> None:
                             print(f"{name} {tab}: {e}; again in a new browser", flush=True)
                         finally:
                             browser.close()
-                    print(f"wrote {out} ({took:.0f} s; cursor at t = {cursor[name][0]:.3f} s "
-                          f"+ up to {px:.3f} s)", flush=True)
+                    print(f"wrote {out} ({took:.0f} s; the cursor came by itself to t = "
+                          f"{cursor[name][0]:.3f} s +- {CURSOR_PX * px:.3f} s in {waited:.0f} s)", flush=True)
 
 if __name__ == "__main__":
     main()

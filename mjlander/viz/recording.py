@@ -43,10 +43,11 @@ rotation (the origin of the lander view, so its eye follows the vehicle), and
 and ``.../jets/<site>`` the geoms' and sites' frames (collision geoms, hidden in the blueprint,
 only with ``collision_geoms=True``, under ``.../collision/``). The site is known at touchdown, so
 until then the samples are kept (a few MB for a long flight) and nothing but the events is sent;
-then the scene, the blueprint (`mjlander.viz.rerun_layout`) and the samples follow, and from there on
+then the scene (and, to a live viewer, the layout) and the samples follow, and from there on
 series are sent with ``send_columns`` every ``flush_every`` samples, every ``flush_wall_s`` of
-wall time, and at the end. Streamed to a viewer (``connect``), the run ends with that viewer paused
-at touchdown (`put_viewer_cursor`: a blueprint cannot place the time cursor). The poses of jointed bodies and the engine arrows are sent only when
+wall time, and at the end; then the layout (`mjlander.viz.rerun_layout`), its value axes over the
+values sent (`rerun_series.SeriesLog.extent`), its time cursor held at touchdown. Streamed to a
+viewer (``connect``), the run ends with that viewer paused at touchdown (`put_viewer_cursor`). The poses of jointed bodies and the engine arrows are sent only when
 they change (0.1 mm, 1 N): the viewer shows the latest value at the cursor, so a held value needs
 no rows.
 
@@ -265,6 +266,8 @@ class RerunRecorder(Listener):
         if self.series is not None:
             self._fix_site()
             self.series.flush()
+            if self._owned:  # the layout with every value known: value axes clear of their labels
+                self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
         try:  # a viewer that is not there must not hang the program (a file sink never fails)
             self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
         except RuntimeError as exc:
@@ -303,8 +306,9 @@ class RerunRecorder(Listener):
         log_ground(self.rec, self.ph, site, self._layout["overview"][0])
         log_markers(self.rec, site, self.lander.radius_m, self.t_touchdown, self._target)
         self._log_fault_marks()
-        if self._owned:
-            self.rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+        if self._owned and self.connect is not None:  # a live viewer: the layout now, the
+            # value axes its own fit (the values after touchdown are not known yet)
+            self.rec.send_blueprint(self.blueprint(extents=False), make_active=True, make_default=True)
 
     def _log_fault_marks(self) -> None:
         """The faults' markers not sent yet (`rerun_scene.log_fault_marks`)."""
@@ -324,11 +328,13 @@ class RerunRecorder(Listener):
         self._need_site()
         return [name for name, _ in layout.plot_tabs(**self._tabs)]
 
-    def blueprint(self, active_tab: str = "flight") -> rrb.Blueprint:
+    def blueprint(self, active_tab: str = "flight", extents: bool = True) -> rrb.Blueprint:
         """The layout this recording opens with (`mjlander.viz.rerun_layout`), once the site is
-        known (at touchdown, or at the end); ``active_tab``: one of `tab_names`."""
+        known (at touchdown, or at the end); ``active_tab``: one of `tab_names`; ``extents``: the
+        value axes over the values sent so far (`rerun_layout.value_range`; else the viewer's)."""
         self._need_site()
-        return layout.blueprint(**self._layout, active_tab=active_tab)
+        return layout.blueprint(**self._layout, active_tab=active_tab,
+                                extent=self.series.extent if extents else None)
 
     def _need_site(self) -> None:
         if self.site is None:

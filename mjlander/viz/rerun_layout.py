@@ -35,7 +35,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from typing import Iterable, Mapping, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import rerun as rr
@@ -44,7 +44,8 @@ import rerun.blueprint as rrb
 TIMELINE = "sim_time"  # the one timeline: simulated time
 LANDER_EYE = np.array([-3.0, -4.0, 1.6])  # lander view eye, in vehicle radii from its origin
 LANDER_LOOK = np.array([0.0, 0.0, -0.3])  # and the point it looks at (a little below: the legs)
-TOUCHDOWN_BEFORE_S = 3.0  # the touchdown tab starts this long before first contact
+TOUCHDOWN_BEFORE_S = 0.7  # the touchdown tab starts about this long before first contact: a window of
+# ~4 s puts its 1-s labels ~100 px apart, room for the first whole and the one before out of sight
 MAX_PLOTS_PER_TAB = 6  # three rows of two: ~470 x 250 px a plot in a 1600 x 900 window
 GRID_COLUMNS = 2
 COLUMN_SHARES = (2, 3)  # 3-D views and events | plots: two plots of ~470 px a row, so that a
@@ -62,7 +63,18 @@ PLOT_PX = 440  # a plot's canvas at 1600 x 900: half of the plot column's 960 px
 LABEL_STEPS_S = (0.001, 0.01, 0.1, 1.0, 10.0, 60.0, 600.0, 3600.0)
 MIN_LABEL_PX = 60
 HALF_LABEL_PX = 30  # half the widest label, "+6m 12s"
-OUTSIDE_PX = 65  # a tick this far before a plot's start: its label (half 28 px) beyond the value labels (37)
+SWEEP_S = 2.0  # the opening playback reaches touchdown in about this much wall time at 60 fps [s]
+HOLD_S = 1e-3  # the loop at touchdown [s]: shorter than a frame's step (1/240 s x a speed >= 1)
+OUTSIDE_PX = 65  # a tick this far before a plot's start: its label (half 28 px) beyond the value labels
+VALUE_LABELS_PX = 37  # the widest value labels left of a plot ("20 000"): a time label centred
+# less than this + HALF_LABEL_PX before a plot's start shows in part over them ("6s" of "+1m 26s")
+# Value axes (egui_plot, which Rerun's plots use): grid lines at powers of ten, a label at each
+# multiple of the smallest power whose lines are more than Y_LABEL_MIN_PX apart (fainter up to 30 px)
+Y_LABEL_MIN_PX = 20.0
+HALF_LABEL_Y_PX = 9.0  # half a value label's height: one centred closer to the plot's edge is cut
+Y_MARGIN = 0.05  # the share of the data's range added above and below (as the viewer's own fit)
+# a plot's canvas height [px] at 1600 x 900, by the rows of its tab (read off screenshots)
+PLOT_HEIGHT_PX = {1: 760.0, 2: 357.0, 3: 233.0}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,32 +193,89 @@ def label_step(width_s: float, plot_px: float = PLOT_PX) -> float:
     return LABEL_STEPS_S[-1]
 
 
-def shown_range(span: tuple[float, float], min_width_s: float = 0.1) -> tuple[float, float]:
+def shown_range(span: tuple[float, float], min_width_s: float = 0.1, *,
+                later_start: bool = False) -> tuple[float, float]:
     """A time axis [s] for data over ``span``, at least ``min_width_s`` wide (a handful of samples
     still gets an axis with labels), whose ends keep `HALF_LABEL_PX` from every labelled tick
     (`label_step`), so that no label is cut at the right edge: an end that would cut one moves
-    out to that distance past the tick (a 378-s flight's axis ends at 386 s, 26 s past its "+6m");
-    and starts on a labelled tick (as the flight's "+0s"), whose label sits over the value
-    labels' margin, the tick before it a step away and out of sight; or where that tick is
-    `OUTSIDE_PX` or more before the start (a label a minute on a 10-s span), at the data's start."""
+    out to that distance past the tick (a 378-s flight's axis ends at 386 s, 26 s past its "+6m").
+    It starts on a labelled tick (`_start_on_tick`: the flight's "+0s", its label over the value
+    labels' margin); ``later_start`` (an axis whose start is a choice, as the touchdown tab's,
+    its 1-s labels ~100 px apart): at, before or a little after the span's start where its first
+    label is whole and the one before it hidden left of the value labels (`_start_inside`: a
+    label "+1m 27s" long is wider than narrow value labels), else on a tick."""
     a, b = span
     if b - a < min_width_s:
         a, b = a - 0.5 * (min_width_s - (b - a)), b + 0.5 * (min_width_s - (b - a))
-    lo, hi = a, b
     step = label_step(b - a)  # the data's: the axis grows by a step and 2 x HALF_LABEL_PX at most,
     # and the labels stay (rerun 0.47 drew labels 70 px apart and none 48 px apart)
-    for _ in range(20):  # the widened axis has a label width of its own [s]: to a fixed point
-        before = (lo, hi)
-        half = HALF_LABEL_PX * (hi - lo) / PLOT_PX  # [s]
-        k = math.floor(b / step)  # ticks k * step <= b < (k + 1) * step
-        hi = max(b, k * step + half) if (k + 1) * step - b >= half else (k + 1) * step + half
-        # the start on a tick, as "+0s" is: the labels left of the plot run over its value labels'
-        # margin, so a tick just outside the start showed a cut label there ("6s" at 36.454 s)
-        tick = math.floor(a / step + 1e-9) * step
-        lo = a if (a - tick) * PLOT_PX / (b - a) >= OUTSIDE_PX else min(tick, a)  # on the data's scale
-        if np.allclose(before, (lo, hi), rtol=0.0, atol=1e-9 * max(hi - lo, 1.0)):
+    for start in ("before", "after", "tick") if later_start else ("tick",):
+        lo, hi = a, b
+        for _ in range(20):  # the widened axis has a label width of its own [s]: to a fixed point
+            before = (lo, hi)
+            u = PLOT_PX / (hi - lo)  # [px/s]
+            half = HALF_LABEL_PX / u  # [s]
+            k = math.floor(b / step)  # ticks k * step <= b < (k + 1) * step
+            hi = max(b, k * step + half) if (k + 1) * step - b >= half else (k + 1) * step + half
+            lo = _start_on_tick(a, b, step) if start == "tick" else _start_inside(a, step, u, start == "after")
+            if np.allclose(before, (lo, hi), rtol=0.0, atol=1e-9 * max(hi - lo, 1.0)):
+                break
+        u = PLOT_PX / (hi - lo)
+        first_px = (math.ceil(lo / step - 1e-9) * step - lo) * u
+        if start == "tick" or (first_px >= HALF_LABEL_PX - 1e-6
+                               and step * u - first_px >= VALUE_LABELS_PX + HALF_LABEL_PX - 1e-6):
+            return lo, hi
+    raise AssertionError("unreachable: the last start is on a tick")
+
+
+def _start_inside(a: float, step: float, px_per_s: float, after: bool = False) -> float:
+    """The start [s] of a time axis for data from ``a``: `HALF_LABEL_PX` or more before a
+    labelled tick (its label whole), the tick before it `VALUE_LABELS_PX` + `HALF_LABEL_PX` or
+    more before the start (its label hidden left of the value labels): at ``a`` where that
+    holds, else just before the tick before ``a`` or, ``after``, just that far after it."""
+    inside = HALF_LABEL_PX / px_per_s
+    beyond = (VALUE_LABELS_PX + HALF_LABEL_PX) / px_per_s
+    first = math.ceil(a / step - 1e-9) * step  # the first tick at or after the data's start
+    if a >= first - step + beyond:
+        return min(a, first - inside)
+    return first - step + beyond if after else first - step - inside
+
+
+def _start_on_tick(a: float, b: float, step: float) -> float:
+    """The start [s] on the labelled tick at or before ``a``, as "+0s" is (its label over the
+    value labels' margin, the tick before it a step away); at ``a`` where that tick is
+    `OUTSIDE_PX` or more before it (a label a minute on a 10-s span)."""
+    tick = math.floor(a / step + 1e-9) * step
+    return a if (a - tick) * PLOT_PX / (b - a) >= OUTSIDE_PX else min(tick, a)  # on the data's scale
+
+
+def value_range(lo: float, hi: float, height_px: float) -> tuple[float, float]:
+    """A value axis for data over [``lo``, ``hi``] on a canvas ``height_px`` high: `Y_MARGIN`
+    wider each way, and each end on the grid of a tenth of the labelled step (`Y_LABEL_MIN_PX`),
+    half-way between its lines and `HALF_LABEL_Y_PX` or more from a labelled tick, so that no
+    label is cut by the plot's top or bottom edge, nor one of the finer grid's, were its lines
+    far enough apart to be labelled."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"value_range: the data's range [{lo}, {hi}] is not finite")
+    pad = Y_MARGIN * (hi - lo) if hi > lo else max(0.1 * abs(hi), 1e-3)
+    a, b = lo - pad, hi + pad
+    bottom, top = a, b
+    for _ in range(20):  # the widened axis has a scale of its own: to a fixed point
+        before = (bottom, top)
+        px = height_px / (top - bottom)  # [px per unit]
+        step = 10.0 ** math.floor(math.log10(Y_LABEL_MIN_PX / px)) * 10.0  # the labelled step
+        while step * px <= Y_LABEL_MIN_PX:
+            step *= 10.0
+        fine, clear = step / 10.0, HALF_LABEL_Y_PX / px
+        top = (math.floor(b / fine - 0.5) + 1.5) * fine  # the first half-way point above b
+        while min(top % step, step - top % step) < clear:
+            top += fine
+        bottom = (math.ceil(a / fine + 0.5) - 1.5) * fine
+        while min(bottom % step, step - bottom % step) < clear:
+            bottom -= fine
+        if np.allclose(before, (bottom, top), rtol=0.0, atol=1e-9 * (top - bottom)):
             break
-    return lo, hi
+    return bottom, top
 
 
 def _span_label(span: tuple[float, float]) -> str:
@@ -238,20 +307,27 @@ def telemetry_tabs(telemetry: Sequence[tuple[str | None, list[str]]],
     return tabs
 
 
+Extent = Callable[[Sequence[str], tuple[float, float]], "tuple[float, float] | None"]
+"""The lowest and highest value of the series at some entity paths within a time window
+(`rerun_series.SeriesLog.extent`), or None without data there."""
+
+
 def plot_tabs(*, t_start_s: float, t_end_s: float, t_touchdown_s: float | None, plots: Sequence[str],
               telemetry: Sequence[tuple[str | None, list[str]]] = (),
               telemetry_spans: Mapping[str, tuple[float, float]] | None = None,
-              jet_names: Sequence[str] = ()) -> list[tuple[str, list[rrb.TimeSeriesView]]]:
+              jet_names: Sequence[str] = (), extent: Extent | None = None
+              ) -> list[tuple[str, list[rrb.TimeSeriesView]]]:
     """(name, plots) of each plot tab, in order (see the module text). ``plots``: the ``plots/``
     entities the recording has; ``telemetry``: `telemetry_groups`; ``telemetry_spans``: each
-    key's first and last sample time [s]."""
+    key's first and last sample time [s]; ``extent``: the data's values, for value axes clear of
+    their labels (`value_range`; without it the viewer fits them)."""
     have = set(plots)
     flight = (t_start_s, t_end_s)
     t_zoom = max((t_touchdown_s if t_touchdown_s is not None else t_end_s) - TOUCHDOWN_BEFORE_S, t_start_s)
     line = t_touchdown_s is not None
     jets = [Plot(f"jet duty {names[0]}" + (f"-{names[-1]}" if len(names) > 1 else ""), (entity,), "LeftBottom")
             for entity, names in jet_groups(jet_names)]
-    whole, zoom = shown_range(flight), shown_range((t_zoom, t_end_s))
+    whole, zoom = shown_range(flight), shown_range((t_zoom, t_end_s), later_start=True)
     tabs = [("flight", [_plot(p, whole, line) for p in FLIGHT_PLOTS if p.entities[0] in have]),
             ("propulsion", [_plot(p, whole) for p in PROPULSION_PLOTS + tuple(jets) if p.entities[0] in have]),
             ("touchdown", [_plot(p, zoom) for p in TOUCHDOWN_PLOTS if p.entities[0] in have])]
@@ -259,16 +335,19 @@ def plot_tabs(*, t_start_s: float, t_end_s: float, t_touchdown_s: float | None, 
     for name, panels in telemetry_tabs(telemetry, {k: spans.get(k, flight) for _, keys in telemetry
                                                    for k in keys}, flight):
         tabs.append((name, [_telemetry_plot(title, keys, span, flight) for title, keys, span in panels]))
-    return [(name, views) for name, views in tabs if views]
+    height = {name: PLOT_HEIGHT_PX[min(math.ceil(len(specs) / GRID_COLUMNS), max(PLOT_HEIGHT_PX))]
+              for name, specs in tabs if specs}
+    return [(name, [_view(*spec, extent, height[name]) for spec in specs]) for name, specs in tabs if specs]
 
 
 def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray], t_start_s: float,
               t_end_s: float, t_touchdown_s: float | None, plots: Sequence[str],
               telemetry: Sequence[tuple[str | None, list[str]]],
               telemetry_spans: Mapping[str, tuple[float, float]] | None = None,
-              jet_names: Sequence[str] = (), active_tab: str = "flight") -> rrb.Blueprint:
+              jet_names: Sequence[str] = (), active_tab: str = "flight",
+              extent: Extent | None = None) -> rrb.Blueprint:
     """The recording's layout (see the module text); ``active_tab``: the name of a `plot_tabs`
-    tab."""
+    tab; ``extent``: see `plot_tabs`."""
     grow = rrb.VisibleTimeRanges(rrb.VisibleTimeRange(
         TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()))
     scene = {"contents": ["+ /world/**", "- /world/**/collision/**"],
@@ -279,15 +358,19 @@ def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray]
                                                               eye_up=[0.0, 0.0, 1.0]))
     eye, target = overview
     wide = rrb.Spatial3DView(name="overview", origin="/world", contents=scene["contents"],
-                             overrides={**scene["overrides"],  # at planet scale the axes are a dot
-                                        "/world/site_axes": rr.Arrows3D.from_fields(show_labels=False)},
+                             overrides={**scene["overrides"],  # at planet scale the axes are a dot,
+                                        # and the markers' labels run out of a 256-px view
+                                        "/world/site_axes": rr.Arrows3D.from_fields(show_labels=False),
+                                        "/world/touchdown": rr.Points3D.from_fields(show_labels=False),
+                                        "/world/target": rr.Points3D.from_fields(show_labels=False)},
                              eye_controls=rrb.EyeControls3D(position=eye, look_target=target,
                                                             eye_up=[0.0, 0.0, 1.0]))
     events = rrb.TextLogView(name="events", origin="/events", columns=rrb.archetypes.TextLogColumns(
         text_log_columns=[rrb.components.TextLogColumn("EntityPath", visible=False),
                           rrb.components.TextLogColumn("LogLevel"), rrb.components.TextLogColumn("Body")]))
     tabs = plot_tabs(t_start_s=t_start_s, t_end_s=t_end_s, t_touchdown_s=t_touchdown_s, plots=plots,
-                     telemetry=telemetry, telemetry_spans=telemetry_spans, jet_names=jet_names)
+                     telemetry=telemetry, telemetry_spans=telemetry_spans, jet_names=jet_names,
+                     extent=extent)
     names = [name for name, _ in tabs]
     if active_tab not in names:
         raise ValueError(f"active_tab: {active_tab!r} is not one of this recording's tabs {names}")
@@ -298,35 +381,59 @@ def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray]
                                     row_shares=[3, 2]),
                        grids, column_shares=list(COLUMN_SHARES)),
         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-        rrb.TimePanel(state="collapsed", timeline=TIMELINE))
+        time_panel(t_start_s, t_touchdown_s))
 
 
-def _view(title: str, contents: list[str], shown: tuple[float, float], legend: str | None) -> rrb.TimeSeriesView:
-    """A plot of everything logged, opened on ``shown`` [s]."""
+def time_panel(t_start_s: float, t_touchdown_s: float | None) -> rrb.TimePanel:
+    """The time panel, collapsed, on `TIMELINE`; with a touchdown, the time cursor held there.
+    The blueprint has no field for the cursor (rerun-sdk 0.47), but the viewer plays a file it
+    opens, and a playing viewer loops over a time selection where the blueprint asks it to: the
+    loop [touchdown, touchdown + `HOLD_S`], played at a speed that reaches it in `SWEEP_S`
+    (60 frames a second), steps past its end every frame and wraps to its start, the touchdown
+    time (checked in the web viewer by ``docs/screenshots.py``). Pausing (space) frees the cursor."""
+    if t_touchdown_s is None:
+        return rrb.TimePanel(state="collapsed", timeline=TIMELINE)
+    start = rr.encodings.TimeInt(seconds=t_touchdown_s)
+    hold = rrb.components.AbsoluteTimeRange(start, rr.encodings.TimeInt(nanos=start.value + round(HOLD_S * 1e9)))
+    speed = max((t_touchdown_s - t_start_s) / SWEEP_S, 1.0)
+    return rrb.TimePanel(state="collapsed", timeline=TIMELINE, playback_speed=speed, loop_mode="selection",
+                         time_selection=hold)
+
+
+_Spec = tuple  # a plot to be made: (title, entity paths, shown time range [s], legend corner or None)
+
+
+def _view(title: str, contents: list[str], shown: tuple[float, float], legend: str | None,
+          extent: Extent | None, height_px: float) -> rrb.TimeSeriesView:
+    """A plot of everything logged, opened on ``shown`` [s], its value axis over the data's
+    values there (`value_range`, for a canvas ``height_px`` high) where ``extent`` knows them."""
     everything = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
                                       end=rrb.TimeRangeBoundary.infinite())
     axis = rr.encodings.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=shown[0]),
                                   end=rrb.TimeRangeBoundary.absolute(seconds=shown[1]))
+    values = None if extent is None else extent([c.lstrip("/") for c in contents], shown)
     return rrb.TimeSeriesView(name=title, origin="/", contents=contents, time_ranges=everything,
                               axis_x=rrb.TimeAxis(view_range=axis),
+                              axis_y=None if values is None else rrb.ScalarAxis(
+                                  range=value_range(*values, height_px)),
                               plot_legend=rrb.PlotLegend(visible=False) if legend is None
                               else rrb.PlotLegend(corner=legend, visible=True))
 
 
-def _plot(p: Plot, shown: tuple[float, float], line: bool = False) -> rrb.TimeSeriesView:
+def _plot(p: Plot, shown: tuple[float, float], line: bool = False) -> _Spec:
     contents = [f"/plots/{e}" for e in p.entities]
     if line and p.touchdown_line:
         contents.append(f"/plots/{p.entities[0]}/{TOUCHDOWN_LINE}")
-    return _view(p.title, contents, shown, p.legend)
+    return p.title, contents, shown, p.legend
 
 
 def _telemetry_plot(title: str, keys: list[str], span: tuple[float, float],
-                    flight: tuple[float, float]) -> rrb.TimeSeriesView:
+                    flight: tuple[float, float]) -> _Spec:
     """A telemetry panel: on the flight's axis, or on its data's span when that is part of it."""
     length = flight[1] - flight[0]
     shown = shown_range(flight if span[1] - span[0] >= FULL_SPAN * length else span)
-    return _view(title, [f"/telemetry/{rr.escape_entity_path_part(k)}" for k in keys], shown,
-                 "RightTop" if len(keys) > 1 else None)
+    return (title, [f"/telemetry/{rr.escape_entity_path_part(k)}" for k in keys], shown,
+            "RightTop" if len(keys) > 1 else None)
 
 
 def _telemetry_title(unit: str | None, keys: list[str]) -> str:

@@ -65,6 +65,7 @@ class SeriesLog:
         self._line_values: dict[str, list[np.ndarray]] = {}
         self.telemetry_paths: dict[str, str] = {}  # key -> entity path, in first-seen order
         self._tele_named: set[str] = set()
+        self._extents: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         self._reset_buffers()
 
     def fix_site(self, site: Site, t_touchdown: float | None) -> None:
@@ -75,6 +76,27 @@ class SeriesLog:
         """The times [s] and planet-fixed positions [m] of the pose samples not sent yet."""
         return (np.array([row[0] for row in self._rows]),
                 np.array([row[1] for row in self._rows]))
+
+    def extent(self, paths, window: tuple[float, float]) -> tuple[float, float] | None:
+        """The lowest and highest finite value [unit of the series] the series at ``paths``
+        (``plots/...``, ``telemetry/...``) sent with a time in ``window`` [s]; None without one."""
+        lo, hi = math.inf, -math.inf
+        for path in paths:
+            for t, row_lo, row_hi in self._extents.get(path, []):
+                inside = (t >= window[0]) & (t <= window[1])
+                if inside.any():
+                    lo, hi = min(lo, float(row_lo[inside].min())), max(hi, float(row_hi[inside].max()))
+        return (lo, hi) if lo <= hi else None
+
+    def _keep_extent(self, path: str, t: np.ndarray, values: np.ndarray) -> None:
+        """Each sent row's lowest and highest finite value, for `extent`."""
+        v = np.asarray(values, dtype=float).reshape(len(t), -1)
+        finite = np.isfinite(v)
+        rows = finite.any(axis=1)
+        if rows.any():
+            self._extents.setdefault(path, []).append((
+                np.asarray(t, dtype=float)[rows], np.where(finite, v, np.inf).min(axis=1)[rows],
+                np.where(finite, v, -np.inf).max(axis=1)[rows]))
 
     def telemetry_spans(self) -> dict[str, tuple[float, float]]:
         """Each telemetry key's first and last time not sent yet."""
@@ -225,6 +247,7 @@ class SeriesLog:
         touchdown are kept for their height."""
         self.rec.send_columns(f"plots/{name}", [rr.TimeColumn(TIMELINE, duration=t)],
                               rr.Scalars.columns(scalars=values))
+        self._keep_extent(f"plots/{name}", t, values)
         if self._lines_pending and self.t_touchdown is not None:
             self._line_values.setdefault(name, []).append(np.asarray(values)[t <= self.t_touchdown + 1e-9])
 
@@ -254,6 +277,7 @@ class SeriesLog:
                 rec.log(path, rr.SeriesLines(names=[label], aggregation_policy=AGGREGATION), static=True)
             rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=np.asarray(ts))],
                              rr.Scalars.columns(scalars=np.asarray(vs)))
+            self._keep_extent(path, np.asarray(ts), np.asarray(vs))
         b = self._b_impact
         if b["t"]:
             t = np.asarray(b["t"])

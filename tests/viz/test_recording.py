@@ -78,7 +78,7 @@ def static(rrd, entity: str, column: str):
 
 def read_views(path: Path) -> list[dict]:
     """The views of a recording's one blueprint: class, name, origin, contents, time axis range
-    [s], eye: {component: value}, from the blueprint store's chunks."""
+    [s], value axis range, eye: {component: value}, from the blueprint store's chunks."""
     reader = rr.chunk.RrdReader(path)
     assert len(reader.blueprints()) == 1
     parts = collections.defaultdict(dict)
@@ -100,6 +100,7 @@ def read_views(path: Path) -> list[dict]:
                       "origin": p["ViewBlueprint:space_origin"][0],
                       "contents": p.get("ViewContents:query", []),
                       "x_range_s": None if span is None else (span["start"] * 1e-9, span["end"] * 1e-9),
+                      "y_range": p.get("ScalarAxis:range", [None])[0],
                       "eye": p.get("EyeControls3D:position", [None])[0],
                       "look": p.get("EyeControls3D:look_target", [None])[0]})
     return views
@@ -398,7 +399,7 @@ def _view(views, name):
 def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
     """Two 3-D views: the lander view, its origin the lander's position (so the eye follows it), the
     eye a few vehicle sizes away; the overview framing the trajectory. Plots open on the whole
-    flight, the touchdown tab on its last seconds."""
+    flight, the touchdown tab on the last second before first contact and the seconds after."""
     views, report = read_views(hover["path"]), hover["report"]
     kinds = collections.Counter(v["class"] for v in views)
     assert kinds["3D"] == 2 and kinds["TextLog"] == 1 and kinds["TimeSeries"] >= 14
@@ -416,7 +417,9 @@ def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
     plots = [v for v in views if v["class"] == "TimeSeries"]
     ranges = collections.Counter(v["x_range_s"] for v in plots)
     flight = tuple(pytest.approx(x) for x in rerun_layout.shown_range((0.0, t_end)))
-    zoom = tuple(pytest.approx(x) for x in rerun_layout.shown_range((t_td - 3.0, t_end)))
+    zoom = rerun_layout.shown_range((t_td - rerun_layout.TOUCHDOWN_BEFORE_S, t_end), later_start=True)
+    assert t_td - 1.0 <= zoom[0] <= t_td - 0.15  # the last second or so before first contact
+    zoom = tuple(pytest.approx(x) for x in zoom)
     # height ... rates, thrust, throttle, mass, three plots of four jets' duty
     assert sum(n for r, n in ranges.items() if r == flight) == 10
     assert sum(n for r, n in ranges.items() if r == zoom) == 6  # pad force ... height
@@ -789,7 +792,7 @@ def test_time_axes_end_clear_of_their_labels(span):
     (`label_step`), so no label is cut at the right edge (pontani2023's touchdown tab cut
     "+6m 18s"), and starts on a labelled tick, whose label sits over the value labels' margin (a
     tick just before the start showed "6s" there); an axis from 0 starts there; it grows by a
-    step and two half-labels at most."""
+    step and two half-labels at most (the touchdown tab's start: the test below)."""
     lay = rerun_layout
     a, b = lay.shown_range(span)
     width = max(span[1] - span[0], 0.1)
@@ -847,3 +850,94 @@ def test_planet_is_shaded_towards_its_limb(hover):
     brightness = rgba[:, :3].sum(axis=1)
     assert np.corrcoef(near, brightness)[0, 1] > 0.5
     assert brightness.max() > 2.0 * brightness.min()
+
+
+def test_touchdown_axes_show_their_first_time_label_whole():
+    """The touchdown tab's time axis, wherever first contact falls between the labelled seconds:
+    its first label `HALF_LABEL_PX` or more inside the plot (pontani2023's "+6m 12s" and
+    canuto2013's "+1m 27s" lost their "+" at the left edge) and the one before it beyond the
+    widest value labels (canuto2013's pad force showed "6s" of "+1m 26s" there); the axis
+    starts 0.15-1 s before first contact and holds the 3 s after it."""
+    lay = rerun_layout
+    for t_td in np.arange(5.0, 400.0, 0.0371):
+        a, b = lay.shown_range((t_td - lay.TOUCHDOWN_BEFORE_S, t_td + 3.0), later_start=True)
+        step = lay.label_step(b - a)
+        px = lay.PLOT_PX / (b - a)
+        first = math.ceil(a / step - 1e-9) * step
+        assert (first - a) * px >= lay.HALF_LABEL_PX - 1e-6, t_td
+        assert (a - (first - step)) * px >= lay.VALUE_LABELS_PX + lay.HALF_LABEL_PX - 1e-6, t_td
+        assert t_td - 1.0 <= a <= t_td - 0.15 and b >= t_td + 3.0, t_td
+        assert step == 1.0 and step * px >= 60.0  # a label a second, as the viewer draws them
+
+
+@pytest.mark.parametrize("lo, hi, height", [
+    (-1.5, 0.05, 357.0), (0.0, 0.48, 233.0), (0.0, 0.2, 233.0),  # hover50's speed, throttle; a tilt
+    (0.0, 22211.0, 233.0), (1255.0, 1283.0, 233.0), (-3e-5, 2e-5, 760.0), (2.0, 2.0, 357.0),
+    (-0.9, 0.91, 233.0), (0.0, 1.0, 200.0), (-7.3e4, 1e3, 357.0)])
+def test_value_axes_end_clear_of_their_labels(lo, hi, height):
+    """A value axis holds its data with a margin, and each end keeps `HALF_LABEL_Y_PX` from
+    every tick the viewer labels (powers of ten whose lines are more than `Y_LABEL_MIN_PX`
+    apart: egui_plot's rule), so no label is cut by the plot's top or bottom edge (hover50's
+    speed "0.2", throttle "0.5", canuto2013's tilt_rad "0.2" were); and half a finer line's
+    spacing from the finer grid's, which a slightly taller plot would label."""
+    lay = rerun_layout
+    bottom, top = lay.value_range(lo, hi, height)
+    assert bottom < lo and top > hi
+    px = height / (top - bottom)
+    labelled = [10.0 ** k for k in range(-12, 12) if 10.0 ** k * px > lay.Y_LABEL_MIN_PX]
+    step = min(labelled)
+    for end in (bottom, top):
+        for s in labelled:
+            assert min(end % s, s - end % s) * px >= lay.HALF_LABEL_Y_PX - 1e-6, (end, s)
+        fine = step / 10.0
+        assert min(end % fine, fine - end % fine) == pytest.approx(0.5 * fine, rel=1e-6)
+    pad = lay.Y_MARGIN * (hi - lo) if hi > lo else max(0.1 * abs(hi), 1e-3)
+    assert top - (hi + pad) <= 0.5 * step + 1e-9 and (lo - pad) - bottom <= 0.5 * step + 1e-9
+
+
+def blueprint_parts(path: Path) -> dict[str, dict]:
+    """{entity path: {component: its last value}} of a recording's one blueprint."""
+    reader = rr.chunk.RrdReader(path)
+    parts = collections.defaultdict(dict)
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if ":" in name:
+                parts[chunk.entity_path][name] = batch.column(name).to_pylist()[-1]
+    return parts
+
+
+def test_value_axes_hold_the_data_they_open_on(hover, flights):
+    """Every plot's value axis (the blueprint's ``ScalarAxis:range``) holds every value its
+    series have within the time range it opens on, read back from the recording."""
+    for flight in (hover, flights("canuto2013")):
+        rrd = flight["rrd"]
+        checked = 0
+        for view in read_views(flight["path"]):
+            if view["class"] != "TimeSeries":
+                continue
+            bottom, top = view["y_range"]
+            a, b = view["x_range_s"]
+            for e in shown_entities(view, list(rrd)):
+                t, v = temporal(rrd, e, "Scalars:scalars")
+                values = np.asarray([x for row, ti in zip(v, t) if a - 1e-9 <= ti <= b + 1e-9 for x in row])
+                values = values[np.isfinite(values)]
+                assert not len(values) or bottom < values.min() and values.max() < top, (view["name"], e)
+            checked += 1
+        assert checked >= 14
+
+
+def test_time_cursor_is_held_at_touchdown(hover):
+    """The time panel loops its selection, [touchdown, touchdown + HOLD_S], from the touchdown
+    time (to the nanosecond the recording logs it at), played fast enough that a frame's step
+    (1/240 s at least) passes the selection's end and wraps to touchdown every frame."""
+    panel = blueprint_parts(hover["path"])["/time_panel"]
+    t_td = hover["report"]["touchdown"]["t_s"]
+    (sel,) = panel["TimePanelBlueprint:time_selection"]
+    assert panel["TimePanelBlueprint:loop_mode"] == [2]  # LoopMode.Selection
+    assert panel["TimePanelBlueprint:timeline"] == [rerun_layout.TIMELINE]
+    events = [t for t, x in _events(hover["rrd"]) if x.startswith("[touchdown]")]
+    assert sel["min"] == round(t_td * 1e9) == round(events[0] * 1e9)
+    (speed,) = panel["TimePanelBlueprint:playback_speed"]
+    assert 0 < (sel["max"] - sel["min"]) * 1e-9 < speed / 240.0
+    assert speed * rerun_layout.SWEEP_S == pytest.approx(t_td)  # from 0 to touchdown in SWEEP_S
