@@ -5,13 +5,16 @@ real browser by ``docs/screenshots.py``): the 3-D views and the event log on the
 the right (`COLUMN_SHARES`), in tabs of at most `MAX_PLOTS_PER_TAB` plots, two plots a row (each
 about 470 x 250 px, so that its time and value labels, its title and its legend stay whole).
 
-The blueprint has no field for the time cursor (rerun-sdk 0.47, whose documentation says so; the
-viewer plays a file from its start; a ``#when=`` fragment sets it only on a server's dataset
-URLs): a run streamed to a viewer (``--rerun-connect``) has the recorder put the viewer's cursor
-at touchdown, paused, through Rerun's viewer control (`recording.put_viewer_cursor`); a file
-opens at its start, with touchdown in the event log, a line on each flight plot and a marker in
-the 3-D views; ``docs/screenshots.py`` pauses the web viewer and clicks the cursor to touchdown
-(the web viewer's server does not implement the control).
+The blueprint has no field for the time cursor (rerun-sdk 0.47), yet a file opens with its cursor
+at touchdown: the viewer plays a file it opens, and the time panel (`time_panel`) loops a time
+selection [touchdown, touchdown + 1 ms] at a speed whose every frame's step passes its end, so
+the cursor wraps to touchdown each frame (checked in the web viewer by ``docs/screenshots.py``);
+pausing (space) frees it. A run streamed to a viewer (``--rerun-connect``) also has the recorder
+pause that viewer at touchdown through Rerun's viewer control (`recording.put_viewer_cursor`).
+
+Value axes (`value_range`) span the data a plot opens on, each end half-way between grid lines
+and clear of every labelled tick, so no value label is cut by a plot's top or bottom edge; time
+axes (`shown_range`) end clear of their labels and start where the first is whole.
 
 * **lander**: a 3-D view whose origin is ``world/follow``, the lander's position with the site's
   east-north-up axes; its eye sits a few vehicle sizes away in that frame, so the camera follows
@@ -20,11 +23,12 @@ the 3-D views; ``docs/screenshots.py`` pauses the web viewer and clicks the curs
   whole path. Below both, the event log.
 * Plot tabs (`plot_tabs`): **flight** (height of the root body and the pads' clearance, speeds,
   tilt, body rates over the whole flight, a grey line at touchdown), **propulsion** (thrust,
-  throttle, mass, jet duty cycles, at most `JETS_PER_PLOT` jets a plot), **touchdown** (pad forces,
-  strut strokes, speeds, rates, tilt, height over the last seconds), **telemetry** (a controller's
-  values: a panel per kind of value and unit, `telemetry_groups`, each panel opened on the span of
-  its data; the panels whose data cover part of the flight, a guidance phase, in tabs of their own
-  named by that span; no tab without telemetry).
+  throttle, mass, jet duty cycles, at most `JETS_PER_PLOT` jets a plot), **touchdown** (pad
+  forces, strut strokes, speeds, rates, tilt, height from about `TOUCHDOWN_BEFORE_S` before first
+  contact to the end), **telemetry** (a controller's values: a panel per kind of value and unit,
+  `telemetry_groups`, each panel opened on the span of its data; the panels whose data cover
+  part of the flight, a guidance phase, in tabs of their own named by that span; no tab without
+  telemetry).
 
 Every series is drawn with min/max aggregation (`rerun_scene.AGGREGATION`, set on each series):
 where a pixel holds many samples the line spans their range, so a peak stays a peak at any zoom.
@@ -44,7 +48,7 @@ import rerun.blueprint as rrb
 TIMELINE = "sim_time"  # the one timeline: simulated time
 LANDER_EYE = np.array([-3.0, -4.0, 1.6])  # lander view eye, in vehicle radii from its origin
 LANDER_LOOK = np.array([0.0, 0.0, -0.3])  # and the point it looks at (a little below: the legs)
-TOUCHDOWN_BEFORE_S = 0.7  # the touchdown tab starts about this long before first contact: a window of
+TOUCHDOWN_BEFORE_S = 0.6  # the touchdown tab starts about this long before first contact: a window of
 # ~4 s puts its 1-s labels ~100 px apart, room for the first whole and the one before out of sight
 MAX_PLOTS_PER_TAB = 6  # three rows of two: ~470 x 250 px a plot in a 1600 x 900 window
 GRID_COLUMNS = 2
@@ -66,7 +70,7 @@ HALF_LABEL_PX = 30  # half the widest label, "+6m 12s"
 SWEEP_S = 2.0  # the opening playback reaches touchdown in about this much wall time at 60 fps [s]
 HOLD_S = 1e-3  # the loop at touchdown [s]: shorter than a frame's step (1/240 s x a speed >= 1)
 OUTSIDE_PX = 65  # a tick this far before a plot's start: its label (half 28 px) beyond the value labels
-VALUE_LABELS_PX = 37  # the widest value labels left of a plot ("20 000"): a time label centred
+VALUE_LABELS_PX = 52  # the widest value labels left of a plot ("20 000", 44 px, and its gap): a label centred
 # less than this + HALF_LABEL_PX before a plot's start shows in part over them ("6s" of "+1m 26s")
 # Value axes (egui_plot, which Rerun's plots use): grid lines at powers of ten, a label at each
 # multiple of the smallest power whose lines are more than Y_LABEL_MIN_PX apart (fainter up to 30 px)

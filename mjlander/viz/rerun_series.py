@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from mjlander.plant.physics import Physics
 
 ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
-ARROW_MIN_N = 1.0  # engine arrows below this force are not drawn
+ARROW_MIN_M = 0.01  # force arrows shorter than this are not drawn (a dying thrust: canuto2013's
+# 3 N, 3 mm, at touchdown, 0.34 s after cut-off, drew its "exhaust" label over the site's "north")
 
 
 class SampleClock:
@@ -298,9 +299,9 @@ class SeriesLog:
 
     def _send_arrows(self, path: str, t: np.ndarray, force_N: np.ndarray, kind: str) -> None:
         """An arrow along the site's -z (the exhaust) when the force changes by 1 N, none while
-        it is below ARROW_MIN_N (off, or dying away); origin, colour, radius: static
+        its arrow is shorter than ARROW_MIN_M (off, or dying away); origin, colour, radius: static
         (`rerun_scene`'s styles)."""
-        on = force_N > ARROW_MIN_N
+        on = force_N * ARROW_M_PER_N[kind] > ARROW_MIN_M
         keep = self._changed(path, np.where(on, force_N, -1.0))
         if not keep.any():
             return

@@ -418,7 +418,7 @@ def test_blueprint_frames_the_lander_and_the_whole_flight(hover):
     ranges = collections.Counter(v["x_range_s"] for v in plots)
     flight = tuple(pytest.approx(x) for x in rerun_layout.shown_range((0.0, t_end)))
     zoom = rerun_layout.shown_range((t_td - rerun_layout.TOUCHDOWN_BEFORE_S, t_end), later_start=True)
-    assert t_td - 1.0 <= zoom[0] <= t_td - 0.15  # the last second or so before first contact
+    assert t_td - 1.0 <= zoom[0] <= t_td - 0.08  # up to a second before first contact
     zoom = tuple(pytest.approx(x) for x in zoom)
     # height ... rates, thrust, throttle, mass, three plots of four jets' duty
     assert sum(n for r, n in ranges.items() if r == flight) == 10
@@ -857,7 +857,7 @@ def test_touchdown_axes_show_their_first_time_label_whole():
     its first label `HALF_LABEL_PX` or more inside the plot (pontani2023's "+6m 12s" and
     canuto2013's "+1m 27s" lost their "+" at the left edge) and the one before it beyond the
     widest value labels (canuto2013's pad force showed "6s" of "+1m 26s" there); the axis
-    starts 0.15-1 s before first contact and holds the 3 s after it."""
+    starts 0.08-1 s before first contact and holds the 3 s after it."""
     lay = rerun_layout
     for t_td in np.arange(5.0, 400.0, 0.0371):
         a, b = lay.shown_range((t_td - lay.TOUCHDOWN_BEFORE_S, t_td + 3.0), later_start=True)
@@ -866,7 +866,7 @@ def test_touchdown_axes_show_their_first_time_label_whole():
         first = math.ceil(a / step - 1e-9) * step
         assert (first - a) * px >= lay.HALF_LABEL_PX - 1e-6, t_td
         assert (a - (first - step)) * px >= lay.VALUE_LABELS_PX + lay.HALF_LABEL_PX - 1e-6, t_td
-        assert t_td - 1.0 <= a <= t_td - 0.15 and b >= t_td + 3.0, t_td
+        assert t_td - 1.0 <= a <= t_td - 0.08 and b >= t_td + 3.0, t_td
         assert step == 1.0 and step * px >= 60.0  # a label a second, as the viewer draws them
 
 
