@@ -11,8 +11,8 @@ own blueprint over a file loaded beside it), serve Rerun's web viewer (``rerun -
 the files on 127.0.0.1, open each pair in headless Chromium (Debian's ``chromium`` and
 ``chromedriver``, WebGL on SwiftShader), and save ``OUT/NAME_TAB.png`` once the page stops
 changing (``TAB`` the tab's name, spaces as ``_``), after the time cursor has come by itself
-to touchdown, where the recording's layout holds it (at the end of a run without one, where
-the playback stops; `wait_for_cursor`, read off the time panel's bar to a pixel: 0.35 s on
+to touchdown, where the recording's layout holds it (at the end of a run without one;
+`wait_for_cursor`, read off the time panel's bar to a pixel: 0.35 s on
 pontani2023): the lander on its pads, the trajectory drawn up to there;
 ``NAME@SECONDS`` cuts a run there to show the lander in flight
 (``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the report's
@@ -232,8 +232,7 @@ def wait_for_cursor(browser: Browser, t_s: float, t_end_s: float, height: int, t
                     ) -> tuple[float, float]:
     """Wait, touching nothing, until the time cursor's marker stands at ``t_s`` on the time
     panel's bar (within `CURSOR_PX`) in two screenshots in a row: the recording's blueprint
-    holds it at touchdown (`rerun_layout.time_panel`), and a run without one plays to its end
-    and stops there. Returns (the seconds it took, the cursor's resolution [s per px])."""
+    holds it at touchdown, or at the end of a run without one (`rerun_layout.time_panel`). Returns (the seconds it took, the cursor's resolution [s per px])."""
     y = height - 15  # the collapsed time panel's row
     t0 = time.perf_counter()
     at = 0

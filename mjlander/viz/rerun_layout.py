@@ -385,21 +385,20 @@ def blueprint(*, lander_radius_m: float, overview: tuple[np.ndarray, np.ndarray]
                                     row_shares=[3, 2]),
                        grids, column_shares=list(COLUMN_SHARES)),
         rrb.BlueprintPanel(state="collapsed"), rrb.SelectionPanel(state="collapsed"),
-        time_panel(t_start_s, t_touchdown_s))
+        time_panel(t_start_s, t_touchdown_s if t_touchdown_s is not None else t_end_s))
 
 
-def time_panel(t_start_s: float, t_touchdown_s: float | None) -> rrb.TimePanel:
-    """The time panel, collapsed, on `TIMELINE`; with a touchdown, the time cursor held there.
+def time_panel(t_start_s: float, t_hold_s: float) -> rrb.TimePanel:
+    """The time panel, collapsed, on `TIMELINE`, the time cursor held at ``t_hold_s``: touchdown,
+    or the end of a run without one.
     The blueprint has no field for the cursor (rerun-sdk 0.47), but the viewer plays a file it
     opens, and a playing viewer loops over a time selection where the blueprint asks it to: the
-    loop [touchdown, touchdown + `HOLD_S`], played at a speed that reaches it in `SWEEP_S`
-    (60 frames a second), steps past its end every frame and wraps to its start, the touchdown
-    time (checked in the web viewer by ``docs/screenshots.py``). Pausing (space) frees the cursor."""
-    if t_touchdown_s is None:
-        return rrb.TimePanel(state="collapsed", timeline=TIMELINE)
-    start = rr.encodings.TimeInt(seconds=t_touchdown_s)
+    loop [t_hold_s, t_hold_s + `HOLD_S`], played at a speed that reaches it in `SWEEP_S`
+    (60 frames a second), steps past its end every frame and wraps to its start (checked in the
+    web viewer by ``docs/screenshots.py``). Pausing (space) frees the cursor."""
+    start = rr.encodings.TimeInt(seconds=t_hold_s)
     hold = rrb.components.AbsoluteTimeRange(start, rr.encodings.TimeInt(nanos=start.value + round(HOLD_S * 1e9)))
-    speed = max((t_touchdown_s - t_start_s) / SWEEP_S, 1.0)
+    speed = max((t_hold_s - t_start_s) / SWEEP_S, 1.0)
     return rrb.TimePanel(state="collapsed", timeline=TIMELINE, playback_speed=speed, loop_mode="selection",
                          time_selection=hold)
 

@@ -941,3 +941,7 @@ def test_time_cursor_is_held_at_touchdown(hover):
     (speed,) = panel["TimePanelBlueprint:playback_speed"]
     assert 0 < (sel["max"] - sel["min"]) * 1e-9 < speed / 240.0
     assert speed * rerun_layout.SWEEP_S == pytest.approx(t_td)  # from 0 to touchdown in SWEEP_S
+    bp = rerun_layout.blueprint(lander_radius_m=2.0, overview=(np.ones(3), np.zeros(3)), t_start_s=0.0,
+                                t_end_s=300.0, t_touchdown_s=None, plots=["altitude_m"], telemetry=[])
+    held = bp.time_panel.time_selection  # a run without a touchdown: held at its end
+    assert (held.min.value, held.max.value - held.min.value) == (300_000_000_000, 1_000_000)
