@@ -58,6 +58,7 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--hide-scrollbars"]
 
 
+FOCUS_X_PX = 1150  # an empty stretch of the viewer's top bar (right of its search box at 1600 px)
 CURSOR_PX = 3.0  # the cursor's marker this close to its place on the time bar [px]: there
 
 
@@ -146,6 +147,19 @@ class Browser:
 
     def open(self, url: str) -> None:
         self._call("POST", f"/session/{self.session}/url", {"url": url})
+
+    def pause(self) -> None:
+        """Focus the page (a click on an empty stretch of the viewer's top bar) and press space:
+        the viewer pauses, its cursor where it is, and stops drawing a frame after frame."""
+        mouse = [{"type": "pointerMove", "duration": 0, "x": FOCUS_X_PX, "y": 16},
+                 {"type": "pointerDown", "button": 0}, {"type": "pause", "duration": 60},
+                 {"type": "pointerUp", "button": 0}, {"type": "pause", "duration": 300},
+                 {"type": "pause", "duration": 0}, {"type": "pause", "duration": 0}]
+        keys = [{"type": "pause", "duration": 0}] * 5 + [{"type": "keyDown", "value": " "},
+                                                         {"type": "keyUp", "value": " "}]
+        self._call("POST", f"/session/{self.session}/actions", {"actions": [
+            {"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"}, "actions": mouse},
+            {"type": "key", "id": "keyboard", "actions": keys}]})
 
     def png(self) -> bytes:
         return base64.b64decode(self._call("GET", f"/session/{self.session}/screenshot"))
@@ -303,15 +317,18 @@ def main() -> None:
             for name, shown in tabs.items():
                 for tab in shown:
                     out = args.out / f"{name}_{slug(tab)}.png"
-                    for attempt in (1, 2):
+                    for attempt in (1, 2, 3):
                         browser = Browser(width, height)
                         try:
                             browser.open(viewer_url(viewer, files, name, tab))
                             waited, px = wait_for_cursor(browser, *cursor[name], height)
+                            browser.pause()  # held there, playing: a frame a frame, which starved
+                            # the screenshots (the renderer did not answer in 10 s at a load of 10)
                             took = waited + settled_screenshot(browser, out, args.min_s, args.max_s)
+                            wait_for_cursor(browser, *cursor[name], height, timeout_s=30.0)  # still there
                             break
                         except (WebDriverError, OSError) as e:
-                            if attempt == 2:
+                            if attempt == 3:
                                 raise
                             print(f"{name} {tab}: {e}; again in a new browser", flush=True)
                         finally:
