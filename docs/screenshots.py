@@ -18,8 +18,8 @@ pontani2023): the lander on its pads, the trajectory drawn up to there;
 (``OUT/NAME_SECONDSs_flight.png``). Prints the figures the screenshots should show (the report's
 peaks, the touchdown time, the engine cut-off).
 
-A development tool, not a test: it needs ``apt-get install chromium chromium-driver`` and about a
-minute per screenshot on two busy cores. Chromium is driven through chromedriver's WebDriver
+A development tool, not a test: it needs ``apt-get install chromium chromium-driver`` and 3-5
+minutes a screenshot on two busy cores. Chromium is driven through chromedriver's WebDriver
 protocol (plain HTTP, the standard library); nothing leaves the loopback.
 """
 

@@ -80,13 +80,20 @@ class SeriesLog:
 
     def extent(self, paths, window: tuple[float, float]) -> tuple[float, float] | None:
         """The lowest and highest finite value [unit of the series] the series at ``paths``
-        (``plots/...``, ``telemetry/...``) sent with a time in ``window`` [s]; None without one."""
+        (``plots/...``, ``telemetry/...``) sent within ``window`` [s], and at the samples just
+        before and after it (the lines to them cross the plot's edges); None without one."""
         lo, hi = math.inf, -math.inf
         for path in paths:
-            for t, row_lo, row_hi in self._extents.get(path, []):
-                inside = (t >= window[0]) & (t <= window[1])
-                if inside.any():
-                    lo, hi = min(lo, float(row_lo[inside].min())), max(hi, float(row_hi[inside].max()))
+            rows = self._extents.get(path)
+            if not rows:
+                continue
+            t, row_lo, row_hi = (np.concatenate(c) for c in zip(*rows))
+            order = np.argsort(t, kind="stable")
+            t, row_lo, row_hi = t[order], row_lo[order], row_hi[order]
+            a = max(int(np.searchsorted(t, window[0], side="left")) - 1, 0)
+            b = int(np.searchsorted(t, window[1], side="right")) + 1
+            if b > a:
+                lo, hi = min(lo, float(row_lo[a:b].min())), max(hi, float(row_hi[a:b].max()))
         return (lo, hi) if lo <= hi else None
 
     def _keep_extent(self, path: str, t: np.ndarray, values: np.ndarray) -> None:

@@ -909,8 +909,10 @@ def blueprint_parts(path: Path) -> dict[str, dict]:
 
 def test_value_axes_hold_the_data_they_open_on(hover, flights):
     """Every plot's value axis (the blueprint's ``ScalarAxis:range``) holds every value its
-    series have within the time range it opens on, read back from the recording."""
-    for flight in (hover, flights("canuto2013")):
+    series have within the time range it opens on and at the samples just outside it (the lines
+    to them crossed pontani2023's touchdown speed plot's bottom edge), read back from the
+    recording."""
+    for flight in (hover, flights("canuto2013"), flights("pontani2023")):
         rrd = flight["rrd"]
         checked = 0
         for view in read_views(flight["path"]):
@@ -920,7 +922,9 @@ def test_value_axes_hold_the_data_they_open_on(hover, flights):
             a, b = view["x_range_s"]
             for e in shown_entities(view, list(rrd)):
                 t, v = temporal(rrd, e, "Scalars:scalars")
-                values = np.asarray([x for row, ti in zip(v, t) if a - 1e-9 <= ti <= b + 1e-9 for x in row])
+                first, last = np.searchsorted(t, a) - 1, np.searchsorted(t, b, side="right")
+                # the samples shown and the ones just outside, whose lines cross the edges
+                values = np.asarray([x for row in v[max(first, 0):last + 1] for x in row])
                 values = values[np.isfinite(values)]
                 assert not len(values) or bottom < values.min() and values.max() < top, (view["name"], e)
             checked += 1
