@@ -24,7 +24,8 @@ if TYPE_CHECKING:
     from mjlander.plant.physics import Physics
 
 ARROW_M_PER_N = {"main": 1.0 / 1000.0, "jet": 1.0 / 200.0, "contact": 1.0 / 2000.0}
-ARROW_MIN_N = 1.0  # engine arrows below this force are not drawn
+ARROW_MIN_M = 0.01  # force arrows shorter than this are not drawn (a dying thrust: canuto2013's
+# 3 N, 3 mm, at touchdown, 0.34 s after cut-off, drew its "exhaust" label over the site's "north")
 
 
 class SampleClock:
@@ -65,6 +66,7 @@ class SeriesLog:
         self._line_values: dict[str, list[np.ndarray]] = {}
         self.telemetry_paths: dict[str, str] = {}  # key -> entity path, in first-seen order
         self._tele_named: set[str] = set()
+        self._extents: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         self._reset_buffers()
 
     def fix_site(self, site: Site, t_touchdown: float | None) -> None:
@@ -75,6 +77,34 @@ class SeriesLog:
         """The times [s] and planet-fixed positions [m] of the pose samples not sent yet."""
         return (np.array([row[0] for row in self._rows]),
                 np.array([row[1] for row in self._rows]))
+
+    def extent(self, paths, window: tuple[float, float]) -> tuple[float, float] | None:
+        """The lowest and highest finite value [unit of the series] the series at ``paths``
+        (``plots/...``, ``telemetry/...``) sent within ``window`` [s], and at the samples just
+        before and after it (the lines to them cross the plot's edges); None without one."""
+        lo, hi = math.inf, -math.inf
+        for path in paths:
+            rows = self._extents.get(path)
+            if not rows:
+                continue
+            t, row_lo, row_hi = (np.concatenate(c) for c in zip(*rows))
+            order = np.argsort(t, kind="stable")
+            t, row_lo, row_hi = t[order], row_lo[order], row_hi[order]
+            a = max(int(np.searchsorted(t, window[0], side="left")) - 1, 0)
+            b = int(np.searchsorted(t, window[1], side="right")) + 1
+            if b > a:
+                lo, hi = min(lo, float(row_lo[a:b].min())), max(hi, float(row_hi[a:b].max()))
+        return (lo, hi) if lo <= hi else None
+
+    def _keep_extent(self, path: str, t: np.ndarray, values: np.ndarray) -> None:
+        """Each sent row's lowest and highest finite value, for `extent`."""
+        v = np.asarray(values, dtype=float).reshape(len(t), -1)
+        finite = np.isfinite(v)
+        rows = finite.any(axis=1)
+        if rows.any():
+            self._extents.setdefault(path, []).append((
+                np.asarray(t, dtype=float)[rows], np.where(finite, v, np.inf).min(axis=1)[rows],
+                np.where(finite, v, -np.inf).max(axis=1)[rows]))
 
     def telemetry_spans(self) -> dict[str, tuple[float, float]]:
         """Each telemetry key's first and last time not sent yet."""
@@ -225,6 +255,7 @@ class SeriesLog:
         touchdown are kept for their height."""
         self.rec.send_columns(f"plots/{name}", [rr.TimeColumn(TIMELINE, duration=t)],
                               rr.Scalars.columns(scalars=values))
+        self._keep_extent(f"plots/{name}", t, values)
         if self._lines_pending and self.t_touchdown is not None:
             self._line_values.setdefault(name, []).append(np.asarray(values)[t <= self.t_touchdown + 1e-9])
 
@@ -254,6 +285,7 @@ class SeriesLog:
                 rec.log(path, rr.SeriesLines(names=[label], aggregation_policy=AGGREGATION), static=True)
             rec.send_columns(path, [rr.TimeColumn(TIMELINE, duration=np.asarray(ts))],
                              rr.Scalars.columns(scalars=np.asarray(vs)))
+            self._keep_extent(path, np.asarray(ts), np.asarray(vs))
         b = self._b_impact
         if b["t"]:
             t = np.asarray(b["t"])
@@ -274,9 +306,9 @@ class SeriesLog:
 
     def _send_arrows(self, path: str, t: np.ndarray, force_N: np.ndarray, kind: str) -> None:
         """An arrow along the site's -z (the exhaust) when the force changes by 1 N, none while
-        it is below ARROW_MIN_N (off, or dying away); origin, colour, radius: static
+        its arrow is shorter than ARROW_MIN_M (off, or dying away); origin, colour, radius: static
         (`rerun_scene`'s styles)."""
-        on = force_N > ARROW_MIN_N
+        on = force_N * ARROW_M_PER_N[kind] > ARROW_MIN_M
         keep = self._changed(path, np.where(on, force_N, -1.0))
         if not keep.any():
             return
