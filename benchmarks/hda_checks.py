@@ -1,7 +1,9 @@
 """The hazard-detection chain against the planet terrain's ground truth (reports/terrain.md,
 "Hazard detection"): lidar scans by the plant over points drawn on the terrain, each mapped and
 scored by the flight software (`mjlander_controllers.hazard`) with a scenario's lidar and hazard
-settings, and compared with `mjlander.analysis.hazard_truth`:
+settings, and compared with the terrain's own surface (`hazard_truth.py`).
+
+What is compared:
 
 * rock detection: per rock on the scored map, the largest residual of a cell within its radius
   over that cell's footprint plane; recall of the rocks taller (D/2) than the hull clearance and
@@ -24,11 +26,12 @@ import math
 import numpy as np
 
 from mjlander import scenario
-from mjlander.analysis import hazard_truth as ht
 from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.scenario.sites import unit_vector
 from mjlander_controllers import hazard as hz
+
+import hazard_truth as ht
 
 PAD_HEIGHT_M = 0.95  # the Peregrine's CoM over its pads' plane (assets/peregrine/README.md)
 

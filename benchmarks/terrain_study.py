@@ -173,7 +173,7 @@ def _median_max(x) -> str:
 def hda_table(folder: Path) -> str:
     """Per Peregrine campaign: propellant, distance from the drawn target at touchdown, and with
     hazard avoidance the divert, the touchdown's distance from the chosen site, and how many of
-    the chosen sites are truly safe (`mjlander.analysis.hazard_truth.site_safe`: the terrain's
+    the chosen sites are truly safe (`hazard_truth.site_safe`: the terrain's
     own surface scored with the flight software's limits)."""
     lines = ["| campaign | runs | landed | propellant, median / max [kg] | from the target, median / "
              "max [m] | divert, median / max [m] | from the chosen site, median / max [m] | "
@@ -194,7 +194,7 @@ def hda_table(folder: Path) -> str:
 
 
 def _site_cells(folder: Path, name: str, runs: list[dict]) -> list[str]:
-    from mjlander.analysis import hazard_truth as ht
+    import hazard_truth as ht
     from mjlander.plant.config import PlantConfig
     from mjlander.plant.physics import Physics
     from mjlander_controllers import hazard as hz

@@ -50,7 +50,7 @@ from pathlib import Path
 import rerun as rr
 
 from mjlander import scenario
-from mjlander.viz import rerun_hazard
+import rerun_hazard
 from mjlander.viz.recording import APPLICATION_ID, RerunRecorder
 from mjlander.sim.simulation import Simulation
 
@@ -210,7 +210,7 @@ def record(spec: str, folder: Path) -> tuple[str, dict]:
 
 def record_hazard(spec: str, folder: Path) -> tuple[str, dict]:
     """Fly ``PATH.toml[:SEED]`` (a scenario with ``[controller.params.hazard]``) and write its
-    hazard chain (`mjlander.viz.rerun_hazard`) into NAME_hazard.rrd, one blueprint per view."""
+    hazard chain (`rerun_hazard.py`) into NAME_hazard.rrd, one blueprint per view."""
     path, _, seed = spec.partition(":")
     sc = scenario.load(path)
     sim = Simulation(sc, seed=int(seed or 0))
@@ -310,7 +310,7 @@ def main() -> None:
     ap.add_argument("--tabs", nargs="+", metavar="TAB", help="these tabs only (default: every tab; "
                     "a name that is no tab's picks each tab it begins: 'telemetry ' the span tabs)")
     ap.add_argument("--hazard", nargs="+", default=[], metavar="PATH.toml[:SEED]",
-                    help="also these runs' hazard chains (`mjlander.viz.rerun_hazard`, static: no cursor)")
+                    help="also these runs' hazard chains (`rerun_hazard.py`, static: no cursor)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "screenshots")
     ap.add_argument("--size", default="1600x900", help="viewport WIDTHxHEIGHT [px]")
     ap.add_argument("--min-s", type=float, default=8.0, help="wait at least this long for a page [s]")

@@ -1,5 +1,5 @@
 """The hazard-detection chain against the planet terrain's ground truth
-(`mjlander.analysis.hazard_truth`, `benchmarks/hda_checks.py`), at the terrain study's lidar and
+(`benchmarks/hazard_truth.py`, `benchmarks/hda_checks.py`), at the terrain study's lidar and
 hazard settings (`benchmarks/terrain_study.py`, the ``_hda`` scenarios): the plant's lidar returns
 lie on the true surface; the map's slope on the 10-degree ramps is within 0.5 deg; the rocks taller
 than the hull's clearance are found (recall >= 95 % asked in the map of the 60-m gate's scan and
@@ -9,12 +9,12 @@ true surface."""
 from __future__ import annotations
 
 import importlib.util
+import sys
 
 import numpy as np
 import pytest
 
 from mjlander import scenario
-from mjlander.analysis import hazard_truth as ht
 from mjlander.paths import project_root
 from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
@@ -23,10 +23,16 @@ from mjlander_controllers import hazard as hz
 
 
 def _benchmark(name):
+    """A script of benchmarks/ as a module (``hda_checks`` imports ``hazard_truth`` beside it)."""
+    if name in sys.modules:
+        return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, project_root() / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
+    module = sys.modules[name] = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+ht = _benchmark("hazard_truth")
 
 
 @pytest.fixture(scope="module")

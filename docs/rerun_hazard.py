@@ -1,6 +1,8 @@
-"""The hazard-detection chain of a run to Rerun (`mjlander_controllers.hazard`): what the flight
-software saw and chose, static, in the landing site's east-north-up frame (x east, y north, z up
-from the reference sphere at the site, metres) under ``hazard/``:
+"""The hazard-detection chain of a run to Rerun (`mjlander_controllers.hazard`), for
+`screenshots.py --hazard`: what the flight software saw and chose, static, in the landing site's
+east-north-up frame.
+
+The frame: x east, y north, z up from the reference sphere at the site, metres. Under ``hazard/``:
 
 * ``hazard/lidar``: every lidar return of the scans, coloured by height;
 * ``hazard/map``: the elevation map as a mesh through the cells' plane heights, each vertex
