@@ -82,7 +82,7 @@ def site_safe(terrain: PlanetTerrain, frame: SiteFrame, xy_m: np.ndarray, limits
     truth = truth_map(terrain, frame, grid)
     hmap = hz.hazard_map(truth, limits, settings.min_coverage)
     s_m = hz.margin_score(hmap, settings.cell_m, settings.landing_margin_m)
-    col, row = np.floor((np.asarray(xy_m, float) - grid.origin) / grid.cell).astype(int)
+    col, row = grid.cells(xy_m)
     return bool(s_m[row, col] <= 1.0), float(s_m[row, col])
 
 

@@ -21,7 +21,6 @@ What is compared:
 from __future__ import annotations
 
 import argparse
-import math
 
 import numpy as np
 

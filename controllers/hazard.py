@@ -164,9 +164,14 @@ class ElevationMap:
         axis = self.origin[:, None] + (np.arange(self.n) + 0.5) * self.cell
         return np.meshgrid(axis[0], axis[1])
 
+    def cells(self, xy_m: np.ndarray) -> np.ndarray:
+        """(column, row) of the cell holding each horizontal point (..., 2) [m] (off the map
+        where either is outside [0, n))."""
+        return np.floor((np.asarray(xy_m, float) - self.origin) / self.cell).astype(int)
+
     def add(self, points_site_m: np.ndarray) -> int:
         """Bin points (n, 3) into their cells; returns how many fell on the map."""
-        ij = np.floor((points_site_m[:, :2] - self.origin) / self.cell).astype(int)
+        ij = self.cells(points_site_m[:, :2])
         on = np.all((ij >= 0) & (ij < self.n), axis=1)
         p, col, row = points_site_m[on], ij[on, 0], ij[on, 1]
         flat = row * self.n + col

@@ -84,7 +84,7 @@ def log_chain(stream: rr.RecordingStream, divert) -> None:
                                                 labels=[f"chosen: {np.hypot(x, y):.1f} m"]), static=True)
         stream.log("hazard/chosen/footprint", rr.LineStrips3D([ring], colors=[255, 255, 255], radii=0.05),
                    static=True)
-        col, row = np.floor((choice.xy_m - divert.map.origin) / divert.map.cell).astype(int)
+        col, row = divert.map.cells(choice.xy_m)
         image = image.copy()
         image[divert.map.n - 1 - row, col] = 255
     stream.log("hazard/score", rr.Image(image), static=True)

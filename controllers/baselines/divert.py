@@ -10,8 +10,6 @@ less.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from mjlander_controllers import hazard as hz
@@ -83,7 +81,7 @@ class Divert:
         if self.choice is None:
             return np.inf
         m = self.map
-        col, row = np.floor((self.choice.xy_m - m.origin) / m.cell).astype(int)
+        col, row = m.cells(self.choice.xy_m)
         s = float(s_margin[row, col])
         return s + float(np.hypot(*self.choice.xy_m)) / self.s.distance_scale_m if s <= 1.0 else np.inf
 
