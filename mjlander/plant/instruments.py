@@ -46,7 +46,7 @@ import numpy as np
 
 from mjlander_controllers.api import (AltimeterReading, ImuReading, LidarReading, StarTrackerReading,
                                       VelocimeterReading)
-from mjlander_controllers.frames import sensor_axes  # the convention flight software reads too
+from mjlander_controllers.frames import cross, sensor_axes  # the convention flight software reads too
 
 from mjlander.rotations import Rotation
 from mjlander.scenario import INSTRUMENTS, Sensors
@@ -178,14 +178,6 @@ _GROUND_GROUPS = np.zeros(6, np.uint8)  # mj_multiRay's geom-group mask: the gro
 _GROUND_GROUPS[GROUND_GROUP] = 1
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors with numpy.cross's arithmetic (each product rounded, then their
-    difference), in floats: numpy.cross's own set-up costs ten times the products."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 def ray_ranges_m(physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
                  max_range_m: float) -> np.ndarray:
     """Range along each unit direction to the first ground geometry (NaN: none within the maximum
@@ -218,7 +210,7 @@ class Imu(_Instrument):
         rate body) now."""
         st = (now or Now(physics)).state()
         att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
-        v_point = st.v_pci_mps + att.apply(_cross(st.omega_body_radps, self.position_body))
+        v_point = st.v_pci_mps + att.apply(cross(st.omega_body_radps, self.position_body))
         to_pci = physics.pcpf_to_pci()
         self._r_pcpf[0] = to_pci.T @ st.r_pci_m
         g = to_pci @ physics.gravity.acceleration_into(self._r_pcpf, self._g_pcpf)[0]
@@ -304,7 +296,7 @@ class Velocimeter(_Instrument):
         x, rot, v, w_rel = (now or Now(physics)).pose()
         beams = self.beams @ rot.T
         rho = ray_ranges_m(physics, x + rot @ self.position_body, beams, self.spec.max_range_m)
-        v_point = v + rot @ _cross(w_rel, self.position_body)
+        v_point = v + rot @ cross(w_rel, self.position_body)
         los = self.velocity.apply(beams @ v_point, dt_s)
         ranges = self.range.apply(rho, dt_s)
         lost = np.isnan(rho) | (self.rng.random(len(rho)) < self.spec.dropout_probability)
