@@ -77,7 +77,7 @@ HDA = """
 [sensors.lidar]
 enabled = true
 period_s = 0.5                   # assumption: 2 images a second
-position_body_m = [-0.55, 0.0, 0.0]  # assumption: under the hull, on the thrust axis
+position_body_m = {mount}
 boresight_body = [-1.0, 0.0, 0.0]    # assumption: looking down the thrust axis
 rows = 64                        # assumption
 cols = 64                        # assumption
@@ -89,19 +89,30 @@ noise_m = 0.02                   # assumption: 2 cm 1-sigma range noise per pixe
 gate_height_m = 60.0             # assumption: scan at 60 m (0.33-m pixels at nadir)
 images_per_scan = 3              # assumption
 rescan_height_m = 30.0           # assumption: a second look at 30 m (0.16-m pixels)
-propellant_kg = 750.0            # assets/peregrine/vehicle.toml: usable propellant (an assumption there)
+propellant_kg = {propellant}
 propellant_reserve_kg = 50.0     # assumption
-max_slope_deg = 12.0             # assumption: the gear's design slope (the static tip-over angle is 48.2 deg, VehicleInfo.tip_over_rad)
+max_slope_deg = 12.0             # assumption: the gear's design slope (the static tip-over angle is {tip_over} deg, VehicleInfo.tip_over_rad)
 """
+PEREGRINE_HDA = HDA.format(
+    mount="[-0.55, 0.0, 0.0]  # assumption: under the hull, on the thrust axis", tip_over="48.2",
+    propellant="750.0            # assets/peregrine/vehicle.toml: usable propellant (an assumption there)")
+CANUTO_HDA = HDA.format(
+    mount="[-0.6, 0.0, 0.0]   # assumption: on the thrust axis, at the hull's bottom face (assets/canuto4000/README.md: 1.2 m high about the CoM)",
+    tip_over="49.5",
+    propellant="1200.0           # assets/canuto4000/vehicle.toml: usable propellant (an assumption there)")
 BASES = ("pontani2023", "canuto2013")
 LAWS = ("zem_zev", "lcvx")  # the Peregrine baselines flown with and without hazard avoidance
 PEREGRINE = {f"peregrine_{law}_{level}{hda}": (f"baseline_peregrine_{law}", level, hda)
              for law in LAWS for level in ("rough_high", "slope10") for hda in ("", "_hda")}
 # name -> (shipped scenario, terrain level, what else is appended); canuto2013 lands within 5 m of
-# its site O, so its "_sites" campaigns also disperse the site to sample the terrain
+# its site O, so its "_sites" campaigns also disperse the site to sample the terrain; and on
+# rough_high it flies the hazard chain too (_hda: its own stack retargeted, Canuto2013)
 STUDY = {**{f"{base}_{level}": (base, level, "") for base in BASES for level in LEVELS},
          **{f"canuto2013_{level}_sites": ("canuto2013", level, SITES)
-            for level in LEVELS if LEVELS[level] is not None}}
+            for level in LEVELS if LEVELS[level] is not None},
+         "canuto2013_rough_high_sites_hda": ("canuto2013", "rough_high", SITES + CANUTO_HDA)}
+HDA_STUDY = {**PEREGRINE, **{n: STUDY[n] for n in ("canuto2013_rough_high_sites",
+                                                   "canuto2013_rough_high_sites_hda")}}
 
 
 def peregrine_text(name: str) -> str:
@@ -114,7 +125,7 @@ def peregrine_text(name: str) -> str:
     text = text.replace(f'name = "{base}"', f'name = "{name}"', 1).replace(
         "[controller]", SITES_MOON.split("\n[dispersions")[0].strip() + "\n\n[controller]", 1)
     return (text + TERRAIN.format(craters=craters, rocks=rocks, slope=slope)
-            + SITES_MOON[SITES_MOON.index("\n[dispersions"):] + (HDA if hda else ""))
+            + SITES_MOON[SITES_MOON.index("\n[dispersions"):] + (PEREGRINE_HDA if hda else ""))
 
 
 def scenario_text(name: str) -> str:
@@ -171,14 +182,14 @@ def _median_max(x) -> str:
 
 
 def hda_table(folder: Path) -> str:
-    """Per Peregrine campaign: propellant, distance from the drawn target at touchdown, and with
+    """Per campaign of `HDA_STUDY`: propellant, distance from the drawn target at touchdown, and with
     hazard avoidance the divert, the touchdown's distance from the chosen site, and how many of
     the chosen sites are truly safe (`hazard_truth.site_safe`: the terrain's
     own surface scored with the flight software's limits)."""
     lines = ["| campaign | runs | landed | propellant, median / max [kg] | from the target, median / "
              "max [m] | divert, median / max [m] | from the chosen site, median / max [m] | "
              "sites chosen | truly safe |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for name in PEREGRINE:
+    for name in HDA_STUDY:
         if not (folder / name / "runs").is_dir():
             continue
         runs = reports(folder, name)
@@ -186,7 +197,7 @@ def hda_table(folder: Path) -> str:
         prop = [r["propellant_used_kg"] for r in runs]
         miss = [r["touchdown"]["target_error_m"]["surface"] for r in runs if r["touchdown"]]
         cells = ["-"] * 4
-        if PEREGRINE[name][2]:
+        if name.endswith("_hda"):
             cells = _site_cells(folder, name, runs)
         lines.append(f"| {name} | {len(runs)} | {landed} | {_median_max(prop)} | {_median_max(miss)} | "
                      + " | ".join(cells) + " |")
@@ -309,8 +320,8 @@ def main() -> None:
             print(f"nice -n 10 mjlander mc {source(args.folder, name)} -n {args.n} --seed 0 "
                   f"--workers 1 --out {args.folder}/{name}")
     elif args.what == "hda":
-        print(outcome_table(args.folder, PEREGRINE) + "\n\n" + hda_table(args.folder) + "\n\n"
-              + wall_table(args.folder, PEREGRINE))
+        print(outcome_table(args.folder, HDA_STUDY) + "\n\n" + hda_table(args.folder) + "\n\n"
+              + wall_table(args.folder, HDA_STUDY))
     else:
         print(outcome_table(args.folder) + "\n\n" + touchdown_table(args.folder) + "\n\n"
               + wall_table(args.folder))

@@ -7,6 +7,15 @@ acceleration u_x, the torque M_x = J_x S^-1 u_x (Eqs. 34, 43), the dispatch of F
 M_y to the four thrusters (`dispatch`, Eq. 38), and the despin of w_bz (assumption V: spin is not
 controlled, only damped). At ``cutoff_altitude_m`` (CoM height) every thruster is switched off.
 
+With a ``hazard`` table (`mjlander_controllers.hazard.HazardSettings`) the stack flies the hazard
+chain of the guidance baselines (`mjlander_controllers.baselines.divert.Divert`: the scan gate, the
+map, the site choice, the re-scan) in the local frame at O (east, north, up; x = P [east, north]),
+and a chosen site retargets the horizontal guidance: the degree-7 reference is rebuilt from the
+navigated state then, (x, v) and (a, j) = a_bz (q, w) of Eq. (27), to rest at the site at the
+vertical profile's end (`guidance`); the vertical profile is unchanged. The divert's reach is
+judged with the side acceleration at the tilt bound |q| <= pi/4 of Eq. (60) while holding the
+vertical (a_max = g / cos(pi/4), so sqrt(a_max^2 - g^2) = g tan(pi/4)).
+
 The controller models the vehicle with J = J0 m / m0 (homogeneous depletion) and b_m of Eq. (39):
 J_x s / (2 m sigma) as printed with the printed dispatch, J_x s / (m sigma) with the consistent one
 (the lateral acceleration per realised angular acceleration of the thruster geometry).
@@ -20,12 +29,16 @@ import math
 import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
+from mjlander_controllers.baselines.divert import Divert
 from mjlander_controllers.frames import aim_site_rad
+from mjlander_controllers.hazard import HazardSettings
 
 from . import dispatch as dsp
 from .emc import HorizontalAxis, VerticalAxis
-from .frames import LocalFrame, b_z, s_matrix
+from .frames import P, LocalFrame, b_z, s_matrix
 from .guidance import HorizontalSeptic, VerticalQuartic
+
+TILT_MAX_RAD = math.pi / 4.0  # Eq. (60): |theta|, |phi| <= pi/4
 
 
 class Canuto2013:
@@ -39,7 +52,8 @@ class Canuto2013:
                  vertical_estimator_frequencies_hz=(0.5, 0.6, 0.7),
                  angular_acceleration_limit_radps2: float = 1.0,
                  cutoff_altitude_m: float = 1.75, cutoff_vertical_speed_mps: float = 0.5,
-                 despin_gain_radps: float = 2.0, dispatch: str = dsp.AS_PRINTED):
+                 despin_gain_radps: float = 2.0, dispatch: str = dsp.AS_PRINTED,
+                 hazard: dict | None = None):
         if dispatch not in (dsp.AS_PRINTED, dsp.CONSISTENT):
             raise ValueError(f"dispatch must be '{dsp.AS_PRINTED}' or '{dsp.CONSISTENT}', got {dispatch!r}")
         if len(tuple(estimator_frequencies_hz)) != 5 or len(tuple(vertical_estimator_frequencies_hz)) != 3:
@@ -54,6 +68,7 @@ class Canuto2013:
         self.z_cut, self.v_cut = float(cutoff_altitude_m), -abs(float(cutoff_vertical_speed_mps))
         self.k_spin = float(despin_gain_radps)
         self.law = dispatch
+        self.hazard = None if hazard is None else HazardSettings.from_params(dict(hazard))
 
     # ---- set-up ------------------------------------------------------------------------------
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
@@ -83,6 +98,10 @@ class Canuto2013:
         self.t0 = None
         self.cut = False
         self.m_cmd = np.zeros(2)
+        self.divert = None if self.hazard is None else Divert(self.hazard, vehicle)
+        self.pad_depth = -min(p[0] for p in vehicle.pads_body_m)  # pads below the CoM [m]
+        self.aim_xy = np.zeros(2)  # the horizontal reference's end, east and north of O [m]
+        self.h_start = 0.0  # the horizontal reference's start, from t0 [s]
 
     def b_m(self, mass_kg: float) -> float:
         """Eq. (39), see the module docstring; J_x / m is constant under homogeneous depletion."""
@@ -99,6 +118,19 @@ class Canuto2013:
             ax.start(np.array([nav.x[i], nav.v[i], nav.q[i], nav.w[i]]))
         self.vertical.start(nav.z, nav.v_z)
 
+    def _scan(self, t_s: float, sensors: SensorPacket, nav, tau: float, a_bz: float, g: float) -> None:
+        """The hazard gate (`Divert`); a chosen site rebuilds the horizontal reference to it."""
+        t_go = self.vguid.T - tau
+        choice = self.divert.update(t_s, sensors, self.frame.to_site, nav.z - self.pad_depth,
+                                    self.aim_xy, t_go, g / math.cos(TILT_MAX_RAD), g)
+        if choice is None:
+            return
+        self.aim_xy = np.array(choice.xy_m, float)
+        self.h_start = tau
+        # Eq. (27), a_q neglected: a = a_bz q, and its rate a_bz w (a_bz' neglected)
+        self.hguid = HorizontalSeptic(nav.x, nav.v, a_bz * nav.q, a_bz * nav.w, t_go,
+                                      x_f=P @ self.aim_xy)
+
     # ---- one tick ------------------------------------------------------------------------------
     def step(self, t_s: float, sensors: SensorPacket) -> ActuatorCommand:
         nav = self.frame.navigate(t_s, sensors.r_pci_m, sensors.v_pci_mps, sensors.q_pci_wxyz,
@@ -107,7 +139,10 @@ class Canuto2013:
             self._start(t_s, nav)
         if self.cut or self.vertical.xi[0] <= self.z_cut:  # the model's height: filtered
             self.cut = True
-            return ActuatorCommand(engine_throttle=(0.0,) * 4, telemetry={"cutoff": 1.0})
+            telemetry = {"cutoff": 1.0}
+            if self.divert is not None:
+                telemetry.update(self.divert.telemetry())
+            return ActuatorCommand(engine_throttle=(0.0,) * 4, telemetry=telemetry)
         tau = t_s - self.t0
         m = nav.mass_kg
         jx, jz = self.J0x * m / self.m0, self.J0z * m / self.m0
@@ -119,8 +154,10 @@ class Canuto2013:
         nu = self.vertical.command(z_ref, v_ref, u_ref)
         bz_abx = float(b_z(nav.phi, nav.theta, nav.psi) @ (b_m * self.m_cmd / jx))
         a_bz = max((nu + g + bz_abx) / c, 0.1 * g)
+        if self.divert is not None and tau < self.vguid.T:
+            self._scan(t_s, sensors, nav, tau, a_bz, g)
         # horizontal EMC per axis (Eq. 54) around the reference
-        href = self.hguid.at(tau) / a_bz  # rows x'', x''', x'''' -> q, w, u references
+        href = self.hguid.at(tau - self.h_start) / a_bz  # rows x'', x''', x'''' -> q, w, u references
         href[:2] *= a_bz
         u = np.array([ax.step(np.array([nav.x[i], nav.v[i], nav.q[i], nav.w[i]]), href[:4, i],
                               href[4, i], a_bz, b_m) for i, ax in enumerate(self.axes)])
@@ -138,9 +175,11 @@ class Canuto2013:
             despin = float(np.clip(-self.k_spin * jz * nav.w_bz / self.vehicle.despin_torque_Nm,
                                    -1.0, 1.0))
         tilt = math.asin(min(1.0, float(np.hypot(*nav.q))))
-        return ActuatorCommand(
-            engine_throttle=tuple(float(x) for x in throttle), despin=despin,
-            telemetry={"tilt_rad": tilt, "a_bz_mps2": a_bz, "u_x0": float(u[0]), "u_x1": float(u[1]),
-                       "x_m0": float(self.axes[0].xi[4]), "x_m1": float(self.axes[1].xi[4]),
-                       "x_d": float(self.vertical.xi[2]), "z_ref_m": z_ref,
-                       "bz_abx_mps2": bz_abx, "mu": u_ref / g})
+        telemetry = {"tilt_rad": tilt, "a_bz_mps2": a_bz, "u_x0": float(u[0]), "u_x1": float(u[1]),
+                     "x_m0": float(self.axes[0].xi[4]), "x_m1": float(self.axes[1].xi[4]),
+                     "x_d": float(self.vertical.xi[2]), "z_ref_m": z_ref,
+                     "bz_abx_mps2": bz_abx, "mu": u_ref / g}
+        if self.divert is not None:
+            telemetry.update(self.divert.telemetry())
+        return ActuatorCommand(engine_throttle=tuple(float(x) for x in throttle), despin=despin,
+                               telemetry=telemetry)

@@ -72,11 +72,20 @@ class LocalFrame:
         self.basis_o = enu_basis(self.r_o)
         self.radius, self.spin = float(radius_m), float(rotation_radps)
 
-    def navigate(self, t_s: float, r_pci: np.ndarray, v_pci: np.ndarray, q_pci: np.ndarray,
-                 omega_body: np.ndarray, mass_kg: float) -> Navigation:
+    def _to_pcpf(self, t_s: float) -> np.ndarray:
+        """pci -> planet-fixed at t_s (the planet's rotation, Eq. 72)."""
         a = self.spin * t_s
         c, s = math.cos(a), math.sin(a)
-        to_pcpf = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def to_site(self, t_s: float, points_pci: np.ndarray) -> np.ndarray:
+        """(n, 3) east, north, up from O of pci points at t_s: the local frame before P (the
+        hazard chain's site frame, `mjlander_controllers.hazard`)."""
+        return (np.atleast_2d(points_pci) @ self._to_pcpf(t_s).T - self.r_o) @ self.basis_o.T
+
+    def navigate(self, t_s: float, r_pci: np.ndarray, v_pci: np.ndarray, q_pci: np.ndarray,
+                 omega_body: np.ndarray, mass_kg: float) -> Navigation:
+        to_pcpf = self._to_pcpf(t_s)
         r_f = to_pcpf @ r_pci
         v_f = to_pcpf @ v_pci - np.cross([0.0, 0.0, self.spin], r_f)
         rel = self.basis_o @ (r_f - self.r_o)

@@ -6,8 +6,11 @@ acceleration u_z = 6 (v_f - v0) s (1 - s) / T peaks at 1.5 (v_f - v0) / T, kept 
 After T the reference descends at v_f.
 
 Horizontal, per P-rotated axis: the degree-7 polynomial x(t) from the initial position, velocity,
-acceleration and jerk to rest (x = v = a = j = 0) at T; the tilt reference is q = x'' / a_bz,
-w = x''' / a_bz, u = x'''' / a_bz (Eq. 27 with a_q neglected), zero after T.
+acceleration and jerk to rest at T: x = x_f (the site O, x_f = 0, or a site the hazard chain
+chose) and v = a = j = 0; the tilt reference is q = x'' / a_bz, w = x''' / a_bz,
+u = x'''' / a_bz (Eq. 27 with a_q neglected), zero after T. The end is the paper's terminal
+state: zero tilt (q_f of Eq. 69, Tab. 1), hence a = a_bz q = 0, zero velocity (v_f of Eq. 69),
+and j = a_bz w = 0 (no tilt rate left).
 """
 
 from __future__ import annotations
@@ -36,18 +39,22 @@ class VerticalQuartic:
 
 
 class HorizontalSeptic:
-    """x(t) = sum c_i t^i, i = 0..7, per axis (columns), rest at T."""
+    """x(t) = sum c_i t^i, i = 0..7, per axis (columns), at rest at x_f (default 0) at T."""
 
-    def __init__(self, x0: np.ndarray, v0: np.ndarray, a0: np.ndarray, j0: np.ndarray, T: float):
+    def __init__(self, x0: np.ndarray, v0: np.ndarray, a0: np.ndarray, j0: np.ndarray, T: float,
+                 x_f: np.ndarray | None = None):
         self.T = float(T)
         rows = [_derivative_row(0.0, d) for d in range(4)] + [_derivative_row(T, d) for d in range(4)]
-        rhs = np.vstack([x0, v0, a0, j0, np.zeros((4, len(x0)))])
+        self.rest = np.zeros((5, len(x0)))  # x_f and zero derivatives: the reference after T
+        if x_f is not None:
+            self.rest[0] = x_f
+        rhs = np.vstack([x0, v0, a0, j0, self.rest[:4]])
         self.coef = np.linalg.solve(np.array(rows), rhs)
 
     def at(self, t: float) -> np.ndarray:
-        """(5, n_axes): x and its derivatives 1..4 at t (zeros after T)."""
+        """(5, n_axes): x and its derivatives 1..4 at t (at rest at x_f after T)."""
         if t >= self.T:
-            return np.zeros((5, self.coef.shape[1]))
+            return self.rest.copy()
         return np.array([_derivative_row(t, d) for d in range(5)]) @ self.coef
 
 

@@ -4,7 +4,7 @@ hazard settings (`benchmarks/terrain_study.py`, the ``_hda`` scenarios): the pla
 lie on the true surface; the map's slope on the 10-degree ramps is within 0.5 deg; the rocks taller
 than the hull's clearance are found (recall >= 95 % asked in the map of the 60-m gate's scan and
 the 30-m re-scan: not met, 0.935 measured, an expected failure); the sites chosen are safe on the
-true surface."""
+true surface; canuto2013's own stack flies the chain and lands."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from mjlander.paths import project_root
 from mjlander.plant.config import PlantConfig
 from mjlander.plant.physics import Physics
 from mjlander.scenario.sites import unit_vector
+from mjlander.sim.simulation import Simulation
 from mjlander_controllers import hazard as hz
 
 
@@ -94,3 +95,26 @@ def test_rocks_taller_than_the_clearance_are_found(rough):
 def test_the_chosen_sites_are_safe_on_the_true_surface(rough):
     safe = [ok for ok, _ in rough["heights"][60.0]["sites"]]
     assert len(safe) == 20 and np.mean(safe) >= 0.95
+
+
+@pytest.mark.slow
+def test_canuto2013_lands_with_the_chain_at_seed_0(tmp_path):
+    """canuto2013's own stack with the chain over rough_high (`terrain_study`'s
+    canuto2013_rough_high_sites_hda, the site O undispersed): both scans made, a site chosen that
+    is safe on the true surface, landed."""
+    path = tmp_path / "canuto2013_rough_high_sites_hda.toml"
+    path.write_text(_benchmark("terrain_study").scenario_text(path.stem))
+    sc = scenario.load(path)
+    sim = Simulation(sc, seed=0)
+    report = sim.run().report
+    tel = report["gnc"]["telemetry_final"]
+    assert report["outcome"] == "landed"
+    assert (tel["hda_scans"], tel["hda_images"]) == (2.0, 6.0)
+    xy = np.array([tel["hda_site_east_m"], tel["hda_site_north_m"]])
+    assert tel["hda_divert_m"] == pytest.approx(float(np.hypot(*xy)))
+    settings = hz.HazardSettings.from_params(dict(sc.controller.params["hazard"]))
+    ph = sim.physics
+    site = report["target"]
+    frame = ht.SiteFrame(unit_vector(site["latitude_deg"], site["longitude_deg"]), ph.planet.radius_m)
+    assert ht.site_safe(ph.patch.terrain, frame, xy, hz.Limits.of(ph.vehicle_info(), settings),
+                        settings)[0]

@@ -1,6 +1,7 @@
 """Canuto et al. (2013) flight software: the dispatch law (Eqs. 35, 38), the gains of Lemma 2.2
-(Eqs. 64, 68), the noise estimator against a constant disturbance, the frames (Eqs. 14-19), and the
-nominal run: Eq. (42)'s bound and Tab. 1's cut-off targets."""
+(Eqs. 64, 68), the noise estimator against a constant disturbance, the frames (Eqs. 14-19), the
+horizontal reference rebuilt to a chosen site (its boundary conditions, Eqs. 27 and 69), the
+hazard chain's site frame, and the nominal run: Eq. (42)'s bound and Tab. 1's cut-off targets."""
 
 from __future__ import annotations
 
@@ -8,12 +9,16 @@ import math
 
 import numpy as np
 import pytest
+from numpy.polynomial import Polynomial
 from scipy.spatial.transform import Rotation
 
 from mjlander_controllers.canuto2013 import dispatch as dsp
 from mjlander_controllers.canuto2013.emc import (HorizontalAxis, chain_matrices, discretise,
                                         eigenvalues_eq68, gains_eq64)
-from mjlander_controllers.canuto2013.frames import PAPER_AXES_IN_BODY, euler123, s_matrix, tilt_vector
+from mjlander_controllers.canuto2013 import Canuto2013
+from mjlander_controllers.canuto2013.frames import (P, PAPER_AXES_IN_BODY, LocalFrame, euler123,
+                                                    s_matrix, tilt_vector)
+from mjlander_controllers.canuto2013.guidance import HorizontalSeptic
 from mjlander import scenario
 from mjlander.papers.canuto2013 import lateral_thrust_vertical_acceleration
 from mjlander.sim.simulation import Listener, Simulation
@@ -104,6 +109,71 @@ def test_euler123_and_the_tilt_rate_of_eq17():
         q_dot = (tilt_vector(*euler123(r2)[:2]) - tilt_vector(phi, theta)) / dt
         np.testing.assert_allclose(q_dot, s_matrix(phi, theta, psi) @ w[:2], atol=1e-6)
     assert PAPER_AXES_IN_BODY[:, 2] == pytest.approx([1.0, 0.0, 0.0])  # k_b = body x
+
+
+def _septic_derivatives(ref: HorizontalSeptic, axis: int, t: float) -> list[float]:
+    """x and its first three derivatives on one axis at t, by numpy's polynomial arithmetic."""
+    p = Polynomial(ref.coef[:, axis])
+    return [float(p.deriv(d)(t)) if d else float(p(t)) for d in range(4)]
+
+
+def test_the_rebuilt_reference_meets_its_boundary_conditions():
+    """A retarget's septic: the state at the gate at its start, (x, v) and (a, j) = a_bz (q, w) of
+    Eq. (27); at T at rest on the chosen site: v_f = 0 and q_f = 0 (Eq. 69), so a = j = 0; after T
+    held there."""
+    rng = np.random.default_rng(7)
+    x0, v0, x_f = rng.uniform(-30.0, 30.0, 2), rng.uniform(-8.0, 8.0, 2), rng.uniform(-20.0, 20.0, 2)
+    a_bz, q, w = 3.9, rng.uniform(-0.2, 0.2, 2), rng.uniform(-0.05, 0.05, 2)
+    T = 17.3  # about the time to go at the 60-m gate
+    ref = HorizontalSeptic(x0, v0, a_bz * q, a_bz * w, T, x_f=x_f)
+    for k in range(2):
+        start = [x0[k], v0[k], a_bz * q[k], a_bz * w[k]]
+        assert _septic_derivatives(ref, k, 0.0) == pytest.approx(start, abs=1e-10)
+        assert _septic_derivatives(ref, k, T) == pytest.approx([x_f[k], 0.0, 0.0, 0.0], abs=1e-8)
+    for t in (T, T + 5.0):
+        np.testing.assert_array_equal(ref.at(t), np.vstack([x_f, np.zeros((4, 2))]))
+    # the site O's reference is the rebuilt one with x_f = 0, bit for bit
+    np.testing.assert_array_equal(HorizontalSeptic(x0, v0, a_bz * q, a_bz * w, T).coef,
+                                  HorizontalSeptic(x0, v0, a_bz * q, a_bz * w, T, x_f=np.zeros(2)).coef)
+
+
+def test_the_rebuilt_reference_from_rest_is_the_closed_form_septic():
+    """From rest the boundary conditions give x = x0 + (x_f - x0)(35 s^4 - 84 s^5 + 70 s^6 -
+    20 s^7), s = t / T, and its derivatives."""
+    x0, x_f, T = np.array([4.0, -2.0]), np.array([-11.0, 9.5]), 14.0
+    ref = HorizontalSeptic(x0, np.zeros(2), np.zeros(2), np.zeros(2), T, x_f=x_f)
+    for s in np.linspace(0.0, 1.0, 9)[:-1]:
+        shape = [35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7,
+                 (140 * s**3 - 420 * s**4 + 420 * s**5 - 140 * s**6) / T,
+                 (420 * s**2 - 1680 * s**3 + 2100 * s**4 - 840 * s**5) / T**2,
+                 (840 * s - 5040 * s**2 + 8400 * s**3 - 4200 * s**4) / T**3,
+                 (840 - 10080 * s + 25200 * s**2 - 16800 * s**3) / T**4]
+        expected = np.outer(shape, x_f - x0)
+        expected[0] += x0
+        np.testing.assert_allclose(ref.at(s * T), expected, rtol=1e-9, atol=1e-11)
+
+
+def test_the_site_frame_is_the_local_frame_before_p():
+    """`LocalFrame.to_site` (the hazard chain's east-north-up at O): a point h over O reads
+    (0, 0, h); a point of the packet's state reads P^T x of `navigate` horizontally."""
+    radius, spin = 3.3895e6, 7.088e-5
+    lat, lon = math.radians(18.38), math.radians(77.58)
+    r_o = radius * np.array([math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)])
+    frame = LocalFrame(r_o, radius, spin)
+    t = 41.0
+    c, s = math.cos(spin * t), math.sin(spin * t)
+    to_pci = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(frame.to_site(t, to_pci @ (r_o * (1.0 + 60.0 / radius))),
+                               [[0.0, 0.0, 60.0]], atol=1e-8)
+    r = to_pci @ (r_o + frame.basis_o.T @ np.array([37.0, -12.0, 55.0]))
+    nav = frame.navigate(t, r, np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), 4000.0)
+    np.testing.assert_allclose(frame.to_site(t, r)[0], [37.0, -12.0, 55.0], atol=1e-7)
+    np.testing.assert_allclose(P.T @ nav.x, [37.0, -12.0], atol=1e-7)
+
+
+def test_a_bad_hazard_key_is_named():
+    with pytest.raises(ValueError, match="hazard.gate_hieght_m"):
+        Canuto2013(hazard={"gate_hieght_m": 60.0})
 
 
 class _Eq42(Listener):
