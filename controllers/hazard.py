@@ -52,9 +52,10 @@ from mjlander_controllers.frames import rotation_matrix
 
 @dataclass(frozen=True)
 class HazardSettings:
-    """``[controller.params.hazard]`` of the guidance baselines (`mjlander_controllers.baselines`):
-    hazard detection and avoidance (`mjlander_controllers.hazard`). The table's presence turns it
-    on; the scenario needs a ``[sensors.lidar]``.
+    """``[controller.params.hazard]`` of the guidance baselines (`mjlander_controllers.baselines`)
+    and canuto2013 (`mjlander_controllers.canuto2013`): hazard detection and avoidance
+    (`mjlander_controllers.hazard`). The table's presence turns it on; the scenario needs a
+    ``[sensors.lidar]``.
 
     Attributes:
         gate_height_m: the scan starts when the pads come below this height over the site.

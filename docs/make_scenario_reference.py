@@ -186,8 +186,9 @@ def render() -> str:
     lines += _table([(f"`{k}`", *v) for k, v in TARGET_KEYS.items()])
     head, entries = split_docstring(HazardSettings)
     lines += ["## `controller.params.hazard`", "",
-              _cell(head) + " The guidance baselines' constructors check these keys (an unknown "
-              "one or a bad value is a one-line error naming `hazard.KEY`, exit 2); the chain and "
+              _cell(head) + " The guidance baselines' and canuto2013's constructors check these "
+              "keys (an unknown one or a bad value is a one-line error naming `hazard.KEY`, exit "
+              "2); the chain and "
               "its cost function: [Hazard detection and avoidance](terrain.md#hazard-detection-"
               "and-avoidance).", ""]
     lines += _table([(f"`{f.name}`", type_text(HazardSettings, f), unit(f.name), "",
