@@ -2,12 +2,14 @@
 dispersions, on the smooth sphere and on the planet's terrain (mjlander/plant/planet_terrain.py) at two
 roughness levels and on a 10-degree mean slope; and the Peregrine's ZEM/ZEV and LCvx baselines from
 1 km over rough_high and the slope, blind and with hazard detection and avoidance (``_hda``:
-the flash lidar and ``[controller.params.hazard]``, `mjlander_controllers.hazard`).
+the flash lidar and ``[controller.params.hazard]``, `mjlander_controllers.hazard`); and canuto2013's
+own stack with the chain over rough_high (``canuto2013_rough_high_sites_hda``, and with the gate
+at 30 m, ``_gate30``), beside its blind ``canuto2013_rough_high_sites``.
 
     python benchmarks/terrain_study.py write out/terrain       # the study's scenario files
     python benchmarks/terrain_study.py commands out/terrain    # the campaigns' commands
     python benchmarks/terrain_study.py table out/terrain       # outcomes, pad loads, tilt, rocks
-    python benchmarks/terrain_study.py hda out/terrain         # the Peregrine campaigns, divert, sites
+    python benchmarks/terrain_study.py hda out/terrain         # the hazard campaigns, divert, sites
 
 Each study scenario is a shipped scenario's file with a ``[terrain]`` table of kind ``planet``
 appended (the smooth campaigns fly the shipped files); the campaigns run one at a time
@@ -100,6 +102,11 @@ CANUTO_HDA = HDA.format(
     mount="[-0.6, 0.0, 0.0]   # assumption: on the thrust axis, at the hull's bottom face (assets/canuto4000/README.md: 1.2 m high about the CoM)",
     tip_over="49.5",
     propellant="1200.0           # assets/canuto4000/vehicle.toml: usable propellant (an assumption there)")
+CANUTO_HDA_GATE30 = CANUTO_HDA.replace(
+    "gate_height_m = 60.0             # assumption: scan at 60 m (0.33-m pixels at nadir)",
+    "gate_height_m = 30.0             # assumption: scan at 30 m (0.16-m pixels at nadir)").replace(
+    "rescan_height_m = 30.0           # assumption: a second look at 30 m (0.16-m pixels)",
+    "rescan_height_m = 0.0            # assumption: no second look")
 BASES = ("pontani2023", "canuto2013")
 LAWS = ("zem_zev", "lcvx")  # the Peregrine baselines flown with and without hazard avoidance
 PEREGRINE = {f"peregrine_{law}_{level}{hda}": (f"baseline_peregrine_{law}", level, hda)
@@ -110,9 +117,10 @@ PEREGRINE = {f"peregrine_{law}_{level}{hda}": (f"baseline_peregrine_{law}", leve
 STUDY = {**{f"{base}_{level}": (base, level, "") for base in BASES for level in LEVELS},
          **{f"canuto2013_{level}_sites": ("canuto2013", level, SITES)
             for level in LEVELS if LEVELS[level] is not None},
-         "canuto2013_rough_high_sites_hda": ("canuto2013", "rough_high", SITES + CANUTO_HDA)}
-HDA_STUDY = {**PEREGRINE, **{n: STUDY[n] for n in ("canuto2013_rough_high_sites",
-                                                   "canuto2013_rough_high_sites_hda")}}
+         "canuto2013_rough_high_sites_hda": ("canuto2013", "rough_high", SITES + CANUTO_HDA),
+         "canuto2013_rough_high_sites_hda_gate30": ("canuto2013", "rough_high",
+                                                    SITES + CANUTO_HDA_GATE30)}
+HDA_STUDY = {**PEREGRINE, **{n: STUDY[n] for n in STUDY if n.startswith("canuto2013_rough_high_sites")}}
 
 
 def peregrine_text(name: str) -> str:
@@ -197,7 +205,7 @@ def hda_table(folder: Path) -> str:
         prop = [r["propellant_used_kg"] for r in runs]
         miss = [r["touchdown"]["target_error_m"]["surface"] for r in runs if r["touchdown"]]
         cells = ["-"] * 4
-        if name.endswith("_hda"):
+        if "_hda" in name:
             cells = _site_cells(folder, name, runs)
         lines.append(f"| {name} | {len(runs)} | {landed} | {_median_max(prop)} | {_median_max(miss)} | "
                      + " | ".join(cells) + " |")
