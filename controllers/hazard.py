@@ -54,7 +54,8 @@ from mjlander_controllers.frames import rotation_matrix
 class HazardSettings:
     """``[controller.params.hazard]`` of the guidance baselines (`mjlander_controllers.baselines`):
     hazard detection and avoidance (`mjlander_controllers.hazard`). The table's presence turns it
-    on; the scenario needs a ``[sensors.lidar]``.
+    on; the scenario needs ``[sensors.lidar]`` with ``enabled = true`` (without it, loading the
+    scenario fails naming ``controller.params.hazard``).
 
     Attributes:
         gate_height_m: the scan starts when the pads come below this height over the site.

@@ -285,7 +285,8 @@ def _check_terrain(sc: Scenario, where: str) -> None:
 
 def _check_sensors(sc: Scenario, where: str) -> None:
     """``[sensors]``: a registered model; each instrument's period and latency whole control
-    ticks, its boresight not zero, its beam count and image size."""
+    ticks, its boresight not zero, its beam count and image size; the lidar on board where
+    ``[controller.params.hazard]`` asks for hazard detection."""
     if sc.sensors.model not in SENSOR_MODELS:
         raise ScenarioError(f"{where}: sensors.model: '{sc.sensors.model}' not one of "
                             f"{SENSOR_MODELS.names()}")
@@ -303,6 +304,9 @@ def _check_sensors(sc: Scenario, where: str) -> None:
     if vel.enabled and vel.beam_count not in (3, 4):
         raise ScenarioError(f"{where}: sensors.velocimeter.beam_count: {vel.beam_count} not 3 or 4")
     lid = sc.sensors.lidar
+    if "hazard" in sc.controller.params and not lid.enabled:  # the baselines' hazard detection
+        raise ScenarioError(f"{where}: controller.params.hazard: hazard detection needs the flash "
+                            "lidar ([sensors.lidar] with enabled = true)")
     if lid.enabled and not (1 <= lid.rows <= 512 and 1 <= lid.cols <= 512):
         raise ScenarioError(f"{where}: sensors.lidar: rows and cols need 1..512, got "
                             f"{lid.rows} x {lid.cols}")

@@ -367,3 +367,18 @@ def test_cli_process_exit_code_on_bad_input(tmp_path):
     assert proc.stderr.splitlines() == [proc.stderr.strip()]
     assert proc.stderr.startswith("mjlander: error: ") and "sim.timestep:" in proc.stderr
     assert not report.exists()
+
+
+ZEM_ZEV = asset_path("scenarios", "baseline_peregrine_zem_zev.toml").read_text()
+HAZARD = "\n[controller.params.hazard]\ngate_height_m = 60.0             # assumption\n"
+
+
+def test_hazard_detection_without_a_lidar_is_bad_input(tmp_path, capsys):
+    """``[controller.params.hazard]`` without ``[sensors.lidar]`` enabled: exit 2 before any run,
+    one line naming the key; the same file with the lidar on loads (so the check can fail)."""
+    path = tmp_path / "no_lidar.toml"
+    path.write_text(ZEM_ZEV + HAZARD)
+    rc, out, err, report = run_cli([str(path)], tmp_path, capsys)
+    assert_bad_input(rc, out, err, report, [str(path), "controller.params.hazard:", "[sensors.lidar]"])
+    path.write_text(ZEM_ZEV + HAZARD + "\n[sensors.lidar]\nenabled = true\n")
+    assert scenario.load(path).controller.params["hazard"] == {"gate_height_m": 60.0}
