@@ -86,22 +86,29 @@ def site_safe(terrain: PlanetTerrain, frame: SiteFrame, xy_m: np.ndarray, limits
     return bool(s_m[row, col] <= 1.0), float(s_m[row, col])
 
 
-def rock_statistics(hmap: hz.HazardMap, rocks: np.ndarray, cell_m: float
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per rock on the scored map: its height (D/2) and the largest residual of a cell within its
-    radius (the detection statistic); and the residuals of the cells clear of every rock."""
+def rock_statistics(hmap: hz.HazardMap, rocks: np.ndarray, cell_m: float,
+                    truth: hz.HazardMap | None = None) -> tuple[np.ndarray, ...]:
+    """Per rock on the scored map (the cell holding its centre, its top, scored): its height
+    (D/2); the largest residual of the scored cells its disc (radius D/2) overlaps, where its
+    returns lie (the detection statistic); its true top (ground + D/2) above the footprint plane
+    the map fitted at its cell and above the plane fitted there to the true surface (``truth``,
+    the same grid; NaN without it); and the residuals of the cells clear of every rock."""
     x, y, res = hmap.x_m, hmap.y_m, hmap.residual_m
     scored = np.isfinite(res)
     clear = scored.copy()
-    heights, stats = [], []
-    for rx, ry, _, d in rocks:
+    heights, stats, tops, true_tops = [], [], [], []
+    for rx, ry, ground, d in rocks:
         near = np.hypot(x - rx, y - ry)
         clear &= near > 0.5 * d + cell_m
-        inside = scored & (near <= max(0.5 * d, 0.5 * cell_m))
-        if inside.any():
+        gap = np.hypot(np.maximum(np.abs(x - rx) - 0.5 * cell_m, 0.0),  # rock centre to cell
+                       np.maximum(np.abs(y - ry) - 0.5 * cell_m, 0.0))
+        own = np.unravel_index(int(np.argmin(gap)), gap.shape)
+        if gap[own] == 0.0 and scored[own]:
             heights.append(0.5 * d)
-            stats.append(float(res[inside].max()))
-    return np.array(heights), np.array(stats), res[clear]
+            stats.append(float(res[scored & (gap < 0.5 * d)].max()))
+            tops.append(ground + 0.5 * d - hmap.height_m[own])
+            true_tops.append(np.nan if truth is None else ground + 0.5 * d - truth.height_m[own])
+    return (np.array(heights), np.array(stats), np.array(tops), np.array(true_tops), res[clear])
 
 
 def roc(heights: np.ndarray, stats: np.ndarray, clear: np.ndarray, min_height_m: float,

@@ -3,8 +3,9 @@
 hazard settings (`benchmarks/terrain_study.py`, the ``_hda`` scenarios): the plant's lidar returns
 lie on the true surface; the map's slope on the 10-degree ramps is within 0.5 deg; the rocks taller
 than the hull's clearance are found (recall >= 95 % asked in the map of the 60-m gate's scan and
-the 30-m re-scan: not met, 0.935 measured, an expected failure); the sites chosen are safe on the
-true surface."""
+the 30-m re-scan: not met, 55 of 58 measured, 0.948, an expected failure: the three missed stand
+in hollows, their tops 0.22-0.34 m over the true footprint plane); the sites chosen are safe on
+the true surface; the cap under-read bound beside the ROC is the worst case of a sampled cap."""
 
 from __future__ import annotations
 
@@ -78,7 +79,7 @@ def rough(study):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured 58 of 62 (0.935) at the 60-m gate with the 30-m "
+@pytest.mark.xfail(strict=True, reason="measured 55 of 58 (0.948) at the 60-m gate with the 30-m "
                    "re-scan: below the 95 % asked (reports/terrain.md, 'The map against the ground truth')")
 def test_rocks_taller_than_the_clearance_are_found(rough):
     s = rough["heights"][60.0]  # the gate's scan, then the re-scan at 30 m (the flight's map)
@@ -94,3 +95,18 @@ def test_rocks_taller_than_the_clearance_are_found(rough):
 def test_the_chosen_sites_are_safe_on_the_true_surface(rough):
     safe = [ok for ok, _ in rough["heights"][60.0]["sites"]]
     assert len(safe) == 20 and np.mean(safe) >= 0.95
+
+
+@pytest.mark.parametrize("radius_m, pixel_m", [(0.40, 0.328), (0.40, 0.164), (0.45, 0.30)])
+def test_the_under_read_bound_is_the_worst_cap_between_samples(study, radius_m, pixel_m):
+    """A cap's top placed anywhere over a square grid of samples: the highest sample on it
+    reads at most `hda_checks.under_read` low, and a top at a square's centre reaches it."""
+    _, bench = study
+    rng = np.random.default_rng(0)
+    g = np.arange(-4, 5) * pixel_m
+    gx, gy = np.meshgrid(g, g)
+    worst = 0.0
+    for top in [*rng.uniform(0.0, pixel_m, (2000, 2)), (0.5 * pixel_m, 0.5 * pixel_m)]:
+        d2 = (gx - top[0]) ** 2 + (gy - top[1]) ** 2
+        worst = max(worst, radius_m - np.sqrt(radius_m ** 2 - d2[d2 < radius_m ** 2]).max())
+    assert worst == pytest.approx(bench.under_read(radius_m, pixel_m), rel=1e-12)
