@@ -5,8 +5,8 @@ settings, and compared with the terrain's own surface (`hazard_truth.py`).
 
 What is compared:
 
-* rock detection: per rock on the scored map, the largest residual of a cell within its radius
-  over that cell's footprint plane; recall of the rocks taller (D/2) than the hull clearance and
+* rock detection: per rock on the scored map (the cell holding its centre scored), the largest
+  residual over its own footprint plane of the scored cells the rock's disc overlaps; recall of the rocks taller (D/2) than the hull clearance and
   false alarms of the cells clear of rocks, over thresholds (ROC) and over the scan height, for
   one scan and for the flight's scan and re-scan together; beside them the most a cap of the
   clearance's radius can read low between the pixels at nadir (`under_read`); at the ROC's
@@ -108,10 +108,9 @@ def tables(res: dict, scans: int) -> str:
              f"{clearance:.2f}-m cap between pixels [m] | rocks taller than {clearance:.2f} m "
              f"| recall at {thr:.2f} m | false alarms at {thr:.2f} m | slope error, mean / max [deg] "
              "| sites chosen | truly safe |", "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    fov, rescan = res["fov_rad"], res["settings"].rescan_height_m
+    fov = res["fov_rad"]
     for h, s in res["heights"].items():
-        rows = [(f"{h:g}", "")] + ([(f"{h:g}, then {rescan:g}", "flight_")] if len(s["flight_heights"]) else [])
-        for label, key in rows:
+        for label, key in _maps(res, h):
             (_, recall, fa), = ht.roc(s[key + "heights"], s[key + "stats"], s[key + "clear"], clearance,
                                       np.array([thr]))
             tall = int(np.sum(s[key + "heights"] > clearance))
