@@ -42,12 +42,22 @@ class PlanetInfo:
         radius_m: reference radius: the ground sphere, and the altitude datum [m].
         rotation_radps: spin rate about pci z [rad/s] (0 when the scenario turns rotation off);
             the ground moves at ``cross((0, 0, rotation_radps), r_pci_m)`` in pci.
+        j2: the field's second zonal coefficient J_2 = -Cbar_20 sqrt(5) (unnormalised) [-]: the
+            oblateness term that navigation adds to the point mass; 0 for a point-mass field or
+            one of degree below 2.
+        j2_radius_m: the reference radius of ``j2``'s coefficients (the field's, which need not
+            be ``radius_m``) [m]; 0 when ``j2`` is 0.
+        pole_pci: (3,) unit vector of the field's symmetry (spin) axis in pci, about which the
+            zonal terms are symmetric (pci z: ``(0, 0, 1)``).
     """
 
     name: str
     mu_m3ps2: float
     radius_m: float
     rotation_radps: float
+    j2: float = 0.0
+    j2_radius_m: float = 0.0
+    pole_pci: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
 
 @dataclass(frozen=True)

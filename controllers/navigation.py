@@ -52,7 +52,25 @@ STACKS = {  # built-in stacks by name (flight software's own table: no plant reg
 }
 
 R_, V_, TH, BG, BA = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
-N = 15
+N = 15  # the navigation error state; the instruments' per-run errors follow it (`error_parameters`)
+
+
+def error_parameters(inst: Mapping[str, Mapping[str, Any]]) -> dict[str, tuple[int, float, float]]:
+    """The instruments' per-run errors carried as states after the first N, by name: (count,
+    1-sigma drawn per run, random walk per square root of time), from the datasheet
+    (``VehicleInfo.instruments``), each one whose level or walk is not zero, in this order: the
+    accelerometer's scale factor per axis, the altimeter's scale factor and bias, the
+    velocimeter's scale factor and bias per beam."""
+    imu, alt, vel = inst["imu"], inst.get("altimeter"), inst.get("velocimeter")
+    out = {"accel_scale": (3, imu["accel_scale_factor"], 0.0)}
+    if alt is not None:
+        out["altimeter_scale"] = (1, alt["scale_factor"], 0.0)
+        out["altimeter_bias"] = (1, alt["bias_m"], alt["random_walk_mprts"])
+    if vel is not None:
+        n = int(vel["beam_count"])
+        out["velocimeter_scale"] = (n, vel["velocity_scale_factor"], 0.0)
+        out["velocimeter_bias"] = (n, vel["velocity_bias_mps"], vel["velocity_random_walk_mpsprts"])
+    return {k: v for k, v in out.items() if v[1] > 0.0 or v[2] > 0.0}
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
@@ -112,15 +130,28 @@ def sphere_range(p: np.ndarray, u: np.ndarray, radius_m: float) -> float:
 
 
 class ErrorStateEkf:
-    """The filter (see the module's docstring). ``x`` holds r, v, q, b_g, b_a; ``P`` the error
-    state's covariance (15 x 15)."""
+    """The filter (see the module's docstring). The nominal state: r, v, q, b_g, b_a and ``p``
+    (the instruments' error parameters, `error_parameters`, at ``slots``); ``P`` the error
+    state's covariance (N + len(p) square)."""
+
+    p = np.zeros(0)  # no error parameters (a filter made without __init__, as for a lone update)
+    slots: dict[str, slice] = {}
+    consider_parameters = False
 
     def __init__(self, vehicle: VehicleInfo, gravity_sigma_mps2: float = 2e-3,
-                 attitude_sigma0_rad: float = 1e-3, consider_horizontal: bool = True):
+                 attitude_sigma0_rad: float = 1e-3, consider_horizontal: bool = True,
+                 consider_parameters: bool = False):
         self.planet = vehicle.planet
         self.inst = {k: dict(v) for k, v in vehicle.instruments.items()}
         if "imu" not in self.inst:
             raise ValueError("navigation needs an IMU on board ([sensors.imu] enabled = true)")
+        self.parameters = error_parameters(self.inst)
+        self.slots, start = {}, N
+        for name, (count, _, _) in self.parameters.items():
+            self.slots[name], start = slice(start, start + count), start + count
+        self.p = np.zeros(start - N)
+        self.consider_parameters = bool(consider_parameters)
+        self.pole = np.asarray(vehicle.planet.pole_pci, float)
         self.gravity_sigma = gravity_sigma_mps2
         self.consider_horizontal = bool(consider_horizontal)
         self.attitude_sigma0 = attitude_sigma0_rad
@@ -153,7 +184,8 @@ class ErrorStateEkf:
         self.P = np.diag(np.concatenate([
             np.full(3, max(sr, 1e-3) ** 2), np.full(3, max(sv, 1e-4) ** 2),
             np.full(3, max(sq, 1e-6) ** 2), np.full(3, max(imu["gyro_bias_radps"], 1e-9) ** 2),
-            np.full(3, max(imu["accel_bias_mps2"], 1e-9) ** 2)]))
+            np.full(3, max(imu["accel_bias_mps2"], 1e-9) ** 2),
+            *(np.full(count, max(sigma, 1e-9) ** 2) for count, sigma, _ in self.parameters.values())]))
         self.t_s = packet.t_s
         if packet.imu is not None:
             self.omega_hat = packet.imu.omega_body_radps.copy()
@@ -168,7 +200,24 @@ class ErrorStateEkf:
 
     # ---- propagation --------------------------------------------------------------------------
     def gravity(self, r: np.ndarray) -> np.ndarray:
-        return -self.planet.mu_m3ps2 * r / float(r @ r) ** 1.5
+        """Point mass plus J_2 about the pole: the gradient of U = mu/r [1 - J_2 (R/r)^2 P_2(s)],
+        s = u . pole (`mjlander.plant.gravity`'s potential with Cbar_20 = -J_2 / sqrt(5) alone):
+        -mu/r^2 ([1 + 3/2 J_2 (R/r)^2 (1 - 5 s^2)] u + 3 J_2 (R/r)^2 s pole)."""
+        planet = self.planet
+        r2 = float(r @ r)
+        rn = math.sqrt(r2)
+        u = r / rn
+        if planet.j2 == 0.0:
+            return -planet.mu_m3ps2 / r2 * u
+        k = planet.j2 * planet.j2_radius_m**2 / r2
+        s = float(u @ self.pole)
+        return -planet.mu_m3ps2 / r2 * ((1.0 + 1.5 * k * (1.0 - 5.0 * s * s)) * u
+                                         + 3.0 * k * s * self.pole)
+
+    def _p(self, name: str) -> np.ndarray | float:
+        """The estimate of an error parameter (0 where it is not a state)."""
+        sl = self.slots.get(name)
+        return 0.0 if sl is None else self.p[sl]
 
     def propagate(self, imu) -> None:
         """One IMU sample: its mean specific force over interval_s, its rate at t_s."""
@@ -183,7 +232,8 @@ class ErrorStateEkf:
         else:
             omega = 0.5 * (self.omega_hat + omega_now)  # the trapezoid of the two rates
         lever = np.asarray(spec["position_body_m"], float)
-        f = imu.specific_force_body_mps2 - self.ba - np.cross(omega, np.cross(omega, lever))
+        f = ((imu.specific_force_body_mps2 - self.ba) / (1.0 + self._p("accel_scale"))
+             - np.cross(omega, np.cross(omega, lever)))
         q_mid = quat_mul(self.q, _exp_quat(0.5 * dt * omega))
         rot_mid = rotation_matrix(q_mid)
         g0 = self.gravity(self.r)
@@ -197,24 +247,33 @@ class ErrorStateEkf:
         # error dynamics (Sola 2017 Eq. 269, inertial frame, gravity gradient added)
         rn = float(np.linalg.norm(self.r))
         u = self.r / rn
-        F = np.zeros((N, N))
+        n = len(self.P)
+        F = np.zeros((n, n))
         F[R_, V_] = np.eye(3)
+        # the point mass's gradient (J_2's is 1e-3 of it)
         F[V_, R_] = self.planet.mu_m3ps2 / rn**3 * (3.0 * np.outer(u, u) - np.eye(3))
         F[V_, TH] = -rot_mid @ _skew(f)
         F[V_, BA] = -rot_mid
         F[TH, TH] = -_skew(omega)
         F[TH, BG] = -np.eye(3)
-        Phi = np.eye(N) + F * dt + 0.5 * (F @ F) * dt * dt
-        Q = np.zeros((N, N))
+        if "accel_scale" in self.slots:  # f_measured = (1 + s) f + b_a: d f = -diag(f) ds
+            F[V_, self.slots["accel_scale"]] = -rot_mid * f
+        Phi = np.eye(n) + F * dt + 0.5 * (F @ F) * dt * dt
+        Q = np.zeros((n, n))
         # white noise on each sample's mean: a velocity error sigma_a dt, an attitude error
-        # sigma_g dt (the trapezoid halves it; taken whole, conservatively)
+        # sigma_g dt (the trapezoid halves it; taken whole, conservatively); a scale factor
+        # that is not a state, as white noise of its 1-sigma times the sample
+        accel_scale = 0.0 if "accel_scale" in self.slots else spec["accel_scale_factor"]
         Q[V_, V_] = np.eye(3) * ((spec["accel_noise_mps2"] * dt) ** 2
                                  + self.gravity_sigma**2 * dt * dt
-                                 + (spec["accel_scale_factor"] * float(np.linalg.norm(f)) * dt) ** 2)
+                                 + (accel_scale * float(np.linalg.norm(f)) * dt) ** 2)
         Q[TH, TH] = np.eye(3) * ((spec["gyro_noise_radps"] * dt) ** 2
                                  + (spec["gyro_scale_factor"] * float(np.linalg.norm(omega)) * dt) ** 2)
         Q[BG, BG] = np.eye(3) * spec["gyro_random_walk_radpsprts"] ** 2 * dt
         Q[BA, BA] = np.eye(3) * spec["accel_random_walk_mps2prts"] ** 2 * dt
+        for name, (count, _, walk) in self.parameters.items():  # the biases' random walks
+            sl = self.slots[name]
+            Q[sl, sl] = np.eye(count) * walk**2 * dt
         self.P = Phi @ self.P @ Phi.T + Q
         self.t_s = imu.t_s
         self.omega_hat = omega_now
@@ -230,8 +289,10 @@ class ErrorStateEkf:
         if self.consider_horizontal:  # a Schmidt (consider) state: the gain leaves it alone
             u = self.r / float(np.linalg.norm(self.r))
             K[R_] = np.outer(u, u) @ K[R_]
+        if self.consider_parameters:
+            K[N:] = 0.0
         dx = K @ y
-        I_KH = np.eye(N) - K @ H
+        I_KH = np.eye(len(self.P)) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ R @ K.T  # Joseph form: right for any gain
         self.r = position_plus(self.r, dx[R_])
         self.v = self.v + dx[V_]
@@ -239,6 +300,7 @@ class ErrorStateEkf:
         self.q /= np.linalg.norm(self.q)
         self.bg = self.bg + dx[BG]
         self.ba = self.ba + dx[BA]
+        self.p = self.p + dx[N:]
         # the reset of the attitude error (Sola 2017 Eq. 287) is I to first order: left as is
 
     def update_star_tracker(self, reading) -> None:
@@ -246,7 +308,7 @@ class ErrorStateEkf:
         y = _log_quat(dq)
         axes = sensor_axes(self.inst["star_tracker"]["boresight_body"])
         R = axes @ np.diag(self._star_sigma() ** 2) @ axes.T
-        H = np.zeros((3, N))
+        H = np.zeros((3, len(self.P)))
         H[:, TH] = np.eye(3)
         self._update("star_tracker", y, H, R)
 
@@ -254,8 +316,9 @@ class ErrorStateEkf:
         return (position_plus(self.r, dx[0:3]), self.v + dx[3:6], quat_mul(self.q, _exp_quat(dx[6:9])))
 
     def _jacobian(self, h, n_out: int, steps) -> np.ndarray:
-        """Central differences of h(r, v, q) over the first nine error-state components."""
-        H = np.zeros((n_out, N))
+        """Central differences of h(r, v, q) over the first nine error-state components (the
+        other columns zero)."""
+        H = np.zeros((n_out, len(self.P)))
         for k, step in enumerate(steps):
             if step == 0.0:
                 continue
@@ -271,16 +334,25 @@ class ErrorStateEkf:
         mount, bore = np.asarray(reading.position_body_m), np.asarray(reading.boresight_body)
         radius = self.planet.radius_m
 
-        def h(r, v, q):
+        gain, bias = 1.0 + self._p("altimeter_scale"), self._p("altimeter_bias")
+
+        def rho(r, v, q):
             rot = rotation_matrix(q)
             return np.array([sphere_range(r + rot @ mount, rot @ bore, radius)])
 
-        z_hat = h(self.r, self.v, self.q)
-        if not np.isfinite(z_hat[0]):
+        rho_hat = rho(self.r, self.v, self.q)
+        if not np.isfinite(rho_hat[0]):
             return
-        H = self._jacobian(h, 1, [0.1] * 3 + [0.0] * 3 + [1e-5] * 3)
-        sigma2 = (spec["noise_m"] ** 2 + spec["bias_m"] ** 2
-                  + (spec["scale_factor"] * reading.range_m) ** 2)
+        # the reading (1 + s) rho + b + noise; a per-run error that is not a state, as white noise
+        H = gain * self._jacobian(rho, 1, [0.1] * 3 + [0.0] * 3 + [1e-5] * 3)
+        sigma2 = spec["noise_m"] ** 2
+        for name, column, level in (("altimeter_scale", rho_hat, spec["scale_factor"] * reading.range_m),
+                                    ("altimeter_bias", 1.0, spec["bias_m"])):
+            if name in self.slots:
+                H[:, self.slots[name]] = column
+            else:
+                sigma2 += level**2
+        z_hat = gain * rho_hat + bias
         self._update("altimeter", np.array([reading.range_m]) - z_hat, H, np.array([[sigma2]]))
 
     def update_velocimeter(self, reading) -> None:
@@ -297,11 +369,22 @@ class ErrorStateEkf:
             v_ground = v + rot @ np.cross(omega, mount) - np.cross(spin, point)  # v_I - W x p
             return (beams @ rot.T) @ v_ground
 
-        n = int(ok.sum())
-        H = self._jacobian(h, n, [1.0] * 3 + [1e-2] * 3 + [1e-5] * 3)
-        y = reading.velocity_mps[ok] - h(self.r, self.v, self.q)
-        sigma2 = (spec["velocity_noise_mps"] ** 2 + spec["velocity_bias_mps"] ** 2
-                  + (spec["velocity_scale_factor"] * np.abs(reading.velocity_mps[ok])) ** 2)
+        beam = np.flatnonzero(ok)
+        gain = 1.0 + (self._p("velocimeter_scale") * np.ones(len(ok)))[beam]
+        bias = (self._p("velocimeter_bias") * np.ones(len(ok)))[beam]
+        # each beam's reading (1 + s_k) b_k . v_ground + b_k + noise
+        H = gain[:, None] * self._jacobian(h, len(beam), [1.0] * 3 + [1e-2] * 3 + [1e-5] * 3)
+        los = h(self.r, self.v, self.q)
+        y = reading.velocity_mps[ok] - (gain * los + bias)
+        sigma2 = np.full(len(beam), spec["velocity_noise_mps"] ** 2)
+        rows = np.arange(len(beam))
+        for name, column, level in (
+                ("velocimeter_scale", los, spec["velocity_scale_factor"] * np.abs(reading.velocity_mps[ok])),
+                ("velocimeter_bias", 1.0, spec["velocity_bias_mps"])):
+            if name in self.slots:
+                H[rows, self.slots[name].start + beam] = column
+            else:
+                sigma2 = sigma2 + level**2
         self._update("velocimeter", y, H, np.diag(sigma2))
 
     # ---- a tick ---------------------------------------------------------------------------------

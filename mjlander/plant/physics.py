@@ -102,7 +102,10 @@ class Physics(GroundContact, FaultEffects):
         engines = tuple(JetInfo(name, tuple(pos.tolist()), tuple(np.round(axis, 12).tolist()))
                         for name, pos, axis in zip(ix.engine_names, ix.engine_points_body,
                                                    ix.engine_axes_body))
-        planet = PlanetInfo(self.planet.name, self.gravity.mu, self.planet.radius_m, self.rotation_radps)
+        g = self.gravity  # J_2 of the scenario's field file (assets/gravity/, README.md there)
+        j2 = float(g.j_unnormalized()[2]) if g.degree >= 2 else 0.0
+        planet = PlanetInfo(self.planet.name, g.mu, self.planet.radius_m, self.rotation_radps,
+                            j2=j2, j2_radius_m=g.r_ref if j2 else 0.0)
         return VehicleInfo(
             name=veh.model, mass0_kg=float(m.body_subtreemass[ix.root]),
             inertia0_body_kgm2=tuple(self.composite_inertia_body_kgm2().tolist()),

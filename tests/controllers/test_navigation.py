@@ -81,3 +81,53 @@ def test_a_consider_update_moves_no_horizontal_position_and_keeps_p_symmetric_po
     d = f.r - r0
     assert abs(d[1]) < 1e-12 and abs(d[2]) < 1e-12 and abs(d[0]) > 0.0  # only the radius moves
     assert np.allclose(f.P, f.P.T) and np.all(np.linalg.eigvalsh(f.P) > 0.0)
+
+
+@pytest.mark.parametrize("name, degree", [("mars_constants", 2), ("LP165P", 2)])
+def test_the_filter_s_j2_field_is_the_plant_s_degree_2_zonal_field(name, degree):
+    """The filter's point mass plus J_2 (its own closed form) against the plant's spherical-
+    harmonic field truncated at degree 2, order 0 (the Cunningham recursion), at random points
+    from the surface to 100 km up: the same field, to rounding."""
+    from mjlander.plant.gravity import load_gravity
+    from mjlander.plant.planets import PLANETS
+    from mjlander_controllers.api import PlanetInfo
+    from mjlander_controllers.navigation import ErrorStateEkf
+
+    planet = PLANETS["mars" if name == "mars_constants" else "moon"]
+    field = load_gravity(name, degree, 0, planet)
+    f = ErrorStateEkf.__new__(ErrorStateEkf)
+    f.planet = PlanetInfo(planet.name, field.mu, planet.radius_m, 0.0,
+                          j2=float(field.j_unnormalized()[2]), j2_radius_m=field.r_ref)
+    f.pole = np.array(f.planet.pole_pci)
+    rng = np.random.default_rng(3)
+    points = _random_points(rng, 50, 1.0) * (planet.radius_m + rng.uniform(0.0, 1e5, (50, 1)))
+    points[0] = [0.0, 0.0, planet.radius_m]  # the pole, where the spherical form is singular
+    plant = field.acceleration(points)
+    mine = np.array([f.gravity(r) for r in points])
+    np.testing.assert_allclose(mine, plant, rtol=0.0, atol=1e-12 * np.abs(plant).max())
+    # and J_2 is a visible part of it: 1e-4 to 1e-3 of the point mass
+    point_mass = -field.mu * points / np.linalg.norm(points, axis=1, keepdims=True) ** 3
+    assert np.abs(plant - point_mass).max() > 1e-4 * np.abs(point_mass).max()
+
+
+def test_the_plant_hands_flight_software_the_field_s_j2():
+    """PlanetInfo.j2 is -Cbar_20 sqrt(5) of the scenario's field file: canuto2013's the J2_mars
+    line of assets/gravity/mars_constants.txt, pontani2023's LP165P's (the degree-2 row of
+    assets/gravity/lunar_zonals.csv); the pole is pci z."""
+    import csv
+
+    from mjlander import scenario
+    from mjlander.sim import Simulation
+
+    text = (project_root() / "assets" / "gravity" / "mars_constants.txt").read_text()
+    j2_mars = float(next(l for l in text.splitlines() if l.startswith("J2_mars")).split("=")[1].split()[0])
+    with open(project_root() / "assets" / "gravity" / "lunar_zonals.csv") as fh:
+        rows = [r for r in csv.reader(l for l in fh if not l.startswith("#"))]
+    j2_moon = next(float(r[-1]) for r in rows if r and r[0].strip() == "2")
+    for name, j2, radius in (("canuto2013_suite", j2_mars, 3396000.0),
+                             ("pontani2023_suite", j2_moon, 1738000.0)):
+        sim = Simulation(scenario.load(name), seed=0)
+        sim.reset()
+        planet = sim.vehicle.planet
+        assert planet.j2 == pytest.approx(j2, rel=1e-12) and planet.j2_radius_m == radius
+        assert planet.pole_pci == (0.0, 0.0, 1.0)
