@@ -217,7 +217,7 @@ class ErrorStateEkf:
     def _p(self, name: str) -> np.ndarray | float:
         """The estimate of an error parameter (0 where it is not a state)."""
         sl = self.slots.get(name)
-        return 0.0 if sl is None else self.p[sl]
+        return 0.0 if sl is None else self.p[sl.start - N:sl.stop - N]
 
     def propagate(self, imu) -> None:
         """One IMU sample: its mean specific force over interval_s, its rate at t_s."""

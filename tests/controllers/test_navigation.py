@@ -131,3 +131,58 @@ def test_the_plant_hands_flight_software_the_field_s_j2():
         planet = sim.vehicle.planet
         assert planet.j2 == pytest.approx(j2, rel=1e-12) and planet.j2_radius_m == radius
         assert planet.pole_pci == (0.0, 0.0, 1.0)
+
+
+def test_each_fix_s_jacobian_is_the_derivative_of_its_predicted_reading():
+    """The altimeter's and the velocimeter's H, error parameters included ((1 + s) rho + b and
+    (1 + s_k) b_k . v + b_k), against central differences of the reading each predicts (the
+    innovation's change) when the filter's state is moved along each error-state component."""
+    import dataclasses
+
+    from mjlander import scenario
+    from mjlander.plant.instruments import velocimeter_beams
+    from mjlander.sim import Simulation
+    from mjlander_controllers.api import AltimeterReading, VelocimeterReading
+    from mjlander_controllers.frames import quat_mul
+    from mjlander_controllers.navigation import N, ErrorStateEkf, _exp_quat, position_plus
+
+    sc = scenario.load("canuto2013_suite")
+    sim = Simulation(sc, seed=0)
+    packet = sim.reset()
+    inst = {k: dict(v) for k, v in sim.vehicle.instruments.items()}
+    inst["altimeter"]["bias_m"], inst["velocimeter"]["velocity_bias_mps"] = 0.5, 0.02
+    f = ErrorStateEkf(dataclasses.replace(sim.vehicle, instruments=inst), consider_horizontal=False)
+    assert f.start(packet)
+    assert list(f.slots) == ["accel_scale", "altimeter_scale", "altimeter_bias",
+                             "velocimeter_scale", "velocimeter_bias"] and len(f.P) == N + 13
+    rng = np.random.default_rng(4)
+    f.p = rng.normal(size=len(f.p)) * 1e-2
+    f.omega_hat = np.array([0.01, -0.02, 0.03])
+    seen = []
+    f._update = lambda name, y, H, R, gate=25.0: seen.append((y.copy(), H.copy()))
+    beams = velocimeter_beams(sc.sensors.velocimeter)
+    readings = [(f.update_altimeter, AltimeterReading(0.0, 4600.0, np.zeros(3), np.array([-1.0, 0, 0]))),
+                (f.update_velocimeter, VelocimeterReading(0.0, np.array([90.0, np.nan, 95.0, 99.0]),
+                                                          np.full(4, 4600.0), np.zeros(3), beams))]
+    steps = [0.1] * 3 + [1e-2] * 3 + [1e-5] * 3 + [0.0] * 6 + [1e-6] * len(f.p)
+    base = (f.r.copy(), f.v.copy(), f.q.copy(), f.p.copy())
+    for update, reading in readings:
+        seen.clear()
+        update(reading)
+        H = seen[0][1]
+        numeric = np.zeros_like(H)
+        for k, step in enumerate(steps):
+            if step == 0.0:
+                continue
+            ys = []
+            for sign in (1.0, -1.0):
+                dx = np.zeros(len(f.P))
+                dx[k] = sign * step
+                f.r, f.v = position_plus(base[0], dx[0:3]), base[1] + dx[3:6]
+                f.q, f.p = quat_mul(base[2], _exp_quat(dx[6:9])), base[3] + dx[N:]
+                update(reading)
+                ys.append(seen[-1][0])
+            numeric[:, k] = -(ys[0] - ys[1]) / (2.0 * step)  # y = z - z_hat
+        f.r, f.v, f.q, f.p = base
+        np.testing.assert_allclose(H, numeric, rtol=1e-5, atol=1e-7 * np.abs(H).max())
+        assert np.abs(H[:, N:]).max() > 1.0  # the parameters' columns are there
