@@ -3,28 +3,37 @@
 `ErrorStateEkf` is an error-state extended Kalman filter (the multiplicative form of Markley and
 Crassidis, *Fundamentals of Spacecraft Attitude Determination and Control*, 2014, Sec. 6.2; the
 error state of Sola, *Quaternion kinematics for the error-state Kalman filter*, 2017, Sec. 5):
-nominal state r_pci, v_pci, q_pci<-body, gyro bias, accelerometer bias; error state (dr, dv,
-dtheta, db_g, db_a), 15 numbers, dtheta a small rotation in body axes (q = q_hat x exp(dtheta)),
+nominal state r_pci, v_pci, q_pci<-body, gyro bias, accelerometer bias, then the instruments'
+per-run errors (`error_parameters`: the accelerometer's scale factor per axis, the altimeter's
+scale factor and bias, the velocimeter's scale factor and bias per beam, each one whose datasheet
+level is not zero); error state (dr, dv, dtheta, db_g, db_a, dp), 15 numbers and one per error
+parameter, dtheta a small rotation in body axes (q = q_hat x exp(dtheta)),
 dr a change of radius plus an arc about the planet's centre (r = r_hat (+) dr, `position_plus`:
 a horizontal error keeps the radius, where a Cartesian one would raise it by the chord's sag).
 Horizontal position is by default a consider (Schmidt) state: no fix's gain moves it (these
 instruments do not observe it above what the filter leaves unmodelled), and the Joseph form
-keeps P right for that gain.
+keeps P right for that gain. A per-run constant taken as white measurement noise would be
+averaged away by the fixes while it stays in every reading (P then too small: the filter
+overconfident); as a state, its 1-sigma is its prior and the fixes estimate it (the altimeter's
+scale factor from the range's change over the descent that the IMU measures).
 It propagates on each IMU sample (mean specific force and attitude increment over the
-sample's interval)
-through a point-mass gravity field (``PlanetInfo.mu_m3ps2``), and updates on the star tracker
-(attitude), the laser altimeter (slant range to the reference sphere ``PlanetInfo.radius_m``) and
-the Doppler velocimeter (each beam's ground-relative velocity). Its noise levels are read from
-``VehicleInfo.instruments`` (the instruments' datasheet); what it does not model it absorbs in
-process noise (``gravity_sigma_mps2``: the field's harmonics, which the point mass leaves out).
-Measurement Jacobians of the range and the beams are central differences of the measurement
-functions (two evaluations per error-state component they depend on).
+sample's interval) through the point mass and J_2 about the pole (``PlanetInfo.mu_m3ps2``,
+``j2``, ``j2_radius_m``, ``pole_pci``), and updates on the star tracker (attitude), the laser
+altimeter (slant range to the reference sphere ``PlanetInfo.radius_m``) and the Doppler
+velocimeter (each beam's ground-relative velocity). Its noise levels and the error parameters'
+priors and random walks are read from ``VehicleInfo.instruments`` (the instruments' datasheet);
+what it does not model it absorbs in process noise (``gravity_sigma_mps2``: the field's terms
+above J_2). Measurement Jacobians of the range and the beams are central differences of the
+measurement functions (two evaluations per error-state component they depend on); their error
+parameters' columns are exact (the readings are linear in them).
 
 Limits, said plainly: a reading is processed at the tick it arrives (latency is not compensated:
-the shipped suites have none); the altimeter and the beams see the reference sphere, not terrain;
-biases of the altimeter and velocimeter and scale factors are not estimated (their 1-sigma levels
-are added to the measurement noise); the IMU's lever arm is corrected with the estimated rate
-only (no angular acceleration).
+the shipped suites have none); the altimeter and the beams see the reference sphere, not terrain
+(the shipped suites fly over that sphere: no terrain patch); the gyro's scale factor and the star
+tracker's misalignment are not states (their 1-sigma levels are white noise: the star tracker
+keeps attitude consistent in the shipped suites); the field's zonal terms above J_2 and its
+sectorial and tesseral terms are white process noise; the IMU's lever arm is corrected with the
+estimated rate only (no angular acceleration).
 
 `Navigated` is the composition: a controller (built-in ``navigated``) that runs the filter on the
 raw packet (``[sensors] model = "suite"``) and hands the stack it wraps (``stack``: a built-in
@@ -427,24 +436,28 @@ class Navigated:
     (the filter's process noise for the unmodelled field), ``wait_for`` (fixes, e.g.
     ``["altimeter"]``, the filter fuses before the stack's first step: until then the command is
     a coast, engines and jets off) and ``wait_max_s`` (the stack starts after this long whatever
-    came). The order: the filter first, then the stack on its estimate; a stack that plans from
+    came), ``consider_error_parameters`` (the instruments' per-run errors as consider states:
+    kept in P, never corrected; default false: estimated). The order: the filter first, then the stack on its estimate; a stack that plans from
     its first packet (a guidance polynomial from the initial state) so plans from the fused
     estimate, not from the handed-over fix and its errors. Telemetry: the stack's, plus
     ``nav_sigma_r_m`` and ``nav_sigma_v_mps`` (the filter's 1-sigma, root of the trace over 3)."""
 
     def __init__(self, stack: str = "hover_descent", stack_params: Mapping[str, Any] | None = None,
                  gravity_sigma_mps2: float = 2e-3, wait_for: tuple[str, ...] = (),
-                 wait_max_s: float = 5.0, consider_horizontal_position: bool = True):
+                 wait_max_s: float = 5.0, consider_horizontal_position: bool = True,
+                 consider_error_parameters: bool = False):
         self.stack = _load(stack)(**dict(stack_params or {}))
         self.gravity_sigma = float(gravity_sigma_mps2)
         self.wait_for, self.wait_max_s = tuple(wait_for), float(wait_max_s)
         self.consider_horizontal = bool(consider_horizontal_position)
+        self.consider_parameters = bool(consider_error_parameters)
         self.telemetry_units = {**getattr(self.stack, "telemetry_units", {}),
                                 "nav_sigma_r_m": "m", "nav_sigma_v_mps": "m/s"}
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
         self.filter = ErrorStateEkf(vehicle, self.gravity_sigma,
-                                    consider_horizontal=self.consider_horizontal)
+                                    consider_horizontal=self.consider_horizontal,
+                                    consider_parameters=self.consider_parameters)
         self.stack.reset(vehicle, control_period_s, seed)
         self.fused: set[str] = set()
         self.t_first: float | None = None
