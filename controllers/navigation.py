@@ -259,7 +259,7 @@ class ErrorStateEkf:
         n = len(self.P)
         F = np.zeros((n, n))
         F[R_, V_] = np.eye(3)
-        # the point mass's gradient (J_2's is 1e-3 of it)
+        # the point mass's gradient (J_2's, left out, is under 1e-2 of it: Mars)
         F[V_, R_] = self.planet.mu_m3ps2 / rn**3 * (3.0 * np.outer(u, u) - np.eye(3))
         F[V_, TH] = -rot_mid @ _skew(f)
         F[V_, BA] = -rot_mid
@@ -386,10 +386,9 @@ class ErrorStateEkf:
         los = h(self.r, self.v, self.q)
         y = reading.velocity_mps[ok] - (gain * los + bias)
         sigma2 = np.full(len(beam), spec["velocity_noise_mps"] ** 2)
-        rows = np.arange(len(beam))
-        for name, column, level in (
-                ("velocimeter_scale", los, spec["velocity_scale_factor"] * np.abs(reading.velocity_mps[ok])),
-                ("velocimeter_bias", 1.0, spec["velocity_bias_mps"])):
+        rows, speed = np.arange(len(beam)), np.abs(reading.velocity_mps[ok])
+        for name, column, level in (("velocimeter_scale", los, spec["velocity_scale_factor"] * speed),
+                                    ("velocimeter_bias", 1.0, spec["velocity_bias_mps"])):
             if name in self.slots:
                 H[rows, self.slots[name].start + beam] = column
             else:
@@ -437,9 +436,10 @@ class Navigated:
     ``["altimeter"]``, the filter fuses before the stack's first step: until then the command is
     a coast, engines and jets off) and ``wait_max_s`` (the stack starts after this long whatever
     came), ``consider_error_parameters`` (the instruments' per-run errors as consider states:
-    kept in P, never corrected; default false: estimated). The order: the filter first, then the stack on its estimate; a stack that plans from
-    its first packet (a guidance polynomial from the initial state) so plans from the fused
-    estimate, not from the handed-over fix and its errors. Telemetry: the stack's, plus
+    kept in P, never corrected; default false: estimated). The order: the filter first, then
+    the stack on its estimate; a stack that plans from its first packet (a guidance polynomial
+    from the initial state) so plans from the fused estimate, not from the handed-over fix and
+    its errors. Telemetry: the stack's, plus
     ``nav_sigma_r_m`` and ``nav_sigma_v_mps`` (the filter's 1-sigma, root of the trace over 3)."""
 
     def __init__(self, stack: str = "hover_descent", stack_params: Mapping[str, Any] | None = None,
