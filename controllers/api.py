@@ -42,9 +42,11 @@ class PlanetInfo:
         radius_m: reference radius: the ground sphere, and the altitude datum [m].
         rotation_radps: spin rate about pci z [rad/s] (0 when the scenario turns rotation off);
             the ground moves at ``cross((0, 0, rotation_radps), r_pci_m)`` in pci.
-        j2: the field's second zonal coefficient J_2 = -Cbar_20 sqrt(5) (unnormalised) [-]: the
-            oblateness term that navigation adds to the point mass; 0 for a point-mass field or
-            one of degree below 2.
+        j2: the field's second zonal coefficient J_2 = -Cbar_20 sqrt(5) (unnormalised) [-], from
+            the scenario's field file in ``assets/gravity`` (``mars_constants.txt``'s
+            ``J2_mars``, ``LP165P.cof``'s and ``jgmro_120d.txt``'s C_20): the oblateness term
+            that navigation adds to the point mass; 0 for a point-mass field or one of degree
+            below 2.
         j2_radius_m: the reference radius of ``j2``'s coefficients (the field's, which need not
             be ``radius_m``) [m]; 0 when ``j2`` is 0.
         pole_pci: (3,) unit vector of the field's symmetry (spin) axis in pci, about which the
