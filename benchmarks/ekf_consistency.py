@@ -22,7 +22,8 @@ update (``last_nis``).
 Prints, over the ticks the filter was running in every run: the share of ticks whose average NEES
 lies within its two-sided 95 % bounds (a consistent filter: about 95 %), the average NEES over all
 ticks (9 when consistent), and its means over the descent in four quarters; and for each fix the
-mean NIS beside its dimension.
+mean NIS beside its mean dimension (the velocimeter's: the beams that returned, at each update)
+and the bounds of that mean (the sum of the NIS is chi-square with the sum of the dimensions).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 from scipy.stats import chi2
 
 N_STATE = 9  # position, velocity, attitude
-NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": 4}  # the velocimeter's: its beams that return
+NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": None}  # None: the beams that returned
 
 
 def case(name: str | None, duration_s: float | None):
@@ -78,9 +79,9 @@ def _nees(e: np.ndarray, P: np.ndarray, u: np.ndarray, e_cartesian: np.ndarray) 
                float(e_cartesian @ np.linalg.solve(Pr, e_cartesian))])
 
 
-def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str]:
-    """(tick times, NEES per tick (the nine, then each block), NIS lists per fix, outcome) of one
-    seeded run."""
+def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str, dict]:
+    """(tick times, NEES per tick (the nine, then each block), NIS lists per fix, outcome, each
+    NIS's dimension per fix: the velocimeter's the beams that returned) of one seeded run."""
     from mjlander.sim import Simulation
     from mjlander_controllers.frames import quat_mul
     from mjlander_controllers.navigation import _log_quat, _quat_conj, position_minus
@@ -90,7 +91,7 @@ def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.
     packet = sim.reset()
     ctrl = sim.controller
     ctrl.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
-    times, nees, nis = [], [], {k: [] for k in NIS_DIMS}
+    times, nees, nis, dims = [], [], {k: [] for k in NIS_DIMS}, {k: [] for k in NIS_DIMS}
     while not sim.done:
         cmd = ctrl.step(sim.t_s, packet)
         f = ctrl.filter
@@ -104,9 +105,10 @@ def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.
                               f.r - truth.r_pci_m))
             for name, value in f.last_nis.items():
                 nis[name].append(value)
+                dims[name].append(NIS_DIMS[name] or int(np.isfinite(packet.velocimeter.velocity_mps).sum()))
             f.last_nis.clear()
         packet = sim.step(cmd)
-    return np.array(times), np.array(nees), nis, sim.report["outcome"]
+    return np.array(times), np.array(nees), nis, sim.report["outcome"], dims
 
 
 def main() -> None:
@@ -121,7 +123,8 @@ def main() -> None:
         runs = list(pool.map(one_run, [(k, args.scenario, args.duration) for k in range(args.runs)]))
     outcomes = [r[3] for r in runs]
     common = sorted(set.intersection(*(set(r[0].tolist()) for r in runs)))
-    table = np.array([[dict(zip(r[0].tolist(), r[1].tolist()))[t] for t in common] for r in runs])
+    by_tick = [dict(zip(r[0].tolist(), r[1].tolist())) for r in runs]
+    table = np.array([[ticks[t] for t in common] for ticks in by_tick])
     mean = table.mean(axis=0)  # (ticks, 1 + blocks): the average over the runs
     n = args.runs
     print(f"{n} runs of {args.scenario or 'hover50 on the raw suite through navigated(hover_descent)'}, "
@@ -135,15 +138,18 @@ def main() -> None:
         quarters = ", ".join(f"{q.mean():.2f}" for q in np.array_split(col, 4))
         print(f"| {name} | {dof} | {col.mean():.2f} | [{lo:.2f}, {hi:.2f}] | "
               f"{np.mean((col >= lo) & (col <= hi)):.0%} | {quarters} |")
-    print("| fix | updates | mean NIS | its dimension | 95 % bounds of the mean |")
+    print("| fix | updates | mean NIS | its mean dimension | 95 % bounds of the mean |")
     print("|---|---:|---:|---:|---|")
-    for name, dim in NIS_DIMS.items():
+    for name in NIS_DIMS:
         values = np.concatenate([np.asarray(r[2][name], float) for r in runs])
+        dims = np.concatenate([np.asarray(r[4][name], int) for r in runs])
         if len(values) == 0:
-            print(f"| {name} | 0 | - | {dim} | - |")
+            print(f"| {name} | 0 | - | - | - |")
             continue
-        b = chi2.ppf([0.025, 0.975], dim * len(values)) / len(values)
-        print(f"| {name} | {len(values)} | {values.mean():.2f} | {dim} | [{b[0]:.2f}, {b[1]:.2f}] |")
+        # the sum of the updates' NIS is chi-square with the sum of their dimensions
+        b = chi2.ppf([0.025, 0.975], dims.sum()) / len(values)
+        print(f"| {name} | {len(values)} | {values.mean():.2f} | {dims.mean():.2f} | "
+              f"[{b[0]:.2f}, {b[1]:.2f}] |")
 
 
 if __name__ == "__main__":
