@@ -4,8 +4,9 @@ hazard settings (`benchmarks/terrain_study.py`, the ``_hda`` scenarios): the pla
 lie on the true surface; the map's slope on the 10-degree ramps is within 0.5 deg; the rocks taller
 than the hull's clearance are found (recall >= 95 % asked in the map of the 60-m gate's scan and
 the 30-m re-scan: not met, 55 of 58 measured, 0.948, an expected failure: the three missed stand
-in hollows, their tops 0.22-0.34 m over the true footprint plane); the sites chosen are safe on
-the true surface; the cap under-read bound beside the ROC is the worst case of a sampled cap;
+in hollows, their tops 0.22-0.34 m over the true footprint plane), and those whose true top
+stands more than the clearance over the true footprint plane (what the hull meets) are found
+(recall >= 95 %); the sites chosen are safe on the true surface; the cap under-read bound beside the ROC is the worst case of a sampled cap;
 canuto2013's own stack flies the chain and lands."""
 
 from __future__ import annotations
@@ -77,7 +78,8 @@ def test_the_slope_on_the_ramps_is_within_half_a_degree(study):
 @pytest.fixture(scope="module")
 def rough(study):
     folder, bench = study
-    return bench.study(str(folder / "peregrine_zem_zev_rough_high_hda.toml"), [60.0], 20)
+    return bench.study(str(folder / "peregrine_zem_zev_rough_high_hda.toml"), [60.0], 20,
+                       truth_planes=True)
 
 
 @pytest.mark.slow
@@ -89,6 +91,21 @@ def test_rocks_taller_than_the_clearance_are_found(rough):
     assert np.sum(s["flight_heights"] > clearance) >= 40
     (_, recall, false_alarms), = ht.roc(s["flight_heights"], s["flight_stats"], s["flight_clear"],
                                         clearance, np.array([threshold]))
+    assert false_alarms < 0.01
+    assert recall >= 0.95
+
+
+@pytest.mark.slow
+def test_rocks_that_reach_the_hull_are_found(rough):
+    """The rocks whose true top stands more than the clearance over the true footprint plane (the
+    ground the pads stand on: what the hull meets), in the flight's map: recall >= 95 % at the
+    protrusion limit, with the same false alarms."""
+    s = rough["heights"][60.0]
+    clearance, threshold = rough["clearance_m"], rough["limits"].protrusion_m
+    reach = s["flight_true_tops"] > clearance
+    assert reach.sum() >= 40 and np.all(np.isfinite(s["flight_true_tops"]))
+    recall = float(np.mean(s["flight_stats"][reach] > threshold))
+    false_alarms = float(np.mean(s["flight_clear"] > threshold))
     assert false_alarms < 0.01
     assert recall >= 0.95
 
