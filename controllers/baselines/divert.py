@@ -41,9 +41,13 @@ class Divert:
         return r, q
 
     def update(self, t_s: float, s: SensorPacket, to_site, height_m: float, aim_xy: np.ndarray,
-               t_go_s: float, a_max_mps2: float, g_mps2: float) -> hz.Choice | None:
+               reach, verify=None, checks: int = 0) -> hz.Choice | None:
         """A new site to aim at, or None. ``to_site(t, p_pci) -> (n, 3)`` puts pci points at time t
-        in the site frame; ``height_m`` is the pads' height over the site."""
+        in the site frame; ``height_m`` is the pads' height over the site. ``reach(delta_m, left_kg)``
+        gives the cells (by their divert from the aim point) the law can reach with ``left_kg`` of
+        propellant (None: no check); a law that has its own test of a site, ``verify(xy_m,
+        ground_m, left_kg) -> bool`` (LCvx: its programme solved to it), gets the ``checks`` cheapest
+        candidates in order of cost, and the first it passes is chosen."""
         self.states = [st for st in self.states if st[0] > t_s - 2.0] + [
             (t_s, np.asarray(s.r_pci_m, float), np.asarray(s.q_pci_wxyz, float))]
         if not self.scans_due or height_m > self.scans_due[0] or s.lidar is None:
@@ -65,16 +69,29 @@ class Divert:
         left = None
         if self.s.propellant_kg > 0.0:
             left = self.s.propellant_kg - (self.vehicle.mass0_kg - s.mass_kg) - self.s.propellant_reserve_kg
-        reach = lambda d: hz.reachable(d, t_go_s, a_max_mps2, g_mps2, s.mass_kg,
-                                       self.vehicle.main_exhaust_velocity_mps, left,
-                                       self.s.divert_accel_fraction)
-        choice = hz.choose(self.hmap, s_m, np.zeros(2), aim_xy, reach, self.s.distance_scale_m)
-        kept = self._kept_cost(s_m)
-        if choice is None or choice.cost >= kept - self.s.switch_cost:
+        choice = self._choose(s_m, aim_xy, lambda d: reach(d, left), verify, checks, left)
+        if choice is None:
             return None
         self.choice = choice
         self.divert_m = float(np.hypot(*choice.xy_m))
         return choice
+
+    def _choose(self, s_m, aim_xy, reach, verify, checks, left) -> hz.Choice | None:
+        """The least-cost reachable site that beats the kept one by ``switch_cost``; with
+        ``verify``, the first of the ``checks`` cheapest that it passes (a failed one is struck
+        off the candidates)."""
+        kept = self._kept_cost(s_m)
+        struck = np.zeros(s_m.shape, bool)
+        for _ in range(checks if verify is not None else 1):
+            choice = hz.choose(self.hmap, s_m, np.zeros(2), aim_xy, lambda d: reach(d) & ~struck,
+                               self.s.distance_scale_m)
+            if choice is None or choice.cost >= kept - self.s.switch_cost:
+                return None
+            if verify is None or verify(choice.xy_m, choice.height_m, left):
+                return choice
+            col, row = self.map.cells(choice.xy_m)
+            struck[row, col] = True
+        return None
 
     def _kept_cost(self, s_margin: np.ndarray) -> float:
         """The cost of the site chosen before, on the new map (inf: none, or no longer safe)."""

@@ -22,7 +22,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 from mjlander_controllers.frames import aim_site_rad, enu_basis
-from mjlander_controllers.hazard import HazardSettings
+from mjlander_controllers.hazard import HazardSettings, reachable
 
 from .divert import Divert
 from .tracking import ThrustTracker
@@ -32,6 +32,7 @@ class TerminalDescent:
     """Shared phases; a law implements ``law(t_s, r_enu, v_enu, g, mass_kg) -> (accel_enu, t_go_s)``."""
 
     telemetry_units = {"phase": "1", "main_on": "1", "accel_cmd_mps2": "m/s^2"}
+    gate_hold = False  # with hazard avoidance, the law first flies to the scan gate and holds there
 
     def __init__(self, *, target_latitude_deg: float | None = None,
                  target_longitude_deg: float | None = None,
@@ -66,6 +67,10 @@ class TerminalDescent:
         self.ground_m = 0.0  # the ground's height at the aim point over the site's sphere [m]
         self.t_go = math.inf  # the law's last time to go [s]
         self.divert = None if self.hazard is None else Divert(self.hazard, vehicle)
+        self.approach = self.divert is not None and self.gate_hold  # flying to the scan gate
+        self.holding = False  # the rate-of-descent hold at the scan gate, until the scan is done
+        if self.approach:  # the CoM at the scan gate over the target
+            self.aim_r = np.array([0.0, 0.0, self.pad_depth + self.hazard.gate_height_m])
 
     def _site_frame(self, t_s: float):
         """ENU rows at the site and the site's pci position at time t_s."""
@@ -101,29 +106,48 @@ class TerminalDescent:
             return cmd
         E, r, v = self._navigate(t_s, s)
         g = self.vehicle.planet.mu_m3ps2 / float(s.r_pci_m @ s.r_pci_m)
+        height = float(r[2] - self.pad_depth)
         if self.divert is not None and not self.terminal:
-            choice = self.divert.update(t_s, s, self._to_site, float(r[2] - self.pad_depth),
-                                        self.aim_r[:2], self.t_go, self.tracker.max_accel(s.mass_kg), g)
-            if choice is not None:
-                self.retarget(*choice.xy_m, choice.height_m)
+            scans = self.divert.scans
+            choice = self.divert.update(t_s, s, self._to_site, height, self.aim_r[:2],
+                                        *self._site_reach(t_s, r, v, g, s.mass_kg))
+            if choice is not None or (self.approach and self.divert.scans > scans):
+                self.approach = self.holding = False
+                self._after_scan(t_s, r, v, g, s.mass_kg, choice)
         t_go = 0.0
-        if not self.terminal:
+        if not self.terminal and not self.holding:
             accel, t_go = self.law(t_s, r, v, g, s.mass_kg)
             self.t_go = t_go
-            self.terminal = (t_go <= self.t_terminal
-                             or r[2] - self.pad_depth - self.ground_m <= self.gate)
-        if self.terminal:  # rate-of-descent hold, horizontal velocity nulled
+            if self.approach:
+                self.holding = t_go <= self.t_terminal or height <= self.hazard.gate_height_m
+            else:
+                self.terminal = t_go <= self.t_terminal or height - self.ground_m <= self.gate
+        if self.terminal or self.holding:  # rate-of-descent hold, horizontal velocity nulled
             accel = np.array([-self.k_terminal * v[0], -self.k_terminal * v[1],
                               g + self.k_terminal * (-self.v_td - v[2])])
         a_max = self.tracker.max_accel(s.mass_kg)
         norm = float(np.linalg.norm(accel))
         if norm > a_max:
             accel = accel * (a_max / norm)
-        telemetry = {"phase": 2.0 if self.terminal else 1.0, "t_go_s": t_go,
-                     "height_m": float(r[2] - self.pad_depth)}
+        telemetry = {"phase": 2.0 if self.terminal else 1.0, "t_go_s": t_go, "height_m": height}
         if self.divert is not None:
             telemetry.update(self.divert.telemetry())
         return self.tracker.command(t_s, s, E.T @ accel, telemetry)
+
+    def _after_scan(self, t_s, r, v, g, mass_kg, choice) -> None:
+        """Aim at the site the scan chose; after a hold at the scan gate that chose none, at the
+        target (the aim of a blind descent)."""
+        if choice is not None:
+            self.retarget(*choice.xy_m, choice.height_m)
+        else:
+            self.retarget(0.0, 0.0, 0.0)
+
+    def _site_reach(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
+        """The divert's reachability (`Divert.update`'s ``reach``, ``verify``, ``checks``): the
+        rest-to-rest estimate over the law's time to go (`hazard.reachable`), no site check."""
+        a_max, c_e = self.tracker.max_accel(mass_kg), self.vehicle.main_exhaust_velocity_mps
+        frac = self.hazard.divert_accel_fraction
+        return (lambda d, left: reachable(d, self.t_go, a_max, g, mass_kg, c_e, left, frac)), None, 0
 
     def law(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
         raise NotImplementedError
