@@ -177,23 +177,6 @@ class LcvxProblem:
         best = min(feasible, key=lambda s: mass_kg - s.mass_kg[-1]) if feasible else tried[-1]
         return best, tried
 
-    def solve_gridded_time(self, r0, v0, mass_kg, rf, vf, g, t_lo: float, t_hi: float, n_grid: int,
-                           tol_s: float = 0.5) -> tuple[Solution, list[Solution]]:
-        """A line search of the final time that does not assume the feasible times fill the
-        bracket: the propellant at ``n_grid`` evenly spaced final times over [t_lo, t_hi], then
-        the golden-section search between the neighbours of the best feasible one."""
-        grid = np.linspace(t_lo, t_hi, n_grid)
-        tried = [self.solve(t, r0, v0, mass_kg, rf, vf, g) for t in grid]
-        used = [(mass_kg - s.mass_kg[-1]) if s.ok else math.inf for s in tried]
-        i = int(np.argmin(used))
-        if not math.isfinite(used[i]):
-            return tried[-1], tried
-        lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, n_grid - 1)]
-        best, more = self.solve_free_time(r0, v0, mass_kg, rf, vf, g, lo, hi, tol_s)
-        if not best.ok or mass_kg - best.mass_kg[-1] > used[i]:
-            best = tried[i]
-        return best, tried + more
-
 
 class Lcvx(TerminalDescent):
     """Fuel-optimal LCvx trajectory to the aim point, re-solved every ``resolve_period_s`` over the
@@ -208,7 +191,16 @@ class Lcvx(TerminalDescent):
     the glide-slope cone the plan rides near the gate (node 0 outside the cone: infeasible at any
     thrust). When the relaxed programme too is infeasible there is no plan, and ZEM/ZEV (Guo,
     Hawkins & Wie 2013, `laws.zem_zev_accel`) flies to the aim point until a later re-solve finds
-    one. A plan that a re-solve could not renew is no longer flown on."""
+    one. A plan that a re-solve could not renew is no longer flown on.
+
+    With hazard avoidance (`TerminalDescent`, ``hazard``) the programme's first aim is the scan
+    gate over the target, where the rate-of-descent hold takes the images (``gate_hold``): the
+    fuel-optimal programme brakes at rho2 on its last arc, so flown straight to the 10-m gate it
+    passes the scan gate still 20-35 m short of its aim and 6-12 m/s fast (reports/terrain.md),
+    committed to that aim, its map lying around itself. From the hold the divert is planned by
+    the programme itself (`_site_reach`) and flown on that plan."""
+
+    gate_hold = True
 
     telemetry_units = {**TerminalDescent.telemetry_units, "solves": "count", "solve_failures": "count",
                        "relaxed_plans": "count", "fallback_s": "s"}
@@ -217,8 +209,8 @@ class Lcvx(TerminalDescent):
                  thrust_min_fraction: float = 0.2, thrust_max_fraction: float = 0.8,
                  relaxed_thrust_max_fraction: float = 1.0,
                  pointing_max_deg: float = 45.0, glide_slope_deg: float = 5.0,
-                 time_search_tol_s: float = 0.5, divert_checks: int = 3, divert_time_grid: int = 8,
-                 propellant_kg: float, **params):
+                 time_search_tol_s: float = 0.5, divert_checks: int = 3, propellant_kg: float,
+                 **params):
         super().__init__(**params)
         if not 0.0 < thrust_min_fraction < thrust_max_fraction <= relaxed_thrust_max_fraction <= 1.0:
             raise ValueError("need 0 < thrust_min_fraction < thrust_max_fraction <= relaxed_thrust_max_fraction <= 1")
@@ -227,13 +219,11 @@ class Lcvx(TerminalDescent):
         self.relaxed_fraction = float(relaxed_thrust_max_fraction)
         self.pointing, self.glide = float(pointing_max_deg), float(glide_slope_deg)
         self.search_tol = float(time_search_tol_s)
-        if int(divert_checks) < 1 or int(divert_time_grid) < 2:
-            raise ValueError("need divert_checks >= 1 and divert_time_grid >= 2")
-        self.divert_checks, self.divert_grid = int(divert_checks), int(divert_time_grid)
+        if int(divert_checks) < 1:
+            raise ValueError("need divert_checks >= 1")
+        self.divert_checks = int(divert_checks)
         self.propellant = float(propellant_kg)  # not in VehicleInfo: the scenario gives it
         _cvxpy()
-
-    gate_hold = True  # see the class docstring
 
     def reset(self, vehicle, control_period_s, seed):
         super().reset(vehicle, control_period_s, seed)
@@ -286,21 +276,18 @@ class Lcvx(TerminalDescent):
     def _site_reach(self, t_s, r, v, g, mass_kg):
         """The divert's reachability by this law's own model: a site is reachable when the
         programme, within its thrust, pointing and glide-slope bounds (not relaxed), has a plan
-        from the state now to the aim point over it, its final time searched over Eq. 31's bounds
-        (a divert may take longer than the plan it replaces), and that plan's propellant is within
-        what the divert may use. Every safe cell is a candidate; the ``divert_checks`` cheapest
-        are tried in order of cost. The final time is searched over the re-solves' bracket
-        [t_min, 1.5 t_go + 10 s] (`_plan`) on a grid of ``divert_time_grid`` times first: from
-        low down, the feasible times are a short interval that a golden-section search over the
-        whole bracket can miss."""
+        from the state now to the aim point over it, and that plan's propellant is within what the
+        divert may use. The final time is searched afresh (a divert may take longer than the plan
+        it replaces) over the re-solves' bracket [t_min, 1.5 t_go + 10 s], t_go the energy-optimal
+        time to go to that aim point (`laws.zem_zev_time_to_go`). Every safe cell is a candidate;
+        the ``divert_checks`` cheapest are tried in order of cost."""
         P = self.problem
         t_lo, _ = P.time_bounds(v, mass_kg)
 
         def verify(xy_m, ground_m, left_kg):
             aim = np.array([xy_m[0], xy_m[1], float(ground_m) + self.pad_depth + self.gate])
             t_hi = max(1.5 * zem_zev_time_to_go(r, v, aim, g) + 10.0, t_lo + 1.0)
-            sol, tried = P.solve_gridded_time(r, v, mass_kg, aim, self.aim_v, g, t_lo, t_hi,
-                                              self.divert_grid, self.search_tol)
+            sol, tried = P.solve_free_time(r, v, mass_kg, aim, self.aim_v, g, t_lo, t_hi, self.search_tol)
             self.solve_times += [s.solve_time_s for s in tried]
             ok = sol.ok and (left_kg is None or mass_kg - sol.mass_kg[-1] <= left_kg)
             self.site_plan = (t_s, aim, sol) if ok else None

@@ -9,7 +9,10 @@ landing site; this base class does the rest, the same for all of them:
    ``touchdown_speed_mps`` downward; when the law's time to go falls under
    ``terminal_time_s`` or the pads are under the gate height, the terminal phase holds the descent
    rate at ``touchdown_speed_mps`` and nulls the horizontal velocity (Apollo's rate-of-descent
-   mode after the approach phase, Klumpp 1974);
+   mode after the approach phase, Klumpp 1974); with hazard avoidance (``hazard``, `Divert`) the
+   scan at its gate retargets the law to the chosen site, and a law with ``gate_hold`` first
+   flies to the scan gate over the target, holds the descent rate there while the scan's images
+   are taken, and then flies to the site chosen (or, none chosen, to the target);
 3. at the first pad contact the engines are cut;
 4. the commanded acceleration, bounded by the engines' maximum, goes to `tracking.ThrustTracker`.
 """
