@@ -6,6 +6,7 @@ written out."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -156,3 +157,30 @@ def test_bad_settings_are_named():
     with pytest.raises(ValueError, match="hazard.rescan_height_m"):
         hz.HazardSettings.from_params({"gate_height_m": 60.0, "rescan_height_m": 80.0})
     assert hz.HazardSettings.from_params({"images_per_scan": 2}).images_per_scan == 2
+
+
+def test_a_site_check_takes_the_cheapest_candidates_in_order_and_strikes_the_failed():
+    """`Divert` with a law's own site test (LCvx's programme): the candidates reach it in the
+    order of an exhaustive ranking by cost, each one failed is struck off, and after ``checks``
+    failures nothing is chosen."""
+    from mjlander_controllers.baselines.divert import Divert
+
+    rng = np.random.default_rng(8)
+    d = Divert(hz.HazardSettings(), dataclasses.replace(vehicle(), instruments={"lidar": {}}))
+    d.map = surface_map(lambda x, y: 0.0 * x)
+    d.hmap = hz.hazard_map(d.map, d.limits, 0.6)
+    s_m = rng.uniform(0.0, 2.0, d.hmap.score.shape)
+    cost = np.where((s_m <= 1.0) & np.isfinite(d.hmap.height_m), s_m + np.hypot(d.hmap.x_m, d.hmap.y_m) / 10.0,
+                    np.inf)
+    ranked = [(d.hmap.x_m.flat[i], d.hmap.y_m.flat[i]) for i in np.argsort(cost, axis=None)[:3]]
+    asked = []
+
+    def verify(xy, ground, left):
+        asked.append(tuple(xy))
+        return len(asked) == 3  # the third passes
+
+    every = lambda delta: np.ones(np.shape(delta), bool)  # noqa: E731
+    choice = d._choose(s_m, np.zeros(2), every, verify, 3, None)
+    assert asked == ranked and tuple(choice.xy_m) == ranked[2]
+    asked.clear()
+    assert d._choose(s_m, np.zeros(2), every, verify, 2, None) is None and asked == ranked[:2]

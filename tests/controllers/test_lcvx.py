@@ -166,3 +166,26 @@ def test_campaign_run_that_lost_its_plan_lands(name, k):
     assert report["outcome"] == "landed", report["reason"]
     tel = report["gnc"]["telemetry_final"]
     assert tel["solve_failures"] >= 1 and tel["relaxed_plans"] >= 1
+
+
+def test_divert_from_the_scan_gate_lands_on_the_site_it_chose(tmp_path):
+    """Run 12 of the terrain study's ``peregrine_lcvx_rough_high_hda`` (benchmarks/terrain_study.py):
+    flown straight to the 10-m gate, the programme passed the 60-m scan gate 35 m short of its aim
+    at 6 m/s, chose at 30 m a site 24 m back that its plan could not reach, and touched down 25 m
+    from it, tipped over (measured). Through the hold at the scan gate it chooses a site, the
+    programme's own check passes it, and it touches down on it (within the 1-m landing margin)."""
+    import importlib.util
+
+    from mjlander.paths import project_root
+
+    spec = importlib.util.spec_from_file_location("terrain_study", project_root() / "benchmarks" / "terrain_study.py")
+    ts = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ts)
+    path = tmp_path / "peregrine_lcvx_rough_high_hda.toml"
+    path.write_text(ts.scenario_text("peregrine_lcvx_rough_high_hda"))
+    report, _ = campaign.run_one(scenario.load(path), 0, 12)
+    tel = report["gnc"]["telemetry_final"]
+    e = report["touchdown"]["target_error_m"]
+    assert report["outcome"] == "landed", report["reason"]
+    assert "hda_site_east_m" in tel
+    assert np.hypot(e["east"] - tel["hda_site_east_m"], e["north"] - tel["hda_site_north_m"]) < 1.0
