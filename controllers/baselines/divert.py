@@ -41,19 +41,26 @@ class Divert:
         return r, q
 
     def update(self, t_s: float, s: SensorPacket, to_site, height_m: float, aim_xy: np.ndarray,
-               reach, verify=None, checks: int = 0) -> hz.Choice | None:
+               reach, verify=None, checks: int = 0, must_see: np.ndarray | None = None
+               ) -> hz.Choice | None:
         """A new site to aim at, or None. ``to_site(t, p_pci) -> (n, 3)`` puts pci points at time t
         in the site frame; ``height_m`` is the pads' height over the site. ``reach(delta_m, left_kg)``
         gives the cells (by their divert from the aim point) the law can reach with ``left_kg`` of
         propellant (None: no check); a law that has its own test of a site, ``verify(xy_m,
         ground_m, left_kg) -> bool`` (LCvx: its programme solved to it), gets the ``checks`` cheapest
-        candidates in order of cost, and the first it passes is chosen."""
+        candidates in order of cost, and the first it passes is chosen. With ``must_see`` (a
+        horizontal point of the site frame) an image goes into the map only if one of its returns
+        falls within half a cell of that point (the scan from a hold waits until its field holds
+        the aim)."""
         self.states = [st for st in self.states if st[0] > t_s - 2.0] + [
             (t_s, np.asarray(s.r_pci_m, float), np.asarray(s.q_pci_wxyz, float))]
         if not self.scans_due or height_m > self.scans_due[0] or s.lidar is None:
             return None
         r, q = self._state_at(s.lidar.t_s)
         points = to_site(s.lidar.t_s, hz.lidar_points(s.lidar, r, q))
+        if must_see is not None and not np.any(np.all(np.abs(points[:, :2] - must_see) <= 0.5 * self.s.cell_m,
+                                                     axis=1)):
+            return None
         if self.map is None:
             sub = to_site(t_s, np.asarray(s.r_pci_m, float)[None])[0, :2]
             self.map = hz.ElevationMap(sub, self.s.map_half_m, self.s.cell_m)
@@ -92,6 +99,18 @@ class Divert:
             col, row = self.map.cells(choice.xy_m)
             struck[row, col] = True
         return None
+
+    def ground_at(self, xy_m: np.ndarray) -> float | None:
+        """The map's ground height at a point: its cell's footprint plane where scored, else the
+        mean of its cell's returns; None where the map has no return there."""
+        if self.hmap is None:
+            return None
+        col, row = self.map.cells(xy_m)
+        if not (0 <= col < self.map.n and 0 <= row < self.map.n):
+            return None
+        z = self.hmap.height_m[row, col]
+        return float(z) if np.isfinite(z) else (float(self.map.means()[2, row, col])
+                                                if self.map.count[row, col] > 0 else None)
 
     def _kept_cost(self, s_margin: np.ndarray) -> float:
         """The cost of the site chosen before, on the new map (inf: none, or no longer safe)."""

@@ -270,7 +270,7 @@ class Lcvx(TerminalDescent):
         """As `TerminalDescent._after_scan`; the target, when the scan chose no site, is planned
         as a site is checked (`_site_reach`)."""
         if choice is None:
-            self._site_reach(t_s, r, v, g, mass_kg)[1](np.zeros(2), 0.0, None)
+            self._site_reach(t_s, r, v, g, mass_kg)[1](np.zeros(2), self._target_ground(), None)
         super()._after_scan(t_s, r, v, g, mass_kg, choice)
 
     def _site_reach(self, t_s, r, v, g, mass_kg):

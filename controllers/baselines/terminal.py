@@ -113,7 +113,8 @@ class TerminalDescent:
         if self.divert is not None and not self.terminal:
             scans = self.divert.scans
             choice = self.divert.update(t_s, s, self._to_site, height, self.aim_r[:2],
-                                        *self._site_reach(t_s, r, v, g, s.mass_kg))
+                                        *self._site_reach(t_s, r, v, g, s.mass_kg),
+                                        must_see=self.aim_r[:2] if self.approach else None)
             if choice is not None or (self.approach and self.divert.scans > scans):
                 self.approach = self.holding = False
                 self._after_scan(t_s, r, v, g, s.mass_kg, choice)
@@ -139,11 +140,17 @@ class TerminalDescent:
 
     def _after_scan(self, t_s, r, v, g, mass_kg, choice) -> None:
         """Aim at the site the scan chose; after a hold at the scan gate that chose none, at the
-        target (the aim of a blind descent)."""
+        target, over the ground the map measured there (the reference sphere where it has no
+        return: the aim of a blind descent)."""
         if choice is not None:
             self.retarget(*choice.xy_m, choice.height_m)
         else:
-            self.retarget(0.0, 0.0, 0.0)
+            self.retarget(0.0, 0.0, self._target_ground())
+
+    def _target_ground(self) -> float:
+        """The map's ground height at the target (0, the reference sphere, where it has none)."""
+        ground = self.divert.ground_at(np.zeros(2))
+        return 0.0 if ground is None else ground
 
     def _site_reach(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
         """The divert's reachability (`Divert.update`'s ``reach``, ``verify``, ``checks``): the
