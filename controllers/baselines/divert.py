@@ -5,7 +5,8 @@ Below ``gate_height_m`` over the site the lidar's images go into an elevation ma
 it (`TerminalDescent.retarget`: the aim point moves over the chosen cell, at the map's ground height
 there). A re-scan below ``rescan_height_m`` adds its images and moves the aim only if the site chosen
 before is no longer safe within the landing margin, or a reachable site costs ``switch_cost``
-less.
+less. A law may test a site with its own model (LCvx: its programme solved to it, `verify`): the
+cheapest candidates are then tried in order of cost and the first it passes is chosen.
 """
 
 from __future__ import annotations
