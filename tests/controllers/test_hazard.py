@@ -184,3 +184,21 @@ def test_a_site_check_takes_the_cheapest_candidates_in_order_and_strikes_the_fai
     assert asked == ranked and tuple(choice.xy_m) == ranked[2]
     asked.clear()
     assert d._choose(s_m, np.zeros(2), every, verify, 2, None) is None and asked == ranked[:2]
+
+
+def test_the_ground_at_a_point_is_the_footprint_plane_else_the_cell_mean():
+    """`Divert.ground_at` on a tilted plane z = 0.3 + 0.1 x: the plane's height at a scored cell's
+    centre, the cell's mean return where the footprint is not wholly observed (the map's edge),
+    None off the map."""
+    from mjlander_controllers.baselines.divert import Divert
+
+    d = Divert(hz.HazardSettings(), dataclasses.replace(vehicle(), instruments={"lidar": {}}))
+    d.map = surface_map(lambda x, y: 0.3 + 0.1 * x)
+    d.hmap = hz.hazard_map(d.map, d.limits, 1.0)
+    col, row = d.map.cells(np.array([0.1, 0.1]))
+    assert d.ground_at(np.array([0.1, 0.1])) == pytest.approx(0.3 + 0.1 * d.hmap.x_m[row, col], abs=1e-9)
+    edge = np.array([d.map.origin[0] + 0.1, 0.1])  # first column: its footprint runs off the map
+    col, row = d.map.cells(edge)
+    assert not np.isfinite(d.hmap.height_m[row, col])
+    assert d.ground_at(edge) == pytest.approx(d.map.means()[2, row, col])
+    assert d.ground_at(np.array([100.0, 0.0])) is None
