@@ -84,6 +84,12 @@ class Divert:
         self.divert_m = float(np.hypot(*choice.xy_m))
         return choice
 
+    def rest_to_rest(self, t_go_s: float, a_max_mps2: float, g_mps2: float, mass_kg: float):
+        """``update``'s ``reach`` by the rest-to-rest estimate over the remaining time t_go
+        (`hazard.reachable`)."""
+        c_e, frac = self.vehicle.main_exhaust_velocity_mps, self.s.divert_accel_fraction
+        return lambda d, left_kg: hz.reachable(d, t_go_s, a_max_mps2, g_mps2, mass_kg, c_e, left_kg, frac)
+
     def _choose(self, s_m, aim_xy, reach, verify, checks, left) -> hz.Choice | None:
         """The least-cost reachable site that beats the kept one by ``switch_cost``; with
         ``verify``, the first of the ``checks`` cheapest that it passes (a failed one is struck

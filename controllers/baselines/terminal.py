@@ -25,7 +25,7 @@ import numpy as np
 
 from mjlander_controllers.api import ActuatorCommand, SensorPacket, VehicleInfo
 from mjlander_controllers.frames import aim_site_rad, enu_basis
-from mjlander_controllers.hazard import HazardSettings, reachable
+from mjlander_controllers.hazard import HazardSettings
 
 from .divert import Divert
 from .tracking import ThrustTracker
@@ -154,10 +154,8 @@ class TerminalDescent:
 
     def _site_reach(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
         """The divert's reachability (`Divert.update`'s ``reach``, ``verify``, ``checks``): the
-        rest-to-rest estimate over the law's time to go (`hazard.reachable`), no site check."""
-        a_max, c_e = self.tracker.max_accel(mass_kg), self.vehicle.main_exhaust_velocity_mps
-        frac = self.hazard.divert_accel_fraction
-        return (lambda d, left: reachable(d, self.t_go, a_max, g, mass_kg, c_e, left, frac)), None, 0
+        rest-to-rest estimate over the law's time to go (`Divert.rest_to_rest`), no site check."""
+        return self.divert.rest_to_rest(self.t_go, self.tracker.max_accel(mass_kg), g, mass_kg), None, 0
 
     def law(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
         raise NotImplementedError
