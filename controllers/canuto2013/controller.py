@@ -121,8 +121,9 @@ class Canuto2013:
     def _scan(self, t_s: float, sensors: SensorPacket, nav, tau: float, a_bz: float, g: float) -> None:
         """The hazard gate (`Divert`); a chosen site rebuilds the horizontal reference to it."""
         t_go = self.vguid.T - tau
+        reach = self.divert.rest_to_rest(t_go, g / math.cos(TILT_MAX_RAD), g, sensors.mass_kg)
         choice = self.divert.update(t_s, sensors, self.frame.to_site, nav.z - self.pad_depth,
-                                    self.aim_xy, t_go, g / math.cos(TILT_MAX_RAD), g)
+                                    self.aim_xy, reach)
         if choice is None:
             return
         self.aim_xy = np.array(choice.xy_m, float)
