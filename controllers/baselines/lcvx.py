@@ -279,7 +279,10 @@ class Lcvx(TerminalDescent):
         from the state now to the aim point over it, and that plan's propellant is within what the
         divert may use. The final time is searched afresh (a divert may take longer than the plan
         it replaces) over the re-solves' bracket [t_min, 1.5 t_go + 10 s], t_go the energy-optimal
-        time to go to that aim point (`laws.zem_zev_time_to_go`). Every safe cell is a candidate;
+        time to go to that aim point (`laws.zem_zev_time_to_go`). The plan must also be one the law
+        re-solves: its first re-solve, ``resolve_period_s`` on, must come before the last
+        ``terminal_time_s + resolve_period_s`` that are flown without one (`_resolve`), so its
+        final time exceeds terminal_time_s + 2 resolve_period_s. Every safe cell is a candidate;
         the ``divert_checks`` cheapest are tried in order of cost."""
         P = self.problem
         t_lo, _ = P.time_bounds(v, mass_kg)
@@ -289,7 +292,8 @@ class Lcvx(TerminalDescent):
             t_hi = max(1.5 * zem_zev_time_to_go(r, v, aim, g) + 10.0, t_lo + 1.0)
             sol, tried = P.solve_free_time(r, v, mass_kg, aim, self.aim_v, g, t_lo, t_hi, self.search_tol)
             self.solve_times += [s.solve_time_s for s in tried]
-            ok = sol.ok and (left_kg is None or mass_kg - sol.mass_kg[-1] <= left_kg)
+            ok = (sol.ok and (left_kg is None or mass_kg - sol.mass_kg[-1] <= left_kg)
+                  and sol.t_f_s > self.t_terminal + 2.0 * self.resolve_period)
             self.site_plan = (t_s, aim, sol) if ok else None
             return ok
         return (lambda d, left_kg: np.ones(np.shape(d), bool)), verify, self.divert_checks
