@@ -191,7 +191,16 @@ class Lcvx(TerminalDescent):
     the glide-slope cone the plan rides near the gate (node 0 outside the cone: infeasible at any
     thrust). When the relaxed programme too is infeasible there is no plan, and ZEM/ZEV (Guo,
     Hawkins & Wie 2013, `laws.zem_zev_accel`) flies to the aim point until a later re-solve finds
-    one. A plan that a re-solve could not renew is no longer flown on."""
+    one. A plan that a re-solve could not renew is no longer flown on.
+
+    With hazard avoidance (`TerminalDescent`, ``hazard``) the programme's first aim is the scan
+    gate over the target, where the rate-of-descent hold takes the images (``gate_hold``): the
+    fuel-optimal programme brakes at rho2 on its last arc, so flown straight to the 10-m gate it
+    passes the scan gate still 20-35 m short of its aim and 6-12 m/s fast (reports/terrain.md),
+    committed to that aim, its map lying around itself. From the hold the divert is planned by
+    the programme itself (`_site_reach`) and flown on that plan."""
+
+    gate_hold = True
 
     telemetry_units = {**TerminalDescent.telemetry_units, "solves": "count", "solve_failures": "count",
                        "relaxed_plans": "count", "fallback_s": "s"}
@@ -200,7 +209,8 @@ class Lcvx(TerminalDescent):
                  thrust_min_fraction: float = 0.2, thrust_max_fraction: float = 0.8,
                  relaxed_thrust_max_fraction: float = 1.0,
                  pointing_max_deg: float = 45.0, glide_slope_deg: float = 5.0,
-                 time_search_tol_s: float = 0.5, propellant_kg: float, **params):
+                 time_search_tol_s: float = 0.5, divert_checks: int = 3, propellant_kg: float,
+                 **params):
         super().__init__(**params)
         if not 0.0 < thrust_min_fraction < thrust_max_fraction <= relaxed_thrust_max_fraction <= 1.0:
             raise ValueError("need 0 < thrust_min_fraction < thrust_max_fraction <= relaxed_thrust_max_fraction <= 1")
@@ -209,6 +219,9 @@ class Lcvx(TerminalDescent):
         self.relaxed_fraction = float(relaxed_thrust_max_fraction)
         self.pointing, self.glide = float(pointing_max_deg), float(glide_slope_deg)
         self.search_tol = float(time_search_tol_s)
+        if int(divert_checks) < 1:
+            raise ValueError("need divert_checks >= 1")
+        self.divert_checks = int(divert_checks)
         self.propellant = float(propellant_kg)  # not in VehicleInfo: the scenario gives it
         _cvxpy()
 
@@ -225,6 +238,7 @@ class Lcvx(TerminalDescent):
         self.failures = self.relaxed = 0
         self.fallback_s = 0.0  # time flown by ZEM/ZEV for want of a plan [s]
         self.solve_times: list[float] = []  # every solver call's wall time [s]
+        self.site_plan = None  # (t, aim point, plan) of the last site the divert's check passed
 
     def law(self, t_s, r, v, g, mass_kg):
         if t_s - self.t_tried >= self.resolve_period - 1e-9:
@@ -241,9 +255,48 @@ class Lcvx(TerminalDescent):
         return self.solution.accel_at(t_s - self.t_plan), t_go
 
     def retarget(self, east_m, north_m, ground_m):
-        """A new aim point: re-solved at the next tick (over the plan's remaining time first)."""
+        """A new aim point: flown on the plan that the divert's check of the site solved
+        (`_site_reach`), else re-solved at the next tick (over the plan's remaining time first)."""
         super().retarget(east_m, north_m, ground_m)
-        self.t_tried -= self.resolve_period
+        checked, self.site_plan = self.site_plan, None
+        if checked is not None and np.array_equal(checked[1], self.aim_r):
+            self.t_tried, _, self.solution = checked
+            self.t_plan, self.t_f_abs = self.t_tried, self.t_tried + self.solution.t_f_s
+        else:
+            self.solution = None  # the plan to the old aim is of no use: search afresh
+            self.t_tried -= self.resolve_period
+
+    def _after_scan(self, t_s, r, v, g, mass_kg, choice):
+        """As `TerminalDescent._after_scan`; the target, when the scan chose no site, is planned
+        as a site is checked (`_site_reach`)."""
+        if choice is None:
+            self._site_reach(t_s, r, v, g, mass_kg)[1](np.zeros(2), self._target_ground(), None)
+        super()._after_scan(t_s, r, v, g, mass_kg, choice)
+
+    def _site_reach(self, t_s, r, v, g, mass_kg):
+        """The divert's reachability by this law's own model: a site is reachable when the
+        programme, within its thrust, pointing and glide-slope bounds (not relaxed), has a plan
+        from the state now to the aim point over it, and that plan's propellant is within what the
+        divert may use. The final time is searched afresh (a divert may take longer than the plan
+        it replaces) over the re-solves' bracket [t_min, 1.5 t_go + 10 s], t_go the energy-optimal
+        time to go to that aim point (`laws.zem_zev_time_to_go`). The plan must also be one the law
+        re-solves: its first re-solve, ``resolve_period_s`` on, must come before the last
+        ``terminal_time_s + resolve_period_s`` that are flown without one (`_resolve`), so its
+        final time exceeds terminal_time_s + 2 resolve_period_s. Every safe cell is a candidate;
+        the ``divert_checks`` cheapest are tried in order of cost."""
+        P = self.problem
+        t_lo, _ = P.time_bounds(v, mass_kg)
+
+        def verify(xy_m, ground_m, left_kg):
+            aim = np.array([xy_m[0], xy_m[1], float(ground_m) + self.pad_depth + self.gate])
+            t_hi = max(1.5 * zem_zev_time_to_go(r, v, aim, g) + 10.0, t_lo + 1.0)
+            sol, tried = P.solve_free_time(r, v, mass_kg, aim, self.aim_v, g, t_lo, t_hi, self.search_tol)
+            self.solve_times += [s.solve_time_s for s in tried]
+            ok = (sol.ok and (left_kg is None or mass_kg - sol.mass_kg[-1] <= left_kg)
+                  and sol.t_f_s > self.t_terminal + 2.0 * self.resolve_period)
+            self.site_plan = (t_s, aim, sol) if ok else None
+            return ok
+        return (lambda d, left_kg: np.ones(np.shape(d), bool)), verify, self.divert_checks
 
     def _resolve(self, t_s, r, v, g, mass_kg):
         first, self.t_tried = self.t_tried == -math.inf, t_s

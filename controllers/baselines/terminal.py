@@ -9,7 +9,10 @@ landing site; this base class does the rest, the same for all of them:
    ``touchdown_speed_mps`` downward; when the law's time to go falls under
    ``terminal_time_s`` or the pads are under the gate height, the terminal phase holds the descent
    rate at ``touchdown_speed_mps`` and nulls the horizontal velocity (Apollo's rate-of-descent
-   mode after the approach phase, Klumpp 1974);
+   mode after the approach phase, Klumpp 1974); with hazard avoidance (``hazard``, `Divert`) the
+   scan at its gate retargets the law to the chosen site, and a law with ``gate_hold`` first
+   flies to the scan gate over the target, holds the descent rate there while the scan's images
+   are taken, and then flies to the site chosen (or, none chosen, to the target);
 3. at the first pad contact the engines are cut;
 4. the commanded acceleration, bounded by the engines' maximum, goes to `tracking.ThrustTracker`.
 """
@@ -32,6 +35,7 @@ class TerminalDescent:
     """Shared phases; a law implements ``law(t_s, r_enu, v_enu, g, mass_kg) -> (accel_enu, t_go_s)``."""
 
     telemetry_units = {"phase": "1", "main_on": "1", "accel_cmd_mps2": "m/s^2"}
+    gate_hold = False  # with hazard avoidance, the law first flies to the scan gate and holds there
 
     def __init__(self, *, target_latitude_deg: float | None = None,
                  target_longitude_deg: float | None = None,
@@ -66,6 +70,10 @@ class TerminalDescent:
         self.ground_m = 0.0  # the ground's height at the aim point over the site's sphere [m]
         self.t_go = math.inf  # the law's last time to go [s]
         self.divert = None if self.hazard is None else Divert(self.hazard, vehicle)
+        self.approach = self.divert is not None and self.gate_hold  # flying to the scan gate
+        self.holding = False  # the rate-of-descent hold at the scan gate, until the scan is done
+        if self.approach:  # the CoM at the scan gate over the target
+            self.aim_r = np.array([0.0, 0.0, self.pad_depth + self.hazard.gate_height_m])
 
     def _site_frame(self, t_s: float):
         """ENU rows at the site and the site's pci position at time t_s."""
@@ -101,29 +109,53 @@ class TerminalDescent:
             return cmd
         E, r, v = self._navigate(t_s, s)
         g = self.vehicle.planet.mu_m3ps2 / float(s.r_pci_m @ s.r_pci_m)
+        height = float(r[2] - self.pad_depth)
         if self.divert is not None and not self.terminal:
-            choice = self.divert.update(t_s, s, self._to_site, float(r[2] - self.pad_depth),
-                                        self.aim_r[:2], self.t_go, self.tracker.max_accel(s.mass_kg), g)
-            if choice is not None:
-                self.retarget(*choice.xy_m, choice.height_m)
+            scans = self.divert.scans
+            choice = self.divert.update(t_s, s, self._to_site, height, self.aim_r[:2],
+                                        *self._site_reach(t_s, r, v, g, s.mass_kg),
+                                        must_see=self.aim_r[:2] if self.approach else None)
+            if choice is not None or (self.approach and self.divert.scans > scans):
+                self.approach = self.holding = False
+                self._after_scan(t_s, r, v, g, s.mass_kg, choice)
         t_go = 0.0
-        if not self.terminal:
+        if not self.terminal and not self.holding:
             accel, t_go = self.law(t_s, r, v, g, s.mass_kg)
             self.t_go = t_go
-            self.terminal = (t_go <= self.t_terminal
-                             or r[2] - self.pad_depth - self.ground_m <= self.gate)
-        if self.terminal:  # rate-of-descent hold, horizontal velocity nulled
+            if self.approach:
+                self.holding = t_go <= self.t_terminal or height <= self.hazard.gate_height_m
+            else:
+                self.terminal = t_go <= self.t_terminal or height - self.ground_m <= self.gate
+        if self.terminal or self.holding:  # rate-of-descent hold, horizontal velocity nulled
             accel = np.array([-self.k_terminal * v[0], -self.k_terminal * v[1],
                               g + self.k_terminal * (-self.v_td - v[2])])
         a_max = self.tracker.max_accel(s.mass_kg)
         norm = float(np.linalg.norm(accel))
         if norm > a_max:
             accel = accel * (a_max / norm)
-        telemetry = {"phase": 2.0 if self.terminal else 1.0, "t_go_s": t_go,
-                     "height_m": float(r[2] - self.pad_depth)}
+        telemetry = {"phase": 2.0 if self.terminal else 1.0, "t_go_s": t_go, "height_m": height}
         if self.divert is not None:
             telemetry.update(self.divert.telemetry())
         return self.tracker.command(t_s, s, E.T @ accel, telemetry)
+
+    def _after_scan(self, t_s, r, v, g, mass_kg, choice) -> None:
+        """Aim at the site the scan chose; after a hold at the scan gate that chose none, at the
+        target, over the ground the map measured there (the reference sphere where it has no
+        return: the aim of a blind descent)."""
+        if choice is not None:
+            self.retarget(*choice.xy_m, choice.height_m)
+        else:
+            self.retarget(0.0, 0.0, self._target_ground())
+
+    def _target_ground(self) -> float:
+        """The map's ground height at the target (0, the reference sphere, where it has none)."""
+        ground = self.divert.ground_at(np.zeros(2))
+        return 0.0 if ground is None else ground
+
+    def _site_reach(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
+        """The divert's reachability (`Divert.update`'s ``reach``, ``verify``, ``checks``): the
+        rest-to-rest estimate over the law's time to go (`Divert.rest_to_rest`), no site check."""
+        return self.divert.rest_to_rest(self.t_go, self.tracker.max_accel(mass_kg), g, mass_kg), None, 0
 
     def law(self, t_s: float, r: np.ndarray, v: np.ndarray, g: float, mass_kg: float):
         raise NotImplementedError
