@@ -285,9 +285,9 @@ class Lcvx(TerminalDescent):
         final time exceeds terminal_time_s + 2 resolve_period_s. Every safe cell is a candidate;
         the ``divert_checks`` cheapest are tried in order of cost."""
         P = self.problem
-        t_lo, _ = P.time_bounds(v, mass_kg)
 
         def verify(xy_m, ground_m, left_kg):
+            t_lo, _ = P.time_bounds(v, mass_kg)
             aim = np.array([xy_m[0], xy_m[1], float(ground_m) + self.pad_depth + self.gate])
             t_hi = max(1.5 * zem_zev_time_to_go(r, v, aim, g) + 10.0, t_lo + 1.0)
             sol, tried = P.solve_free_time(r, v, mass_kg, aim, self.aim_v, g, t_lo, t_hi, self.search_tol)

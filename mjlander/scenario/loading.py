@@ -304,7 +304,7 @@ def _check_sensors(sc: Scenario, where: str) -> None:
     if vel.enabled and vel.beam_count not in (3, 4):
         raise ScenarioError(f"{where}: sensors.velocimeter.beam_count: {vel.beam_count} not 3 or 4")
     lid = sc.sensors.lidar
-    if "hazard" in sc.controller.params and not lid.enabled:  # the baselines' hazard detection
+    if "hazard" in sc.controller.params and not lid.enabled:  # hazard detection (baselines, canuto2013)
         raise ScenarioError(f"{where}: controller.params.hazard: hazard detection needs the flash "
                             "lidar ([sensors.lidar] with enabled = true)")
     if lid.enabled and not (1 <= lid.rows <= 512 and 1 <= lid.cols <= 512):
