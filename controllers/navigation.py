@@ -149,7 +149,7 @@ class ErrorStateEkf:
 
     def __init__(self, vehicle: VehicleInfo, gravity_sigma_mps2: float = 2e-3,
                  attitude_sigma0_rad: float = 1e-3, consider_horizontal: bool = True,
-                 consider_parameters: bool = False):
+                 consider_parameters: bool = False, altimeter_max_off_nadir_rad: float = math.pi):
         self.planet = vehicle.planet
         self.inst = {k: dict(v) for k, v in vehicle.instruments.items()}
         if "imu" not in self.inst:
@@ -168,7 +168,9 @@ class ErrorStateEkf:
         self.ready = False
         self.t_s = 0.0
         self.omega_hat = np.zeros(3)
+        self.altimeter_max_off_nadir = float(altimeter_max_off_nadir_rad)
         self.last_nis: dict[str, float] = {}
+        self.last_whitened: dict[str, np.ndarray] = {}  # L^-1 y, S = L L^T: |.|^2 is the NIS
 
     # ---- start --------------------------------------------------------------------------------
     def start(self, packet: SensorPacket) -> bool:
@@ -292,6 +294,7 @@ class ErrorStateEkf:
         S = H @ self.P @ H.T + R
         nis = float(y @ np.linalg.solve(S, y))
         self.last_nis[name] = nis
+        self.last_whitened[name] = np.linalg.solve(np.linalg.cholesky(S), y)
         if nis > gate * len(y) + 25.0:  # a wild return (a rock, a crater rim): left out
             return
         K = self.P @ H.T @ np.linalg.inv(S)
@@ -352,6 +355,9 @@ class ErrorStateEkf:
         rho_hat = rho(self.r, self.v, self.q)
         if not np.isfinite(rho_hat[0]):
             return
+        down = -float(rotation_matrix(self.q) @ bore @ self.r) / float(np.linalg.norm(self.r))
+        if math.acos(max(-1.0, min(1.0, down))) > self.altimeter_max_off_nadir:
+            return  # grazing: the range moves ~1 m per arcsecond there, beyond the linearisation
         # the reading (1 + s) rho + b + noise; a per-run error that is not a state, as white noise
         H = gain * self._jacobian(rho, 1, [0.1] * 3 + [0.0] * 3 + [1e-5] * 3)
         sigma2 = spec["noise_m"] ** 2
@@ -436,7 +442,9 @@ class Navigated:
     ``["altimeter"]``, the filter fuses before the stack's first step: until then the command is
     a coast, engines and jets off) and ``wait_max_s`` (the stack starts after this long whatever
     came), ``consider_error_parameters`` (the instruments' per-run errors as consider states:
-    kept in P, never corrected; default false: estimated). The order: the filter first, then
+    kept in P, never corrected; default false: estimated), ``altimeter_max_off_nadir_deg`` (an
+    altimeter return whose estimated boresight is further than this from the local vertical is
+    left out; default 180: none is). The order: the filter first, then
     the stack on its estimate; a stack that plans from its first packet (a guidance polynomial
     from the initial state) so plans from the fused estimate, not from the handed-over fix and
     its errors. Telemetry: the stack's, plus
@@ -445,19 +453,21 @@ class Navigated:
     def __init__(self, stack: str = "hover_descent", stack_params: Mapping[str, Any] | None = None,
                  gravity_sigma_mps2: float = 2e-3, wait_for: tuple[str, ...] = (),
                  wait_max_s: float = 5.0, consider_horizontal_position: bool = True,
-                 consider_error_parameters: bool = False):
+                 consider_error_parameters: bool = False, altimeter_max_off_nadir_deg: float = 180.0):
         self.stack = _load(stack)(**dict(stack_params or {}))
         self.gravity_sigma = float(gravity_sigma_mps2)
         self.wait_for, self.wait_max_s = tuple(wait_for), float(wait_max_s)
         self.consider_horizontal = bool(consider_horizontal_position)
         self.consider_parameters = bool(consider_error_parameters)
+        self.altimeter_max_off_nadir = math.radians(float(altimeter_max_off_nadir_deg))
         self.telemetry_units = {**getattr(self.stack, "telemetry_units", {}),
                                 "nav_sigma_r_m": "m", "nav_sigma_v_mps": "m/s"}
 
     def reset(self, vehicle: VehicleInfo, control_period_s: float, seed: int) -> None:
         self.filter = ErrorStateEkf(vehicle, self.gravity_sigma,
                                     consider_horizontal=self.consider_horizontal,
-                                    consider_parameters=self.consider_parameters)
+                                    consider_parameters=self.consider_parameters,
+                                    altimeter_max_off_nadir_rad=self.altimeter_max_off_nadir)
         self.stack.reset(vehicle, control_period_s, seed)
         self.fused: set[str] = set()
         self.t_first: float | None = None
