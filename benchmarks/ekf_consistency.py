@@ -21,9 +21,22 @@ update (``last_nis``).
 
 Prints, over the ticks the filter was running in every run: the share of ticks whose average NEES
 lies within its two-sided 95 % bounds (a consistent filter: about 95 %), the average NEES over all
-ticks (9 when consistent), and its means over the descent in four quarters; and for each fix the
-mean NIS beside its mean dimension (the velocimeter's: the beams that returned, at each update)
-and the bounds of that mean (the sum of the NIS is chi-square with the sum of the dimensions).
+ticks (9 when consistent), and its means over the descent in four quarters; and for each fix
+three tests of its NIS:
+
+* pooled: the mean NIS of all updates beside its mean dimension (the velocimeter's: the beams
+  that returned, at each update) and the bounds of that mean (the sum of the NIS is chi-square
+  with the sum of the dimensions). These bounds hold only if the innovations are independent,
+  which an optimal filter's are (white); a consider state's error, never corrected, is carried
+  in every innovation of a run, and then they are not;
+* by tick (Bar-Shalom et al., Sec. 5.4.2, as for the NEES): at each tick the sum over the runs
+  that updated of the NIS against the chi-square bounds of the sum of their dimensions, the share
+  of ticks within (ticks where at least half the runs updated);
+* by run: each run's NIS per dimension (its NIS sum over its dimensions' sum), their mean over
+  the runs and its 95 % t-interval (the runs independent, the updates within one not assumed so);
+* whiteness: the lag-one correlation of the whitened innovations (``last_whitened``, L^-1 y with
+  S = L L^T) between consecutive updates of a run with the same dimension, pooled over the runs,
+  beside its 95 % bounds for white innovations (+-1.96 / sqrt(pairs)).
 """
 
 from __future__ import annotations
@@ -34,7 +47,7 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-from scipy.stats import chi2
+from scipy.stats import chi2, t as student_t
 
 N_STATE = 9  # position, velocity, attitude
 NIS_DIMS = {"star_tracker": 3, "altimeter": 1, "velocimeter": None}  # None: the beams that returned
@@ -79,9 +92,10 @@ def _nees(e: np.ndarray, P: np.ndarray, u: np.ndarray, e_cartesian: np.ndarray) 
                float(e_cartesian @ np.linalg.solve(Pr, e_cartesian))])
 
 
-def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str, dict]:
-    """(tick times, NEES per tick (the nine, then each block), NIS lists per fix, outcome, each
-    NIS's dimension per fix: the velocimeter's the beams that returned) of one seeded run."""
+def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.ndarray, dict, str, dict, dict]:
+    """(tick times, NEES per tick (the nine, then each block), per fix its updates as (tick, NIS),
+    outcome, each NIS's dimension per fix (the velocimeter's the beams that returned), each
+    update's whitened innovation per fix) of one seeded run."""
     from mjlander.sim import Simulation
     from mjlander_controllers.frames import quat_mul
     from mjlander_controllers.navigation import _log_quat, _quat_conj, position_minus
@@ -91,7 +105,8 @@ def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.
     packet = sim.reset()
     ctrl = sim.controller
     ctrl.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
-    times, nees, nis, dims = [], [], {k: [] for k in NIS_DIMS}, {k: [] for k in NIS_DIMS}
+    times, nees = [], []
+    nis, dims, white = ({k: [] for k in NIS_DIMS} for _ in range(3))
     while not sim.done:
         cmd = ctrl.step(sim.t_s, packet)
         f = ctrl.filter
@@ -104,11 +119,12 @@ def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.
             nees.append(_nees(e, f.P[:N_STATE, :N_STATE], f.r / np.linalg.norm(f.r),
                               f.r - truth.r_pci_m))
             for name, value in f.last_nis.items():
-                nis[name].append(value)
+                nis[name].append((times[-1], value))
                 dims[name].append(NIS_DIMS[name] or int(np.isfinite(packet.velocimeter.velocity_mps).sum()))
+                white[name].append(f.last_whitened[name].tolist())
             f.last_nis.clear()
         packet = sim.step(cmd)
-    return np.array(times), np.array(nees), nis, sim.report["outcome"], dims
+    return np.array(times), np.array(nees), nis, sim.report["outcome"], dims, white
 
 
 def main() -> None:
@@ -138,19 +154,38 @@ def main() -> None:
         quarters = ", ".join(f"{q.mean():.2f}" for q in np.array_split(col, 4))
         print(f"| {name} | {dof} | {col.mean():.2f} | [{lo:.2f}, {hi:.2f}] | "
               f"{np.mean((col >= lo) & (col <= hi)):.0%} | {quarters} |")
-    print("| fix | updates | mean NIS | its mean dimension | 95 % bounds of the mean |")
-    print("|---|---:|---:|---:|---|")
+    print("| fix | updates | pooled: mean NIS / mean dimension, bounds | by tick: ticks within | "
+          "by run: mean NIS per dimension, 95 % interval | lag-1 correlation, bounds if white |")
+    print("|---|---:|---|---:|---|---|")
     for name in NIS_DIMS:
-        values = np.concatenate([np.asarray(r[2][name], float) for r in runs])
-        dims = np.concatenate([np.asarray(r[4][name], int) for r in runs])
-        if len(values) == 0:
-            print(f"| {name} | 0 | - | - | - |")
-            continue
-        # the sum of the updates' NIS is chi-square with the sum of their dimensions
-        b = chi2.ppf([0.025, 0.975], dims.sum()) / len(values)
-        print(f"| {name} | {len(values)} | {values.mean():.2f} | {dims.mean():.2f} | "
-              f"[{b[0]:.2f}, {b[1]:.2f}] |")
+        print(nis_row(name, [(r[2][name], r[4][name], r[5][name]) for r in runs]))
 
+
+def nis_row(name: str, runs: list[tuple[list, list, list]]) -> str:
+    """One fix's NIS tests (the module's docstring): runs as (updates (tick, NIS), dimensions,
+    whitened innovations) per run."""
+    values = np.concatenate([np.asarray([v for _, v in u], float) for u, _, _ in runs])
+    dims = np.concatenate([np.asarray(d, int) for _, d, _ in runs])
+    if len(values) == 0:
+        return f"| {name} | 0 | - | - | - | - |"
+    b = chi2.ppf([0.025, 0.975], dims.sum()) / len(values)  # the sum is chi-square
+    pooled = f"{values.mean():.2f} / {dims.mean():.2f}, [{b[0]:.2f}, {b[1]:.2f}]"
+    at: dict[float, list[float]] = {}  # tick -> [NIS sum, dimension sum, runs]
+    for u, d, _ in runs:
+        for (tick, v), k in zip(u, d):
+            acc = at.setdefault(tick, [0.0, 0, 0])
+            acc[0], acc[1], acc[2] = acc[0] + v, acc[1] + k, acc[2] + 1
+    ticks = [a for a in at.values() if a[2] >= len(runs) / 2]
+    within = np.mean([chi2.ppf(0.025, k) <= v <= chi2.ppf(0.975, k) for v, k, _ in ticks])
+    per_run = np.array([sum(v for _, v in u) / sum(d) for u, d, _ in runs if d])
+    half = student_t.ppf(0.975, len(per_run) - 1) * per_run.std(ddof=1) / np.sqrt(len(per_run))
+    pairs = [(a, b) for _, _, w in runs for a, b in zip(w, w[1:]) if len(a) == len(b)]
+    x = np.concatenate([a for a, _ in pairs]) if pairs else np.zeros(0)
+    y = np.concatenate([b for _, b in pairs]) if pairs else np.zeros(0)
+    lag1 = float(np.corrcoef(x, y)[0, 1]) if len(x) > 2 else float("nan")
+    return (f"| {name} | {len(values)} | {pooled} | {within:.0%} of {len(ticks)} | "
+            f"{per_run.mean():.2f}, [{per_run.mean() - half:.2f}, {per_run.mean() + half:.2f}] | "
+            f"{lag1:+.3f}, +-{1.96 / np.sqrt(max(len(x), 1)):.3f} |")
 
 if __name__ == "__main__":
     main()

@@ -28,7 +28,7 @@ def test_the_filter_s_innovations_are_consistent_on_the_raw_suite():
     runs = [bench.one_run((seed, None, 10.0)) for seed in range(3)]
     assert [r[3] for r in runs] == ["timeout"] * 3  # 10 s of the descent, no error
     for name in ("star_tracker", "altimeter"):  # fixed dimensions (the velocimeter's varies)
-        values = np.concatenate([r[2][name] for r in runs])
+        values = np.concatenate([[nis for _, nis in r[2][name]] for r in runs])
         dim = bench.NIS_DIMS[name]
         lo, hi = chi2.ppf([0.0005, 0.9995], dim * len(values)) / len(values)
         assert len(values) >= 500 and lo <= values.mean() <= hi, (name, len(values), values.mean())
@@ -186,3 +186,33 @@ def test_each_fix_s_jacobian_is_the_derivative_of_its_predicted_reading():
         f.r, f.v, f.q, f.p = base
         np.testing.assert_allclose(H, numeric, rtol=1e-5, atol=1e-7 * np.abs(H).max())
         assert np.abs(H[:, N:]).max() > 1.0  # the parameters' columns are there
+
+
+def test_a_grazing_altimeter_return_is_left_out_beyond_the_off_nadir_limit():
+    """altimeter_max_off_nadir_rad: a return whose estimated boresight is 84 deg from the local
+    vertical (the horizon is 87 deg at canuto2013_suite's start, 4.6 km up) updates the filter by
+    default and is left out under an 80-deg limit; one at 75 deg updates it under both."""
+    import math
+
+    from mjlander import scenario
+    from mjlander.sim import Simulation
+    from mjlander_controllers.api import AltimeterReading
+    from mjlander_controllers.frames import rotation_matrix
+    from mjlander_controllers.navigation import ErrorStateEkf
+
+    sim = Simulation(scenario.load("canuto2013_suite"), seed=0)
+    packet = sim.reset()
+    updated = {}
+    for limit in (math.pi, math.radians(80.0)):
+        f = ErrorStateEkf(sim.vehicle, altimeter_max_off_nadir_rad=limit)
+        assert f.start(packet)
+        f._update = lambda name, y, H, R, gate=25.0: updated.__setitem__((limit, off), name)
+        down = rotation_matrix(f.q).T @ (-f.r / np.linalg.norm(f.r))  # nadir in body axes
+        across = np.cross(down, [0.0, 0.0, 1.0])
+        across /= np.linalg.norm(across)
+        for off in (75.0, 84.0):
+            a = math.radians(off)
+            bore = math.cos(a) * down + math.sin(a) * across
+            f.update_altimeter(AltimeterReading(0.0, 5000.0, np.zeros(3), bore))
+    assert updated == {(math.pi, 75.0): "altimeter", (math.pi, 84.0): "altimeter",
+                       (math.radians(80.0), 75.0): "altimeter"}
