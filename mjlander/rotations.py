@@ -10,6 +10,10 @@ stores it (normalized where scipy normalizes, as is where it does not), so that 
 started from them is the one scipy's would be; tests/test_rotations.py compares each method with
 scipy's on random inputs, bit for bit. A matrix scipy would orthogonalize (one further than 1e-12
 from orthogonal) or refuse is handed to scipy itself. Interpolation (``Slerp``) stays scipy's.
+
+The arithmetic is also there as functions of quaternion lists (x, y, z, w) (`normalized`,
+`compose`, `rotvec_quat`, `quat_rotvec`, `quat_matrix`), for the instruments, which turn a few
+quaternions at every tick and so skip the objects.
 """
 
 from __future__ import annotations
@@ -19,7 +23,8 @@ import math
 import numpy as np
 
 
-def _normalize(q: list[float]) -> list[float]:
+def normalized(q: list[float]) -> list[float]:
+    """q / |q| (x y z w), as scipy normalizes."""
     norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if norm == 0.0:
         raise ValueError("Found zero norm quaternions in `quat`.")
@@ -47,7 +52,7 @@ class Rotation:
     def from_quat(cls, q_wxyz, *, scalar_first: bool = False) -> Rotation:
         _scalar_first(scalar_first)
         w, x, y, z = np.asarray(q_wxyz, dtype=float).tolist()  # the floats float(c) gives
-        return cls(_normalize([x, y, z, w]))
+        return cls(normalized([x, y, z, w]))
 
     @classmethod
     def from_matrix(cls, matrix) -> Rotation:
@@ -74,7 +79,7 @@ class Rotation:
             q[3] = r[k][j] - r[j][k]
         else:
             q = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1], 1 + decision[3]]
-        return cls(_normalize(q))
+        return cls(normalized(q))
 
     @classmethod
     def from_euler(cls, seq: str, angles) -> Rotation:
@@ -85,24 +90,17 @@ class Rotation:
         for axis, angle in zip(seq, (float(a) for a in np.asarray(angles, dtype=float))):
             elementary = [0.0, 0.0, 0.0, math.cos(angle / 2)]
             elementary["XYZ".index(axis)] = math.sin(angle / 2)
-            quat = elementary if quat is None else _compose(quat, elementary)
+            quat = elementary if quat is None else compose(quat, elementary)
         return cls(quat)
 
     @classmethod
     def from_rotvec(cls, rotvec) -> Rotation:
-        v = np.asarray(rotvec, dtype=float).tolist()
-        angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        if angle <= 1e-3:  # scipy's small-angle series
-            angle2 = angle * angle
-            scale = 0.5 - angle2 / 48 + angle2 * angle2 / 3840
-        else:
-            scale = math.sin(angle / 2) / angle
-        return cls([scale * v[0], scale * v[1], scale * v[2], math.cos(angle / 2)])
+        return cls(rotvec_quat(np.asarray(rotvec, dtype=float).tolist()))
 
     def __mul__(self, other: Rotation) -> Rotation:
         if not isinstance(other, Rotation):
             return NotImplemented
-        return Rotation(_normalize(_compose(self.q, other.q)))
+        return Rotation(normalized(compose(self.q, other.q)))
 
     def inv(self) -> Rotation:
         x, y, z, w = self.q
@@ -114,24 +112,10 @@ class Rotation:
         return np.array([w, x, y, z])
 
     def as_matrix(self) -> np.ndarray:
-        x, y, z, w = self.q
-        x2, y2, z2, w2 = x * x, y * y, z * z, w * w
-        xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
-        return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
-                         [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
-                         [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+        return quat_matrix(self.q)
 
     def as_rotvec(self) -> np.ndarray:
-        q = list(self.q)
-        if q[3] < 0 or (q[3] == 0 and (q[0], q[1], q[2]) < (0.0, 0.0, 0.0)):
-            q = [-c for c in q]  # scipy's canonical cover: w > 0, so 0 <= angle <= pi
-        angle = 2 * math.atan2(math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]), q[3])
-        if angle <= 1e-3:  # scipy's small-angle series
-            angle2 = angle * angle
-            scale = 2 + angle2 / 12 + 7 * angle2 * angle2 / 2880
-        else:
-            scale = angle / math.sin(angle / 2)
-        return np.array([scale * q[0], scale * q[1], scale * q[2]])
+        return np.array(quat_rotvec(self.q))
 
     def apply(self, vectors, inverse: bool = False) -> np.ndarray:
         """``vectors`` (3,) or (N, 3) rotated (by the inverse with ``inverse``): scipy's matrix
@@ -140,7 +124,41 @@ class Rotation:
         return np.asarray(vectors, dtype=float) @ (m if inverse else m.T)
 
 
-def _compose(p: list[float], q: list[float]) -> list[float]:
+def rotvec_quat(v: list[float]) -> list[float]:
+    """The quaternion (x y z w) of rotation vector v, as scipy's from_rotvec."""
+    angle = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if angle <= 1e-3:  # scipy's small-angle series
+        angle2 = angle * angle
+        scale = 0.5 - angle2 / 48 + angle2 * angle2 / 3840
+    else:
+        scale = math.sin(angle / 2) / angle
+    return [scale * v[0], scale * v[1], scale * v[2], math.cos(angle / 2)]
+
+
+def quat_rotvec(q: list[float]) -> list[float]:
+    """The rotation vector of quaternion q (x y z w), as scipy's as_rotvec."""
+    if q[3] < 0 or (q[3] == 0 and (q[0], q[1], q[2]) < (0.0, 0.0, 0.0)):
+        q = [-c for c in q]  # scipy's canonical cover: w > 0, so 0 <= angle <= pi
+    angle = 2 * math.atan2(math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2]), q[3])
+    if angle <= 1e-3:  # scipy's small-angle series
+        angle2 = angle * angle
+        scale = 2 + angle2 / 12 + 7 * angle2 * angle2 / 2880
+    else:
+        scale = angle / math.sin(angle / 2)
+    return [scale * q[0], scale * q[1], scale * q[2]]
+
+
+def quat_matrix(q: list[float]) -> np.ndarray:
+    """The rotation matrix of quaternion q (x y z w), as scipy's as_matrix."""
+    x, y, z, w = q
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array([[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+                     [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+                     [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]])
+
+
+def compose(p: list[float], q: list[float]) -> list[float]:
     """p * q, x y z w (the vector parts' cross product first, as scipy's backend), not
     normalized."""
     cx = p[1] * q[2] - p[2] * q[1]

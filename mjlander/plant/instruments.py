@@ -48,7 +48,7 @@ from mjlander_controllers.api import (AltimeterReading, ImuReading, LidarReading
                                       VelocimeterReading)
 from mjlander_controllers.frames import cross, sensor_axes  # the convention flight software reads too
 
-from mjlander.rotations import Rotation
+from mjlander.rotations import compose, normalized, quat_matrix, quat_rotvec, rotvec_quat
 from mjlander.scenario import INSTRUMENTS, Sensors
 from mjlander.plant.terrain import GROUND_GROUP
 
@@ -81,8 +81,8 @@ def lidar_directions(spec) -> np.ndarray:
 class _Errors:
     """Per-channel error model: (1 + scale) x + bias + walk + noise, clipped to the saturation;
     scale and bias drawn once, the walk advanced by sigma sqrt(dt) per sample. A few channels
-    each (3 or 4): the arithmetic is done in floats, in numpy's order, without numpy's per-call
-    cost."""
+    each (1 to 4): lists of floats in and out, the arithmetic in numpy's order without numpy's
+    per-call cost."""
 
     def __init__(self, rng: np.random.Generator, n: int, noise, bias, walk, scale, saturation=0.0):
         self.rng, self.n = rng, n
@@ -91,7 +91,7 @@ class _Errors:
         self.bias = (bias * rng.normal(size=n)).tolist()
         self.walk = [0.0] * n
 
-    def apply(self, truth: np.ndarray, dt_s: float, advance: bool = True) -> np.ndarray:
+    def apply(self, truth: list[float], dt_s: float, advance: bool = True) -> list[float]:
         """A reading of truth after dt_s (advance false: the same walk, fresh noise)."""
         # always drawn: the stream does not depend on use (standard_normal: normal's numbers
         # without its loc and scale arguments' handling)
@@ -100,10 +100,12 @@ class _Errors:
             s = self.walk_sigma * math.sqrt(max(dt_s, 0.0))
             self.walk = [w + s * d for w, d in zip(self.walk, step)]
         noise = self.noise
-        out = np.array([g * x + b + w + noise * d for g, x, b, w, d in
-                        zip(self.gain, np.asarray(truth, float).tolist(), self.bias, self.walk, white)])
-        if self.saturation > 0.0:
-            out = np.clip(out, -self.saturation, self.saturation)
+        out = [g * x + b + w + noise * d for g, x, b, w, d in
+               zip(self.gain, truth, self.bias, self.walk, white)]
+        if self.saturation > 0.0:  # numpy.clip's min(max(x, lo), hi): NaN stays NaN
+            hi = self.saturation
+            lo = -hi
+            out = [min(max(x, lo), hi) for x in out]
         return out
 
 
@@ -174,22 +176,44 @@ def _pose(physics):
             d.qvel[da + 3:da + 6].copy())
 
 
-_GROUND_GROUPS = np.zeros(6, np.uint8)  # mj_multiRay's geom-group mask: the ground's group only
+_GROUND_GROUPS = np.zeros(6, np.uint8)  # the rays' geom-group mask: the ground's group only
 _GROUND_GROUPS[GROUND_GROUP] = 1
 
 
-def ray_ranges_m(physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
+def ray_range_m(physics, origin_pcpf_m: np.ndarray, direction_pcpf: np.ndarray,
+                max_range_m: float) -> float:
+    """Range along one unit direction to the first ground geometry (NaN: none within the maximum
+    range), mj_ray against the ground's geom group, the lander's root body excluded (the range
+    mj_multiRay gives for the same ray)."""
+    rho = mujoco.mj_ray(physics.model, physics.data, origin_pcpf_m, direction_pcpf, _GROUND_GROUPS,
+                        1, physics.index.root, None)
+    return rho if 0.0 <= rho <= max_range_m else math.nan
+
+
+class _Rays:
+    """A fan of n rays from one point against the ground: one mj_multiRay call, its geom-id
+    buffer kept between calls."""
+
+    def __init__(self, n: int):
+        self.n, self.geomid = n, np.empty(n, np.int32)
+
+    def ranges_m(self, physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
                  max_range_m: float) -> np.ndarray:
-    """Range along each unit direction to the first ground geometry (NaN: none within the maximum
-    range), one mj_multiRay call against the ground's geom group, the lander's root body excluded."""
-    n = len(directions_pcpf)
-    geomid = np.empty(n, np.int32)
-    dist = np.empty(n)
-    mujoco.mj_multiRay(physics.model, physics.data, np.asarray(origin_pcpf_m, float),
-                       np.ascontiguousarray(directions_pcpf, float).ravel(), _GROUND_GROUPS, 1,
-                       physics.index.root, geomid, dist, None, n, max_range_m)
-    dist[(dist < 0.0) | (dist > max_range_m)] = np.nan
-    return dist
+        """Range along each unit direction, C-contiguous (n, 3), to the first ground geometry
+        (NaN: none within the maximum range), the lander's root body excluded: a new array."""
+        dist = np.empty(self.n)
+        mujoco.mj_multiRay(physics.model, physics.data, origin_pcpf_m, directions_pcpf.reshape(-1),
+                           _GROUND_GROUPS, 1, physics.index.root, self.geomid, dist, None, self.n,
+                           max_range_m)
+        dist[(dist < 0.0) | (dist > max_range_m)] = np.nan
+        return dist
+
+
+def _constant(values) -> np.ndarray:
+    """A read-only float array: a reading's fixed geometry, handed out without a copy each sample."""
+    out = np.array(values, float)
+    out.flags.writeable = False
+    return out
 
 
 class Imu(_Instrument):
@@ -206,11 +230,12 @@ class Imu(_Instrument):
         self._r_pcpf, self._g_pcpf = np.empty((1, 3)), np.empty((1, 3))  # the field's arguments
 
     def truth(self, physics, now: Now | None = None):
-        """(t, inertial velocity of the mount point pci, injected gravity pci, attitude, inertial
-        rate body) now."""
+        """(t, inertial velocity of the mount point pci, injected gravity pci, attitude quaternion
+        pci<-body (x y z w: `mjlander.rotations`), inertial rate body) now."""
         st = (now or Now(physics)).state()
-        att = Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
-        v_point = st.v_pci_mps + att.apply(cross(st.omega_body_radps, self.position_body))
+        w, x, y, z = st.q_pci_wxyz.tolist()
+        att = normalized([x, y, z, w])  # Rotation.from_quat's
+        v_point = st.v_pci_mps + cross(st.omega_body_radps, self.position_body) @ quat_matrix(att).T
         to_pci = physics.pcpf_to_pci()
         self._r_pcpf[0] = to_pci.T @ st.r_pci_m
         g = to_pci @ physics.gravity.acceleration_into(self._r_pcpf, self._g_pcpf)[0]
@@ -221,18 +246,23 @@ class Imu(_Instrument):
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
             f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
-            self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
+            self.gyro.apply(omega.tolist(), 0.0)  # the same draws whether or not a previous sample exists
         else:
             interval = t - prev[0]
             # (v - v0) / dt - (g + g0) / 2, elementwise in floats as numpy computes it
             f_pci = np.array([(a - a0) / interval - 0.5 * (b + b0) for a, a0, b, b0 in
                               zip(v.tolist(), prev[1].tolist(), g.tolist(), prev[2].tolist())])
-            turn = (prev[3].inv() * att).as_rotvec()  # the attitude increment over the interval
-            mid = prev[3] * Rotation.from_rotvec(turn * 0.5)  # Slerp
-            f_body = self.accel.apply(mid.inv().apply(f_pci), interval)
+            x0, y0, z0, w0 = prev[3]
+            # the attitude increment over the interval: q0^-1 q1, normalized (Rotation's *)
+            turn = quat_rotvec(normalized(compose([-x0, -y0, -z0, w0], att)))
+            # Slerp to mid-interval: q0 exp(turn / 2)
+            xm, ym, zm, wm = normalized(compose(prev[3], rotvec_quat([0.5 * c for c in turn])))
+            f_body = np.array(self.accel.apply(
+                (f_pci @ quat_matrix([-xm, -ym, -zm, wm]).T).tolist(), interval))
             # the increment's errors are those of its mean rate, times the interval
-            dtheta = self.gyro.apply(turn / interval, interval) * interval
-        w = self.gyro.apply(omega, dt_s, advance=False)
+            dtheta = np.array([e * interval for e in
+                               self.gyro.apply([c / interval for c in turn], interval)])
+        w = np.array(self.gyro.apply(omega.tolist(), dt_s, advance=False))
         return ImuReading(t_s, interval, f_body, w, dtheta)
 
 
@@ -242,23 +272,27 @@ class StarTracker(_Instrument):
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
         self.axes = sensor_axes(spec.boresight_body)
-        self.bias = spec.bias_rad * rng.normal(size=3)
-        self.walk = np.zeros(3)
-        self.sigma = np.array([spec.cross_boresight_noise_rad, spec.cross_boresight_noise_rad,
-                               spec.about_boresight_noise_rad])
+        self.bias = (spec.bias_rad * rng.normal(size=3)).tolist()
+        self.walk = [0.0, 0.0, 0.0]
+        self.sigma = [spec.cross_boresight_noise_rad, spec.cross_boresight_noise_rad,
+                      spec.about_boresight_noise_rad]
 
     def sample(self, physics, t_s, dt_s, now=None):
         st = (now or Now(physics)).state()
-        draws = self.rng.standard_normal((2, 3))  # normal's numbers, as _Errors draws them
-        self.walk += self.spec.random_walk_radprts * math.sqrt(dt_s) * draws[0]
+        # normal's numbers, as _Errors draws them; the arithmetic elementwise in numpy's order
+        step, white = self.rng.standard_normal((2, 3)).tolist()
+        s = self.spec.random_walk_radprts * math.sqrt(dt_s)
+        self.walk = [w + s * d for w, d in zip(self.walk, step)]
         w = st.omega_body_radps
         # |w| as numpy.linalg.norm computes it (the square root of the dot product)
         if self.spec.max_rate_radps > 0.0 and math.sqrt(w.dot(w)) > self.spec.max_rate_radps:
             return None  # the star images smear: no fix
-        error_body = self.axes @ (self.bias + self.walk + self.sigma * draws[1])
-        q = (Rotation.from_quat(st.q_pci_wxyz, scalar_first=True)
-             * Rotation.from_rotvec(error_body)).as_quat(scalar_first=True)
-        return StarTrackerReading(t_s, q if q[0] >= 0.0 else -q)
+        error_tracker = [b + w + sg * d for b, w, sg, d in zip(self.bias, self.walk, self.sigma, white)]
+        error_body = (self.axes @ np.array(error_tracker)).tolist()
+        qw, qx, qy, qz = st.q_pci_wxyz.tolist()
+        # Rotation.from_quat(q) * Rotation.from_rotvec(error_body): each normalized as scipy does
+        x, y, z, w = normalized(compose(normalized([qx, qy, qz, qw]), rotvec_quat(error_body)))
+        return StarTrackerReading(t_s, np.array([w, x, y, z] if w >= 0.0 else [-w, -x, -y, -z]))
 
 
 class Altimeter(_Instrument):
@@ -266,18 +300,19 @@ class Altimeter(_Instrument):
 
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
-        self.boresight = sensor_axes(spec.boresight_body)[:, 2]
+        self.boresight = _constant(sensor_axes(spec.boresight_body)[:, 2])
+        self.position_body = _constant(self.position_body)
         self.errors = _Errors(rng, 1, spec.noise_m, spec.bias_m, spec.random_walk_mprts,
                               spec.scale_factor)
 
     def sample(self, physics, t_s, dt_s, now=None):
         x, rot, _, _ = (now or Now(physics)).pose()
-        rho = ray_ranges_m(physics, x + rot @ self.position_body, (rot @ self.boresight)[None],
-                           self.spec.max_range_m)
-        measured = float(self.errors.apply(rho, dt_s)[0])
+        rho = ray_range_m(physics, x + rot @ self.position_body, rot @ self.boresight,
+                          self.spec.max_range_m)
+        measured = self.errors.apply([rho], dt_s)[0]
         if self.rng.random() < self.spec.dropout_probability:
             measured = math.nan
-        return AltimeterReading(t_s, measured, self.position_body.copy(), self.boresight.copy())
+        return AltimeterReading(t_s, measured, self.position_body, self.boresight)
 
 
 class Velocimeter(_Instrument):
@@ -285,8 +320,10 @@ class Velocimeter(_Instrument):
 
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
-        self.beams = velocimeter_beams(spec)
+        self.beams = _constant(velocimeter_beams(spec))
+        self.position_body = _constant(self.position_body)
         n = len(self.beams)
+        self.rays = _Rays(n)
         self.velocity = _Errors(rng, n, spec.velocity_noise_mps, spec.velocity_bias_mps,
                                 spec.velocity_random_walk_mpsprts, spec.velocity_scale_factor,
                                 spec.max_speed_mps)
@@ -295,13 +332,16 @@ class Velocimeter(_Instrument):
     def sample(self, physics, t_s, dt_s, now=None):
         x, rot, v, w_rel = (now or Now(physics)).pose()
         beams = self.beams @ rot.T
-        rho = ray_ranges_m(physics, x + rot @ self.position_body, beams, self.spec.max_range_m)
+        rho = self.rays.ranges_m(physics, x + rot @ self.position_body, beams,
+                                 self.spec.max_range_m).tolist()
         v_point = v + rot @ cross(w_rel, self.position_body)
-        los = self.velocity.apply(beams @ v_point, dt_s)
+        los = self.velocity.apply((beams @ v_point).tolist(), dt_s)
         ranges = self.range.apply(rho, dt_s)
-        lost = np.isnan(rho) | (self.rng.random(len(rho)) < self.spec.dropout_probability)
-        los[lost], ranges[lost] = np.nan, np.nan
-        return VelocimeterReading(t_s, los, ranges, self.position_body.copy(), self.beams.copy())
+        p = self.spec.dropout_probability
+        lost = [math.isnan(r) or u < p for r, u in zip(rho, self.rng.random(self.rays.n).tolist())]
+        return VelocimeterReading(t_s, np.array([math.nan if o else e for e, o in zip(los, lost)]),
+                                  np.array([math.nan if o else e for e, o in zip(ranges, lost)]),
+                                  self.position_body, self.beams)
 
 
 class Lidar(_Instrument):
@@ -309,18 +349,23 @@ class Lidar(_Instrument):
 
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
-        self.directions = lidar_directions(spec)
+        self.directions = _constant(lidar_directions(spec))
+        self.position_body = _constant(self.position_body)
         self._flat = self.directions.reshape(-1, 3)
+        self.rays = _Rays(len(self._flat))
+        self._pcpf = np.empty_like(self._flat)  # the rays in pcpf, and the image's draws
+        self._draws = np.empty(self.rays.n)
 
     def sample(self, physics, t_s, dt_s, now=None):
         x, rot, _, _ = (now or Now(physics)).pose()
-        rho = ray_ranges_m(physics, x + rot @ self.position_body, self._flat @ rot.T,
-                           self.spec.max_range_m)
-        n = len(rho)
-        rho += self.spec.noise_m * self.rng.standard_normal(n)
-        rho[self.rng.random(n) < self.spec.dropout_probability] = np.nan
-        return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols),
-                            self.position_body.copy(), self.directions)
+        rho = self.rays.ranges_m(physics, x + rot @ self.position_body,
+                                 np.matmul(self._flat, rot.T, out=self._pcpf), self.spec.max_range_m)
+        draws = self.rng.standard_normal(out=self._draws)
+        draws *= self.spec.noise_m
+        rho += draws  # rho + noise_m * N(0, 1), each product rounded before the sum
+        rho[self.rng.random(out=self._draws) < self.spec.dropout_probability] = np.nan
+        return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols), self.position_body,
+                            self.directions)
 
 
 KINDS = {"imu": Imu, "star_tracker": StarTracker, "altimeter": Altimeter,
