@@ -209,13 +209,6 @@ class _Rays:
         return dist
 
 
-def _constant(values) -> np.ndarray:
-    """A read-only float array: a reading's fixed geometry, handed out without a copy each sample."""
-    out = np.array(values, float)
-    out.flags.writeable = False
-    return out
-
-
 class Imu(_Instrument):
     field = "imu"
 
@@ -300,8 +293,7 @@ class Altimeter(_Instrument):
 
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
-        self.boresight = _constant(sensor_axes(spec.boresight_body)[:, 2])
-        self.position_body = _constant(self.position_body)
+        self.boresight = sensor_axes(spec.boresight_body)[:, 2]
         self.errors = _Errors(rng, 1, spec.noise_m, spec.bias_m, spec.random_walk_mprts,
                               spec.scale_factor)
 
@@ -312,7 +304,7 @@ class Altimeter(_Instrument):
         measured = self.errors.apply([rho], dt_s)[0]
         if self.rng.random() < self.spec.dropout_probability:
             measured = math.nan
-        return AltimeterReading(t_s, measured, self.position_body, self.boresight)
+        return AltimeterReading(t_s, measured, self.position_body.copy(), self.boresight.copy())
 
 
 class Velocimeter(_Instrument):
@@ -320,8 +312,7 @@ class Velocimeter(_Instrument):
 
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
-        self.beams = _constant(velocimeter_beams(spec))
-        self.position_body = _constant(self.position_body)
+        self.beams = velocimeter_beams(spec)
         n = len(self.beams)
         self.rays = _Rays(n)
         self.velocity = _Errors(rng, n, spec.velocity_noise_mps, spec.velocity_bias_mps,
@@ -341,7 +332,7 @@ class Velocimeter(_Instrument):
         lost = [math.isnan(r) or u < p for r, u in zip(rho, self.rng.random(self.rays.n).tolist())]
         return VelocimeterReading(t_s, np.array([math.nan if o else e for e, o in zip(los, lost)]),
                                   np.array([math.nan if o else e for e, o in zip(ranges, lost)]),
-                                  self.position_body, self.beams)
+                                  self.position_body.copy(), self.beams.copy())
 
 
 class Lidar(_Instrument):
@@ -349,8 +340,7 @@ class Lidar(_Instrument):
 
     def __init__(self, spec, rng):
         super().__init__(spec, rng)
-        self.directions = _constant(lidar_directions(spec))
-        self.position_body = _constant(self.position_body)
+        self.directions = lidar_directions(spec)
         self._flat = self.directions.reshape(-1, 3)
         self.rays = _Rays(len(self._flat))
         self._pcpf = np.empty_like(self._flat)  # the rays in pcpf, and the image's draws
@@ -364,8 +354,8 @@ class Lidar(_Instrument):
         draws *= self.spec.noise_m
         rho += draws  # rho + noise_m * N(0, 1), each product rounded before the sum
         rho[self.rng.random(out=self._draws) < self.spec.dropout_probability] = np.nan
-        return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols), self.position_body,
-                            self.directions)
+        return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols),
+                            self.position_body.copy(), self.directions)
 
 
 KINDS = {"imu": Imu, "star_tracker": StarTracker, "altimeter": Altimeter,
