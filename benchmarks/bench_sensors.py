@@ -10,6 +10,10 @@ velocimeter, each every tick; no lidar); every instrument on, all sampling every
 included); and the same with the lidar imaging at ``--lidar-period`` only. CPU time of this
 process (``time.process_time``), not wall time: on a shared machine the wall clock counts the
 other processes' turns. The repeats are interleaved, and the best of each row counts.
+
+Last, the image's floor, in the same process: one ``mujoco.mj_multiRay`` call of the 64 x 64
+rays against hover50's ground and the image's 4096 normal and 4096 uniform draws, what a lidar
+imaging every tick costs whatever the Python around it.
 """
 
 from __future__ import annotations
@@ -18,7 +22,11 @@ import argparse
 import dataclasses
 import time
 
+import mujoco
+import numpy as np
+
 from mjlander import scenario
+from mjlander.plant.terrain import GROUND_GROUP
 from mjlander.scenario import Altimeter, Imu, Lidar, Sensors, StarTracker, Velocimeter
 from mjlander.sim.simulation import Simulation
 
@@ -49,6 +57,44 @@ def per_tick_ms(sensors: Sensors, seconds: float) -> float:
     return 1e3 * (time.process_time() - t0) / ticks
 
 
+def image_floor_ms(repeat: int, number: int = 200) -> tuple[float, float]:
+    """(mj_multiRay of ALL_ON's 64 x 64 rays, their 4096 normal and 4096 uniform draws) [CPU ms],
+    each the best of ``repeat`` means over ``number`` calls, from hover50's state after 1 s."""
+    base = scenario.load("hover50")
+    sc = base.with_overrides(sensors=ALL_ON, sim=dataclasses.replace(base.sim, duration_s=1.0))
+    sim = Simulation(sc, seed=0)
+    sim.run()
+    ph = sim.physics
+    lidar = next(i for i in sim.sensors.instruments.instruments if i.field == "lidar")
+    rot = ph.data.xmat[ph.index.root].reshape(3, 3)
+    directions = np.ascontiguousarray(lidar.directions.reshape(-1, 3) @ rot.T).ravel()
+    origin = ph.data.xpos[ph.index.root] + rot @ lidar.position_body
+    n = len(directions) // 3
+    groups = np.zeros(6, np.uint8)
+    groups[GROUND_GROUP] = 1
+    geomid, dist, draws = np.empty(n, np.int32), np.empty(n), np.empty(n)
+    rng = np.random.default_rng(0)
+
+    def rays():
+        mujoco.mj_multiRay(ph.model, ph.data, origin, directions, groups, 1, ph.index.root, geomid,
+                           dist, None, n, ALL_ON.lidar.max_range_m)
+
+    def noise():
+        rng.standard_normal(out=draws)
+        rng.random(out=draws)
+
+    def best(f):
+        times = []
+        for _ in range(repeat):
+            t0 = time.process_time()
+            for _ in range(number):
+                f()
+            times.append((time.process_time() - t0) / number)
+        return 1e3 * min(times)
+
+    return best(rays), best(noise)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -66,6 +112,11 @@ def main() -> None:
     print(f"hover50, {args.seconds:g} s simulated, CPU ms per tick (best of {args.repeat}):")
     for name, ms in best.items():
         print(f"  {name:52s} {ms:7.3f}  x{ms / best['none']:.2f}")
+    rays_ms, draws_ms = image_floor_ms(args.repeat)
+    print("the image's floor, per image:")
+    for name, ms in (("mj_multiRay, 4096 rays", rays_ms),
+                     ("4096 normal + 4096 uniform draws", draws_ms), ("together", rays_ms + draws_ms)):
+        print(f"  {name:52s} {ms:7.3f}  +{ms / best['none']:.2f} x none")
 
 
 if __name__ == "__main__":

@@ -239,7 +239,8 @@ class Imu(_Instrument):
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
             f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
-            self.gyro.apply(omega.tolist(), 0.0)  # the same draws whether or not a previous sample exists
+            # the same draws whether or not a previous sample exists
+            self.gyro.apply(omega.tolist(), 0.0)
         else:
             interval = t - prev[0]
             # (v - v0) / dt - (g + g0) / 2, elementwise in floats as numpy computes it
@@ -280,8 +281,8 @@ class StarTracker(_Instrument):
         # |w| as numpy.linalg.norm computes it (the square root of the dot product)
         if self.spec.max_rate_radps > 0.0 and math.sqrt(w.dot(w)) > self.spec.max_rate_radps:
             return None  # the star images smear: no fix
-        error_tracker = [b + w + sg * d for b, w, sg, d in zip(self.bias, self.walk, self.sigma, white)]
-        error_body = (self.axes @ np.array(error_tracker)).tolist()
+        error = [b + w + sg * d for b, w, sg, d in zip(self.bias, self.walk, self.sigma, white)]
+        error_body = (self.axes @ np.array(error)).tolist()
         qw, qx, qy, qz = st.q_pci_wxyz.tolist()
         # Rotation.from_quat(q) * Rotation.from_rotvec(error_body): each normalized as scipy does
         x, y, z, w = normalized(compose(normalized([qx, qy, qz, qw]), rotvec_quat(error_body)))
@@ -348,8 +349,9 @@ class Lidar(_Instrument):
 
     def sample(self, physics, t_s, dt_s, now=None):
         x, rot, _, _ = (now or Now(physics)).pose()
-        rho = self.rays.ranges_m(physics, x + rot @ self.position_body,
-                                 np.matmul(self._flat, rot.T, out=self._pcpf), self.spec.max_range_m)
+        directions = np.matmul(self._flat, rot.T, out=self._pcpf)  # flat @ rot.T, no new array
+        rho = self.rays.ranges_m(physics, x + rot @ self.position_body, directions,
+                                 self.spec.max_range_m)
         draws = self.rng.standard_normal(out=self._draws)
         draws *= self.spec.noise_m
         rho += draws  # rho + noise_m * N(0, 1), each product rounded before the sum
