@@ -191,21 +191,21 @@ def ray_range_m(physics, origin_pcpf_m: np.ndarray, direction_pcpf: np.ndarray,
 
 
 class _Rays:
-    """A fan of n rays from one point against the ground: one mj_multiRay call, its geom-id
-    buffer kept between calls."""
+    """A fan of n rays from one point against the ground's geom group, the lander's root body
+    excluded: one mj_multiRay call, its geom-id buffer kept between calls."""
 
     def __init__(self, n: int):
         self.n, self.geomid = n, np.empty(n, np.int32)
 
-    def ranges_m(self, physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
-                 max_range_m: float) -> np.ndarray:
-        """Range along each unit direction, C-contiguous (n, 3), to the first ground geometry
-        (NaN: none within the maximum range), the lander's root body excluded: a new array."""
+    def distances_m(self, physics, origin_pcpf_m: np.ndarray, directions_pcpf: np.ndarray,
+                    max_range_m: float) -> np.ndarray:
+        """mj_multiRay's distance along each unit direction, C-contiguous (n, 3), to the first
+        ground geometry, a new array: -1 for none, and possibly beyond max_range_m (the range is
+        NaN in both cases, as in `ray_range_m`)."""
         dist = np.empty(self.n)
         mujoco.mj_multiRay(physics.model, physics.data, origin_pcpf_m, directions_pcpf.reshape(-1),
                            _GROUND_GROUPS, 1, physics.index.root, self.geomid, dist, None, self.n,
                            max_range_m)
-        dist[(dist < 0.0) | (dist > max_range_m)] = np.nan
         return dist
 
 
@@ -224,28 +224,29 @@ class Imu(_Instrument):
 
     def truth(self, physics, now: Now | None = None):
         """(t, inertial velocity of the mount point pci, injected gravity pci, attitude quaternion
-        pci<-body (x y z w: `mjlander.rotations`), inertial rate body) now."""
+        pci<-body (x y z w: `mjlander.rotations`), inertial rate body) now, as lists of floats."""
         st = (now or Now(physics)).state()
         w, x, y, z = st.q_pci_wxyz.tolist()
         att = normalized([x, y, z, w])  # Rotation.from_quat's
-        v_point = st.v_pci_mps + cross(st.omega_body_radps, self.position_body) @ quat_matrix(att).T
+        # the matrix products stay numpy's: OpenBLAS rounds them with fused multiply-adds
+        lever = cross(st.omega_body_radps, self.position_body) @ quat_matrix(att).T
+        v_point = [a + b for a, b in zip(st.v_pci_mps.tolist(), lever.tolist())]
         to_pci = physics.pcpf_to_pci()
         self._r_pcpf[0] = to_pci.T @ st.r_pci_m
         g = to_pci @ physics.gravity.acceleration_into(self._r_pcpf, self._g_pcpf)[0]
-        return st.t_s, v_point, g, att, st.omega_body_radps
+        return st.t_s, v_point, g.tolist(), att, st.omega_body_radps.tolist()
 
     def sample(self, physics, t_s, dt_s, now=None):
         t, v, g, att, omega = self.truth(physics, now)
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
             f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
-            # the same draws whether or not a previous sample exists
-            self.gyro.apply(omega.tolist(), 0.0)
+            self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
         else:
             interval = t - prev[0]
             # (v - v0) / dt - (g + g0) / 2, elementwise in floats as numpy computes it
-            f_pci = np.array([(a - a0) / interval - 0.5 * (b + b0) for a, a0, b, b0 in
-                              zip(v.tolist(), prev[1].tolist(), g.tolist(), prev[2].tolist())])
+            f_pci = np.array([(a - a0) / interval - 0.5 * (b + b0)
+                              for a, a0, b, b0 in zip(v, prev[1], g, prev[2])])
             x0, y0, z0, w0 = prev[3]
             # the attitude increment over the interval: q0^-1 q1, normalized (Rotation's *)
             turn = quat_rotvec(normalized(compose([-x0, -y0, -z0, w0], att)))
@@ -256,7 +257,7 @@ class Imu(_Instrument):
             # the increment's errors are those of its mean rate, times the interval
             dtheta = np.array([e * interval for e in
                                self.gyro.apply([c / interval for c in turn], interval)])
-        w = np.array(self.gyro.apply(omega.tolist(), dt_s, advance=False))
+        w = np.array(self.gyro.apply(omega, dt_s, advance=False))
         return ImuReading(t_s, interval, f_body, w, dtheta)
 
 
@@ -324,8 +325,9 @@ class Velocimeter(_Instrument):
     def sample(self, physics, t_s, dt_s, now=None):
         x, rot, v, w_rel = (now or Now(physics)).pose()
         beams = self.beams @ rot.T
-        rho = self.rays.ranges_m(physics, x + rot @ self.position_body, beams,
-                                 self.spec.max_range_m).tolist()
+        far = self.spec.max_range_m
+        rho = [r if 0.0 <= r <= far else math.nan for r in
+               self.rays.distances_m(physics, x + rot @ self.position_body, beams, far).tolist()]
         v_point = v + rot @ cross(w_rel, self.position_body)
         los = self.velocity.apply((beams @ v_point).tolist(), dt_s)
         ranges = self.range.apply(rho, dt_s)
@@ -350,8 +352,9 @@ class Lidar(_Instrument):
     def sample(self, physics, t_s, dt_s, now=None):
         x, rot, _, _ = (now or Now(physics)).pose()
         directions = np.matmul(self._flat, rot.T, out=self._pcpf)  # flat @ rot.T, no new array
-        rho = self.rays.ranges_m(physics, x + rot @ self.position_body, directions,
-                                 self.spec.max_range_m)
+        far = self.spec.max_range_m
+        rho = self.rays.distances_m(physics, x + rot @ self.position_body, directions, far)
+        rho[(rho < 0.0) | (rho > far)] = np.nan
         draws = self.rng.standard_normal(out=self._draws)
         draws *= self.spec.noise_m
         rho += draws  # rho + noise_m * N(0, 1), each product rounded before the sum
