@@ -91,11 +91,16 @@ class _Errors:
         self.bias = (bias * rng.normal(size=n)).tolist()
         self.walk = [0.0] * n
 
-    def apply(self, truth: list[float], dt_s: float, advance: bool = True) -> list[float]:
-        """A reading of truth after dt_s (advance false: the same walk, fresh noise)."""
+    def apply(self, truth: list[float], dt_s: float, advance: bool = True,
+              draws: list[float] | None = None) -> list[float]:
+        """A reading of truth after dt_s (advance false: the same walk, fresh noise); ``draws``:
+        this reading's 2n standard normals (the walk's steps, then the white noise), drawn by a
+        caller that draws several readings' at once from the same generator, in their order."""
         # always drawn: the stream does not depend on use (standard_normal: normal's numbers
         # without its loc and scale arguments' handling)
-        step, white = self.rng.standard_normal((2, self.n)).tolist()
+        if draws is None:
+            draws = self.rng.standard_normal(2 * self.n).tolist()
+        step, white = draws[:self.n], draws[self.n:]
         if advance:
             s = self.walk_sigma * math.sqrt(max(dt_s, 0.0))
             self.walk = [w + s * d for w, d in zip(self.walk, step)]
@@ -240,9 +245,13 @@ class Imu(_Instrument):
         t, v, g, att, omega = self.truth(physics, now)
         prev, self.previous = self.previous, (t, v, g, att)
         if prev is None or t - prev[0] <= 0.0:
+            draws = self.rng.standard_normal(12).tolist()  # the gyro's two readings'
             f_body, interval, dtheta = np.full(3, np.nan), 0.0, np.full(3, np.nan)
-            self.gyro.apply(omega, 0.0)  # the same draws whether or not a previous sample exists
+            # the same draws whether or not a previous sample exists
+            self.gyro.apply(omega, 0.0, draws=draws[:6])
         else:
+            # the accelerometer's, then the gyro's two readings': the numbers each would draw
+            draws = self.rng.standard_normal(18).tolist()
             interval = t - prev[0]
             # (v - v0) / dt - (g + g0) / 2, elementwise in floats as numpy computes it
             f_pci = np.array([(a - a0) / interval - 0.5 * (b + b0)
@@ -253,11 +262,11 @@ class Imu(_Instrument):
             # Slerp to mid-interval: q0 exp(turn / 2)
             xm, ym, zm, wm = normalized(compose(prev[3], rotvec_quat([0.5 * c for c in turn])))
             f_body = np.array(self.accel.apply(
-                (f_pci @ quat_matrix([-xm, -ym, -zm, wm]).T).tolist(), interval))
+                (f_pci @ quat_matrix([-xm, -ym, -zm, wm]).T).tolist(), interval, draws=draws[:6]))
             # the increment's errors are those of its mean rate, times the interval
-            dtheta = np.array([e * interval for e in
-                               self.gyro.apply([c / interval for c in turn], interval)])
-        w = np.array(self.gyro.apply(omega, dt_s, advance=False))
+            dtheta = np.array([e * interval for e in self.gyro.apply(
+                [c / interval for c in turn], interval, draws=draws[6:12])])
+        w = np.array(self.gyro.apply(omega, dt_s, advance=False, draws=draws[-6:]))
         return ImuReading(t_s, interval, f_body, w, dtheta)
 
 
@@ -329,10 +338,12 @@ class Velocimeter(_Instrument):
         rho = [r if 0.0 <= r <= far else math.nan for r in
                self.rays.distances_m(physics, x + rot @ self.position_body, beams, far).tolist()]
         v_point = v + rot @ cross(w_rel, self.position_body)
-        los = self.velocity.apply((beams @ v_point).tolist(), dt_s)
-        ranges = self.range.apply(rho, dt_s)
+        n = self.rays.n
+        draws = self.rng.standard_normal(4 * n).tolist()  # the velocities', then the ranges'
+        los = self.velocity.apply((beams @ v_point).tolist(), dt_s, draws=draws[:2 * n])
+        ranges = self.range.apply(rho, dt_s, draws=draws[2 * n:])
         p = self.spec.dropout_probability
-        lost = [math.isnan(r) or u < p for r, u in zip(rho, self.rng.random(self.rays.n).tolist())]
+        lost = [math.isnan(r) or u < p for r, u in zip(rho, self.rng.random(n).tolist())]
         return VelocimeterReading(t_s, np.array([math.nan if o else e for e, o in zip(los, lost)]),
                                   np.array([math.nan if o else e for e, o in zip(ranges, lost)]),
                                   self.position_body.copy(), self.beams.copy())
