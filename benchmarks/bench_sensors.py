@@ -1,9 +1,12 @@
 """Cost of the instruments: the mean CPU time of a control tick of hover50 (Peregrine, 0.05-s
-ticks, 1-ms Euler steps, the example controller) with instruments on against the same run with
-none, side by side in one process. Goal: every instrument on (a 64 x 64 flash lidar) under twice
-the cost of none.
+ticks, 1-ms Euler steps, the example controller: the cheapest tick the project flies) with
+instruments on against the same run with none, side by side in one process. Goal: every
+instrument on (a 64 x 64 flash lidar) under twice the cost of none.
 
-    python benchmarks/bench_sensors.py [--seconds 10] [--repeat 3] [--lidar-period 1.0]
+    python benchmarks/bench_sensors.py [--seconds 10] [--repeat 3] [--lidar-period 1.0] [--scenario NAME]
+
+``--scenario`` times another scenario's first ``--seconds`` in place of hover50's (e.g.
+pontani2023 or canuto2013: a paper's stack and its own ticks), its [sensors] replaced by each row's.
 
 Rows: none; pontani2023_suite's instruments at their own periods (IMU, star tracker, altimeter,
 velocimeter, each every tick; no lidar); every instrument on, all sampling every tick (the lidar
@@ -47,8 +50,8 @@ def rows(lidar_period_s: float) -> dict[str, Sensors]:
             f"all on, lidar 64x64 every {lidar_period_s:g} s": slow_lidar}
 
 
-def per_tick_ms(sensors: Sensors, seconds: float) -> float:
-    base = scenario.load("hover50")
+def per_tick_ms(sensors: Sensors, seconds: float, name: str = "hover50") -> float:
+    base = scenario.load(name)
     sc = base.with_overrides(sensors=sensors, sim=dataclasses.replace(base.sim, duration_s=seconds))
     sim = Simulation(sc, seed=0)
     t0 = time.process_time()
@@ -100,20 +103,21 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--lidar-period", type=float, default=1.0,
-                    help="the slow-lidar row's period [s] (a multiple of 0.05)")
+                    help="the slow-lidar row's period [s] (a multiple of the control period)")
+    ap.add_argument("--scenario", default="hover50", help="the scenario timed (default hover50)")
     args = ap.parse_args()
     cases = rows(args.lidar_period)
-    for sensors in cases.values():
-        per_tick_ms(sensors, 1.0)  # compiled callbacks and first-call costs outside the timing
+    for sensors in cases.values():  # compiled callbacks and first-call costs outside the timing
+        per_tick_ms(sensors, 1.0, args.scenario)
     best = {name: float("inf") for name in cases}
     for _ in range(args.repeat):
         for name, sensors in cases.items():
-            best[name] = min(best[name], per_tick_ms(sensors, args.seconds))
-    print(f"hover50, {args.seconds:g} s simulated, CPU ms per tick (best of {args.repeat}):")
+            best[name] = min(best[name], per_tick_ms(sensors, args.seconds, args.scenario))
+    print(f"{args.scenario}, {args.seconds:g} s simulated, CPU ms per tick (best of {args.repeat}):")
     for name, ms in best.items():
         print(f"  {name:52s} {ms:7.3f}  x{ms / best['none']:.2f}")
     rays_ms, draws_ms = image_floor_ms(args.repeat)
-    print("the image's floor, per image:")
+    print("the image's floor, per image (hover50's ground):")
     for name, ms in (("mj_multiRay, 4096 rays", rays_ms),
                      ("4096 normal + 4096 uniform draws", draws_ms), ("together", rays_ms + draws_ms)):
         print(f"  {name:52s} {ms:7.3f}  +{ms / best['none']:.2f} x none")

@@ -371,7 +371,7 @@ class Lidar(_Instrument):
         rho += draws  # rho + noise_m * N(0, 1), each product rounded before the sum
         rho[self.rng.random(out=self._draws) < self.spec.dropout_probability] = np.nan
         return LidarReading(t_s, rho.reshape(self.spec.rows, self.spec.cols),
-                            self.position_body.copy(), self.directions)
+                            self.position_body.copy(), self.directions.copy())  # flight software's own
 
 
 KINDS = {"imu": Imu, "star_tracker": StarTracker, "altimeter": Altimeter,
