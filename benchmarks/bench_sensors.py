@@ -56,8 +56,8 @@ def per_tick_ms(sensors: Sensors, seconds: float, name: str = "hover50") -> floa
     sim = Simulation(sc, seed=0)
     t0 = time.process_time()
     sim.run()
-    ticks = round(seconds / sc.sim.control_period_s)
-    return 1e3 * (time.process_time() - t0) / ticks
+    elapsed = time.process_time() - t0
+    return 1e3 * elapsed / sim.report["gnc"]["calls"]  # the ticks flown (a stack may tick slower)
 
 
 def image_floor_ms(repeat: int, number: int = 200) -> tuple[float, float]:
