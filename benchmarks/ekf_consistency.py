@@ -187,5 +187,6 @@ def nis_row(name: str, runs: list[tuple[list, list, list]]) -> str:
             f"{per_run.mean():.2f}, [{per_run.mean() - half:.2f}, {per_run.mean() + half:.2f}] | "
             f"{lag1:+.3f}, +-{1.96 / np.sqrt(max(len(x), 1)):.3f} |")
 
+
 if __name__ == "__main__":
     main()
