@@ -17,7 +17,7 @@ and the position as the Cartesian difference r_hat - r (which carries the chord'
 |e_h|^2 / 2|r| of a horizontal error e_h: no radial error); NIS as the filter records it at each
 update (``last_nis``).
 
-    python benchmarks/ekf_consistency.py [--scenario NAME] [--runs 50] [--jobs 2] [--duration S]
+    python benchmarks/ekf_consistency.py [--scenario NAME] [--runs 50] [--first-seed 0] [--jobs 2] [--duration S]
 
 Prints, over the ticks the filter was running in every run: the share of ticks whose average NEES
 lies within its two-sided 95 % bounds (a consistent filter: about 95 %), the average NEES over all
@@ -132,18 +132,20 @@ def main() -> None:
     ap.add_argument("--scenario", help="a shipped scenario flown by navigated (default: hover50 "
                     "around hover_descent on pontani2023_suite's instruments)")
     ap.add_argument("--runs", type=int, default=50)
+    ap.add_argument("--first-seed", type=int, default=0, help="the runs' seeds start here")
     ap.add_argument("--jobs", type=int, default=os.cpu_count())
     ap.add_argument("--duration", type=float, help="stop each run after S simulated seconds")
     args = ap.parse_args()
     with ProcessPoolExecutor(args.jobs) as pool:
-        runs = list(pool.map(one_run, [(k, args.scenario, args.duration) for k in range(args.runs)]))
+        runs = list(pool.map(one_run, [(args.first_seed + k, args.scenario, args.duration)
+                                          for k in range(args.runs)]))
     outcomes = [r[3] for r in runs]
     common = sorted(set.intersection(*(set(r[0].tolist()) for r in runs)))
     by_tick = [dict(zip(r[0].tolist(), r[1].tolist())) for r in runs]
     table = np.array([[ticks[t] for t in common] for ticks in by_tick])
     mean = table.mean(axis=0)  # (ticks, 1 + blocks): the average over the runs
     n = args.runs
-    print(f"{n} runs of {args.scenario or 'hover50 on the raw suite through navigated(hover_descent)'}, "
+    print(f"{n} runs (seeds {args.first_seed}-{args.first_seed + n - 1}) of {args.scenario or 'hover50 on the raw suite through navigated(hover_descent)'}, "
           f"{len(common)} ticks in every run; outcomes "
           + ", ".join(f"{o} {outcomes.count(o)}" for o in sorted(set(outcomes))))
     print("| NEES of | dof | average | 95 % bounds of a tick's average | ticks within | by quarter |")
