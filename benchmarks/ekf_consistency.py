@@ -34,9 +34,10 @@ three tests of its NIS:
   of ticks within (ticks where at least half the runs updated);
 * by run: each run's NIS per dimension (its NIS sum over its dimensions' sum), their mean over
   the runs and its 95 % t-interval (the runs independent, the updates within one not assumed so);
-* whiteness: the lag-one correlation of the whitened innovations (``last_whitened``, L^-1 y with
-  S = L L^T) between consecutive updates of a run with the same dimension, pooled over the runs,
-  beside its 95 % bounds for white innovations (+-1.96 / sqrt(pairs)).
+* whiteness: the lag-one correlation of the whitened innovations (L^-1 y of the filter's
+  ``last_innovation`` (y, S), S = L L^T) between consecutive updates of a run with the same
+  dimension, pooled over the runs, beside its 95 % bounds for white innovations
+  (+-1.96 / sqrt(pairs)).
 """
 
 from __future__ import annotations
@@ -121,7 +122,8 @@ def one_run(args: tuple[int, str | None, float | None]) -> tuple[np.ndarray, np.
             for name, value in f.last_nis.items():
                 nis[name].append((times[-1], value))
                 dims[name].append(NIS_DIMS[name] or int(np.isfinite(packet.velocimeter.velocity_mps).sum()))
-                white[name].append(f.last_whitened[name].tolist())
+                y, S = f.last_innovation[name]
+                white[name].append(np.linalg.solve(np.linalg.cholesky(S), y).tolist())
             f.last_nis.clear()
         packet = sim.step(cmd)
     return np.array(times), np.array(nees), nis, sim.report["outcome"], dims, white

@@ -170,7 +170,7 @@ class ErrorStateEkf:
         self.omega_hat = np.zeros(3)
         self.altimeter_max_off_nadir = float(altimeter_max_off_nadir_rad)
         self.last_nis: dict[str, float] = {}
-        self.last_whitened: dict[str, np.ndarray] = {}  # L^-1 y, S = L L^T: |.|^2 is the NIS
+        self.last_innovation: dict[str, tuple[np.ndarray, np.ndarray]] = {}  # (y, S) per fix
 
     # ---- start --------------------------------------------------------------------------------
     def start(self, packet: SensorPacket) -> bool:
@@ -294,7 +294,7 @@ class ErrorStateEkf:
         S = H @ self.P @ H.T + R
         nis = float(y @ np.linalg.solve(S, y))
         self.last_nis[name] = nis
-        self.last_whitened[name] = np.linalg.solve(np.linalg.cholesky(S), y)
+        self.last_innovation[name] = (y, S)
         if nis > gate * len(y) + 25.0:  # a wild return (a rock, a crater rim): left out
             return
         K = self.P @ H.T @ np.linalg.inv(S)
@@ -352,12 +352,12 @@ class ErrorStateEkf:
             rot = rotation_matrix(q)
             return np.array([sphere_range(r + rot @ mount, rot @ bore, radius)])
 
-        rho_hat = rho(self.r, self.v, self.q)
-        if not np.isfinite(rho_hat[0]):
-            return
         down = -float(rotation_matrix(self.q) @ bore @ self.r) / float(np.linalg.norm(self.r))
         if math.acos(max(-1.0, min(1.0, down))) > self.altimeter_max_off_nadir:
             return  # grazing: the range moves ~1 m per arcsecond there, beyond the linearisation
+        rho_hat = rho(self.r, self.v, self.q)
+        if not np.isfinite(rho_hat[0]):
+            return
         # the reading (1 + s) rho + b + noise; a per-run error that is not a state, as white noise
         H = gain * self._jacobian(rho, 1, [0.1] * 3 + [0.0] * 3 + [1e-5] * 3)
         sigma2 = spec["noise_m"] ** 2

@@ -70,7 +70,7 @@ def test_a_consider_update_moves_no_horizontal_position_and_keeps_p_symmetric_po
 
     rng = np.random.default_rng(2)
     f = ErrorStateEkf.__new__(ErrorStateEkf)  # the update alone: no vehicle needed
-    f.consider_horizontal, f.last_nis, f.last_whitened = True, {}, {}
+    f.consider_horizontal, f.last_nis, f.last_innovation = True, {}, {}
     f.r = np.array([1.738e6 + 50.0, 0.0, 0.0])
     f.v, f.q, f.bg, f.ba = np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(3), np.zeros(3)
     A = rng.normal(size=(N, N))
