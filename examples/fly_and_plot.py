@@ -22,18 +22,19 @@ from mjlander.sim.simulation import Simulation
 
 def fly(name: str, seed: int = 0) -> tuple[dict, np.ndarray]:
     """(the run report, rows of t [s], altitude [m], vertical speed [m/s]), one row per tick."""
-    sim = Simulation(scenario.load(name), seed=seed)
-    planet = PLANETS[sim.scenario.environment.planet]
-    spin = np.array([0.0, 0.0, planet.rotation_radps if sim.scenario.environment.rotation else 0.0])
     rows = []
-    packet = sim.reset()
-    sim.controller.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
-    while packet is not None:
-        r = np.asarray(packet.r_pci_m)
-        up = r / np.linalg.norm(r)
-        v_ground = np.asarray(packet.v_pci_mps) - np.cross(spin, r)  # relative to the ground
-        rows.append((packet.t_s, np.linalg.norm(r) - planet.radius_m, v_ground @ up))
-        packet = sim.step(sim.controller.step(sim.t_s, packet))
+    with Simulation(scenario.load(name), seed=seed) as sim:  # closed however the loop ends
+        planet = PLANETS[sim.scenario.environment.planet]
+        rotation = planet.rotation_radps if sim.scenario.environment.rotation else 0.0
+        spin = np.array([0.0, 0.0, rotation])
+        packet = sim.reset()
+        sim.controller.reset(sim.vehicle, sim.scenario.sim.control_period_s, sim.controller_seed)
+        while packet is not None:
+            r = np.asarray(packet.r_pci_m)
+            up = r / np.linalg.norm(r)
+            v_ground = np.asarray(packet.v_pci_mps) - np.cross(spin, r)  # relative to the ground
+            rows.append((packet.t_s, np.linalg.norm(r) - planet.radius_m, v_ground @ up))
+            packet = sim.step(sim.controller.step(sim.t_s, packet))
     return sim.report, np.array(rows)
 
 

@@ -3,13 +3,30 @@ tier; ``timing``: a test that waits on another process or the clock, each on a c
 
 from __future__ import annotations
 
+import gc
 import signal
+import sys
+
+import pytest
 
 # Tests send SIGINT to the processes they start (the Ctrl-C contracts). A shell without job control
 # starts a background command with SIGINT ignored, and every process it starts inherits that, so
 # the suite restores Python's own handler (children then start with SIGINT at its default).
 if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@pytest.fixture(autouse=True)
+def _no_run_left_open():
+    """A test that leaves a run open (reset, never ended nor closed) fails itself: its hold on
+    MuJoCo's global ``mjcb_passive`` would otherwise last until the garbage collector, and fail
+    whichever test the worker took next that checks the callback was put back."""
+    yield
+    compiled = sys.modules.get("mjlander.plant.callbacks.compiled")
+    if compiled is not None and (left_open := compiled._holders):
+        gc.collect()  # the abandoned runs released, so that the tests after this one start clean
+        pytest.fail(f"{left_open} run(s) left open: end each run, or close it "
+                    "(`with Simulation(...) as sim:`)", pytrace=False)
 
 
 # The modules that take longest, longest first (`python -m pytest -n auto --dist loadscope

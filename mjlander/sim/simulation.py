@@ -200,6 +200,14 @@ class Simulation:
             self._open.close()
         self._phase = "over"
 
+    def __enter__(self) -> "Simulation":
+        """``with Simulation(...) as sim:`` a run stepped by hand is closed when the block ends,
+        however it ends (its forces unbound, MuJoCo's callback put back once no run is open)."""
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
     def run(self) -> RunResult:
         """The whole run: `reset`, then the controller's command for each packet to `step`."""
         cp = self.scenario.sim.control_period_s

@@ -126,8 +126,8 @@ def test_the_plant_hands_flight_software_the_field_s_j2():
     j2_moon = next(float(r[-1]) for r in rows if r and r[0].strip() == "2")
     for name, j2, radius in (("canuto2013_suite", j2_mars, 3396000.0),
                              ("pontani2023_suite", j2_moon, 1738000.0)):
-        sim = Simulation(scenario.load(name), seed=0)
-        sim.reset()
+        with Simulation(scenario.load(name), seed=0) as sim:
+            sim.reset()
         planet = sim.vehicle.planet
         assert planet.j2 == pytest.approx(j2, rel=1e-12) and planet.j2_radius_m == radius
         assert planet.pole_pci == (0.0, 0.0, 1.0)
@@ -147,8 +147,8 @@ def test_each_fix_s_jacobian_is_the_derivative_of_its_predicted_reading():
     from mjlander_controllers.navigation import N, ErrorStateEkf, _exp_quat, position_plus
 
     sc = scenario.load("canuto2013_suite")
-    sim = Simulation(sc, seed=0)
-    packet = sim.reset()
+    with Simulation(sc, seed=0) as sim:
+        packet = sim.reset()
     inst = {k: dict(v) for k, v in sim.vehicle.instruments.items()}
     inst["altimeter"]["bias_m"], inst["velocimeter"]["velocity_bias_mps"] = 0.5, 0.02
     f = ErrorStateEkf(dataclasses.replace(sim.vehicle, instruments=inst), consider_horizontal=False)
@@ -200,8 +200,8 @@ def test_a_grazing_altimeter_return_is_left_out_beyond_the_off_nadir_limit():
     from mjlander_controllers.frames import rotation_matrix
     from mjlander_controllers.navigation import ErrorStateEkf
 
-    sim = Simulation(scenario.load("canuto2013_suite"), seed=0)
-    packet = sim.reset()
+    with Simulation(scenario.load("canuto2013_suite"), seed=0) as sim:
+        packet = sim.reset()
     updated = {}
     for limit in (math.pi, math.radians(80.0)):
         f = ErrorStateEkf(sim.vehicle, altimeter_max_off_nadir_rad=limit)

@@ -68,6 +68,19 @@ class _Driver:
         self.packet = self.sim.step(self.sim.controller.step(self.sim.t_s, self.packet))
 
 
+def test_a_run_stepped_by_hand_is_closed_by_its_with_block_however_the_block_ends():
+    """No other run is open (`tests/conftest.py` fails a test that leaves one)."""
+    assert mujoco.get_mjcb_passive() is None
+    with pytest.raises(ZeroDivisionError):
+        driver = _Driver(("hover50", 0, None, None))
+        with driver.sim as sim:
+            driver.tick()
+            assert mujoco.get_mjcb_passive() is not None and not sim.done
+            1 / 0
+    assert sim.done and sim.report is None
+    assert mujoco.get_mjcb_passive() is None
+
+
 @pytest.mark.slow
 def test_runs_interleaved_tick_by_tick_end_as_alone_and_leave_other_models_alone():
     free_fall = _unrelated_state()  # no mjlander callback installed yet
