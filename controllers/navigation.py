@@ -352,9 +352,10 @@ class ErrorStateEkf:
             rot = rotation_matrix(q)
             return np.array([sphere_range(r + rot @ mount, rot @ bore, radius)])
 
-        down = -float(rotation_matrix(self.q) @ bore @ self.r) / float(np.linalg.norm(self.r))
-        if math.acos(max(-1.0, min(1.0, down))) > self.altimeter_max_off_nadir:
-            return  # grazing: the range moves ~1 m per arcsecond there, beyond the linearisation
+        if self.altimeter_max_off_nadir < math.pi:  # at pi (the default) none is refused
+            down = -float(rotation_matrix(self.q) @ bore @ self.r) / float(np.linalg.norm(self.r))
+            if math.acos(max(-1.0, min(1.0, down))) > self.altimeter_max_off_nadir:
+                return  # grazing: the range moves ~1 m per arcsecond there, beyond the linearisation
         rho_hat = rho(self.r, self.v, self.q)
         if not np.isfinite(rho_hat[0]):
             return

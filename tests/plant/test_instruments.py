@@ -112,7 +112,6 @@ def test_lidar_image_of_a_sloped_patch_is_the_planes_ray_intersections():
     np.testing.assert_allclose(reading.range_m.ravel(), expected, rtol=1e-9)
 
 
-
 def test_a_reading_is_flight_software_s_own_writing_it_changes_no_later_reading():
     """Each instrument's reading holds arrays of its own: flight software that writes into one
     (the lidar's ray directions, the mount point) leaves the next reading as it would have been."""
@@ -128,6 +127,7 @@ def test_a_reading_is_flight_software_s_own_writing_it_changes_no_later_reading(
     np.testing.assert_array_equal(second.directions_body, directions)
     np.testing.assert_array_equal(second.position_body_m, mount)
     np.testing.assert_array_equal(second.range_m, first.range_m)  # noise 0: the same image
+
 
 def test_imu_at_rest_on_the_pads_reads_the_contact_force_over_the_mass():
     base = scenario_mod.load("droptest")

@@ -71,8 +71,8 @@ class _Driver:
 def test_a_run_stepped_by_hand_is_closed_by_its_with_block_however_the_block_ends():
     """No other run is open (`tests/conftest.py` fails a test that leaves one)."""
     assert mujoco.get_mjcb_passive() is None
+    driver = _Driver(("hover50", 0, None, None))
     with pytest.raises(ZeroDivisionError):
-        driver = _Driver(("hover50", 0, None, None))
         with driver.sim as sim:
             driver.tick()
             assert mujoco.get_mjcb_passive() is not None and not sim.done
